@@ -1,0 +1,68 @@
+"""Pixel conversion shared by every reader: any decoded array -> grey float32 in 0..1."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pennaview.errors import ImageReadError
+
+__all__ = ["to_grey", "MAX_PIXELS"]
+
+# Refuse absurd sizes before allocating (decompression bombs): 100 megapixels per frame.
+MAX_PIXELS = 100_000_000
+
+# ITU-R BT.601 luma weights, the ones OpenCV and PIL use.
+_LUMA = np.array([0.299, 0.587, 0.114], dtype=np.float32)
+
+
+def to_grey(arr: np.ndarray, *, channel_order: str = "rgb", source: str = "image") -> np.ndarray:
+    """Convert a decoded image to grey float32 in 0..1.
+
+    Parameters
+    ----------
+    arr : ndarray, shape (rows, cols) or (rows, cols, channels)
+        Integer (any width) or floating-point pixels; 1, 2 (grey+alpha), 3 or 4 channels.
+    channel_order : {"rgb", "bgr"}
+        Order of colour channels (OpenCV decodes to BGR).
+    source : str
+        Name used in error messages.
+
+    Returns
+    -------
+    ndarray, shape (rows, cols), float32
+
+    Examples
+    --------
+    >>> to_grey(np.array([[0, 255]], dtype=np.uint8)).tolist()
+    [[0.0, 1.0]]
+    """
+    a = np.asarray(arr)
+    if a.ndim == 3 and a.shape[2] in (1, 2, 3, 4):
+        if a.shape[2] <= 2:
+            a = a[..., 0]
+        else:
+            rgb = a[..., :3] if channel_order == "rgb" else a[..., 2::-1]
+            scale = _scale(a)
+            return (rgb.astype(np.float32) @ _LUMA) * np.float32(scale)
+    if a.ndim != 2:
+        raise ImageReadError(f"{source}: expected a 2-D image, got an array of shape {a.shape}")
+    if a.size == 0:
+        raise ImageReadError(f"{source}: the image is empty")
+    return a.astype(np.float32) * np.float32(_scale(a))
+
+
+def _scale(a: np.ndarray) -> float:
+    if a.dtype == np.bool_:
+        return 1.0
+    if np.issubdtype(a.dtype, np.integer):
+        info = np.iinfo(a.dtype)
+        if info.min < 0:
+            # signed data (some DICOM): shift happens in the caller; here scale by range
+            return 1.0 / float(info.max)
+        if a.dtype.itemsize > 1:
+            # 16-bit images often use only 10-14 bits: scale by the data's own maximum
+            peak = float(a.max()) if a.size else 0.0
+            return 1.0 / peak if peak > 0 else 1.0
+        return 1.0 / float(info.max)
+    peak = float(np.nanmax(a)) if a.size else 0.0
+    return 1.0 / peak if peak > 1.0 else 1.0

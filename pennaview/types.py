@@ -1,0 +1,113 @@
+"""Types shared by every layer: the region of interest and a loaded image.
+
+Coordinates (see ``DESIGN.md``): x to the right, y down, origin at the top-left pixel.
+Arrays are indexed ``(row, col)`` = ``(y, x)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pennaview.errors import RoiError
+
+__all__ = ["Roi", "Image"]
+
+
+@dataclass(frozen=True)
+class Roi:
+    """A rectangular region of interest in pixels, ``x, y, w, h``.
+
+    Examples
+    --------
+    >>> Roi.parse("10,20,300,200")
+    Roi(x=10, y=20, w=300, h=200)
+    >>> Roi(0, 0, 50, 40).slices
+    (slice(0, 40, None), slice(0, 50, None))
+    """
+
+    x: int
+    y: int
+    w: int
+    h: int
+
+    @classmethod
+    def parse(cls, text: str) -> "Roi":
+        """Parse ``"X,Y,W,H"`` (integers, pixels)."""
+        parts = [p.strip() for p in str(text).split(",")]
+        if len(parts) != 4:
+            raise RoiError(f"`roi` must be X,Y,W,H (four integers), got {text!r}")
+        try:
+            x, y, w, h = (int(p) for p in parts)
+        except ValueError:
+            raise RoiError(f"`roi` must be X,Y,W,H (four integers), got {text!r}") from None
+        return cls(x, y, w, h)
+
+    @classmethod
+    def full(cls, shape: tuple[int, ...]) -> "Roi":
+        """The whole image of array shape ``(rows, cols)``."""
+        return cls(0, 0, int(shape[1]), int(shape[0]))
+
+    def validate(self, shape: tuple[int, ...], *, min_size_px: int = 8) -> "Roi":
+        """Check the region against an image of array shape ``(rows, cols)``; return it."""
+        rows, cols = int(shape[0]), int(shape[1])
+        if self.w <= 0 or self.h <= 0:
+            raise RoiError(f"`roi` {self.as_text()} is empty: width and height must be positive")
+        if self.x < 0 or self.y < 0 or self.x + self.w > cols or self.y + self.h > rows:
+            raise RoiError(
+                f"`roi` {self.as_text()} lies outside the {cols}x{rows} image; "
+                f"keep x+w <= {cols} and y+h <= {rows}"
+            )
+        if self.w < min_size_px or self.h < min_size_px:
+            raise RoiError(
+                f"`roi` {self.as_text()} is too small to measure; use at least "
+                f"{min_size_px}x{min_size_px} px"
+            )
+        return self
+
+    @property
+    def slices(self) -> tuple[slice, slice]:
+        """``(rows, cols)`` slices selecting the region from an array."""
+        return slice(self.y, self.y + self.h), slice(self.x, self.x + self.w)
+
+    def as_list(self) -> list[int]:
+        return [self.x, self.y, self.w, self.h]
+
+    def as_text(self) -> str:
+        return ",".join(str(v) for v in self.as_list())
+
+    def iou(self, other: "Roi") -> float:
+        """Intersection over union with another region."""
+        ix = max(0, min(self.x + self.w, other.x + other.w) - max(self.x, other.x))
+        iy = max(0, min(self.y + self.h, other.y + other.h) - max(self.y, other.y))
+        inter = ix * iy
+        union = self.w * self.h + other.w * other.h - inter
+        return inter / union if union else 0.0
+
+
+@dataclass(frozen=True)
+class Image:
+    """A grey-level image ready for analysis.
+
+    Attributes
+    ----------
+    pixels : ndarray, shape (rows, cols), float32
+        Intensities scaled to 0..1.
+    mm_per_px : float or None
+        Physical pixel size (isotropic, or the mean of x and y) when the source knows it.
+    mm_per_px_xy : tuple of float or None
+        ``(x, y)`` pixel size when the source gives both.
+    source : str
+        Where the image came from (path, ``path[frame]``), for messages.
+    """
+
+    pixels: np.ndarray
+    mm_per_px: float | None = None
+    mm_per_px_xy: tuple[float, float] | None = None
+    source: str = ""
+    meta: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.pixels.shape  # type: ignore[return-value]
