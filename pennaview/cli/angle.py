@@ -7,13 +7,63 @@ from pathlib import Path
 import typer
 
 from pennaview.cli import app
+from pennaview.cli._common import echo_json, fmt, parse_roi, positive
 
 
 @app.command()
 def angle(
-    image: Path = typer.Argument(..., help="Image file: PNG, JPEG, BMP, TIFF, DICOM or NIfTI."),
-    roi: str | None = typer.Option(None, help="Region X,Y,W,H in pixels; default: found automatically."),
-    json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON object."),
+    image: Path = typer.Argument(..., help="Image: PNG, JPEG, BMP, TIFF, DICOM or NIfTI."),
+    roi: str | None = typer.Option(None, "--roi", help="Region X,Y,W,H in pixels; default: the ultrasound field, found automatically."),
+    frame: int | None = typer.Option(None, "--frame", help="Frame of a multi-frame file (0-based)."),
+    slice_index: int | None = typer.Option(None, "--slice", help="Slice of a NIfTI volume (0-based; default: the middle one)."),
+    slice_axis: int = typer.Option(2, "--slice-axis", help="Axis of the NIfTI volume to slice along."),
+    mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; overrides the file's own scale."),
+    json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON object (the documented fields)."),
+    overlay: Path | None = typer.Option(None, "--overlay", help="Write a PNG with the region, aponeuroses and fascicles drawn."),
 ) -> None:
-    """Measure fascicle angle, pennation, thickness and fascicle length."""
-    raise NotImplementedError
+    """Measure fascicle angle, pennation angle, thickness and fascicle length in one image."""
+    from pennaview.io import load_image
+    from pennaview.measurement import measure
+
+    positive(mm_per_px, "--mm-per-px")
+    img = load_image(image, frame=frame, slice_index=slice_index, slice_axis=slice_axis)
+    region = parse_roi(roi)
+    if region is not None:
+        region.validate(img.shape)
+    scale = mm_per_px if mm_per_px is not None else img.mm_per_px
+    result = measure(img.pixels, roi=region, mm_per_px=scale)
+
+    if overlay is not None:
+        from pennaview.plot.overlay import write_overlay
+
+        write_overlay(overlay, img.pixels, result)
+    if json_out:
+        echo_json(result.to_dict())
+        return
+    _print_human(image, img.shape, result, auto_roi=region is None, overlay=overlay)
+
+
+def _print_human(path, shape, m, *, auto_roi: bool, overlay) -> None:
+    d = m.to_dict()
+    rows, cols = shape
+    x, y, w, h = d["roi"]
+    lines = [
+        f"image              {path} ({cols}x{rows} px)",
+        f"region             x={x} y={y} w={w} h={h}" + ("  (found automatically)" if auto_roi else ""),
+        f"fascicles rise     {d['fascicles_rise']}",
+        f"fascicle angle     {fmt(d['fascicle_angle_deg'], 'deg')}  (against the image horizontal)",
+        f"pennation angle    {fmt(d['pennation_angle_deg'], 'deg')}  (against the deep aponeurosis)",
+        f"superficial apon.  {fmt(d['superficial_aponeurosis_angle_deg'], 'deg')}",
+        f"deep aponeurosis   {fmt(d['deep_aponeurosis_angle_deg'], 'deg')}",
+        f"thickness          {fmt(d['thickness_px'], 'px', 1)}" + _mm(d["thickness_mm"]),
+        f"fascicle length    {fmt(d['fascicle_length_px'], 'px', 1)}" + _mm(d["fascicle_length_mm"]),
+        f"quality            {d['quality']:.2f} (0..1)",
+    ]
+    lines += [f"warning: {w}" for w in d["warnings"]]
+    if overlay is not None:
+        lines.append(f"overlay written to {overlay}")
+    typer.echo("\n".join(lines))
+
+
+def _mm(value: float | None) -> str:
+    return "" if value is None else f"  = {value:.2f} mm"

@@ -1,1 +1,3 @@
-"""detection"""
+"""Detection: aponeurosis and fascicle line detection inside a region (arrays in, dataclasses out)."""
+
+__all__: list[str] = []

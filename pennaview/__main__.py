@@ -1,0 +1,5 @@
+"""``python -m pennaview`` runs the command line."""
+
+from pennaview.cli import main
+
+main()

@@ -1,0 +1,100 @@
+"""The analysis behind one batch job, on the layers below: io, measurement and cine.
+
+Kept apart from :mod:`pennaview.batch.jobs` so the job logic (hashing, records, statuses)
+does not depend on how a still or a loop is analysed. The layers below are imported when a job
+runs (the local engine preloads them into its fork server, see :data:`PRELOAD`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from pennaview.batch.kinds import InputKind
+from pennaview.batch.stats import FrameSummary, summarise_frames
+from pennaview.types import Image
+
+if TYPE_CHECKING:  # jobs imports this module
+    from pennaview.batch.jobs import Params
+
+__all__ = ["classify", "analyse_still", "analyse_cine_to_csv", "PRELOAD"]
+
+#: Modules a job imports; a worker forked from a process that holds them starts warm.
+PRELOAD = (
+    "pennaview.batch.jobs",
+    "pennaview.io.reader",
+    "pennaview.io.frames",
+    "pennaview.measurement",
+    "pennaview.detection.field",
+    "pennaview.cine.stream",
+    "pennaview.cine.series",
+    "pennaview.cine.table",
+)
+
+
+def classify(path: Path) -> tuple[InputKind, Image | None]:
+    """Still or cine, from the bytes (not the name); a still comes back loaded.
+
+    A folder is a folder of frames; a video is a loop; a DICOM or TIFF is a loop when it holds
+    more than one frame; everything else is read as a still (and fails there if it is none).
+    """
+    from pennaview.io.reader import load_image, sniff_file
+    from pennaview.io.sniff import Format
+
+    if path.is_dir():
+        return InputKind.CINE, None
+    fmt = sniff_file(path)
+    if fmt is Format.VIDEO:
+        return InputKind.CINE, None
+    image = load_image(path)
+    if fmt in (Format.DICOM, Format.TIFF) and int(image.meta.get("n_frames", 1)) > 1:
+        return InputKind.CINE, None
+    return InputKind.STILL, image
+
+
+def analyse_still(path: Path, params: Params, *, image: Image | None = None) -> tuple[dict, FrameSummary]:
+    """Measure one still: the ``pennaview angle --json`` object and its one-frame summary."""
+    from pennaview.io.reader import load_image
+    from pennaview.measurement import measure
+
+    img = image if image is not None else load_image(path)
+    if params.roi is not None:
+        params.roi.validate(img.shape)
+    scale = params.mm_per_px if params.mm_per_px is not None else img.mm_per_px
+    obj = measure(img.pixels, roi=params.roi, mm_per_px=scale).to_dict()
+    return obj, summarise_frames([obj])
+
+
+def analyse_cine_to_csv(path: Path, params: Params, target: Path, *, workers: int = 1) -> FrameSummary:
+    """Analyse a loop into the ``pennaview cine`` CSV at ``target``, atomically; summarise it.
+
+    The CSV is built under a hidden temporary name beside ``target`` and moved onto it only
+    when complete, so ``target`` is never a partial table (a failed run leaves it as it was).
+    """
+    from pennaview.cine.series import CineSeries, track_series
+    from pennaview.cine.stream import analyse_cine
+    from pennaview.cine.table import CineCsvWriter, part_path
+
+    work = target.with_name(f".{target.name}.work.csv")
+    try:
+        series = CineSeries()
+        with analyse_cine(
+            path, roi=params.roi, fps_hz=params.fps_hz, mm_per_px=params.mm_per_px, workers=workers
+        ) as run, CineCsvWriter(work) as writer:
+            for fr in run:
+                writer.write(fr)
+                series.append(fr)
+            if len(series) == 0:
+                raise ValueError(f"{path}: no frame could be read")
+            writer.finish(track_series(series), run_warnings=tuple(run.warnings))
+        with open(work, newline="", encoding="utf-8") as f:
+            summary = summarise_frames(csv.DictReader(f), warning_key="warning")
+        os.replace(work, target)
+        return summary
+    finally:
+        for leftover in (work, part_path(work)):
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(leftover)

@@ -1,0 +1,280 @@
+"""The batch's unit of work: one input in, one result file out, whatever runs it.
+
+:func:`run_job` is plain library code on picklable values (paths as strings, parameters as a
+frozen dataclass), so the local process pool and a Dask cluster run the very same function.
+It never raises for a bad input: the error becomes the :class:`JobResult`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+import pennaview
+from pennaview.batch import _analysis
+from pennaview.batch.kinds import InputKind, Status
+from pennaview.batch.record import (
+    RECORD_KEY,
+    cine_record_path,
+    cine_result_path,
+    read_up_to_date_record,
+    sha256_file,
+    sha256_input,
+    still_result_path,
+)
+from pennaview.batch.stats import STAT_COLUMNS, FrameSummary
+from pennaview.errors import PennaviewError
+from pennaview.io.atomic import atomic_write
+from pennaview.types import Roi
+
+__all__ = ["Params", "Job", "JobResult", "run_job", "one_line"]
+
+
+@dataclass(frozen=True)
+class Params:
+    """Analysis parameters shared by every input of a batch (recorded with each result).
+
+    Attributes
+    ----------
+    roi : Roi or None
+        Region analysed in every input; None finds the ultrasound field automatically.
+    fps_hz : float or None
+        Frame rate for cine inputs that record none (frame folders).
+    mm_per_px : float or None
+        Scale overriding whatever the files record.
+
+    Examples
+    --------
+    >>> Params(roi=Roi(0, 0, 64, 48), mm_per_px=0.1).to_dict()
+    {'roi': [0, 0, 64, 48], 'fps_hz': None, 'mm_per_px': 0.1}
+    """
+
+    roi: Roi | None = None
+    fps_hz: float | None = None
+    mm_per_px: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("fps_hz", "mm_per_px"):
+            v = getattr(self, name)
+            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"`{name}` must be a positive number, got {v!r}")
+        if self.roi is not None and not isinstance(self.roi, Roi):
+            raise ValueError(f"`roi` must be a Roi, got {self.roi!r}")
+
+    def to_dict(self) -> dict:
+        """JSON-ready values, as recorded in the provenance."""
+        return {
+            "roi": None if self.roi is None else self.roi.as_list(),
+            "fps_hz": None if self.fps_hz is None else float(self.fps_hz),
+            "mm_per_px": None if self.mm_per_px is None else float(self.mm_per_px),
+        }
+
+
+@dataclass(frozen=True)
+class Job:
+    """One input of a batch, ready to run anywhere that sees the same file system.
+
+    Attributes
+    ----------
+    input : str
+        The input's path as given, for the summary and messages (files, or a folder of
+        frames).
+    name : str
+        Its result name (:func:`pennaview.batch.naming.assign_names`).
+    out_dir : str
+        The batch's output folder, absolute (a worker's working folder may differ).
+    path : str
+        The input's absolute path, read by the worker; default: ``input`` made absolute
+        here.
+    params : Params
+    force : bool
+        Recompute even when an up-to-date result exists.
+    cine_workers : int
+        Processes a cine analysis may use for itself; 1 when the batch already keeps every
+        core busy. It does not change results, so it is not recorded.
+    """
+
+    input: str
+    name: str
+    out_dir: str
+    params: Params = Params()
+    force: bool = False
+    cine_workers: int = 1
+    path: str = ""
+
+    def __post_init__(self) -> None:
+        # Absolute now, in the process that knows the working folder the names refer to.
+        object.__setattr__(self, "out_dir", os.path.abspath(self.out_dir))
+        object.__setattr__(self, "path", os.path.abspath(self.path or self.input))
+
+
+@dataclass(frozen=True)
+class JobResult:
+    """What became of one input: one row of ``summary.csv``.
+
+    ``result`` is the result file's name inside the output folder ("" on error); ``seconds``
+    the time its analysis took (for a skipped input, the time recorded when it was made).
+    """
+
+    input: str
+    name: str
+    status: Status
+    kind: InputKind | None = None
+    result: str = ""
+    summary: FrameSummary | None = None
+    seconds: float = 0.0
+    error: str = ""
+    extra: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def frames(self) -> int:
+        return 0 if self.summary is None else self.summary.frames
+
+    @property
+    def computed(self) -> bool:
+        """True when this run analysed the input (ok), rather than keeping or failing it."""
+        return self.status is Status.OK
+
+    def to_row(self) -> dict:
+        """The ``summary.csv`` row: contract columns, statistics, then ``warnings``."""
+        s = self.summary
+        row = {
+            "input": self.input,
+            "status": self.status.value,
+            "result": self.result,
+            "frames": "" if s is None else s.frames,
+            "unmeasured_frames": "" if s is None else s.unmeasured_frames,
+            "seconds": f"{self.seconds:.3f}",
+            "error": self.error,
+        }
+        for col in STAT_COLUMNS:
+            v = None if s is None else s.stats.get(col)
+            row[col] = "" if v is None else repr(float(v))
+        row["warnings"] = "" if s is None else s.warnings
+        return row
+
+
+def run_job(job: Job) -> JobResult:
+    """Analyse one input and write its result atomically, or keep an up-to-date one.
+
+    A still gets ``DIR/<name>.json``: the ``pennaview angle --json`` object plus a
+    ``provenance`` record. A cine input gets ``DIR/<name>.csv`` (the ``pennaview cine`` CSV)
+    and its record ``DIR/<name>.provenance.json``. The record holds the input's sha256, the
+    parameters, the pennaview version, the time taken and the frame summary; a later run
+    with the same three skips the input (status ``skipped``) unless ``job.force``.
+
+    Parameters
+    ----------
+    job : Job
+
+    Returns
+    -------
+    JobResult
+        Status ``error`` with a one-line message for anything that went wrong with this
+        input; this function does not raise for a bad input.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "notes.png").write_text("not an image")
+    >>> r = run_job(Job(str(d / "notes.png"), "notes", str(d / "out")))
+    >>> r.status.value, bool(r.error)
+    ('error', True)
+    """
+    t0 = time.perf_counter()
+    try:
+        return _run(job, t0)
+    except Exception as exc:  # one bad input must never stop the batch
+        return JobResult(
+            input=job.input,
+            name=job.name,
+            status=Status.ERROR,
+            seconds=time.perf_counter() - t0,
+            error=one_line(exc),
+        )
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception as one line; unexpected kinds keep their type name for the bug report."""
+    text = " ".join(str(exc).split())
+    if isinstance(exc, (PennaviewError, OSError)) and text:
+        return text
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _run(job: Job, t0: float) -> JobResult:
+    path = Path(job.path)
+    if not (path.exists() or path.is_symlink()):
+        raise FileNotFoundError(f"no such file or folder: {job.input}")
+    out_dir = Path(job.out_dir)
+    params = job.params.to_dict()
+    version = pennaview.__version__
+    digest = sha256_input(path)
+    if not job.force:
+        rec = read_up_to_date_record(
+            out_dir, job.name, input_sha256=digest, params=params, version=version
+        )
+        if rec is not None:
+            return JobResult(
+                input=job.input,
+                name=job.name,
+                status=Status.SKIPPED,
+                kind=InputKind(rec["kind"]),
+                result=rec["result"],
+                summary=FrameSummary.from_dict(rec["summary"]),
+                seconds=float(rec.get("seconds", 0.0)),
+            )
+    record = {
+        "input": job.input,
+        "input_path": job.path,
+        "input_sha256": digest,
+        "params": params,
+        "pennaview_version": version,
+    }
+    kind, still = _analysis.classify(path)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if kind is InputKind.STILL:
+        obj, summary = _analysis.analyse_still(path, job.params, image=still)
+        seconds = time.perf_counter() - t0
+        target = still_result_path(out_dir, job.name)
+        record.update(_tail(kind, target, seconds, summary))
+        obj[RECORD_KEY] = record
+        with atomic_write(target, encoding="utf-8") as f:
+            json.dump(obj, f, indent=2, allow_nan=False)
+            f.write("\n")
+    else:
+        target = cine_result_path(out_dir, job.name)
+        summary = _analysis.analyse_cine_to_csv(path, job.params, target, workers=job.cine_workers)
+        seconds = time.perf_counter() - t0
+        record.update(_tail(kind, target, seconds, summary))
+        record["result_sha256"] = sha256_file(target)
+        # Written after the CSV: a record always describes a complete CSV.
+        with atomic_write(cine_record_path(out_dir, job.name), encoding="utf-8") as f:
+            json.dump(record, f, indent=2, allow_nan=False)
+            f.write("\n")
+    return JobResult(
+        input=job.input,
+        name=job.name,
+        status=Status.OK,
+        kind=kind,
+        result=target.name,
+        summary=summary,
+        seconds=seconds,
+    )
+
+
+def _tail(kind: InputKind, target: Path, seconds: float, summary: FrameSummary) -> dict:
+    return {
+        "kind": kind.value,
+        "result": target.name,
+        "seconds": round(seconds, 3),
+        "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "host": os.uname().nodename if hasattr(os, "uname") else "",
+        "summary": summary.to_dict(),
+    }

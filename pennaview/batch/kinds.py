@@ -1,0 +1,29 @@
+"""The enums of a batch: a row's status and what an input turned out to be."""
+
+from __future__ import annotations
+
+import enum
+
+__all__ = ["Status", "InputKind", "Engine"]
+
+
+class Status(str, enum.Enum):
+    """A summary row's ``status``."""
+
+    OK = "ok"
+    SKIPPED = "skipped"  # an up-to-date result from an earlier run was kept
+    ERROR = "error"
+
+
+class InputKind(str, enum.Enum):
+    """What an input turned out to be."""
+
+    STILL = "still"  # one image: DIR/<name>.json
+    CINE = "cine"  # a loop: DIR/<name>.csv
+
+
+class Engine(str, enum.Enum):
+    """What runs the jobs; :func:`pennaview.batch.run_job` is the same for both."""
+
+    LOCAL = "local"  # a process pool on this machine (concurrent.futures), nothing to start
+    DASK = "dask"  # a Dask distributed cluster reached through its scheduler's address

@@ -1,0 +1,138 @@
+"""Per-frame scalar series of a cine run, and their tracked (smoothed) versions.
+
+Only the few numbers per frame that are smoothed are kept (a 10,000-frame loop costs well under
+a megabyte), so a run never holds its measurements in memory.
+
+Tracked quantities: the fascicle angle, both aponeurosis angles, thickness and fascicle length
+are smoothed each on its own; the tracked pennation angle is the tracked fascicle angle minus
+the tracked deep-aponeurosis angle, so the tracked values keep the identity
+``pennation = fascicle - deep`` of the raw ones. Millimetre values are the pixel values times
+each frame's scale.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pennaview.cine.stream import FrameResult
+from pennaview.cine.tracking import TrackParams, smooth_series
+
+__all__ = ["SMOOTHED", "CineSeries", "TrackedSeries", "track_series"]
+
+# Quantities smoothed independently, in the analysis frame; angles in radians.
+SMOOTHED = ("fascicle_angle_rad", "superficial_angle_rad", "deep_angle_rad", "thickness_px",
+            "fascicle_length_px")
+
+
+class CineSeries:
+    """Accumulates the smoothed quantities, quality, time and scale of each frame, in order.
+
+    Examples
+    --------
+    >>> s = CineSeries()
+    >>> s.append(FrameResult(0, 0.0, None, ("frame 0: unreadable",)))
+    >>> len(s), bool(np.isnan(s.values["fascicle_angle_rad"][0]))
+    (1, True)
+    """
+
+    def __init__(self) -> None:
+        self._t: list[float] = []
+        self._q: list[float] = []
+        self._mm: list[float] = []
+        self._v: dict[str, list[float]] = {k: [] for k in SMOOTHED}
+
+    def __len__(self) -> int:
+        return len(self._t)
+
+    def append(self, result: FrameResult) -> None:
+        m = result.measurement
+        self._t.append(math.nan if result.time_s is None else float(result.time_s))
+        self._q.append(float(m.quality) if m is not None else math.nan)
+        mm = m.mm_per_px if m is not None else None
+        self._mm.append(math.nan if mm is None else float(mm))
+        for k in SMOOTHED:
+            v = getattr(m, k, None) if m is not None else None
+            self._v[k].append(math.nan if v is None else float(v))
+
+    @property
+    def times_s(self) -> np.ndarray:
+        return np.asarray(self._t, dtype=float)
+
+    @property
+    def quality(self) -> np.ndarray:
+        return np.asarray(self._q, dtype=float)
+
+    @property
+    def mm_per_px(self) -> np.ndarray:
+        return np.asarray(self._mm, dtype=float)
+
+    @property
+    def values(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v, dtype=float) for k, v in self._v.items()}
+
+
+@dataclass(frozen=True)
+class TrackedSeries:
+    """Tracked values, one per frame (NaN where the frame had no raw value).
+
+    Angles are in degrees and lengths in pixels or millimetres, as in the CSV; ``fascicle_angle_sd_deg``
+    is the smoother's posterior standard deviation of the fascicle angle.
+    """
+
+    fascicle_angle_deg: np.ndarray
+    pennation_angle_deg: np.ndarray
+    superficial_aponeurosis_angle_deg: np.ndarray
+    deep_aponeurosis_angle_deg: np.ndarray
+    thickness_px: np.ndarray
+    fascicle_length_px: np.ndarray
+    thickness_mm: np.ndarray
+    fascicle_length_mm: np.ndarray
+    fascicle_angle_sd_deg: np.ndarray
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return {f: getattr(self, f) for f in self.__dataclass_fields__}
+
+
+def track_series(series: CineSeries, *, params: TrackParams = TrackParams()) -> TrackedSeries:
+    """Smooth every tracked quantity of a run (see the module docstring).
+
+    Parameters
+    ----------
+    series : CineSeries
+    params : TrackParams
+
+    Returns
+    -------
+    TrackedSeries
+
+    Examples
+    --------
+    >>> s = CineSeries()
+    >>> len(track_series(s).fascicle_angle_deg)
+    0
+    """
+    t, q, vals = series.times_s, series.quality, series.values
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        t = np.arange(len(t), dtype=float)  # no usable times: frames are evenly spaced
+    out: dict[str, np.ndarray] = {}
+    sd = np.full(len(t), np.nan)
+    for k in SMOOTHED:
+        tr = smooth_series(t, vals[k], quality=q, params=params)
+        out[k] = tr.value
+        if k == "fascicle_angle_rad":
+            sd = tr.sd
+    mm = series.mm_per_px
+    return TrackedSeries(
+        fascicle_angle_deg=np.degrees(out["fascicle_angle_rad"]),
+        pennation_angle_deg=np.degrees(out["fascicle_angle_rad"] - out["deep_angle_rad"]),
+        superficial_aponeurosis_angle_deg=np.degrees(out["superficial_angle_rad"]),
+        deep_aponeurosis_angle_deg=np.degrees(out["deep_angle_rad"]),
+        thickness_px=out["thickness_px"],
+        fascicle_length_px=out["fascicle_length_px"],
+        thickness_mm=out["thickness_px"] * mm,
+        fascicle_length_mm=out["fascicle_length_px"] * mm,
+        fascicle_angle_sd_deg=np.degrees(sd),
+    )

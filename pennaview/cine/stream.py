@@ -1,0 +1,466 @@
+"""Streaming per-frame analysis of a cine loop, in order, on several cores, in bounded memory.
+
+How a loop is analysed (:func:`analyse_cine`):
+
+1. **Reference frame.** The first readable frame fixes the region (``roi`` if given, else the
+   ultrasound field found on it, kept for every frame) and is measured fully, with no prior.
+2. **Prior for the rest.** The reference measurement (its region, aponeurosis positions,
+   fascicle side and angle) is the ``prior`` of every later frame. Chaining each frame's result
+   into the next would serialise the loop (frame *k* could not start before *k-1* ended) and
+   would let one bad frame mislead all that follow; a single good reference keeps the frames
+   independent, so they run in parallel, and the temporal smoother
+   (:mod:`pennaview.cine.tracking`) then does what a frame-to-frame prior would do, forward and
+   backward, without drift. If the first frames cannot be measured, the first one that can
+   becomes the reference (frames before it are measured alone).
+3. **Parallel, ordered, bounded.** Later frames go to a pool of ``workers`` processes in chunks
+   of ``chunk_frames``; at most ``max_in_flight`` chunks are queued, so memory does not grow with
+   the loop, and results come back in frame order. Only the region of each frame travels to a
+   worker (the measurement reads nothing outside it).
+4. **Never stop for one frame.** A frame that cannot be read or measured yields a
+   :class:`FrameResult` with ``measurement=None`` and a warning; a source that ends early adds a
+   run warning (:attr:`CineRun.warnings`).
+
+Processes versus threads: the measurement is numpy/OpenCV work on a small working image, with
+enough pure-Python in between that two threads hold the GIL much of the time; processes scale
+better on two cores (see ``scripts/benchmark_cine.py``, which measures both). ``parallel=
+Parallel.THREADS`` remains available.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import enum
+import multiprocessing
+import os
+import signal
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+import numpy as np
+
+from pennaview.errors import PennaviewError, RoiError
+from pennaview.measurement.result import Measurement
+from pennaview.types import Roi
+
+__all__ = ["Parallel", "FrameResult", "CineRun", "analyse_cine"]
+
+# A frame must yield a usable measurement among the first frames to serve as reference.
+_MAX_REFERENCE_TRIES = 10
+
+
+class Parallel(str, enum.Enum):
+    """How frames are spread over cores."""
+
+    PROCESSES = "processes"
+    THREADS = "threads"
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    """The analysis of one frame.
+
+    Attributes
+    ----------
+    index : int
+        Frame number in the source, from 0.
+    time_s : float or None
+        Frame time, seconds (the source's own timestamps, else ``index / fps``); ``None`` only
+        when the source could not say.
+    measurement : Measurement or None
+        ``None`` when the frame could not be read or measured.
+    warnings : tuple of str
+        Frame-level problems (unreadable, measurement failed); the measurement's own warnings
+        are in ``measurement.warnings``. :attr:`all_warnings` joins both.
+    """
+
+    index: int
+    time_s: float | None
+    measurement: Measurement | None
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def all_warnings(self) -> tuple[str, ...]:
+        own = self.measurement.warnings if self.measurement is not None else ()
+        return tuple(own) + tuple(self.warnings)
+
+
+@dataclass(frozen=True)
+class _Context:
+    """What every worker needs besides the pixels; small, sent with each chunk."""
+
+    roi: Roi
+    mm_per_px: float | None
+    prior: Measurement | None
+    params: Any
+    measure_fn: Callable | None
+
+
+class CineRun:
+    """An open, running analysis: an iterator of :class:`FrameResult` in frame order.
+
+    Use it as a context manager (or call :meth:`close`) so the source and the worker pool are
+    released when the caller stops early.
+
+    Attributes
+    ----------
+    n_frames : int or None
+        Frames the source announces (``None`` when unknown).
+    frame_rate_hz : float or None
+    kind : str
+        The source's kind (video, dicom, tiff, folder), from the frame reader.
+    roi : Roi or None
+        The region analysed in every frame; known once the first frame is read.
+    mm_per_px : float or None
+        Scale used (the given one, else the source's); known once the first frame is read.
+    warnings : list of str
+        Run-level warnings (a truncated source, a field not found).
+    """
+
+    def __init__(self, gen_factory, source, *, owns_source: bool, executor: Executor | None):
+        self._source = source
+        self._owns_source = owns_source
+        self._executor = executor
+        self.n_frames: int | None = getattr(source, "n_frames", None)
+        self.frame_rate_hz: float | None = getattr(source, "frame_rate_hz", None)
+        kind = getattr(source, "kind", "")
+        self.kind: str = str(getattr(kind, "value", kind))
+        self.roi: Roi | None = None
+        self.mm_per_px: float | None = None
+        self.warnings: list[str] = []
+        self._gen = gen_factory(self)
+
+    def __iter__(self) -> "CineRun":
+        return self
+
+    def __next__(self) -> FrameResult:
+        return next(self._gen)
+
+    def close(self) -> None:
+        """Stop: cancel queued frames, shut the pool down, close the source."""
+        try:
+            self._gen.close()
+        finally:
+            if self._executor is not None:
+                self._executor.shutdown(wait=True, cancel_futures=True)
+                self._executor = None
+            if self._owns_source and self._source is not None:
+                exit_ = getattr(self._source, "__exit__", None)
+                if exit_ is not None:
+                    exit_(None, None, None)
+                self._source = None
+
+    def __enter__(self) -> "CineRun":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def analyse_cine(
+    source_or_path,
+    *,
+    roi: Roi | str | None = None,
+    fps_hz: float | None = None,
+    mm_per_px: float | None = None,
+    workers: int = 2,
+    parallel: Parallel | str = Parallel.PROCESSES,
+    chunk_frames: int = 4,
+    max_in_flight: int | None = None,
+    params=None,
+    measure_fn: Callable | None = None,
+) -> CineRun:
+    """Analyse every frame of a cine loop, streaming results in frame order.
+
+    Parameters
+    ----------
+    source_or_path : str, Path or FrameSource
+        A video, multi-frame DICOM, TIFF stack or frame folder (opened with
+        :func:`pennaview.io.frames.open_frames`), or an already open frame source (an iterable
+        of frames with ``index``, ``time_s``, ``image``, ``error``; left open).
+    roi : Roi or "X,Y,W,H", optional
+        Region analysed in every frame; default: the ultrasound field of the first frame.
+    fps_hz : float, optional
+        Frame rate used when the source has no timestamps.
+    mm_per_px : float, optional
+        Scale; overrides the source's.
+    workers : int
+        Worker processes (or threads); 1 analyses in this process.
+    parallel : Parallel
+        ``processes`` (default) or ``threads``.
+    chunk_frames : int
+        Frames sent to a worker at a time.
+    max_in_flight : int, optional
+        Chunks queued at most (default ``2 * workers``); bounds memory.
+    params : MeasureParams, optional
+        Measurement options (default: the measurement's defaults).
+    measure_fn : callable, optional
+        Replacement for :func:`pennaview.measurement.measure` with the same signature (must be
+        picklable, i.e. a module-level function, for ``processes``).
+
+    Returns
+    -------
+    CineRun
+        Iterator of :class:`FrameResult`, one per frame, in order.
+
+    Raises
+    ------
+    TimingError
+        The source has no timestamps and ``fps_hz`` was not given.
+    ImageReadError, UnsupportedFormatError
+        The input cannot be opened.
+
+    Examples
+    --------
+    >>> with analyse_cine("loop.avi", fps_hz=30) as run:  # doctest: +SKIP
+    ...     for fr in run:
+    ...         print(fr.index, fr.time_s, fr.measurement and fr.measurement.fascicle_angle_rad)
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"`workers` must be a positive integer, got {workers!r}")
+    if not isinstance(chunk_frames, int) or chunk_frames < 1:
+        raise ValueError(f"`chunk_frames` must be a positive integer, got {chunk_frames!r}")
+    if max_in_flight is None:
+        max_in_flight = 2 * workers
+    if not isinstance(max_in_flight, int) or max_in_flight < 1:
+        raise ValueError(f"`max_in_flight` must be a positive integer, got {max_in_flight!r}")
+    if fps_hz is not None and not (np.isfinite(fps_hz) and fps_hz > 0):
+        raise ValueError(f"`fps_hz` must be a positive number of frames per second, got {fps_hz!r}")
+    if mm_per_px is not None and not (np.isfinite(mm_per_px) and mm_per_px > 0):
+        raise ValueError(f"`mm_per_px` must be a positive number, got {mm_per_px!r}")
+    if isinstance(roi, str):
+        roi = Roi.parse(roi)
+    parallel = Parallel(parallel)
+    if params is None:
+        from pennaview.measurement.params import MeasureParams
+
+        params = MeasureParams()
+
+    # Start the pool before opening the source: forked workers then copy a process that holds
+    # no decoder threads or open video handles.
+    executor = _make_executor(parallel, workers) if workers > 1 else None
+    try:
+        if isinstance(source_or_path, (str, os.PathLike)):
+            from pennaview.io.frames import open_frames
+
+            cm = open_frames(Path(source_or_path), fps_hz=fps_hz)
+            source = cm.__enter__()
+            owns = True
+        else:
+            source, owns = source_or_path, False
+    except BaseException:
+        if executor is not None:
+            executor.shutdown(wait=False, cancel_futures=True)
+        raise
+
+    def factory(run: CineRun):
+        return _results(run, source, roi=roi, mm_per_px=mm_per_px, params=params,
+                        measure_fn=measure_fn, executor=executor, parallel=parallel,
+                        chunk_frames=chunk_frames, max_in_flight=max_in_flight)
+
+    return CineRun(factory, source, owns_source=owns, executor=executor)
+
+
+# --------------------------------------------------------------------------------------------
+# the stream
+
+
+def _results(run: CineRun, source, *, roi, mm_per_px, params, measure_fn, executor, parallel,
+             chunk_frames, max_in_flight) -> Iterator[FrameResult]:
+    frames = _guarded(iter(source), run)
+    ctx: _Context | None = None
+    tries = 0
+    pending: collections.deque[tuple[Future, list]] = collections.deque()
+    chunk: list = []
+    try:
+        for frame in frames:
+            if frame.image is None or frame.error is not None:
+                why = frame.error or "the frame could not be read"
+                fail = FrameResult(frame.index, _time(frame.time_s), None, (f"frame {frame.index}: {why}",))
+                if ctx is None or not pending and not chunk:
+                    yield fail
+                else:
+                    chunk.append(fail)  # keep its place in the order
+                continue
+
+            if ctx is None:
+                # Reference frame: fix the region and scale, measure fully, in this process.
+                if run.roi is None:
+                    run.roi = _region(run, frame, roi)
+                run.mm_per_px = _scale(mm_per_px, frame, source)
+                result = _measure_one(frame.index, frame.time_s, frame.image.pixels,
+                                      _Context(run.roi, run.mm_per_px, None, params, measure_fn))
+                tries += 1
+                if _usable(result.measurement) or tries >= _MAX_REFERENCE_TRIES:
+                    prior = _lean(result.measurement) if _usable(result.measurement) else None
+                    ctx = _Context(run.roi, run.mm_per_px, prior, params, measure_fn)
+                yield result
+                continue
+
+            frame_ctx = ctx
+            frame_mm = _scale(mm_per_px, frame, source)
+            if frame_mm != ctx.mm_per_px:
+                frame_ctx = dataclasses.replace(ctx, mm_per_px=frame_mm)
+            if executor is None:
+                yield _measure_one(frame.index, frame.time_s, frame.image.pixels, frame_ctx)
+                continue
+            chunk.append((frame.index, _time(frame.time_s), _pack(frame.image.pixels, ctx.roi, parallel),
+                          frame_ctx))
+            if len(chunk) >= chunk_frames:
+                pending.append(_submit(executor, chunk))
+                chunk = []
+                # Yield whatever is finished at the head; block only when the queue is full.
+                while pending and (len(pending) >= max_in_flight or pending[0][0].done()):
+                    yield from _collect(pending.popleft())
+        if chunk:
+            pending.append(_submit(executor, chunk))
+            chunk = []
+        while pending:
+            yield from _collect(pending.popleft())
+    finally:
+        for fut, _ in pending:
+            fut.cancel()
+
+
+
+def _guarded(frames, run: CineRun):
+    """The source's frames; a read error that ends the source becomes a run warning."""
+    last = -1
+    while True:
+        try:
+            frame = next(frames)
+        except StopIteration:
+            return
+        except (PennaviewError, OSError, ValueError) as exc:
+            run.warnings.append(f"the input could not be read after frame {last}: {exc}")
+            return
+        last = frame.index
+        yield frame
+
+
+def _submit(executor: Executor, chunk: list) -> tuple[Future | None, list]:
+    """Send the measurable frames of a chunk; failed-read placeholders stay here, in place."""
+    work = [item for item in chunk if not isinstance(item, FrameResult)]
+    fut = executor.submit(_measure_chunk, work) if work else None
+    return _Done() if fut is None else fut, chunk
+
+
+class _Done:
+    """A finished future with no result, for chunks made only of unreadable frames."""
+
+    def done(self) -> bool:
+        return True
+
+    def result(self):
+        return []
+
+    def cancel(self) -> bool:
+        return False
+
+
+def _collect(entry) -> Iterator[FrameResult]:
+    fut, chunk = entry
+    measured = iter(fut.result())
+    for item in chunk:
+        yield item if isinstance(item, FrameResult) else next(measured)
+
+
+def _time(t) -> float | None:
+    return None if t is None else float(t)
+
+
+def _usable(m: Measurement | None) -> bool:
+    return m is not None and m.fascicle_angle_rad is not None and m.quality > 0
+
+
+def _lean(m: Measurement) -> Measurement:
+    """The prior without its segment list (it is sent with every chunk)."""
+    return dataclasses.replace(m, segments_px=np.empty((0, 4)))
+
+
+def _region(run: CineRun, frame, roi: Roi | None) -> Roi:
+    pixels = frame.image.pixels
+    if roi is not None:
+        return roi.validate(pixels.shape)
+    from pennaview.detection.field import find_ultrasound_field
+
+    try:
+        return find_ultrasound_field(pixels).validate(pixels.shape)
+    except (PennaviewError, ValueError) as exc:
+        run.warnings.append(f"the ultrasound field was not found on frame {frame.index} ({exc}); "
+                            "the whole frame is analysed")
+        return Roi.full(pixels.shape)
+
+
+def _scale(given: float | None, frame, source) -> float | None:
+    if given is not None:
+        return float(given)
+    mm = getattr(frame.image, "mm_per_px", None)
+    if mm is None:
+        mm = getattr(source, "mm_per_px", None)
+    return None if mm is None else float(mm)
+
+
+# --------------------------------------------------------------------------------------------
+# the work (runs in the workers)
+
+
+def _pack(pixels: np.ndarray, roi: Roi, parallel: Parallel):
+    """What travels to a worker: the region only (a copy), with the frame's shape."""
+    if parallel is Parallel.THREADS:
+        return pixels
+    return (np.ascontiguousarray(pixels[roi.slices]), pixels.shape)
+
+
+def _unpack(packed, roi: Roi) -> np.ndarray:
+    if isinstance(packed, np.ndarray):
+        return packed
+    crop, shape = packed
+    full = np.zeros(shape, dtype=crop.dtype)
+    full[roi.slices] = crop
+    return full
+
+
+def _measure_chunk(work: list) -> list[FrameResult]:
+    return [_measure_one(index, time_s, _unpack(packed, ctx.roi), ctx) for index, time_s, packed, ctx in work]
+
+
+def _measure_one(index: int, time_s: float, pixels: np.ndarray, ctx: _Context) -> FrameResult:
+    fn = ctx.measure_fn
+    if fn is None:
+        from pennaview.measurement import measure as fn
+    try:
+        m = fn(pixels, roi=ctx.roi, mm_per_px=ctx.mm_per_px, prior=ctx.prior, params=ctx.params)
+    except RoiError as exc:
+        return FrameResult(index, _time(time_s), None, (f"frame {index}: {exc}",))
+    except Exception as exc:  # noqa: BLE001 - one frame must not end the run
+        kind = "" if isinstance(exc, PennaviewError) else f"{type(exc).__name__}: "
+        return FrameResult(index, _time(time_s), None, (f"frame {index} could not be measured: {kind}{exc}",))
+    return FrameResult(index, _time(time_s), m, ())
+
+
+def _worker_init() -> None:
+    # Ctrl-C goes to the whole process group; only the parent decides what happens next.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        import cv2
+
+        cv2.setNumThreads(1)  # one core per worker; OpenCV's own threads would oversubscribe
+    except ImportError:  # pragma: no cover
+        pass
+
+
+def _noop() -> None:
+    return None
+
+
+def _make_executor(parallel: Parallel, workers: int) -> Executor:
+    if parallel is Parallel.THREADS:
+        return ThreadPoolExecutor(max_workers=workers, thread_name_prefix="pennaview-cine")
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
+    ctx = multiprocessing.get_context(method)
+    ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+    ex.submit(_noop).result()  # start the workers now, while this process is still small
+    return ex

@@ -1,0 +1,317 @@
+"""Temporal smoothing of per-frame estimates: a robust constant-velocity Kalman/RTS smoother.
+
+Each frame's Hough estimate is an independent, noisy, sometimes wild measurement of a quantity
+that moves smoothly in time. The smoother models the quantity as a constant-velocity state with
+white-noise acceleration, runs a Kalman filter forward and a Rauch-Tung-Striebel pass backward,
+and returns the posterior mean at every frame.
+
+Why this cannot drift: every frame's own measurement enters the estimate; nothing is carried
+from frame to frame except the state's uncertainty, so an error at one frame decays away
+instead of accumulating (unlike frame-to-frame tracking of image features).
+
+Three things make it usable without tuning:
+
+- **Weights.** A frame's measurement variance is ``r / (quality * w)``: low-``quality`` frames
+  count less, and ``w`` (robust weight, 0..1) downweights outliers.
+- **Robustness.** Iteratively reweighted: after each smoothing pass, residuals are scaled by a
+  robust (MAD) noise estimate and given Huber weights; a frame far off the track barely pulls it.
+- **Smoothness chosen by the data.** The ratio ``lambda = q * dt**3 / r`` (process against
+  measurement noise, at the median frame spacing ``dt``) is chosen by maximising the filter's
+  marginal likelihood of the measurements, unless given.
+
+Examples
+--------
+>>> import numpy as np
+>>> t = np.arange(200) / 50.0
+>>> truth = 20 + 3 * np.sin(t)
+>>> z = truth + np.random.default_rng(0).normal(0, 1.0, t.size)
+>>> tr = smooth_series(t, z)
+>>> bool(np.mean(np.abs(tr.value - truth)) < np.mean(np.abs(z - truth)))
+True
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import median_filter
+from scipy.optimize import minimize_scalar
+
+__all__ = ["TrackParams", "Track", "smooth_series"]
+
+# Normal-consistency factor of the median absolute deviation.
+_MAD_TO_SD = 1.4826
+_MIN_QUALITY = 1e-3
+
+
+@dataclass(frozen=True)
+class TrackParams:
+    """Options of :func:`smooth_series`.
+
+    Attributes
+    ----------
+    smoothness : float or None
+        ``lambda = q * dt**3 / r``, dimensionless; small = stiffer track. ``None`` chooses it by
+        maximum likelihood in ``[smoothness_min, smoothness_max]``.
+    huber_k : float
+        Residuals beyond ``huber_k`` robust standard deviations are downweighted (Huber);
+        ``math.inf`` turns outlier handling off.
+    iterations : int
+        Reweighting passes (1 = plain weighted smoother, no outlier handling).
+    smoothness_min, smoothness_max : float
+        Search bounds of the maximum-likelihood ``lambda``.
+    """
+
+    smoothness: float | None = None
+    huber_k: float = 2.0
+    iterations: int = 4
+    smoothness_min: float = 1e-9
+    smoothness_max: float = 1e3
+
+    def __post_init__(self) -> None:
+        if self.smoothness is not None and not (self.smoothness > 0 and math.isfinite(self.smoothness)):
+            raise ValueError(f"`smoothness` must be a positive number, got {self.smoothness!r}")
+        if not self.huber_k > 0:
+            raise ValueError(f"`huber_k` must be positive, got {self.huber_k!r}")
+        if self.iterations < 1:
+            raise ValueError(f"`iterations` must be at least 1, got {self.iterations!r}")
+
+
+@dataclass(frozen=True)
+class Track:
+    """A smoothed series.
+
+    Attributes
+    ----------
+    value : ndarray, shape (n,)
+        Posterior mean at each frame; NaN where the input was NaN (no value is invented).
+    sd : ndarray, shape (n,)
+        Posterior standard deviation, same units; NaN where the input was NaN.
+    weight : ndarray, shape (n,)
+        Final robust weight of each measurement, 0..1 (NaN where missing).
+    smoothness : float
+        The ``lambda`` used (see :class:`TrackParams`).
+    noise_sd : float
+        Robust estimate of the measurement noise of a quality-1 frame.
+    """
+
+    value: np.ndarray
+    sd: np.ndarray
+    weight: np.ndarray
+    smoothness: float
+    noise_sd: float
+
+
+def smooth_series(
+    times_s: np.ndarray,
+    values: np.ndarray,
+    *,
+    quality: np.ndarray | None = None,
+    params: TrackParams = TrackParams(),
+) -> Track:
+    """Robustly smooth one per-frame series forward and backward (Kalman + RTS).
+
+    Parameters
+    ----------
+    times_s : array_like, shape (n,)
+        Frame times, seconds, non-decreasing (uneven spacing is fine).
+    values : array_like, shape (n,)
+        Per-frame estimates in any unit; NaN for frames without one.
+    quality : array_like, shape (n,), optional
+        Per-frame trust 0..1 (``Measurement.quality``); default all 1.
+    params : TrackParams
+
+    Returns
+    -------
+    Track
+
+    Examples
+    --------
+    >>> t = np.arange(30) / 30.0
+    >>> z = 10.0 + 3.0 * t + 0.1 * np.cos(7.0 * np.arange(30))  # a rise with some jitter
+    >>> z[12] = 25.0  # one wild frame
+    >>> tr = smooth_series(t, z)
+    >>> bool(abs(tr.value[12] - (10.0 + 3.0 * t[12])) < 0.3), bool(tr.weight[12] < 0.1)
+    (True, True)
+    """
+    t = np.asarray(times_s, dtype=float).ravel()
+    z = np.asarray(values, dtype=float).ravel()
+    if t.shape != z.shape:
+        raise ValueError(f"`times_s` and `values` differ in length ({t.size} and {z.size})")
+    if not np.all(np.isfinite(t)):
+        raise ValueError("`times_s` must be finite")
+    if t.size > 1 and np.any(np.diff(t) < 0):
+        raise ValueError("`times_s` must be non-decreasing")
+    if quality is None:
+        qual = np.ones_like(z)
+    else:
+        qual = np.asarray(quality, dtype=float).ravel()
+        if qual.shape != z.shape:
+            raise ValueError(f"`quality` has {qual.size} values for {z.size} frames")
+        qual = np.where(np.isfinite(qual), np.clip(qual, 0.0, 1.0), 0.0)
+
+    n = z.size
+    have = np.isfinite(z)
+    nan = np.full(n, np.nan)
+    m = int(have.sum())
+    if m == 0:
+        return Track(nan, nan.copy(), nan.copy(), float("nan"), float("nan"))
+    if m < 3:
+        # Too few points to learn noise or motion from: return them as they are.
+        return Track(np.where(have, z, np.nan), nan.copy(), np.where(have, 1.0, np.nan),
+                     float("nan"), float("nan"))
+
+    # Work on the measured frames only (missing frames carry no information and get NaN).
+    tt, zz, qq = t[have], z[have], np.maximum(qual[have], _MIN_QUALITY)
+    dts = np.diff(tt)
+    dt = float(np.median(dts[dts > 0])) if np.any(dts > 0) else 1.0
+    floor = 1e-12 * max(1.0, float(np.var(zz)))
+
+    # Start from weights against a running median, so that wild frames do not steer the
+    # choice of smoothness (a Gaussian likelihood would follow them).
+    k = min(7, m if m % 2 else m - 1)
+    w = _huber(zz - median_filter(zz, size=k, mode="nearest"), qq, params.huber_k)
+
+    lam = params.smoothness
+    sigma2 = None
+    for it in range(params.iterations):
+        unit_var = 1.0 / (qq * np.maximum(w, 1e-6))
+        if params.smoothness is None and it < 2:
+            lam, sigma2 = _max_likelihood(tt, zz, unit_var, dt, params)
+        elif sigma2 is None:
+            sigma2 = _scale_at(tt, zz, unit_var, lam / dt**3)
+        sigma2 = max(sigma2, floor)
+        mean, post_var = _rts(tt, zz, sigma2 * unit_var, lam * sigma2 / dt**3)
+        if it == params.iterations - 1:
+            break
+        w = _huber(zz - mean, qq, params.huber_k)
+
+    value, post_sd, weight = nan.copy(), nan.copy(), nan.copy()
+    value[have] = mean
+    post_sd[have] = np.sqrt(np.maximum(post_var, 0.0))
+    weight[have] = w
+    return Track(value, post_sd, weight, float(lam), float(math.sqrt(sigma2)))
+
+
+def _huber(resid: np.ndarray, quality: np.ndarray, k: float) -> np.ndarray:
+    """Huber weights of residuals in robust (MAD) standard deviations of a quality-1 frame."""
+    scaled = resid * np.sqrt(quality)
+    sd = _MAD_TO_SD * float(np.median(np.abs(scaled)))
+    if not sd > 0:
+        return np.ones_like(resid)
+    u = np.abs(scaled) / sd
+    return np.where(u <= k, 1.0, k / np.maximum(u, 1e-12))
+
+
+def _max_likelihood(t, z, unit_var, dt, params: TrackParams) -> tuple[float, float]:
+    """``lambda`` maximising the marginal likelihood, with the noise scale concentrated out.
+
+    With measurement variances ``sigma2 * unit_var`` and process noise ``lambda * sigma2 / dt**3``,
+    the best ``sigma2`` for a given ``lambda`` is the mean squared standardised innovation, so
+    only ``lambda`` is searched (bounded, on a log scale).
+    """
+
+    def nll(log_lam: float) -> float:
+        logdet, ss, n = _innovations(t, z, unit_var, math.exp(log_lam) / dt**3)
+        return 0.5 * (logdet + n * math.log(max(ss / n, 1e-300)))
+
+    lo, hi = math.log(params.smoothness_min), math.log(params.smoothness_max)
+    res = minimize_scalar(nll, bounds=(lo, hi), method="bounded", options={"xatol": 0.2})
+    lam = float(math.exp(res.x))
+    return lam, _scale_at(t, z, unit_var, lam / dt**3)
+
+
+def _scale_at(t, z, unit_var, q_unit) -> float:
+    _, ss, n = _innovations(t, z, unit_var, q_unit)
+    return ss / n
+
+
+def _transition(dt: float, q: float):
+    """``F`` (constant velocity) and ``Q`` (white-noise acceleration) entries for a step ``dt``."""
+    return dt, q * dt**3 / 3.0, q * dt**2 / 2.0, q * dt
+
+
+def _init_state(t, z, var):
+    # The state after the first measurement from a diffuse prior: position = that measurement
+    # with its variance; velocity unknown, bounded by the series' own spread over its duration.
+    span = float(t[-1] - t[0]) or 1.0
+    spread = float(np.ptp(z)) or math.sqrt(float(var[0]))
+    return float(z[0]), 0.0, float(var[0]), (10.0 * spread / span) ** 2
+
+
+def _innovations(t, z, var, q) -> tuple[float, float, int]:
+    """Forward filter: sum of log innovation variances, of squared standardised innovations, count."""
+    n = z.size
+    a, v, p00, p11 = _init_state(t, z, var)
+    p01 = 0.0
+    # The first measurement initialises the state; its innovation is not counted.
+    logdet = ss = 0.0
+    tl, zl, vl = t.tolist(), z.tolist(), var.tolist()
+    for i in range(1, n):
+        dt, q00, q01, q11 = _transition(tl[i] - tl[i - 1], q)
+        a = a + dt * v
+        p00, p01, p11 = (p00 + 2 * dt * p01 + dt * dt * p11 + q00, p01 + dt * p11 + q01, p11 + q11)
+        s = p00 + vl[i]
+        e = zl[i] - a
+        logdet += math.log(s)
+        ss += e * e / s
+        k0, k1 = p00 / s, p01 / s
+        a, v = a + k0 * e, v + k1 * e
+        p00, p01, p11 = (1 - k0) * p00, (1 - k0) * p01, p11 - k1 * p01
+    return logdet, ss, max(n - 1, 1)
+
+
+def _rts(t, z, var, q):
+    """Kalman filter forward, Rauch-Tung-Striebel backward; position mean and variance."""
+    n = z.size
+    tl, zl, vl = t.tolist(), z.tolist(), var.tolist()
+    fa, fv = [0.0] * n, [0.0] * n  # filtered state
+    f00, f01, f11 = [0.0] * n, [0.0] * n, [0.0] * n  # filtered covariance
+    a, v, p00, p11 = _init_state(t, z, var)  # already the state given the first measurement
+    p01 = 0.0
+    fa[0], fv[0], f00[0], f01[0], f11[0] = a, v, p00, p01, p11
+    for i in range(1, n):
+        dt, q00, q01, q11 = _transition(tl[i] - tl[i - 1], q)
+        a = a + dt * v
+        p00, p01, p11 = (p00 + 2 * dt * p01 + dt * dt * p11 + q00, p01 + dt * p11 + q01, p11 + q11)
+        s = p00 + vl[i]
+        e = zl[i] - a
+        k0, k1 = p00 / s, p01 / s
+        a, v = a + k0 * e, v + k1 * e
+        p00, p01, p11 = (1 - k0) * p00, (1 - k0) * p01, p11 - k1 * p01
+        fa[i], fv[i], f00[i], f01[i], f11[i] = a, v, p00, p01, p11
+
+    mean, pvar = [0.0] * n, [0.0] * n
+    sa, sv, s00, s01, s11 = fa[-1], fv[-1], f00[-1], f01[-1], f11[-1]
+    mean[-1], pvar[-1] = sa, s00
+    for i in range(n - 2, -1, -1):
+        dt, q00, q01, q11 = _transition(tl[i + 1] - tl[i], q)
+        c00, c01, c11 = f00[i], f01[i], f11[i]
+        # Predicted covariance of step i+1 from the filtered state at i.
+        m00 = c00 + 2 * dt * c01 + dt * dt * c11 + q00
+        m01 = c01 + dt * c11 + q01
+        m11 = c11 + q11
+        det = m00 * m11 - m01 * m01
+        if det <= 0:
+            det = 1e-300
+        i00, i01, i11 = m11 / det, -m01 / det, m00 / det
+        # Smoother gain G = C F^T M^-1, with C F^T = [[c00 + dt c01, c01], [c01 + dt c11, c11]].
+        x00, x01 = c00 + dt * c01, c01
+        x10, x11 = c01 + dt * c11, c11
+        g00, g01 = x00 * i00 + x01 * i01, x00 * i01 + x01 * i11
+        g10, g11 = x10 * i00 + x11 * i01, x10 * i01 + x11 * i11
+        pa, pv = fa[i] + dt * fv[i], fv[i]
+        da, dv = sa - pa, sv - pv
+        na, nv = fa[i] + g00 * da + g01 * dv, fv[i] + g10 * da + g11 * dv
+        # P_s = C + G (S_next - M) G^T
+        e00, e01, e11 = s00 - m00, s01 - m01, s11 - m11
+        h00, h01 = g00 * e00 + g01 * e01, g00 * e01 + g01 * e11
+        h10, h11 = g10 * e00 + g11 * e01, g10 * e01 + g11 * e11
+        n00 = c00 + h00 * g00 + h01 * g01
+        n01 = c01 + h00 * g10 + h01 * g11
+        n11 = c11 + h10 * g10 + h11 * g11
+        sa, sv, s00, s01, s11 = na, nv, n00, n01, n11
+        mean[i], pvar[i] = sa, s00
+    return np.asarray(mean), np.asarray(pvar)

@@ -1,0 +1,170 @@
+"""``pennaview cine``: one CSV row per frame of a loop, tracked over time, never losing work.
+
+The columns are described in :mod:`pennaview.cine.table` (``roi`` as ``roi_x, roi_y, roi_w,
+roi_h``; tracked values in the ``angle`` fields, single-frame values in the ``*_raw_*`` columns).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import shutil
+import signal
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import typer
+
+from pennaview.cli import app
+from pennaview.cli._common import parse_roi, positive
+
+__all__ = ["cine"]
+
+
+@app.command()
+def cine(
+    input: Path = typer.Argument(..., help="Video (MP4, AVI), multi-frame DICOM, TIFF stack or folder of frames."),
+    roi: str | None = typer.Option(None, help="Region X,Y,W,H in pixels for every frame; default: the field found on the first frame."),
+    fps: float | None = typer.Option(None, help="Frame rate in Hz, when the input records no frame times."),
+    mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; default: the input's own, if any."),
+    out: Path | None = typer.Option(None, help="Results CSV; default: printed on stdout at the end."),
+    plot: Path | None = typer.Option(None, help="Figure (PNG, PDF, SVG): angles, thickness and fascicle length against time."),
+    workers: int = typer.Option(2, min=1, help="Processes measuring frames."),
+    track: bool = typer.Option(True, "--track/--no-track", help="Smooth the series over time (raw values are kept beside)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or summary on stderr."),
+) -> None:
+    """Measure every frame of a cine loop: one CSV row per frame."""
+    from pennaview.cine.series import CineSeries, track_series
+    from pennaview.cine.stream import analyse_cine
+    from pennaview.cine.table import CineCsvWriter
+
+    positive(fps, "--fps")
+    positive(mm_per_px, "--mm-per-px")
+    region = parse_roi(roi)
+    if plot is not None:
+        from pennaview.plot.cine import figure_format
+
+        figure_format(plot)  # a bad figure name fails now, not after the whole loop
+    if out is not None and out.is_dir():
+        raise typer.BadParameter(f"{out} is a folder; give a file name such as results.csv", param_hint="'--out'")
+
+    tmpdir = None
+    target = out
+    if target is None:
+        tmpdir = tempfile.mkdtemp(prefix="pennaview-cine-")
+        target = Path(tmpdir) / "results.csv"
+    progress = _Progress(enabled=not quiet and sys.stderr.isatty())
+    series = CineSeries()
+    try:
+        with _sigterm_as_interrupt(), analyse_cine(
+            input, roi=region, fps_hz=fps, mm_per_px=mm_per_px, workers=workers
+        ) as run:
+            writer = CineCsvWriter(target)
+            try:
+                progress.start(run.n_frames)
+                for fr in run:
+                    writer.write(fr)
+                    series.append(fr)
+                    progress.step()
+                progress.done()
+                tracked = track_series(series) if track and len(series) else None
+                writer.finish(tracked, run_warnings=tuple(run.warnings))
+            except BaseException as exc:
+                progress.done()
+                kept = writer.abandon(keep_empty=False)
+                if kept is not None and out is None:
+                    # No file to keep them in: the finished rows go to stdout, as a run would.
+                    with open(kept, encoding="utf-8") as f:
+                        shutil.copyfileobj(f, sys.stdout)
+                    sys.stdout.flush()
+                elif kept is not None and isinstance(exc, (KeyboardInterrupt, SystemExit)):
+                    typer.echo(f"interrupted: the {writer.rows} finished frames are in {kept}", err=True)
+                raise
+        if not quiet:
+            for w in run.warnings:
+                typer.echo(f"warning: {w}", err=True)
+        if plot is not None:
+            from pennaview.plot.cine import plot_cine
+
+            plot_cine(series, tracked, plot, title=str(input.name))
+        if out is None:
+            with open(target, encoding="utf-8") as f:
+                shutil.copyfileobj(f, sys.stdout)
+            sys.stdout.flush()
+        elif not quiet:
+            unmeasured = int(sum(1 for v in series.values["fascicle_angle_rad"] if not math.isfinite(v)))
+            typer.echo(f"{len(series)} frames ({unmeasured} without a fascicle angle) -> {out}", err=True)
+    finally:
+        if tmpdir is not None:
+            shutil.rmtree(tmpdir, ignore_errors=True)
+
+
+class _Progress:
+    """``frames done, frames/s, time left`` on one refreshed stderr line (terminals only)."""
+
+    def __init__(self, *, enabled: bool, every_s: float = 0.25) -> None:
+        self.enabled = enabled
+        self.every_s = every_s
+        self.n = 0
+        self.total: int | None = None
+        self._t0 = self._last = 0.0
+        self._shown = False
+
+    def start(self, total: int | None) -> None:
+        self.total = total
+        self._t0 = self._last = time.monotonic()
+
+    def step(self) -> None:
+        self.n += 1
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if now - self._last >= self.every_s:
+            self._last = now
+            self._show(now)
+
+    def _show(self, now: float) -> None:
+        el = max(now - self._t0, 1e-9)
+        rate = self.n / el
+        if self.total:
+            left = max(self.total - self.n, 0) / rate if rate > 0 else math.inf
+            text = f"{self.n}/{self.total} frames  {rate:.0f} frames/s  {_clock(left)} left"
+        else:
+            text = f"{self.n} frames  {rate:.0f} frames/s"
+        sys.stderr.write("\r" + text.ljust(60))
+        sys.stderr.flush()
+        self._shown = True
+
+    def done(self) -> None:
+        if self.enabled and self._shown:
+            self._show(time.monotonic())
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+            self._shown = False
+
+
+def _clock(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "--:--"
+    s = int(round(seconds))
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM ends the run like Ctrl-C, so the finished frames are kept."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)

@@ -1,0 +1,176 @@
+"""``pennaview compare``: a model started from the first frame against every following frame."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import typer
+
+from pennaview.cli import app
+from pennaview.cli._common import echo_json, positive
+
+__all__ = ["compare", "CSV_COLUMNS", "RIGHT_PART_COLUMNS"]
+
+#: The contract columns (DESIGN.md); ``force_estimated_n`` follows with --estimate-force,
+#: ``warning`` is always last.
+CSV_COLUMNS = (
+    "frame", "time_s", "pennation_measured_deg", "pennation_predicted_deg", "pennation_diff_deg",
+    "fascicle_length_measured_mm", "fascicle_length_predicted_mm", "thickness_measured_mm",
+    "thickness_model_mm",
+)
+#: A bipennate model's right part (the second --roi); the contract columns hold the left part.
+RIGHT_PART_COLUMNS = tuple(
+    c.replace("_deg", "_right_deg").replace("_mm", "_right_mm") for c in CSV_COLUMNS[2:]
+)
+
+
+@app.command()
+def compare(
+    input: Path = typer.Argument(..., help="Cine loop: video, multi-frame DICOM, TIFF stack or a folder of frames."),
+    model: str = typer.Option(..., "--model", help="Model: ww-uni, ww-bi (two --roi), bz-uni, bz-bi."),
+    roi: list[str] | None = typer.Option(None, "--roi", help="Region X,Y,W,H in pixels, every frame; a bipennate model takes two (left part, right part). Default: the field found on the first frame."),
+    fps: float | None = typer.Option(None, "--fps", help="Frame rate, when the source records none (frame folders)."),
+    mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; required unless the source carries it (DICOM tags, ImageJ TIFF)."),
+    p: float = typer.Option(50.0, "--p", help="Step internal force P at the start frame, N (paper: 50)."),
+    fext: float = typer.Option(10.0, "--fext", help="Step external force F_ext at the start frame, N (paper: 10)."),
+    from_frame: int = typer.Option(0, "--from-frame", help="Frame the model starts from (0-based)."),
+    estimate_force: bool = typer.Option(False, "--estimate-force", help="Solve problem 1 on the measured motion: P(t) per frame and the step P."),
+    fit: bool = typer.Option(False, "--fit", help="Fit the step P (least squares on pennation); the predicted columns then use it."),
+    fit_fext: bool = typer.Option(False, "--fit-fext", help="With --fit, fit F_ext too (poorly determined near equilibrium; see its standard error)."),
+    raw: bool = typer.Option(False, "--raw", help="Use single-frame values instead of the tracked (temporally smoothed) ones."),
+    workers: int = typer.Option(2, "--workers", min=1, help="Processes measuring frames."),
+    out: Path = typer.Option(..., "--out", help="CSV, one row per frame."),
+    plot: Path | None = typer.Option(None, "--plot", help="PNG: measured vs predicted pennation, fascicle length, thickness against time."),
+    json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON summary object."),
+) -> None:
+    """Measure every frame, start MODEL from the first (or --from-frame K), predict the rest."""
+    from pennaview.coupling import compare as run_compare
+    from pennaview.coupling import estimate_force as run_force
+    from pennaview.coupling import fit as run_fit
+    from pennaview.coupling import measure_series
+    from pennaview.coupling.engine import n_parts_of, parse_kind
+
+    positive(fps, "--fps")
+    positive(mm_per_px, "--mm-per-px")
+    if fit_fext and not fit:
+        raise typer.BadParameter("needs --fit as well", param_hint="'--fit-fext'")
+    if from_frame < 0:
+        raise typer.BadParameter(f"must be 0 or more, got {from_frame}", param_hint="'--from-frame'")
+    kind = parse_kind(model)
+    n_parts = n_parts_of(kind)
+    rois = list(roi or [])
+    if n_parts == 2 and len(rois) != 2:
+        raise typer.BadParameter(f"the {kind.value} model needs two regions, one per part: "
+                                 "give --roi twice (left part, then right part)", param_hint="'--roi'")
+    if n_parts == 1 and len(rois) > 1:
+        raise typer.BadParameter(f"the {kind.value} model takes one region, got {len(rois)}",
+                                 param_hint="'--roi'")
+    if estimate_force and n_parts == 2:
+        raise typer.BadParameter("force estimation (problem 1) needs a unipennate model: a bipennate "
+                                 "insertion cannot split one motion into two forces", param_hint="'--estimate-force'")
+
+    series = [measure_series(input, roi=r, fps_hz=fps, mm_per_px=mm_per_px, tracked=not raw,
+                             workers=workers) for r in (rois or [None])]
+    pos = np.flatnonzero(series[0].frame == from_frame)
+    if pos.size == 0:
+        raise typer.BadParameter(f"frame {from_frame} is not in the input ({series[0].n_frames} frames)",
+                                 param_hint="'--from-frame'")
+    k = int(pos[0])
+    parts = series[0] if n_parts == 1 else tuple(series)
+    given = run_compare(parts, model=kind, p_n=p, f_ext_n=fext, from_frame=k)
+    fitted = run_fit(parts, model=kind, p_n=p, f_ext_n=fext, fit_f_ext=fit_fext, from_frame=k) if fit else None
+    shown = fitted.comparison if fitted is not None else given
+    force = run_force(parts, model=kind, f_ext_n=fext, from_frame=k) if estimate_force else None
+
+    _write_csv(out, shown, force)
+    if plot is not None:
+        from pennaview.plot.compare import write_compare_plot
+
+        write_compare_plot(plot, shown, force=force)
+
+    summary = shown.summary()
+    summary["predicted_with"] = "fitted" if fitted is not None else "given"
+    summary["tracked"] = not raw
+    summary["mm_per_px"] = series[0].mm_per_px
+    if force is not None:
+        summary["estimated_step_force_n"] = _r(force.step_force_n)
+        summary["force_status"] = force.status
+    if fitted is not None:
+        summary["fitted"] = fitted.to_dict()
+        summary["given_loads_pennation_mae_deg"] = _r(given.pennation_mae_deg)
+    summary["out"] = str(out)
+    if plot is not None:
+        summary["plot"] = str(plot)
+    if json_out:
+        echo_json(summary)
+        return
+    _print_human(input, summary)
+
+
+def _r(v, nd: int = 4):
+    return None if v is None or not math.isfinite(v) else round(float(v), nd)
+
+
+def _cell(v, scale: float = 1.0, nd: int = 4) -> str:
+    return "" if v is None or not math.isfinite(v) else f"{v * scale:.{nd}f}"
+
+
+def _write_csv(path: Path, c, force) -> None:
+    from pennaview.io.atomic import atomic_write
+
+    two = len(c.parts) == 2
+    head = list(CSV_COLUMNS) + (list(RIGHT_PART_COLUMNS) if two else [])
+    head += ["force_estimated_n"] if force is not None else []
+    head += ["warning"]
+    with atomic_write(path, newline="") as f:
+        w = csv.writer(f)
+        w.writerow(head)
+        for i in range(c.frame.size):
+            row = [int(c.frame[i]), _cell(c.time_s[i], nd=6)]
+            for pc in c.parts:
+                row += [
+                    _cell(pc.pennation_measured_rad[i], 180 / math.pi),
+                    _cell(pc.pennation_predicted_rad[i], 180 / math.pi),
+                    _cell(pc.pennation_diff_rad[i], 180 / math.pi),
+                    _cell(pc.fascicle_length_measured_m[i], 1e3),
+                    _cell(pc.fascicle_length_predicted_m[i], 1e3),
+                    _cell(pc.thickness_measured_m[i], 1e3),
+                    _cell(pc.thickness_model_m if math.isfinite(c.model_time_s[i]) else math.nan, 1e3),
+                ]
+            if force is not None:
+                row.append(_cell(force.p_n[i], nd=3))
+            row.append("; ".join(c.warnings[i]))
+            w.writerow(row)
+
+
+def _print_human(path, s: dict) -> None:
+    ini = s["initial"]
+    fmt = (lambda v, f: f.format(v) if not isinstance(v, list) else " / ".join(f.format(x) for x in v))
+    lines = [
+        f"input              {path} ({s['frames']} frames, start frame {s['from_frame']})",
+        f"model              {s['model']} from the image: alpha_p0 = {fmt(ini['alpha_p0_deg'], '{:.2f}')} deg, "
+        f"tt = {fmt(ini['tt_m'], '{:.4f}')} m, l0 = tt/sin(alpha_p0) = {fmt(ini['l0_m'], '{:.4f}')} m",
+        f"loads              P = {s['p_n']:.3f} N, F_ext = {s['f_ext_n']:.3f} N ({s['predicted_with']})",
+        f"pennation          MAE {_show(s['pennation_mae_deg'])} deg, max |diff| {_show(s['pennation_max_abs_diff_deg'])} deg",
+        f"thickness          up to {_show(s['thickness_max_abs_deviation_pct'], '{:.1f}')} % off the model's constant tt",
+    ]
+    if "estimated_step_force_n" in s:
+        lines.append(f"estimated step P   {_show(s['estimated_step_force_n'], '{:.2f}')} N (problem 1, median over frames)")
+    if "fitted" in s:
+        f = s["fitted"]
+        lines.append(f"fitted             P = {_show(f['p_n'], '{:.3f}')} N (sd {_show(f['p_sd_n'], '{:.3f}')}), "
+                     f"F_ext = {_show(f['f_ext_n'], '{:.3f}')} N; residual RMS {_show(f['residual_rms_deg'])} deg "
+                     f"(was {_show(f['initial_residual_rms_deg'])})")
+    if s.get("message"):
+        lines.append(f"warning: {s['message']}")
+    lines.append(f"per-frame table    {s['out']}")
+    if "plot" in s:
+        lines.append(f"figure             {s['plot']}")
+    typer.echo("\n".join(lines))
+
+
+def _show(v, f: str = "{:.3f}") -> str:
+    return "n/a" if v is None else f.format(v)

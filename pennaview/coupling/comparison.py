@@ -1,0 +1,274 @@
+"""Model against measurement across frames: start the model from frame K, predict the rest.
+
+The model starts at rest at frame ``K`` (model time 0 = that frame's time) with the geometry of
+:mod:`pennaview.coupling.initial`, the loads step on at that instant (the paper's case), and its
+pennation, fibre length and (constant) thickness are set beside what every later frame shows.
+
+Examples
+--------
+>>> import numpy as np
+>>> from pennaview.coupling.series import MeasuredSeries
+>>> t = np.arange(6) / 50.0
+>>> s = MeasuredSeries.from_arrays(time_s=t, pennation_deg=15.0 + 40 * t, thickness_mm=20.0 + 0 * t)
+>>> c = compare(s, model="ww-uni", p_n=50.0, f_ext_n=10.0)
+>>> round(c.initial[0].alpha_p0_deg, 2), c.parts[0].pennation_predicted_rad.shape
+(15.0, (6,))
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pennaview.coupling.engine import build_from_initial, n_parts_of, parse_kind, run_forward
+from pennaview.coupling.initial import InitialConditions, initial_conditions_from_values
+from pennaview.coupling.series import MeasuredSeries
+from pennaview.errors import MeasurementError, ModelParameterError
+from pennaview.models import ModelKind
+
+__all__ = ["PartComparison", "Comparison", "compare", "as_parts", "start_conditions",
+           "predict", "THICKNESS_WARN_FRAC"]
+
+#: Measured thickness further than this (fraction of ``tt``) from the model's constant
+#: thickness gets a per-frame warning.
+THICKNESS_WARN_FRAC = 0.05
+
+
+@dataclass(frozen=True)
+class PartComparison:
+    """One model part against one measured region; arrays ``(n_frames,)``, NaN where unknown.
+
+    ``pennation_predicted_rad`` and ``fascicle_length_predicted_m`` are NaN before the start
+    frame and after a geometric-limit stop.
+    """
+
+    pennation_measured_rad: np.ndarray
+    pennation_predicted_rad: np.ndarray
+    fascicle_length_measured_m: np.ndarray
+    fascicle_length_predicted_m: np.ndarray
+    thickness_measured_m: np.ndarray
+    thickness_model_m: float
+
+    @property
+    def pennation_diff_rad(self) -> np.ndarray:
+        """Predicted minus measured."""
+        return self.pennation_predicted_rad - self.pennation_measured_rad
+
+    @property
+    def thickness_deviation_frac(self) -> np.ndarray:
+        """``(measured - tt) / tt``: how far the image strays from the constant thickness."""
+        return (self.thickness_measured_m - self.thickness_model_m) / self.thickness_model_m
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """A model's prediction beside a measured cine loop.
+
+    Attributes
+    ----------
+    model : the model kind.
+    initial : one :class:`InitialConditions` per part (from frame ``from_frame``).
+    from_frame : position (0-based, in the series) of the start frame.
+    frame, time_s : ``(n,)`` frame numbers and times.
+    model_time_s : ``(n,)`` time since the start frame (NaN before it).
+    parts : one :class:`PartComparison` per part (left, right for a bipennate model).
+    p_n, f_ext_n : the step loads used.
+    warnings : per frame, a tuple of strings.
+    status, message : the simulation's outcome (``"ok"`` or ``"geometric_limit"``).
+    pennation_mae_deg, pennation_max_abs_diff_deg : over every frame from the start frame on
+        with both values (all parts together); NaN when there is none.
+    """
+
+    model: ModelKind
+    initial: tuple[InitialConditions, ...]
+    from_frame: int
+    frame: np.ndarray
+    time_s: np.ndarray
+    model_time_s: np.ndarray
+    parts: tuple[PartComparison, ...]
+    p_n: float
+    f_ext_n: float
+    warnings: tuple[tuple[str, ...], ...]
+    status: str
+    message: str
+    pennation_mae_deg: float
+    pennation_max_abs_diff_deg: float
+    simulation: object = field(default=None, compare=False, repr=False)
+
+    def summary(self) -> dict:
+        """The ``compare --json`` summary fields (``DESIGN.md``)."""
+        ic = self.initial
+        first = ic[0].to_dict()
+        initial = {k: first[k] for k in ("alpha_p0_deg", "l0_m", "tt_m")}
+        if len(ic) == 2:
+            initial = {k: [d[k] for d in (c.to_dict() for c in ic)] for k in initial}
+        out = {
+            "model": self.model.value,
+            "initial": initial,
+            "pennation_mae_deg": _num(self.pennation_mae_deg),
+            "pennation_max_abs_diff_deg": _num(self.pennation_max_abs_diff_deg),
+            "from_frame": int(self.frame[self.from_frame]),
+            "frames": int(self.frame.size),
+            "p_n": self.p_n,
+            "f_ext_n": self.f_ext_n,
+            "fascicle_length_measured_m": _lst([c.fascicle_length_measured_m for c in ic]),
+            "fascicle_length_diff_m": _lst([c.fascicle_length_diff_m for c in ic]),
+            "thickness_max_abs_deviation_pct": _num(self.thickness_max_abs_deviation_pct),
+            "status": self.status,
+        }
+        if self.message:
+            out["message"] = self.message
+        return out
+
+    @property
+    def thickness_max_abs_deviation_pct(self) -> float:
+        """Largest ``|measured - tt| / tt`` over the compared frames, percent."""
+        vals = np.concatenate([np.abs(p.thickness_deviation_frac[self.from_frame:]) for p in self.parts])
+        vals = vals[np.isfinite(vals)]
+        return float(100.0 * vals.max()) if vals.size else float("nan")
+
+
+def _num(v, nd: int = 4):
+    return None if v is None or not math.isfinite(v) else round(float(v), nd)
+
+
+def _lst(vals):
+    r = [None if v is None else round(float(v), 7) for v in vals]
+    return r[0] if len(r) == 1 else r
+
+
+def as_parts(series: MeasuredSeries | Sequence[MeasuredSeries], kind: ModelKind) -> tuple[MeasuredSeries, ...]:
+    """The measured series as one per model part, checked to share frames and times."""
+    parts = (series,) if isinstance(series, MeasuredSeries) else tuple(series)
+    n = n_parts_of(kind)
+    if len(parts) != n:
+        what = "two measured regions (one per part: left, right)" if n == 2 else "one measured region"
+        raise ModelParameterError(f"the {kind.value} model needs {what}; got {len(parts)}")
+    ref = parts[0]
+    if ref.n_frames < 2:
+        raise MeasurementError(f"a comparison needs at least 2 frames; the input has {ref.n_frames}")
+    for p in parts[1:]:
+        if p.n_frames != ref.n_frames or not np.allclose(p.time_s, ref.time_s):
+            raise ValueError("the two regions' series must come from the same frames")
+    return parts
+
+
+def start_conditions(parts: Sequence[MeasuredSeries], from_frame: int) -> tuple[InitialConditions, ...]:
+    """Initial conditions of each part from position ``from_frame`` of its series."""
+    n = parts[0].n_frames
+    if isinstance(from_frame, bool) or not isinstance(from_frame, (int, np.integer)) or not 0 <= from_frame < n - 1:
+        raise ValueError(f"`from_frame` must be an integer in [0, {n - 2}] (a later frame must "
+                         f"follow it), got {from_frame!r}")
+    out = []
+    for i, s in enumerate(parts):
+        k = int(from_frame)
+        pen, th = s.pennation_rad[k], s.thickness_m[k]
+        if not (math.isfinite(pen) and math.isfinite(th)):
+            where = "" if len(parts) == 1 else f" in region {i + 1}"
+            why = "; ".join(s.warnings[k]) or "no value"
+            raise MeasurementError(
+                f"frame {int(s.frame[k])}{where} has no pennation or thickness to start the model "
+                f"from ({why}); choose another start with --from-frame")
+        fl = s.fascicle_length_m[k]
+        out.append(initial_conditions_from_values(
+            pennation_rad=float(pen), thickness_m=float(th),
+            fascicle_length_m=float(fl) if math.isfinite(fl) else None, mm_per_px=s.mm_per_px))
+    return tuple(out)
+
+
+def predict(model, initial: Sequence[InitialConditions], time_s: np.ndarray, from_frame: int, *, p_n, f_ext_n):
+    """Run problem 3 over the frames from ``from_frame``; per-part predicted series (NaN-padded).
+
+    Returns ``(alpha (n_parts, n), length (n_parts, n), simulation)``.
+    """
+    n = time_s.size
+    t_model = time_s[from_frame:] - time_s[from_frame]
+    sim = run_forward(model, t_s=t_model, p_n=p_n, f_ext_n=f_ext_n)
+    m = sim.t_s.size
+    alpha = np.full((len(initial), n), np.nan)
+    length = np.full((len(initial), n), np.nan)
+    for i, ic in enumerate(initial):
+        alpha[i, from_frame:from_frame + m] = sim.alpha_rad[i]
+        length[i, from_frame:from_frame + m] = ic.l0_m - sim.x0_m[i]
+    return alpha, length, sim
+
+
+def compare(
+    series: MeasuredSeries | Sequence[MeasuredSeries],
+    *,
+    model: ModelKind | str = ModelKind.WW_UNI,
+    p_n: float = 50.0,
+    f_ext_n: float = 10.0,
+    from_frame: int = 0,
+    model_params: dict | None = None,
+) -> Comparison:
+    """Start ``model`` from frame ``from_frame`` of the measured series and predict the rest.
+
+    Parameters
+    ----------
+    series : :class:`MeasuredSeries`, or two of them (left, right part) for a bipennate model.
+    model : model kind (``ww-uni``, ``ww-bi``, ...).
+    p_n, f_ext_n : step loads switched on at the start frame, N (the paper's 50 and 10).
+    from_frame : position of the start frame in the series (0-based).
+    model_params : overrides of Table 1's mechanical parameters.
+
+    Returns
+    -------
+    Comparison
+
+    Raises
+    ------
+    MeasurementError
+        The start frame has no pennation or thickness.
+    ModelParameterError
+        Unknown model, wrong number of regions, bad loads.
+    """
+    kind = parse_kind(model)
+    parts = as_parts(series, kind)
+    for name, v in (("p_n", p_n), ("f_ext_n", f_ext_n)):
+        if not math.isfinite(float(v)):
+            raise ModelParameterError(f"`{name}` must be a finite force in N, got {v!r}")
+    initial = start_conditions(parts, from_frame)
+    mdl = build_from_initial(kind, initial, **(model_params or {}))
+    ref = parts[0]
+    alpha, length, sim = predict(mdl, initial, ref.time_s, from_frame, p_n=p_n, f_ext_n=f_ext_n)
+    return _assemble(kind, parts, initial, from_frame, alpha, length, sim, p_n=float(p_n),
+                     f_ext_n=float(f_ext_n))
+
+
+def _assemble(kind, parts, initial, from_frame, alpha, length, sim, *, p_n, f_ext_n) -> Comparison:
+    ref = parts[0]
+    n = ref.n_frames
+    pcs = tuple(
+        PartComparison(s.pennation_rad, alpha[i], s.fascicle_length_m, length[i], s.thickness_m,
+                       initial[i].tt_m)
+        for i, s in enumerate(parts)
+    )
+    model_t = np.full(n, np.nan)
+    model_t[from_frame:] = ref.time_s[from_frame:] - ref.time_s[from_frame]
+    diffs = np.concatenate([np.degrees(p.pennation_diff_rad[from_frame:]) for p in pcs])
+    diffs = np.abs(diffs[np.isfinite(diffs)])
+    mae = float(diffs.mean()) if diffs.size else float("nan")
+    mx = float(diffs.max()) if diffs.size else float("nan")
+    warns = []
+    stop_at = from_frame + sim.t_s.size
+    names = [""] if len(parts) == 1 else ["left part: ", "right part: "]
+    for k in range(n):
+        w = list(dict.fromkeys(x for s in parts for x in s.warnings[k]))
+        if k < from_frame:
+            w.append(f"before the model's start frame {int(ref.frame[from_frame])}")
+        elif k >= stop_at:
+            w.append("no prediction: " + (sim.message or "the simulation stopped early"))
+        for i, p in enumerate(pcs):
+            if not math.isfinite(p.pennation_measured_rad[k]):
+                w.append(f"{names[i]}pennation not measured")
+            dev = p.thickness_deviation_frac[k]
+            if k >= from_frame and math.isfinite(dev) and abs(dev) > THICKNESS_WARN_FRAC:
+                w.append(f"{names[i]}measured thickness {100 * dev:+.1f}% off the model's constant "
+                         f"thickness")
+        warns.append(tuple(w))
+    return Comparison(kind, tuple(initial), int(from_frame), ref.frame, ref.time_s, model_t, pcs,
+                      p_n, f_ext_n, tuple(warns), sim.status, sim.message, mae, mx, sim)

@@ -1,0 +1,112 @@
+"""The few model calls the coupling makes, in one place: build a model from initial conditions,
+run problem 3 (loads -> motion) and problem 1 (motion -> internal force) on given times.
+
+Examples
+--------
+>>> from pennaview.coupling.initial import initial_conditions_from_values
+>>> import math
+>>> ic = initial_conditions_from_values(pennation_rad=math.radians(15.0), thickness_m=0.02)
+>>> m = build_from_initial("ww-uni", (ic,))
+>>> round(m.l0_m, 5), round(math.degrees(m.alpha_p0_rad), 3)
+(0.07727, 15.0)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from pennaview.coupling.initial import InitialConditions
+from pennaview.errors import ModelParameterError
+from pennaview.models import BipennateWW, ModelKind, Problem, UnipennateWW, simulate
+from pennaview.models.ww import WWPart
+
+__all__ = ["parse_kind", "n_parts_of", "build_from_initial", "run_forward", "run_inverse",
+           "STARTABLE"]
+
+#: Models that can start from an image: the pennate ones whose geometry is (alpha_p0, l0, tt).
+STARTABLE = (ModelKind.WW_UNI, ModelKind.WW_BI, ModelKind.BZ_UNI, ModelKind.BZ_BI)
+
+
+def parse_kind(kind: ModelKind | str) -> ModelKind:
+    """``"ww-uni"`` -> :class:`ModelKind`, refusing models that cannot start from an image."""
+    try:
+        k = ModelKind(kind)
+    except ValueError:
+        names = ", ".join(k.value for k in STARTABLE)
+        raise ModelParameterError(f"`model` must be one of {names}, got {kind!r}") from None
+    if k not in STARTABLE:
+        names = ", ".join(k.value for k in STARTABLE)
+        why = ("has no pennation to take from the image" if k is ModelKind.FUSIFORM
+               else "is driven by the WW model's outputs, not by loads")
+        raise ModelParameterError(f"the {k.value} model {why}; use one of {names}")
+    return k
+
+
+def n_parts_of(kind: ModelKind | str) -> int:
+    """1 for a unipennate model, 2 for a bipennate one."""
+    return 2 if parse_kind(kind) in (ModelKind.WW_BI, ModelKind.BZ_BI) else 1
+
+
+def build_from_initial(kind: ModelKind | str, initial: Sequence[InitialConditions], **params):
+    """A model with Table 1's mechanics and the image's geometry (one initial per part).
+
+    ``params`` override Table 1 fields (for example ``K1_n_per_m=900.0``) on a unipennate WW
+    model, or are handed to :func:`pennaview.models.build_model` for the other models.
+    """
+    k = parse_kind(kind)
+    initial = tuple(initial)
+    n = n_parts_of(k)
+    if len(initial) != n:
+        what = "two regions, one per part (left, right)" if n == 2 else "one region"
+        raise ModelParameterError(f"the {k.value} model needs {what}; got {len(initial)}")
+    if k is ModelKind.WW_UNI:
+        ic = initial[0]
+        base = UnipennateWW.table1(alpha_p0_deg=ic.alpha_p0_deg, l0_m=ic.l0_m)
+        return replace(base, **params) if params else base
+    if k is ModelKind.WW_BI:
+        left, right = (WWPart.table1(alpha_p0_deg=ic.alpha_p0_deg, l0_m=ic.l0_m) for ic in initial)
+        base = BipennateWW.table1()
+        return replace(base, left=left, right=right, **params)
+    return _build_other(k, initial, params)
+
+
+def _build_other(k: ModelKind, initial, params):
+    try:
+        from pennaview.models import build_model  # the models layer's generic constructor
+    except ImportError:  # pragma: no cover - until the models layer provides it
+        raise ModelParameterError(f"the {k.value} model cannot be started from an image yet") from None
+    alpha = [ic.alpha_p0_deg for ic in initial]
+    l0 = [ic.l0_m for ic in initial]
+    tt = [ic.tt_m for ic in initial]
+    one = len(initial) == 1
+    return build_model(k.value, alpha0_deg=alpha[0] if one else tuple(alpha),
+                       l0_m=l0[0] if one else tuple(l0), tt_m=tt[0] if one else tuple(tt), **params)
+
+
+def run_forward(model, *, t_s: np.ndarray, p_n, f_ext_n):
+    """Problem 3 from rest at ``t_s[0] = 0``: the model's motion under the loads.
+
+    Returns the :class:`~pennaview.models.SimulationResult`, whose series may stop early
+    (``status == "geometric_limit"``).
+    """
+    t = _times(t_s)
+    return simulate(model, problem=Problem.DISPLACEMENT, p_n=p_n, f_ext_n=f_ext_n,
+                    t_eval_s=t, t_end_s=float(t[-1]))
+
+
+def run_inverse(model, *, t_s: np.ndarray, x_m, f_ext_n):
+    """Problem 1: the internal force ``P(t)`` that makes the insertion follow ``x_m``."""
+    t = _times(t_s)
+    return simulate(model, problem=Problem.INTERNAL_FORCE, x_m=x_m, f_ext_n=f_ext_n,
+                    t_eval_s=t, t_end_s=float(t[-1]))
+
+
+def _times(t_s) -> np.ndarray:
+    t = np.asarray(t_s, dtype=float).ravel()
+    if t.size < 2 or not math.isclose(t[0], 0.0, abs_tol=1e-12):
+        raise ModelParameterError("the model needs at least two frame times starting at 0 s")
+    return t

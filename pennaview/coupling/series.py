@@ -1,0 +1,152 @@
+"""Per-frame measured series of a cine loop, in SI units, ready to set against a model.
+
+Examples
+--------
+>>> import numpy as np
+>>> s = MeasuredSeries.from_arrays(time_s=[0.0, 0.02, 0.04], pennation_deg=[15.0, 15.5, 16.0],
+...                                thickness_mm=[20.0, 20.1, 19.9], mm_per_px=0.1)
+>>> s.n_frames, [round(float(v), 3) for v in np.degrees(s.pennation_rad)]
+(3, [15.0, 15.5, 16.0])
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from pennaview.coupling.initial import resolve_scale
+from pennaview.types import Roi
+
+__all__ = ["MeasuredSeries", "measure_series"]
+
+
+@dataclass(frozen=True)
+class MeasuredSeries:
+    """What the images show, frame by frame (NaN where a frame could not be measured).
+
+    Attributes
+    ----------
+    frame : ``(n,)`` int, frame numbers in the source.
+    time_s : ``(n,)`` frame times.
+    pennation_rad : ``(n,)`` pennation (fascicle against deep aponeurosis).
+    thickness_m, fascicle_length_m : ``(n,)`` metres.
+    warnings : per frame, a tuple of strings.
+    mm_per_px : scale used.
+    roi : the region measured (None when unknown).
+    tracked : whether the values are the temporally smoothed (tracked) ones.
+    """
+
+    frame: np.ndarray
+    time_s: np.ndarray
+    pennation_rad: np.ndarray
+    thickness_m: np.ndarray
+    fascicle_length_m: np.ndarray
+    warnings: tuple[tuple[str, ...], ...]
+    mm_per_px: float
+    roi: Roi | None = None
+    tracked: bool = False
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.time_s.size)
+
+    @classmethod
+    def from_arrays(cls, *, time_s, pennation_deg, thickness_mm, fascicle_length_mm=None,
+                    frame=None, warnings=None, mm_per_px: float = float("nan"),
+                    roi: Roi | None = None, tracked: bool = False) -> "MeasuredSeries":
+        """Build a series from degrees and millimetres (``None`` entries become NaN).
+
+        Without ``fascicle_length_mm`` the fixed-thickness length ``thickness / sin(pennation)``
+        is used.
+        """
+        t = _arr(time_s)
+        n = t.size
+        pen = np.radians(_arr(pennation_deg))
+        th = _arr(thickness_mm) * 1e-3
+        fl = th / np.sin(pen) if fascicle_length_mm is None else _arr(fascicle_length_mm) * 1e-3
+        fr = np.arange(n) if frame is None else np.asarray(frame, dtype=int).ravel()
+        w = tuple(() for _ in range(n)) if warnings is None else tuple(tuple(x) for x in warnings)
+        for name, a in (("pennation_deg", pen), ("thickness_mm", th), ("fascicle_length_mm", fl),
+                        ("frame", fr), ("warnings", w)):
+            if len(a) != n:
+                raise ValueError(f"`{name}` has {len(a)} values for {n} frame times")
+        if n and np.any(np.diff(t) <= 0):
+            raise ValueError("`time_s` must be strictly increasing")
+        return cls(fr, t, pen, th, fl, w, float(mm_per_px), roi, tracked)
+
+
+def _arr(v) -> np.ndarray:
+    return np.array([np.nan if x is None else float(x) for x in np.ravel(np.asarray(v, dtype=object))],
+                    dtype=float)
+
+
+def measure_series(
+    path: str | os.PathLike,
+    *,
+    roi: Roi | str | None = None,
+    fps_hz: float | None = None,
+    mm_per_px: float | None = None,
+    tracked: bool = True,
+    workers: int = 2,
+) -> MeasuredSeries:
+    """Measure every frame of a cine input (:func:`pennaview.cine.stream.analyse_cine`).
+
+    Parameters
+    ----------
+    path : video, multi-frame DICOM, TIFF stack or folder of frames.
+    roi : region measured in every frame (default: the field found on the first frame).
+    fps_hz : frame rate when the source records none.
+    mm_per_px : pixel size; default the source's own. One of them is required.
+    tracked : smooth each series over time (robust Kalman/RTS, :mod:`pennaview.cine.tracking`);
+        ``False`` keeps the single-frame values.
+    workers : processes measuring frames.
+
+    Raises
+    ------
+    ScaleRequiredError
+        Neither ``mm_per_px`` nor the source gives a scale.
+    TimingError, ImageReadError, UnsupportedFormatError
+        From the frame reader.
+    """
+    from pennaview.cine.stream import analyse_cine
+    from pennaview.io.frames import open_frames
+
+    if isinstance(roi, str):
+        roi = Roi.parse(roi)
+    # Check the scale before measuring anything: failing after a long loop would waste it.
+    with open_frames(path, fps_hz=fps_hz) as src:
+        scale = resolve_scale(mm_per_px, src.mm_per_px)
+    frames, times, pen, th, fl, qual, warns = [], [], [], [], [], [], []
+    with analyse_cine(path, roi=roi, fps_hz=fps_hz, mm_per_px=scale, workers=workers) as run:
+        for fr in run:
+            m = fr.measurement
+            frames.append(fr.index)
+            times.append(fr.time_s)
+            warns.append(tuple(fr.all_warnings))
+            if m is None:
+                pen.append(np.nan), th.append(np.nan), fl.append(np.nan), qual.append(0.0)
+                continue
+            pen.append(_nan(m.pennation_angle_rad))
+            th.append(_nan(m.thickness_px) * scale * 1e-3)
+            fl.append(_nan(m.fascicle_length_px) * scale * 1e-3)
+            qual.append(float(m.quality))
+        used_roi = run.roi
+        run_warnings = list(run.warnings)
+    if run_warnings and warns:
+        warns[-1] = warns[-1] + tuple(run_warnings)
+    pen_a, th_a, fl_a = (np.asarray(v, dtype=float) for v in (pen, th, fl))
+    t = np.asarray(times, dtype=float)
+    if tracked and t.size >= 3:
+        from pennaview.cine.tracking import smooth_series
+
+        q = np.asarray(qual, dtype=float)
+        pen_a, th_a, fl_a = (smooth_series(t, v, quality=q).value for v in (pen_a, th_a, fl_a))
+    return MeasuredSeries(np.asarray(frames, dtype=int), t, pen_a, th_a, fl_a, tuple(warns),
+                          float(scale), used_roi, bool(tracked))
+
+
+def _nan(v: float | None) -> float:
+    return float("nan") if v is None or not math.isfinite(v) else float(v)

@@ -1,0 +1,126 @@
+"""Start a model from an image file: load, measure the region(s), map to initial conditions.
+
+``pennaview simulate MODEL --from-image IMAGE --roi ... [--frame N] --mm-per-px F`` calls
+:func:`from_image` (a bipennate model: two ``--roi``, one per part, :func:`from_image_bipennate`).
+
+Examples
+--------
+>>> import tempfile, pathlib, cv2, numpy as np
+>>> from pennaview.phantom import make_phantom
+>>> ph = make_phantom(fascicle_angle_deg=20.0, thickness_px=200.0, seed=1)
+>>> p = pathlib.Path(tempfile.mkdtemp()) / "ph.png"
+>>> _ = cv2.imwrite(str(p), (ph.pixels * 255).astype(np.uint8))
+>>> st = from_image(p, mm_per_px=0.1)
+>>> st.model.kind.value, st.initial[0].mm_per_px, st.model.l0_m == st.initial[0].l0_m
+('ww-uni', 0.1, True)
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from pennaview.coupling.engine import build_from_initial, n_parts_of, parse_kind
+from pennaview.coupling.initial import InitialConditions, initial_conditions, resolve_scale
+from pennaview.errors import ModelParameterError
+from pennaview.measurement.result import Measurement
+from pennaview.models import ModelKind
+from pennaview.types import Roi
+
+__all__ = ["ImageStart", "from_image", "from_image_bipennate"]
+
+
+@dataclass(frozen=True)
+class ImageStart:
+    """A model built from an image, with what it was built from.
+
+    Attributes
+    ----------
+    model : the model (Table 1 mechanics, the image's geometry).
+    initial : one :class:`InitialConditions` per part.
+    measurements : the measurement of each region.
+    source : the image path (and frame).
+    """
+
+    model: object
+    initial: tuple[InitialConditions, ...]
+    measurements: tuple[Measurement, ...] = field(repr=False)
+    source: str = ""
+
+    def to_dict(self) -> dict:
+        """Initial conditions for ``simulate --json`` (``initial``: one object, or a list of two)."""
+        d = [ic.to_dict() for ic in self.initial]
+        return {"source": self.source, "initial": d[0] if len(d) == 1 else d}
+
+
+def _rois(roi) -> list[Roi | None]:
+    if roi is None or isinstance(roi, (Roi, str)):
+        roi = [roi]
+    return [Roi.parse(r) if isinstance(r, str) else r for r in roi]
+
+
+def from_image(
+    path: str | os.PathLike,
+    *,
+    roi: Roi | str | Sequence[Roi | str] | None = None,
+    frame: int | None = None,
+    mm_per_px: float | None = None,
+    model: ModelKind | str = ModelKind.WW_UNI,
+    model_params: dict | None = None,
+) -> ImageStart:
+    """Measure ``path`` (one region, or two for a bipennate model) and build ``model`` from it.
+
+    Parameters
+    ----------
+    path : an image (PNG, JPEG, BMP, TIFF, DICOM, ...).
+    roi : region ``x,y,w,h`` (default: the ultrasound field); a bipennate model takes two.
+    frame : frame of a multi-frame file.
+    mm_per_px : pixel size; default the file's own (DICOM tags). Required one way or the other.
+    model : model kind.
+    model_params : overrides of Table 1's mechanical parameters.
+
+    Raises
+    ------
+    ScaleRequiredError
+        No scale given or found (raised before measuring; says how to give one).
+    MeasurementError
+        The pennation or thickness could not be measured.
+    RoiError, ImageReadError
+        Bad region or unreadable file.
+    """
+    from pennaview.io import load_image
+    from pennaview.measurement import measure
+
+    kind = parse_kind(model)
+    rois = _rois(roi)
+    n = n_parts_of(kind)
+    if n == 2 and len(rois) != 2:
+        raise ModelParameterError(f"the {kind.value} model takes two regions, one per part "
+                                  "(give --roi twice: left part, then right part)")
+    if n == 1 and len(rois) != 1:
+        raise ModelParameterError(f"the {kind.value} model takes one region, got {len(rois)}")
+    img = load_image(path, frame=frame)
+    scale = resolve_scale(mm_per_px, img.mm_per_px)
+    for r in rois:
+        if r is not None:
+            r.validate(img.shape)
+    ms = tuple(measure(img.pixels, roi=r, mm_per_px=scale) for r in rois)
+    initial = tuple(initial_conditions(m, mm_per_px=scale) for m in ms)
+    mdl = build_from_initial(kind, initial, **(model_params or {}))
+    src = str(path) if frame is None else f"{path}[{frame}]"
+    return ImageStart(mdl, initial, ms, src)
+
+
+def from_image_bipennate(
+    path: str | os.PathLike,
+    *,
+    rois: Sequence[Roi | str],
+    frame: int | None = None,
+    mm_per_px: float | None = None,
+    model: ModelKind | str = ModelKind.WW_BI,
+    model_params: dict | None = None,
+) -> ImageStart:
+    """:func:`from_image` for a bipennate model: ``rois`` = (left part, right part)."""
+    return from_image(path, roi=list(rois), frame=frame, mm_per_px=mm_per_px, model=model,
+                      model_params=model_params)

@@ -1,0 +1,80 @@
+"""Fascicle evidence per pixel: oriented second-derivative (ridge) responses, and overlay segments.
+
+The Hessian of the smoothed image gives the second derivative across a line of any angle in
+closed form, so the ridge response at the fascicle angle and at its mirror image cost three
+Sobel filters in all. Their difference is the sign-consistent oblique texture that tells the
+muscle layer from subcutaneous fat (near-horizontal or random septa) and from a second muscle
+below; laterally elongated speckle responds alike at both angles and cancels.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+__all__ = ["hessian", "oriented_ridge", "fascicle_segments"]
+
+
+def hessian(work: np.ndarray, *, sigma_px: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Second derivatives ``(dxx, dyy, dxy)`` of the Gaussian-smoothed image (image axes, y down).
+
+    Scaled by ``sigma**2`` (scale-normalised). Shapes as ``work``.
+    """
+    g = cv2.GaussianBlur(work, (0, 0), sigmaX=sigma_px, sigmaY=sigma_px)
+    s2 = np.float32(sigma_px * sigma_px)
+    dxx = cv2.Sobel(g, cv2.CV_32F, 2, 0, ksize=3) * s2
+    dyy = cv2.Sobel(g, cv2.CV_32F, 0, 2, ksize=3) * s2
+    dxy = cv2.Sobel(g, cv2.CV_32F, 1, 1, ksize=3) * s2
+    return dxx, dyy, dxy
+
+
+def oriented_ridge(dxx: np.ndarray, dyy: np.ndarray, dxy: np.ndarray, angle_rad: float) -> np.ndarray:
+    """Bright-ridge response to lines at screen ``angle_rad`` (counter-clockwise positive).
+
+    ``max(0, -d2/dn2 - |d2/dt2| / 2)`` with ``n`` across and ``t`` along the line.
+
+    Examples
+    --------
+    >>> img = np.zeros((61, 61), np.float32)
+    >>> _ = cv2.line(img, (0, 60), (60, 0), 1.0, 2)       # rising right at 45 degrees
+    >>> h = hessian(img, sigma_px=1.5)
+    >>> bool(oriented_ridge(*h, math.radians(45))[30, 30] > 5 * oriented_ridge(*h, math.radians(-45))[30, 30])
+    True
+    """
+    s, c = math.sin(angle_rad), math.cos(angle_rad)
+    # line direction t = (c, -s), normal n = (s, c) in image axes (x right, y down)
+    dnn = s * s * dxx + 2.0 * s * c * dxy + c * c * dyy
+    dtt = c * c * dxx - 2.0 * s * c * dxy + s * s * dyy
+    return np.maximum(-dnn - 0.5 * np.abs(dtt), 0.0)
+
+
+def fascicle_segments(
+    response: np.ndarray,
+    mask: np.ndarray,
+    *,
+    angle_rad: float,
+    max_segments: int = 40,
+) -> np.ndarray:
+    """Line segments of the ridges along ``angle_rad`` (for overlays), working pixels.
+
+    ``response`` is :func:`oriented_ridge` at that angle. Returns shape ``(n, 4)``:
+    ``x1, y1, x2, y2``, longest first.
+    """
+    sel = mask & (response > 0)
+    if not math.isfinite(angle_rad) or sel.sum() < 10:
+        return np.empty((0, 4))
+    thr = float(np.quantile(response[sel], 0.8))
+    binary = ((response >= thr) & mask).astype(np.uint8) * 255
+    lines = cv2.HoughLinesP(binary, 1, np.pi / 180, threshold=8,
+                            minLineLength=max(8, mask.shape[1] // 12), maxLineGap=3)
+    if lines is None:
+        return np.empty((0, 4))
+    segs = np.asarray(lines).reshape(-1, 4).astype(float)
+    d = segs[:, 2:] - segs[:, :2]
+    ang = np.arctan2(-d[:, 1], d[:, 0])
+    ang = (ang + np.pi / 2) % np.pi - np.pi / 2
+    segs = segs[np.abs(ang - angle_rad) <= math.radians(6.0)]
+    length = np.hypot(*(segs[:, 2:] - segs[:, :2]).T)
+    return segs[np.argsort(-length)][:max_segments]

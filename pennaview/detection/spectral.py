@@ -1,0 +1,172 @@
+"""Fascicle orientation from the angular distribution of the region's power spectrum.
+
+By the projection-slice theorem, the power spectrum along a direction is the spectrum of the
+Radon (Hough) projection of the image at the perpendicular angle: long parallel bright lines
+(fascicles) put their energy on a narrow spoke through the origin, normal to the lines, so the
+angular profile of the spectral power is a Hough accumulator over orientation in which every
+pixel votes with its contrast, summed along entire lines. Short, laterally elongated speckle
+spreads its energy over a broad range of angles near the horizontal instead, and isotropic
+texture adds a flat floor. Averaging (not summing) the power of the frequency samples in each
+angle bin removes the Cartesian grid's density pattern, the source of the quantisation bias of
+discrete Hough transforms near 45 degrees; a baseline-subtracted weighted mean of the unbinned
+samples about the peak gives a sub-bin estimate.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+__all__ = ["SpectralOrientation", "spectral_orientation", "apodised_window"]
+
+
+@dataclass(frozen=True)
+class SpectralOrientation:
+    """Orientation estimate, screen frame (counter-clockwise positive), radians.
+
+    ``angle_rad`` is signed: positive when the lines rise to the right. ``sharpness`` is the
+    peak's height above the floor relative to the floor (0 = no peak); ``direction_margin``
+    (0..1) the normalised excess of peak energy on the winning side over its mirror angle;
+    ``profile`` the smoothed per-bin mean power on ``angles_rad`` (for diagnostics).
+    """
+
+    angle_rad: float
+    sharpness: float
+    direction_margin: float
+    angles_rad: np.ndarray
+    profile: np.ndarray
+
+
+@functools.lru_cache(maxsize=8)
+def _grid(n_rows: int, n_cols: int, r_lo: float, r_hi: float, bin_deg: float):
+    fy = np.fft.fftfreq(n_rows)[:, None]
+    fx = np.fft.rfftfreq(n_cols)[None, :]
+    r = np.hypot(fx, fy)
+    # a line at screen angle a has its spectrum along the normal (sin a, cos a) in (fx, fy)
+    ang = np.degrees(np.arctan2(fx, fy) * np.ones_like(r))
+    ang = (ang + 90.0) % 180.0 - 90.0
+    sel = (r >= r_lo) & (r <= r_hi)
+    idx = np.flatnonzero(sel)
+    a = ang.ravel()[idx]
+    nb = int(round(180.0 / bin_deg))
+    b = np.clip(((a + 90.0) / bin_deg).astype(np.intp), 0, nb - 1)
+    counts = np.bincount(b, minlength=nb).astype(np.float64)
+    centres = -90.0 + (np.arange(nb) + 0.5) * bin_deg
+    weight = r.ravel()[idx]  # whitening: speckle power falls with frequency, line power less so
+    return idx, a, b, counts, centres, weight
+
+
+def apodised_window(mask: np.ndarray, *, sigma_px: float) -> np.ndarray:
+    """A smooth window from a boolean mask (its edges blurred), float32, same shape."""
+    return cv2.GaussianBlur(mask.astype(np.float32), (0, 0), sigmaX=sigma_px, sigmaY=sigma_px)
+
+
+def _smooth_circular(v: np.ndarray, sigma_bins: float) -> np.ndarray:
+    k = max(1, int(math.ceil(3 * sigma_bins)))
+    t = np.arange(-k, k + 1, dtype=np.float64)
+    ker = np.exp(-0.5 * (t / max(sigma_bins, 1e-6)) ** 2)
+    ker /= ker.sum()
+    ext = np.concatenate([v[-k:], v, v[:k]])
+    return np.convolve(ext, ker, mode="valid")
+
+
+def spectral_orientation(
+    image: np.ndarray,
+    window: np.ndarray,
+    *,
+    min_angle_rad: float,
+    max_angle_rad: float,
+    sign: int | None = None,
+    r_lo: float = 0.04,
+    r_hi: float = 0.35,
+    bin_deg: float = 0.25,
+    smooth_deg: float = 1.0,
+    refine_half_deg: float = 2.0,
+) -> SpectralOrientation:
+    """Dominant line orientation inside ``window`` from the angular power spectrum.
+
+    Parameters
+    ----------
+    image : ndarray, shape (rows, cols), float32
+    window : ndarray, shape (rows, cols)
+        Non-negative weights (an apodised mask of the muscle band).
+    min_angle_rad, max_angle_rad : float
+        Range of |angle| searched (the fascicles' plausible range).
+    sign : {+1, -1} or None
+        Fix the direction (+1 rising right); None decides from the spectrum.
+    r_lo, r_hi : float
+        Radial band of spatial frequencies used, cycles per pixel.
+
+    Returns
+    -------
+    SpectralOrientation
+
+    Examples
+    --------
+    >>> img = np.zeros((128, 128), np.float32)
+    >>> for c in range(-200, 200, 9):
+    ...     _ = cv2.line(img, (0, 127 - c), (127, 127 - c - 53), 1.0, 1)
+    >>> est = spectral_orientation(img, np.ones_like(img), min_angle_rad=0.05, max_angle_rad=1.3)
+    >>> abs(math.degrees(est.angle_rad) - math.degrees(math.atan(53 / 127))) < 0.5
+    True
+    """
+    rows, cols = image.shape
+    wsum = float(window.sum())
+    if wsum <= 0:
+        return SpectralOrientation(float("nan"), 0.0, 0.0, np.empty(0), np.empty(0))
+    mean = float((image * window).sum()) / wsum
+    v = ((image - mean) * window).astype(np.float32)
+    n_r = cv2.getOptimalDFTSize(rows)
+    n_c = cv2.getOptimalDFTSize(cols)
+    # square sampling keeps the angular resolution isotropic
+    n = max(n_r, n_c)
+    spec = np.fft.rfft2(v, s=(n, n))
+    power = (spec.real * spec.real + spec.imag * spec.imag).ravel()
+    idx, a_deg, b, counts, centres, rw = _grid(n, n, r_lo, r_hi, bin_deg)
+    w = power[idx] * rw
+    prof = np.bincount(b, weights=w, minlength=centres.size) / np.maximum(counts, 1.0)
+    prof = _smooth_circular(prof, smooth_deg / bin_deg)
+    lo, hi = math.degrees(min_angle_rad), math.degrees(max_angle_rad)
+    absc = np.abs(centres)
+    in_range = (absc >= lo) & (absc <= hi)
+    pos = in_range & (centres > 0)
+    neg = in_range & (centres < 0)
+    floor = float(np.median(prof[in_range])) if in_range.any() else 0.0
+    p_best = float(prof[pos].max()) if pos.any() else 0.0
+    n_best = float(prof[neg].max()) if neg.any() else 0.0
+    if sign is None:
+        sign = 1 if p_best >= n_best else -1
+    side = pos if sign > 0 else neg
+    if not side.any() or max(p_best, n_best) <= 0:
+        return SpectralOrientation(float("nan"), 0.0, 0.0, np.radians(centres), prof)
+    i = int(np.flatnonzero(side)[np.argmax(prof[side])])
+    theta = float(centres[i])
+    # direction: peak excess over the floor, compared with the same angle mirrored
+    j = int(np.argmin(np.abs(centres + theta)))
+    e_win = max(float(prof[i]) - floor, 0.0)
+    e_mir = max(float(prof[j]) - floor, 0.0)
+    margin = (e_win - e_mir) / max(e_win + e_mir, 1e-12)
+    # sub-bin refinement: baseline-subtracted weighted mean of the unbinned samples
+    half = refine_half_deg
+    for _ in range(3):
+        ring = (np.abs(centres - theta) > half) & (np.abs(centres - theta) < 4 * half)
+        base = float(np.median(prof[ring])) if ring.any() else 0.0
+        sel = np.abs(a_deg - theta) <= half
+        ww = np.maximum(w[sel] - base, 0.0)
+        tot = float(ww.sum())
+        if tot <= 0:
+            break
+        theta = float((a_deg[sel] * ww).sum() / tot)
+    theta = float(np.clip(abs(theta), lo, hi)) * (1 if sign > 0 else -1)
+    sharp = (float(prof[i]) - floor) / max(floor, 1e-12)
+    return SpectralOrientation(
+        angle_rad=math.radians(theta),
+        sharpness=float(max(sharp, 0.0)),
+        direction_margin=float(np.clip(margin, 0.0, 1.0)),
+        angles_rad=np.radians(centres),
+        profile=prof,
+    )

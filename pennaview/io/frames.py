@@ -1,0 +1,473 @@
+"""Stream the frames of a cine loop one at a time: video, multi-frame DICOM, TIFF stack or a
+folder of frames.
+
+Memory stays at about one frame whatever the length of the loop. Frame times come from the
+source's own timestamps when it has them, else from ``fps_hz``; without either,
+:func:`open_frames` raises :class:`~pennaview.errors.TimingError`.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import os
+import re
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from pennaview.errors import ImageReadError, TimingError, UnsupportedFormatError
+from pennaview.io import dicom as _dicom
+from pennaview.io import tiff as _tiff
+from pennaview.io.convert import to_grey
+from pennaview.io.raster import check_size
+from pennaview.io.reader import check_file, load_image, sniff_file
+from pennaview.io.sniff import Format
+from pennaview.types import Image
+
+__all__ = [
+    "FrameSourceKind",
+    "TimingSource",
+    "Frame",
+    "FrameSource",
+    "open_frames",
+    "natural_key",
+    "FRAME_SUFFIXES",
+]
+
+#: File name endings a folder of frames is searched for (case-insensitive).
+FRAME_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".dcm", ".dicom")
+
+
+class FrameSourceKind(enum.Enum):
+    VIDEO = "video"
+    DICOM = "dicom"
+    TIFF_STACK = "tiff-stack"
+    FOLDER = "folder"
+
+
+class TimingSource(enum.Enum):
+    """Where the frame times come from."""
+
+    SOURCE = "source"  # the file's own timestamps or frame rate
+    FPS = "fps"  # the caller's ``fps_hz``
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One frame of a cine loop.
+
+    Attributes
+    ----------
+    index : int
+        0-based position in the loop.
+    time_s : float or None
+        Time since the first frame.
+    image : Image or None
+        The frame, grey float32 (rows, cols) in 0..1; None when it could not be read.
+    error : str or None
+        Why the frame could not be read, or (with ``image`` None, as the last frame of a
+        video) a warning that the stream ended early.
+    """
+
+    index: int
+    time_s: float | None
+    image: Image | None
+    error: str | None = None
+
+
+def natural_key(name: str) -> tuple:
+    """Sort key putting ``frame_2`` before ``frame_10``.
+
+    Examples
+    --------
+    >>> sorted(["f10.png", "f2.png", "f1.png"], key=natural_key)
+    ['f1.png', 'f2.png', 'f10.png']
+    """
+    return tuple(
+        (0, int(part), "") if part.isdigit() else (1, 0, part.lower())
+        for part in re.split(r"(\d+)", name)
+        if part
+    )
+
+
+class FrameSource:
+    """An open cine input; iterate it for :class:`Frame` objects, one at a time.
+
+    Use as a context manager; each iteration starts again from the first frame.
+
+    Attributes
+    ----------
+    path : Path
+    kind : FrameSourceKind
+    n_frames : int or None
+        None when the container does not say (some videos).
+    frame_rate_hz : float or None
+        Nominal rate (the source's own, else ``fps_hz``).
+    mm_per_px : float or None
+        Scale when the source records it (DICOM spacing tags; a folder's first frame).
+    timing : TimingSource
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        kind: FrameSourceKind,
+        *,
+        n_frames: int | None,
+        frame_rate_hz: float | None,
+        mm_per_px: float | None,
+        mm_per_px_xy: tuple[float, float] | None,
+        timing: TimingSource,
+        times_s: list[float] | None = None,
+        files: list[Path] | None = None,
+        header=None,
+        first: Image | None = None,
+    ) -> None:
+        self.path = path
+        self.kind = kind
+        self.n_frames = n_frames
+        self.frame_rate_hz = frame_rate_hz
+        self.mm_per_px = mm_per_px
+        self.mm_per_px_xy = mm_per_px_xy
+        self.timing = timing
+        self._times_s = times_s
+        self._files = files
+        self._header = header
+        self._first = first
+        self._closed = False
+
+    def __repr__(self) -> str:
+        return (
+            f"FrameSource({str(self.path)!r}, kind={self.kind.name}, n_frames={self.n_frames}, "
+            f"frame_rate_hz={self.frame_rate_hz}, mm_per_px={self.mm_per_px})"
+        )
+
+    def __enter__(self) -> "FrameSource":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release the source; iterating afterwards raises ValueError."""
+        self._closed = True
+        self._first = None
+
+    def __iter__(self) -> Iterator[Frame]:
+        if self._closed:
+            raise ValueError(f"the frame source {self.path} is closed")
+        if self.kind is FrameSourceKind.VIDEO:
+            return self._iter_video()
+        if self.kind is FrameSourceKind.DICOM:
+            return self._iter_dicom()
+        if self.kind is FrameSourceKind.TIFF_STACK:
+            return self._iter_tiff()
+        return self._iter_folder()
+
+    # -- time ---------------------------------------------------------------------------
+    def _time(self, i: int) -> float | None:
+        if self._times_s is not None and i < len(self._times_s):
+            return self._times_s[i]
+        if self.frame_rate_hz:
+            return round(i / self.frame_rate_hz, 9)
+        return None
+
+    def _image(self, pixels: np.ndarray, i: int) -> Image:
+        return Image(
+            pixels=pixels,
+            mm_per_px=self.mm_per_px,
+            mm_per_px_xy=self.mm_per_px_xy,
+            source=f"{self.path}[{i}]",
+        )
+
+    # -- per kind -------------------------------------------------------------------------
+    def _iter_video(self) -> Iterator[Frame]:
+        cap = _open_capture(self.path)
+        try:
+            i = 0
+            first_ms: float | None = None
+            last_ms = -math.inf
+            while self.n_frames is None or i < self.n_frames:
+                ok, bgr = cap.read()
+                if not ok or bgr is None:
+                    break
+                pos_ms = float(cap.get(cv2.CAP_PROP_POS_MSEC))
+                # Containers record presentation times (uneven when the scanner dropped
+                # frames); use them while they advance, else the nominal rate. Times are
+                # taken relative to the first frame: backends differ in whether they report
+                # the frame just read or the next one, and streams may start at pts > 0.
+                if first_ms is None and math.isfinite(pos_ms):
+                    first_ms = pos_ms
+                if first_ms is not None and math.isfinite(pos_ms) and (
+                    pos_ms > last_ms and (i == 0) == (pos_ms == first_ms)
+                ):
+                    t = round((pos_ms - first_ms) / 1000.0, 9)
+                    last_ms = pos_ms
+                else:
+                    t = self._time(i)
+                try:
+                    pixels = to_grey(bgr, channel_order="bgr", source=f"{self.path}[{i}]")
+                    yield Frame(i, t, self._image(pixels, i))
+                except ImageReadError as exc:
+                    yield Frame(i, t, None, str(exc))
+                i += 1
+            if self.n_frames is not None and i < self.n_frames:
+                yield Frame(
+                    i,
+                    self._time(i),
+                    None,
+                    f"{self.path}: the video ended after {i} of {self.n_frames} frames "
+                    "(truncated file?)",
+                )
+        finally:
+            cap.release()
+
+    def _iter_dicom(self) -> Iterator[Frame]:
+        source = str(self.path)
+        i = 0
+        try:
+            for pixels in _dicom.iter_frames(self.path, self._header, source=source):
+                yield Frame(i, self._time(i), self._image(pixels, i))
+                i += 1
+        except ImageReadError as exc:
+            yield Frame(i, self._time(i), None, str(exc))
+
+    def _iter_tiff(self) -> Iterator[Frame]:
+        source = str(self.path)
+        tif = _tiff.open_tiff(self.path, source=source)
+        with tif:
+            for i in range(self.n_frames or 0):
+                try:
+                    pixels = _tiff.read_page(tif, i, source=f"{source}[{i}]")
+                except ImageReadError as exc:
+                    yield Frame(i, self._time(i), None, str(exc))
+                    continue
+                yield Frame(i, self._time(i), self._image(pixels, i))
+
+    def _iter_folder(self) -> Iterator[Frame]:
+        for i, f in enumerate(self._files or []):
+            t = self._time(i)
+            if i == 0 and self._first is not None:
+                yield Frame(i, t, self._first)
+                continue
+            try:
+                img = load_image(f)
+            except (ImageReadError, UnsupportedFormatError, ValueError) as exc:
+                yield Frame(i, t, None, str(exc))
+                continue
+            yield Frame(i, t, img)
+
+
+def open_frames(path: str | os.PathLike, *, fps_hz: float | None = None) -> FrameSource:
+    """Open a cine input for streaming.
+
+    Parameters
+    ----------
+    path : path-like
+        A video (MP4, AVI, ... through OpenCV), a multi-frame DICOM, a multi-page TIFF or a
+        folder of frames (PNG, JPEG, BMP, TIFF, DICOM; natural order, other files ignored).
+    fps_hz : float, optional
+        Frame rate to use when the source records no timing (frame folders always need it).
+
+    Returns
+    -------
+    FrameSource
+
+    Raises
+    ------
+    ImageReadError, UnsupportedFormatError
+        Unreadable input or not a cine source.
+    TimingError
+        Neither the source nor ``fps_hz`` gives the frame times.
+    ValueError
+        ``fps_hz`` not positive.
+
+    Examples
+    --------
+    >>> import cv2, numpy as np, tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> for k in (1, 2, 10):
+    ...     _ = cv2.imwrite(str(d / f"frame_{k}.png"), np.zeros((8, 8), np.uint8))
+    >>> with open_frames(d, fps_hz=50) as src:
+    ...     [(f.index, f.time_s, f.image.source[-12:]) for f in src]
+    [(0, 0.0, 'frame_1.png'), (1, 0.02, 'frame_2.png'), (2, 0.04, 'frame_10.png')]
+    """
+    if fps_hz is not None:
+        try:
+            fps_ok = float(fps_hz) > 0 and math.isfinite(float(fps_hz))
+        except (TypeError, ValueError):
+            fps_ok = False
+        if not fps_ok:
+            raise ValueError(f"`fps_hz` must be a positive number of frames per second, got {fps_hz!r}")
+        fps_hz = float(fps_hz)
+    p = Path(path)
+    if p.is_dir():
+        return _open_folder(p, fps_hz)
+    fmt = sniff_file(p)
+    if fmt is Format.VIDEO:
+        return _open_video(p, fps_hz)
+    if fmt is Format.DICOM:
+        return _open_dicom(p, fps_hz)
+    if fmt is Format.TIFF:
+        return _open_tiff(p, fps_hz)
+    if fmt in (Format.PNG, Format.JPEG, Format.BMP, Format.NIFTI):
+        raise UnsupportedFormatError(
+            f"{p} is a single {fmt.value} image, not a cine loop; measure it with "
+            "`pennaview angle`, or give a video, a multi-frame DICOM, a TIFF stack or a folder "
+            "of frames"
+        )
+    raise UnsupportedFormatError(
+        f"{p} holds {fmt.value} data, not a cine loop; give a video (MP4, AVI), a multi-frame "
+        "DICOM, a multi-page TIFF or a folder of frames"
+    )
+
+
+def _need_fps(p: Path, what: str) -> TimingError:
+    return TimingError(
+        f"{p}: {what} records no frame times; give --fps (the frame rate in Hz, `fps_hz`)"
+    )
+
+
+def _open_capture(p: Path) -> "cv2.VideoCapture":
+    try:
+        cap = cv2.VideoCapture(str(p))
+        opened = cap.isOpened()
+    except cv2.error as exc:
+        raise ImageReadError(f"{p}: could not decode the video ({exc}) (truncated or corrupt?)") from None
+    if not opened:
+        cap.release()
+        raise ImageReadError(
+            f"{p}: could not decode the video (OpenCV cannot open it; truncated, corrupt, "
+            "or a codec this OpenCV build lacks?)"
+        )
+    return cap
+
+
+def _open_video(p: Path, fps_hz: float | None) -> FrameSource:
+    cap = _open_capture(p)
+    try:
+        count = cap.get(cv2.CAP_PROP_FRAME_COUNT)
+        rate = cap.get(cv2.CAP_PROP_FPS)
+        w = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
+        h = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+    finally:
+        cap.release()
+    if w > 0 and h > 0:
+        check_size(w, h, source=str(p))
+    n = int(count) if math.isfinite(count) and count >= 1 else None
+    own = rate if math.isfinite(rate) and 0 < rate < 10_000 else None
+    if own is None and fps_hz is None:
+        raise _need_fps(p, "this video")
+    return FrameSource(
+        p,
+        FrameSourceKind.VIDEO,
+        n_frames=n,
+        frame_rate_hz=own or fps_hz,
+        mm_per_px=None,
+        mm_per_px_xy=None,
+        timing=TimingSource.SOURCE if own else TimingSource.FPS,
+    )
+
+
+def _open_dicom(p: Path, fps_hz: float | None) -> FrameSource:
+    header = _dicom.read_header(p, source=str(p))
+    n = _dicom.frame_count(header)
+    times = _dicom.dicom_frame_times_s(header, n)
+    rate = _dicom.dicom_frame_rate_hz(header)
+    timing = TimingSource.SOURCE
+    if times is None:
+        if fps_hz is None and n > 1:
+            raise _need_fps(p, "this DICOM (no FrameTime, FrameTimeVector or CineRate)")
+        timing = TimingSource.FPS if fps_hz else TimingSource.SOURCE
+        times = [round(i / fps_hz, 9) for i in range(n)] if fps_hz else [0.0]
+        rate = fps_hz
+    scale = _dicom.dicom_scale(header)
+    return FrameSource(
+        p,
+        FrameSourceKind.DICOM,
+        n_frames=n,
+        frame_rate_hz=rate,
+        mm_per_px=None if scale is None else (scale[0] + scale[1]) / 2.0,
+        mm_per_px_xy=scale,
+        timing=timing,
+        times_s=times,
+        header=header,
+    )
+
+
+def _open_tiff(p: Path, fps_hz: float | None) -> FrameSource:
+    source = str(p)
+    tif = _tiff.open_tiff(p, source=source)
+    with tif:
+        n = _tiff.page_count(tif, source=source)
+        interval = _tiff.tiff_frame_interval_s(tif)
+        scale = _tiff.tiff_scale(tif)
+        try:
+            first = tif.pages.first
+            check_size(int(first.imagewidth), int(first.imagelength), source=source)
+        except ImageReadError:
+            raise
+        except Exception as exc:
+            raise ImageReadError(f"{p}: could not decode the TIFF data ({exc}) (truncated or corrupt?)") from None
+    if interval is not None:
+        rate, timing = 1.0 / interval, TimingSource.SOURCE
+    elif fps_hz is not None:
+        rate, timing = fps_hz, TimingSource.FPS
+    elif n == 1:
+        rate, timing = None, TimingSource.SOURCE
+    else:
+        raise _need_fps(p, "this TIFF stack")
+    return FrameSource(
+        p,
+        FrameSourceKind.TIFF_STACK,
+        n_frames=n,
+        frame_rate_hz=rate,
+        mm_per_px=None if scale is None else (scale[0] + scale[1]) / 2.0,
+        mm_per_px_xy=scale,
+        timing=timing,
+        times_s=[0.0] if rate is None else None,
+    )
+
+
+def _open_folder(p: Path, fps_hz: float | None) -> FrameSource:
+    try:
+        entries = list(os.scandir(p))
+    except OSError as exc:
+        raise ImageReadError(f"{p}: cannot list the folder ({exc.strerror or exc})") from None
+    files = sorted(
+        (
+            Path(e.path)
+            for e in entries
+            if not e.name.startswith(".")
+            and e.name.lower().endswith(FRAME_SUFFIXES)
+            and e.is_file()
+        ),
+        key=lambda f: natural_key(f.name),
+    )
+    if not files:
+        raise ImageReadError(
+            f"{p} holds no frame images (looked for {', '.join(FRAME_SUFFIXES)})"
+        )
+    if fps_hz is None:
+        raise _need_fps(p, "a folder of frames")
+    first = None
+    try:
+        check_file(files[0])
+        first = load_image(files[0])
+    except (ImageReadError, UnsupportedFormatError, ValueError):
+        first = None  # reported as that frame's error when iterating
+    return FrameSource(
+        p,
+        FrameSourceKind.FOLDER,
+        n_frames=len(files),
+        frame_rate_hz=fps_hz,
+        mm_per_px=None if first is None else first.mm_per_px,
+        mm_per_px_xy=None if first is None else first.mm_per_px_xy,
+        timing=TimingSource.FPS,
+        files=files,
+        first=first,
+    )

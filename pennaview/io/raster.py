@@ -1,0 +1,137 @@
+"""PNG, JPEG and BMP stills through OpenCV, with the declared size checked before decoding."""
+
+from __future__ import annotations
+
+import struct
+
+import cv2
+import numpy as np
+
+from pennaview.errors import ImageReadError
+from pennaview.io.convert import MAX_PIXELS, to_grey
+from pennaview.io.sniff import Format
+
+__all__ = ["declared_size", "check_size", "decode_raster"]
+
+
+def declared_size(data: bytes, fmt: Format) -> tuple[int, int] | None:
+    """``(width, height)`` as the file's header declares it, or None when it cannot be read.
+
+    Examples
+    --------
+    >>> import cv2, numpy as np
+    >>> ok, buf = cv2.imencode(".png", np.zeros((3, 5), np.uint8))
+    >>> declared_size(buf.tobytes(), Format.PNG)
+    (5, 3)
+    """
+    try:
+        if fmt is Format.PNG:
+            if data[12:16] != b"IHDR":
+                return None
+            w, h = struct.unpack_from(">II", data, 16)
+            return int(w), int(h)
+        if fmt is Format.BMP:
+            dib = struct.unpack_from("<I", data, 14)[0]
+            if dib == 12:
+                w, h = struct.unpack_from("<HH", data, 18)
+            else:
+                w, h = struct.unpack_from("<ii", data, 18)
+            return abs(int(w)), abs(int(h))
+        if fmt is Format.JPEG:
+            return _jpeg_size(data)
+    except struct.error:
+        return None
+    return None
+
+
+def _jpeg_size(data: bytes) -> tuple[int, int] | None:
+    i, n = 2, len(data)
+    while i + 4 <= n:
+        if data[i] != 0xFF:
+            return None
+        marker = data[i + 1]
+        if marker == 0xFF:  # fill byte
+            i += 1
+            continue
+        if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7:
+            i += 2
+            continue
+        (length,) = struct.unpack_from(">H", data, i + 2)
+        # SOF0..SOF15 carry the frame size; C4 (DHT), C8 (JPG) and CC (DAC) do not.
+        if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):
+            if i + 9 > n:
+                return None
+            h, w = struct.unpack_from(">HH", data, i + 5)
+            return int(w), int(h)
+        i += 2 + length
+    return None
+
+
+def check_size(width: int, height: int, *, source: str) -> None:
+    """Refuse an image whose declared size is zero or beyond :data:`MAX_PIXELS` per frame."""
+    if width <= 0 or height <= 0:
+        raise ImageReadError(f"{source}: the header declares an empty {width}x{height} image")
+    if width * height > MAX_PIXELS:
+        raise ImageReadError(
+            f"{source}: the header declares a {width}x{height} image "
+            f"({width * height / 1e6:.0f} megapixels), above the limit of "
+            f"{MAX_PIXELS / 1e6:.0f} megapixels per frame; refusing to decode it "
+            "(a corrupt file or a decompression bomb?)"
+        )
+
+
+def decode_raster(data: bytes, fmt: Format, *, source: str) -> np.ndarray:
+    """Decode PNG, JPEG or BMP bytes to grey float32 in 0..1, shape (rows, cols)."""
+    size = declared_size(data, fmt)
+    if size is None:
+        raise ImageReadError(
+            f"{source}: could not decode the {fmt.value} data: its header is unreadable "
+            "(truncated or corrupt?)"
+        )
+    check_size(*size, source=source)
+    if _looks_truncated(data, fmt):
+        raise ImageReadError(
+            f"{source}: could not decode the {fmt.value} data: the file ends early "
+            "(truncated or corrupt?)"
+        )
+    try:
+        arr = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+    except cv2.error as exc:
+        raise ImageReadError(
+            f"{source}: could not decode the {fmt.value} data ({_first_line(exc)}) "
+            "(truncated or corrupt?)"
+        ) from None
+    if arr is None or arr.size == 0:
+        raise ImageReadError(
+            f"{source}: could not decode the {fmt.value} data (truncated or corrupt?)"
+        )
+    return to_grey(arr, channel_order="bgr", source=source)
+
+
+def _looks_truncated(data: bytes, fmt: Format) -> bool:
+    # Decoders fill a cut-off image with grey and only print a warning; catch it here.
+    if fmt is Format.PNG:
+        return b"IEND" not in data[-64:]
+    if fmt is Format.JPEG:
+        return b"\xff\xd9" not in data[-1024:]
+    if fmt is Format.BMP:
+        try:
+            offset = struct.unpack_from("<I", data, 10)[0]
+            dib = struct.unpack_from("<I", data, 14)[0]
+            if dib == 12:
+                w, h, _planes, bpp = struct.unpack_from("<HHHH", data, 18)
+                compression = 0
+            else:
+                w, h, _planes, bpp, compression = struct.unpack_from("<iiHHI", data, 18)
+        except struct.error:
+            return True
+        if compression in (0, 3, 6):  # uncompressed (bitfields too): size is exact
+            row = ((abs(w) * bpp + 31) // 32) * 4
+            return len(data) < offset + row * abs(h)
+        return len(data) <= offset
+    return False
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[-1].strip() if text else type(exc).__name__

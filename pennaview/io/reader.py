@@ -1,0 +1,229 @@
+"""``load_image``: one still from any supported file, format sniffed from its bytes."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from pennaview.errors import ImageReadError, UnsupportedFormatError
+from pennaview.io import dicom as _dicom
+from pennaview.io import tiff as _tiff
+from pennaview.io.nifti import read_nifti_slice
+from pennaview.io.raster import decode_raster
+from pennaview.io.sniff import HEAD_BYTES, SUPPORTED_STILLS, Format, sniff_bytes
+from pennaview.types import Image
+
+__all__ = ["load_image", "sniff_file", "check_file"]
+
+
+def check_file(path: str | os.PathLike) -> Path:
+    """Check that ``path`` is an existing, non-empty, readable file; return it as a Path."""
+    p = Path(path)
+    try:
+        st = p.stat()
+    except FileNotFoundError:
+        raise ImageReadError(f"no such file: {p}") from None
+    except OSError as exc:
+        raise ImageReadError(f"{p}: cannot access ({exc.strerror or exc})") from None
+    if p.is_dir():
+        raise ImageReadError(f"{p} is a folder, not an image file")
+    if not p.is_file():
+        raise ImageReadError(f"{p} is not a regular file")
+    if st.st_size == 0:
+        raise ImageReadError(f"{p} is empty (0 bytes), not an image")
+    return p
+
+
+def sniff_file(path: str | os.PathLike) -> Format:
+    """The :class:`~pennaview.io.sniff.Format` of an existing file, from its first bytes."""
+    p = check_file(path)
+    return sniff_bytes(_read_head(p))
+
+
+def _read_head(p: Path) -> bytes:
+    try:
+        with open(p, "rb") as f:
+            return f.read(HEAD_BYTES)
+    except OSError as exc:
+        raise ImageReadError(f"{p}: cannot read ({exc.strerror or exc})") from None
+
+
+def load_image(
+    path: str | os.PathLike,
+    *,
+    frame: int | None = None,
+    slice_index: int | None = None,
+    slice_axis: int = 2,
+) -> Image:
+    """Load one grey image from a still, a DICOM frame or a NIfTI slice.
+
+    The format is recognised from the file's bytes, not its name: PNG, JPEG, BMP, TIFF
+    (8/16-bit, grey, colour, alpha; multi-page), DICOM (with or without the preamble;
+    MONOCHROME1/2, RGB, YBR_FULL(_422), palette; multi-frame), NIfTI-1/2 (plain or gzip).
+
+    Parameters
+    ----------
+    path : path-like
+        The image file.
+    frame : int, optional
+        Frame of a multi-frame DICOM, page of a multi-page TIFF or volume of a 4-D NIfTI
+        (0-based; default 0).
+    slice_index : int, optional
+        NIfTI only: slice along ``slice_axis`` (default: the middle slice).
+    slice_axis : {0, 1, 2}
+        NIfTI only: voxel axis the slice is taken across.
+
+    Returns
+    -------
+    Image
+        ``pixels`` float32 (rows, cols) in 0..1; ``mm_per_px`` and ``mm_per_px_xy`` from
+        DICOM ``PixelSpacing`` / the ultrasound region's ``PhysicalDeltaX/Y`` or the NIfTI
+        voxel size, else None; ``meta`` with ``format`` and ``n_frames``.
+
+    Raises
+    ------
+    ImageReadError
+        Missing, folder, empty, truncated, corrupt, or absurdly large (decompression bomb).
+    UnsupportedFormatError
+        A readable file of another kind (text, video, GIF, ...).
+    ValueError
+        ``frame`` / ``slice_index`` / ``slice_axis`` out of range.
+
+    Examples
+    --------
+    >>> import cv2, numpy as np, tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "a.png"
+    >>> _ = cv2.imwrite(str(p), np.full((4, 6), 255, np.uint8))
+    >>> img = load_image(p)
+    >>> img.shape, float(img.pixels.max()), img.mm_per_px
+    ((4, 6), 1.0, None)
+    """
+    p = check_file(path)
+    _check_index("frame", frame)
+    _check_index("slice_index", slice_index)
+    if slice_axis not in (0, 1, 2):
+        raise ValueError(f"`slice_axis` must be 0, 1 or 2, got {slice_axis!r}")
+    head = _read_head(p)
+    fmt = sniff_bytes(head)
+    source = str(p)
+    if fmt is not Format.NIFTI and slice_index is not None:
+        raise ValueError(
+            f"`slice_index` applies to NIfTI volumes only; {p} holds {fmt.value} data"
+        )
+    if fmt in (Format.PNG, Format.JPEG, Format.BMP):
+        _single_frame(frame, p, fmt)
+        try:
+            data = p.read_bytes()
+        except OSError as exc:
+            raise ImageReadError(f"{p}: cannot read ({exc.strerror or exc})") from None
+        pixels = decode_raster(data, fmt, source=source)
+        return Image(pixels=pixels, source=source, meta={"format": fmt.value, "n_frames": 1})
+    if fmt is Format.TIFF:
+        return _load_tiff(p, frame)
+    if fmt is Format.DICOM:
+        return _load_dicom(p, frame)
+    if fmt is Format.NIFTI:
+        pixels, scale, meta = read_nifti_slice(
+            p,
+            gzipped=head[:2] == b"\x1f\x8b",
+            slice_index=slice_index,
+            slice_axis=slice_axis,
+            frame=frame,
+            source=source,
+        )
+        meta["format"] = fmt.value
+        suffix = f"[slice {meta['slice_index']} of axis {slice_axis}]" if len(meta["shape"]) > 2 else ""
+        return _with_scale(pixels, scale, source + suffix, meta)
+    if fmt is Format.VIDEO:
+        raise UnsupportedFormatError(
+            f"{p} is a video, not a still image; read its frames with "
+            "`pennaview cine` (pennaview.io.open_frames). Stills: " + SUPPORTED_STILLS
+        )
+    if fmt is Format.UNKNOWN:
+        raise UnsupportedFormatError(
+            f"{p}: unrecognised data (no known image signature; corrupt, or not an image?); "
+            f"supported formats: {SUPPORTED_STILLS}"
+        )
+    raise UnsupportedFormatError(
+        f"{p} holds {fmt.value} data, not an image format pennaview reads; "
+        f"supported formats: {SUPPORTED_STILLS}"
+    )
+
+
+def _check_index(name: str, value: int | None) -> None:
+    if value is None:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"`{name}` must be a whole number, got {value!r}")
+    if value < 0:
+        raise ValueError(f"`{name}` must be 0 or more, got {value}")
+
+
+def _single_frame(frame: int | None, p: Path, fmt: Format) -> None:
+    if frame not in (None, 0):
+        raise ValueError(
+            f"`frame` {frame} is out of range: {p} is a single-frame {fmt.value} image "
+            "(valid frame: 0)"
+        )
+
+
+def _frame_in(frame: int | None, n: int, p: Path, what: str) -> int:
+    k = 0 if frame is None else int(frame)
+    if not 0 <= k < n:
+        if n == 1:
+            raise ValueError(
+                f"`frame` {k} is out of range: {p} is a single-frame {what} (valid frame: 0)"
+            )
+        raise ValueError(
+            f"`frame` {k} is out of range: {p} has {n} frames (valid: 0..{n - 1})"
+        )
+    return k
+
+
+def _load_tiff(p: Path, frame: int | None) -> Image:
+    source = str(p)
+    tif = _tiff.open_tiff(p, source=source)
+    with tif:
+        n = _tiff.page_count(tif, source=source)
+        k = _frame_in(frame, n, p, "TIFF")
+        pixels = _tiff.read_page(tif, k, source=source)
+        scale = _tiff.tiff_scale(tif)
+    name = source if n == 1 else f"{source}[{k}]"
+    return _with_scale(pixels, scale, name, {"format": "TIFF", "n_frames": n, "frame": k})
+
+
+def _load_dicom(p: Path, frame: int | None) -> Image:
+    source = str(p)
+    header = _dicom.read_header(p, source=source)
+    n = _dicom.frame_count(header)
+    k = _frame_in(frame, n, p, "DICOM")
+    pixels = _dicom.read_frame(p, header, k, source=source)
+    meta = {
+        "format": "DICOM",
+        "n_frames": n,
+        "frame": k,
+        "modality": str(header.get("Modality", "")),
+        "photometric": str(header.get("PhotometricInterpretation", "")),
+    }
+    region = _dicom.dicom_region(header)
+    if region is not None:
+        meta["us_region"] = region
+    name = source if n == 1 else f"{source}[{k}]"
+    return _with_scale(pixels, _dicom.dicom_scale(header), name, meta)
+
+
+def _with_scale(
+    pixels: np.ndarray, scale: tuple[float, float] | None, source: str, meta: dict
+) -> Image:
+    if scale is None:
+        return Image(pixels=pixels, source=source, meta=meta)
+    sx, sy = float(scale[0]), float(scale[1])
+    return Image(
+        pixels=pixels,
+        mm_per_px=(sx + sy) / 2.0,
+        mm_per_px_xy=(sx, sy),
+        source=source,
+        meta=meta,
+    )

@@ -1,0 +1,142 @@
+"""TIFF stills and stacks through tifffile, one page at a time."""
+
+from __future__ import annotations
+
+import logging
+import os
+
+import numpy as np
+import tifffile
+
+from pennaview.errors import ImageReadError
+from pennaview.io.convert import to_grey
+from pennaview.io.raster import check_size
+
+# tifffile logs what it tolerates in damaged files; the reader reports one clear error
+# instead, so keep those records off the user's terminal (unless the application configures
+# logging itself).
+logging.getLogger("tifffile").addHandler(logging.NullHandler())
+
+__all__ = ["open_tiff", "page_count", "read_page", "tiff_frame_interval_s", "tiff_scale"]
+
+
+def open_tiff(path: str | os.PathLike, *, source: str) -> tifffile.TiffFile:
+    """Open a TIFF file (headers only) or raise :class:`ImageReadError`."""
+    try:
+        tif = tifffile.TiffFile(path)
+    except Exception as exc:  # tifffile raises many kinds; none may escape as a traceback
+        raise ImageReadError(
+            f"{source}: could not decode the TIFF data ({_why(exc)}) (truncated or corrupt?)"
+        ) from None
+    # Keep only the page being read in memory: a long stack must not pile up.
+    tif.pages.cache = False
+    return tif
+
+
+def page_count(tif: tifffile.TiffFile, *, source: str) -> int:
+    try:
+        n = len(tif.pages)
+    except Exception as exc:
+        raise ImageReadError(
+            f"{source}: could not read the TIFF page index ({_why(exc)}) (truncated or corrupt?)"
+        ) from None
+    if n == 0:
+        raise ImageReadError(
+            f"{source}: could not decode the TIFF data: it holds no image pages "
+            "(truncated or corrupt?)"
+        )
+    return n
+
+
+def read_page(tif: tifffile.TiffFile, index: int, *, source: str) -> np.ndarray:
+    """Decode page ``index`` to grey float32 in 0..1, shape (rows, cols)."""
+    try:
+        page = tif.pages[index]
+        if isinstance(page, tifffile.TiffFrame):
+            page = page.aspage()
+        shape = page.shape
+    except Exception as exc:
+        raise ImageReadError(
+            f"{source}: could not read TIFF page {index} ({_why(exc)}) (truncated or corrupt?)"
+        ) from None
+    rows, cols = int(page.imagelength), int(page.imagewidth)
+    check_size(cols, rows, source=source)
+    try:
+        arr = page.asarray()
+    except Exception as exc:
+        raise ImageReadError(
+            f"{source}: could not decode TIFF page {index} ({_why(exc)}) (truncated or corrupt?)"
+        ) from None
+    photometric = page.photometric
+    if photometric == tifffile.PHOTOMETRIC.PALETTE and page.colormap is not None:
+        cmap = np.asarray(page.colormap)  # (3, 2**bits), 16-bit
+        arr = np.moveaxis(cmap[:, np.clip(arr, 0, cmap.shape[1] - 1)], 0, -1)
+    elif arr.ndim == 3 and page.planarconfig == tifffile.PLANARCONFIG.SEPARATE and (
+        arr.shape[0] == page.samplesperpixel
+    ):
+        arr = np.moveaxis(arr, 0, -1)
+    if arr.ndim == 3 and arr.shape[-1] > 4 and shape[0] == arr.shape[0]:
+        # A volumetric page (imagedepth > 1): keep the first plane.
+        arr = arr[0]
+    arr = _unsigned(arr)
+    grey = to_grey(arr, channel_order="rgb", source=source)
+    if photometric == tifffile.PHOTOMETRIC.MINISWHITE:
+        grey = 1.0 - grey
+    return grey
+
+
+def tiff_frame_interval_s(tif: tifffile.TiffFile) -> float | None:
+    """The frame interval an ImageJ stack records (``finterval`` or ``fps``), if any."""
+    try:
+        meta = tif.imagej_metadata or {}
+    except Exception:
+        return None
+    finterval = meta.get("finterval")
+    if finterval and float(finterval) > 0:
+        return float(finterval)
+    fps = meta.get("fps")
+    if fps and float(fps) > 0:
+        return 1.0 / float(fps)
+    return None
+
+
+_UNIT_MM = {"mm": 1.0, "millimeter": 1.0, "cm": 10.0, "centimeter": 10.0, "micron": 1e-3,
+            "um": 1e-3, "\\u00B5m": 1e-3, "µm": 1e-3}
+
+
+def tiff_scale(tif: tifffile.TiffFile) -> tuple[float, float] | None:
+    """``(x, y)`` mm per pixel when an ImageJ stack states a physical unit, else None.
+
+    Plain TIFF resolution tags are not trusted: screenshots carry 72 or 96 dpi, which says
+    nothing about the anatomy.
+    """
+    try:
+        meta = tif.imagej_metadata or {}
+        unit = str(meta.get("unit", "")).strip()
+        factor = _UNIT_MM.get(unit)
+        if factor is None:
+            return None
+        xres = tif.pages.first.tags.get("XResolution")
+        yres = tif.pages.first.tags.get("YResolution")
+        if xres is None or yres is None:
+            return None
+        xnum, xden = xres.value
+        ynum, yden = yres.value
+        if not (xnum and ynum):
+            return None
+        return factor * xden / xnum, factor * yden / ynum
+    except Exception:
+        return None
+
+
+def _unsigned(arr: np.ndarray) -> np.ndarray:
+    if np.issubdtype(arr.dtype, np.signedinteger):
+        lo = int(arr.min()) if arr.size else 0
+        if lo < 0:
+            return (arr.astype(np.float64) - lo).astype(np.float32)
+    return arr
+
+
+def _why(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0][:200] if text else type(exc).__name__

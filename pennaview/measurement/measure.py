@@ -1,0 +1,323 @@
+"""Measure one B-mode image: aponeuroses, fascicle angle and direction, thickness, fascicle length.
+
+Pipeline (all at a reduced working resolution, OpenCV primitives, a few milliseconds a frame):
+
+1. crop the region and resize it (area averaging) so its longer side is ``work_size_px``;
+2. horizontal-ridge filter at a coarse scale, strip profiles and a small near-horizontal line
+   Hough give aponeurosis candidates, each refined by per-strip peaks and a Huber line fit;
+3. a Hessian ridge filter at the fascicle scale gives every pixel a ridge strength and
+   direction; the pair of candidates with the most sign-consistent oblique texture between
+   them is the superficial/deep aponeurosis pair, and that sign is the fascicles' direction;
+4. a vote-weighted orientation Hough over the ridge pixels between the aponeuroses gives the
+   fascicle angle (continuous votes, mean-shift refined peak: no bin quantisation);
+5. derived values per ``DESIGN.md`` and a quality score from the evidence.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pennaview.detection.aponeurosis import Band, band_candidates, refine_band, strip_profiles
+from pennaview.detection.fascicle import fascicle_segments, hessian, oriented_ridge
+from pennaview.detection.muscle import choose_pair
+from pennaview.detection.ridge import horizontal_ridges, to_working
+from pennaview.detection.spectral import apodised_window, spectral_orientation
+from pennaview.errors import RoiError
+from pennaview.measurement.geometry import line_fit, representative_fascicle, thickness_px
+from pennaview.measurement.params import MeasureParams
+from pennaview.measurement.result import LineFit, Measurement, Rise
+from pennaview.types import Roi
+
+__all__ = ["measure"]
+
+_DEFAULT = MeasureParams()
+
+
+def _default_roi(pixels: np.ndarray) -> Roi:
+    try:
+        from pennaview.detection.field import find_ultrasound_field
+    except ImportError:
+        return Roi.full(pixels.shape)
+    try:
+        return find_ultrasound_field(pixels)
+    except Exception:  # noqa: BLE001 - the field finder is a convenience; fall back to the image
+        return Roi.full(pixels.shape)
+
+
+def measure(
+    pixels: np.ndarray,
+    *,
+    roi: Roi | None = None,
+    mm_per_px: float | None = None,
+    prior: Measurement | None = None,
+    params: MeasureParams = _DEFAULT,
+) -> Measurement:
+    """Measure fascicle angle, aponeuroses, thickness and fascicle length in one image.
+
+    Parameters
+    ----------
+    pixels : ndarray, shape (rows, cols)
+        Grey levels, float 0..1 (as ``pennaview.io.convert.to_grey`` gives).
+    roi : Roi, optional
+        Region to analyse; default: the ultrasound field found automatically (or the whole
+        image when no field finder is available).
+    mm_per_px : float, optional
+        Pixel size; when given, the ``*_mm`` values are filled.
+    prior : Measurement, optional
+        The previous frame's result in a cine loop: narrows the aponeurosis search and fixes
+        the direction unless the evidence clearly disagrees.
+    params : MeasureParams
+        Tunables; the defaults serve every data set.
+
+    Returns
+    -------
+    Measurement
+        Never raises for weak evidence: unmeasurable values are None, with warnings.
+
+    Raises
+    ------
+    RoiError
+        ``roi`` is empty or outside the image.
+    ValueError
+        ``pixels`` is not a 2-D array or ``mm_per_px`` is not positive.
+
+    Examples
+    --------
+    >>> from pennaview.phantom import make_phantom
+    >>> ph = make_phantom(fascicle_angle_deg=20.0, seed=1)
+    >>> m = measure(ph.pixels)
+    >>> abs(math.degrees(m.fascicle_angle_rad) - 20.0) < 0.5, m.fascicles_rise.value
+    (True, 'right')
+    """
+    arr = np.asarray(pixels)
+    if arr.ndim != 2:
+        raise ValueError(f"`pixels` must be a 2-D grey image, got an array of shape {arr.shape}")
+    if mm_per_px is not None and not (math.isfinite(mm_per_px) and mm_per_px > 0):
+        raise ValueError(f"`mm_per_px` must be a positive number, got {mm_per_px!r}")
+    region = (roi if roi is not None else _default_roi(arr)).validate(arr.shape)
+    crop = np.nan_to_num(arr[region.slices].astype(np.float32, copy=False))
+    return _measure_region(crop, region, mm_per_px, prior, params)
+
+
+def _to_full_x(xw: np.ndarray | float, sx: float, region: Roi) -> np.ndarray | float:
+    return (np.asarray(xw, dtype=float) + 0.5) / sx - 0.5 + region.x
+
+
+def _to_full_y(yw: np.ndarray | float, sy: float, region: Roi) -> np.ndarray | float:
+    return (np.asarray(yw, dtype=float) + 0.5) / sy - 0.5 + region.y
+
+
+def _band_to_line(band: Band, sx: float, sy: float, region: Roi, rise: Rise) -> LineFit:
+    xc = region.x + 0.5 * (region.w - 1)
+    xcw = (xc - region.x + 0.5) * sx - 0.5
+    yw = float(band.y_at(xcw))
+    slope = band.slope * sx / sy
+    # curve in full pixels about the full-image centre: y = sum c_k (x - xc)^k
+    curve: tuple[float, ...] = ()
+    if len(band.curve) == 3:
+        a, b, c = band.curve
+        # work: y_w = a u^2 + b u + c with u = x_w - band.x_centre; x_w = (x - xc) sx + xcw
+        d = xcw - band.x_centre
+        a2 = a * sx * sx
+        b2 = (2 * a * d + b) * sx
+        c2 = a * d * d + b * d + c
+        curve = (a2 / sy, b2 / sy, float(_to_full_y(c2, sy, region)))
+    return line_fit(
+        x_centre_px=xc,
+        y_centre_px=float(_to_full_y(yw, sy, region)),
+        slope=slope,
+        rise=rise,
+        curve=curve,
+        score=band.strength,
+    )
+
+
+def _measure_region(
+    crop: np.ndarray, region: Roi, mm_per_px: float | None, prior: Measurement | None, p: MeasureParams
+) -> Measurement:
+    warnings: list[str] = []
+    work, sx, sy = to_working(crop, size_px=p.work_size_px)
+    rows, cols = work.shape
+    xcw = (0.5 * (region.w - 1) + 0.5) * sx - 0.5
+    lo_a, hi_a = math.radians(p.fas_min_angle_deg), math.radians(p.fas_max_angle_deg)
+    spec_kw = dict(min_angle_rad=lo_a, max_angle_rad=hi_a, r_lo=p.fas_r_lo, r_hi=p.fas_r_hi,
+                   bin_deg=p.fas_bin_deg, smooth_deg=p.fas_smooth_deg, refine_half_deg=p.fas_refine_half_deg)
+    prior_sign = None if prior is None else (1 if prior.fascicles_rise is Rise.RIGHT else -1)
+
+    # -- aponeurosis candidates: long near-horizontal bright bands
+    hr = horizontal_ridges(work, sigma_x_px=p.apo_sigma_x_work_px, sigma_y_px=p.apo_sigma_y_work_px)
+    prof, xs = strip_profiles(hr, n_strips=p.apo_strips)
+    cands = band_candidates(
+        prof, xs, xcw,
+        max_angle_rad=math.radians(p.apo_max_angle_deg),
+        angle_step_rad=math.radians(p.apo_angle_step_deg),
+        n_candidates=p.apo_candidates,
+        min_separation_px=max(2.0, p.apo_min_separation_frac * rows),
+    )
+    cands = [refine_band(b, prof, xs, search_px=max(2.0, 0.02 * rows)) for b in cands]
+    if prior is not None:
+        cands = _near_prior(cands, prior, sx, sy, region, rows) or cands
+
+    yy = np.arange(rows, dtype=np.float32)[:, None]
+    xx = np.arange(cols, dtype=np.float32)[None, :]
+    # -- a first orientation over the region's middle: the angle whose mirror-contrast finds the muscle
+    inner = (yy >= p.pre_margin_frac * rows) & (yy <= (1 - p.pre_margin_frac) * rows) & np.ones((1, cols), bool)
+    # bright bands would dominate the spectrum with their own (small) tilt: leave them out
+    smax = max((b.strength for b in cands), default=0.0)
+    for b in cands:
+        if b.strength >= p.pre_band_frac * smax:
+            inner &= np.abs(yy - np.asarray(b.y_at(xx), dtype=np.float32)) > p.pre_band_halfwidth_work_px
+    first = spectral_orientation(work, apodised_window(inner, sigma_px=p.window_sigma_work_px),
+                                 sign=prior_sign, **spec_kw)
+    first_sign = None
+    if math.isfinite(first.angle_rad):
+        first_sign = 1 if first.angle_rad > 0 else -1
+    theta0 = abs(first.angle_rad) if math.isfinite(first.angle_rad) else math.radians(15.0)
+    dxx, dyy, dxy = hessian(work, sigma_px=p.fas_sigma_work_px)
+    e_pos = oriented_ridge(dxx, dyy, dxy, theta0)
+    e_neg = oriented_ridge(dxx, dyy, dxy, -theta0)
+
+    pair = choose_pair(
+        cands, e_pos - e_neg, e_pos + e_neg,
+        min_thickness_px=p.min_thickness_frac * rows,
+        margin_px=max(1.0, p.apo_sigma_y_work_px),
+        tau=p.pair_tau, band_weight=p.pair_band_weight,
+        sign=prior_sign if prior_sign is not None else first_sign,
+    )
+
+    if pair is None:
+        warnings.append("aponeuroses not found: no pair of long bright bands with fascicles between them")
+        mask = inner
+        sup_b = deep_b = None
+    else:
+        sup_b, deep_b = pair.superficial, pair.deep
+        top = np.asarray(sup_b.y_at(xx), dtype=np.float32)
+        bot = np.asarray(deep_b.y_at(xx), dtype=np.float32)
+        m = p.fas_margin_frac * max(float(deep_b.y_at(xcw) - sup_b.y_at(xcw)), 1.0)
+        mask = (yy >= top + m) & (yy <= bot - m)
+        if mask.sum() < 50:
+            mask = (yy >= top) & (yy <= bot)
+
+    # -- the fascicle angle: spectral Hough over the muscle band
+    win = apodised_window(mask, sigma_px=p.window_sigma_work_px)
+    r0, r1, c0, c1 = _bbox(win > 1e-3, rows, cols)
+    wk_b, win_b = work[r0:r1, c0:c1], win[r0:r1, c0:c1]
+    sign_hint = prior_sign if prior_sign is not None else (pair.sign if pair is not None else None)
+    est = spectral_orientation(wk_b, win_b, sign=None, **spec_kw)
+    if sign_hint is not None and math.isfinite(est.angle_rad) and (est.angle_rad > 0) != (sign_hint > 0):
+        # the band's own spectrum disagrees with the hint: trust it only when decisive
+        if est.direction_margin < p.direction_override_margin:
+            est = spectral_orientation(wk_b, win_b, sign=sign_hint, **spec_kw)
+    sign = 1 if not math.isfinite(est.angle_rad) or est.angle_rad > 0 else -1
+    rise = Rise.RIGHT if sign > 0 else Rise.LEFT
+    subs = _sub_angles(wk_b, win_b, sign, p.n_sub_regions, spec_kw)
+
+    fas_angle: float | None = None
+    if math.isfinite(est.angle_rad):
+        # working -> full pixels (the two scales differ by rounding only)
+        fas_angle = abs(math.atan(math.tan(est.angle_rad) * sx / sy))
+    else:
+        warnings.append("fascicle angle not measured: no oblique line-like texture in the region")
+
+    sup = deep = None
+    thick = length = None
+    fline = None
+    xc = region.x + 0.5 * (region.w - 1)
+    if sup_b is not None and deep_b is not None:
+        sup = _band_to_line(sup_b, sx, sy, region, rise)
+        deep = _band_to_line(deep_b, sx, sy, region, rise)
+        thick = thickness_px(sup, deep, xc)
+        if fas_angle is not None:
+            rep = representative_fascicle(sup, deep, fascicle_angle_rad=fas_angle, rise=rise, x_px=xc)
+            if rep is None:
+                warnings.append("fascicle length not measured: the fascicle is parallel to an aponeurosis")
+            else:
+                length, fline = rep
+
+    segs = np.empty((0, 4))
+    if fas_angle is not None:
+        resp = oriented_ridge(dxx, dyy, dxy, est.angle_rad)
+        sw = fascicle_segments(resp, mask, angle_rad=est.angle_rad)
+        if sw.size:
+            segs = np.column_stack(
+                [_to_full_x(sw[:, 0], sx, region), _to_full_y(sw[:, 1], sy, region),
+                 _to_full_x(sw[:, 2], sx, region), _to_full_y(sw[:, 3], sy, region)]
+            )
+
+    quality = _quality(est, subs, pair, fas_angle is not None)
+    if quality < p.low_quality:
+        warnings.append(f"low quality ({quality:.2f}): weak or inconsistent evidence; check the overlay")
+    return Measurement(
+        roi=region,
+        fascicles_rise=rise,
+        fascicle_angle_rad=fas_angle,
+        superficial=sup,
+        deep=deep,
+        thickness_px=thick,
+        fascicle_length_px=length,
+        quality=quality,
+        mm_per_px=mm_per_px,
+        warnings=tuple(warnings),
+        segments_px=segs,
+        fascicle_line_px=fline,
+    )
+
+
+def _bbox(sel: np.ndarray, rows: int, cols: int) -> tuple[int, int, int, int]:
+    r = np.flatnonzero(sel.any(axis=1))
+    c = np.flatnonzero(sel.any(axis=0))
+    if r.size == 0 or c.size == 0:
+        return 0, rows, 0, cols
+    return int(r[0]), int(r[-1]) + 1, int(c[0]), int(c[-1]) + 1
+
+
+def _sub_angles(work: np.ndarray, win: np.ndarray, sign: int, n_sub: int, spec_kw: dict) -> list[float]:
+    """The spectral estimate in ``n_sub`` side-by-side parts of the band (nan when empty)."""
+    cols = work.shape[1]
+    out = []
+    if n_sub < 2 or cols < 3 * n_sub:
+        return out
+    edges = np.linspace(0, cols, n_sub + 1).round().astype(int)
+    for a, b in zip(edges[:-1], edges[1:]):
+        w = win[:, a:b]
+        if float(w.sum()) < 50:
+            out.append(float("nan"))
+            continue
+        out.append(spectral_orientation(work[:, a:b], w, sign=sign, **spec_kw).angle_rad)
+    return out
+
+
+def _near_prior(cands: list[Band], prior: Measurement, sx: float, sy: float, region: Roi, rows: int) -> list[Band]:
+    """Candidates within 15 % of the height of the prior's aponeurosis lines."""
+    if prior.superficial is None or prior.deep is None:
+        return []
+    xc = region.x + 0.5 * (region.w - 1)
+    keep = []
+    for ln in (prior.superficial, prior.deep):
+        yw = (float(ln.y_at(xc)) - region.y + 0.5) * sy - 0.5
+        near = [b for b in cands if abs(b.y_centre - yw) <= 0.15 * rows]
+        keep.extend(near)
+    uniq = {id(b): b for b in keep}
+    out = sorted(uniq.values(), key=lambda b: b.y_centre)
+    return out if len(out) >= 2 else []
+
+
+def _quality(est, subs: list[float], pair, measured: bool) -> float:
+    """0..1 from the evidence: peak sharpness, agreement of sub-regions, direction, aponeuroses."""
+    if not measured:
+        return 0.0
+    sharp = 1.0 - math.exp(-est.sharpness / 2.0)
+    good = np.array([s for s in subs if math.isfinite(s)])
+    agree = 0.5
+    if good.size >= 2:
+        agree = math.exp(-math.degrees(float(np.std(good))) / 2.0)
+    direction = min(1.0, 0.2 + est.direction_margin)
+    apo = 0.2
+    if pair is not None:
+        fit = 0.5 * (pair.superficial.support + pair.deep.support)
+        resid = math.exp(-0.25 * (pair.superficial.residual_px + pair.deep.residual_px))
+        apo = max(0.05, fit * resid)
+    q = (sharp * agree * direction * apo) ** 0.25
+    return float(np.clip(q, 0.0, 1.0))

@@ -1,0 +1,144 @@
+"""Shared pieces of the muscle models: variant enums, parameter checks, the result dataclass."""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pennaview.errors import ModelParameterError
+
+__all__ = [
+    "ModelKind",
+    "Problem",
+    "SimulationResult",
+    "check_positive",
+    "check_pennation",
+    "DEG",
+]
+
+DEG = math.pi / 180.0
+
+
+class ModelKind(str, enum.Enum):
+    """The paper's six models, with the names the CLI and ``table2 --json`` use."""
+
+    WW_UNI = "ww-uni"
+    BZ_UNI = "bz-uni"
+    HILL_ZAJAC = "hill-zajac"
+    WW_BI = "ww-bi"
+    BZ_BI = "bz-bi"
+    FUSIFORM = "fusiform"
+
+
+class Problem(enum.IntEnum):
+    """The three dynamics problems of paper section 2.1.
+
+    1: given ``x(t)`` and ``F_ext(t)`` find ``P(t)``; 2: given ``x(t)`` and ``P(t)`` find
+    ``F_ext(t)``; 3: given ``F_ext(t)`` and ``P(t)`` find ``x(t)`` (the paper's simulations).
+    """
+
+    INTERNAL_FORCE = 1
+    EXTERNAL_FORCE = 2
+    DISPLACEMENT = 3
+
+
+def check_positive(name: str, value: float) -> None:
+    """Raise :class:`ModelParameterError` unless ``value`` is finite and > 0."""
+    if not (isinstance(value, (int, float, np.floating, np.integer)) and math.isfinite(value) and value > 0):
+        raise ModelParameterError(f"`{name}` must be a positive finite number, got {value!r}")
+
+
+def check_pennation(name: str, alpha_rad: float, *, allow_zero: bool = False) -> None:
+    """Pennation must lie in (0, 90) degrees (``[0, 90)`` when ``allow_zero``)."""
+    ok = isinstance(alpha_rad, (int, float, np.floating, np.integer)) and math.isfinite(alpha_rad)
+    lo_ok = ok and (alpha_rad >= 0 if allow_zero else alpha_rad > 0)
+    if not (lo_ok and alpha_rad < math.pi / 2):
+        deg = math.degrees(alpha_rad) if ok else alpha_rad
+        span = "[0, 90)" if allow_zero else "(0, 90)"
+        raise ModelParameterError(f"`{name}` must lie in {span} degrees, got {deg!r} deg")
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Time series of one simulation (any model, any problem).
+
+    Part quantities have shape ``(n_parts, n_t)``: one row for a unipennate or fusiform model,
+    two (left, right) for a bipennate one.
+
+    Attributes
+    ----------
+    model : :class:`ModelKind`.
+    problem : :class:`Problem`.
+    t_s : ``(n_t,)`` times.
+    x_m : ``(n_t,)`` insertion (muscle-axis) displacement, positive = shortening.
+        BZ models: ``x1`` (unipennate, the fibre end projected on the axis) or ``x_z``
+        (bipennate, the tendon mass).
+    x0_m : ``(n_parts, n_t)`` fibre shortening (WW ``x0``, BZ ``x_w`` / ``x2``, ``x3``).
+    alpha_rad : ``(n_parts, n_t)`` pennation angle.
+    stiffness_n_per_m : ``(n_parts, n_t)`` ``F_ext / (x0 cos(alpha_p))``; ``nan`` where
+        ``x0 = 0`` (at ``t = 0``), where it is undefined.
+    p_n : ``(n_parts, n_t)`` internal (contractile element) force.
+    f_ext_n : ``(n_t,)`` external force.
+    extra : name -> ``(n_t,)`` array: the model's other outputs (``x1_m``, ``x2_m``, ...).
+    final : name -> float or list of floats, the state at the last time, degrees for angles.
+    status : ``"ok"`` or ``"geometric_limit"``.
+    message : empty, or why the run stopped early.
+    """
+
+    model: ModelKind
+    problem: Problem
+    t_s: np.ndarray
+    x_m: np.ndarray
+    x0_m: np.ndarray
+    alpha_rad: np.ndarray
+    stiffness_n_per_m: np.ndarray
+    p_n: np.ndarray
+    f_ext_n: np.ndarray
+    extra: dict = field(default_factory=dict)
+    final: dict = field(default_factory=dict)
+    status: str = "ok"
+    message: str = ""
+
+    @property
+    def n_parts(self) -> int:
+        return int(self.x0_m.shape[0])
+
+
+def stiffness(f_ext_n, x0_m, cos_alpha):
+    """``F_ext / (x0 cos(alpha_p))`` with ``nan`` where ``x0 = 0``."""
+    den = np.asarray(x0_m, dtype=float) * cos_alpha
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.where(den != 0.0, np.asarray(f_ext_n, dtype=float) / np.where(den != 0, den, 1.0), np.nan)
+    return out
+
+
+def final_dict(res_kwargs: dict, *, extra_names=()) -> dict:
+    """The ``final`` mapping: last sample, angles in degrees, lists for two-part models."""
+    def last(a):
+        a = np.asarray(a)
+        if a.ndim == 2:
+            v = [float(r[-1]) for r in a]
+            return v[0] if len(v) == 1 else v
+        return float(a[-1])
+
+    out = {
+        "t_s": last(res_kwargs["t_s"]),
+        "x_m": last(res_kwargs["x_m"]),
+        "x0_m": last(res_kwargs["x0_m"]),
+        "alpha_deg": _deg(last(res_kwargs["alpha_rad"])),
+        "stiffness_n_per_m": last(res_kwargs["stiffness_n_per_m"]),
+        "p_n": last(res_kwargs["p_n"]),
+        "f_ext_n": last(res_kwargs["f_ext_n"]),
+    }
+    for k, v in res_kwargs.get("extra", {}).items():
+        out[k] = last(v)
+    return out
+
+
+def _deg(v):
+    if isinstance(v, list):
+        return [math.degrees(a) for a in v]
+    return math.degrees(v)

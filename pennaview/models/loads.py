@@ -1,0 +1,162 @@
+"""Input signals for the dynamics problems: steps, callables and sampled series.
+
+Every signal answers ``value(t)`` and ``derivative(t, n)`` (``n`` = 1, 2, 3) for scalar ``t`` in
+seconds; problem 1 needs up to the third derivative of the prescribed displacement.
+
+Examples
+--------
+>>> s = as_signal(50.0)
+>>> s.value(0.5), s.derivative(0.5, 1)
+(50.0, 0.0)
+>>> import numpy as np
+>>> t = np.linspace(0.0, 1.0, 101)
+>>> q = Sampled.from_arrays(t, 2.0 * t**2)
+>>> round(q.value(0.5), 6), round(q.derivative(0.5, 2), 6)
+(0.5, 4.0)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.interpolate import make_interp_spline
+
+from pennaview.errors import ModelParameterError
+
+__all__ = ["Signal", "Step", "Function", "Sampled", "as_signal"]
+
+
+class Signal:
+    """Base class: a scalar function of time with derivatives."""
+
+    def value(self, t: float) -> float:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def derivative(self, t: float, n: int = 1) -> float:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def sample(self, t_s) -> np.ndarray:
+        """Values at the times ``t_s`` (shape ``(n,)``)."""
+        return np.array([self.value(float(t)) for t in np.atleast_1d(t_s)], dtype=float)
+
+
+@dataclass(frozen=True)
+class Step(Signal):
+    """``amplitude * sigma(t - t0_s)``: the paper's step load (derivatives zero for t != t0)."""
+
+    amplitude: float
+    t0_s: float = 0.0
+
+    def __post_init__(self):
+        if not math.isfinite(self.amplitude):
+            raise ModelParameterError(f"step amplitude must be finite, got {self.amplitude!r}")
+
+    def value(self, t):
+        return self.amplitude if t >= self.t0_s else 0.0
+
+    def derivative(self, t, n=1):
+        return 0.0
+
+    def sample(self, t_s):
+        t = np.atleast_1d(np.asarray(t_s, dtype=float))
+        return np.where(t >= self.t0_s, self.amplitude, 0.0)
+
+
+@dataclass(frozen=True)
+class Function(Signal):
+    """A callable ``f(t)``; derivatives from the given callables or central differences.
+
+    Parameters
+    ----------
+    f : callable, ``f(t) -> float``.
+    derivatives : optional tuple of callables for the 1st, 2nd, 3rd derivative.
+    h_s : finite-difference step used when a derivative callable is missing.
+    """
+
+    f: Callable[[float], float]
+    derivatives: tuple = ()
+    h_s: float = 1e-4
+
+    def value(self, t):
+        return float(self.f(t))
+
+    def derivative(self, t, n=1):
+        if len(self.derivatives) >= n and self.derivatives[n - 1] is not None:
+            return float(self.derivatives[n - 1](t))
+        h, f = self.h_s, self.f
+        if n == 1:
+            return (f(t + h) - f(t - h)) / (2 * h)
+        if n == 2:
+            return (f(t + h) - 2 * f(t) + f(t - h)) / h**2
+        if n == 3:
+            return (f(t + 2 * h) - 2 * f(t + h) + 2 * f(t - h) - f(t - 2 * h)) / (2 * h**3)
+        raise ValueError(f"`n` must be 1, 2 or 3, got {n}")
+
+
+@dataclass(frozen=True)
+class Sampled(Signal):
+    """A sampled series ``(t_s, values)`` as an interpolating spline (quintic when possible).
+
+    Outside the sampled span the end values (and zero derivatives) hold.
+    """
+
+    t_s: np.ndarray
+    values: np.ndarray
+    _spline: object = field(repr=False, compare=False, default=None)
+
+    @classmethod
+    def from_arrays(cls, t_s, values) -> "Sampled":
+        t = np.asarray(t_s, dtype=float).ravel()
+        v = np.asarray(values, dtype=float).ravel()
+        if t.size != v.size:
+            raise ModelParameterError(f"sampled series: {t.size} times but {v.size} values")
+        if t.size < 2:
+            raise ModelParameterError("sampled series needs at least 2 samples")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
+            raise ModelParameterError("sampled series contains NaN or infinite values")
+        if np.any(np.diff(t) <= 0):
+            raise ModelParameterError("sampled series: times must be strictly increasing")
+        k = min(5, t.size - 1)
+        if k % 2 == 0:  # odd degree keeps the not-a-knot spline well posed
+            k -= 1
+        spline = make_interp_spline(t, v, k=k)
+        t.setflags(write=False)
+        v.setflags(write=False)
+        return cls(t, v, spline)
+
+    def _inside(self, t):
+        return self.t_s[0] <= t <= self.t_s[-1]
+
+    def value(self, t):
+        if t < self.t_s[0]:
+            return float(self.values[0])
+        if t > self.t_s[-1]:
+            return float(self.values[-1])
+        return float(self._spline(t))
+
+    def derivative(self, t, n=1):
+        if not self._inside(t) or n > self._spline.k:
+            return 0.0
+        return float(self._spline(t, nu=n))
+
+
+def as_signal(obj, *, name: str = "load") -> Signal:
+    """A number becomes a :class:`Step` at t = 0, a callable a :class:`Function`;
+    a ``(t_s, values)`` pair a :class:`Sampled`; a :class:`Signal` is returned as is."""
+    if isinstance(obj, Signal):
+        return obj
+    if isinstance(obj, (int, float, np.floating, np.integer)) and not isinstance(obj, bool):
+        if not math.isfinite(float(obj)):
+            raise ModelParameterError(f"`{name}` must be finite, got {obj!r}")
+        return Step(float(obj))
+    if callable(obj):
+        return Function(obj)
+    if isinstance(obj, tuple) and len(obj) == 2:
+        return Sampled.from_arrays(*obj)
+    raise ModelParameterError(
+        f"`{name}` must be a number (a step at t = 0), a callable f(t), a (t_s, values) pair "
+        f"or a Signal, got {type(obj).__name__}"
+    )

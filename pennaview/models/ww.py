@@ -1,0 +1,554 @@
+"""The WW rheological models: unipennate (eq. 3-4), bipennate (eq. 9-10) and fusiform.
+
+Each part (Fig. 2) is three serial fragments: upper passive ``(x0 - x1)``, active ``(x1 - x2)``
+with the contractile force ``P``, lower passive ``x2``; masses ``m1``, ``m2`` sit between them and
+the insertion mass ``m0`` (``m`` for the bipennate model) moves along the muscle axis by ``x``.
+Displacements are positive in the shortening direction; ``F_ext`` opposes it. The fibre
+shortening ``x0`` follows from ``x`` by the closed-form geometry of :mod:`.geometry`, and the
+upper fragment's force acts on the insertion through ``cos(alpha_p)`` (eq. 3, first line).
+
+State (problem 3) for ``n`` parts, shape ``(2 + 4 n,)``:
+``[x, x1_1..x1_n, x2_1..x2_n, xdot, x1dot_1..x1dot_n, x2dot_1..x2dot_n]`` (m, m/s).
+
+Examples
+--------
+>>> from pennaview.models import UnipennateWW, simulate
+>>> r = simulate(UnipennateWW.table1())
+>>> round(r.final["alpha_deg"], 2), round(r.final["stiffness_n_per_m"], 1)
+(16.92, 275.1)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.integrate import odeint, solve_ivp
+
+from pennaview.errors import GeometricLimitError, ModelParameterError
+from pennaview.models.base import DEG, ModelKind, Problem, check_pennation, check_positive, final_dict, stiffness
+from pennaview.models.loads import Signal, as_signal
+
+__all__ = ["WWPart", "UnipennateWW", "BipennateWW", "FusiformWW", "TABLE1_WW"]
+
+#: Table 1 (Triceps brachii long head; refs [22, 25] of the paper): masses kg, K N/m, L N s/m.
+TABLE1_WW = {
+    "l0_m": 0.3429,  # musculotendon length; DESIGN.md: the l0 that reproduces Table 2
+    "m_kg": (0.021, 0.307, 0.021),
+    "K_n_per_m": (5000.0, 937.5, 5000.0),
+    "L_ns_per_m": (500.0, 93.75, 500.0),
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class WWPart:
+    """One unipennate part: geometry plus the fragments below the insertion mass.
+
+    Parameters
+    ----------
+    alpha_p0_rad : initial pennation, (0, 90) deg (0 only in a fusiform model).
+    l0_m : initial fibre (part) length.
+    m1_kg, m2_kg : masses between the fragments.
+    K0_n_per_m, K1_n_per_m, K2_n_per_m : stiffness of upper passive, active, lower passive.
+    L0_ns_per_m, L1_ns_per_m, L2_ns_per_m : their damping.
+    """
+
+    alpha_p0_rad: float
+    l0_m: float
+    m1_kg: float
+    m2_kg: float
+    K0_n_per_m: float
+    K1_n_per_m: float
+    K2_n_per_m: float
+    L0_ns_per_m: float
+    L1_ns_per_m: float
+    L2_ns_per_m: float
+
+    def validate(self, prefix: str = "", *, allow_zero: bool = False) -> None:
+        check_pennation(prefix + "alpha_p0", self.alpha_p0_rad, allow_zero=allow_zero)
+        for name in ("l0_m", "m1_kg", "m2_kg", "K0_n_per_m", "K1_n_per_m", "K2_n_per_m",
+                     "L0_ns_per_m", "L1_ns_per_m", "L2_ns_per_m"):
+            check_positive(prefix + name, getattr(self, name))
+
+    @property
+    def tt_m(self) -> float:
+        """Constant thickness ``l0 sin(alpha_p0)``."""
+        return self.l0_m * math.sin(self.alpha_p0_rad)
+
+    @classmethod
+    def table1(cls, *, alpha_p0_deg: float = 15.0, l0_m: float = TABLE1_WW["l0_m"]) -> "WWPart":
+        m, k, c = TABLE1_WW["m_kg"], TABLE1_WW["K_n_per_m"], TABLE1_WW["L_ns_per_m"]
+        return cls(alpha_p0_rad=alpha_p0_deg * DEG, l0_m=l0_m, m1_kg=m[1], m2_kg=m[2],
+                   K0_n_per_m=k[0], K1_n_per_m=k[1], K2_n_per_m=k[2],
+                   L0_ns_per_m=c[0], L1_ns_per_m=c[1], L2_ns_per_m=c[2])
+
+
+class _WWBase:
+    """The n-part WW engine shared by the three WW models."""
+
+    kind: ModelKind
+    _allow_zero = False
+
+    # subclasses provide: parts (tuple of WWPart), m_ins_kg
+    @property
+    def n_parts(self) -> int:
+        return len(self.parts)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        n = self.n_parts
+        suf = [""] if n == 1 else ["_left", "_right"]
+        pos = ["x_m"] + [f"x1{s}_m" for s in suf] + [f"x2{s}_m" for s in suf]
+        return tuple(pos + [p.replace("_m", "dot_m_per_s", 1) for p in pos])
+
+    def validate(self) -> None:
+        check_positive("m0_kg" if self.n_parts == 1 else "m_kg", self.m_ins_kg)
+        for i, part in enumerate(self.parts):
+            prefix = "" if self.n_parts == 1 else ("left." if i == 0 else "right.")
+            part.validate(prefix, allow_zero=self._allow_zero)
+
+    def initial_state(self) -> np.ndarray:
+        """At rest, undeformed: zeros of shape ``(2 + 4 n,)``."""
+        return np.zeros(2 + 4 * self.n_parts)
+
+    def limit_x_m(self) -> float:
+        """Insertion displacement at which the first part reaches 90 deg pennation."""
+        return min(p.l0_m * math.cos(p.alpha_p0_rad) for p in self.parts)
+
+    # ---- problem 3 ------------------------------------------------------------------------
+    def make_rhs(self, p_n, f_ext_n):
+        """Right-hand side ``f(t, y)`` of problem 3 for the given loads (numbers = steps)."""
+        ps = _per_part(p_n, self.n_parts)
+        fe = as_signal(f_ext_n, name="f_ext_n")
+        n = self.n_parts
+        m_ins = self.m_ins_kg
+        geo = [(p.l0_m, p.l0_m * math.cos(p.alpha_p0_rad), p.tt_m) for p in self.parts]
+        par = [(p.m1_kg, p.m2_kg, p.K0_n_per_m, p.K1_n_per_m, p.K2_n_per_m,
+                p.L0_ns_per_m, p.L1_ns_per_m, p.L2_ns_per_m) for p in self.parts]
+        sqrt = math.sqrt
+        out = np.empty(2 + 4 * n)
+        pv = [s.value for s in ps]
+        fv = fe.value
+
+        def rhs(t, y):
+            x = y[0]
+            v = y[1 + 2 * n]
+            acc_sum = 0.0
+            for i in range(n):
+                l0, l0c, tt = geo[i]
+                m1, m2, k0, k1, k2, c0, c1, c2 = par[i]
+                x1 = y[1 + i]
+                x2 = y[1 + n + i]
+                x1d = y[2 + 2 * n + i]
+                x2d = y[2 + 3 * n + i]
+                d = l0c - x
+                ll = sqrt(d * d + tt * tt)
+                c = d / ll
+                x0 = l0 - ll
+                x0d = v * c
+                s0 = c0 * (x0d - x1d) + k0 * (x0 - x1)  # upper passive fragment force
+                s1 = c1 * (x1d - x2d) + k1 * (x1 - x2)  # active fragment (without P)
+                acc_sum += s0 * c
+                P = pv[i](t)
+                out[1 + i] = x1d
+                out[1 + n + i] = x2d
+                out[2 + 2 * n + i] = (P + s0 - s1) / m1
+                out[2 + 3 * n + i] = (-P + s1 - c2 * x2d - k2 * x2) / m2
+            out[0] = v
+            out[1 + 2 * n] = (-fv(t) - acc_sum) / m_ins
+            return out.copy()
+
+        return rhs
+
+    def make_jac(self):
+        """Analytic Jacobian of :meth:`make_rhs` (loads do not depend on the state)."""
+        n = self.n_parts
+        m_ins = self.m_ins_kg
+        N = 2 + 4 * n
+        base = np.zeros((N, N))
+        base[0, 1 + 2 * n] = 1.0
+        iv = 1 + 2 * n
+        for i, p in enumerate(self.parts):
+            i1, i2 = 1 + i, 1 + n + i
+            j1, j2 = iv + 1 + i, iv + 1 + n + i
+            base[i1, j1] = 1.0
+            base[i2, j2] = 1.0
+            m1, m2 = p.m1_kg, p.m2_kg
+            k0, k1, k2, c0, c1, c2 = (p.K0_n_per_m, p.K1_n_per_m, p.K2_n_per_m,
+                                      p.L0_ns_per_m, p.L1_ns_per_m, p.L2_ns_per_m)
+            base[j1, i1] = -(k0 + k1) / m1
+            base[j1, i2] = k1 / m1
+            base[j1, j1] = -(c0 + c1) / m1
+            base[j1, j2] = c1 / m1
+            base[j2, i1] = k1 / m2
+            base[j2, i2] = -(k1 + k2) / m2
+            base[j2, j1] = c1 / m2
+            base[j2, j2] = -(c1 + c2) / m2
+        geo = [(p.l0_m, p.l0_m * math.cos(p.alpha_p0_rad), p.tt_m, p.m1_kg, p.K0_n_per_m,
+                p.L0_ns_per_m) for p in self.parts]
+
+        def jac(t, y):
+            J = base.copy()
+            x = y[0]
+            v = y[iv]
+            ax = 0.0
+            av = 0.0
+            for i in range(n):
+                l0, l0c, tt, m1, k0, c0 = geo[i]
+                x1, x1d = y[1 + i], y[iv + 1 + i]
+                d = l0c - x
+                ll = math.sqrt(d * d + tt * tt)
+                c = d / ll
+                dc = -tt * tt / ll**3  # d cos(alpha) / dx
+                x0 = l0 - ll
+                s0 = c0 * (v * c - x1d) + k0 * (x0 - x1)
+                ds0_dx = c0 * v * dc + k0 * c
+                ax += dc * s0 + c * ds0_dx
+                av += c * c0 * c
+                J[iv, 1 + i] = c * k0 / m_ins
+                J[iv, iv + 1 + i] = c * c0 / m_ins
+                J[iv + 1 + i, 0] = ds0_dx / m1
+                J[iv + 1 + i, iv] = c0 * c / m1
+            J[iv, 0] = -ax / m_ins
+            J[iv, iv] = -av / m_ins
+            return J
+
+        return jac
+
+    def rhs(self, t, y, p_n=50.0, f_ext_n=10.0):
+        """Problem-3 right-hand side at ``(t, y)``; ``y`` as in :attr:`state_names`."""
+        return self.make_rhs(p_n, f_ext_n)(t, np.asarray(y, dtype=float))
+
+    # ---- running --------------------------------------------------------------------------
+    def _geometry_series(self, x):
+        """Per part ``(x0, alpha, cos alpha)`` arrays of shape ``(n_parts, n_t)``."""
+        x0s, als, cs = [], [], []
+        for p in self.parts:
+            d = p.l0_m * math.cos(p.alpha_p0_rad) - x
+            ll = np.hypot(d, p.tt_m)
+            x0s.append(p.l0_m - ll)
+            als.append(np.arctan2(p.tt_m, d))
+            cs.append(d / ll)
+        return np.array(x0s), np.array(als), np.array(cs)
+
+    def _run(self, problem, *, p_n, f_ext_n, x_m, t_eval, rtol, atol, method):
+        if problem == Problem.DISPLACEMENT:
+            return self._run3(p_n, f_ext_n, t_eval, rtol, atol, method)
+        if problem == Problem.EXTERNAL_FORCE:
+            return self._run2(p_n, x_m, t_eval, rtol, atol, method)
+        if problem == Problem.INTERNAL_FORCE:
+            if self.n_parts != 1:
+                raise ModelParameterError(
+                    "problem 1 is underdetermined for a bipennate model: one equation of motion "
+                    "for the insertion cannot give two internal forces P1, P2; use problem 2 or 3")
+            return self._run1(f_ext_n, x_m, t_eval, rtol, atol, method)
+        raise ModelParameterError(f"`problem` must be 1, 2 or 3, got {problem!r}")
+
+    def _run3(self, p_n, f_ext_n, t_eval, rtol, atol, method):
+        n = self.n_parts
+        rhs = self.make_rhs(p_n, f_ext_n)
+        jac = self.make_jac()
+        xlim = self.limit_x_m()
+        sol = None
+        if method == "LSODA":
+            # Fast path: the Fortran LSODA driver (no Python work per step besides rhs/jac);
+            # the geometric limit is checked on the output and, if crossed, the run is redone
+            # below with a terminal event to find where it stops.
+            sol = _odeint(rhs, jac, self.initial_state(), t_eval, rtol, atol)
+            if sol is not None and np.any(sol.y[0] >= xlim):
+                sol = None
+        if sol is None:
+            def limit(t, y):
+                return xlim - y[0]
+
+            limit.terminal = True
+            limit.direction = -1
+            kw = {"jac": jac} if method in ("LSODA", "BDF", "Radau") else {}
+            sol = solve_ivp(rhs, (t_eval[0], t_eval[-1]), self.initial_state(), method=method,
+                            t_eval=t_eval, events=limit, rtol=rtol, atol=atol, **kw)
+        status, message = _outcome(sol, "the insertion displacement reached l0*cos(alpha_p0): "
+                                   "pennation 90 deg, fibre length = thickness")
+        t, y = _with_event(sol)
+        x = y[0]
+        x0, al, c = self._geometry_series(x)
+        ps = _per_part(p_n, n)
+        fe = as_signal(f_ext_n, name="f_ext_n").sample(t)
+        extra = {}
+        suf = [""] if n == 1 else ["_left", "_right"]
+        for i in range(n):
+            extra[f"x1{suf[i]}_m"] = y[1 + i]
+            extra[f"x2{suf[i]}_m"] = y[1 + n + i]
+        return dict(t_s=t, x_m=x, x0_m=x0, alpha_rad=al,
+                    stiffness_n_per_m=stiffness(fe, x0, c),
+                    p_n=np.array([s.sample(t) for s in ps]), f_ext_n=fe, extra=extra,
+                    status=status, message=message)
+
+    def _check_x_input(self, xs: Signal, t_eval):
+        xv = xs.sample(t_eval)
+        if not np.all(np.isfinite(xv)):
+            raise ModelParameterError("`x_m` has non-finite values on the time grid")
+        if np.any(xv >= self.limit_x_m()):
+            k = int(np.argmax(xv >= self.limit_x_m()))
+            raise GeometricLimitError(
+                f"`x_m` reaches the geometric limit l0*cos(alpha_p0) = {self.limit_x_m():.6g} m "
+                f"(pennation 90 deg) at t = {t_eval[k]:.6g} s")
+
+    def _run2(self, p_n, x_m, t_eval, rtol, atol, method):
+        if x_m is None:
+            raise ModelParameterError("problem 2 needs the displacement `x_m` (a signal)")
+        n = self.n_parts
+        xs = as_signal(x_m, name="x_m")
+        self._check_x_input(xs, t_eval)
+        ps = _per_part(p_n, n)
+        parts = self.parts
+        geo = [(p.l0_m, p.l0_m * math.cos(p.alpha_p0_rad), p.tt_m) for p in parts]
+
+        def rhs(t, y):
+            x, v = xs.value(t), xs.derivative(t, 1)
+            out = np.empty(4 * n)
+            for i, p in enumerate(parts):
+                l0, l0c, tt = geo[i]
+                x1, x2, x1d, x2d = y[4 * i:4 * i + 4]
+                d = l0c - x
+                ll = math.hypot(d, tt)
+                c = d / ll
+                s0 = p.L0_ns_per_m * (v * c - x1d) + p.K0_n_per_m * (l0 - ll - x1)
+                s1 = p.L1_ns_per_m * (x1d - x2d) + p.K1_n_per_m * (x1 - x2)
+                P = ps[i].value(t)
+                out[4 * i:4 * i + 4] = (x1d, x2d, (P + s0 - s1) / p.m1_kg,
+                                        (-P + s1 - p.L2_ns_per_m * x2d - p.K2_n_per_m * x2) / p.m2_kg)
+            return out
+
+        sol = solve_ivp(rhs, (t_eval[0], t_eval[-1]), np.zeros(4 * n), method=method,
+                        t_eval=t_eval, rtol=rtol, atol=atol)
+        status, message = _outcome(sol, "")
+        t = sol.t
+        x = xs.sample(t)
+        v = np.array([xs.derivative(float(tt_), 1) for tt_ in t])
+        acc = np.array([xs.derivative(float(tt_), 2) for tt_ in t])
+        x0, al, c = self._geometry_series(x)
+        force = self.m_ins_kg * acc
+        extra = {}
+        suf = [""] if n == 1 else ["_left", "_right"]
+        for i, p in enumerate(parts):
+            x1, x1d = sol.y[4 * i], sol.y[4 * i + 2]
+            s0 = p.L0_ns_per_m * (v * c[i] - x1d) + p.K0_n_per_m * (x0[i] - x1)
+            force = force + s0 * c[i]
+            extra[f"x1{suf[i]}_m"] = x1
+            extra[f"x2{suf[i]}_m"] = sol.y[4 * i + 1]
+        fe = -force
+        return dict(t_s=t, x_m=x, x0_m=x0, alpha_rad=al, stiffness_n_per_m=stiffness(fe, x0, c),
+                    p_n=np.array([s.sample(t) for s in ps]), f_ext_n=fe, extra=extra,
+                    status=status, message=message)
+
+    def _run1(self, f_ext_n, x_m, t_eval, rtol, atol, method):
+        if x_m is None:
+            raise ModelParameterError("problem 1 needs the displacement `x_m` (a signal)")
+        xs = as_signal(x_m, name="x_m")
+        self._check_x_input(xs, t_eval)
+        fe = as_signal(f_ext_n, name="f_ext_n")
+        p = self.parts[0]
+        m0 = self.m_ins_kg
+        m1, m2 = p.m1_kg, p.m2_kg
+        k0, k1, k2 = p.K0_n_per_m, p.K1_n_per_m, p.K2_n_per_m
+        c0, c1, c2 = p.L0_ns_per_m, p.L1_ns_per_m, p.L2_ns_per_m
+        l0, l0c, tt = p.l0_m, p.l0_m * math.cos(p.alpha_p0_rad), p.tt_m
+
+        def kin(t, x1, x2, q):
+            # Eq. 3 line 1 solved for x1dot; q = m1 x1dot + m2 x2dot (momentum of the part).
+            x, v, acc = xs.value(t), xs.derivative(t, 1), xs.derivative(t, 2)
+            d = l0c - x
+            ll = math.hypot(d, tt)
+            c = d / ll
+            x0, x0d = l0 - ll, v * c
+            g = (fe.value(t) + m0 * acc) / (c0 * c)
+            x1d = x0d + k0 * (x0 - x1) / c0 + g
+            x2d = (q - m1 * x1d) / m2
+            return x, v, acc, d, ll, c, x0, x0d, g, x1d, x2d
+
+        def rhs(t, y):
+            x1, x2, q = y
+            *_, x0, x0d, g, x1d, x2d = kin(t, x1, x2, q)
+            qd = -c0 * (x1d - x0d) - k0 * (x1 - x0) - c2 * x2d - k2 * x2
+            return np.array([x1d, x2d, qd])
+
+        t0 = float(t_eval[0])
+        x1d0 = kin(t0, 0.0, 0.0, 0.0)[9]
+        sol = solve_ivp(rhs, (t0, float(t_eval[-1])), np.array([0.0, 0.0, m1 * x1d0]),
+                        method=method, t_eval=t_eval, rtol=rtol, atol=atol)
+        status, message = _outcome(sol, "")
+        t = sol.t
+        P = np.empty_like(t)
+        for k, tk in enumerate(t):
+            x1, x2, q = sol.y[:, k]
+            x, v, acc, d, ll, c, x0, x0d, g, x1d, x2d = kin(tk, x1, x2, q)
+            s = tt / ll
+            alpha_dot = tt * v / ll**2
+            x0dd = acc * c - v * s * alpha_dot
+            gd = ((fe.derivative(tk, 1) + m0 * xs.derivative(tk, 3)) / (c0 * c)
+                  + g * s * alpha_dot / c)
+            x1dd = x0dd + k0 * (x0d - x1d) / c0 + gd
+            P[k] = m1 * x1dd + c0 * (x1d - x0d) + k0 * (x1 - x0) + c1 * (x1d - x2d) + k1 * (x1 - x2)
+        x = xs.sample(t)
+        x0, al, cs = self._geometry_series(x)
+        f = fe.sample(t)
+        return dict(t_s=t, x_m=x, x0_m=x0, alpha_rad=al, stiffness_n_per_m=stiffness(f, x0, cs),
+                    p_n=P[None, :], f_ext_n=f,
+                    extra={"x1_m": sol.y[0], "x2_m": sol.y[1]}, status=status, message=message)
+
+
+class _OdeSolution:
+    """The few ``solve_ivp`` result fields the runners read."""
+
+    def __init__(self, t, y):
+        self.t, self.y, self.status, self.message, self.t_events = t, y, 0, "", None
+
+
+def _odeint(rhs, jac, y0, t_eval, rtol, atol):
+    """``odeint`` (LSODA) on the output grid; ``None`` when it did not succeed."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        y, info = odeint(rhs, y0, t_eval, Dfun=jac, tfirst=True, rtol=rtol, atol=atol,
+                         full_output=True, mxstep=50000)
+    if info["message"] != "Integration successful." or not np.all(np.isfinite(y)):
+        return None
+    return _OdeSolution(np.asarray(t_eval, dtype=float), y.T.copy())
+
+
+def _with_event(sol):
+    """Output times and states, with the terminal event's state appended when one fired."""
+    t, y = sol.t, sol.y
+    if sol.status == 1 and sol.t_events and len(sol.t_events[0]):
+        te = float(sol.t_events[0][0])
+        if t.size == 0 or te > t[-1]:
+            t = np.append(t, te)
+            y = np.hstack([y, sol.y_events[0][0][:, None]])
+    return t, y
+
+
+def _per_part(p_n, n):
+    if isinstance(p_n, (list, tuple)) and not (len(p_n) == 2 and n == 1 and isinstance(p_n[0], np.ndarray)):
+        if len(p_n) != n:
+            raise ModelParameterError(f"`p_n` needs {n} internal forces (one per part), got {len(p_n)}")
+        return [as_signal(p, name="p_n") for p in p_n]
+    s = as_signal(p_n, name="p_n")
+    return [s] * n
+
+
+def _outcome(sol, limit_message):
+    if sol.status == -1:
+        raise GeometricLimitError(f"the integrator failed: {sol.message}")
+    if not np.all(np.isfinite(sol.y)):
+        raise GeometricLimitError("the integration produced non-finite values")
+    if sol.status == 1:
+        t_hit = float(sol.t_events[0][0]) if sol.t_events and len(sol.t_events[0]) else float(sol.t[-1])
+        return "geometric_limit", f"stopped at t = {t_hit:.6g} s: {limit_message}"
+    return "ok", ""
+
+
+@dataclass(frozen=True, kw_only=True)
+class UnipennateWW(_WWBase):
+    """Unipennate muscle model WW (paper eq. 3 with the geometry 4A-4D).
+
+    Parameters
+    ----------
+    alpha_p0_rad : initial pennation, (0, 90) deg.
+    l0_m : initial length of the model (Table 2 is reproduced with 0.3429 m).
+    m0_kg, m1_kg, m2_kg : masses (insertion, between fragments).
+    K0_n_per_m, K1_n_per_m, K2_n_per_m, L0_ns_per_m, L1_ns_per_m, L2_ns_per_m : fragments.
+    """
+
+    alpha_p0_rad: float
+    l0_m: float
+    m0_kg: float
+    m1_kg: float
+    m2_kg: float
+    K0_n_per_m: float
+    K1_n_per_m: float
+    K2_n_per_m: float
+    L0_ns_per_m: float
+    L1_ns_per_m: float
+    L2_ns_per_m: float
+
+    kind = ModelKind.WW_UNI
+
+    def __post_init__(self):
+        self.validate()
+
+    @property
+    def m_ins_kg(self) -> float:
+        return self.m0_kg
+
+    @property
+    def tt_m(self) -> float:
+        return self.l0_m * math.sin(self.alpha_p0_rad)
+
+    @property
+    def parts(self) -> tuple[WWPart, ...]:
+        return (WWPart(alpha_p0_rad=self.alpha_p0_rad, l0_m=self.l0_m, m1_kg=self.m1_kg,
+                       m2_kg=self.m2_kg, K0_n_per_m=self.K0_n_per_m, K1_n_per_m=self.K1_n_per_m,
+                       K2_n_per_m=self.K2_n_per_m, L0_ns_per_m=self.L0_ns_per_m,
+                       L1_ns_per_m=self.L1_ns_per_m, L2_ns_per_m=self.L2_ns_per_m),)
+
+    @classmethod
+    def table1(cls, *, alpha_p0_deg: float = 15.0, l0_m: float = TABLE1_WW["l0_m"]) -> "UnipennateWW":
+        """Table 1 parameters (Triceps brachii long head) at the given pennation and length."""
+        m, k, c = TABLE1_WW["m_kg"], TABLE1_WW["K_n_per_m"], TABLE1_WW["L_ns_per_m"]
+        return cls(alpha_p0_rad=alpha_p0_deg * DEG, l0_m=l0_m, m0_kg=m[0], m1_kg=m[1], m2_kg=m[2],
+                   K0_n_per_m=k[0], K1_n_per_m=k[1], K2_n_per_m=k[2],
+                   L0_ns_per_m=c[0], L1_ns_per_m=c[1], L2_ns_per_m=c[2])
+
+
+@dataclass(frozen=True, kw_only=True)
+class FusiformWW(UnipennateWW):
+    """Fusiform muscle model: unipennate WW at zero pennation (Table 2 footnote)."""
+
+    alpha_p0_rad: float = 0.0
+    kind = ModelKind.FUSIFORM
+    _allow_zero = True
+
+    @classmethod
+    def table1(cls, *, alpha_p0_deg: float = 0.0, l0_m: float = TABLE1_WW["l0_m"]) -> "FusiformWW":
+        base = UnipennateWW.table1(alpha_p0_deg=15.0, l0_m=l0_m)
+        kw = {f: getattr(base, f) for f in base.__dataclass_fields__}
+        kw["alpha_p0_rad"] = alpha_p0_deg * DEG
+        return cls(**kw)
+
+
+@dataclass(frozen=True, kw_only=True)
+class BipennateWW(_WWBase):
+    """Bipennate muscle model WW (paper eq. 9-10): two WW parts on one insertion mass ``m``.
+
+    Parameters
+    ----------
+    m_kg : insertion mass (the paper's ``m``, shared by ``m01`` and ``m02``).
+    left, right : the two :class:`WWPart` (pennation ``alpha_p1``, ``alpha_p2``).
+    """
+
+    m_kg: float
+    left: WWPart
+    right: WWPart
+
+    kind = ModelKind.WW_BI
+
+    def __post_init__(self):
+        self.validate()
+
+    @property
+    def m_ins_kg(self) -> float:
+        return self.m_kg
+
+    @property
+    def parts(self) -> tuple[WWPart, ...]:
+        return (self.left, self.right)
+
+    @classmethod
+    def table1(cls, *, alpha_p01_deg: float = 15.0, alpha_p02_deg: float = 15.0,
+               l0_m: float = TABLE1_WW["l0_m"]) -> "BipennateWW":
+        """Table 1: each part is the unipennate WW triceps part; ``l0_m`` applies to both."""
+        return cls(m_kg=TABLE1_WW["m_kg"][0],
+                   left=WWPart.table1(alpha_p0_deg=alpha_p01_deg, l0_m=l0_m),
+                   right=WWPart.table1(alpha_p0_deg=alpha_p02_deg, l0_m=l0_m))

@@ -1,0 +1,335 @@
+"""Synthetic B-mode images of a pennate muscle with exactly known architecture.
+
+A phantom is drawn in the analysis frame (fascicles rising to the right) and mirrored when the
+fascicles should rise to the left. It holds what makes real images hard: laterally elongated
+multiplicative (Rayleigh) speckle, a skin line and subcutaneous layers above, two thick bright
+aponeurosis bands, many thin bright fascicle streaks of finite length between them, a second
+muscle with other fascicles below the deep aponeurosis, blur and depth attenuation.
+
+Examples
+--------
+>>> ph = make_phantom(fascicle_angle_deg=25.0, seed=2)
+>>> ph.pixels.shape, ph.pixels.dtype.name
+((480, 560), 'float32')
+>>> round(math.degrees(ph.truth.pennation_angle_rad), 6)
+25.0
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from pennaview.measurement.geometry import line_fit, representative_fascicle
+from pennaview.measurement.result import Rise
+from pennaview.types import Roi
+
+__all__ = ["Phantom", "PhantomTruth", "make_phantom", "phantom_frames"]
+
+_SUPERSAMPLE = 4
+
+
+@dataclass(frozen=True)
+class PhantomTruth:
+    """The phantom's architecture, with the quantities of a :class:`Measurement`.
+
+    Angles in radians in the analysis frame; lengths in pixels; thickness is vertical at the
+    region's horizontal centre; the aponeurosis lines are the centre lines of the bright bands.
+    """
+
+    fascicle_angle_rad: float
+    superficial_angle_rad: float
+    deep_angle_rad: float
+    pennation_angle_rad: float
+    thickness_px: float
+    fascicle_length_px: float
+    rise: Rise
+    roi: Roi
+    superficial_y_px: float
+    deep_y_px: float
+
+
+@dataclass(frozen=True)
+class Phantom:
+    """A synthetic image (``pixels``: float32 0..1, shape (rows, cols)) and its ``truth``."""
+
+    pixels: np.ndarray
+    truth: PhantomTruth
+
+
+@dataclass(frozen=True)
+class _Layout:
+    rows: int
+    cols: int
+    xc: float
+    ys: float
+    yd: float
+    tan_s: float  # screen slope dy/dx in the analysis-frame drawing (y down)
+    tan_d: float
+    streaks: np.ndarray  # (n, 5): centre x, centre y, length, width, brightness
+    deep_streaks: np.ndarray
+    sub_lines: np.ndarray  # (k, 3): y, width, brightness
+    band_px: float
+
+
+def _layout(rng: np.random.Generator, shape, thickness_px, sup_angle, deep_angle, superficial_y_px, density) -> _Layout:
+    rows, cols = int(shape[0]), int(shape[1])
+    xc = 0.5 * (cols - 1)
+    ys = float(superficial_y_px) if superficial_y_px is not None else 0.2 * rows
+    yd = ys + float(thickness_px)
+    # fascicle streak centres: uniform over the band (drawn wide so they fill it when rotated)
+    area = cols * thickness_px
+    n = max(20, int(density * area / 400.0))
+    cx = rng.uniform(-0.3 * cols, 1.3 * cols, n)
+    cy = rng.uniform(ys - 0.2 * thickness_px, yd + 0.2 * thickness_px, n)
+    length = rng.uniform(0.25, 0.9, n) * max(thickness_px, 60.0)
+    width = rng.uniform(1.2, 2.6, n)
+    bright = rng.uniform(0.35, 1.0, n)
+    streaks = np.column_stack([cx, cy, length, width, bright])
+    m = max(10, n // 3)
+    below = max(rows - yd, 1.0)
+    deep_streaks = np.column_stack([
+        rng.uniform(-0.2 * cols, 1.2 * cols, m),
+        rng.uniform(yd, yd + below + 20, m),
+        rng.uniform(30, 120, m),
+        rng.uniform(1.2, 2.4, m),
+        rng.uniform(0.2, 0.6, m),
+    ])
+    k = 4
+    sub_lines = np.column_stack([
+        np.sort(rng.uniform(0.1 * ys, 0.75 * ys, k)),
+        rng.uniform(1.0, 2.5, k),
+        rng.uniform(0.3, 0.7, k),
+    ])
+    return _Layout(rows, cols, xc, ys, yd, -math.tan(sup_angle), -math.tan(deep_angle),
+                   streaks, deep_streaks, sub_lines, band_px=max(6.0, 0.035 * rows))
+
+
+def _speckle(rng: np.random.Generator, shape) -> tuple[np.ndarray, np.ndarray]:
+    """Two correlated Gaussian fields (real, imaginary) whose magnitude is Rayleigh speckle."""
+    re = rng.standard_normal(shape).astype(np.float32)
+    im = rng.standard_normal(shape).astype(np.float32)
+    return re, im
+
+
+def _speckle_magnitude(re: np.ndarray, im: np.ndarray) -> np.ndarray:
+    # laterally elongated speckle, as the beam is wider than the pulse is long
+    f_re = cv2.GaussianBlur(re, (0, 0), sigmaX=2.2, sigmaY=0.9)
+    f_im = cv2.GaussianBlur(im, (0, 0), sigmaX=2.2, sigmaY=0.9)
+    mag = np.sqrt(f_re * f_re + f_im * f_im)
+    return mag / max(float(mag.mean()), 1e-9)
+
+
+def _render(lay: _Layout, fascicle_angle: float, speckle: np.ndarray, noise: float, blur_px: float) -> np.ndarray:
+    rows, cols, s = lay.rows, lay.cols, _SUPERSAMPLE
+    canvas = np.zeros((rows * s, cols * s), np.uint8)
+    # fascicles rise to the right: screen direction (cos a, -sin a)
+    dx, dy = math.cos(fascicle_angle), -math.sin(fascicle_angle)
+    lines = [canvas.copy() for _ in range(4)]  # four brightness levels, then weighted sum
+    levels = np.array([0.4, 0.6, 0.8, 1.0])
+    for cx, cy, length, width, bright in lay.streaks:
+        h = 0.5 * length
+        p1 = (int(round((cx - h * dx) * s)), int(round((cy - h * dy) * s)))
+        p2 = (int(round((cx + h * dx) * s)), int(round((cy + h * dy) * s)))
+        li = int(np.argmin(np.abs(levels - bright)))
+        cv2.line(lines[li], p1, p2, 255, max(1, int(round(width * s))), lineType=cv2.LINE_8)
+    # the second muscle: shallower fascicles rising the other way
+    da = math.radians(8.0)
+    ddx, ddy = -math.cos(da), -math.sin(da)
+    deep_canvas = canvas.copy()
+    for cx, cy, length, width, bright in lay.deep_streaks:
+        h = 0.5 * length
+        p1 = (int(round((cx - h * ddx) * s)), int(round((cy - h * ddy) * s)))
+        p2 = (int(round((cx + h * ddx) * s)), int(round((cy + h * ddy) * s)))
+        cv2.line(deep_canvas, p1, p2, int(255 * bright), max(1, int(round(width * s))), lineType=cv2.LINE_8)
+
+    def down(a: np.ndarray) -> np.ndarray:
+        return cv2.resize(a, (cols, rows), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
+
+    fas = sum(lv * down(c) for lv, c in zip(levels, lines))
+    deep_tex = down(deep_canvas)
+    y = np.arange(rows, dtype=np.float32)[:, None]
+    x = np.arange(cols, dtype=np.float32)[None, :]
+    y_s = lay.ys + lay.tan_s * (x - lay.xc)
+    y_d = lay.yd + lay.tan_d * (x - lay.xc)
+    half = 0.5 * lay.band_px
+    inside = np.clip((y - y_s - half) / 2.0, 0, 1) * np.clip((y_d - half - y) / 2.0, 0, 1)
+    below = np.clip((y - y_d - half) / 2.0, 0, 1)
+    img = 0.12 + 0.55 * np.minimum(fas, 1.0) * inside + 0.35 * deep_tex * below
+    # aponeuroses: thick bright bands with a smooth (Gaussian) cross-section about the centre line
+    sig = lay.band_px / 2.5
+    img += 0.9 * np.exp(-0.5 * ((y - y_s) / sig) ** 2) + 0.9 * np.exp(-0.5 * ((y - y_d) / sig) ** 2)
+    # skin and subcutaneous layers: near-horizontal bright lines above the superficial band
+    img += 0.7 * np.exp(-0.5 * ((y - 0.03 * rows) / 2.0) ** 2)
+    for yl, wl, bl in lay.sub_lines:
+        img += bl * np.exp(-0.5 * ((y - yl) / wl) ** 2) * np.ones_like(x)
+    img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), sigmaX=blur_px, sigmaY=blur_px)
+    # multiplicative speckle of strength `noise`, then depth attenuation
+    img = img * ((1.0 - noise) + noise * speckle)
+    img *= np.exp(-0.9 * y / rows)
+    img = img / max(float(np.quantile(img, 0.999)), 1e-6)
+    return np.clip(img, 0.0, 1.0).astype(np.float32)
+
+
+def _truth(lay: _Layout, fascicle_angle: float, sup_angle: float, deep_angle: float, rise: Rise) -> PhantomTruth:
+    roi = Roi(0, 0, lay.cols, lay.rows)
+    # geometry in the analysis frame equals the screen frame of the unmirrored drawing
+    s = line_fit(x_centre_px=lay.xc, y_centre_px=lay.ys, slope=lay.tan_s, rise=Rise.RIGHT)
+    d = line_fit(x_centre_px=lay.xc, y_centre_px=lay.yd, slope=lay.tan_d, rise=Rise.RIGHT)
+    rep = representative_fascicle(s, d, fascicle_angle_rad=fascicle_angle, rise=Rise.RIGHT, x_px=lay.xc)
+    length = rep[0] if rep is not None else float("nan")
+    return PhantomTruth(
+        fascicle_angle_rad=fascicle_angle,
+        superficial_angle_rad=sup_angle,
+        deep_angle_rad=deep_angle,
+        pennation_angle_rad=fascicle_angle - deep_angle,
+        thickness_px=lay.yd - lay.ys,
+        fascicle_length_px=length,
+        rise=rise,
+        roi=roi,
+        superficial_y_px=lay.ys,
+        deep_y_px=lay.yd,
+    )
+
+
+def _check(shape, fascicle_angle_deg, thickness_px, noise, superficial_y_px) -> None:
+    if len(shape) != 2 or min(shape) < 64:
+        raise ValueError(f"`shape` must be (rows, cols) of at least 64x64, got {shape!r}")
+    if not 0.5 <= fascicle_angle_deg <= 85.0:
+        raise ValueError(f"`fascicle_angle_deg` must lie in 0.5..85, got {fascicle_angle_deg!r}")
+    ys = 0.2 * shape[0] if superficial_y_px is None else superficial_y_px
+    if not 10 <= thickness_px <= shape[0] - ys - 10:
+        raise ValueError(
+            f"`thickness_px` must leave the deep aponeurosis inside the image (10..{shape[0] - ys - 10:.0f}), "
+            f"got {thickness_px!r}"
+        )
+    if not 0.0 <= noise <= 1.0:
+        raise ValueError(f"`noise` must lie in 0..1, got {noise!r}")
+
+
+def make_phantom(
+    *,
+    shape: tuple[int, int] = (480, 560),
+    fascicle_angle_deg: float = 20.0,
+    superficial_angle_deg: float = 0.0,
+    deep_angle_deg: float = 0.0,
+    thickness_px: float = 250.0,
+    rise: Rise = Rise.RIGHT,
+    noise: float = 0.3,
+    seed: int = 0,
+    superficial_y_px: float | None = None,
+    blur_px: float = 1.0,
+    fascicle_density: float = 1.0,
+) -> Phantom:
+    """A synthetic B-mode image of a pennate muscle with known architecture.
+
+    Parameters
+    ----------
+    shape : (rows, cols)
+    fascicle_angle_deg : float
+        Fascicle angle against the horizontal, analysis frame (always positive).
+    superficial_angle_deg, deep_angle_deg : float
+        Aponeurosis angles, analysis frame, counter-clockwise positive.
+    thickness_px : float
+        Vertical distance between the aponeurosis centre lines at the horizontal centre.
+    rise : Rise
+        Direction of the fascicles on screen.
+    noise : float
+        Speckle strength, 0 (none) .. 1 (fully developed).
+    seed : int
+        Random seed of the layout and the speckle.
+    superficial_y_px : float, optional
+        Superficial centre line's ``y`` at the centre; default 20 % of the height.
+    blur_px : float
+        Gaussian blur (the system's point spread), pixels.
+    fascicle_density : float
+        Relative number of fascicle streaks.
+
+    Returns
+    -------
+    Phantom
+
+    Examples
+    --------
+    >>> ph = make_phantom(fascicle_angle_deg=30.0, rise=Rise.LEFT, deep_angle_deg=-3.0)
+    >>> ph.truth.rise.value, round(math.degrees(ph.truth.pennation_angle_rad), 6)
+    ('left', 33.0)
+    """
+    _check(shape, fascicle_angle_deg, thickness_px, noise, superficial_y_px)
+    rng = np.random.default_rng(seed)
+    a, b, g = (math.radians(v) for v in (fascicle_angle_deg, superficial_angle_deg, deep_angle_deg))
+    lay = _layout(rng, shape, thickness_px, b, g, superficial_y_px, fascicle_density)
+    re, im = _speckle(rng, lay_shape := (lay.rows, lay.cols))
+    del lay_shape
+    img = _render(lay, a, _speckle_magnitude(re, im), noise, blur_px)
+    if rise is Rise.LEFT:
+        img = np.ascontiguousarray(img[:, ::-1])
+    return Phantom(pixels=img, truth=_truth(lay, a, b, g, Rise(rise)))
+
+
+def phantom_frames(
+    fascicle_angles_deg: Sequence[float],
+    *,
+    thickness_px: float | Sequence[float] = 250.0,
+    shape: tuple[int, int] = (480, 560),
+    superficial_angle_deg: float = 0.0,
+    deep_angle_deg: float = 0.0,
+    rise: Rise = Rise.RIGHT,
+    noise: float = 0.3,
+    seed: int = 0,
+    decorrelation: float = 0.2,
+    blur_px: float = 1.0,
+) -> Iterator[Phantom]:
+    """A cine loop with a known fascicle-angle trajectory (one :class:`Phantom` per frame).
+
+    The layout (fascicle positions, layers) stays; the fascicles turn about their centres; each
+    frame's speckle is the previous one's partly renewed (``decorrelation`` 0 = frozen,
+    1 = independent).
+
+    Parameters
+    ----------
+    fascicle_angles_deg : sequence of float
+        Fascicle angle of every frame.
+    thickness_px : float or sequence of float
+        Thickness, fixed or per frame (same length as the angles).
+
+    Examples
+    --------
+    >>> frames = list(phantom_frames([20.0, 21.0, 22.0], seed=1))
+    >>> [round(math.degrees(f.truth.fascicle_angle_rad), 6) for f in frames]
+    [20.0, 21.0, 22.0]
+    """
+    angles = [float(v) for v in fascicle_angles_deg]
+    if np.ndim(thickness_px) == 0:
+        thick = [float(thickness_px)] * len(angles)  # type: ignore[arg-type]
+    else:
+        thick = [float(v) for v in thickness_px]  # type: ignore[union-attr]
+        if len(thick) != len(angles):
+            raise ValueError(
+                f"`thickness_px` has {len(thick)} values but `fascicle_angles_deg` has {len(angles)}"
+            )
+    if not 0.0 <= decorrelation <= 1.0:
+        raise ValueError(f"`decorrelation` must lie in 0..1, got {decorrelation!r}")
+    for a_deg, t in zip(angles, thick):
+        _check(shape, a_deg, t, noise, None)
+    rng = np.random.default_rng(seed)
+    b, g = math.radians(superficial_angle_deg), math.radians(deep_angle_deg)
+    base = _layout(rng, shape, max(thick), b, g, None, 1.0)
+    re, im = _speckle(rng, (base.rows, base.cols))
+    keep = math.sqrt(1.0 - decorrelation**2)
+    for i, (a_deg, t) in enumerate(zip(angles, thick)):
+        if i:
+            nre, nim = _speckle(rng, (base.rows, base.cols))
+            re = keep * re + decorrelation * nre
+            im = keep * im + decorrelation * nim
+        # the deep aponeurosis moves with the thickness; the streaks stay (clipped to the band)
+        lay = _Layout(**{**base.__dict__, "yd": base.ys + t})
+        a = math.radians(a_deg)
+        img = _render(lay, a, _speckle_magnitude(re, im), noise, blur_px)
+        if rise is Rise.LEFT:
+            img = np.ascontiguousarray(img[:, ::-1])
+        yield Phantom(pixels=img, truth=_truth(lay, a, b, g, Rise(rise)))

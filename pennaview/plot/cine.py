@@ -1,0 +1,109 @@
+"""Time-series figure of a cine run: fascicle angle, pennation, thickness, fascicle length.
+
+Raw (single-frame) values are drawn as dots, tracked values as a line, against time.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+
+import numpy as np
+
+from pennaview.cine.series import CineSeries, TrackedSeries
+from pennaview.io.atomic import atomic_write_bytes
+
+__all__ = ["plot_cine", "render_cine", "figure_format"]
+
+
+def render_cine(series: CineSeries, tracked: TrackedSeries | None, *, title: str = "", fmt: str = "png",
+                dpi: int = 110) -> bytes:
+    """Draw the run; return the encoded figure.
+
+    Parameters
+    ----------
+    series : CineSeries
+        Raw per-frame values and times.
+    tracked : TrackedSeries or None
+        Tracked values (``None``: raw only).
+    title : str
+    fmt : str
+        Matplotlib format name (``png``, ``pdf``, ``svg``).
+
+    Returns
+    -------
+    bytes
+
+    Examples
+    --------
+    >>> from pennaview.cine.stream import FrameResult
+    >>> s = CineSeries(); s.append(FrameResult(0, 0.0, None))
+    >>> render_cine(s, None)[:4]
+    b'\\x89PNG'
+    """
+    # A bare Figure renders with Agg and never touches pyplot's global state or a display.
+    from matplotlib.figure import Figure
+
+    t = series.times_s
+    if not np.all(np.isfinite(t)):
+        t = np.arange(len(t), dtype=float)
+    v = series.values
+    mm = series.mm_per_px
+    use_mm = bool(np.any(np.isfinite(mm)))
+    raw = {
+        "fascicle": np.degrees(v["fascicle_angle_rad"]),
+        "pennation": np.degrees(v["fascicle_angle_rad"] - v["deep_angle_rad"]),
+        "thickness": v["thickness_px"] * mm if use_mm else v["thickness_px"],
+        "length": v["fascicle_length_px"] * mm if use_mm else v["fascicle_length_px"],
+    }
+    trk = None
+    if tracked is not None:
+        trk = {
+            "fascicle": tracked.fascicle_angle_deg,
+            "pennation": tracked.pennation_angle_deg,
+            "thickness": tracked.thickness_mm if use_mm else tracked.thickness_px,
+            "length": tracked.fascicle_length_mm if use_mm else tracked.fascicle_length_px,
+        }
+    unit = "mm" if use_mm else "px"
+    panels = (
+        ("fascicle", "fascicle angle (deg)"),
+        ("pennation", "pennation angle (deg)"),
+        ("thickness", f"thickness ({unit})"),
+        ("length", f"fascicle length ({unit})"),
+    )
+    fig = Figure(figsize=(8.0, 8.5))
+    axes = fig.subplots(len(panels), 1, sharex=True)
+    for ax, (key, label) in zip(axes, panels):
+        ax.plot(t, raw[key], ".", ms=3, color="0.55", label="raw (single frame)")
+        if trk is not None:
+            ax.plot(t, trk[key], "-", lw=1.6, color="tab:red", label="tracked")
+        ax.set_ylabel(label)
+        ax.ticklabel_format(axis="y", useOffset=False)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="best", fontsize="small")
+    axes[-1].set_xlabel("time (s)")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format=fmt, dpi=dpi)
+    return buf.getvalue()
+
+
+def figure_format(path: str | os.PathLike) -> str:
+    """The matplotlib format for a figure path, or ValueError naming the suffixes accepted."""
+    p = Path(path)
+    fmt = p.suffix.lower().lstrip(".") or "png"
+    if fmt not in ("png", "pdf", "svg", "jpg", "jpeg"):
+        raise ValueError(f"`plot` {p}: unsupported figure format {fmt!r}; use .png, .pdf or .svg")
+    return fmt
+
+
+def plot_cine(series: CineSeries, tracked: TrackedSeries | None, path: str | os.PathLike, *,
+              title: str = "") -> Path:
+    """Write the figure of :func:`render_cine` to ``path`` atomically (format from the suffix)."""
+    p = Path(path)
+    fmt = figure_format(p)
+    atomic_write_bytes(p, render_cine(series, tracked, title=title, fmt="jpeg" if fmt == "jpg" else fmt))
+    return p

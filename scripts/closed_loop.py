@@ -1,0 +1,110 @@
+"""Closed loop on phantoms: simulate a model, render its motion as a cine, compare the model with it.
+
+1. Simulate the unipennate WW model (Table 1 mechanics; the paper's step loads P = 50 N,
+   F_ext = 10 N) at image-sized geometry: alpha_p0 = 15 deg, thickness tt = 20 mm, so
+   l0 = tt / sin(alpha_p0) = 77.3 mm (the paper's 0.3429 m musculotendon length does not fit
+   in an ultrasound image).
+2. Render its pennation and thickness trajectory as a phantom cine (ImageJ TIFF stack that
+   records its frame interval and mm per pixel).
+3. Measure every frame, start the model from frame 0 with the *measured* initial conditions and
+   the model's own loads, and print how far prediction and measurement are apart; estimate the
+   step P from the measured motion (problem 1) and fit it (least squares).
+
+Targets (issue 6): predicted and measured pennation within 0.5 deg over the loop; the estimated
+step P within 5 % of the P that made the motion.
+
+Run: ``.venv/bin/python scripts/closed_loop.py [--out-dir DIR] [--fps 50] [--noise 0.3]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import tifffile
+
+from pennaview.coupling import compare, estimate_force, fit, measure_series
+from pennaview.models import Problem, UnipennateWW, simulate
+from pennaview.phantom import phantom_frames
+
+
+def render_loop(path: Path, *, alpha_deg: np.ndarray, thickness_px: np.ndarray, fps_hz: float,
+                mm_per_px: float, noise: float, seed: int) -> None:
+    """Write the phantom cine of a pennation/thickness trajectory as an ImageJ TIFF stack."""
+    frames = [np.clip(ph.pixels * 255.0 + 0.5, 0, 255).astype(np.uint8)
+              for ph in phantom_frames(list(alpha_deg), thickness_px=list(thickness_px),
+                                       noise=noise, seed=seed)]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tifffile.imwrite(path, np.stack(frames), imagej=True,
+                     resolution=(1.0 / mm_per_px, 1.0 / mm_per_px),
+                     metadata={"unit": "mm", "finterval": 1.0 / fps_hz, "axes": "TYX"})
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out-dir", type=Path, default=Path("/tmp/pennaview-closed-loop"))
+    ap.add_argument("--fps", type=float, default=50.0)
+    ap.add_argument("--t-end", type=float, default=1.0)
+    ap.add_argument("--mm-per-px", type=float, default=0.1)
+    ap.add_argument("--alpha0", type=float, default=15.0)
+    ap.add_argument("--thickness-mm", type=float, default=20.0)
+    ap.add_argument("--p", type=float, default=50.0)
+    ap.add_argument("--fext", type=float, default=10.0)
+    ap.add_argument("--noise", type=float, default=0.3)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--raw", action="store_true", help="single-frame values instead of tracked")
+    a = ap.parse_args()
+
+    tt_m = a.thickness_mm * 1e-3
+    l0_m = tt_m / math.sin(math.radians(a.alpha0))
+    truth_model = UnipennateWW.table1(alpha_p0_deg=a.alpha0, l0_m=l0_m)
+    n = int(round(a.t_end * a.fps)) + 1
+    t = np.arange(n) / a.fps
+    sim = simulate(truth_model, problem=Problem.DISPLACEMENT, p_n=a.p, f_ext_n=a.fext, t_eval_s=t,
+                   t_end_s=float(t[-1]))
+    alpha_true = np.degrees(sim.alpha_rad[0])
+    thick_px = np.full(n, a.thickness_mm / a.mm_per_px)  # the model's thickness is constant
+    stack = a.out_dir / "closed_loop.tif"
+    t0 = time.perf_counter()
+    render_loop(stack, alpha_deg=alpha_true, thickness_px=thick_px, fps_hz=a.fps,
+                mm_per_px=a.mm_per_px, noise=a.noise, seed=a.seed)
+    t_render = time.perf_counter() - t0
+    print(f"truth: ww-uni Table 1, alpha_p0 {a.alpha0} deg, tt {tt_m * 1e3:.1f} mm, l0 {l0_m * 1e3:.2f} mm, "
+          f"P {a.p} N, F_ext {a.fext} N; pennation {alpha_true[0]:.2f} -> {alpha_true[-1]:.2f} deg")
+    print(f"cine:  {stack} ({n} frames, {a.fps:g} fps, {a.mm_per_px} mm/px, noise {a.noise}), "
+          f"rendered in {t_render:.1f} s")
+
+    t0 = time.perf_counter()
+    series = measure_series(stack, tracked=not a.raw)
+    t_meas = time.perf_counter() - t0
+    meas_err = np.degrees(series.pennation_rad) - alpha_true
+    th_err = series.thickness_m * 1e3 - a.thickness_mm
+    print(f"measurement ({'tracked' if not a.raw else 'raw'}, {t_meas:.1f} s): pennation error vs truth "
+          f"mean {np.nanmean(meas_err):+.3f}, MAE {np.nanmean(np.abs(meas_err)):.3f}, "
+          f"max |err| {np.nanmax(np.abs(meas_err)):.3f} deg; thickness error mean {np.nanmean(th_err):+.3f} mm")
+
+    c = compare(series, model="ww-uni", p_n=a.p, f_ext_n=a.fext)
+    ic = c.initial[0]
+    print(f"initial from frame 0: alpha_p0 {ic.alpha_p0_deg:.3f} deg, tt {ic.tt_m * 1e3:.3f} mm, "
+          f"l0 {ic.l0_m * 1e3:.2f} mm (measured fascicle length {ic.fascicle_length_measured_m * 1e3:.2f} mm)")
+    ok = c.pennation_max_abs_diff_deg <= 0.5
+    print(f"compare: pennation MAE {c.pennation_mae_deg:.3f} deg, max |diff| "
+          f"{c.pennation_max_abs_diff_deg:.3f} deg over {n} frames  [target <= 0.5: {'PASS' if ok else 'FAIL'}]")
+
+    f = estimate_force(series, f_ext_n=a.fext)
+    err = 100 * (f.step_force_n - a.p) / a.p
+    print(f"estimate-force: step P {f.step_force_n:.2f} N ({err:+.2f} % of {a.p} N)  "
+          f"[target within 5 %: {'PASS' if abs(err) <= 5 else 'FAIL'}]; thickness up to "
+          f"{f.thickness_max_abs_deviation_pct:.2f} % off tt")
+    r = fit(series, p_n=0.6 * a.p, f_ext_n=a.fext)
+    print(f"fit (start {0.6 * a.p:g} N): P {r.p_n:.2f} N ({100 * (r.p_n - a.p) / a.p:+.2f} %), sd {r.p_sd_n:.2f} N, "
+          f"residual RMS {r.residual_rms_deg:.3f} deg (start {r.initial_residual_rms_deg:.3f}), nfev {r.nfev}")
+    print("CLI:   .venv/bin/pennaview compare " + str(stack) + f" --model ww-uni --p {a.p:g} --fext {a.fext:g} "
+          f"--estimate-force --fit --out {a.out_dir / 'closed_loop.csv'} --plot {a.out_dir / 'closed_loop.png'} --json")
+
+
+if __name__ == "__main__":
+    main()

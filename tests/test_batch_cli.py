@@ -1,0 +1,170 @@
+"""`pennaview batch` from the command line: exit status, hostile paths, a real kill and resume."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from pennaview.cli import app
+from pennaview.cli.batch import format_progress
+from pennaview.phantom import make_phantom, phantom_frames
+
+runner = CliRunner()
+SHAPE = (160, 200)
+
+
+def _u8(pixels: np.ndarray) -> np.ndarray:
+    return np.clip(pixels * 255.0 + 0.5, 0, 255).astype(np.uint8)
+
+
+def write_avi(path: Path, n_frames: int, seed: int) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 25.0, SHAPE[::-1], False)
+    for ph in phantom_frames(np.linspace(18, 22, n_frames), shape=SHAPE, thickness_px=80.0, seed=seed):
+        w.write(_u8(ph.pixels))
+    w.release()
+    return path
+
+
+def write_png(path: Path, seed: int) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ph = make_phantom(shape=SHAPE, fascicle_angle_deg=20.0, thickness_px=80.0, seed=seed)
+    cv2.imwrite(str(path), _u8(ph.pixels))
+    return path
+
+
+def summary(out: Path) -> list[dict]:
+    with open(out / "summary.csv", newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+def _error_line(res) -> str:
+    assert res.exit_code == 2, (res.exit_code, res.stdout, res.stderr)
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
+    assert "Traceback" not in res.stderr + res.stdout
+    return lines[0]
+
+
+def test_cli_runs_a_batch_with_a_relative_parent_path(tmp_path, monkeypatch):
+    write_png(tmp_path / "x.png", seed=1)
+    write_avi(tmp_path / "sub" / "loop one.avi", 3, seed=2)
+    monkeypatch.chdir(tmp_path / "sub")
+    res = runner.invoke(app, ["batch", "../x.png", "loop one.avi", "--out-dir", "out", "-w", "2"])
+    assert res.exit_code == 0, res.stderr
+    out = tmp_path / "sub" / "out"
+    rows = summary(out)
+    assert [(r["input"], r["status"], r["result"]) for r in rows] == [
+        ("../x.png", "ok", "x.json"),
+        ("loop one.avi", "ok", "loop_one.csv"),
+    ]
+    assert not (tmp_path / "x.json").exists()
+    assert "2 inputs: 2 ok, 0 skipped, 0 errors" in res.stderr
+    # rerun: nothing to do
+    res = runner.invoke(app, ["batch", "../x.png", "loop one.avi", "--out-dir", "out", "--quiet"])
+    assert res.exit_code == 0 and res.stderr == ""
+    assert [r["status"] for r in summary(out)] == ["skipped", "skipped"]
+
+
+def test_cli_exits_2_with_one_line_when_an_input_failed_but_finishes_the_others(tmp_path):
+    write_png(tmp_path / "good.png", seed=1)
+    (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\n" + b"\x00" * 20)  # truncated PNG
+    res = runner.invoke(app, ["batch", str(tmp_path), "--out-dir", str(tmp_path / "out")])
+    line = _error_line(res)
+    assert "1 of 2 inputs failed (1 ok, 0 skipped)" in line and "summary.csv" in line
+    assert {Path(r["input"]).name: r["status"] for r in summary(tmp_path / "out")} == {
+        "bad.png": "error",
+        "good.png": "ok",
+    }
+
+
+@pytest.mark.parametrize(
+    "args, expect",
+    [
+        (["nothing-*.avi"], "no file matches"),
+        (["missing.png"], "no such file or folder"),
+        (["{x}", "--workers", "0"], "--workers"),
+        (["{x}", "--mm-per-px", "-1"], "--mm-per-px"),
+        (["{x}", "--roi", "1,2,3"], "roi"),
+    ],
+)
+def test_cli_bad_usage_is_one_error_line(tmp_path, args, expect):
+    x = write_png(tmp_path / "x.png", seed=1)
+    args = [a.replace("{x}", str(x)) for a in args]
+    res = runner.invoke(app, ["batch", *args, "--out-dir", str(tmp_path / "out")])
+    assert expect in _error_line(res)
+
+
+def test_cli_reports_an_unreachable_scheduler(tmp_path):
+    x = write_png(tmp_path / "x.png", seed=1)
+    pytest.importorskip("distributed")
+    res = runner.invoke(
+        app, ["batch", str(x), "--out-dir", str(tmp_path / "out")], env={"PENNAVIEW_SCHEDULER": "tcp://127.0.0.1:9"}
+    )
+    assert "Dask scheduler at tcp://127.0.0.1:9" in _error_line(res)
+
+
+def test_progress_line():
+    from pennaview.batch import Progress
+
+    p = Progress(total=8, done=4, ok=2, skipped=1, errors=1, frames=50, elapsed_s=10.0, eta_s=13.3, last=None)
+    assert format_progress(p) == "4/8 inputs (2 ok, 1 skipped, 1 errors)  5.0 frames/s  0:13 left"
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs a named pipe")
+def test_killed_batch_resumes_without_recomputing_or_losing_anything(tmp_path):
+    """Kill -9 a real `pennaview batch` midway; the rerun keeps what was done and finishes."""
+    goods = [write_avi(tmp_path / f"in/loop{k}.avi", 3, seed=k) for k in range(3)]
+    stall = tmp_path / "in" / "stall.avi"
+    os.mkfifo(stall)  # reading it blocks: the batch is surely still running when killed
+    last = write_png(tmp_path / "in" / "last.png", seed=9)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "pennaview", "batch", *map(str, goods), str(stall), str(last),
+           "--out-dir", str(out), "--workers", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 45
+        while time.monotonic() < deadline and proc.poll() is None:
+            if (out / "summary.csv").exists() and len(summary(out)) == 3:
+                break
+            time.sleep(0.1)
+        assert proc.poll() is None, proc.communicate()
+        assert len(summary(out)) == 3
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the batch and its worker: its own process group
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    done = {f.name: f.stat().st_mtime_ns for f in out.iterdir() if f.name != "summary.csv"}
+    assert sorted(done) == sorted(
+        [f"loop{k}.csv" for k in range(3)] + [f"loop{k}.provenance.json" for k in range(3)]
+    )
+    assert not (out / "last.json").exists()
+
+    stall.unlink()
+    write_avi(stall, 2, seed=7)  # the stalled input is readable now
+    res = runner.invoke(
+        app, ["batch", *map(str, goods), str(stall), str(last), "--out-dir", str(out), "-w", "2"]
+    )
+    assert res.exit_code == 0, res.stderr
+    rows = summary(out)
+    assert [(Path(r["input"]).name, r["status"]) for r in rows] == [
+        ("loop0.avi", "skipped"),
+        ("loop1.avi", "skipped"),
+        ("loop2.avi", "skipped"),
+        ("stall.avi", "ok"),
+        ("last.png", "ok"),
+    ]
+    assert all(int(r["frames"]) > 0 for r in rows)
+    assert {n: (out / n).stat().st_mtime_ns for n in done} == done  # nothing complete redone
+    assert (out / "stall.csv").is_file() and (out / "last.json").is_file()
+    assert [f.name for f in out.iterdir() if f.name.startswith(".")] == []
