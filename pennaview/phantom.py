@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.special import erf
 
 from pennaview.measurement.geometry import line_fit, representative_fascicle
 from pennaview.measurement.result import Rise
@@ -38,7 +39,8 @@ class PhantomTruth:
     """The phantom's architecture, with the quantities of a :class:`Measurement`.
 
     Angles in radians in the analysis frame; lengths in pixels; thickness is vertical at the
-    region's horizontal centre; the aponeurosis lines are the centre lines of the bright bands.
+    region's horizontal centre; the aponeurosis lines are the bright bands' muscle-side (inner)
+    edges, where a careful observer draws them.
     """
 
     fascicle_angle_rad: float
@@ -101,9 +103,9 @@ def _layout(rng: np.random.Generator, shape, thickness_px, sup_angle, deep_angle
     ])
     k = 4
     sub_lines = np.column_stack([
-        np.sort(rng.uniform(0.1 * ys, 0.75 * ys, k)),
+        np.sort(rng.uniform(0.1 * ys, 0.65 * ys, k)),
         rng.uniform(1.0, 2.5, k),
-        rng.uniform(0.3, 0.7, k),
+        rng.uniform(0.15, 0.4, k),
     ])
     return _Layout(rows, cols, xc, ys, yd, -math.tan(sup_angle), -math.tan(deep_angle),
                    streaks, deep_streaks, sub_lines, band_px=max(6.0, 0.035 * rows))
@@ -156,15 +158,17 @@ def _render(lay: _Layout, fascicle_angle: float, speckle: np.ndarray, noise: flo
     x = np.arange(cols, dtype=np.float32)[None, :]
     y_s = lay.ys + lay.tan_s * (x - lay.xc)
     y_d = lay.yd + lay.tan_d * (x - lay.xc)
-    half = 0.5 * lay.band_px
-    inside = np.clip((y - y_s - half) / 2.0, 0, 1) * np.clip((y_d - half - y) / 2.0, 0, 1)
-    below = np.clip((y - y_d - half) / 2.0, 0, 1)
-    img = 0.12 + 0.55 * np.minimum(fas, 1.0) * inside + 0.35 * deep_tex * below
-    # aponeuroses: thick bright bands with a smooth (Gaussian) cross-section about the centre line
-    sig = lay.band_px / 2.5
-    img += 0.9 * np.exp(-0.5 * ((y - y_s) / sig) ** 2) + 0.9 * np.exp(-0.5 * ((y - y_d) / sig) ** 2)
+    w = lay.band_px
+    # the aponeurosis lines are the bands' muscle-side (inner) edges: the superficial band lies
+    # above its line, the deep band below its line; fascicles fill the space between the lines
+    inside = np.clip((y - y_s) / 2.0 + 0.5, 0, 1) * np.clip((y_d - y) / 2.0 + 0.5, 0, 1)
+    below = np.clip((y - y_d - w) / 2.0 + 0.5, 0, 1)
+    img = 0.2 + 0.55 * np.minimum(fas, 1.0) * inside + 0.35 * deep_tex * below
+    # aponeuroses: thick bright bands, a box of width w smoothed by a Gaussian of w/4, whose
+    # half-level crossings are exactly the box's edges
+    img += 0.9 * (_box(y, y_s - w, y_s, w / 4.0) + _box(y, y_d, y_d + w, w / 4.0))
     # skin and subcutaneous layers: near-horizontal bright lines above the superficial band
-    img += 0.7 * np.exp(-0.5 * ((y - 0.03 * rows) / 2.0) ** 2)
+    img += 0.6 * np.exp(-0.5 * ((y - 0.03 * rows) / 2.0) ** 2)
     for yl, wl, bl in lay.sub_lines:
         img += bl * np.exp(-0.5 * ((y - yl) / wl) ** 2) * np.ones_like(x)
     img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), sigmaX=blur_px, sigmaY=blur_px)
@@ -173,6 +177,12 @@ def _render(lay: _Layout, fascicle_angle: float, speckle: np.ndarray, noise: flo
     img *= np.exp(-0.9 * y / rows)
     img = img / max(float(np.quantile(img, 0.999)), 1e-6)
     return np.clip(img, 0.0, 1.0).astype(np.float32)
+
+
+def _box(y: np.ndarray, lo: np.ndarray, hi: np.ndarray, sigma: float) -> np.ndarray:
+    """A unit box on ``[lo, hi]`` smoothed by a Gaussian of ``sigma`` (closed form)."""
+    k = 1.0 / (math.sqrt(2.0) * sigma)
+    return (0.5 * (erf((y - lo) * k) - erf((y - hi) * k))).astype(np.float32)
 
 
 def _truth(lay: _Layout, fascicle_angle: float, sup_angle: float, deep_angle: float, rise: Rise) -> PhantomTruth:
@@ -202,9 +212,10 @@ def _check(shape, fascicle_angle_deg, thickness_px, noise, superficial_y_px) -> 
     if not 0.5 <= fascicle_angle_deg <= 85.0:
         raise ValueError(f"`fascicle_angle_deg` must lie in 0.5..85, got {fascicle_angle_deg!r}")
     ys = 0.2 * shape[0] if superficial_y_px is None else superficial_y_px
-    if not 10 <= thickness_px <= shape[0] - ys - 10:
+    limit = shape[0] - ys - max(6.0, 0.035 * shape[0]) - 10
+    if not 10 <= thickness_px <= limit:
         raise ValueError(
-            f"`thickness_px` must leave the deep aponeurosis inside the image (10..{shape[0] - ys - 10:.0f}), "
+            f"`thickness_px` must leave the deep aponeurosis inside the image (10..{limit:.0f}), "
             f"got {thickness_px!r}"
         )
     if not 0.0 <= noise <= 1.0:
@@ -235,7 +246,8 @@ def make_phantom(
     superficial_angle_deg, deep_angle_deg : float
         Aponeurosis angles, analysis frame, counter-clockwise positive.
     thickness_px : float
-        Vertical distance between the aponeurosis centre lines at the horizontal centre.
+        Vertical distance between the aponeurosis lines (the bands' inner edges) at the
+        horizontal centre.
     rise : Rise
         Direction of the fascicles on screen.
     noise : float
@@ -243,7 +255,7 @@ def make_phantom(
     seed : int
         Random seed of the layout and the speckle.
     superficial_y_px : float, optional
-        Superficial centre line's ``y`` at the centre; default 20 % of the height.
+        Superficial aponeurosis line's ``y`` at the centre; default 20 % of the height.
     blur_px : float
         Gaussian blur (the system's point spread), pixels.
     fascicle_density : float

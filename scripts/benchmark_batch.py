@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -28,8 +30,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pennaview.batch import Engine, Status, plan_jobs, run_batch, run_job, run_jobs
-from pennaview.batch.engine import available_cores
+from pennaview.batch import Engine, Status, available_cores, plan_jobs, run_batch, run_job, run_jobs
 from pennaview.phantom import phantom_frames
 
 
@@ -59,6 +60,7 @@ def main() -> None:
     ap.add_argument("--rows", type=int, default=360)
     ap.add_argument("--cols", type=int, default=420)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=2, help="interleaved repeats; the best of each counts")
     args = ap.parse_args()
 
     with tempfile.TemporaryDirectory(prefix="pennaview-bench-batch-") as tmp:
@@ -70,25 +72,32 @@ def main() -> None:
             f"{time.perf_counter() - t:.1f} s; {available_cores()} cores"
         )
         frames = args.loops * args.frames
+        load = os.getloadavg()
 
-        # 1. in this process
         jobs = plan_jobs(loops, root / "serial", force=True, cine_workers=1)
-        (root / "serial").mkdir()
-        t = time.perf_counter()
-        serial = [run_job(j) for j in jobs]
-        t_serial = time.perf_counter() - t
-
-        # 2. one worker process
         jobs1 = [dataclasses.replace(j, out_dir=str(root / "one")) for j in jobs]
-        (root / "one").mkdir()
-        t = time.perf_counter()
-        one = run_jobs(jobs1, engine=Engine.LOCAL, workers=1)
-        t_one = time.perf_counter() - t
+        times: dict[str, list[float]] = {"serial": [], "one": [], "pool": []}
+        # Interleaved repeats, best of each: other work on the machine only ever slows a run.
+        for _ in range(args.repeat):
+            # 1. in this process
+            shutil.rmtree(root / "serial", ignore_errors=True)
+            (root / "serial").mkdir()
+            t = time.perf_counter()
+            serial = [run_job(j) for j in jobs]
+            times["serial"].append(time.perf_counter() - t)
 
-        # 3. the batch as the CLI runs it
-        t = time.perf_counter()
-        report = run_batch(loops, root / "pool", workers=args.workers, force=True)
-        t_pool = time.perf_counter() - t
+            # 2. one worker process
+            shutil.rmtree(root / "one", ignore_errors=True)
+            (root / "one").mkdir()
+            t = time.perf_counter()
+            one = run_jobs(jobs1, engine=Engine.LOCAL, workers=1)
+            times["one"].append(time.perf_counter() - t)
+
+            # 3. the batch as the CLI runs it
+            t = time.perf_counter()
+            report = run_batch(loops, root / "pool", workers=args.workers, force=True)
+            times["pool"].append(time.perf_counter() - t)
+        t_serial, t_one, t_pool = (min(times[k]) for k in ("serial", "one", "pool"))
 
         for label, rs in (("serial", serial), ("one", one), ("pool", report.results)):
             bad = [r for r in rs if r.status is not Status.OK]
@@ -101,14 +110,32 @@ def main() -> None:
         )
 
         def line(label: str, seconds: float) -> str:
-            return f"{label:<34} {seconds:7.2f} s  {frames / seconds:7.2f} frames/s  {args.loops / seconds:6.2f} loops/s"
+            return (
+                f"{label:<44} {seconds:7.2f} s  {frames / seconds:7.2f} frames/s  "
+                f"{args.loops / seconds:6.2f} loops/s"
+            )
 
+        print(f"best of {args.repeat}; load average before: {load[0]:.2f}, after: {os.getloadavg()[0]:.2f}")
         print(line("single process (in this process)", t_serial))
         print(line("local engine, 1 worker process", t_one))
         print(line(f"local engine, {args.workers} workers (pennaview batch)", t_pool))
-        print(f"speed-up of {args.workers} workers over the single process: {t_serial / t_pool:.2f}x")
-        print(f"speed-up of {args.workers} workers over 1 worker process:   {t_one / t_pool:.2f}x")
+        print(f"speed-up of {args.workers} workers over the single process:  {t_serial / t_pool:.2f}x")
+        print(f"speed-up of {args.workers} workers over 1 worker process:    {t_one / t_pool:.2f}x")
+        best_single = min(t_serial, t_one)
+        print(
+            f"speed-up over the faster single-process run: {best_single / t_pool:.2f}x "
+            "(target >= 1.7x on 2 cores)"
+        )
         print(f"identical CSVs across the three runs: {same}")
+        # Other work on the machine takes cores too: the processor time the analyses got,
+        # per second of wall time, says how many cores each run really had.
+        for label, rs, wall in (
+            ("single process", serial, times["serial"][-1]),
+            ("1 worker process", one, times["one"][-1]),
+            (f"{args.workers} workers", report.results, times["pool"][-1]),
+        ):
+            cpu = sum(r.cpu_seconds for r in rs)
+            print(f"last round, {label:<17}: {cpu:6.2f} s of analysis CPU in {wall:6.2f} s = {cpu / wall:4.2f} cores")
 
 
 if __name__ == "__main__":

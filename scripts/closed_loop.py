@@ -2,8 +2,8 @@
 
 1. Simulate the unipennate WW model (Table 1 mechanics; the paper's step loads P = 50 N,
    F_ext = 10 N) at image-sized geometry: alpha_p0 = 15 deg, thickness tt = 20 mm, so
-   l0 = tt / sin(alpha_p0) = 77.3 mm (the paper's 0.3429 m musculotendon length does not fit
-   in an ultrasound image).
+   l0 = tt / sin(alpha_p0) = 77.3 mm (pennation 15 -> 29.4 deg); or, with --paper-geometry,
+   the paper's own l0 = 0.3429 m (tt = 88.7 mm, pennation 15 -> 16.92 deg, Table 2).
 2. Render its pennation and thickness trajectory as a phantom cine (ImageJ TIFF stack that
    records its frame interval and mm per pixel).
 3. Measure every frame, start the model from frame 0 with the *measured* initial conditions and
@@ -56,7 +56,13 @@ def main() -> None:
     ap.add_argument("--noise", type=float, default=0.3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--raw", action="store_true", help="single-frame values instead of tracked")
+    ap.add_argument("--paper-geometry", action="store_true",
+                    help="the paper's own l0 = 0.3429 m (tt = l0 sin(alpha_p0) = 88.7 mm at 15 deg) "
+                    "imaged at 0.25 mm/px: pennation 15 -> 16.92 deg as in Table 2")
     a = ap.parse_args()
+    if a.paper_geometry:
+        a.thickness_mm = 342.9 * math.sin(math.radians(a.alpha0))
+        a.mm_per_px = 0.25
 
     tt_m = a.thickness_mm * 1e-3
     l0_m = tt_m / math.sin(math.radians(a.alpha0))
@@ -90,6 +96,9 @@ def main() -> None:
     ic = c.initial[0]
     print(f"initial from frame 0: alpha_p0 {ic.alpha_p0_deg:.3f} deg, tt {ic.tt_m * 1e3:.3f} mm, "
           f"l0 {ic.l0_m * 1e3:.2f} mm (measured fascicle length {ic.fascicle_length_measured_m * 1e3:.2f} mm)")
+    pred_err = np.degrees(c.parts[0].pennation_predicted_rad) - alpha_true
+    print(f"prediction vs truth (initial-condition error carried forward): mean {np.nanmean(pred_err):+.3f}, "
+          f"max |err| {np.nanmax(np.abs(pred_err)):.3f} deg")
     ok = c.pennation_max_abs_diff_deg <= 0.5
     print(f"compare: pennation MAE {c.pennation_mae_deg:.3f} deg, max |diff| "
           f"{c.pennation_max_abs_diff_deg:.3f} deg over {n} frames  [target <= 0.5: {'PASS' if ok else 'FAIL'}]")

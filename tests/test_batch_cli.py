@@ -107,10 +107,14 @@ def test_cli_bad_usage_is_one_error_line(tmp_path, args, expect):
 
 def test_cli_reports_an_unreachable_scheduler(tmp_path):
     x = write_png(tmp_path / "x.png", seed=1)
+    dask = pytest.importorskip("dask")
     pytest.importorskip("distributed")
-    res = runner.invoke(
-        app, ["batch", str(x), "--out-dir", str(tmp_path / "out")], env={"PENNAVIEW_SCHEDULER": "tcp://127.0.0.1:9"}
-    )
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        res = runner.invoke(
+            app,
+            ["batch", str(x), "--out-dir", str(tmp_path / "out")],
+            env={"PENNAVIEW_SCHEDULER": "tcp://127.0.0.1:9"},
+        )
     assert "Dask scheduler at tcp://127.0.0.1:9" in _error_line(res)
 
 
@@ -168,3 +172,57 @@ def test_killed_batch_resumes_without_recomputing_or_losing_anything(tmp_path):
     assert {n: (out / n).stat().st_mtime_ns for n in done} == done  # nothing complete redone
     assert (out / "stall.csv").is_file() and (out / "last.json").is_file()
     assert [f.name for f in out.iterdir() if f.name.startswith(".")] == []
+
+
+
+def test_few_loops_spread_over_the_spare_workers_with_the_same_result(tmp_path):
+    loops = [str(write_avi(tmp_path / f"loop{k}.avi", 5, seed=k)) for k in range(2)]
+    res = runner.invoke(app, ["batch", *loops, "-o", str(tmp_path / "a"), "-w", "2", "-q"])
+    assert res.exit_code == 0, res.stderr
+    # 4 workers for 2 inputs: each loop's frames go to 2 processes of its own
+    res = runner.invoke(app, ["batch", *loops, "-o", str(tmp_path / "b"), "-w", "4", "-q"])
+    assert res.exit_code == 0, res.stderr
+    for k in range(2):
+        assert (tmp_path / "b" / f"loop{k}.csv").read_bytes() == (tmp_path / "a" / f"loop{k}.csv").read_bytes()
+
+
+def test_frame_folders_are_cine_inputs_and_need_a_rate(tmp_path):
+    frames = tmp_path / "loop 7"
+    for k in (1, 2, 10):  # natural order: 1, 2, 10
+        write_png(frames / f"f{k}.png", seed=k)
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["batch", str(frames), "--frame-folders", "--fps", "20", "-o", str(out), "-q"])
+    assert res.exit_code == 0, res.stderr
+    (row,) = summary(out)
+    assert (row["status"], row["result"], row["frames"]) == ("ok", "loop_7.csv", "3")
+    with open(out / "loop_7.csv", newline="", encoding="utf-8") as f:
+        assert [float(r["time_s"]) for r in csv.DictReader(f)] == [0.0, 0.05, 0.1]
+    # the same folder without a frame rate: an error row naming the missing option
+    res = runner.invoke(app, ["batch", str(frames), "--frame-folders", "-o", str(tmp_path / "o2")])
+    assert res.exit_code == 2
+    (row,) = summary(tmp_path / "o2")
+    assert row["status"] == "error" and "fps" in row["error"].lower()
+
+
+def test_roi_and_scale_reach_every_input_and_are_recorded(tmp_path):
+    import json
+
+    still = write_png(tmp_path / "s.png", seed=1)
+    loop = write_avi(tmp_path / "l.avi", 3, seed=2)
+    out = tmp_path / "out"
+    res = runner.invoke(
+        app, ["batch", str(still), str(loop), "-o", str(out), "--roi", "10,5,180,150", "--mm-per-px", "0.1", "-q"]
+    )
+    assert res.exit_code == 0, res.stderr
+    obj = json.loads((out / "s.json").read_text())
+    assert obj["roi"] == [10, 5, 180, 150]
+    assert obj["provenance"]["params"] == {"roi": [10, 5, 180, 150], "fps_hz": None, "mm_per_px": 0.1}
+    assert obj["thickness_mm"] == pytest.approx(0.1 * obj["thickness_px"], abs=1e-3)
+    with open(out / "l.csv", newline="", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    assert {(r["roi_x"], r["roi_y"], r["roi_w"], r["roi_h"]) for r in rows} == {("10", "5", "180", "150")}
+    # an ROI outside an image is that input's error, not the batch's
+    res = runner.invoke(app, ["batch", str(still), "-o", str(tmp_path / "o2"), "--roi", "0,0,999,999"])
+    assert res.exit_code == 2
+    (row,) = summary(tmp_path / "o2")
+    assert row["status"] == "error" and "outside" in row["error"]

@@ -5,7 +5,12 @@ from __future__ import annotations
 import csv
 import json
 import logging
+import os
 import shutil
+import signal
+import sys
+import threading
+import time
 from pathlib import Path
 
 import cv2
@@ -232,3 +237,83 @@ def test_dask_cluster_gives_the_same_results_as_the_local_pool(inputs, local_run
     assert report.engine is Engine.DASK
     assert report.count(Status.OK) == len(report.results) - 2
     assert comparable(out) == comparable(local_out)
+
+
+def test_one_worker_runs_loops_that_start_their_own_processes_one_after_another(inputs, local_run, tmp_path):
+    """A worker that already ran OpenCV still forks a cine analysis's processes safely."""
+    from pennaview.batch import plan_jobs, run_jobs
+
+    root, p = inputs
+    src, _, _ = local_run
+    jobs = plan_jobs([root], tmp_path, params=PARAMS, cine_workers=2)
+    picked = [j for j in jobs if Path(j.path).suffix in (".avi", ".tif") and Path(j.path).stat().st_size]
+    assert len(picked) == 3
+    results = run_jobs(picked, engine=Engine.LOCAL, workers=1)
+    assert [r.status for r in results] == [Status.OK] * 3
+    for r in results:
+        assert (tmp_path / r.result).read_bytes() == (src / r.result).read_bytes()
+
+
+# -- a worker that dies ----------------------------------------------------------------------
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                stat = Path(f"/proc/{entry}/stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                kids.append(int(entry))
+    return kids
+
+
+def _pool_workers() -> list[int]:
+    """This process's pool workers: the children of its multiprocessing fork server."""
+    servers = [
+        k for k in _children(os.getpid())
+        if b"forkserver" in Path(f"/proc/{k}/cmdline").read_bytes()
+    ]
+    return [w for s in servers for w in _children(s)]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="finds workers through /proc")
+def test_a_worker_that_dies_costs_only_its_own_input(tmp_path):
+    goods = [write_png(tmp_path / f"in/g{k}.png", 20.0, seed=k) for k in range(3)]
+    stall = tmp_path / "in" / "stall.png"
+    os.mkfifo(stall)  # its job blocks until its worker is killed
+    out = tmp_path / "out"
+    got: dict = {}
+    runner = threading.Thread(
+        target=lambda: got.setdefault("report", run_batch([goods[0], stall, *goods[1:]], out, workers=2)),
+        daemon=True,
+    )
+    runner.start()
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            if (out / "summary.csv").exists() and len(read_summary(out)) == 3:
+                break
+            time.sleep(0.05)
+        assert len(read_summary(out)) == 3  # every good input done; the stalled one in flight
+        workers = _pool_workers()
+        assert workers
+        for pid in workers:
+            os.kill(pid, signal.SIGKILL)
+        runner.join(30)
+        assert not runner.is_alive()
+    finally:
+        if runner.is_alive():  # unblock the job so the thread can end
+            with open(stall, "wb") as f:
+                f.write(b"junk")
+            runner.join(30)
+    rows = {Path(r["input"]).name: r for r in read_summary(out)}
+    assert {k: r["status"] for k, r in rows.items()} == {
+        "g0.png": "ok", "stall.png": "error", "g1.png": "ok", "g2.png": "ok"
+    }
+    assert "worker process died" in rows["stall.png"]["error"]
+    assert [r.status for r in got["report"].results] == [
+        Status.OK, Status.ERROR, Status.OK, Status.OK
+    ]

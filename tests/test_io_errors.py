@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import gzip
+import re
 import struct
 from pathlib import Path
 
@@ -77,6 +79,18 @@ def test_truncated_raster(tmp_path: Path, name: str, data: bytes):
         load_image(p)
 
 
+def test_corrupt_jpeg_body_is_an_error_not_decoder_noise(tmp_path: Path, capfd):
+    data = bytearray(_jpeg_bytes())
+    data[2000:4000] = bytes(2000)  # zeros inside the entropy-coded scan; EOI still there
+    p = tmp_path / "c.jpg"
+    p.write_bytes(bytes(data))
+    capfd.readouterr()
+    with pytest.raises(ImageReadError, match=r"could not decode the JPEG data \(Corrupt JPEG data: .*\) \(truncated or corrupt\?\)"):
+        load_image(p)
+    out, err = capfd.readouterr()
+    assert "Corrupt JPEG" not in err  # libjpeg's own line did not reach the terminal
+
+
 def test_truncated_bmp(tmp_path: Path):
     ok, buf = cv2.imencode(".bmp", np.zeros((30, 30, 3), np.uint8))
     p = tmp_path / "t.bmp"
@@ -90,7 +104,7 @@ def test_corrupt_png_body(tmp_path: Path):
     data[60:200] = b"\x00" * 140  # inside the IDAT stream; IEND still present
     p = tmp_path / "c.png"
     p.write_bytes(bytes(data))
-    with pytest.raises(ImageReadError, match=r"could not decode the PNG data.*truncated or corrupt"):
+    with pytest.raises(ImageReadError, match=r"PNG data: chunk 'IDAT' is damaged \(CRC mismatch\) \(truncated or corrupt\?\)"):
         load_image(p)
 
 
@@ -155,6 +169,30 @@ def test_other_formats_are_named(tmp_path: Path):
     v.write_bytes(b"RIFF\x00\x00\x00\x00AVI LIST" + bytes(100))
     with pytest.raises(UnsupportedFormatError, match=r"is a video, not a still image; .*pennaview cine"):
         load_image(v)
+
+
+@pytest.mark.parametrize(
+    "head,name",
+    [
+        (b"%PDF-1.7\n", "PDF"),
+        (b"PK\x03\x04", "ZIP archive"),
+        (b"\x00\x00\x00\x0cjP  \r\n\x87\n", "JPEG 2000"),
+        (b"\x00\x00\x00\x18ftypheic", "HEIF/AVIF image"),
+        (b"RIFF\x00\x00\x00\x00WEBPVP8 ", "WebP"),
+    ],
+)
+def test_recognised_unsupported_formats(tmp_path: Path, head: bytes, name: str):
+    p = tmp_path / "x.png"
+    p.write_bytes(head + bytes(64))
+    with pytest.raises(UnsupportedFormatError, match=rf"holds {re.escape(name)} data, not an image format"):
+        load_image(p)
+
+
+def test_gzip_that_is_not_nifti(tmp_path: Path):
+    p = tmp_path / "x.nii.gz"
+    p.write_bytes(gzip.compress(b"just some text, not a volume" * 20))
+    with pytest.raises(UnsupportedFormatError, match=r"holds gzip archive data"):
+        load_image(p)
 
 
 def test_random_binary(tmp_path: Path):

@@ -120,6 +120,22 @@ def test_tiff_rgb_and_rgba(tmp_path: Path, dtype):
     np.testing.assert_allclose(load_image(pa).pixels, got, atol=1e-4) if dtype == np.uint8 else None
 
 
+def test_tiff_palette_and_miniswhite(tmp_path: Path):
+    idx = np.array([[0, 1], [2, 3]], np.uint8)
+    cmap = np.zeros((3, 256), np.uint16)
+    cmap[:, 1] = 65535  # white
+    cmap[0, 2] = 65535  # red
+    cmap[:, 3] = 32768  # mid grey
+    p = tmp_path / "pal.tif"
+    tifffile.imwrite(p, idx, photometric="palette", colormap=cmap)
+    got = load_image(p).pixels
+    np.testing.assert_allclose(got, [[0.0, 1.0], [0.299, 0.5]], atol=2e-3)
+    arr = _gradient()
+    pw = tmp_path / "white.tif"
+    tifffile.imwrite(pw, arr, photometric="miniswhite")
+    np.testing.assert_allclose(load_image(pw).pixels, 1.0 - arr / 255.0, atol=1e-6)
+
+
 def test_tiff_pages_as_frames(tmp_path: Path):
     stack = np.stack([np.full((8, 9), 10 * (k + 1), np.uint8) for k in range(3)])
     p = tmp_path / "s.tif"

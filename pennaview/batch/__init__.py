@@ -5,18 +5,12 @@ function :func:`run_job` on the chosen :class:`Engine`; results are resumable (s
 :mod:`pennaview.batch.record`) and ``summary.csv`` is rewritten after every finished input.
 """
 
-from pennaview.batch.engine import (
-    BatchReport,
-    DaskUnavailableError,
-    Progress,
-    available_cores,
-    plan_jobs,
-    run_batch,
-    run_jobs,
-)
+from pennaview.batch.dask_engine import DaskUnavailableError
+from pennaview.batch.engine import BatchReport, Progress, plan_jobs, run_batch, run_jobs
 from pennaview.batch.inputs import expand_inputs
 from pennaview.batch.jobs import Job, JobResult, Params, run_job
 from pennaview.batch.kinds import Engine, InputKind, Status
+from pennaview.batch.local_engine import available_cores
 from pennaview.batch.naming import assign_names, safe_stem
 from pennaview.batch.stats import FrameSummary, summarise_frames
 from pennaview.batch.summary import SUMMARY_COLUMNS, SUMMARY_NAME, write_summary

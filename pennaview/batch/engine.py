@@ -7,44 +7,34 @@ inputs and the output folder at the same paths (a shared file system), as is usu
 cluster; they write the results, this process writes the summary.
 
 One batch per output folder at a time: a run clears the temporary files an interrupted run
-left there.
+left there. The engines are in :mod:`pennaview.batch.local_engine` (see there why a script
+calling :func:`run_batch` needs ``if __name__ == "__main__":``) and
+:mod:`pennaview.batch.dask_engine`.
 """
 
 from __future__ import annotations
 
 import collections
-import multiprocessing
 import os
-import sys
 import time
-import uuid
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-from pennaview.batch._analysis import PRELOAD
 from pennaview.batch.inputs import expand_inputs
-from pennaview.batch.jobs import Job, JobResult, Params, run_job
+from pennaview.batch.jobs import Job, JobResult, Params
 from pennaview.batch.kinds import Engine, Status
+from pennaview.batch.local_engine import available_cores, run_local
 from pennaview.batch.naming import assign_names
-from pennaview.batch.summary import write_summary
-from pennaview.errors import PennaviewError
+from pennaview.batch.summary import SUMMARY_NAME, write_summary
 
 __all__ = [
     "Progress",
     "BatchReport",
-    "DaskUnavailableError",
-    "available_cores",
     "plan_jobs",
     "run_jobs",
     "run_batch",
 ]
-
-
-class DaskUnavailableError(PennaviewError, ImportError):
-    """``--scheduler`` was given but ``dask[distributed]`` is not installed."""
 
 
 @dataclass(frozen=True)
@@ -88,14 +78,6 @@ class BatchReport:
     def frames(self) -> int:
         """Frames analysed by this run."""
         return sum(r.frames for r in self.results if r.computed)
-
-
-def available_cores() -> int:
-    """Cores this process may run on."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def plan_jobs(
@@ -182,10 +164,12 @@ def run_jobs(
         if engine is Engine.DASK:
             if not scheduler:
                 raise ValueError("`scheduler` is needed with the Dask engine (tcp://host:8786)")
-            _run_dask(jobs, scheduler, emit)
+            from pennaview.batch.dask_engine import run_dask
+
+            run_dask(jobs, scheduler, emit)
         else:
             n = _check_workers(workers)
-            _run_local(jobs, min(n, len(jobs)), emit)
+            run_local(jobs, min(n, len(jobs)), emit)
     return [r for r in results if r is not None]
 
 
@@ -211,9 +195,11 @@ def run_batch(
     params : Params
         ROI, frame rate and scale for every input.
     workers : int, optional
-        Local processes (default: the cores available).
+        Local processes (default: the cores available): one input each; when there are
+        fewer inputs than workers, each cine analysis uses ``workers // inputs`` processes.
     scheduler : str, optional
-        A Dask scheduler's address; runs the batch on that cluster instead.
+        A Dask scheduler's address; runs the batch on that cluster instead (one process per
+        input; the cluster decides how many at once).
     force : bool
         Recompute inputs whose result is up to date.
     frame_folders : bool
@@ -242,149 +228,85 @@ def run_batch(
     out = Path(out_dir)
     engine = Engine.DASK if scheduler else Engine.LOCAL
     n_workers = _check_workers(workers) if engine is Engine.LOCAL else 0
-    cores = available_cores()
     jobs = plan_jobs(inputs, out, params=params, force=force, frame_folders=frame_folders)
     if engine is Engine.LOCAL:
-        # Every core is busy with one input each once there are as many inputs as cores;
-        # otherwise a cine analysis may use the spare cores itself.
-        n_workers = min(n_workers, len(jobs))
-        inner = max(1, cores // n_workers)
+        # `workers` is the budget of processes: one input each while there are enough inputs;
+        # with fewer, a cine analysis spreads its frames over the spare ones.
+        budget = n_workers
+        n_workers = min(budget, len(jobs))
+        inner = max(1, budget // n_workers)
         jobs = [_with_cine_workers(j, inner) for j in jobs]
     out.mkdir(parents=True, exist_ok=True)
     _clear_partial_files(out)
 
-    t0 = time.perf_counter()
-    done: dict[int, JobResult] = {}
-    summary_path = write_summary(out, [])
-
-    def on_result(i: int, r: JobResult) -> None:
-        done[i] = r
-        write_summary(out, [done[k] for k in sorted(done)])
-        if on_progress is not None:
-            on_progress(_progress(len(jobs), done.values(), time.perf_counter() - t0, r))
-
-    results = run_jobs(
-        jobs, engine=engine, workers=n_workers or None, scheduler=scheduler, on_result=on_result
-    )
+    tally = _Tally(out, len(jobs), on_progress)
+    try:
+        results = run_jobs(
+            jobs, engine=engine, workers=n_workers or None, scheduler=scheduler, on_result=tally.add
+        )
+    finally:
+        tally.flush()
     return BatchReport(
         out_dir=out,
-        summary_path=summary_path,
+        summary_path=tally.path,
         results=tuple(results),
         engine=engine,
         workers=n_workers,
-        elapsed_s=time.perf_counter() - t0,
+        elapsed_s=time.perf_counter() - tally.t0,
     )
 
 
-# -- engines ------------------------------------------------------------------------------
+_EVERY_ROW_UP_TO = 2000
 
 
-def _run_local(jobs: Sequence[Job], workers: int, emit: Callable[[int, JobResult], None]) -> None:
-    """A process pool, with a crashed worker (a segfault in a decoder) costing one input only.
+class _Tally:
+    """The finished inputs of a running batch: counts, progress and the summary file.
 
-    At most ``workers`` jobs are in flight, so a pool that breaks names its suspects: the
-    jobs then running. A lone suspect is the culprit; several are rerun one at a time in a
-    fresh pool, and the one that crashes again alone gets the error.
+    The summary is rewritten after every finished input. Past :data:`_EVERY_ROW_UP_TO` rows,
+    rewrites are spaced by ten times the last one's duration, which bounds their cost (a row
+    may then wait for the next finished input); the last rewrite happens when the batch ends,
+    however it ends. Results never wait for the summary: a rerun rebuilds every row.
     """
-    threads = max(1, available_cores() // workers)
-    pending = collections.deque(range(len(jobs)))
-    suspects: set[int] = set()
-    inflight: dict = {}
-    pool = _new_pool(workers, threads)
-    try:
-        while pending or inflight:
-            while pending and len(inflight) < workers:
-                i = pending[0]
-                alone = i in suspects or any(j in suspects for j in inflight.values())
-                if alone and inflight:
-                    break
-                pending.popleft()
-                inflight[pool.submit(run_job, jobs[i])] = i
-                if alone:
-                    break
-            finished, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
-            crashed: list[int] = []
-            for fut in finished:
-                i = inflight.pop(fut)
-                try:
-                    emit(i, fut.result())
-                except BrokenProcessPool:
-                    crashed.append(i)
-                except Exception as exc:  # e.g. a result that cannot be sent back
-                    emit(i, _failed(jobs[i], f"the batch worker failed: {exc}"))
-            if not crashed:
-                continue
-            crashed.extend(inflight.values())
-            inflight.clear()
-            pool.shutdown(wait=False, cancel_futures=True)
-            pool = _new_pool(workers, threads)
-            if len(crashed) == 1 or all(i in suspects for i in crashed):
-                for i in crashed:
-                    emit(i, _failed(jobs[i], _CRASH))
-            else:
-                suspects.update(crashed)
-                pending.extendleft(sorted(crashed, reverse=True))
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
 
+    def __init__(self, out: Path, total: int, on_progress: Callable[[Progress], None] | None):
+        self.path = out / SUMMARY_NAME  # the last run's summary stays until a row is ready
+        self.total = total
+        self.on_progress = on_progress
+        self.t0 = time.perf_counter()
+        self.done: dict[int, JobResult] = {}
+        self.counts = collections.Counter()
+        self.frames = 0
+        self._next_write = 0.0
+        self._dirty = False
 
-_CRASH = (
-    "the worker process died while analysing this input (a crash in a decoder, or out of "
-    "memory?)"
-)
+    def add(self, i: int, r: JobResult) -> None:
+        self.done[i] = r
+        self.counts[r.status] += 1
+        if r.computed:
+            self.frames += r.frames
+        self._dirty = True
+        if len(self.done) <= _EVERY_ROW_UP_TO or time.perf_counter() >= self._next_write:
+            self.flush()
+        if self.on_progress is not None:
+            self.on_progress(self._progress(r))
 
+    def flush(self) -> None:
+        if not self._dirty:
+            return
+        t = time.perf_counter()
+        write_summary(self.path.parent, [self.done[k] for k in sorted(self.done)])
+        now = time.perf_counter()
+        self._next_write = now + 10.0 * (now - t)
+        self._dirty = False
 
-def _new_pool(workers: int, threads: int) -> ProcessPoolExecutor:
-    return ProcessPoolExecutor(
-        max_workers=workers, mp_context=_mp_context(), initializer=_init_worker, initargs=(threads,)
-    )
-
-
-def _mp_context():
-    # A forkserver forks every worker from a clean, pre-imported process: no threads or
-    # locks of this one are inherited (unlike fork), and no per-worker import cost (spawn).
-    if sys.platform.startswith("linux"):
-        ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(list(PRELOAD))
-        return ctx
-    return multiprocessing.get_context("spawn")
-
-
-def _init_worker(threads: int) -> None:
-    import cv2
-
-    # Several workers already fill the cores; OpenCV's own thread pool would oversubscribe.
-    cv2.setNumThreads(threads)
-
-
-def _run_dask(jobs: Sequence[Job], scheduler: str, emit: Callable[[int, JobResult], None]) -> None:
-    try:
-        from distributed import Client, as_completed
-    except ImportError:
-        raise DaskUnavailableError(
-            "`--scheduler` needs Dask distributed, which is not installed; "
-            "install it with: pip install 'pennaview[dask]'"
-        ) from None
-    token = uuid.uuid4().hex[:8]
-    try:
-        client = Client(scheduler, set_as_default=False, timeout=15)
-    except (OSError, TimeoutError) as exc:
-        raise OSError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
-    with client:
-        futures = {
-            client.submit(run_job, job, key=f"pennaview-batch-{token}-{i}", pure=False): i
-            for i, job in enumerate(jobs)
-        }
-        for fut in as_completed(futures, loop=client.loop):
-            i = futures[fut]
-            try:
-                emit(i, fut.result())
-            except Exception as exc:  # a worker died (KilledWorker) or the task was lost
-                emit(i, _failed(jobs[i], f"the Dask task failed: {type(exc).__name__}: {exc}"))
-            fut.release()
-
-
-# -- helpers ------------------------------------------------------------------------------
+    def _progress(self, last: JobResult) -> Progress:
+        elapsed = time.perf_counter() - self.t0
+        ok, skipped, errors = (self.counts[s] for s in (Status.OK, Status.SKIPPED, Status.ERROR))
+        analysed = ok + errors
+        eta = None
+        if analysed and elapsed > 0:
+            eta = (self.total - len(self.done)) * elapsed / analysed
+        return Progress(self.total, len(self.done), ok, skipped, errors, self.frames, elapsed, eta, last)
 
 
 def _check_workers(workers: int | None) -> int:
@@ -396,26 +318,7 @@ def _check_workers(workers: int | None) -> int:
 
 
 def _with_cine_workers(job: Job, n: int) -> Job:
-    from dataclasses import replace
-
     return replace(job, cine_workers=n)
-
-
-def _failed(job: Job, message: str) -> JobResult:
-    return JobResult(input=job.input, name=job.name, status=Status.ERROR, error=" ".join(message.split()))
-
-
-def _progress(total: int, done: Iterable[JobResult], elapsed_s: float, last: JobResult) -> Progress:
-    rs = list(done)
-    ok = sum(r.status is Status.OK for r in rs)
-    skipped = sum(r.status is Status.SKIPPED for r in rs)
-    errors = len(rs) - ok - skipped
-    frames = sum(r.frames for r in rs if r.computed)
-    analysed = ok + errors
-    eta = None
-    if analysed and elapsed_s > 0:
-        eta = (total - len(rs)) * elapsed_s / analysed
-    return Progress(total, len(rs), ok, skipped, errors, frames, elapsed_s, eta, last)
 
 
 def _clear_partial_files(out: Path) -> None:

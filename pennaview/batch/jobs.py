@@ -11,7 +11,7 @@ import json
 import math
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -118,7 +118,9 @@ class JobResult:
     """What became of one input: one row of ``summary.csv``.
 
     ``result`` is the result file's name inside the output folder ("" on error); ``seconds``
-    the time its analysis took (for a skipped input, the time recorded when it was made).
+    the time its analysis took (for a skipped input, the time recorded when it was made);
+    ``cpu_seconds`` the processor time the job's own process spent on it in this run (not
+    counting a cine analysis's helper processes).
     """
 
     input: str
@@ -129,7 +131,12 @@ class JobResult:
     summary: FrameSummary | None = None
     seconds: float = 0.0
     error: str = ""
-    extra: dict = field(default_factory=dict, compare=False)
+    cpu_seconds: float = field(default=0.0, compare=False)
+
+    @classmethod
+    def failed(cls, job: "Job", message: str) -> "JobResult":
+        """The error row of a job that could not run to its end (its message on one line)."""
+        return cls(input=job.input, name=job.name, status=Status.ERROR, error=" ".join(message.split()))
 
     @property
     def frames(self) -> int:
@@ -187,17 +194,18 @@ def run_job(job: Job) -> JobResult:
     >>> r.status.value, bool(r.error)
     ('error', True)
     """
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
-        return _run(job, t0)
+        result = _run(job, t0)
     except Exception as exc:  # one bad input must never stop the batch
-        return JobResult(
+        result = JobResult(
             input=job.input,
             name=job.name,
             status=Status.ERROR,
             seconds=time.perf_counter() - t0,
             error=one_line(exc),
         )
+    return replace(result, cpu_seconds=time.process_time() - c0)
 
 
 def one_line(exc: BaseException) -> str:

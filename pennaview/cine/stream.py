@@ -29,12 +29,13 @@ Parallel.THREADS`` remains available.
 from __future__ import annotations
 
 import collections
+import contextlib
 import dataclasses
 import enum
 import multiprocessing
 import os
 import signal
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import BrokenExecutor, Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator
@@ -119,7 +120,8 @@ class CineRun:
         Run-level warnings (a truncated source, a field not found).
     """
 
-    def __init__(self, gen_factory, source, *, owns_source: bool, executor: Executor | None):
+    def __init__(self, gen_factory, source, *, owns_source: bool, executor: Executor | None,
+                 n_slots: int = 0):
         self._source = source
         self._owns_source = owns_source
         self._executor = executor
@@ -130,6 +132,9 @@ class CineRun:
         self.roi: Roi | None = None
         self.mm_per_px: float | None = None
         self.warnings: list[str] = []
+        self._slots: _Slots | None = None
+        self._broken = False
+        self._n_slots = n_slots
         self._gen = gen_factory(self)
 
     def __iter__(self) -> "CineRun":
@@ -146,6 +151,9 @@ class CineRun:
             if self._executor is not None:
                 self._executor.shutdown(wait=True, cancel_futures=True)
                 self._executor = None
+            if self._slots is not None:
+                self._slots.close()  # after the workers stopped reading it
+                self._slots = None
             if self._owns_source and self._source is not None:
                 exit_ = getattr(self._source, "__exit__", None)
                 if exit_ is not None:
@@ -260,7 +268,9 @@ def analyse_cine(
                         measure_fn=measure_fn, executor=executor, parallel=parallel,
                         chunk_frames=chunk_frames, max_in_flight=max_in_flight)
 
-    return CineRun(factory, source, owns_source=owns, executor=executor)
+    # Frames in flight at most: the queued chunks plus the one being filled.
+    n_slots = (max_in_flight + 1) * chunk_frames if executor is not None else 0
+    return CineRun(factory, source, owns_source=owns, executor=executor, n_slots=n_slots)
 
 
 # --------------------------------------------------------------------------------------------
@@ -303,22 +313,22 @@ def _results(run: CineRun, source, *, roi, mm_per_px, params, measure_fn, execut
             frame_mm = _scale(mm_per_px, frame, source)
             if frame_mm != ctx.mm_per_px:
                 frame_ctx = dataclasses.replace(ctx, mm_per_px=frame_mm)
-            if executor is None:
+            if executor is None or run._broken:
                 yield _measure_one(frame.index, frame.time_s, frame.image.pixels, frame_ctx)
                 continue
-            chunk.append((frame.index, _time(frame.time_s), _pack(frame.image.pixels, ctx.roi, parallel),
+            chunk.append((frame.index, _time(frame.time_s), _pack(run, frame.image.pixels, ctx.roi, parallel),
                           frame_ctx))
             if len(chunk) >= chunk_frames:
-                pending.append(_submit(executor, chunk))
+                pending.append(_submit(executor, chunk, run))
                 chunk = []
                 # Yield whatever is finished at the head; block only when the queue is full.
                 while pending and (len(pending) >= max_in_flight or pending[0][0].done()):
-                    yield from _collect(pending.popleft())
+                    yield from _collect(pending.popleft(), run)
         if chunk:
-            pending.append(_submit(executor, chunk))
+            pending.append(_submit(executor, chunk, run))
             chunk = []
         while pending:
-            yield from _collect(pending.popleft())
+            yield from _collect(pending.popleft(), run)
     finally:
         for fut, _ in pending:
             fut.cancel()
@@ -340,29 +350,56 @@ def _guarded(frames, run: CineRun):
         yield frame
 
 
-def _submit(executor: Executor, chunk: list) -> tuple[Future | None, list]:
+def _submit(executor: Executor, chunk: list, run: CineRun) -> tuple[Future | _Done, list]:
     """Send the measurable frames of a chunk; failed-read placeholders stay here, in place."""
     work = [item for item in chunk if not isinstance(item, FrameResult)]
-    fut = executor.submit(_measure_chunk, work) if work else None
-    return _Done() if fut is None else fut, chunk
+    if not work:
+        return _Done(), chunk
+    if run._broken:
+        # The pool is gone: measure here (regions rebuilt from their tokens), keeping the order.
+        return _Done(_measure_chunk(work)), chunk
+    try:
+        return executor.submit(_measure_chunk, work), chunk
+    except BrokenExecutor:
+        run._broken = True
+        run.warnings.append("a worker process stopped; the rest was measured in one process")
+        return _Done(_measure_chunk(work)), chunk
 
 
 class _Done:
-    """A finished future with no result, for chunks made only of unreadable frames."""
+    """A finished future: chunks of unreadable frames only, or measured in this process."""
+
+    def __init__(self, results: list | None = None) -> None:
+        self._results = results or []
 
     def done(self) -> bool:
         return True
 
     def result(self):
-        return []
+        return self._results
 
     def cancel(self) -> bool:
         return False
 
 
-def _collect(entry) -> Iterator[FrameResult]:
+def _collect(entry, run: CineRun) -> Iterator[FrameResult]:
     fut, chunk = entry
-    measured = iter(fut.result())
+    try:
+        measured = iter(fut.result())
+    except BrokenExecutor as exc:
+        # A worker died (killed, out of memory, a crash in native code). Its frames get a
+        # warning; this and later frames are measured here, in this process, from now on.
+        if not run._broken:
+            run.warnings.append(f"a worker process stopped ({exc}); the rest was measured in one process")
+        run._broken = True
+        measured = iter([
+            FrameResult(item[0], item[1], None, (f"frame {item[0]}: not measured, its worker process stopped",))
+            for item in chunk if not isinstance(item, FrameResult)
+        ])
+    if run._slots is not None:
+        for item in chunk:
+            if not isinstance(item, FrameResult):
+                run._slots.release(item[2])
     for item in chunk:
         yield item if isinstance(item, FrameResult) else next(measured)
 
@@ -407,20 +444,85 @@ def _scale(given: float | None, frame, source) -> float | None:
 # the work (runs in the workers)
 
 
-def _pack(pixels: np.ndarray, roi: Roi, parallel: Parallel):
-    """What travels to a worker: the region only (a copy), with the frame's shape."""
+def _pack(run: CineRun, pixels: np.ndarray, roi: Roi, parallel: Parallel):
+    """What travels to a worker: only the region, through shared memory when it fits a slot."""
     if parallel is Parallel.THREADS:
         return pixels
-    return (np.ascontiguousarray(pixels[roi.slices]), pixels.shape)
+    crop = pixels[roi.slices]
+    if run._slots is None and crop.dtype == np.float32:
+        run._slots = _Slots(crop.shape, run._n_slots)
+    token = run._slots.put(crop, pixels.shape) if run._slots is not None else None
+    return token if token is not None else ("copy", np.ascontiguousarray(crop), pixels.shape)
 
 
 def _unpack(packed, roi: Roi) -> np.ndarray:
     if isinstance(packed, np.ndarray):
         return packed
-    crop, shape = packed
-    full = np.zeros(shape, dtype=crop.dtype)
+    if packed[0] == "copy":
+        _, crop, shape = packed
+    else:
+        _, name, slot, crop_shape, shape = packed
+        crop = _attached(name, slot, crop_shape)
+    # The measurement reads only the region; the rest of the frame stays zero.
+    full = np.zeros(shape, dtype=np.float32)
     full[roi.slices] = crop
     return full
+
+
+class _Slots:
+    """A ring of frame-region buffers in shared memory: a frame travels as a slot number.
+
+    Copying a region into shared memory costs a fraction of pickling it through a pipe
+    (measured: about 1 ms a frame less in the main process for a 480x560 region). A slot is
+    reused once its chunk's results are back, so memory stays bounded by the number of slots.
+    """
+
+    def __init__(self, shape: tuple[int, int], n: int) -> None:
+        from multiprocessing.shared_memory import SharedMemory
+
+        self.shape = (int(shape[0]), int(shape[1]))
+        self.nbytes = self.shape[0] * self.shape[1] * 4
+        self.shm = SharedMemory(create=True, size=max(1, n * self.nbytes))
+        self.free = collections.deque(range(n))
+
+    def put(self, crop: np.ndarray, frame_shape: tuple[int, ...]):
+        """Copy ``crop`` into a free slot; its token, or None (other shape, or no slot free)."""
+        if crop.shape != self.shape or crop.dtype != np.float32 or not self.free:
+            return None
+        slot = self.free.popleft()
+        view = np.ndarray(self.shape, np.float32, buffer=self.shm.buf, offset=slot * self.nbytes)
+        view[...] = crop
+        return ("shm", self.shm.name, slot, self.shape, tuple(frame_shape))
+
+    def release(self, token) -> None:
+        if isinstance(token, tuple) and token[0] == "shm" and token[1] == self.shm.name:
+            self.free.append(token[2])
+
+    def close(self) -> None:
+        import contextlib
+
+        self.shm.close()
+        with contextlib.suppress(FileNotFoundError):
+            self.shm.unlink()
+
+
+# Worker side: shared-memory blocks attached once per process, by name.
+_ATTACHED: dict = {}
+
+
+def _attached(name: str, slot: int, shape: tuple[int, int]) -> np.ndarray:
+    shm = _ATTACHED.get(name)
+    if shm is None:
+        from multiprocessing.shared_memory import SharedMemory
+
+        for old in list(_ATTACHED):  # a new run: drop the previous run's block
+            _ATTACHED.pop(old).close()
+        # Attaching registers the name again with the resource tracker the workers share with
+        # the parent (a no-op: it keeps a set); the parent unlinks it when the run closes.
+        shm = SharedMemory(name=name)
+        _ATTACHED[name] = shm
+    nbytes = shape[0] * shape[1] * 4
+    return np.ndarray(shape, np.float32, buffer=shm.buf, offset=slot * nbytes)
 
 
 def _measure_chunk(work: list) -> list[FrameResult]:
@@ -444,12 +546,8 @@ def _measure_one(index: int, time_s: float, pixels: np.ndarray, ctx: _Context) -
 def _worker_init() -> None:
     # Ctrl-C goes to the whole process group; only the parent decides what happens next.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        import cv2
-
-        cv2.setNumThreads(1)  # one core per worker; OpenCV's own threads would oversubscribe
-    except ImportError:  # pragma: no cover
-        pass
+    # No cv2.setNumThreads here: in a child forked from a parent whose OpenCV thread pool is
+    # running it deadlocks (measured); OpenCV itself handles the fork.
 
 
 def _noop() -> None:
@@ -461,6 +559,37 @@ def _make_executor(parallel: Parallel, workers: int) -> Executor:
         return ThreadPoolExecutor(max_workers=workers, thread_name_prefix="pennaview-cine")
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
     ctx = multiprocessing.get_context(method)
+    if method == "fork":
+        from multiprocessing import resource_tracker
+
+        # Workers forked now share this tracker, so the shared-memory slots they attach to are
+        # tracked once, here, and not "leaked" by trackers of their own.
+        resource_tracker.ensure_running()
     ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
-    ex.submit(_noop).result()  # start the workers now, while this process is still small
+    if os.environ.get("PENNAVIEW_CV_THREADS_TRICK", "1") == "1":
+        with _single_threaded_opencv():
+            ex.submit(_noop).result()  # fork the workers now (all at once, with fork)
+    else:
+        ex.submit(_noop).result()
     return ex
+
+
+@contextlib.contextmanager
+def _single_threaded_opencv():
+    """Workers forked inside this block inherit a one-thread OpenCV; this process gets its own back.
+
+    Each worker is one core's worth of work; OpenCV's own thread pool in every worker would
+    oversubscribe the cores (its threads spin while waiting). Calling ``cv2.setNumThreads``
+    in a forked child can deadlock, so it is set here, in the parent, around the fork.
+    """
+    try:
+        import cv2
+    except ImportError:  # pragma: no cover
+        yield
+        return
+    n = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        yield
+    finally:
+        cv2.setNumThreads(n)

@@ -19,14 +19,19 @@ def batch(
         ...,
         help="Files, folders (searched at any depth) or glob patterns ('data/**/*.avi', quoted) "
         "of stills and cine inputs.",
-        metavar="INPUTS...",
+        metavar="INPUTS",
         show_default=False,
     ),
     out_dir: Path = typer.Option(
         ..., "--out-dir", "-o", help="Folder for one result per input and summary.csv.", show_default=False
     ),
     workers: int | None = typer.Option(
-        None, "--workers", "-w", min=1, help="Local worker processes; default: one per core."
+        None,
+        "--workers",
+        "-w",
+        min=1,
+        help="Local processes; default: one per core. With fewer inputs than workers, a loop's "
+        "frames are spread over the spare ones.",
     ),
     scheduler: str | None = typer.Option(
         None,

@@ -32,18 +32,21 @@ def cine(
     mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; default: the input's own, if any."),
     out: Path | None = typer.Option(None, help="Results CSV; default: printed on stdout at the end."),
     plot: Path | None = typer.Option(None, help="Figure (PNG, PDF, SVG): angles, thickness and fascicle length against time."),
-    workers: int = typer.Option(2, min=1, help="Processes measuring frames."),
+    workers: int = typer.Option(2, min=1, help="Processes (or threads) measuring frames."),
+    parallel: str = typer.Option("processes", help="How frames are spread over cores: processes or threads."),
     track: bool = typer.Option(True, "--track/--no-track", help="Smooth the series over time (raw values are kept beside)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or summary on stderr."),
 ) -> None:
     """Measure every frame of a cine loop: one CSV row per frame."""
     from pennaview.cine.series import CineSeries, track_series
-    from pennaview.cine.stream import analyse_cine
+    from pennaview.cine.stream import Parallel, analyse_cine
     from pennaview.cine.table import CineCsvWriter
 
     positive(fps, "--fps")
     positive(mm_per_px, "--mm-per-px")
     region = parse_roi(roi)
+    if parallel not in {p.value for p in Parallel}:
+        raise typer.BadParameter(f"must be processes or threads, got {parallel!r}", param_hint="'--parallel'")
     if plot is not None:
         from pennaview.plot.cine import figure_format
 
@@ -60,7 +63,7 @@ def cine(
     series = CineSeries()
     try:
         with _sigterm_as_interrupt(), analyse_cine(
-            input, roi=region, fps_hz=fps, mm_per_px=mm_per_px, workers=workers
+            input, roi=region, fps_hz=fps, mm_per_px=mm_per_px, workers=workers, parallel=parallel
         ) as run:
             writer = CineCsvWriter(target)
             try:

@@ -41,7 +41,7 @@ def compare(
     fit: bool = typer.Option(False, "--fit", help="Fit the step P (least squares on pennation); the predicted columns then use it."),
     fit_fext: bool = typer.Option(False, "--fit-fext", help="With --fit, fit F_ext too (poorly determined near equilibrium; see its standard error)."),
     raw: bool = typer.Option(False, "--raw", help="Use single-frame values instead of the tracked (temporally smoothed) ones."),
-    workers: int = typer.Option(2, "--workers", min=1, help="Processes measuring frames."),
+    workers: int = typer.Option(1, "--workers", min=1, help="Processes measuring frames (1 = in this process)."),
     out: Path = typer.Option(..., "--out", help="CSV, one row per frame."),
     plot: Path | None = typer.Option(None, "--plot", help="PNG: measured vs predicted pennation, fascicle length, thickness against time."),
     json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON summary object."),

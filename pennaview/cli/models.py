@@ -2,12 +2,216 @@
 
 from __future__ import annotations
 
+import csv
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
 import typer
 
 from pennaview.cli import app
+from pennaview.errors import ModelParameterError
+from pennaview.io.atomic import atomic_write
+from pennaview.models import (
+    BZLaw,
+    ModelKind,
+    Problem,
+    Sampled,
+    build_model,
+    simulate as run_simulation,
+    table2 as compute_table2,
+)
+
+__all__ = ["table2", "simulate", "initial_from_image", "result_rows"]
+
+
+def initial_from_image(image: Path, *, roi, mm_per_px: float | None, frame: int | None = None,
+                       model: str = "ww-uni") -> dict:
+    """Hook for ``simulate --from-image``: return ``{"alpha0_deg": ..., "tt_m": ...}``.
+
+    ``roi`` is one ``X,Y,W,H`` (or None), or a list of them (two for a bipennate model).
+    """
+    # --- image coupling (pennaview.coupling, issue 6): begin ---------------------------------
+    from pennaview.coupling import from_image as _from_image
+
+    rois = [r for r in (roi if isinstance(roi, (list, tuple)) else [roi])]
+    st = _from_image(image, roi=rois if len(rois) > 1 else rois[0], frame=frame,
+                     mm_per_px=mm_per_px, model=model)
+    ics = st.initial
+    if len(ics) == 1:
+        return {"alpha0_deg": ics[0].alpha_p0_deg, "tt_m": ics[0].tt_m, "from_image": st.to_dict()}
+    return {"alpha0_deg": ",".join(repr(ic.alpha_p0_deg) for ic in ics),
+            "tt_m": tuple(ic.tt_m for ic in ics), "from_image": st.to_dict()}
+    # --- image coupling: end -------------------------------------------------------------------
+
+
+def _num(v, nd=6):
+    if v is None:
+        return None
+    if isinstance(v, list):
+        return [_num(u, nd) for u in v]
+    v = float(v)
+    return v if math.isfinite(v) else None
 
 
 @app.command()
-def table2(json_out: bool = typer.Option(False, "--json", help="Print a JSON list.")) -> None:
-    """Recompute the paper's Table 2."""
-    raise NotImplementedError
+def table2(
+    json_out: bool = typer.Option(False, "--json", help="Print a JSON list."),
+    bz_law: str = typer.Option(BZLaw.LINEAR_PLUS_CUBIC.value, "--bz-law",
+                               help="BZ nonlinearity reading: linear+cubic, cubic or linear."),
+) -> None:
+    """Recompute the paper's Table 2 (state at t = 1 s, P = 50 N, F_ext = 10 N steps)."""
+    try:
+        law = BZLaw(bz_law)
+    except ValueError:
+        raise ModelParameterError(f"`--bz-law` must be linear+cubic, cubic or linear, got {bz_law!r}") from None
+    rows = compute_table2(bz_law=law)
+    if json_out:
+        out = []
+        for r in rows:
+            d = r.as_json()
+            for k in ("alpha0_deg", "alpha_1s_deg", "stiffness_n_per_m", "x_1s_m", "x0_1s_m"):
+                d[k] = _num(d[k])
+            out.append(d)
+        typer.echo(json.dumps(out))
+        return
+    head = (f"{'model':<11}{'case':<7}{'part':<6}{'alpha0':>8}{'alpha(1s)':>18}"
+            f"{'stiffness N/m':>20}{'x (1s) m':>22}{'x0 (1s) m':>22}")
+    typer.echo("ours / paper" + " " * 4 + "(x, x0 columns: see x_name/x0_name in --json)")
+    typer.echo(head)
+
+    def pair(ours, paper, nd):
+        p = "-" if paper is None else paper
+        return f"{ours:.{nd}f} / {p}"
+
+    for r in rows:
+        p = r.paper
+        typer.echo(
+            f"{r.model:<11}{(r.case or '-'):<7}{(r.part or '-'):<6}{r.alpha0_deg:>8.2f}"
+            f"{pair(r.alpha_1s_deg, p['alpha_1s_deg'], 2):>18}"
+            f"{pair(r.stiffness_n_per_m, p['stiffness_n_per_m'], 1):>20}"
+            f"{pair(r.x_1s_m, p['x_1s_m'], 5):>22}{pair(r.x0_1s_m, p['x0_1s_m'], 5):>22}")
+
+
+def _read_series(path: Path, option: str):
+    """Two-column CSV ``time_s,value`` (a header line is allowed) -> ``Sampled``."""
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise OSError(f"`{option}`: cannot read {path}: {exc.strerror or exc}") from None
+    rows = []
+    for line in csv.reader(io.StringIO(text)):
+        if not line or not "".join(line).strip():
+            continue
+        try:
+            rows.append((float(line[0]), float(line[1])))
+        except (ValueError, IndexError):
+            if rows:
+                raise ModelParameterError(f"`{option}`: bad row {line!r} in {path}") from None
+    if len(rows) < 2:
+        raise ModelParameterError(f"`{option}`: {path} needs at least two rows time_s,value")
+    t, v = np.array(rows).T
+    return Sampled.from_arrays(t, v)
+
+
+def result_rows(res):
+    """CSV header and rows of a simulation result (angles in degrees)."""
+    n = res.n_parts
+    suf = [""] if n == 1 else ["_left", "_right"]
+    cols = [("time_s", res.t_s), ("x_m", res.x_m), ("f_ext_n", res.f_ext_n)]
+    for i in range(n):
+        cols += [(f"x0{suf[i]}_m", res.x0_m[i]), (f"alpha{suf[i]}_deg", np.degrees(res.alpha_rad[i])),
+                 (f"stiffness{suf[i]}_n_per_m", res.stiffness_n_per_m[i]), (f"p{suf[i]}_n", res.p_n[i])]
+    for k, v in res.extra.items():
+        if np.ndim(v) == 1 and len(v) == len(res.t_s):
+            cols.append((k, v))
+    header = [c[0] for c in cols]
+    data = np.column_stack([np.asarray(c[1], dtype=float) for c in cols])
+    return header, data
+
+
+@app.command()
+def simulate(
+    model: str = typer.Argument(..., help="ww-uni, bz-uni, hill-zajac, ww-bi, bz-bi or fusiform."),
+    problem: int = typer.Option(3, "--problem", help="1: find P; 2: find F_ext; 3: find x."),
+    alpha0: str = typer.Option("15", "--alpha0", help="Initial pennation, deg; A,B for bipennate."),
+    l0: float | None = typer.Option(None, "--l0", help="Initial length, m (default Table 1)."),
+    tt: float | None = typer.Option(None, "--tt", help="Thickness, m: sets l0 = tt/sin(alpha0)."),
+    p: float = typer.Option(50.0, "--p", help="Internal force step, N."),
+    fext: float = typer.Option(10.0, "--fext", help="External force step, N."),
+    t_end: float = typer.Option(1.0, "--t-end", help="End time, s."),
+    n_samples: int = typer.Option(201, "--n-samples", help="Output samples."),
+    x_csv: Path | None = typer.Option(None, "--x-csv", help="x(t) for problems 1, 2: CSV time_s,x_m."),
+    fext_csv: Path | None = typer.Option(None, "--fext-csv", help="F_ext(t) CSV time_s,f_n (replaces --fext)."),
+    p_csv: Path | None = typer.Option(None, "--p-csv", help="P(t) CSV time_s,p_n (replaces --p)."),
+    bz_law: str = typer.Option(BZLaw.LINEAR_PLUS_CUBIC.value, "--bz-law", help="BZ reading."),
+    from_image: Path | None = typer.Option(None, "--from-image", help="Start from an image's measurement."),
+    roi: list[str] | None = typer.Option(None, "--roi", help="With --from-image: X,Y,W,H; twice for a bipennate model (left, right part)."),
+    frame: int | None = typer.Option(None, "--frame", help="With --from-image: frame of a multi-frame file (0-based)."),
+    mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="With --from-image: scale."),
+    out: Path | None = typer.Option(None, "--out", help="Trajectory CSV."),
+    plot: Path | None = typer.Option(None, "--plot", help="Figure PNG of the time series."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
+) -> None:
+    """Simulate one model on one dynamics problem (step loads at t = 0 unless CSVs are given)."""
+    try:
+        kind = ModelKind(model)
+    except ValueError:
+        names = ", ".join(k.value for k in ModelKind)
+        raise ModelParameterError(f"MODEL must be one of {names}; got {model!r}") from None
+    if problem not in (1, 2, 3):
+        raise ModelParameterError(f"`--problem` must be 1, 2 or 3, got {problem}")
+    try:
+        law = BZLaw(bz_law)
+    except ValueError:
+        raise ModelParameterError(f"`--bz-law` must be linear+cubic, cubic or linear, got {bz_law!r}") from None
+    alpha0_arg: str | float = alpha0
+    if from_image is not None:
+        init = initial_from_image(from_image, roi=list(roi or []) or None, mm_per_px=mm_per_px,
+                                  frame=frame, model=kind.value)  # image coupling (issue 6)
+        alpha0_arg, tt = init["alpha0_deg"], init.get("tt_m", tt)
+    if kind is ModelKind.FUSIFORM and alpha0 == "15":
+        alpha0_arg = 0.0  # the default --alpha0 is for pennate models
+    m = build_model(kind, alpha0_deg=alpha0_arg, l0_m=l0, tt_m=tt, bz_law=law)
+    if problem == 3 and x_csv is not None:
+        raise ModelParameterError("`--x-csv` is an input of problems 1 and 2 only; add --problem 1 or 2")
+    x_sig = _read_series(x_csv, "--x-csv") if x_csv else None
+    if problem in (1, 2) and x_sig is None:
+        raise ModelParameterError(f"problem {problem} needs the displacement: give --x-csv FILE")
+    f_sig = _read_series(fext_csv, "--fext-csv") if fext_csv else fext
+    p_sig = _read_series(p_csv, "--p-csv") if p_csv else p
+    res = run_simulation(m, problem=Problem(problem), t_end_s=t_end, p_n=p_sig, f_ext_n=f_sig,
+                         x_m=x_sig, n_samples=n_samples)
+    if res.message:
+        typer.echo(f"warning: {res.message}", err=True)
+    if out is not None:
+        header, data = result_rows(res)
+        with atomic_write(out, newline="") as f:
+            w = csv.writer(f)
+            w.writerow(header)
+            for row in data:
+                w.writerow(["" if not math.isfinite(v) else f"{v:.10g}" for v in row])
+    if plot is not None:
+        from pennaview.plot.models import plot_simulation
+
+        plot_simulation(res, plot)
+    params = {"model": kind.value, "problem": problem, "alpha0_deg": _num(
+        [float(a) for a in (alpha0_arg.split(",") if isinstance(alpha0_arg, str) else [alpha0_arg])]),
+        "l0_m": l0, "tt_m": tt,
+        # inputs only: problem 1 finds P, problem 2 finds F_ext; CSV inputs are not numbers
+        "p_n": None if (p_csv or problem == 1) else p,
+        "f_ext_n": None if (fext_csv or problem == 2) else fext,
+        "t_end_s": t_end, "bz_law": law.value if kind in (ModelKind.BZ_UNI, ModelKind.BZ_BI) else None}
+    if from_image is not None:  # image coupling (issue 6): what the model was started from
+        params["from_image"] = init["from_image"]
+    final = {k: _num(v) for k, v in res.final.items()}
+    if json_out:
+        typer.echo(json.dumps({"params": params, "final": final, "status": res.status,
+                               "message": res.message}))
+        return
+    typer.echo(f"{kind.value}, problem {problem}, t = {final['t_s']:g} s ({res.status})")
+    for k, v in final.items():
+        if k != "t_s":
+            typer.echo(f"  {k:<22} {v}")

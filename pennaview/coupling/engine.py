@@ -15,14 +15,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import replace
-
 import numpy as np
 
 from pennaview.coupling.initial import InitialConditions
 from pennaview.errors import ModelParameterError
-from pennaview.models import BipennateWW, ModelKind, Problem, UnipennateWW, simulate
-from pennaview.models.ww import WWPart
+from pennaview.models import ModelKind, Problem, build_model, simulate
 
 __all__ = ["parse_kind", "n_parts_of", "build_from_initial", "run_forward", "run_inverse",
            "STARTABLE"]
@@ -54,8 +51,8 @@ def n_parts_of(kind: ModelKind | str) -> int:
 def build_from_initial(kind: ModelKind | str, initial: Sequence[InitialConditions], **params):
     """A model with Table 1's mechanics and the image's geometry (one initial per part).
 
-    ``params`` override Table 1 fields (for example ``K1_n_per_m=900.0``) on a unipennate WW
-    model, or are handed to :func:`pennaview.models.build_model` for the other models.
+    ``params`` override Table 1 fields (for example ``K1_n_per_m=900.0``); they are handed to
+    :func:`pennaview.models.build_model`.
     """
     k = parse_kind(kind)
     initial = tuple(initial)
@@ -63,28 +60,12 @@ def build_from_initial(kind: ModelKind | str, initial: Sequence[InitialCondition
     if len(initial) != n:
         what = "two regions, one per part (left, right)" if n == 2 else "one region"
         raise ModelParameterError(f"the {k.value} model needs {what}; got {len(initial)}")
-    if k is ModelKind.WW_UNI:
-        ic = initial[0]
-        base = UnipennateWW.table1(alpha_p0_deg=ic.alpha_p0_deg, l0_m=ic.l0_m)
-        return replace(base, **params) if params else base
-    if k is ModelKind.WW_BI:
-        left, right = (WWPart.table1(alpha_p0_deg=ic.alpha_p0_deg, l0_m=ic.l0_m) for ic in initial)
-        base = BipennateWW.table1()
-        return replace(base, left=left, right=right, **params)
-    return _build_other(k, initial, params)
-
-
-def _build_other(k: ModelKind, initial, params):
-    try:
-        from pennaview.models import build_model  # the models layer's generic constructor
-    except ImportError:  # pragma: no cover - until the models layer provides it
-        raise ModelParameterError(f"the {k.value} model cannot be started from an image yet") from None
     alpha = [ic.alpha_p0_deg for ic in initial]
-    l0 = [ic.l0_m for ic in initial]
     tt = [ic.tt_m for ic in initial]
-    one = len(initial) == 1
+    # Only tt is passed: the models derive l0 = tt / sin(alpha_p0) themselves, the same mapping.
+    one = n == 1
     return build_model(k.value, alpha0_deg=alpha[0] if one else tuple(alpha),
-                       l0_m=l0[0] if one else tuple(l0), tt_m=tt[0] if one else tuple(tt), **params)
+                       tt_m=tt[0] if one else tuple(tt), **params)
 
 
 def run_forward(model, *, t_s: np.ndarray, p_n, f_ext_n):

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pennaview.coupling.initial import resolve_scale
+from pennaview.errors import MeasurementError
 from pennaview.types import Roi
 
 __all__ = ["MeasuredSeries", "measure_series"]
@@ -90,7 +91,7 @@ def measure_series(
     fps_hz: float | None = None,
     mm_per_px: float | None = None,
     tracked: bool = True,
-    workers: int = 2,
+    workers: int = 1,
 ) -> MeasuredSeries:
     """Measure every frame of a cine input (:func:`pennaview.cine.stream.analyse_cine`).
 
@@ -102,7 +103,8 @@ def measure_series(
     mm_per_px : pixel size; default the source's own. One of them is required.
     tracked : smooth each series over time (robust Kalman/RTS, :mod:`pennaview.cine.tracking`);
         ``False`` keeps the single-frame values.
-    workers : processes measuring frames.
+    workers : processes measuring frames (1: in this process; more processes are forked, which
+        can hang if this process has already run OpenCV, so 1 is the safe default).
 
     Raises
     ------
@@ -112,16 +114,18 @@ def measure_series(
         From the frame reader.
     """
     from pennaview.cine.stream import analyse_cine
-    from pennaview.io.frames import open_frames
 
     if isinstance(roi, str):
         roi = Roi.parse(roi)
-    # Check the scale before measuring anything: failing after a long loop would waste it.
-    with open_frames(path, fps_hz=fps_hz) as src:
-        scale = resolve_scale(mm_per_px, src.mm_per_px)
+    if mm_per_px is not None:
+        resolve_scale(mm_per_px)  # validates it
     frames, times, pen, th, fl, qual, warns = [], [], [], [], [], [], []
-    with analyse_cine(path, roi=roi, fps_hz=fps_hz, mm_per_px=scale, workers=workers) as run:
+    scale = None
+    with analyse_cine(path, roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers) as run:
         for fr in run:
+            if scale is None:
+                # Known once the first frame is read: stop at once rather than after the loop.
+                scale = resolve_scale(mm_per_px, run.mm_per_px)
             m = fr.measurement
             frames.append(fr.index)
             times.append(fr.time_s)
@@ -137,6 +141,8 @@ def measure_series(
         run_warnings = list(run.warnings)
     if run_warnings and warns:
         warns[-1] = warns[-1] + tuple(run_warnings)
+    if scale is None:
+        raise MeasurementError(f"{path}: no frames to measure")
     pen_a, th_a, fl_a = (np.asarray(v, dtype=float) for v in (pen, th, fl))
     t = np.asarray(times, dtype=float)
     if tracked and t.size >= 3:

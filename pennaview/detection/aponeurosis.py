@@ -10,11 +10,12 @@ robust (Huber) straight-line fit, with a quadratic kept for drawing.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Band", "strip_profiles", "band_candidates", "refine_band"]
+__all__ = ["Band", "strip_profiles", "band_candidates", "refine_band", "inner_edge"]
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,25 @@ def strip_profiles(ridge: np.ndarray, *, n_strips: int) -> tuple[np.ndarray, np.
     return prof, 0.5 * (edges[:-1] + edges[1:]) - 0.5
 
 
+@functools.lru_cache(maxsize=16)
+def _line_samples(rows: int, dx: tuple[float, ...], max_angle_rad: float, angle_step_rad: float, min_coverage: float):
+    """Flat gather indices and interpolation weights of every (angle, intercept, strip) sample."""
+    n = len(dx)
+    angles = np.arange(-max_angle_rad, max_angle_rad + 1e-12, angle_step_rad)
+    b = np.arange(rows, dtype=np.float64)
+    yy = b[None, :, None] + np.tan(angles)[:, None, None] * np.asarray(dx)[None, None, :]
+    y0 = np.floor(yy).astype(np.intp)
+    frac = (yy - y0).astype(np.float32)
+    valid = (y0 >= 0) & (y0 < rows - 1)
+    y0c = np.clip(y0, 0, rows - 2)
+    idx = (y0c * n + np.arange(n)[None, None, :]).astype(np.intp)
+    # invalid samples get zero weight: lines leaving the region score as no evidence there
+    w1 = np.where(valid, frac, 0.0).astype(np.float32)
+    w0 = np.where(valid, 1.0 - frac, 0.0).astype(np.float32)
+    covered = valid.sum(axis=2) >= min_coverage * n
+    return angles, idx, w0, w1, covered
+
+
 def band_candidates(
     profiles: np.ndarray,
     x_centres: np.ndarray,
@@ -80,24 +100,24 @@ def band_candidates(
     Returns
     -------
     list of Band, top to bottom.
+
+    Examples
+    --------
+    >>> prof = np.zeros((100, 8)); prof[30, :] = 1.0; prof[70, :] = 0.5
+    >>> [round(b.y_centre) for b in band_candidates(prof, np.arange(8.0) * 10, 35.0,
+    ...     max_angle_rad=0.2, angle_step_rad=0.02, n_candidates=4, min_separation_px=5)]
+    [30, 70]
     """
     rows, n = profiles.shape
-    angles = np.arange(-max_angle_rad, max_angle_rad + 1e-12, angle_step_rad)
-    b = np.arange(rows, dtype=np.float64)
-    dx = x_centres - x_centre
-    yy = b[None, :, None] + np.tan(angles)[:, None, None] * dx[None, None, :]
-    y0 = np.floor(yy).astype(np.intp)
-    frac = yy - y0
-    valid = (y0 >= 0) & (y0 < rows - 1)
-    y0c = np.clip(y0, 0, rows - 2)
-    si = np.arange(n)[None, None, :]
-    vals = profiles[y0c, si] * (1.0 - frac) + profiles[y0c + 1, si] * frac
-    # invalid samples count as zero evidence, so short lines leaving the image score low
-    vals = np.where(valid, vals, 0.0)
+    dx = tuple(float(v) for v in np.asarray(x_centres, dtype=float) - x_centre)
+    angles, idx, w0, w1, covered = _line_samples(rows, dx, float(max_angle_rad), float(angle_step_rad),
+                                                 float(min_coverage))
+    flat = np.ascontiguousarray(profiles, dtype=np.float32).ravel()
+    vals = flat[idx] * w0 + flat[idx + n] * w1
     k = int(np.clip(round(quantile * (n - 1)), 0, n - 1))
     # the k-th smallest value (a low quantile) of each line's profile samples
     score = np.partition(vals, k, axis=2)[:, :, k]
-    score = np.where(valid.sum(axis=2) >= min_coverage * n, score, 0.0)
+    score = np.where(covered, score, 0.0)
     best = score.max(axis=0)
     best_a = angles[score.argmax(axis=0)]
     order = np.argsort(-best)
@@ -124,55 +144,161 @@ def refine_band(
     *,
     search_px: float,
     huber_px: float = 1.5,
+    intensity: np.ndarray | None = None,
+    centroid_half_px: int = 5,
 ) -> Band:
     """Sub-pixel per-strip peaks near ``band``, then a Huber line fit and a quadratic.
 
+    With ``intensity`` (strip profiles of the smoothed image, shape as ``profiles``) each peak
+    is moved to the centroid of the band's intensity above the straight line joining the
+    window's ends: the ridge filter's peak is pushed away from the brighter side of a band on
+    an uneven background, the background-corrected centroid is not.
     Returns the band unchanged when fewer than half the strips find a peak.
     """
     rows, n = profiles.shape
-    y_pred = band.y_at(x_centres)
-    ys, xs, ws = [], [], []
     r = max(2, int(np.ceil(search_px)))
-    for s in range(n):
-        c = int(round(y_pred[s]))
-        lo, hi = max(1, c - r), min(rows - 2, c + r)
-        if hi <= lo:
-            continue
-        col = profiles[:, s]
-        seg = col[lo : hi + 1]
-        j = int(np.argmax(seg)) + lo
-        if j <= lo and lo > 1 or j >= hi and hi < rows - 2:
-            continue  # the maximum sits on the window's edge: no peak here
-        a, b0, c0 = col[j - 1], col[j], col[j + 1]
-        den = a - 2 * b0 + c0
-        off = 0.5 * (a - c0) / den if den < 0 else 0.0
-        ys.append(j + float(np.clip(off, -0.5, 0.5)))
-        xs.append(x_centres[s])
-        ws.append(max(float(b0), 1e-9))
-    if len(ys) < max(3, n // 2):
+    centre = np.rint(np.asarray(band.y_at(x_centres), dtype=float)).astype(np.intp)
+    offs = np.arange(-r, r + 1)
+    win = np.clip(centre[:, None] + offs[None, :], 1, rows - 2)  # (n, 2r+1)
+    cols = np.arange(n)[:, None]
+    vals = profiles[win, cols]
+    j = win[np.arange(n), np.argmax(vals, axis=1)]
+    lo, hi = win[:, 0], win[:, -1]
+    # a maximum on the window's edge is no peak (unless the edge is the region's)
+    ok = ~(((j <= lo) & (lo > 1)) | ((j >= hi) & (hi < rows - 2)))
+    sidx = np.arange(n)
+    a, b0, c0 = profiles[j - 1, sidx], profiles[j, sidx], profiles[j + 1, sidx]
+    den = a - 2 * b0 + c0
+    off = np.where(den < 0, 0.5 * (a - c0) / np.where(den < 0, den, -1.0), 0.0)
+    y = j + np.clip(off, -0.5, 0.5)
+    h = int(centroid_half_px)
+    if intensity is not None and h > 0:
+        inside = (j - h >= 0) & (j + h < rows)
+        jj = np.clip(j, h, rows - 1 - h)
+        t = np.arange(-h, h + 1, dtype=np.float64)
+        seg = intensity[jj[:, None] + t.astype(np.intp)[None, :], sidx[:, None]].astype(np.float64)
+        base = seg[:, :1] + (seg[:, -1:] - seg[:, :1]) * (t[None, :] + h) / (2 * h)
+        excess = np.maximum(seg - base, 0.0)
+        tot = excess.sum(axis=1)
+        cen = jj + (excess * t[None, :]).sum(axis=1) / np.where(tot > 0, tot, 1.0)
+        y = np.where(inside & (tot > 0), cen, y)
+    if ok.sum() < max(3, n // 2):
         return band
-    x = np.asarray(xs) - band.x_centre
-    y = np.asarray(ys)
-    w = np.asarray(ws)
-    coef = np.array([band.slope, band.y_centre])
-    for _ in range(6):
-        res = y - (coef[0] * x + coef[1])
-        hub = np.where(np.abs(res) <= huber_px, 1.0, huber_px / np.maximum(np.abs(res), 1e-9))
-        ww = w * hub
-        coef = np.polyfit(x, y, 1, w=np.sqrt(ww))
-    res = y - (coef[0] * x + coef[1])
+    x = np.asarray(x_centres, dtype=float)[ok] - band.x_centre
+    y = y[ok]
+    w = np.maximum(b0[ok].astype(float), 1e-9)
+    slope, icpt = band.slope, band.y_centre
+    for _ in range(5):
+        res = y - (slope * x + icpt)
+        ww = w * np.where(np.abs(res) <= huber_px, 1.0, huber_px / np.maximum(np.abs(res), 1e-9))
+        sw, sx_, sy_ = ww.sum(), (ww * x).sum(), (ww * y).sum()
+        sxx, sxy = (ww * x * x).sum(), (ww * x * y).sum()
+        det = sw * sxx - sx_ * sx_
+        if det <= 1e-12:
+            break
+        slope = (sw * sxy - sx_ * sy_) / det
+        icpt = (sy_ - slope * sx_) / sw
+    res = y - (slope * x + icpt)
     inl = np.abs(res) <= 3 * huber_px
-    curve: tuple[float, ...] = (0.0, float(coef[0]), float(coef[1]))
+    curve: tuple[float, ...] = (0.0, float(slope), float(icpt))
     if inl.sum() >= 5:
         q = np.polyfit(x[inl], y[inl], 2, w=np.sqrt(w[inl]))
         curve = tuple(float(v) for v in q)
     mad = float(np.median(np.abs(res))) * 1.4826
     return Band(
-        y_centre=float(coef[1]),
-        slope=float(coef[0]),
+        y_centre=float(icpt),
+        slope=float(slope),
         strength=band.strength,
         x_centre=band.x_centre,
         curve=curve,
         residual_px=mad,
         support=float(inl.sum()) / n,
+    )
+
+
+def inner_edge(
+    band: Band,
+    intensity: np.ndarray,
+    x_centres: np.ndarray,
+    *,
+    toward: int,
+    reach_px: float,
+    peak_px: float = 2.0,
+    level: float = 0.5,
+) -> Band:
+    """Move a band's line to its muscle-side edge, where observers draw the aponeurosis.
+
+    In every strip the band's level ``P`` is the brightest value within ``peak_px`` of the line
+    and the muscle's level ``B`` the mean (blurring preserves means) of the ``reach_px`` rows beyond ``reach_px`` on the
+    muscle side; the edge is the first crossing of ``B + level (P - B)`` going from the line
+    towards the muscle (linear interpolation). The line keeps its slope and moves by the median
+    offset over the strips where a crossing was found; thick, diffuse bands move most.
+
+    Parameters
+    ----------
+    band : Band
+    intensity : ndarray, shape (rows, strips)
+        Strip profiles of the smoothed image.
+    x_centres : ndarray, shape (strips,)
+    toward : {+1, -1}
+        +1: the muscle lies below the band (the superficial aponeurosis); -1: above (deep).
+    reach_px : float
+        How far the edge is looked for.
+
+    Examples
+    --------
+    >>> prof = np.full((60, 4), 0.2); prof[20:30, :] = 1.0
+    >>> b = Band(y_centre=25.0, slope=0.0, strength=1.0, x_centre=0.0)
+    >>> round(inner_edge(b, prof, np.arange(4.0), toward=+1, reach_px=10).y_centre, 2)
+    29.5
+    >>> round(inner_edge(b, prof, np.arange(4.0), toward=-1, reach_px=10).y_centre, 2)
+    19.5
+    """
+    rows, n = intensity.shape
+    reach = max(2, int(round(reach_px)))
+    y0 = np.asarray(band.y_at(x_centres), dtype=float)
+    cols = np.arange(n)
+    t = np.arange(0, 2 * reach + 1)
+    yy = np.rint(y0)[:, None] + toward * t[None, :]
+    inside = (yy >= 0) & (yy <= rows - 1)
+    vals = intensity[np.clip(yy, 0, rows - 1).astype(np.intp), cols[:, None]].astype(np.float64)
+    vals = np.where(inside, vals, np.nan)
+    pk = int(max(1, round(peak_px)))
+    # the band's level about the line (both sides), the muscle's level beyond the reach
+    around = intensity[np.clip(np.rint(y0)[:, None] + np.arange(-pk, pk + 1)[None, :], 0, rows - 1).astype(np.intp),
+                       cols[:, None]]
+    p_level = around.max(axis=1)
+    with np.errstate(all="ignore"):
+        b_level = np.nanmean(vals[:, reach:], axis=1)
+    thr = b_level + level * (p_level - b_level)
+    offsets = []
+    for s in range(n):
+        if not np.isfinite(b_level[s]) or p_level[s] - b_level[s] <= 1e-6:
+            continue
+        v = vals[s, : reach + 1]
+        # start from the brightest sample near the line, then walk to the muscle
+        start = int(np.nanargmax(v[: pk + 1]))
+        below = np.flatnonzero(v[start:] <= thr[s])
+        if below.size == 0:
+            continue
+        k = start + int(below[0])
+        if k == 0:
+            continue
+        a, b = v[k - 1], v[k]
+        frac = (a - thr[s]) / (a - b) if a != b else 0.0
+        offsets.append((k - 1 + float(np.clip(frac, 0.0, 1.0))) + (np.rint(y0[s]) - y0[s]) * toward)
+    if len(offsets) < max(3, n // 3):
+        return band
+    d = toward * float(np.median(offsets))
+    curve = band.curve
+    if len(curve) == 3:
+        curve = (curve[0], curve[1], curve[2] + d)
+    return Band(
+        y_centre=band.y_centre + d,
+        slope=band.slope,
+        strength=band.strength,
+        x_centre=band.x_centre,
+        curve=curve,
+        residual_px=band.residual_px,
+        support=band.support,
     )

@@ -14,7 +14,7 @@ import math
 import cv2
 import numpy as np
 
-__all__ = ["hessian", "oriented_ridge", "fascicle_segments"]
+__all__ = ["hessian", "oriented_ridge", "line_integral", "fascicle_segments"]
 
 
 def hessian(work: np.ndarray, *, sigma_px: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -50,6 +50,32 @@ def oriented_ridge(dxx: np.ndarray, dyy: np.ndarray, dxy: np.ndarray, angle_rad:
     return np.maximum(-dnn - 0.5 * np.abs(dtt), 0.0)
 
 
+def line_integral(values: np.ndarray, angle_rad: float, *, length_px: int) -> np.ndarray:
+    """Mean of ``values`` along ``length_px``-long line pieces at screen ``angle_rad``.
+
+    The image is sheared so that lines at the angle become rows, box-filtered along the rows and
+    sheared back: a long straight structure adds up, short speckle averages away. Same shape.
+
+    Examples
+    --------
+    >>> v = np.zeros((40, 80), np.float32); v[20, :] = 1
+    >>> out = line_integral(v, 0.0, length_px=9)
+    >>> float(out[20, 40]), float(out[10, 40])
+    (1.0, 0.0)
+    """
+    rows, cols = values.shape
+    t = math.tan(angle_rad)
+    pad = int(math.ceil(abs(t) * cols / 2.0)) + 2
+    xc = 0.5 * cols
+    # (x, y) -> (x, y + t (x - xc) + pad): a line rising at the angle becomes a row
+    fwd = np.float32([[1, 0, 0], [t, 1, pad - t * xc]])
+    sheared = cv2.warpAffine(values.astype(np.float32, copy=False), fwd, (cols, rows + 2 * pad),
+                             flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
+    sheared = cv2.blur(sheared, (max(1, int(length_px)), 1), borderType=cv2.BORDER_REFLECT)
+    back = cv2.invertAffineTransform(fwd)
+    return cv2.warpAffine(sheared, back, (cols, rows), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+
 def fascicle_segments(
     response: np.ndarray,
     mask: np.ndarray,
@@ -65,7 +91,7 @@ def fascicle_segments(
     sel = mask & (response > 0)
     if not math.isfinite(angle_rad) or sel.sum() < 10:
         return np.empty((0, 4))
-    thr = float(np.quantile(response[sel], 0.8))
+    thr = float(np.quantile(response[sel], 0.9))
     binary = ((response >= thr) & mask).astype(np.uint8) * 255
     lines = cv2.HoughLinesP(binary, 1, np.pi / 180, threshold=8,
                             minLineLength=max(8, mask.shape[1] // 12), maxLineGap=3)

@@ -1,22 +1,25 @@
 """Find the ultrasound image field in a device screenshot.
 
 Screenshots and exported frames carry the scanner's user interface around the B-mode image:
-text, depth rulers, grey-scale and colour bars, logos and black margins. Inside the field every
-pixel belongs to speckle, a fine random texture with a non-zero local variance even where the
-tissue is dark; outside, the screen is flat (constant background) or holds sparse, structured
-marks (text, ticks). The field is therefore the largest axis-aligned block whose rows and
-columns are mostly "speckle-textured" pixels.
+text, depth rulers, grey-scale and colour bars, logos and black margins. Inside the field
+nearly every pixel belongs to speckle, a fine random texture with a non-zero local variance;
+outside, the screen is flat (a constant background) or holds sparse, thin marks (text, ticks,
+lines). Tissue too dark for texture is still drawn in a grey distinct from a flat background.
 
-Method (no per-device tuning):
+Method (no per-device tuning; about 3-5 ms on a 1234x688 screenshot):
 
 1. Speckle mask: local standard deviation in a 5x5 window above a small floor, local mean not
    saturated, and (for colour input) grey rather than coloured.
-2. Row and column profiles of the mask fraction, computed alternately inside the current
-   estimate; the longest contiguous run above half of the profile's robust peak gives the
-   extent (two passes, so that a wide UI panel does not dilute the profiles).
-3. Trim: shrink each edge while its row or column is less than mostly textured, so that the
-   slanted sides of a steered (parallelogram) field and ragged borders are left out and the
-   result lies inside the field.
+2. Field region, on a mask reduced to at most 400 px a side: an opening removes thin lines and
+   text strokes, a closing fills small flat gaps, the largest component's convex hull is the
+   textured field, and each of its columns grows up and down through dark off-background
+   pixels (textureless deep tissue).
+3. Row and column profiles of that region; the longest contiguous run above half the
+   profile's robust peak gives its extent (two passes, so that UI panels do not dilute them).
+4. The largest axis-aligned rectangle inside the region: for a steered (parallelogram) field
+   the slanted sides are left out and the result lies inside the field.
+5. Thin black strips beside a field that spans the whole height (or width) of the image are
+   kept: the image is an export cropped to the field, and is analysed whole.
 """
 
 from __future__ import annotations
@@ -36,18 +39,24 @@ _STD_FLOOR = 0.005
 # Saturated (white text, bright UI) and strongly coloured pixels are not speckle.
 _SATURATED = 0.98
 _CHROMA_MAX = 0.08
-# Profile thresholds: a run is where the fraction exceeds half the peak; an edge row/column is
-# kept when at least this fraction of it is textured.
+# Profile threshold: a run is where the field fraction exceeds half the profile's peak.
 _RUN_LEVEL = 0.5
-_KEEP_LEVEL = 0.8
 # Closing kernel for gaps inside the field, as a fraction of the shorter image side.
-_CLOSE_FRACTION = 0.04
+_CLOSE_FRACTION = 0.02
 # Opening kernel removing thin lines and text, as a fraction of the shorter side.
-_OPEN_FRACTION = 0.025
+_OPEN_FRACTION = 0.04
+# Darkest tissue grey (0..1) a textureless field continuation may have.
+_DARK_MAX = 0.06
+# A flat background must cover this share of the image border to be used.
+_BACKGROUND_SHARE = 0.3
 # Longest image side (pixels) the morphology works at.
 _WORK_SIDE_PX = 400
+# Black strips thinner than this share of a side are kept when the field spans the other way.
+_SNAP_FRACTION = 0.08
 # Smallest field worth reporting, as a fraction of each image side.
 _MIN_SIDE = 0.1
+# ... and in pixels (the smallest region `Roi.validate` accepts by default).
+_MIN_SIDE_PX = 8
 
 
 def speckle_mask(pixels: np.ndarray) -> np.ndarray:
@@ -71,10 +80,14 @@ def speckle_mask(pixels: np.ndarray) -> np.ndarray:
     (True, False)
     """
     grey, chroma = _grey_and_chroma(pixels)
+    return _speckle(grey, chroma)
+
+
+def _speckle(grey: np.ndarray, chroma: np.ndarray | None) -> np.ndarray:
     k = (_WINDOW_PX, _WINDOW_PX)
     mean = cv2.boxFilter(grey, cv2.CV_32F, k, borderType=cv2.BORDER_REFLECT)
-    sq = cv2.boxFilter(grey * grey, cv2.CV_32F, k, borderType=cv2.BORDER_REFLECT)
-    var = sq - mean * mean
+    sq = cv2.sqrBoxFilter(grey, cv2.CV_32F, k, borderType=cv2.BORDER_REFLECT)
+    var = cv2.subtract(sq, cv2.multiply(mean, mean))
     mask = (var > _STD_FLOOR * _STD_FLOOR) & (mean < _SATURATED)
     if chroma is not None:
         mask &= chroma < _CHROMA_MAX
@@ -108,31 +121,77 @@ def find_ultrasound_field(pixels: np.ndarray) -> Roi:
     if a.ndim not in (2, 3) or a.shape[0] < 2 or a.shape[1] < 2:
         raise ValueError(f"`pixels` must be an image of shape (rows, cols[, 3]), got {a.shape}")
     rows, cols = a.shape[:2]
-    mask = speckle_mask(a)
-    # Morphology and profiles run on a reduced mask: the field is large, and a pixel or two
-    # of precision is worth far less than the time saved on big screenshots.
+    grey, chroma = _grey_and_chroma(a)
+    grey_full = grey
+    # Morphology and profiles run on reduced masks: the field is large, and a pixel or two
+    # of precision is worth far less than the time saved on big screenshots. Texture is
+    # measured at up to half that reduction (area averaging keeps flat areas flat).
     step = max(1, int(np.ceil(max(rows, cols) / _WORK_SIDE_PX)))
+    pre = max(1, step // 2)
+    if pre > 1:
+        psize = (-(-cols // pre), -(-rows // pre))
+        grey = cv2.resize(grey, psize, interpolation=cv2.INTER_AREA)
+        if chroma is not None:
+            chroma = cv2.resize(chroma, psize, interpolation=cv2.INTER_AREA)
+    mask = _speckle(grey, chroma)
+    signal = _off_background(grey)
     if step > 1:
         size = (-(-cols // step), -(-rows // step))
-        small = cv2.resize(mask.astype(np.float32), size, interpolation=cv2.INTER_AREA) > 0.5
-    else:
-        small = mask
-    m = field_mask(small).astype(np.float32)
+        mask = _shrink(mask, size)
+        if signal is not None:
+            signal = _shrink(signal, size)
+    m = field_mask(mask, signal).astype(np.float32)
     srows, scols = m.shape
     y0, y1, x0, x1 = 0, srows, 0, scols
     for _ in range(2):
         x0, x1 = _longest_run(m[y0:y1].mean(axis=0), _RUN_LEVEL)
         y0, y1 = _longest_run(m[:, x0:x1].mean(axis=1), _RUN_LEVEL)
-    y0, y1, x0, x1 = _trim(m, y0, y1, x0, x1)
+    y0, y1, x0, x1 = _largest_inner_rectangle(m > 0.5, y0, y1, x0, x1)
     fx, fy = cols / scols, rows / srows
     x0, x1 = int(round(x0 * fx)), min(cols, int(round(x1 * fx)))
     y0, y1 = int(round(y0 * fy)), min(rows, int(round(y1 * fy)))
-    if (x1 - x0) < _MIN_SIDE * cols or (y1 - y0) < _MIN_SIDE * rows:
+    # The texture window reaches half its width past the field's edge; give that halo back
+    # wherever the edge is not the image border.
+    halo = (_WINDOW_PX // 2) * pre
+    x0, x1 = (x0 + halo if x0 > 0 else 0), (x1 - halo if x1 < cols else cols)
+    y0, y1 = (y0 + halo if y0 > 0 else 0), (y1 - halo if y1 < rows else rows)
+    # An export cropped to the field reaches two opposite borders; thin black strips left
+    # at the other two are crop slack (the scanner's black edge, perhaps with a label on it),
+    # not a UI panel: keep them, so that such an export is analysed whole.
+    def slack(strip: np.ndarray, width: int, side: int) -> bool:
+        return 0 < width <= _SNAP_FRACTION * side and float(np.median(strip)) <= _DARK_MAX
+
+    if y0 == 0 and y1 == rows:
+        x0 = 0 if slack(grey_full[:, :x0], x0, cols) else x0
+        x1 = cols if slack(grey_full[:, x1:], cols - x1, cols) else x1
+    if x0 == 0 and x1 == cols:
+        y0 = 0 if slack(grey_full[:y0], y0, rows) else y0
+        y1 = rows if slack(grey_full[y1:], rows - y1, rows) else y1
+    if (x1 - x0) < max(_MIN_SIDE * cols, _MIN_SIDE_PX) or (
+        y1 - y0
+    ) < max(_MIN_SIDE * rows, _MIN_SIDE_PX):
         return Roi.full((rows, cols))
     return Roi(x0, y0, x1 - x0, y1 - y0)
 
 
-def field_mask(mask: np.ndarray) -> np.ndarray:
+def _off_background(grey: np.ndarray) -> np.ndarray | None:
+    """Dark pixels that differ from a flat screen background, when the screen has one.
+
+    The background is the most common value on the image border, if it covers a good part
+    of it. Scanners map the weakest echoes to a low grey level distinct from the exactly
+    flat background, so clipped-dark tissue deep in the field counts as signal here even
+    though it has no texture. Only dark pixels count: the growth is meant for such tissue,
+    not for UI panels drawn in another flat grey.
+    """
+    border = np.concatenate([grey[0], grey[-1], grey[:, 0], grey[:, -1]])
+    values, counts = np.unique(border, return_counts=True)
+    k = int(np.argmax(counts))
+    if counts[k] < _BACKGROUND_SHARE * border.size:
+        return None
+    return (grey != values[k]) & (grey <= _DARK_MAX)
+
+
+def field_mask(mask: np.ndarray, signal: np.ndarray | None = None) -> np.ndarray:
     """The field as a filled convex region: the largest textured component, gaps closed.
 
     Clipped-black tissue (deep attenuation, dark bands between fascicles) is flat like the
@@ -143,6 +202,9 @@ def field_mask(mask: np.ndarray) -> np.ndarray:
     ----------
     mask : ndarray of bool, shape (rows, cols)
         Speckle mask (:func:`speckle_mask`).
+    signal : ndarray of bool, shape (rows, cols), optional
+        Pixels off the flat screen background; they extend the field's columns over tissue
+        too dark to show texture (see :func:`_extend_vertically`).
 
     Returns
     -------
@@ -169,7 +231,30 @@ def field_mask(mask: np.ndarray) -> np.ndarray:
     hull = cv2.convexHull(np.vstack(contours))
     filled = np.zeros_like(component)
     cv2.fillConvexPoly(filled, hull, 1)
+    if signal is not None:
+        filled = _extend_vertically(filled.astype(bool), signal)
     return filled.astype(bool)
+
+
+def _extend_vertically(field: np.ndarray, signal: np.ndarray) -> np.ndarray:
+    """Grow each column of ``field`` up and down through contiguous ``signal`` pixels.
+
+    Depth runs down the columns: tissue too dark for texture continues the field below (or
+    above) its textured part until the flat background starts. A flat gap stops the growth,
+    so UI panels beyond a margin are never reached.
+    """
+    out = field.copy()
+    for y in range(1, out.shape[0]):
+        out[y] |= signal[y] & out[y - 1]
+    for y in range(out.shape[0] - 2, -1, -1):
+        out[y] |= signal[y] & out[y + 1]
+    return out
+
+
+def _shrink(mask: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Reduce a boolean mask to ``size`` (cols, rows) by majority over each area."""
+    scaled = mask.view(np.uint8) * np.uint8(255)
+    return cv2.resize(scaled, size, interpolation=cv2.INTER_AREA) > 127
 
 
 def _grey_and_chroma(pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
@@ -209,26 +294,36 @@ def _longest_run(profile: np.ndarray, level: float) -> tuple[int, int]:
     return int(starts[k]), int(ends[k])
 
 
-def _trim(m: np.ndarray, y0: int, y1: int, x0: int, x1: int) -> tuple[int, int, int, int]:
-    """Shrink the edges while the outermost row or column is not mostly textured."""
-    for _ in range(4 * (m.shape[0] + m.shape[1])):
-        if y1 - y0 < 2 or x1 - x0 < 2:
-            break
-        top = m[y0, x0:x1].mean()
-        bottom = m[y1 - 1, x0:x1].mean()
-        left = m[y0:y1, x0].mean()
-        right = m[y0:y1, x1 - 1].mean()
-        worst = min(top, bottom, left, right)
-        if worst >= _KEEP_LEVEL:
-            break
-        # Peel the weakest side first: for a slanted field that converges to the largest
-        # well-filled rectangle rather than cutting rows and columns in a fixed order.
-        if worst == left:
-            x0 += 1
-        elif worst == right:
-            x1 -= 1
-        elif worst == top:
-            y0 += 1
-        else:
-            y1 -= 1
-    return y0, y1, x0, x1
+def _largest_inner_rectangle(
+    field: np.ndarray, y0: int, y1: int, x0: int, x1: int
+) -> tuple[int, int, int, int]:
+    """The largest axis-aligned rectangle inside a (nearly convex) field, within bounds.
+
+    Each row of the field is an interval ``[left, right)``; a rectangle spanning rows
+    ``a..b`` can be as wide as ``min(right) - max(left)`` over those rows. All ``(a, b)`` are
+    tried with running maxima and minima, one vector operation per first row.
+    """
+    sub = field[y0:y1, x0:x1]
+    n, w = sub.shape
+    if n == 0 or w == 0:
+        return y0, y1, x0, x1
+    has = sub.any(axis=1)
+    left = np.where(has, np.argmax(sub, axis=1), w)
+    right = np.where(has, w - np.argmax(sub[:, ::-1], axis=1), 0)
+    def from_row(a: int) -> tuple[int, int, int, int, int]:
+        lmax = np.maximum.accumulate(left[a:])
+        rmin = np.minimum.accumulate(right[a:])
+        area = np.clip(rmin - lmax, 0, None) * np.arange(1, n - a + 1)
+        k = int(np.argmax(area))
+        return int(area[k]), a, a + k + 1, int(lmax[k]), int(rmin[k])
+
+    # Coarse pass over first rows, then every row near the best one: the area changes
+    # smoothly with the first row for a convex field.
+    stride = max(1, n // 64)
+    best = max(from_row(a) for a in range(0, n, stride))
+    near = range(max(0, best[1] - stride + 1), min(n, best[1] + stride))
+    best = max([best, *(from_row(a) for a in near)])
+    if best[0] == 0:
+        return y0, y1, x0, x1
+    _, a, b, lo, hi = best
+    return y0 + a, y0 + b, x0 + lo, x0 + hi

@@ -34,24 +34,29 @@ def _column_cumsum(v: np.ndarray) -> np.ndarray:
     return np.concatenate([np.zeros((1, v.shape[1]), np.float64), np.cumsum(v, axis=0, dtype=np.float64)], axis=0)
 
 
-def _band_sum(cum: np.ndarray, top: np.ndarray, bottom: np.ndarray) -> float:
-    rows = cum.shape[0] - 1
-    t = np.clip(np.round(top).astype(int), 0, rows)
-    b = np.clip(np.round(bottom).astype(int), 0, rows)
-    b = np.maximum(b, t)
+def _rows(line: np.ndarray, rows: int) -> np.ndarray:
+    return np.clip(np.rint(line).astype(np.intp), 0, rows)
+
+
+def _band_sum(cum: np.ndarray, t: np.ndarray, b: np.ndarray) -> float:
     cols = np.arange(cum.shape[1])
-    return float((cum[b, cols] - cum[t, cols]).sum())
+    return float((cum[np.maximum(b, t), cols] - cum[t, cols]).sum())
+
+
+def _sat(strength: float, strongest: float) -> float:
+    """Band strength relative to the strongest, saturating at half of it: a clearly strong band
+    counts fully, so a brighter skin line cannot outbid the aponeurosis below it."""
+    return min(1.0, strength / max(0.5 * strongest, 1e-12))
 
 
 def choose_pair(
     bands: list[Band],
-    signed: np.ndarray,
-    total: np.ndarray,
+    evidence: np.ndarray,
     *,
     min_thickness_px: float,
     margin_px: float,
-    tau: float = 0.2,
-    band_weight: float = 0.15,
+    tau: float = 0.3,
+    band_weight: float = 0.1,
     sign: int | None = None,
 ) -> BandPair | None:
     """The best (superficial, deep, sign) among the candidates, or None if no pair fits.
@@ -60,37 +65,42 @@ def choose_pair(
     ----------
     bands : list of Band
         Candidates, any order.
-    signed, total : ndarray, shape (rows, cols)
-        From :func:`pennaview.detection.fascicle.signed_oblique`.
+    evidence : ndarray, shape (rows, cols)
+        Signed oblique evidence: positive where lines rising to the right dominate their
+        mirror image, negative for the reverse.
     min_thickness_px : float
         Smallest allowed distance between the two lines at the centre.
     margin_px : float
         Rows next to each line left out of the texture sum (the bands' own blur).
+    tau : float
+        Cost of a row, as a share of a typical muscle row's evidence (the 90th percentile of
+        the row means): rows without fascicles make a band worse.
+    band_weight : float
+        Weight of the two bands' strengths (relative to half the strongest candidate's,
+        saturating at 1), in units of ``rows`` rows of typical muscle evidence.
     sign : {+1, -1} or None
         Force the direction; None tries both.
     """
     if len(bands) < 2:
         return None
-    rows, cols = signed.shape
-    cs = _column_cumsum(signed)
-    ct = _column_cumsum(total)
-    norm = max(float(total.mean()) * cols, 1e-12)
+    rows, cols = evidence.shape
+    row_mean = evidence.mean(axis=1)
     xs = np.arange(cols, dtype=float)
     smax = max(b.strength for b in bands)
     lines = [np.asarray(b.y_at(xs), dtype=float) for b in bands]
+    tops = [_rows(ln + margin_px, rows) for ln in lines]
+    bottoms = [_rows(ln - margin_px, rows) for ln in lines]
     signs = (1, -1) if sign is None else (sign,)
     scored: list[tuple[float, int, int, int]] = []
-    for i, bi in enumerate(bands):
-        for j, bj in enumerate(bands):
-            if bj.y_centre - bi.y_centre < min_thickness_px:
-                continue
-            top = lines[i] + margin_px
-            bot = lines[j] - margin_px
-            s_sum = _band_sum(cs, top, bot) / norm
-            t_sum = _band_sum(ct, top, bot) / norm
-            for sg in signs:
-                texture = sg * s_sum - tau * t_sum
-                score = texture + band_weight * rows * (bi.strength + bj.strength) / smax
+    for sg in signs:
+        scale = max(float(np.quantile(sg * row_mean, 0.9)), 1e-12)
+        cum = _column_cumsum(sg * evidence / scale - tau)
+        for i, bi in enumerate(bands):
+            for j, bj in enumerate(bands):
+                if bj.y_centre - bi.y_centre < min_thickness_px:
+                    continue
+                texture = _band_sum(cum, tops[i], bottoms[j]) / cols
+                score = texture + band_weight * rows * (_sat(bi.strength, smax) + _sat(bj.strength, smax))
                 scored.append((score, i, j, sg))
     if not scored:
         return None
@@ -99,3 +109,4 @@ def choose_pair(
     # the runner-up with a clearly different pair (for the quality score)
     runner = next((s for s in scored[1:] if (s[1], s[2]) != (best[1], best[2])), (best[0] - 1.0,))
     return BandPair(bands[best[1]], bands[best[2]], best[3], best[0], runner[0])
+

@@ -9,7 +9,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-__all__ = ["to_working", "hessian_ridges", "horizontal_ridges"]
+__all__ = ["to_working", "hessian_ridges", "horizontal_ridges", "local_contrast"]
 
 
 def to_working(pixels: np.ndarray, *, size_px: int) -> tuple[np.ndarray, float, float]:
@@ -88,7 +88,9 @@ def hessian_ridges(work: np.ndarray, *, sigma_px: float) -> tuple[np.ndarray, np
     return strength.astype(np.float32), angle.astype(np.float32)
 
 
-def horizontal_ridges(work: np.ndarray, *, sigma_x_px: float, sigma_y_px: float) -> np.ndarray:
+def horizontal_ridges(
+    work: np.ndarray, *, sigma_x_px: float, sigma_y_px: float, return_smoothed: bool = False
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Strength of near-horizontal bright bands: ``max(0, -d2/dy2)`` of an anisotropic blur.
 
     Parameters
@@ -100,6 +102,7 @@ def horizontal_ridges(work: np.ndarray, *, sigma_x_px: float, sigma_y_px: float)
     Returns
     -------
     ndarray, shape (rows, cols), float32
+        The ridge strength; with ``return_smoothed`` also the blurred image.
 
     Examples
     --------
@@ -109,4 +112,26 @@ def horizontal_ridges(work: np.ndarray, *, sigma_x_px: float, sigma_y_px: float)
     """
     g = cv2.GaussianBlur(work, (0, 0), sigmaX=sigma_x_px, sigmaY=sigma_y_px)
     d2 = cv2.Sobel(g, cv2.CV_32F, 0, 2, ksize=3)
-    return np.maximum(-d2, 0.0) * np.float32(sigma_y_px * sigma_y_px)
+    ridge = np.maximum(-d2, 0.0) * np.float32(sigma_y_px * sigma_y_px)
+    return (ridge, g) if return_smoothed else ridge
+
+
+def local_contrast(work: np.ndarray, *, sigma_px: float) -> np.ndarray:
+    """Zero-mean, unit-local-contrast image: ``(I - mean) / std`` over a Gaussian neighbourhood.
+
+    Equalises contrast across layers, so that a few very bright structures (fat septa, the
+    aponeuroses) cannot outweigh the fascicle texture of a whole muscle in a spectrum.
+
+    Examples
+    --------
+    >>> img = np.random.default_rng(0).random((64, 64)).astype(np.float32)
+    >>> img[:32] *= 10
+    >>> out = local_contrast(img, sigma_px=6)
+    >>> bool(abs(out[:12].std() / out[52:].std() - 1) < 0.2)
+    True
+    """
+    mean = cv2.GaussianBlur(work, (0, 0), sigmaX=sigma_px, sigmaY=sigma_px)
+    d = work - mean
+    var = cv2.GaussianBlur(d * d, (0, 0), sigmaX=sigma_px, sigmaY=sigma_px)
+    floor = np.float32(1e-4 + 1e-3 * float(var.mean()))
+    return (d / np.sqrt(var + floor)).astype(np.float32)

@@ -41,7 +41,10 @@ class SpectralOrientation:
     profile: np.ndarray
 
 
-@functools.lru_cache(maxsize=8)
+_SIZES = (32, 48, 64, 96, 128, 160, 192, 256, 320, 384, 512)
+
+
+@functools.lru_cache(maxsize=16)
 def _grid(n_rows: int, n_cols: int, r_lo: float, r_hi: float, bin_deg: float):
     fy = np.fft.fftfreq(n_rows)[:, None]
     fx = np.fft.rfftfreq(n_cols)[None, :]
@@ -51,6 +54,8 @@ def _grid(n_rows: int, n_cols: int, r_lo: float, r_hi: float, bin_deg: float):
     ang = (ang + 90.0) % 180.0 - 90.0
     sel = (r >= r_lo) & (r <= r_hi)
     idx = np.flatnonzero(sel)
+    # sorted by angle, so that a window of angles is a contiguous slice
+    idx = idx[np.argsort(ang.ravel()[idx], kind="stable")]
     a = ang.ravel()[idx]
     nb = int(round(180.0 / bin_deg))
     b = np.clip(((a + 90.0) / bin_deg).astype(np.intp), 0, nb - 1)
@@ -86,6 +91,8 @@ def spectral_orientation(
     bin_deg: float = 0.25,
     smooth_deg: float = 1.0,
     refine_half_deg: float = 2.0,
+    square: bool = True,
+    linear_floor: bool = True,
 ) -> SpectralOrientation:
     """Dominant line orientation inside ``window`` from the angular power spectrum.
 
@@ -100,6 +107,9 @@ def spectral_orientation(
         Fix the direction (+1 rising right); None decides from the spectrum.
     r_lo, r_hi : float
         Radial band of spatial frequencies used, cycles per pixel.
+    square : bool
+        Pad to a square transform (isotropic angular resolution); False pads each axis on its
+        own, cheaper for thin layers.
 
     Returns
     -------
@@ -120,13 +130,15 @@ def spectral_orientation(
         return SpectralOrientation(float("nan"), 0.0, 0.0, np.empty(0), np.empty(0))
     mean = float((image * window).sum()) / wsum
     v = ((image - mean) * window).astype(np.float32)
-    n_r = cv2.getOptimalDFTSize(rows)
-    n_c = cv2.getOptimalDFTSize(cols)
-    # square sampling keeps the angular resolution isotropic
-    n = max(n_r, n_c)
-    spec = np.fft.rfft2(v, s=(n, n))
+    # square sampling keeps the angular resolution isotropic; a few fixed sizes keep the
+    # frequency-grid cache small
+    def size(k: int) -> int:
+        return next((v for v in _SIZES if v >= k), cv2.getOptimalDFTSize(k))
+
+    n_r, n_c = (size(max(rows, cols)),) * 2 if square else (size(rows), size(cols))
+    spec = np.fft.rfft2(v, s=(n_r, n_c))
     power = (spec.real * spec.real + spec.imag * spec.imag).ravel()
-    idx, a_deg, b, counts, centres, rw = _grid(n, n, r_lo, r_hi, bin_deg)
+    idx, a_deg, b, counts, centres, rw = _grid(n_r, n_c, r_lo, r_hi, bin_deg)
     w = power[idx] * rw
     prof = np.bincount(b, weights=w, minlength=centres.size) / np.maximum(counts, 1.0)
     prof = _smooth_circular(prof, smooth_deg / bin_deg)
@@ -136,6 +148,12 @@ def spectral_orientation(
     pos = in_range & (centres > 0)
     neg = in_range & (centres < 0)
     floor = float(np.median(prof[in_range])) if in_range.any() else 0.0
+    # only interior local maxima count: the broad lobe of horizontal speckle and of the
+    # aponeuroses' own tilt rises towards 0 degrees and would otherwise win at the range's edge
+    peak = np.zeros_like(in_range)
+    peak[1:-1] = (prof[1:-1] >= prof[:-2]) & (prof[1:-1] > prof[2:])
+    pos &= peak
+    neg &= peak
     p_best = float(prof[pos].max()) if pos.any() else 0.0
     n_best = float(prof[neg].max()) if neg.any() else 0.0
     if sign is None:
@@ -153,14 +171,20 @@ def spectral_orientation(
     # sub-bin refinement: baseline-subtracted weighted mean of the unbinned samples
     half = refine_half_deg
     for _ in range(3):
+        # the floor under the peak: a straight line through the profile on both sides, so that a
+        # floor sloping up towards the horizontal (speckle) does not drag the estimate down
         ring = (np.abs(centres - theta) > half) & (np.abs(centres - theta) < 4 * half)
-        base = float(np.median(prof[ring])) if ring.any() else 0.0
-        sel = np.abs(a_deg - theta) <= half
-        ww = np.maximum(w[sel] - base, 0.0)
+        i0, i1 = np.searchsorted(a_deg, (theta - half, theta + half))
+        if ring.sum() >= 4 and linear_floor:
+            k1, k0 = np.polyfit(centres[ring] - theta, prof[ring], 1)
+            base = k0 + k1 * (a_deg[i0:i1] - theta)
+        else:
+            base = float(np.median(prof[ring])) if ring.any() else 0.0
+        ww = np.maximum(w[i0:i1] - base, 0.0)
         tot = float(ww.sum())
         if tot <= 0:
             break
-        theta = float((a_deg[sel] * ww).sum() / tot)
+        theta = float((a_deg[i0:i1] * ww).sum() / tot)
     theta = float(np.clip(abs(theta), lo, hi)) * (1 if sign > 0 else -1)
     sharp = (float(prof[i]) - floor) / max(floor, 1e-12)
     return SpectralOrientation(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from pennaview.errors import ImageReadError
@@ -41,9 +42,13 @@ def to_grey(arr: np.ndarray, *, channel_order: str = "rgb", source: str = "image
         if a.shape[2] <= 2:
             a = a[..., 0]
         else:
-            rgb = a[..., :3] if channel_order == "rgb" else a[..., 2::-1]
-            scale = _scale(a)
-            return (rgb.astype(np.float32) @ _LUMA) * np.float32(scale)
+            weights = np.zeros(a.shape[2], np.float32)  # alpha, if any, weighs nothing
+            weights[:3] = _LUMA if channel_order == "rgb" else _LUMA[::-1]
+            m = (weights * np.float32(_scale(a)))[None, :]
+            # cv2.transform is a fused per-pixel dot product over all channels: several times
+            # faster than a matmul over a channel-reversed view, which matters for cine.
+            grey = cv2.transform(a.astype(np.float32), m)
+            return grey.reshape(a.shape[:2])
     if a.ndim != 2:
         raise ImageReadError(f"{source}: expected a 2-D image, got an array of shape {a.shape}")
     if a.size == 0:

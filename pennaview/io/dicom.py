@@ -86,10 +86,7 @@ def read_frame(path: str | os.PathLike, header: Dataset, index: int, *, source: 
             with _quiet():
                 arr = pydicom.pixels.pixel_array(ds, index=index, as_rgb=True)
         except Exception as exc:
-            raise ImageReadError(
-                f"{source}: could not decode the DICOM pixel data ({_why(exc)}) "
-                "(truncated or corrupt?)"
-            ) from None
+            raise _decode_error(exc, ds, source) from None
     return _to_grey(arr, header, source=source)
 
 
@@ -102,23 +99,23 @@ def iter_frames(path: str | os.PathLike, header: Dataset, *, source: str) -> Ite
     """
     n = frame_count(header)
     try:
-        it = pydicom.pixels.iter_pixels(os.fspath(path), as_rgb=True)
-        first = next(it)
+        with _quiet():
+            it = pydicom.pixels.iter_pixels(os.fspath(path), as_rgb=True)
+            first = next(it)
     except Exception:
         ds = _read_full(path, source=source)
         try:
-            it = pydicom.pixels.iter_pixels(ds, as_rgb=True)
-            first = next(it)
+            with _quiet():
+                it = pydicom.pixels.iter_pixels(ds, as_rgb=True)
+                first = next(it)
         except Exception as exc:
-            raise ImageReadError(
-                f"{source}: could not decode the DICOM pixel data ({_why(exc)}) "
-                "(truncated or corrupt?)"
-            ) from None
+            raise _decode_error(exc, ds, source) from None
     yield _to_grey(first, header, source=source)
     done = 1
     while done < n:
         try:
-            arr = next(it)
+            with _quiet():
+                arr = next(it)
         except StopIteration:
             return
         except Exception as exc:
@@ -128,6 +125,24 @@ def iter_frames(path: str | os.PathLike, header: Dataset, *, source: str) -> Ite
             ) from None
         yield _to_grey(arr, header, source=source)
         done += 1
+
+
+def _decode_error(exc: BaseException, ds: Dataset, source: str) -> ImageReadError:
+    why = _why(exc)
+    try:
+        syntax = ds.file_meta.TransferSyntaxUID
+    except AttributeError:
+        syntax = None
+    if syntax is not None and syntax.is_compressed and any(
+        word in why.lower() for word in ("plugin", "decoder", "handler", "missing")
+    ):
+        return ImageReadError(
+            f"{source}: the DICOM pixel data are compressed as {syntax.name}, which this "
+            f"installation cannot decode ({why})"
+        )
+    return ImageReadError(
+        f"{source}: could not decode the DICOM pixel data ({why}) (truncated or corrupt?)"
+    )
 
 
 def _read_full(path: str | os.PathLike, *, source: str) -> Dataset:

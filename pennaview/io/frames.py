@@ -191,7 +191,9 @@ class FrameSource:
             i = 0
             first_ms: float | None = None
             last_ms = -math.inf
-            while self.n_frames is None or i < self.n_frames:
+            # Read to the end whatever the header announced: frame counts are estimates in
+            # some containers, in both directions.
+            while True:
                 ok, bgr = cap.read()
                 if not ok or bgr is None:
                     break
@@ -220,8 +222,8 @@ class FrameSource:
                     i,
                     self._time(i),
                     None,
-                    f"{self.path}: the video ended after {i} of {self.n_frames} frames "
-                    "(truncated file?)",
+                    f"{self.path}: the video ended after {i} of the {self.n_frames} frames "
+                    "its header announces (truncated file?)",
                 )
         finally:
             cap.release()
@@ -293,7 +295,7 @@ def open_frames(path: str | os.PathLike, *, fps_hz: float | None = None) -> Fram
     >>> for k in (1, 2, 10):
     ...     _ = cv2.imwrite(str(d / f"frame_{k}.png"), np.zeros((8, 8), np.uint8))
     >>> with open_frames(d, fps_hz=50) as src:
-    ...     [(f.index, f.time_s, f.image.source[-12:]) for f in src]
+    ...     [(f.index, f.time_s, pathlib.Path(f.image.source).name) for f in src]
     [(0, 0.0, 'frame_1.png'), (1, 0.02, 'frame_2.png'), (2, 0.04, 'frame_10.png')]
     """
     if fps_hz is not None:
@@ -302,7 +304,9 @@ def open_frames(path: str | os.PathLike, *, fps_hz: float | None = None) -> Fram
         except (TypeError, ValueError):
             fps_ok = False
         if not fps_ok:
-            raise ValueError(f"`fps_hz` must be a positive number of frames per second, got {fps_hz!r}")
+            raise ValueError(
+                f"`fps_hz` must be a positive number of frames per second, got {fps_hz!r}"
+            )
         fps_hz = float(fps_hz)
     p = Path(path)
     if p.is_dir():
@@ -337,7 +341,9 @@ def _open_capture(p: Path) -> "cv2.VideoCapture":
         cap = cv2.VideoCapture(str(p))
         opened = cap.isOpened()
     except cv2.error as exc:
-        raise ImageReadError(f"{p}: could not decode the video ({exc}) (truncated or corrupt?)") from None
+        raise ImageReadError(
+            f"{p}: could not decode the video ({exc}) (truncated or corrupt?)"
+        ) from None
     if not opened:
         cap.release()
         raise ImageReadError(
@@ -412,7 +418,9 @@ def _open_tiff(p: Path, fps_hz: float | None) -> FrameSource:
         except ImageReadError:
             raise
         except Exception as exc:
-            raise ImageReadError(f"{p}: could not decode the TIFF data ({exc}) (truncated or corrupt?)") from None
+            raise ImageReadError(
+                f"{p}: could not decode the TIFF data ({exc}) (truncated or corrupt?)"
+            ) from None
     if interval is not None:
         rate, timing = 1.0 / interval, TimingSource.SOURCE
     elif fps_hz is not None:

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
 import struct
+import sys
+import tempfile
+import threading
+import zlib
 
 import cv2
 import numpy as np
@@ -94,18 +100,102 @@ def decode_raster(data: bytes, fmt: Format, *, source: str) -> np.ndarray:
             f"{source}: could not decode the {fmt.value} data: the file ends early "
             "(truncated or corrupt?)"
         )
-    try:
-        arr = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
-    except cv2.error as exc:
-        raise ImageReadError(
-            f"{source}: could not decode the {fmt.value} data ({_first_line(exc)}) "
-            "(truncated or corrupt?)"
-        ) from None
+    if fmt is Format.PNG:
+        damaged = _png_damaged_chunk(data)
+        if damaged:
+            raise ImageReadError(
+                f"{source}: could not decode the PNG data: {damaged} (truncated or corrupt?)"
+            )
+    with _decoder_messages() as messages:
+        try:
+            arr = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+        except cv2.error as exc:
+            arr, error = None, _first_line(exc)
+        else:
+            error = None
+    detail = error or (messages[0] if messages else None)
     if arr is None or arr.size == 0:
+        why = f" ({detail})" if detail else ""
         raise ImageReadError(
-            f"{source}: could not decode the {fmt.value} data (truncated or corrupt?)"
+            f"{source}: could not decode the {fmt.value} data{why} (truncated or corrupt?)"
+        )
+    if messages and fmt is Format.JPEG and any("corrupt" in m.lower() for m in messages):
+        raise ImageReadError(
+            f"{source}: could not decode the JPEG data ({messages[0]}) (truncated or corrupt?)"
         )
     return to_grey(arr, channel_order="bgr", source=source)
+
+
+def _png_damaged_chunk(data: bytes) -> str | None:
+    """Check every chunk's CRC up to IEND; describe the first damaged one, or None.
+
+    libpng reports damage by printing to the process's stderr; checking the CRCs first
+    turns nearly all of it into one clear error instead.
+    """
+    i, n = 8, len(data)
+    while i + 12 <= n:
+        length = struct.unpack_from(">I", data, i)[0]
+        kind = data[i + 4 : i + 8]
+        end = i + 8 + length
+        if end + 4 > n:
+            return f"chunk {kind!r} runs past the end of the file"
+        (crc,) = struct.unpack_from(">I", data, end)
+        if zlib.crc32(data[i + 4 : end]) & 0xFFFFFFFF != crc:
+            return f"chunk {kind.decode('latin-1')!r} is damaged (CRC mismatch)"
+        if kind == b"IEND":
+            return None
+        i = end + 4
+    return "no IEND chunk"
+
+
+_STDERR_LOCK = threading.Lock()
+# How libjpeg and libpng start the lines they print.
+_DECODER_PREFIXES = (
+    "Corrupt JPEG data",
+    "Premature end of JPEG",
+    "Invalid JPEG",
+    "Unsupported JPEG",
+    "JPEG datastream",
+    "libpng ",
+)
+
+
+@contextlib.contextmanager
+def _decoder_messages():
+    """Collect what the C decoders (libjpeg, libpng) print on file descriptor 2.
+
+    Those lines would break the one-line error contract of the CLI; they are caught here and
+    returned, and anything else written to stderr meanwhile is passed through. The lock keeps
+    concurrent decodes in threads from interleaving the redirection.
+    """
+    messages: list[str] = []
+    with _STDERR_LOCK:
+        try:
+            saved = os.dup(2)
+        except OSError:  # no stderr to redirect (some embedded interpreters)
+            yield messages
+            return
+        with tempfile.TemporaryFile() as tmp:
+            try:
+                sys.stderr.flush()
+            except (AttributeError, ValueError, OSError):
+                pass
+            os.dup2(tmp.fileno(), 2)
+            try:
+                yield messages
+            finally:
+                os.dup2(saved, 2)
+                os.close(saved)
+                tmp.seek(0)
+                text = tmp.read().decode("utf-8", "replace")
+        other = []
+        for line in text.splitlines():
+            if line.startswith(_DECODER_PREFIXES):
+                messages.append(line.strip())
+            elif line.strip():
+                other.append(line)
+        if other:
+            os.write(2, ("\n".join(other) + "\n").encode())
 
 
 def _looks_truncated(data: bytes, fmt: Format) -> bool:

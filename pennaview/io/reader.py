@@ -134,7 +134,8 @@ def load_image(
             source=source,
         )
         meta["format"] = fmt.value
-        suffix = f"[slice {meta['slice_index']} of axis {slice_axis}]" if len(meta["shape"]) > 2 else ""
+        volume = len(meta["shape"]) > 2
+        suffix = f"[slice {meta['slice_index']} of axis {slice_axis}]" if volume else ""
         return _with_scale(pixels, scale, source + suffix, meta)
     if fmt is Format.VIDEO:
         raise UnsupportedFormatError(

@@ -31,6 +31,7 @@ class Format(enum.Enum):
     GIF = "GIF"
     WEBP = "WebP"
     JPEG2000 = "JPEG 2000"
+    HEIF = "HEIF/AVIF image"
     PDF = "PDF"
     ZIP = "ZIP archive"
     GZIP = "gzip archive"
@@ -40,6 +41,9 @@ class Format(enum.Enum):
 
 #: The formats :func:`pennaview.io.load_image` reads, for messages.
 SUPPORTED_STILLS = "PNG, JPEG, BMP, TIFF, DICOM, NIfTI (.nii, .nii.gz)"
+
+# ISO base media files whose major brand is a still image, not a video.
+_HEIF_BRANDS = (b"heic", b"heix", b"hevc", b"heim", b"heis", b"mif1", b"msf1", b"avif", b"avis")
 
 _STILL_MAGIC = (
     (b"\x89PNG\r\n\x1a\n", Format.PNG),
@@ -88,6 +92,8 @@ def sniff_bytes(head: bytes) -> Format:
             return Format.WEBP
         if kind in (b"AVI ", b"AVIX"):
             return Format.VIDEO
+    if len(head) >= 12 and head[4:8] == b"ftyp" and head[8:12] in _HEIF_BRANDS:
+        return Format.HEIF
     if len(head) >= 12 and head[4:8] in (b"ftyp", b"moov", b"mdat", b"wide", b"free"):
         return Format.VIDEO
     if head[:4] in (b"\x00\x00\x01\xba", b"\x00\x00\x01\xb3"):  # MPEG program/video stream

@@ -69,7 +69,8 @@ def read_page(tif: tifffile.TiffFile, index: int, *, source: str) -> np.ndarray:
         ) from None
     photometric = page.photometric
     if photometric == tifffile.PHOTOMETRIC.PALETTE and page.colormap is not None:
-        cmap = np.asarray(page.colormap)  # (3, 2**bits), 16-bit
+        # (3, 2**bits) 16-bit entries: scale by the format's range, not by the colours used
+        cmap = np.asarray(page.colormap, dtype=np.float32) / np.float32(65535.0)
         arr = np.moveaxis(cmap[:, np.clip(arr, 0, cmap.shape[1] - 1)], 0, -1)
     elif arr.ndim == 3 and page.planarconfig == tifffile.PLANARCONFIG.SEPARATE and (
         arr.shape[0] == page.samplesperpixel

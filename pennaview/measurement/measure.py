@@ -16,13 +16,15 @@ Pipeline (all at a reduced working resolution, OpenCV primitives, a few millisec
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
+import cv2
 import numpy as np
 
-from pennaview.detection.aponeurosis import Band, band_candidates, refine_band, strip_profiles
-from pennaview.detection.fascicle import fascicle_segments, hessian, oriented_ridge
+from pennaview.detection.aponeurosis import Band, band_candidates, inner_edge, refine_band, strip_profiles
+from pennaview.detection.fascicle import fascicle_segments, hessian, line_integral, oriented_ridge
 from pennaview.detection.muscle import choose_pair
-from pennaview.detection.ridge import horizontal_ridges, to_working
+from pennaview.detection.ridge import horizontal_ridges, local_contrast, to_working
 from pennaview.detection.spectral import apodised_window, spectral_orientation
 from pennaview.errors import RoiError
 from pennaview.measurement.geometry import line_fit, representative_fascicle, thickness_px
@@ -33,6 +35,8 @@ from pennaview.types import Roi
 __all__ = ["measure"]
 
 _DEFAULT = MeasureParams()
+# set to a dict to collect intermediate results (diagnostics, scripts); None in normal use
+_DEBUG: dict | None = None
 
 
 def _default_roi(pixels: np.ndarray) -> Roi:
@@ -147,8 +151,10 @@ def _measure_region(
     prior_sign = None if prior is None else (1 if prior.fascicles_rise is Rise.RIGHT else -1)
 
     # -- aponeurosis candidates: long near-horizontal bright bands
-    hr = horizontal_ridges(work, sigma_x_px=p.apo_sigma_x_work_px, sigma_y_px=p.apo_sigma_y_work_px)
+    hr, smooth = horizontal_ridges(work, sigma_x_px=p.apo_sigma_x_work_px, sigma_y_px=p.apo_sigma_y_work_px,
+                                   return_smoothed=True)
     prof, xs = strip_profiles(hr, n_strips=p.apo_strips)
+    iprof = strip_profiles(smooth, n_strips=p.apo_strips)[0]
     cands = band_candidates(
         prof, xs, xcw,
         max_angle_rad=math.radians(p.apo_max_angle_deg),
@@ -156,7 +162,6 @@ def _measure_region(
         n_candidates=p.apo_candidates,
         min_separation_px=max(2.0, p.apo_min_separation_frac * rows),
     )
-    cands = [refine_band(b, prof, xs, search_px=max(2.0, 0.02 * rows)) for b in cands]
     if prior is not None:
         cands = _near_prior(cands, prior, sx, sy, region, rows) or cands
 
@@ -166,27 +171,56 @@ def _measure_region(
     inner = (yy >= p.pre_margin_frac * rows) & (yy <= (1 - p.pre_margin_frac) * rows) & np.ones((1, cols), bool)
     # bright bands would dominate the spectrum with their own (small) tilt: leave them out
     smax = max((b.strength for b in cands), default=0.0)
+    band_free = np.ones((rows, cols), bool)
     for b in cands:
         if b.strength >= p.pre_band_frac * smax:
-            inner &= np.abs(yy - np.asarray(b.y_at(xx), dtype=np.float32)) > p.pre_band_halfwidth_work_px
-    first = spectral_orientation(work, apodised_window(inner, sigma_px=p.window_sigma_work_px),
-                                 sign=prior_sign, **spec_kw)
+            band_free &= np.abs(yy - np.asarray(b.y_at(xx), dtype=np.float32)) > p.pre_band_halfwidth_work_px
+    inner &= band_free
+    spec_img = local_contrast(work, sigma_px=p.contrast_sigma_work_px) if p.contrast_sigma_work_px > 0 else work
+    first = _first_orientation(spec_img, cands, inner, smax, prior_sign, p, spec_kw)
     first_sign = None
     if math.isfinite(first.angle_rad):
         first_sign = 1 if first.angle_rad > 0 else -1
     theta0 = abs(first.angle_rad) if math.isfinite(first.angle_rad) else math.radians(15.0)
-    dxx, dyy, dxy = hessian(work, sigma_px=p.fas_sigma_work_px)
+    dxx, dyy, dxy = hessian(spec_img if p.evidence_on_contrast else work, sigma_px=p.fas_sigma_work_px)
     e_pos = oriented_ridge(dxx, dyy, dxy, theta0)
     e_neg = oriented_ridge(dxx, dyy, dxy, -theta0)
 
+    if _DEBUG is not None:
+        _DEBUG.update(work=work, sx=sx, sy=sy, cands=cands, first=first, e_pos=e_pos, e_neg=e_neg, band_free=band_free)
+    evidence = (line_integral(e_pos, theta0, length_px=p.evidence_length_work_px)
+                - line_integral(e_neg, -theta0, length_px=p.evidence_length_work_px))
+    # the bands' own edges respond to oblique filters (a tilted bright band looks like a line at a
+    # small angle): their neighbourhoods carry no fascicle evidence
+    evidence[~band_free] = 0.0
     pair = choose_pair(
-        cands, e_pos - e_neg, e_pos + e_neg,
+        cands, evidence,
         min_thickness_px=p.min_thickness_frac * rows,
-        margin_px=max(1.0, p.apo_sigma_y_work_px),
+        margin_px=p.pair_margin_work_px,
         tau=p.pair_tau, band_weight=p.pair_band_weight,
         sign=prior_sign if prior_sign is not None else first_sign,
     )
 
+    if pair is not None:
+        # only the chosen two are refined (sub-pixel per-strip peaks, robust line fit)
+        pair = replace(
+            pair,
+            superficial=refine_band(pair.superficial, prof, xs, search_px=p.apo_search_work_px, intensity=iprof,
+                                    centroid_half_px=p.apo_centroid_half_work_px),
+            deep=refine_band(pair.deep, prof, xs, search_px=p.apo_search_work_px, intensity=iprof,
+                             centroid_half_px=p.apo_centroid_half_work_px),
+        )
+    if pair is not None and p.apo_edge_reach_frac > 0:
+        # the aponeurosis lines are the bands' muscle-side edges (where observers draw them)
+        reach = p.apo_edge_reach_frac * max(float(pair.deep.y_at(xcw) - pair.superficial.y_at(xcw)), 1.0)
+        # little vertical blur here: blur lowers a band's plateau and moves the half-level edge
+        edge_img = cv2.GaussianBlur(work, (0, 0), sigmaX=p.apo_sigma_x_work_px, sigmaY=p.apo_edge_sigma_y_work_px)
+        eprof = strip_profiles(edge_img, n_strips=p.apo_strips)[0]
+        pair = replace(
+            pair,
+            superficial=inner_edge(pair.superficial, eprof, xs, toward=+1, reach_px=reach, level=p.apo_edge_level),
+            deep=inner_edge(pair.deep, eprof, xs, toward=-1, reach_px=reach, level=p.apo_edge_level),
+        )
     if pair is None:
         warnings.append("aponeuroses not found: no pair of long bright bands with fascicles between them")
         mask = inner
@@ -203,7 +237,7 @@ def _measure_region(
     # -- the fascicle angle: spectral Hough over the muscle band
     win = apodised_window(mask, sigma_px=p.window_sigma_work_px)
     r0, r1, c0, c1 = _bbox(win > 1e-3, rows, cols)
-    wk_b, win_b = work[r0:r1, c0:c1], win[r0:r1, c0:c1]
+    wk_b, win_b = spec_img[r0:r1, c0:c1], win[r0:r1, c0:c1]
     sign_hint = prior_sign if prior_sign is not None else (pair.sign if pair is not None else None)
     est = spectral_orientation(wk_b, win_b, sign=None, **spec_kw)
     if sign_hint is not None and math.isfinite(est.angle_rad) and (est.angle_rad > 0) != (sign_hint > 0):
@@ -263,6 +297,51 @@ def _measure_region(
         segments_px=segs,
         fascicle_line_px=fline,
     )
+
+
+def _first_orientation(img, cands, inner, smax, prior_sign, p: MeasureParams, spec_kw: dict):
+    """Fascicle angle and sign before the aponeuroses are chosen.
+
+    The layers between consecutive strong bands are examined one by one: those whose spectrum
+    shows a clear oblique peak of one sign qualify (a muscle, not fat septa or a band's
+    leftovers), scored by that margin and the square root of their area; the uppermost layer
+    scoring at least ``layer_rel_score`` of the best gives the estimate. Without such a layer,
+    the whole region does.
+    """
+    rows, cols = img.shape
+    xx = np.arange(cols, dtype=np.float32)[None, :]
+    yy = np.arange(rows, dtype=np.float32)[:, None]
+    strong = [b for b in cands if b.strength >= p.pre_band_frac * smax]
+    hw = p.pre_band_halfwidth_work_px
+    edges = [None, *strong, None]
+    lo_deg = p.fas_min_angle_deg + 1.0
+    found = []
+    for upper, lower in zip(edges[:-1], edges[1:]):
+        top = 0 if upper is None else int(max(0, math.floor(min(upper.y_at(0.0), upper.y_at(cols - 1.0)) + hw)))
+        bot = rows if lower is None else int(min(rows, math.ceil(max(lower.y_at(0.0), lower.y_at(cols - 1.0)) - hw)))
+        if bot - top < p.layer_min_frac * rows:
+            continue
+        sub_y = yy[top:bot]
+        mask = np.ones((bot - top, cols), bool)
+        if upper is not None:
+            mask &= sub_y >= np.asarray(upper.y_at(xx), dtype=np.float32) + hw
+        if lower is not None:
+            mask &= sub_y <= np.asarray(lower.y_at(xx), dtype=np.float32) - hw
+        mask &= inner[top:bot]
+        if mask.mean() < 0.5:
+            continue
+        est = spectral_orientation(img[top:bot], apodised_window(mask, sigma_px=p.window_sigma_work_px),
+                                   sign=prior_sign, square=False, **spec_kw)
+        if (math.isfinite(est.angle_rad) and est.direction_margin >= p.layer_min_margin
+                and est.sharpness >= p.layer_min_sharpness and abs(math.degrees(est.angle_rad)) >= lo_deg):
+            found.append((est.direction_margin * math.sqrt(float(mask.sum()) / (rows * cols)), est))
+    if found:
+        # the uppermost of the convincing layers: the superficial muscle is the one imaged
+        # (gastrocnemius over soleus, vastus lateralis over intermedius), thin fat layers are not
+        top_score = max(f[0] for f in found)
+        return next(est for score, est in found if score >= p.layer_rel_score * top_score)
+    return spectral_orientation(img, apodised_window(inner, sigma_px=p.window_sigma_work_px),
+                                sign=prior_sign, **spec_kw)
 
 
 def _bbox(sel: np.ndarray, rows: int, cols: int) -> tuple[int, int, int, int]:

@@ -29,18 +29,38 @@ class MeasureParams:
     apo_sigma_x_work_px: float = 6.0
     apo_sigma_y_work_px: float = 2.0
     apo_max_angle_deg: float = 16.0
-    apo_angle_step_deg: float = 0.5
+    apo_angle_step_deg: float = 1.0
     apo_strips: int = 16
     apo_candidates: int = 8
     apo_min_separation_frac: float = 0.05
     min_thickness_frac: float = 0.2
+    # per-strip peak search about a candidate line when refining it
+    apo_search_work_px: float = 4.0
+    # the line is moved to the band's muscle-side edge, looked for within this share of the
+    # thickness (0: keep the band's centre line)
+    apo_edge_reach_frac: float = 0.12
+    # ... at this level between the muscle's (0) and the band's (1) brightness
+    apo_edge_level: float = 0.5
+    apo_edge_sigma_y_work_px: float = 0.7
+    # half-width of the background-corrected intensity centroid that places a band (0: ridge peak)
+    apo_centroid_half_work_px: int = 5
     # choosing the pair: share of all ridge evidence a band row must beat, weight of band strength
-    pair_tau: float = 0.1
-    pair_band_weight: float = 0.15
+    pair_tau: float = 0.15
+    pair_band_weight: float = 0.1
+    evidence_length_work_px: int = 31
+    pair_margin_work_px: float = 4.0
+    # fascicle evidence from the contrast-normalised image (depth attenuation equalised)
+    evidence_on_contrast: bool = True
     # first orientation estimate: rows left out at the top and bottom of the region
     pre_margin_frac: float = 0.1
     # ... and bands at least this strong (relative to the strongest) with this half-width
     pre_band_frac: float = 0.2
+    # a layer between strong bands decides the first orientation when it is this thick (share of
+    # the rows) and its spectral peak this clear (direction margin 0..1, sharpness over floor)
+    layer_min_frac: float = 0.08
+    layer_min_margin: float = 0.6
+    layer_min_sharpness: float = 3.0
+    layer_rel_score: float = 0.8
     pre_band_halfwidth_work_px: float = 6.0
     # fascicles: ridge scale, band margin, orientation range, spectral Hough
     fas_sigma_work_px: float = 1.5
@@ -51,8 +71,10 @@ class MeasureParams:
     fas_r_hi: float = 0.35
     fas_bin_deg: float = 0.25
     fas_smooth_deg: float = 1.0
-    fas_refine_half_deg: float = 2.0
+    fas_refine_half_deg: float = 3.0
     window_sigma_work_px: float = 4.0
+    # local contrast normalisation before the spectra (0: off)
+    contrast_sigma_work_px: float = 8.0
     n_sub_regions: int = 3
     # the band's spectrum overrides the pair's direction only with at least this margin (0..1)
     direction_override_margin: float = 0.3

@@ -84,7 +84,7 @@ class SimulationResult:
     f_ext_n : ``(n_t,)`` external force.
     extra : name -> ``(n_t,)`` array: the model's other outputs (``x1_m``, ``x2_m``, ...).
     final : name -> float or list of floats, the state at the last time, degrees for angles.
-    status : ``"ok"`` or ``"geometric_limit"``.
+    status : ``"ok"``, ``"geometric_limit"`` or (BZ models) ``"diverged"``.
     message : empty, or why the run stopped early.
     """
 
@@ -108,8 +108,10 @@ class SimulationResult:
 
 
 def stiffness(f_ext_n, x0_m, cos_alpha):
-    """``F_ext / (x0 cos(alpha_p))`` with ``nan`` where ``x0 = 0``."""
-    den = np.asarray(x0_m, dtype=float) * cos_alpha
+    """``F_ext / (x0 cos(alpha_p))``; ``nan`` where ``x0 = 0`` or ``alpha_p = 90`` deg."""
+    cos_alpha = np.asarray(cos_alpha, dtype=float)
+    # Undefined where x0 = 0 (t = 0) and at the 90 deg geometric limit (cos = 0).
+    den = np.where(np.abs(cos_alpha) < 1e-9, 0.0, np.asarray(x0_m, dtype=float) * cos_alpha)
     with np.errstate(divide="ignore", invalid="ignore"):
         out = np.where(den != 0.0, np.asarray(f_ext_n, dtype=float) / np.where(den != 0, den, 1.0), np.nan)
     return out

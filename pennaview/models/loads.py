@@ -100,17 +100,21 @@ class Function(Signal):
 class Sampled(Signal):
     """A sampled series ``(t_s, values)`` as an interpolating spline (quintic when possible).
 
+    Parameters
+    ----------
+    t_s : ``(n,)`` strictly increasing times, s (n >= 2).
+    values : ``(n,)`` finite values.
+
     Outside the sampled span the end values (and zero derivatives) hold.
     """
 
     t_s: np.ndarray
     values: np.ndarray
-    _spline: object = field(repr=False, compare=False, default=None)
+    _spline: object = field(init=False, repr=False, compare=False, default=None)
 
-    @classmethod
-    def from_arrays(cls, t_s, values) -> "Sampled":
-        t = np.asarray(t_s, dtype=float).ravel()
-        v = np.asarray(values, dtype=float).ravel()
+    def __post_init__(self):
+        t = np.array(self.t_s, dtype=float).ravel()
+        v = np.array(self.values, dtype=float).ravel()
         if t.size != v.size:
             raise ModelParameterError(f"sampled series: {t.size} times but {v.size} values")
         if t.size < 2:
@@ -122,10 +126,16 @@ class Sampled(Signal):
         k = min(5, t.size - 1)
         if k % 2 == 0:  # odd degree keeps the not-a-knot spline well posed
             k -= 1
-        spline = make_interp_spline(t, v, k=k)
         t.setflags(write=False)
         v.setflags(write=False)
-        return cls(t, v, spline)
+        object.__setattr__(self, "t_s", t)
+        object.__setattr__(self, "values", v)
+        object.__setattr__(self, "_spline", make_interp_spline(t, v, k=k))
+
+    @classmethod
+    def from_arrays(cls, t_s, values) -> "Sampled":
+        """Same as ``Sampled(t_s, values)``."""
+        return cls(t_s, values)
 
     def _inside(self, t):
         return self.t_s[0] <= t <= self.t_s[-1]

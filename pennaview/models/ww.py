@@ -21,14 +21,14 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import odeint, solve_ivp
 
 from pennaview.errors import GeometricLimitError, ModelParameterError
-from pennaview.models.base import DEG, ModelKind, Problem, check_pennation, check_positive, final_dict, stiffness
-from pennaview.models.loads import Signal, as_signal
+from pennaview.models.base import DEG, ModelKind, Problem, check_pennation, check_positive, stiffness
+from pennaview.models.loads import Signal, Step, as_signal
 
 __all__ = ["WWPart", "UnipennateWW", "BipennateWW", "FusiformWW", "TABLE1_WW"]
 
@@ -117,11 +117,13 @@ class _WWBase:
         return min(p.l0_m * math.cos(p.alpha_p0_rad) for p in self.parts)
 
     # ---- problem 3 ------------------------------------------------------------------------
-    def make_rhs(self, p_n, f_ext_n):
+    def make_rhs(self, p_n, f_ext_n, *, _reuse_output: bool = False):
         """Right-hand side ``f(t, y)`` of problem 3 for the given loads (numbers = steps)."""
         ps = _per_part(p_n, self.n_parts)
         fe = as_signal(f_ext_n, name="f_ext_n")
         n = self.n_parts
+        if n == 1 and _is_step0(ps[0]) and _is_step0(fe):
+            return self._rhs_uni_steps(ps[0].amplitude, fe.amplitude, _reuse_output)
         m_ins = self.m_ins_kg
         geo = [(p.l0_m, p.l0_m * math.cos(p.alpha_p0_rad), p.tt_m) for p in self.parts]
         par = [(p.m1_kg, p.m2_kg, p.K0_n_per_m, p.K1_n_per_m, p.K2_n_per_m,
@@ -158,6 +160,33 @@ class _WWBase:
             out[0] = v
             out[1 + 2 * n] = (-fv(t) - acc_sum) / m_ins
             return out.copy()
+
+        return rhs
+
+    def _rhs_uni_steps(self, P, F, reuse):
+        """Unipennate rhs with step loads: the benchmark's hot path, straight-line code."""
+        (p,) = self.parts
+        m0, m1, m2 = self.m_ins_kg, p.m1_kg, p.m2_kg
+        k0, k1, k2 = p.K0_n_per_m, p.K1_n_per_m, p.K2_n_per_m
+        c0, c1, c2 = p.L0_ns_per_m, p.L1_ns_per_m, p.L2_ns_per_m
+        l0, l0c, tt2 = p.l0_m, p.l0_m * math.cos(p.alpha_p0_rad), p.tt_m ** 2
+        sqrt = math.sqrt
+        out = np.empty(6)
+
+        def rhs(t, y):
+            x, x1, x2, v, v1, v2 = y
+            d = l0c - x
+            ll = sqrt(d * d + tt2)
+            c = d / ll
+            s0 = c0 * (v * c - v1) + k0 * (l0 - ll - x1)
+            s1 = c1 * (v1 - v2) + k1 * (x1 - x2)
+            out[0] = v
+            out[1] = v1
+            out[2] = v2
+            out[3] = (-F - s0 * c) / m0
+            out[4] = (P + s0 - s1) / m1
+            out[5] = (-P + s1 - c2 * v2 - k2 * x2) / m2
+            return out if reuse else out.copy()
 
         return rhs
 
@@ -245,17 +274,19 @@ class _WWBase:
             return self._run1(f_ext_n, x_m, t_eval, rtol, atol, method)
         raise ModelParameterError(f"`problem` must be 1, 2 or 3, got {problem!r}")
 
-    def _run3(self, p_n, f_ext_n, t_eval, rtol, atol, method):
+    def _run3(self, p_n, f_ext_n, t_eval, rtol, atol, method, keep_state=False):
         n = self.n_parts
         rhs = self.make_rhs(p_n, f_ext_n)
         jac = self.make_jac()
         xlim = self.limit_x_m()
         sol = None
         if method == "LSODA":
+            # odeint copies the returned array at once, so the rhs may reuse its buffer
+            fast = self.make_rhs(p_n, f_ext_n, _reuse_output=True)
             # Fast path: the Fortran LSODA driver (no Python work per step besides rhs/jac);
             # the geometric limit is checked on the output and, if crossed, the run is redone
             # below with a terminal event to find where it stops.
-            sol = _odeint(rhs, jac, self.initial_state(), t_eval, rtol, atol)
+            sol = _odeint(fast, jac, self.initial_state(), t_eval, rtol, atol)
             if sol is not None and np.any(sol.y[0] >= xlim):
                 sol = None
         if sol is None:
@@ -279,10 +310,13 @@ class _WWBase:
         for i in range(n):
             extra[f"x1{suf[i]}_m"] = y[1 + i]
             extra[f"x2{suf[i]}_m"] = y[1 + n + i]
-        return dict(t_s=t, x_m=x, x0_m=x0, alpha_rad=al,
-                    stiffness_n_per_m=stiffness(fe, x0, c),
-                    p_n=np.array([s.sample(t) for s in ps]), f_ext_n=fe, extra=extra,
-                    status=status, message=message)
+        out = dict(t_s=t, x_m=x, x0_m=x0, alpha_rad=al,
+                   stiffness_n_per_m=stiffness(fe, x0, c),
+                   p_n=np.array([s.sample(t) for s in ps]), f_ext_n=fe, extra=extra,
+                   status=status, message=message)
+        if keep_state:
+            out["_y"] = y
+        return out
 
     def _check_x_input(self, xs: Signal, t_eval):
         xv = xs.sample(t_eval)
@@ -418,6 +452,10 @@ def _odeint(rhs, jac, y0, t_eval, rtol, atol):
     return _OdeSolution(np.asarray(t_eval, dtype=float), y.T.copy())
 
 
+def _is_step0(sig) -> bool:
+    return isinstance(sig, Step) and sig.t0_s == 0.0
+
+
 def _with_event(sol):
     """Output times and states, with the terminal event's state appended when one fired."""
     t, y = sol.t, sol.y
@@ -430,7 +468,9 @@ def _with_event(sol):
 
 
 def _per_part(p_n, n):
-    if isinstance(p_n, (list, tuple)) and not (len(p_n) == 2 and n == 1 and isinstance(p_n[0], np.ndarray)):
+    sampled_pair = (isinstance(p_n, tuple) and len(p_n) == 2
+                    and all(isinstance(v, np.ndarray) for v in p_n))
+    if isinstance(p_n, (list, tuple)) and not sampled_pair:
         if len(p_n) != n:
             raise ModelParameterError(f"`p_n` needs {n} internal forces (one per part), got {len(p_n)}")
         return [as_signal(p, name="p_n") for p in p_n]
@@ -509,6 +549,13 @@ class FusiformWW(UnipennateWW):
     alpha_p0_rad: float = 0.0
     kind = ModelKind.FUSIFORM
     _allow_zero = True
+
+    def __post_init__(self):
+        if self.alpha_p0_rad != 0.0:
+            raise ModelParameterError(
+                f"`alpha_p0` of the fusiform model must be 0, got {math.degrees(self.alpha_p0_rad)!r} deg; "
+                "use UnipennateWW for a pennate muscle")
+        self.validate()
 
     @classmethod
     def table1(cls, *, alpha_p0_deg: float = 0.0, l0_m: float = TABLE1_WW["l0_m"]) -> "FusiformWW":

@@ -68,7 +68,7 @@ def render_compare_figure(comparison, *, force=None, title: str | None = None):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="best")
     axes[-1].set_xlabel("time (s)")
-    head = title or f"{c.model.value}: start frame {int(c.frame[c.from_frame])}, P = {c.p_n:g} N, F_ext = {c.f_ext_n:g} N"
+    head = title or f"{c.model.value}: start frame {int(c.frame[c.from_frame])}, P = {c.p_n:.2f} N, F_ext = {c.f_ext_n:.2f} N"
     mae = c.pennation_mae_deg
     fig.suptitle(head + (f"; pennation MAE {mae:.2f} deg" if np.isfinite(mae) else ""), fontsize=9)
     return fig

@@ -1,0 +1,140 @@
+"""Hill-Zajac unipennate model (paper eq. 6-8), driven by the unipennate WW outputs.
+
+As in the paper (section 3), the WW model solves problem 3 and hands ``x(t)``, ``alpha_p(t)``,
+``F_ext(t)`` on; the Hill-Zajac model returns the contractile muscle force ``F_m``, the
+contractile element force ``F_CE`` and the activation ``Act``:
+
+    M xddot + K_t (x - x_t) = F_m cos(alpha_p),  K_t (x - x_t) = -F_ext      (6)
+    F_m  = F_CE - K_PE x0 - L xdot0                                          (7)
+    F_CE = Act * F_max * (f_L(l) f_V(v) - f_PE(l))                           (8)
+
+Eq. (6) is read with WW's directions (``x`` positive in shortening, ``F_ext`` opposing it), so
+that ``F_m = (M xddot + F_ext) / cos(alpha_p)`` is positive when the muscle pulls and equals
+eq. (1)'s ``F_ext / cos(alpha_p)`` at rest. ``l`` is the fibre length ``l0 - x0`` normalised by
+``l_opt_m`` and ``v = -xdot0`` (lengthening positive) by ``v_max_per_s * l_opt_m``; the velocity
+factor ``f_V`` on the active part is the text's "velocity of muscle fibres contraction"
+dependence (set ``use_force_velocity=False`` for eq. (8) verbatim).
+
+Constants not in the paper (all parameters, defaults documented per field):
+
+- ``M_kg = 0.308``: Table 1 volume 2.907e-4 m^3 times muscle density 1060 kg/m^3.
+- ``K_PE_n_per_m = 937.5``, ``L_ns_per_m = 93.75``: the WW active fragment's ``K1``, ``L1``
+  (Table 1), the same belly in the other model.
+- ``K_t_n_per_m = 5000``: the WW passive (tendon) fragment's ``K0`` (Table 1); it only sets the
+  reported tendon elongation ``F_ext / K_t`` of eq. (6).
+- ``l_slack_m = 0.1905``: tendon slack length, Table 1 musculotendon minus belly length
+  (0.3429 - 0.1524 m); with the Thelen tendon curve it gives the second, nonlinear tendon
+  elongation output ``tendon_elongation_thelen_m``.
+- ``F_max_n = 572.1``: Table 1 PCSA 1.907e-3 m^2 times a specific tension of 0.3 MPa (our
+  choice; published values range about 0.2-1 MPa).
+- ``l_opt_m = None``: the WW ``l0``, i.e. the fibres start at their optimal length (our choice).
+- ``v_max_per_s = 10``: OpenSim ``Thelen2003Muscle`` default ``max_contraction_velocity``.
+- curves: :class:`~pennaview.models.curves.ThelenCurves` (OpenSim defaults).
+
+Examples
+--------
+>>> from pennaview.models import HillZajac, simulate
+>>> r = simulate(HillZajac.table1())
+>>> round(r.final["alpha_deg"], 2), round(r.final["F_m_n"], 2)
+(16.92, 10.45)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pennaview.errors import ModelParameterError
+from pennaview.models.base import ModelKind, Problem, check_positive
+from pennaview.models.curves import ThelenCurves
+from pennaview.models.ww import TABLE1_WW, UnipennateWW
+
+__all__ = ["HillZajac", "hill_zajac_outputs"]
+
+_VOLUME_M3 = 0.0002907        # Table 1
+_DENSITY_KG_PER_M3 = 1060.0   # skeletal muscle density (Mendez & Keys 1960)
+_PCSA_M2 = 1.907e-3           # Table 1 (BZ rows)
+_SPECIFIC_TENSION_PA = 0.3e6  # our choice, see module docstring
+
+
+@dataclass(frozen=True, kw_only=True)
+class HillZajac:
+    """Hill-Zajac unipennate model driven by a unipennate WW model (see module docstring)."""
+
+    ww: UnipennateWW
+    M_kg: float = _VOLUME_M3 * _DENSITY_KG_PER_M3
+    K_PE_n_per_m: float = TABLE1_WW["K_n_per_m"][1]
+    L_ns_per_m: float = TABLE1_WW["L_ns_per_m"][1]
+    K_t_n_per_m: float = TABLE1_WW["K_n_per_m"][0]
+    l_slack_m: float = 0.3429 - 0.1524
+    F_max_n: float = _PCSA_M2 * _SPECIFIC_TENSION_PA
+    l_opt_m: float | None = None
+    v_max_per_s: float = 10.0
+    curves: object = field(default_factory=ThelenCurves)
+    use_force_velocity: bool = True
+
+    kind = ModelKind.HILL_ZAJAC
+
+    def __post_init__(self):
+        if not isinstance(self.ww, UnipennateWW):
+            raise ModelParameterError("`ww` must be a UnipennateWW model (the driving model)")
+        for n in ("M_kg", "K_t_n_per_m", "l_slack_m", "F_max_n", "v_max_per_s"):
+            check_positive(n, getattr(self, n))
+        for n in ("K_PE_n_per_m", "L_ns_per_m"):
+            v = getattr(self, n)
+            if not (math.isfinite(v) and v >= 0):
+                raise ModelParameterError(f"`{n}` must be a finite number >= 0, got {v!r}")
+        if self.l_opt_m is not None:
+            check_positive("l_opt_m", self.l_opt_m)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return self.ww.state_names
+
+    def rhs(self, t, y, p_n=50.0, f_ext_n=10.0):
+        """The driving WW model's right-hand side (eq. 6-8 are algebraic given its output)."""
+        return self.ww.rhs(t, y, p_n, f_ext_n)
+
+    @classmethod
+    def table1(cls, *, alpha_p0_deg: float = 15.0, l0_m: float = TABLE1_WW["l0_m"]) -> "HillZajac":
+        """Driven by ``UnipennateWW.table1``; other constants as documented in the module."""
+        return cls(ww=UnipennateWW.table1(alpha_p0_deg=alpha_p0_deg, l0_m=l0_m))
+
+    def _run(self, problem, *, p_n, f_ext_n, x_m, t_eval, rtol, atol, method):
+        if problem != Problem.DISPLACEMENT:
+            raise ModelParameterError(
+                "the Hill-Zajac model is driven by the WW solution of problem 3 only")
+        kw = self.ww._run3(p_n, f_ext_n, t_eval, rtol, atol, method, keep_state=True)
+        y = kw.pop("_y")
+        rhs = self.ww.make_rhs(p_n, f_ext_n)
+        xdd = np.array([rhs(tk, y[:, k])[3] for k, tk in enumerate(kw["t_s"])])
+        out = hill_zajac_outputs(self, x0_m=kw["x0_m"][0], xdot_m_per_s=y[3],
+                                 xddot_m_per_s2=xdd, alpha_rad=kw["alpha_rad"][0],
+                                 f_ext_n=kw["f_ext_n"])
+        kw["extra"].update(out)
+        return kw
+
+
+def hill_zajac_outputs(model: HillZajac, *, x0_m, xdot_m_per_s, xddot_m_per_s2, alpha_rad,
+                       f_ext_n) -> dict:
+    """Eq. (6)-(8) on given WW series (all shape ``(n_t,)``); returns ``F_m_n``, ``F_CE_n``,
+    ``Act``, the tendon elongation (linear ``K_t`` of eq. 6 and Thelen's curve), and the
+    normalised fibre length and velocity."""
+    c = np.cos(alpha_rad)
+    x0dot = xdot_m_per_s * c
+    f_m = (model.M_kg * xddot_m_per_s2 + f_ext_n) / c
+    f_ce = f_m + model.K_PE_n_per_m * x0_m + model.L_ns_per_m * x0dot
+    l_opt = model.ww.l0_m if model.l_opt_m is None else model.l_opt_m
+    l_norm = (model.ww.l0_m - x0_m) / l_opt
+    v_norm = -x0dot / (model.v_max_per_s * l_opt)
+    cur = model.curves
+    fv = cur.force_velocity(v_norm) if model.use_force_velocity else np.ones_like(l_norm)
+    capacity = model.F_max_n * (cur.active_fl(l_norm) * fv - cur.passive_fl(l_norm))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        act = np.where(capacity > 0, f_ce / np.where(capacity > 0, capacity, 1.0), np.nan)
+    return {"F_m_n": f_m, "F_CE_n": f_ce, "Act": act,
+            "tendon_elongation_m": f_ext_n / model.K_t_n_per_m,
+            "tendon_elongation_thelen_m": model.l_slack_m * cur.tendon_strain(f_ext_n / model.F_max_n),
+            "l_norm": l_norm, "v_norm": v_norm}

@@ -1,0 +1,248 @@
+"""Benchmark ``pennaview cine``: speed, memory, and accuracy on phantom and real loops.
+
+Prints:
+
+1. end-to-end frames per second (start-up included: ``python -m pennaview cine ...`` in a
+   subprocess, timed by the wall clock) on a 600-frame 480x560 phantom loop written as an MJPG
+   AVI, for processes and threads and 1 or 2 workers;
+2. peak memory of the whole process tree (sum of PSS of the CLI and its workers, sampled from
+   /proc, plus the largest single RSS) for a 10,000-frame loop;
+3. on the phantom loop (known angle trajectory): mean per-frame fascicle-angle error, raw
+   (single-frame) against tracked;
+4. on the real ``vl-ge-logiq`` series (each subject and leg, frames ``step_025`` .. ``step_425``,
+   labels in ``../shared/data/us-labelled/labels.csv``): mean absolute difference from the
+   observers' mean, raw against tracked.
+
+Usage: ``.venv/bin/python scripts/benchmark_cine.py [--frames-long 10000] [--skip-long]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from pennaview.phantom import phantom_frames
+
+REPO = Path(__file__).resolve().parents[1]
+LABELLED = REPO.parent / "shared" / "data" / "us-labelled"
+PY = sys.executable
+
+
+def trajectory(n: int, fps: float) -> np.ndarray:
+    """A contraction-like fascicle-angle trajectory: 16 -> 26 deg and back, twice, with a hold."""
+    t = np.arange(n) / fps
+    period = n / fps / 2.0
+    return 21.0 - 5.0 * np.cos(2 * np.pi * t / period)
+
+
+def write_loop(path: Path, n: int, *, fps: float = 30.0, shape=(480, 560), cycle: int | None = None) -> np.ndarray:
+    """Write an MJPG AVI of ``n`` phantom frames; with ``cycle``, repeat the first ``cycle`` frames."""
+    angles = trajectory(cycle or n, fps)
+    h, w = shape
+    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (w, h))
+    frames = []
+    for ph in phantom_frames(list(angles), shape=shape, seed=7):
+        f = cv2.cvtColor(np.clip(ph.pixels * 255 + 0.5, 0, 255).astype(np.uint8), cv2.COLOR_GRAY2BGR)
+        if cycle:
+            frames.append(f)
+        vw.write(f)
+    for k in range(len(angles), n):
+        vw.write(frames[k % cycle])
+    vw.release()
+    return np.resize(angles, n)
+
+
+def _tree_pss_kb(pid: int) -> tuple[int, int]:
+    """Sum of PSS over ``pid`` and its descendants, and the largest RSS, in kB."""
+    pids, stack = [], [pid]
+    while stack:
+        p = stack.pop()
+        pids.append(p)
+        try:
+            for task in os.listdir(f"/proc/{p}/task"):
+                with open(f"/proc/{p}/task/{task}/children") as f:
+                    stack.extend(int(c) for c in f.read().split())
+        except OSError:
+            continue
+    pss = rss = 0
+    for p in pids:
+        try:
+            with open(f"/proc/{p}/smaps_rollup") as f:
+                for line in f:
+                    if line.startswith("Pss:"):
+                        pss += int(line.split()[1])
+                    elif line.startswith("Rss:"):
+                        rss = max(rss, int(line.split()[1]))
+        except OSError:
+            pass
+    return pss, rss
+
+
+def run_cli(args: list[str], *, sample_memory: bool = False) -> tuple[float, int, int, float]:
+    """Run the CLI; return wall seconds, peak tree PSS (kB), peak single RSS (kB), CPU seconds.
+
+    The CPU seconds are those of the CLI and its workers (all waited-for descendants).
+    """
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([PY, "-m", "pennaview", "cine", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    peak = [0, 0]
+
+    def sample():
+        while proc.poll() is None:
+            pss, rss = _tree_pss_kb(proc.pid)
+            peak[0], peak[1] = max(peak[0], pss), max(peak[1], rss)
+            time.sleep(0.2)
+
+    th = threading.Thread(target=sample, daemon=True) if sample_memory else None
+    if th:
+        th.start()
+    _, err = proc.communicate()
+    el = time.perf_counter() - t0
+    if th:
+        th.join()
+    if proc.returncode != 0:
+        raise SystemExit(f"pennaview cine failed ({proc.returncode}): {err.decode()[-2000:]}")
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
+    return el, peak[0], peak[1], cpu
+
+
+def read_csv(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def col(rows, name) -> np.ndarray:
+    return np.array([float(r[name]) if r[name] else np.nan for r in rows])
+
+
+def speed(tmp: Path, n: int) -> tuple[Path, np.ndarray]:
+    avi = tmp / "loop600.avi"
+    t = time.perf_counter()
+    truth = write_loop(avi, n)
+    print(f"[setup] wrote {n}-frame 480x560 MJPG AVI in {time.perf_counter() - t:.1f} s")
+    print(f"\n== speed: {n} frames 480x560, end to end (python -m pennaview cine, start-up included)")
+    print(f"   cores: {os.cpu_count()}, load average before: {os.getloadavg()[0]:.2f}")
+    for parallel, workers in (("processes", 2), ("threads", 2), ("processes", 1)):
+        out = tmp / f"res_{parallel}_{workers}.csv"
+        load = os.getloadavg()[0]
+        el, _, _, cpu = run_cli([str(avi), "--out", str(out), "--quiet", "--workers", str(workers),
+                                 "--parallel", parallel])
+        rows = read_csv(out)
+        assert len(rows) == n
+        # With other jobs on the machine the wall clock under-states the speed; the CPU time
+        # used, spread over `workers` cores, bounds what the same run gets on idle cores.
+        print(f"   {parallel:9s} workers={workers}: {el:6.2f} s  {n / el:6.1f} frames/s wall clock; "
+              f"CPU {cpu:5.2f} s = {cpu / n * 1e3:4.1f} ms/frame -> at most "
+              f"{n / (cpu / max(workers, 1)):5.1f} frames/s on {workers} free core(s) "
+              f"(load before {load:.1f})")
+    t = time.perf_counter()
+    subprocess.run([PY, "-c", "import pennaview.cli"], check=True)
+    print(f"   (start-up alone: python -c 'import pennaview.cli' takes {time.perf_counter() - t:.2f} s)")
+    return tmp / "res_processes_2.csv", truth
+
+
+def phantom_accuracy(res: Path, truth: np.ndarray) -> None:
+    rows = read_csv(res)
+    raw, trk = col(rows, "fascicle_angle_raw_deg"), col(rows, "fascicle_angle_deg")
+    ok = np.isfinite(raw)
+    print("\n== phantom loop, known trajectory 16..26 deg (600 frames, MJPG)")
+    print(f"   frames measured: {ok.sum()}/{len(rows)}")
+    print(f"   mean |error| raw     : {np.mean(np.abs(raw[ok] - truth[ok])):.3f} deg "
+          f"(max {np.max(np.abs(raw[ok] - truth[ok])):.2f})")
+    print(f"   mean |error| tracked : {np.mean(np.abs(trk[ok] - truth[ok])):.3f} deg "
+          f"(max {np.max(np.abs(trk[ok] - truth[ok])):.2f})")
+
+
+def memory(tmp: Path, n: int) -> None:
+    avi = tmp / f"loop{n}.avi"
+    t = time.perf_counter()
+    write_loop(avi, n, cycle=300)
+    print(f"\n[setup] wrote {n}-frame 480x560 AVI (300 distinct frames repeated) in "
+          f"{time.perf_counter() - t:.1f} s")
+    out = tmp / "res_long.csv"
+    el, pss, rss, _ = run_cli([str(avi), "--out", str(out), "--quiet", "--workers", "2"], sample_memory=True)
+    rows = read_csv(out)
+    print(f"== memory: {n} frames: {len(rows)} rows in {el:.1f} s ({n / el:.1f} frames/s)")
+    print(f"   peak memory of the process tree (sum of PSS): {pss / 1024:.0f} MB; "
+          f"largest single process RSS: {rss / 1024:.0f} MB")
+
+
+def real_series() -> None:
+    from pennaview.cine.series import CineSeries, track_series
+    from pennaview.cine.stream import analyse_cine
+
+    labels = LABELLED / "labels.csv"
+    if not labels.is_file():
+        print("\n== real series: ../shared/data/us-labelled not found, skipped")
+        return
+    groups: dict[tuple[str, str], list[tuple[int, dict]]] = defaultdict(list)
+    with open(labels, newline="") as f:
+        for row in csv.DictReader(f):
+            if row["set"] != "vl-ge-logiq":
+                continue
+            name = Path(row["path"]).stem  # S1_L20_step_025
+            subj, leg, _, step = name.split("_")
+            groups[(subj, leg)].append((int(step), row))
+    raw_err, trk_err, per = [], [], []
+    for (subj, leg), items in sorted(groups.items()):
+        items.sort(key=lambda x: x[0])
+        with tempfile.TemporaryDirectory() as d:
+            for k, (step, row) in enumerate(items):
+                os.symlink(LABELLED / row["path"], Path(d) / f"frame_{k:02d}.png")
+            series = CineSeries()
+            roi = items[0][1]["roi"] or None
+            # sampled every 50 steps of the recording: evenly spaced in time
+            with analyse_cine(d, fps_hz=1.0, roi=roi, workers=1) as run:
+                for fr in run:
+                    series.append(fr)
+            tracked = track_series(series)
+        raw = np.degrees(series.values["fascicle_angle_rad"])
+        trk = tracked.fascicle_angle_deg
+        obs = np.array([float(r["alpha_mean"]) for _, r in items])
+        ok = np.isfinite(raw)
+        e_raw, e_trk = np.abs(raw[ok] - obs[ok]), np.abs(trk[ok] - obs[ok])
+        raw_err.extend(e_raw)
+        trk_err.extend(e_trk)
+        per.append((f"{subj}_{leg}", len(items), int(ok.sum()), e_raw.mean(), e_trk.mean()))
+    print("\n== real vl-ge-logiq series (9 frames each), fascicle angle vs the observers' mean")
+    for name, n, m, a, b in per:
+        print(f"   {name:8s} frames {m}/{n}  MAE raw {a:5.2f}  tracked {b:5.2f} deg")
+    print(f"   all {len(raw_err)} frames of {len(per)} series: MAE raw {np.mean(raw_err):.2f} deg, "
+          f"tracked {np.mean(trk_err):.2f} deg (observers among themselves: 1.69 deg)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--frames", type=int, default=600)
+    ap.add_argument("--frames-long", type=int, default=10_000)
+    ap.add_argument("--skip-long", action="store_true", help="skip the long-loop memory run")
+    ap.add_argument("--skip-real", action="store_true")
+    a = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="bench-cine-") as d:
+        tmp = Path(d)
+        res, truth = speed(tmp, a.frames)
+        phantom_accuracy(res, truth)
+        if not a.skip_real:
+            real_series()
+        if not a.skip_long:
+            memory(tmp, a.frames_long)
+
+
+if __name__ == "__main__":
+    main()

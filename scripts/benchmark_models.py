@@ -1,0 +1,112 @@
+"""Speed of the muscle models (prints its figures; not a test).
+
+    .venv/bin/python scripts/benchmark_models.py [--runs 50] [--sweep 1000] [--naive]
+
+1. The paper's unipennate WW case (Table 1, P = 50 N, F_ext = 10 N steps, 1 s simulated):
+   median wall time of ``simulate`` over ``--runs`` runs (target <= 5 ms).
+2. A sweep of ``--sweep`` random parameter sets (pennation 5-35 deg, length, stiffness,
+   damping, loads), each 1 s simulated: total wall time (target <= 5 s).
+3. With ``--naive``: the same case with ``solve_ivp`` and a root solve of (4A)-(4B) inside the
+   right-hand side, for comparison.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import statistics
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from pennaview.models import UnipennateWW, simulate
+from pennaview.models import geometry as g
+
+
+def paper_case(runs: int) -> tuple[list[float], list[float]]:
+    """Wall and CPU seconds of each run (CPU time shows what other processes took away)."""
+    m = UnipennateWW.table1()
+    simulate(m)  # warm-up
+    wall, cpu = [], []
+    for _ in range(runs):
+        t0, c0 = time.perf_counter(), time.process_time()
+        simulate(m)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return wall, cpu
+
+
+def sweep(n: int, seed: int = 0) -> tuple[float, float, int, int]:
+    rng = np.random.default_rng(seed)
+    models = []
+    for _ in range(n):
+        k = rng.uniform(500.0, 8000.0, 3)
+        c = k * rng.uniform(0.01, 0.2)
+        models.append((UnipennateWW(
+            alpha_p0_rad=math.radians(rng.uniform(5.0, 35.0)), l0_m=rng.uniform(0.2, 0.5),
+            m0_kg=rng.uniform(0.01, 0.05), m1_kg=rng.uniform(0.1, 0.5), m2_kg=rng.uniform(0.01, 0.05),
+            K0_n_per_m=k[0], K1_n_per_m=k[1], K2_n_per_m=k[2],
+            L0_ns_per_m=c[0], L1_ns_per_m=c[1], L2_ns_per_m=c[2]),
+            rng.uniform(20.0, 60.0), rng.uniform(0.0, 15.0)))
+    t0, c0 = time.perf_counter(), time.process_time()
+    ok = limit = 0
+    for m, p, f in models:
+        r = simulate(m, p_n=p, f_ext_n=f)
+        ok += r.status == "ok"
+        limit += r.status == "geometric_limit"
+    return time.perf_counter() - t0, time.process_time() - c0, ok, limit
+
+
+def naive_case() -> tuple[float, float]:
+    m = UnipennateWW.table1()
+    a0, l0 = m.alpha_p0_rad, m.l0_m
+
+    def x0_of_x(x):
+        # (4B) with (4A) substituted, solved for x0 by a root search at every call
+        def r(x0):
+            al = g.paper_alpha_4a(x0, l0_m=l0, alpha_p0_rad=a0)
+            return x0 - g.paper_x0_4b(x, al, l0_m=l0, alpha_p0_rad=a0)
+        return brentq(r, -0.5 * l0, (l0 - l0 * math.sin(a0)) * 0.999999, xtol=1e-14)
+
+    def rhs(t, y):
+        x, x1, x2, v, v1, v2 = y
+        x0 = x0_of_x(x)
+        al = float(g.paper_alpha_4a(x0, l0_m=l0, alpha_p0_rad=a0))
+        x0d = float(g.paper_x0dot_4c(v, x0, al, l0_m=l0, alpha_p0_rad=a0))
+        c = math.cos(al)
+        s0 = m.L0_ns_per_m * (x0d - v1) + m.K0_n_per_m * (x0 - x1)
+        s1 = m.L1_ns_per_m * (v1 - v2) + m.K1_n_per_m * (x1 - x2)
+        return [v, v1, v2, (-10.0 - s0 * c) / m.m0_kg, (50.0 + s0 - s1) / m.m1_kg,
+                (-50.0 + s1 - m.L2_ns_per_m * v2 - m.K2_n_per_m * x2) / m.m2_kg]
+
+    t0 = time.perf_counter()
+    sol = solve_ivp(rhs, (0.0, 1.0), np.zeros(6), method="LSODA", rtol=1e-8, atol=1e-11)
+    return time.perf_counter() - t0, float(sol.y[0, -1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs", type=int, default=50)
+    ap.add_argument("--sweep", type=int, default=1000)
+    ap.add_argument("--naive", action="store_true")
+    a = ap.parse_args()
+    wall, cpu = paper_case(a.runs)
+    med = statistics.median(wall)
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    print(f"paper unipennate WW, 1 s simulated: median {med * 1e3:.2f} ms wall over {a.runs} runs "
+          f"(min {min(wall) * 1e3:.2f}, max {max(wall) * 1e3:.2f}; median CPU "
+          f"{statistics.median(cpu) * 1e3:.2f} ms); target <= 5 ms: {'OK' if med <= 5e-3 else 'MISSED'}")
+    total, total_cpu, ok, limit = sweep(a.sweep)
+    print(f"sweep of {a.sweep} parameter sets, 1 s each: {total:.2f} s wall, {total_cpu:.2f} s CPU "
+          f"({total / a.sweep * 1e3:.2f} ms each; {ok} ok, {limit} stopped at the geometric limit); "
+          f"target <= 5 s: {'OK' if total <= 5.0 else 'MISSED'}")
+    if a.naive:
+        tn, xn = naive_case()
+        print(f"naive solve_ivp with a root solve inside the rhs: {tn * 1e3:.0f} ms (x(1 s) = {xn:.5f} m)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,222 @@
+"""``pennaview cine`` on inputs the tests build: AVI, multi-frame DICOM, TIFF stack, frame folder."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import tifffile
+from pydicom.dataset import Dataset, FileMetaDataset
+from pydicom.uid import ExplicitVRLittleEndian, generate_uid
+from typer.testing import CliRunner
+
+from pennaview.cine.table import COLUMNS, part_path
+from pennaview.cli import app
+from pennaview.phantom import phantom_frames
+
+runner = CliRunner()
+SHAPE = (240, 280)
+ANGLES = [18.0 + 0.5 * k for k in range(12)]
+
+
+def _u8(px):
+    return np.clip(px * 255 + 0.5, 0, 255).astype(np.uint8)
+
+
+@pytest.fixture(scope="module")
+def loop():
+    """Twelve 240x280 phantom frames (uint8) with a rising fascicle angle, and their truth."""
+    ph = list(phantom_frames(ANGLES, shape=SHAPE, thickness_px=120, seed=4))
+    return [_u8(p.pixels) for p in ph], [p.truth for p in ph]
+
+
+def write_avi(path, frames, fps=25.0):
+    h, w = frames[0].shape
+    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (w, h))
+    assert vw.isOpened()
+    for f in frames:
+        vw.write(cv2.cvtColor(f, cv2.COLOR_GRAY2BGR))
+    vw.release()
+    return path
+
+
+def write_dicom(path, frames, **tags):
+    stack = np.stack(frames)
+    ds = Dataset()
+    ds.file_meta = FileMetaDataset()
+    ds.file_meta.TransferSyntaxUID = ExplicitVRLittleEndian
+    ds.file_meta.MediaStorageSOPClassUID = "1.2.840.10008.5.1.4.1.1.3.1"
+    ds.file_meta.MediaStorageSOPInstanceUID = generate_uid()
+    ds.Modality = "US"
+    ds.NumberOfFrames = stack.shape[0]
+    ds.Rows, ds.Columns = stack.shape[1:]
+    ds.SamplesPerPixel = 1
+    ds.PhotometricInterpretation = "MONOCHROME2"
+    ds.BitsAllocated = ds.BitsStored = 8
+    ds.HighBit = 7
+    ds.PixelRepresentation = 0
+    for key, value in tags.items():
+        setattr(ds, key, value)
+    ds.PixelData = stack.tobytes()
+    ds.save_as(path, enforce_file_format=True)
+    return path
+
+
+def _run(args):
+    res = runner.invoke(app, ["cine", *map(str, args)])
+    assert res.exit_code == 0, (res.exit_code, res.stderr, res.exception)
+    return res
+
+
+def _rows(path_or_text):
+    text = Path(path_or_text).read_text() if isinstance(path_or_text, Path) else path_or_text
+    reader = csv.DictReader(io.StringIO(text))
+    assert tuple(reader.fieldnames) == COLUMNS
+    return list(reader)
+
+
+def _angles(rows, col="fascicle_angle_deg"):
+    return np.array([float(r[col]) if r[col] else np.nan for r in rows])
+
+
+def test_avi(tmp_path, loop):
+    frames, truth = loop
+    avi = write_avi(tmp_path / "loop.avi", frames, fps=25.0)
+    out = tmp_path / "res.csv"
+    plot = tmp_path / "fig.png"
+    res = _run([avi, "--out", out, "--plot", plot, "--mm-per-px", "0.1", "--workers", "2"])
+    rows = _rows(out)
+    assert len(rows) == 12 and [int(r["frame"]) for r in rows] == list(range(12))
+    assert [float(r["time_s"]) for r in rows] == pytest.approx([k / 25 for k in range(12)], abs=1e-6)
+    assert all(r["tracked"] == "1" and r["warning"] == "" for r in rows)
+    th_px, th_mm = _angles(rows, "thickness_px"), _angles(rows, "thickness_mm")
+    assert th_mm == pytest.approx(th_px * 0.1, abs=2e-3)
+    assert th_px == pytest.approx(120, abs=8)
+    err = np.abs(_angles(rows) - ANGLES)
+    assert err.mean() < 1.0
+    assert plot.read_bytes()[:4] == b"\x89PNG"
+    assert "12 frames" in res.stderr and str(out) in res.stderr
+    assert not part_path(out).exists()
+
+
+def test_stdout_without_out_and_quiet(tmp_path, loop):
+    frames, _ = loop
+    avi = write_avi(tmp_path / "loop.avi", frames[:6], fps=30.0)
+    res = _run([avi, "--quiet", "--workers", "1"])
+    rows = _rows(res.stdout)
+    assert len(rows) == 6 and res.stderr == ""
+
+
+def test_multiframe_dicom_uneven_times_and_scale(tmp_path, loop):
+    frames, _ = loop
+    steps_ms = [0, 33, 40, 33, 20, 33, 33, 50, 33, 33, 33, 25]
+    dcm = write_dicom(tmp_path / "loop.dcm", frames, FrameTimeVector=steps_ms, PixelSpacing=[0.2, 0.2])
+    out = tmp_path / "res.csv"
+    _run([dcm, "--out", out, "--quiet"])
+    rows = _rows(out)
+    assert [float(r["time_s"]) for r in rows] == pytest.approx(np.cumsum(steps_ms) / 1000.0, abs=1e-6)
+    assert _angles(rows, "fascicle_length_mm") == pytest.approx(_angles(rows, "fascicle_length_px") * 0.2, abs=2e-3)
+
+
+def test_tiff_stack_needs_fps(tmp_path, loop):
+    frames, _ = loop
+    tif = tmp_path / "loop.tif"
+    tifffile.imwrite(tif, np.stack(frames[:8]))
+    res = runner.invoke(app, ["cine", str(tif), "--out", str(tmp_path / "x.csv")])
+    assert res.exit_code == 2 and res.stderr.startswith("error: ") and "--fps" in res.stderr
+    assert not (tmp_path / "x.csv").exists()
+    out = tmp_path / "res.csv"
+    _run([tif, "--fps", "50", "--out", out, "--quiet"])
+    rows = _rows(out)
+    assert [float(r["time_s"]) for r in rows] == pytest.approx([k / 50 for k in range(8)])
+    assert all(r["thickness_mm"] == "" for r in rows)  # no scale known: millimetres left empty
+
+
+def test_folder_with_a_broken_frame(tmp_path, loop):
+    frames, _ = loop
+    d = tmp_path / "frames"
+    d.mkdir()
+    for k, f in enumerate(frames[:10], start=1):
+        cv2.imwrite(str(d / f"frame_{k}.png"), f)
+    (d / "frame_4.png").write_bytes(b"\x89PNG\r\n\x1a\n" + b"garbage" * 10)
+    (d / "notes.txt").write_text("not a frame")
+    out = tmp_path / "res.csv"
+    _run([d, "--fps", "20", "--out", out, "--quiet", "--roi", "0,0,280,240"])
+    rows = _rows(out)
+    assert len(rows) == 10
+    assert [float(r["time_s"]) for r in rows] == pytest.approx([k / 20 for k in range(10)])
+    broken = rows[3]  # frame_4.png in natural order (frame_10 comes last)
+    assert broken["fascicle_angle_deg"] == "" and broken["tracked"] == "0" and "frame_4.png" in broken["warning"]
+    others = [r for i, r in enumerate(rows) if i != 3]
+    assert all(r["fascicle_angle_deg"] and r["roi_w"] == "280" for r in others)
+    # natural order: the angles rise with the frame number, frame_10 last
+    got = _angles(others)
+    want = np.array([ANGLES[i] for i in range(10) if i != 3])
+    assert np.mean(np.abs(got - want)) < 1.0
+
+
+def test_truncated_video_ends_with_a_warning(tmp_path, loop):
+    frames, _ = loop
+    avi = write_avi(tmp_path / "full.avi", frames * 2)
+    cut = tmp_path / "cut.avi"
+    data = avi.read_bytes()
+    cut.write_bytes(data[: int(len(data) * 0.6)])
+    out = tmp_path / "res.csv"
+    _run([cut, "--out", out, "--quiet"])
+    rows = _rows(out)
+    assert 5 < len(rows) < 24
+    assert "ended after" in rows[-1]["warning"] and rows[-1]["fascicle_angle_deg"] == ""
+    assert all(r["fascicle_angle_deg"] for r in rows[:-1])
+
+
+def test_bad_input_is_one_error_line(tmp_path):
+    still = tmp_path / "still.png"
+    cv2.imwrite(str(still), np.zeros((50, 60), np.uint8))
+    for args in ([still], [tmp_path / "missing.avi"], [still, "--fps", "-3"], [still, "--plot", "fig.xyz"]):
+        res = runner.invoke(app, ["cine", *map(str, args)])
+        assert res.exit_code == 2, (args, res.stderr)
+        lines = res.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in res.stderr
+
+
+def test_roi_outside_the_frames_leaves_no_file(tmp_path, loop):
+    frames, _ = loop
+    avi = write_avi(tmp_path / "loop.avi", frames[:4])
+    out = tmp_path / "res.csv"
+    res = runner.invoke(app, ["cine", str(avi), "--roi", "100,100,400,400", "--out", str(out)])
+    assert res.exit_code == 2 and "outside" in res.stderr
+    assert not out.exists() and not part_path(out).exists()
+
+
+def test_sigterm_keeps_the_finished_frames(tmp_path, loop):
+    frames, _ = loop
+    avi = write_avi(tmp_path / "long.avi", frames * 40)  # 480 frames
+    out = tmp_path / "res.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "pennaview", "cine", str(avi), "--out", str(out),
+                             "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    part = part_path(out)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if part.exists() and part.read_text().count("\n") > 20:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert not part.exists()
+    rows = _rows(out)
+    assert 20 <= len(rows) < 480
+    assert [int(r["frame"]) for r in rows] == list(range(len(rows)))
+    assert all(r["fascicle_angle_deg"] and r["tracked"] == "0" for r in rows)
+    assert b"finished frames are in" in err

@@ -1,0 +1,185 @@
+"""Automatic ultrasound-field detection: synthetic screenshots and the labelled real sets."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pennaview.detection.field import find_ultrasound_field, speckle_mask
+from pennaview.types import Roi
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "us-labelled"
+
+
+def _speckle(rng, rows, cols):
+    # Rayleigh-distributed speckle, the texture of B-mode images
+    return np.clip(rng.rayleigh(0.25, (rows, cols)), 0, 1).astype(np.float32)
+
+
+def test_rectangle_field_in_a_flat_screen_with_text_and_bars():
+    rng = np.random.default_rng(0)
+    screen = np.full((480, 640), 0.15, np.float32)
+    screen[60:440, 150:520] = _speckle(rng, 380, 370)
+    screen[70:200, 20:40] = np.linspace(0, 1, 130)[:, None]  # grey-scale bar
+    for y in range(80, 300, 14):  # a column of "text"
+        screen[y : y + 2, 560:620] = 1.0
+        screen[y : y + 8, 560 + (y % 5) : 562 + (y % 5)] = 1.0
+    screen[20, :] = 0.8  # a thin UI line across the whole screen
+    roi = find_ultrasound_field(screen)
+    assert roi.iou(Roi(150, 60, 370, 380)) >= 0.97
+
+
+def test_colour_input_and_colour_bar():
+    rng = np.random.default_rng(1)
+    screen = np.zeros((300, 400, 3), np.float32)
+    screen[30:270, 80:330] = _speckle(rng, 240, 250)[..., None]
+    # A colour bar with texture-like stripes: coloured, so not speckle
+    screen[40:260, 350:370, 0] = rng.random((220, 20))
+    roi = find_ultrasound_field(screen)
+    assert roi.iou(Roi(80, 30, 250, 240)) >= 0.97
+
+
+def test_whole_image_field_gives_the_full_frame():
+    rng = np.random.default_rng(2)
+    img = _speckle(rng, 200, 260)
+    img[60:120, 150:260] = 0.0  # clipped-black tissue touching the border
+    assert find_ultrasound_field(img) == Roi(0, 0, 260, 200)
+
+
+def test_steered_parallelogram_field_is_trimmed_inside():
+    rng = np.random.default_rng(3)
+    rows, cols = 400, 600
+    img = np.zeros((rows, cols), np.float32)
+    sp = _speckle(rng, rows, cols)
+    for y in range(40, 360):
+        shift = int((y - 40) * 0.3)
+        img[y, 200 - shift : 500 - shift] = sp[y, 200 - shift : 500 - shift]
+    roi = find_ultrasound_field(img)
+    # inside the parallelogram's full-depth core (x 200..404) and the right depth
+    assert roi.y == pytest.approx(40, abs=4) and roi.y + roi.h == pytest.approx(360, abs=4)
+    assert 150 <= roi.x <= 230 and 380 <= roi.x + roi.w <= 460
+
+
+def test_textureless_dark_tissue_still_belongs_to_the_field():
+    """Deep tissue clipped to the darkest grey (1 of 255) on a black (0) screen: no texture,
+    but not background either, so the field reaches down to where the screen starts."""
+    rng = np.random.default_rng(6)
+    screen = np.zeros((300, 400), np.uint8)
+    screen[30:270, 60:340] = 1
+    screen[30:170, 60:340] = rng.integers(1, 200, (140, 280))
+    roi = find_ultrasound_field(screen)
+    assert roi.iou(Roi(60, 30, 280, 240)) >= 0.97
+
+
+def test_thin_black_side_strips_of_a_cropped_export_are_kept():
+    rng = np.random.default_rng(7)
+    img = _speckle(rng, 240, 300)
+    img[:, :15] = 0.0  # the scanner's black edge, with a label on it
+    img[100:110, 3:12] = 1.0
+    img[:, 290:] = 0.0
+    assert find_ultrasound_field(img) == Roi(0, 0, 300, 240)
+    # A grey UI panel of the same width is not slack: it stays out.
+    img[:, :15] = 0.3
+    img[100:110, 3:12] = 1.0
+    roi = find_ultrasound_field(img)
+    assert roi.x == pytest.approx(15, abs=2)
+
+
+def test_integer_input_and_blank_image():
+    rng = np.random.default_rng(4)
+    img = np.zeros((100, 120), np.uint8)
+    img[10:90, 20:100] = rng.integers(0, 256, (80, 80))
+    assert find_ultrasound_field(img).iou(Roi(20, 10, 80, 80)) >= 0.95
+    assert find_ultrasound_field(np.zeros((50, 60))) == Roi(0, 0, 60, 50)
+    with pytest.raises(ValueError, match=r"`pixels` must be an image"):
+        find_ultrasound_field(np.zeros(10))
+
+
+def test_speckle_mask_ignores_flat_and_saturated():
+    rng = np.random.default_rng(5)
+    img = np.ones((40, 40), np.float32)
+    img[:, :20] = rng.random((40, 20)) * 0.5
+    m = speckle_mask(img)
+    assert m[:, 3:17].all() and not m[:, 25:].any()
+
+
+def _labelled():
+    if not (DATA / "labels.csv").is_file():
+        return []
+    with open(DATA / "labels.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+ROWS = _labelled()
+
+
+def _iou_by_set():
+    from pennaview.io import load_image
+
+    out: dict[str, list[tuple[str, float]]] = {}
+    for r in ROWS:
+        img = load_image(DATA / r["path"])
+        truth = Roi.parse(r["roi"]) if r["roi"] else Roi.full(img.shape)
+        out.setdefault(r["set"], []).append((r["path"], find_ultrasound_field(img.pixels).iou(truth)))
+    return out
+
+
+@pytest.fixture(scope="module")
+def iou_by_set():
+    if not ROWS:
+        pytest.skip("../shared/data/us-labelled is not beside the repository")
+    return _iou_by_set()
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("name", ["gm-telemed", "vl-ge-logiq"])
+def test_real_sets_reach_iou_target(iou_by_set, name):
+    worst = min(iou_by_set[name], key=lambda t: t[1])
+    assert worst[1] >= 0.9, f"{name}: {worst[0]} IoU {worst[1]:.3f}"
+
+
+@pytest.mark.realdata
+@pytest.mark.xfail(
+    reason="gm-philips labels are one fixed 350x427 crop on all 15 images, while the steered "
+    "(parallelogram) field differs between images: its inner rectangle is 346-462 px wide",
+    strict=True,
+)
+def test_philips_reaches_iou_target(iou_by_set):
+    assert min(v for _, v in iou_by_set["gm-philips"]) >= 0.9
+
+
+@pytest.mark.realdata
+def test_philips_field_contains_the_labelled_crop_vertically(iou_by_set):
+    """What can be asked of a field detector on gm-philips: the right depth range and a
+    region overlapping most of the labelled crop."""
+    from pennaview.io import load_image
+
+    truth = Roi(250, 79, 350, 427)
+    for r in ROWS:
+        if r["set"] != "gm-philips":
+            continue
+        roi = find_ultrasound_field(load_image(DATA / r["path"]).pixels)
+        ix = max(0, min(roi.x + roi.w, truth.x + truth.w) - max(roi.x, truth.x))
+        assert ix >= 0.85 * truth.w, (r["path"], roi)
+        assert abs(roi.y - truth.y) <= 15, (r["path"], roi)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    rows=st.integers(2, 120),
+    cols=st.integers(2, 120),
+    seed=st.integers(0, 2**32 - 1),
+    density=st.floats(0, 1),
+)
+def test_any_image_gives_a_region_inside_it(rows, cols, seed, density):
+    rng = np.random.default_rng(seed)
+    img = np.where(rng.random((rows, cols)) < density, rng.random((rows, cols)), 0.2)
+    roi = find_ultrasound_field(img.astype(np.float32))
+    assert roi.w > 0 and roi.h > 0
+    assert roi.x >= 0 and roi.y >= 0 and roi.x + roi.w <= cols and roi.y + roi.h <= rows
+    assert min(roi.w, roi.h) >= min(8, rows, cols)

@@ -1,0 +1,103 @@
+"""`measure`'s contract: argument checks, weak evidence gives None + warnings, never a crash."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pennaview.errors import RoiError
+from pennaview.measurement import CONTRACT_KEYS, MeasureParams, Measurement, measure
+from pennaview.measurement.result import Rise
+from pennaview.phantom import make_phantom
+from pennaview.types import Roi
+
+
+@pytest.fixture(scope="module")
+def phantom():
+    return make_phantom(fascicle_angle_deg=24.0, rise=Rise.LEFT, deep_angle_deg=-2.0, seed=6)
+
+
+def test_result_contract(phantom):
+    m = measure(phantom.pixels, mm_per_px=0.08)
+    assert isinstance(m, Measurement)
+    d = m.to_dict()
+    assert tuple(d) == CONTRACT_KEYS
+    assert d["fascicles_rise"] == "left"
+    assert d["thickness_mm"] == pytest.approx(d["thickness_px"] * 0.08, rel=1e-3)
+    assert d["pennation_angle_deg"] == pytest.approx(d["fascicle_angle_deg"] - d["deep_aponeurosis_angle_deg"], abs=1e-3)
+    assert 0.0 <= d["quality"] <= 1.0
+    assert d["quality"] > 0.5  # a clean phantom is trustworthy
+    assert m.segments_px.ndim == 2 and m.segments_px.shape[1] == 4 and len(m.segments_px) > 0
+    assert m.superficial.curve and m.deep.curve
+
+
+def test_without_scale_mm_are_none(phantom):
+    m = measure(phantom.pixels)
+    assert m.thickness_mm is None and m.fascicle_length_mm is None
+
+
+@pytest.mark.parametrize(
+    "roi, match",
+    [
+        (Roi(0, 0, 0, 10), "is empty"),
+        (Roi(500, 0, 100, 100), "lies outside"),
+        (Roi(-1, 0, 100, 100), "lies outside"),
+        (Roi(0, 0, 4, 4), "too small"),
+    ],
+)
+def test_bad_roi_raises_roi_error(phantom, roi, match):
+    with pytest.raises(RoiError, match=match):
+        measure(phantom.pixels, roi=roi)
+
+
+def test_bad_pixels_and_scale_are_named(phantom):
+    with pytest.raises(ValueError, match="`pixels`"):
+        measure(np.zeros((10, 10, 3), np.float32))
+    with pytest.raises(ValueError, match="`mm_per_px`"):
+        measure(phantom.pixels, mm_per_px=0.0)
+    with pytest.raises(ValueError, match="`mm_per_px`"):
+        measure(phantom.pixels, mm_per_px=float("nan"))
+
+
+@pytest.mark.parametrize(
+    "pixels",
+    [
+        np.zeros((200, 300), np.float32),
+        np.ones((200, 300), np.float32),
+        np.random.default_rng(0).random((200, 300)).astype(np.float32),
+        np.full((64, 64), np.nan, np.float32),
+    ],
+    ids=["black", "white", "noise", "nan"],
+)
+def test_no_structure_gives_warnings_not_errors(pixels):
+    m = measure(pixels, roi=Roi.full(pixels.shape))
+    assert isinstance(m, Measurement)
+    assert m.warnings, "weak evidence must say why"
+    assert m.quality < 0.5
+    assert m.fascicles_rise in (Rise.RIGHT, Rise.LEFT)
+    # whatever was measured is finite
+    for v in (m.fascicle_angle_rad, m.thickness_px, m.fascicle_length_px):
+        assert v is None or math.isfinite(v)
+    d = m.to_dict()
+    assert tuple(d) == CONTRACT_KEYS
+
+
+def test_integer_and_float64_input(phantom):
+    m8 = measure((phantom.pixels * 255).astype(np.uint8).astype(np.float64) / 255.0)
+    m = measure(phantom.pixels)
+    assert m8.fascicle_angle_rad == pytest.approx(m.fascicle_angle_rad, abs=math.radians(0.2))
+
+
+def test_prior_fixes_direction_and_narrows_search(phantom):
+    first = measure(phantom.pixels)
+    again = measure(phantom.pixels, prior=first)
+    assert again.fascicles_rise is first.fascicles_rise
+    assert again.fascicle_angle_rad == pytest.approx(first.fascicle_angle_rad, abs=1e-6)
+    assert again.thickness_px == pytest.approx(first.thickness_px, abs=0.5)
+
+
+def test_params_change_the_working_resolution(phantom):
+    coarse = measure(phantom.pixels, params=MeasureParams(work_size_px=192))
+    assert math.degrees(coarse.fascicle_angle_rad) == pytest.approx(24.0, abs=0.5)
