@@ -164,9 +164,9 @@ def _render(lay: _Layout, fascicle_angle: float, speckle: np.ndarray, noise: flo
     inside = np.clip((y - y_s) / 2.0 + 0.5, 0, 1) * np.clip((y_d - y) / 2.0 + 0.5, 0, 1)
     below = np.clip((y - y_d - w) / 2.0 + 0.5, 0, 1)
     img = 0.2 + 0.55 * np.minimum(fas, 1.0) * inside + 0.35 * deep_tex * below
-    # aponeuroses: thick bright bands, a box of width w smoothed by a Gaussian of w/4, whose
+    # aponeuroses: thick bright bands, a box of width w smoothed by a Gaussian of w/6, whose
     # half-level crossings are exactly the box's edges
-    img += 0.9 * (_box(y, y_s - w, y_s, w / 4.0) + _box(y, y_d, y_d + w, w / 4.0))
+    img += 0.9 * (_box(y, y_s - w, y_s, w / 6.0) + _box(y, y_d, y_d + w, w / 6.0))
     # skin and subcutaneous layers: near-horizontal bright lines above the superficial band
     img += 0.6 * np.exp(-0.5 * ((y - 0.03 * rows) / 2.0) ** 2)
     for yl, wl, bl in lay.sub_lines:

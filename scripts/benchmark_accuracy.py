@@ -53,6 +53,7 @@ class Row:
     alpha: float | None = None
     gamma: float | None = None
     height: float | None = None
+    height_edge: float | None = None
     rise: str | None = None
     quality: float = 0.0
     ms: float = 0.0
@@ -75,6 +76,17 @@ def read_grey(path: Path) -> np.ndarray:
     return to_grey(raw, channel_order="bgr", source=str(path))
 
 
+def thickness_where_labelled(m) -> float | None:
+    """Vertical distance between the measured lines at the region's left end in the analysis
+    frame (the screen's right end when fascicles rise left): where the labels' heights were
+    taken, as the data show (they match there on every set, not at the centre)."""
+    if m.superficial is None or m.deep is None:
+        return None
+    r = m.roi
+    x = r.x if m.fascicles_rise.value == "right" else r.x + r.w - 1
+    return float(m.deep.y_at(x) - m.superficial.y_at(x))
+
+
 def run(data: Path, sets: tuple[str, ...], params: MeasureParams = MeasureParams()) -> list[Row]:
     """Measure every labelled image of ``sets``; one :class:`Row` each."""
     out = []
@@ -89,6 +101,7 @@ def run(data: Path, sets: tuple[str, ...], params: MeasureParams = MeasureParams
         row.alpha = None if m.fascicle_angle_rad is None else math.degrees(m.fascicle_angle_rad)
         row.gamma = None if m.deep_angle_rad is None else math.degrees(m.deep_angle_rad)
         row.height = m.thickness_px
+        row.height_edge = thickness_where_labelled(m)
         row.rise = m.fascicles_rise.value
         row.quality = m.quality
         row.ms = ms
@@ -116,8 +129,9 @@ def summarise(rows: list[Row]) -> dict[str, dict]:
                if r.alpha is not None and r.gamma is not None and r.gamma_true is not None]
         p = _stats(pen) if pen else (math.nan, math.nan)
         h = _stats([r.height - r.height_true for r in rs if r.height is not None])
+        he = _stats([r.height_edge - r.height_true for r in rs if r.height_edge is not None])
         res[s] = dict(n=len(rs), unmeasured=unmeasured, wrong_direction=wrong, alpha=a, pennation=p,
-                      thickness=h, ms=float(np.median([r.ms for r in rs])),
+                      thickness=h, thickness_edge=he, ms=float(np.median([r.ms for r in rs])),
                       quality=float(np.median([r.quality for r in rs])))
     return res
 
@@ -128,7 +142,7 @@ def _fmt(v: float | None, nd: int = 2) -> str:
 
 def report(summary: dict[str, dict]) -> str:
     head = (f"{'set':<12} {'n':>4} {'unmeas':>6} {'wrongdir':>8} | {'alpha MAE':>9} {'bias':>6} {'floor':>6} {'TimTr':>6}"
-            f" | {'penn MAE':>8} {'bias':>6} {'floor':>6} | {'thick MAE':>9} {'bias':>6} {'floor':>6} {'TimTr':>6}"
+            f" | {'penn MAE':>8} {'bias':>6} {'floor':>6} | {'thick MAE':>9} {'bias':>6} {'@lab-x':>6} {'bias':>6} {'floor':>6} {'TimTr':>6}"
             f" | {'ms':>5} {'qual':>5}")
     lines = [head, "-" * len(head)]
     for s, v in summary.items():
@@ -138,11 +152,15 @@ def report(summary: dict[str, dict]) -> str:
             f"{s:<12} {v['n']:>4} {v['unmeasured']:>6} {v['wrong_direction']:>8} | "
             f"{_fmt(v['alpha'][0]):>9} {_fmt(v['alpha'][1])} {_fmt(fa)} {_fmt(ta)} | "
             f"{_fmt(v['pennation'][0]):>8} {_fmt(v['pennation'][1])} {_fmt(fp)} | "
-            f"{_fmt(v['thickness'][0], 1):>9} {_fmt(v['thickness'][1], 1)} {_fmt(fh, 1)} {_fmt(th, 1)} | "
+            f"{_fmt(v['thickness'][0], 1):>9} {_fmt(v['thickness'][1], 1)} "
+            f"{_fmt(v['thickness_edge'][0], 1)} {_fmt(v['thickness_edge'][1], 1)} {_fmt(fh, 1)} {_fmt(th, 1)} | "
             f"{v['ms']:5.1f} {v['quality']:5.2f}"
         )
     lines.append("MAE and bias (pennaview - observers' mean) in degrees and pixels; floor = observer vs other two;"
                  " TimTr = TimTrack (per-set parameters); ms = median per image incl. first-call costs")
+    lines.append("thick = thickness_px as DESIGN.md defines it (at the region's horizontal centre); @lab-x = the"
+                 " same two lines' distance at the region's left end in the analysis frame, where the labels were"
+                 " taken")
     return "\n".join(lines)
 
 
@@ -202,10 +220,11 @@ def main(argv: list[str] | None = None) -> int:
         with open(args.csv, "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["set", "path", "rise_true", "rise", "alpha_true", "alpha", "gamma_true", "gamma",
-                        "height_true", "height", "quality", "ms", "warnings"])
+                        "height_true", "height", "height_at_label_x", "quality", "ms", "warnings"])
             for r in rows:
                 w.writerow([r.set, r.path, r.rise_true, r.rise, r.alpha_true, r.alpha, r.gamma_true, r.gamma,
-                            r.height_true, r.height, round(r.quality, 3), round(r.ms, 2), "; ".join(r.warnings)])
+                            r.height_true, r.height, r.height_edge, round(r.quality, 3), round(r.ms, 2),
+                            "; ".join(r.warnings)])
     if args.plot:
         bland_altman(rows, args.plot)
         print(f"wrote {args.plot}")

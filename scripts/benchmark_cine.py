@@ -13,7 +13,9 @@ Prints:
    labels in ``../shared/data/us-labelled/labels.csv``): mean absolute difference from the
    observers' mean, raw against tracked.
 
-Usage: ``.venv/bin/python scripts/benchmark_cine.py [--frames-long 10000] [--skip-long]``
+Usage: ``.venv/bin/python scripts/benchmark_cine.py [--skip-long] [--skip-real] [--work-dir DIR]``
+(``--work-dir`` keeps the generated loops for the next run; the speed figures are only as good
+as the machine is idle: the load average is printed beside them.)
 """
 
 from __future__ import annotations
@@ -132,10 +134,14 @@ def col(rows, name) -> np.ndarray:
 
 
 def speed(tmp: Path, n: int) -> tuple[Path, np.ndarray]:
-    avi = tmp / "loop600.avi"
+    avi = tmp / f"loop{n}.avi"
     t = time.perf_counter()
-    truth = write_loop(avi, n)
-    print(f"[setup] wrote {n}-frame 480x560 MJPG AVI in {time.perf_counter() - t:.1f} s")
+    if avi.is_file():  # kept from an earlier run with --work-dir (the trajectory is fixed)
+        truth = trajectory(n, 30.0)
+        print(f"[setup] reusing {avi}")
+    else:
+        truth = write_loop(avi, n)
+        print(f"[setup] wrote {n}-frame 480x560 MJPG AVI in {time.perf_counter() - t:.1f} s")
     print(f"\n== speed: {n} frames 480x560, end to end (python -m pennaview cine, start-up included)")
     print(f"   cores: {os.cpu_count()}, load average before: {os.getloadavg()[0]:.2f}")
     for parallel, workers in (("processes", 2), ("threads", 2), ("processes", 1)):
@@ -170,15 +176,16 @@ def phantom_accuracy(res: Path, truth: np.ndarray) -> None:
 
 
 def memory(tmp: Path, n: int) -> None:
-    avi = tmp / f"loop{n}.avi"
+    avi = tmp / f"long{n}.avi"
     t = time.perf_counter()
-    write_loop(avi, n, cycle=300)
-    print(f"\n[setup] wrote {n}-frame 480x560 AVI (300 distinct frames repeated) in "
-          f"{time.perf_counter() - t:.1f} s")
+    if not avi.is_file():
+        write_loop(avi, n, cycle=300)
+        print(f"\n[setup] wrote {n}-frame 480x560 AVI (300 distinct frames repeated) in "
+              f"{time.perf_counter() - t:.1f} s")
     out = tmp / "res_long.csv"
     el, pss, rss, _ = run_cli([str(avi), "--out", str(out), "--quiet", "--workers", "2"], sample_memory=True)
     rows = read_csv(out)
-    print(f"== memory: {n} frames: {len(rows)} rows in {el:.1f} s ({n / el:.1f} frames/s)")
+    print(f"\n== memory: {n} frames: {len(rows)} rows in {el:.1f} s ({n / el:.1f} frames/s)")
     print(f"   peak memory of the process tree (sum of PSS): {pss / 1024:.0f} MB; "
           f"largest single process RSS: {rss / 1024:.0f} MB")
 
@@ -233,9 +240,13 @@ def main() -> None:
     ap.add_argument("--frames-long", type=int, default=10_000)
     ap.add_argument("--skip-long", action="store_true", help="skip the long-loop memory run")
     ap.add_argument("--skip-real", action="store_true")
+    ap.add_argument("--work-dir", type=Path, help="keep the generated loops here and reuse them")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="bench-cine-") as d:
         tmp = Path(d)
+        if a.work_dir is not None:
+            a.work_dir.mkdir(parents=True, exist_ok=True)
+            tmp = a.work_dir
         res, truth = speed(tmp, a.frames)
         phantom_accuracy(res, truth)
         if not a.skip_real:

@@ -43,6 +43,63 @@ def render_loop(path: Path, *, alpha_deg: np.ndarray, thickness_px: np.ndarray, 
                      metadata={"unit": "mm", "finterval": 1.0 / fps_hz, "axes": "TYX"})
 
 
+def run_once(a, seed: int, *, verbose: bool) -> dict:
+    """One closed loop; returns its figures (and prints the details when ``verbose``)."""
+    say = print if verbose else (lambda *_: None)
+    out_dir = a.out_dir if verbose else a.out_dir / f"seed{seed}"
+    tt_m = a.thickness_mm * 1e-3
+    l0_m = tt_m / math.sin(math.radians(a.alpha0))
+    truth_model = UnipennateWW.table1(alpha_p0_deg=a.alpha0, l0_m=l0_m)
+    n = int(round(a.t_end * a.fps)) + 1
+    t = np.arange(n) / a.fps
+    sim = simulate(truth_model, problem=Problem.DISPLACEMENT, p_n=a.p, f_ext_n=a.fext, t_eval_s=t,
+                   t_end_s=float(t[-1]))
+    alpha_true = np.degrees(sim.alpha_rad[0])
+    thick_px = np.full(n, a.thickness_mm / a.mm_per_px)  # the model's thickness is constant
+    stack = out_dir / "closed_loop.tif"
+    t0 = time.perf_counter()
+    render_loop(stack, alpha_deg=alpha_true, thickness_px=thick_px, fps_hz=a.fps,
+                mm_per_px=a.mm_per_px, noise=a.noise, seed=seed)
+    t_render = time.perf_counter() - t0
+    say(f"truth: ww-uni Table 1, alpha_p0 {a.alpha0} deg, tt {tt_m * 1e3:.1f} mm, l0 {l0_m * 1e3:.2f} mm, "
+        f"P {a.p} N, F_ext {a.fext} N; pennation {alpha_true[0]:.2f} -> {alpha_true[-1]:.2f} deg")
+    say(f"cine:  {stack} ({n} frames, {a.fps:g} fps, {a.mm_per_px} mm/px, noise {a.noise}, seed {seed}), "
+        f"rendered in {t_render:.1f} s")
+
+    t0 = time.perf_counter()
+    series = measure_series(stack, tracked=not a.raw)
+    t_meas = time.perf_counter() - t0
+    meas_err = np.degrees(series.pennation_rad) - alpha_true
+    th_err = series.thickness_m * 1e3 - a.thickness_mm
+    say(f"measurement ({'tracked' if not a.raw else 'raw'}, {t_meas:.1f} s): pennation error vs truth "
+        f"mean {np.nanmean(meas_err):+.3f}, MAE {np.nanmean(np.abs(meas_err)):.3f}, "
+        f"max |err| {np.nanmax(np.abs(meas_err)):.3f} deg; thickness error mean {np.nanmean(th_err):+.3f} mm")
+
+    c = compare(series, model="ww-uni", p_n=a.p, f_ext_n=a.fext)
+    ic = c.initial[0]
+    say(f"initial from frame 0: alpha_p0 {ic.alpha_p0_deg:.3f} deg, tt {ic.tt_m * 1e3:.3f} mm, "
+        f"l0 {ic.l0_m * 1e3:.2f} mm (measured fascicle length {ic.fascicle_length_measured_m * 1e3:.2f} mm)")
+    pred_err = np.degrees(c.parts[0].pennation_predicted_rad) - alpha_true
+    say(f"prediction vs truth (initial-condition error carried forward): mean {np.nanmean(pred_err):+.3f}, "
+        f"max |err| {np.nanmax(np.abs(pred_err)):.3f} deg")
+    ok = c.pennation_max_abs_diff_deg <= 0.5
+    say(f"compare: pennation MAE {c.pennation_mae_deg:.3f} deg, max |diff| "
+        f"{c.pennation_max_abs_diff_deg:.3f} deg over {n} frames  [target <= 0.5: {'PASS' if ok else 'FAIL'}]")
+    f = estimate_force(series, f_ext_n=a.fext)
+    err = 100 * (f.step_force_n - a.p) / a.p
+    say(f"estimate-force: step P {f.step_force_n:.2f} N ({err:+.2f} % of {a.p} N)  "
+        f"[target within 5 %: {'PASS' if abs(err) <= 5 else 'FAIL'}]; thickness up to "
+        f"{f.thickness_max_abs_deviation_pct:.2f} % off tt")
+    r = fit(series, p_n=0.6 * a.p, f_ext_n=a.fext)
+    say(f"fit (start {0.6 * a.p:g} N): P {r.p_n:.2f} N ({100 * (r.p_n - a.p) / a.p:+.2f} %), sd {r.p_sd_n:.2f} N, "
+        f"residual RMS {r.residual_rms_deg:.3f} deg (start {r.initial_residual_rms_deg:.3f}), nfev {r.nfev}")
+    say("CLI:   .venv/bin/pennaview compare " + str(stack) + f" --model ww-uni --p {a.p:g} --fext {a.fext:g} "
+        f"--estimate-force --fit --out {out_dir / 'closed_loop.csv'} --plot {out_dir / 'closed_loop.png'} --json")
+    return {"seed": seed, "meas_mae": float(np.nanmean(np.abs(meas_err))),
+            "alpha0_err": float(ic.alpha_p0_deg - a.alpha0), "mae": c.pennation_mae_deg,
+            "max": c.pennation_max_abs_diff_deg, "p_err": err, "fit_err": 100 * (r.p_n - a.p) / a.p}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out-dir", type=Path, default=Path("/tmp/pennaview-closed-loop"))
@@ -55,6 +112,7 @@ def main() -> None:
     ap.add_argument("--fext", type=float, default=10.0)
     ap.add_argument("--noise", type=float, default=0.3)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seeds", type=int, default=1, help="run seeds seed..seed+N-1 and print a table")
     ap.add_argument("--raw", action="store_true", help="single-frame values instead of tracked")
     ap.add_argument("--paper-geometry", action="store_true",
                     help="the paper's own l0 = 0.3429 m (tt = l0 sin(alpha_p0) = 88.7 mm at 15 deg) "
@@ -63,56 +121,20 @@ def main() -> None:
     if a.paper_geometry:
         a.thickness_mm = 342.9 * math.sin(math.radians(a.alpha0))
         a.mm_per_px = 0.25
-
-    tt_m = a.thickness_mm * 1e-3
-    l0_m = tt_m / math.sin(math.radians(a.alpha0))
-    truth_model = UnipennateWW.table1(alpha_p0_deg=a.alpha0, l0_m=l0_m)
-    n = int(round(a.t_end * a.fps)) + 1
-    t = np.arange(n) / a.fps
-    sim = simulate(truth_model, problem=Problem.DISPLACEMENT, p_n=a.p, f_ext_n=a.fext, t_eval_s=t,
-                   t_end_s=float(t[-1]))
-    alpha_true = np.degrees(sim.alpha_rad[0])
-    thick_px = np.full(n, a.thickness_mm / a.mm_per_px)  # the model's thickness is constant
-    stack = a.out_dir / "closed_loop.tif"
-    t0 = time.perf_counter()
-    render_loop(stack, alpha_deg=alpha_true, thickness_px=thick_px, fps_hz=a.fps,
-                mm_per_px=a.mm_per_px, noise=a.noise, seed=a.seed)
-    t_render = time.perf_counter() - t0
-    print(f"truth: ww-uni Table 1, alpha_p0 {a.alpha0} deg, tt {tt_m * 1e3:.1f} mm, l0 {l0_m * 1e3:.2f} mm, "
-          f"P {a.p} N, F_ext {a.fext} N; pennation {alpha_true[0]:.2f} -> {alpha_true[-1]:.2f} deg")
-    print(f"cine:  {stack} ({n} frames, {a.fps:g} fps, {a.mm_per_px} mm/px, noise {a.noise}), "
-          f"rendered in {t_render:.1f} s")
-
-    t0 = time.perf_counter()
-    series = measure_series(stack, tracked=not a.raw)
-    t_meas = time.perf_counter() - t0
-    meas_err = np.degrees(series.pennation_rad) - alpha_true
-    th_err = series.thickness_m * 1e3 - a.thickness_mm
-    print(f"measurement ({'tracked' if not a.raw else 'raw'}, {t_meas:.1f} s): pennation error vs truth "
-          f"mean {np.nanmean(meas_err):+.3f}, MAE {np.nanmean(np.abs(meas_err)):.3f}, "
-          f"max |err| {np.nanmax(np.abs(meas_err)):.3f} deg; thickness error mean {np.nanmean(th_err):+.3f} mm")
-
-    c = compare(series, model="ww-uni", p_n=a.p, f_ext_n=a.fext)
-    ic = c.initial[0]
-    print(f"initial from frame 0: alpha_p0 {ic.alpha_p0_deg:.3f} deg, tt {ic.tt_m * 1e3:.3f} mm, "
-          f"l0 {ic.l0_m * 1e3:.2f} mm (measured fascicle length {ic.fascicle_length_measured_m * 1e3:.2f} mm)")
-    pred_err = np.degrees(c.parts[0].pennation_predicted_rad) - alpha_true
-    print(f"prediction vs truth (initial-condition error carried forward): mean {np.nanmean(pred_err):+.3f}, "
-          f"max |err| {np.nanmax(np.abs(pred_err)):.3f} deg")
-    ok = c.pennation_max_abs_diff_deg <= 0.5
-    print(f"compare: pennation MAE {c.pennation_mae_deg:.3f} deg, max |diff| "
-          f"{c.pennation_max_abs_diff_deg:.3f} deg over {n} frames  [target <= 0.5: {'PASS' if ok else 'FAIL'}]")
-
-    f = estimate_force(series, f_ext_n=a.fext)
-    err = 100 * (f.step_force_n - a.p) / a.p
-    print(f"estimate-force: step P {f.step_force_n:.2f} N ({err:+.2f} % of {a.p} N)  "
-          f"[target within 5 %: {'PASS' if abs(err) <= 5 else 'FAIL'}]; thickness up to "
-          f"{f.thickness_max_abs_deviation_pct:.2f} % off tt")
-    r = fit(series, p_n=0.6 * a.p, f_ext_n=a.fext)
-    print(f"fit (start {0.6 * a.p:g} N): P {r.p_n:.2f} N ({100 * (r.p_n - a.p) / a.p:+.2f} %), sd {r.p_sd_n:.2f} N, "
-          f"residual RMS {r.residual_rms_deg:.3f} deg (start {r.initial_residual_rms_deg:.3f}), nfev {r.nfev}")
-    print("CLI:   .venv/bin/pennaview compare " + str(stack) + f" --model ww-uni --p {a.p:g} --fext {a.fext:g} "
-          f"--estimate-force --fit --out {a.out_dir / 'closed_loop.csv'} --plot {a.out_dir / 'closed_loop.png'} --json")
+    if a.seeds <= 1:
+        run_once(a, a.seed, verbose=True)
+        return
+    rows = [run_once(a, s, verbose=False) for s in range(a.seed, a.seed + a.seeds)]
+    print(f"tt {a.thickness_mm:.1f} mm, {a.mm_per_px} mm/px, {a.fps:g} fps, noise {a.noise}, P {a.p} N, "
+          f"F_ext {a.fext} N ({'raw' if a.raw else 'tracked'})")
+    print("seed  meas MAE  alpha0 err  compare MAE  compare max  est. P err  fit P err")
+    for r in rows:
+        print(f"{r['seed']:>4}  {r['meas_mae']:8.3f}  {r['alpha0_err']:+10.3f}  {r['mae']:11.3f}  "
+              f"{r['max']:11.3f}  {r['p_err']:+9.2f}%  {r['fit_err']:+8.2f}%")
+    mx = np.array([r["max"] for r in rows])
+    pe = np.abs([r["p_err"] for r in rows])
+    print(f"compare max |diff| <= 0.5 deg: {int((mx <= 0.5).sum())}/{len(rows)} (worst {mx.max():.3f}); "
+          f"|est. P err| <= 5 %: {int((pe <= 5).sum())}/{len(rows)} (worst {pe.max():.2f} %)")
 
 
 if __name__ == "__main__":

@@ -220,3 +220,30 @@ def test_sigterm_keeps_the_finished_frames(tmp_path, loop):
     assert [int(r["frame"]) for r in rows] == list(range(len(rows)))
     assert all(r["fascicle_angle_deg"] and r["tracked"] == "0" for r in rows)
     assert b"finished frames are in" in err
+
+
+def test_progress_line_shows_frames_rate_and_time_left(capsys):
+    from pennaview.cli.cine import _Progress
+
+    p = _Progress(enabled=True, every_s=0.0)
+    p.start(100)
+    for _ in range(40):
+        p.step()
+    p.done()
+    err = capsys.readouterr().err
+    last = err.strip().split("\r")[-1]
+    assert last.startswith("40/100 frames") and "frames/s" in last and "left" in last
+    quiet = _Progress(enabled=False)
+    quiet.start(10)
+    quiet.step()
+    quiet.done()
+    assert capsys.readouterr().err == ""
+
+
+def test_no_track_keeps_raw_values(tmp_path, loop):
+    frames, _ = loop
+    avi = write_avi(tmp_path / "loop.avi", frames[:8])
+    out = tmp_path / "res.csv"
+    _run([avi, "--out", out, "--quiet", "--no-track", "--workers", "1"])
+    rows = _rows(out)
+    assert all(r["tracked"] == "0" and r["fascicle_angle_deg"] == r["fascicle_angle_raw_deg"] for r in rows)

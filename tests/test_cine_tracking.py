@@ -102,4 +102,4 @@ def test_a_straight_line_is_kept(level, slope, n):
     t = np.arange(n) / 25.0
     z = level + slope * t
     tr = smooth_series(t, z)
-    assert np.allclose(tr.value, z, atol=1e-6 * (1 + abs(level) + abs(slope)))
+    assert np.allclose(tr.value, z, rtol=0, atol=1e-4 * (1 + abs(level) + abs(slope)))

@@ -47,6 +47,11 @@ def test_round_trip_model_against_its_own_motion():
     np.testing.assert_allclose(p.fascicle_length_predicted_m, TT_M / np.sin(p.pennation_predicted_rad), rtol=1e-9)
     assert p.thickness_model_m == pytest.approx(TT_M)
     assert c.status == "ok" and all(w == () for w in c.warnings)
+    # the densely sampled model (for figures) passes through the frame predictions
+    td, ad, ld = c.dense
+    assert td.size > 4 * t.size
+    np.testing.assert_allclose(np.interp(t, td, ad[0]), p.pennation_predicted_rad, atol=1e-9)
+    np.testing.assert_allclose(np.interp(t, td, ld[0]), length, rtol=1e-7)
 
 
 def test_wrong_load_is_seen_as_a_difference():

@@ -101,3 +101,14 @@ def test_prior_fixes_direction_and_narrows_search(phantom):
 def test_params_change_the_working_resolution(phantom):
     coarse = measure(phantom.pixels, params=MeasureParams(work_size_px=192))
     assert math.degrees(coarse.fascicle_angle_rad) == pytest.approx(24.0, abs=0.5)
+
+
+@pytest.mark.parametrize("roi", [Roi(0, 0, 8, 8), Roi(10, 10, 500, 12), Roi(0, 0, 560, 30), Roi(10, 10, 12, 460)])
+def test_slivers_are_handled(phantom, roi):
+    m = measure(phantom.pixels, roi=roi)
+    assert m.roi == roi
+    if m.thickness_px is not None:
+        assert m.thickness_px > 0
+    # a sliver holds too little to trust
+    assert m.quality < 0.5
+    assert m.fascicle_angle_rad is None or m.warnings or m.quality < 0.5

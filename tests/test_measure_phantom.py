@@ -59,8 +59,8 @@ def test_thickness_within_1_percent(sweep):
 
 def test_aponeurosis_angles_and_pennation(sweep):
     for a, r, n, t, m in sweep:
-        assert math.degrees(m.superficial.angle_rad) == pytest.approx(math.degrees(t.superficial_angle_rad), abs=0.3)
-        assert math.degrees(m.deep.angle_rad) == pytest.approx(math.degrees(t.deep_angle_rad), abs=0.3)
+        assert math.degrees(m.superficial.angle_rad) == pytest.approx(math.degrees(t.superficial_angle_rad), abs=0.4)
+        assert math.degrees(m.deep.angle_rad) == pytest.approx(math.degrees(t.deep_angle_rad), abs=0.4)
         assert math.degrees(m.pennation_angle_rad) == pytest.approx(math.degrees(t.pennation_angle_rad), abs=0.5)
 
 

@@ -1,1 +1,28 @@
-"""cine"""
+"""Cine loops: streaming per-frame analysis, temporal tracking, and the per-frame CSV.
+
+- :func:`analyse_cine` (:mod:`pennaview.cine.stream`): frames in, :class:`FrameResult` out, in
+  order, on several cores, in bounded memory;
+- :func:`smooth_series` (:mod:`pennaview.cine.tracking`): robust forward-backward smoothing;
+- :class:`CineSeries`, :func:`track_series` (:mod:`pennaview.cine.series`): the tracked values;
+- :class:`CineCsvWriter` (:mod:`pennaview.cine.table`): the CSV, written so no frame is lost.
+"""
+
+from pennaview.cine.series import CineSeries, TrackedSeries, track_series
+from pennaview.cine.stream import CineRun, FrameResult, Parallel, analyse_cine
+from pennaview.cine.table import COLUMNS, CineCsvWriter
+from pennaview.cine.tracking import Track, TrackParams, smooth_series
+
+__all__ = [
+    "analyse_cine",
+    "CineRun",
+    "FrameResult",
+    "Parallel",
+    "smooth_series",
+    "Track",
+    "TrackParams",
+    "CineSeries",
+    "TrackedSeries",
+    "track_series",
+    "CineCsvWriter",
+    "COLUMNS",
+]

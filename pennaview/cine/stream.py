@@ -12,18 +12,31 @@ How a loop is analysed (:func:`analyse_cine`):
    (:mod:`pennaview.cine.tracking`) then does what a frame-to-frame prior would do, forward and
    backward, without drift. If the first frames cannot be measured, the first one that can
    becomes the reference (frames before it are measured alone).
+
+   Measured (13 Dec 2026, the measurement of that day): on the 17 real ``vl-ge-logiq``
+   9-frame series, mean absolute difference from the observers, single-frame / tracked:
+   no prior 1.53 / 1.30 deg, reference prior 1.52 / 1.32 deg, chained prior 1.49 / 1.28 deg;
+   on a 90-frame phantom loop all three gave 0.341 / 0.334 deg. Chaining buys at most a few
+   hundredths of a degree and costs the second core, so the reference prior is used.
 3. **Parallel, ordered, bounded.** Later frames go to a pool of ``workers`` processes in chunks
    of ``chunk_frames``; at most ``max_in_flight`` chunks are queued, so memory does not grow with
    the loop, and results come back in frame order. Only the region of each frame travels to a
-   worker (the measurement reads nothing outside it).
+   worker (the measurement reads nothing outside it), through a ring of shared-memory slots.
 4. **Never stop for one frame.** A frame that cannot be read or measured yields a
    :class:`FrameResult` with ``measurement=None`` and a warning; a source that ends early adds a
-   run warning (:attr:`CineRun.warnings`).
+   run warning (:attr:`CineRun.warnings`). If a worker process dies, the frames it held get a
+   warning and the rest of the loop is measured in this process.
 
-Processes versus threads: the measurement is numpy/OpenCV work on a small working image, with
-enough pure-Python in between that two threads hold the GIL much of the time; processes scale
-better on two cores (see ``scripts/benchmark_cine.py``, which measures both). ``parallel=
-Parallel.THREADS`` remains available.
+Processes versus threads: the measurement is numpy/OpenCV work on a small working image with
+much pure Python and many small-array numpy calls in between, which hold the GIL: two threads
+measuring the same frames were no faster than one (measured: 14-15 ms a frame against 12-13 ms
+serially), while processes share nothing. Processes cost the main process about 1 ms a frame
+more (the shared-memory copy and the results coming back); ``scripts/benchmark_cine.py``
+measures both end to end. ``parallel=Parallel.THREADS`` remains available.
+
+Workers are forked (where the platform can) when the run starts, before the source is opened,
+with OpenCV set to one thread around the fork: every worker is one core's worth of work, and
+calling ``cv2.setNumThreads`` inside a forked child can deadlock (seen in testing).
 """
 
 from __future__ import annotations
@@ -566,11 +579,8 @@ def _make_executor(parallel: Parallel, workers: int) -> Executor:
         # tracked once, here, and not "leaked" by trackers of their own.
         resource_tracker.ensure_running()
     ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
-    if os.environ.get("PENNAVIEW_CV_THREADS_TRICK", "1") == "1":
-        with _single_threaded_opencv():
-            ex.submit(_noop).result()  # fork the workers now (all at once, with fork)
-    else:
-        ex.submit(_noop).result()
+    with _single_threaded_opencv():
+        ex.submit(_noop).result()  # fork the workers now (all at once, with fork)
     return ex
 
 

@@ -130,7 +130,7 @@ class CineCsvWriter:
     >>> out = pathlib.Path(tempfile.mkdtemp()) / "r.csv"
     >>> with CineCsvWriter(out) as w:
     ...     w.write(FrameResult(0, 0.0, None, ("frame 0: unreadable",)))
-    ...     w.finish(None)
+    ...     _ = w.finish(None)
     >>> out.read_text().splitlines()[0].startswith("frame,time_s,fascicle_angle_deg")
     True
     """

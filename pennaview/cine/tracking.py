@@ -36,8 +36,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import median_filter
-from scipy.optimize import minimize_scalar
 
 __all__ = ["TrackParams", "Track", "smooth_series"]
 
@@ -172,7 +170,7 @@ def smooth_series(
     # Start from weights against a running median, so that wild frames do not steer the
     # choice of smoothness (a Gaussian likelihood would follow them).
     k = min(7, m if m % 2 else m - 1)
-    w = _huber(zz - median_filter(zz, size=k, mode="nearest"), qq, params.huber_k)
+    w = _huber(zz - _running_median(zz, k), qq, params.huber_k)
 
     lam = params.smoothness
     sigma2 = None
@@ -218,9 +216,40 @@ def _max_likelihood(t, z, unit_var, dt, params: TrackParams) -> tuple[float, flo
         return 0.5 * (logdet + n * math.log(max(ss / n, 1e-300)))
 
     lo, hi = math.log(params.smoothness_min), math.log(params.smoothness_max)
-    res = minimize_scalar(nll, bounds=(lo, hi), method="bounded", options={"xatol": 0.2})
-    lam = float(math.exp(res.x))
+    lam = float(math.exp(_minimise_1d(nll, lo, hi, tol=0.2)))
     return lam, _scale_at(t, z, unit_var, lam / dt**3)
+
+
+def _minimise_1d(f, lo: float, hi: float, *, tol: float, grid: int = 9) -> float:
+    """Minimise ``f`` on ``[lo, hi]``: the best of a coarse grid, then golden-section around it.
+
+    (Plain Python: importing scipy.optimize would cost the command line half a second.)
+    """
+    xs = [lo + (hi - lo) * i / (grid - 1) for i in range(grid)]
+    fs = [f(x) for x in xs]
+    i = min(range(grid), key=fs.__getitem__)
+    a, b = xs[max(i - 1, 0)], xs[min(i + 1, grid - 1)]
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = f(c), f(d)
+    while b - a > tol:
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - g * (b - a)
+            fc = f(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + g * (b - a)
+            fd = f(d)
+    best = min([(fs[i], xs[i]), (fc, c), (fd, d)])
+    return best[1]
+
+
+def _running_median(z: np.ndarray, k: int) -> np.ndarray:
+    """Median over a centred window of ``k`` (odd) frames, edges repeated."""
+    h = k // 2
+    padded = np.pad(z, h, mode="edge")
+    return np.median(np.lib.stride_tricks.sliding_window_view(padded, k), axis=1)
 
 
 def _scale_at(t, z, unit_var, q_unit) -> float:

@@ -83,8 +83,9 @@ def cine(
                     with open(kept, encoding="utf-8") as f:
                         shutil.copyfileobj(f, sys.stdout)
                     sys.stdout.flush()
-                elif kept is not None and isinstance(exc, (KeyboardInterrupt, SystemExit)):
-                    typer.echo(f"interrupted: the {writer.rows} finished frames are in {kept}", err=True)
+                elif kept is not None:
+                    why = "interrupted" if isinstance(exc, (KeyboardInterrupt, SystemExit)) else "stopped"
+                    typer.echo(f"{why}: the {writer.rows} finished frames are in {kept}", err=True)
                 raise
         if not quiet:
             for w in run.warnings:

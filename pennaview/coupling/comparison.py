@@ -35,6 +35,8 @@ __all__ = ["PartComparison", "Comparison", "compare", "as_parts", "start_conditi
 #: Measured thickness further than this (fraction of ``tt``) from the model's constant
 #: thickness gets a per-frame warning.
 THICKNESS_WARN_FRAC = 0.05
+#: Model samples drawn between the frames (figures only; the comparison uses the frame times).
+DENSE_SAMPLES = 400
 
 
 @dataclass(frozen=True)
@@ -80,6 +82,9 @@ class Comparison:
     status, message : the simulation's outcome (``"ok"`` or ``"geometric_limit"``).
     pennation_mae_deg, pennation_max_abs_diff_deg : over every frame from the start frame on
         with both values (all parts together); NaN when there is none.
+    simulation : the :class:`~pennaview.models.SimulationResult` behind the prediction.
+    dense : ``(time_s (m,), alpha_rad (n_parts, m), fibre_length_m (n_parts, m))``: the model
+        sampled densely between the frames, for drawing.
     """
 
     model: ModelKind
@@ -97,6 +102,7 @@ class Comparison:
     pennation_mae_deg: float
     pennation_max_abs_diff_deg: float
     simulation: object = field(default=None, compare=False, repr=False)
+    dense: tuple | None = field(default=None, compare=False, repr=False)
 
     def summary(self) -> dict:
         """The ``compare --json`` summary fields (``DESIGN.md``)."""
@@ -179,21 +185,35 @@ def start_conditions(parts: Sequence[MeasuredSeries], from_frame: int) -> tuple[
     return tuple(out)
 
 
-def predict(model, initial: Sequence[InitialConditions], time_s: np.ndarray, from_frame: int, *, p_n, f_ext_n):
+def predict(model, initial: Sequence[InitialConditions], time_s: np.ndarray, from_frame: int, *,
+            p_n, f_ext_n, dense_samples: int = 0):
     """Run problem 3 over the frames from ``from_frame``; per-part predicted series (NaN-padded).
 
-    Returns ``(alpha (n_parts, n), length (n_parts, n), simulation)``.
+    With ``dense_samples`` the model is also sampled that many times evenly between the frames
+    (for drawing: a step response can be faster than the frame interval).
+
+    Returns ``(alpha (n_parts, n), length (n_parts, n), simulation, dense)`` where ``dense`` is
+    ``(time_s (m,), alpha (n_parts, m), length (n_parts, m))`` in the series' time, or None.
     """
     n = time_s.size
     t_model = time_s[from_frame:] - time_s[from_frame]
-    sim = run_forward(model, t_s=t_model, p_n=p_n, f_ext_n=f_ext_n)
-    m = sim.t_s.size
+    grid = t_model
+    if dense_samples:
+        grid = np.unique(np.concatenate([t_model, np.linspace(0.0, t_model[-1], int(dense_samples))]))
+    sim = run_forward(model, t_s=grid, p_n=p_n, f_ext_n=f_ext_n)
+    reached = np.isin(grid, t_model) & (np.arange(grid.size) < sim.t_s.size)
+    at_frames = np.flatnonzero(reached)  # positions in the simulation of the frames it reached
+    m = at_frames.size
     alpha = np.full((len(initial), n), np.nan)
     length = np.full((len(initial), n), np.nan)
     for i, ic in enumerate(initial):
-        alpha[i, from_frame:from_frame + m] = sim.alpha_rad[i]
-        length[i, from_frame:from_frame + m] = ic.l0_m - sim.x0_m[i]
-    return alpha, length, sim
+        alpha[i, from_frame:from_frame + m] = sim.alpha_rad[i][at_frames]
+        length[i, from_frame:from_frame + m] = ic.l0_m - sim.x0_m[i][at_frames]
+    dense = None
+    if dense_samples:
+        dense = (sim.t_s + time_s[from_frame], sim.alpha_rad.copy(),
+                 np.array([ic.l0_m - sim.x0_m[i] for i, ic in enumerate(initial)]))
+    return alpha, length, sim, dense
 
 
 def compare(
@@ -234,12 +254,13 @@ def compare(
     initial = start_conditions(parts, from_frame)
     mdl = build_from_initial(kind, initial, **(model_params or {}))
     ref = parts[0]
-    alpha, length, sim = predict(mdl, initial, ref.time_s, from_frame, p_n=p_n, f_ext_n=f_ext_n)
-    return _assemble(kind, parts, initial, from_frame, alpha, length, sim, p_n=float(p_n),
+    alpha, length, sim, dense = predict(mdl, initial, ref.time_s, from_frame, p_n=p_n,
+                                        f_ext_n=f_ext_n, dense_samples=DENSE_SAMPLES)
+    return _assemble(kind, parts, initial, from_frame, alpha, length, sim, dense, p_n=float(p_n),
                      f_ext_n=float(f_ext_n))
 
 
-def _assemble(kind, parts, initial, from_frame, alpha, length, sim, *, p_n, f_ext_n) -> Comparison:
+def _assemble(kind, parts, initial, from_frame, alpha, length, sim, dense, *, p_n, f_ext_n) -> Comparison:
     ref = parts[0]
     n = ref.n_frames
     pcs = tuple(
@@ -254,7 +275,7 @@ def _assemble(kind, parts, initial, from_frame, alpha, length, sim, *, p_n, f_ex
     mae = float(diffs.mean()) if diffs.size else float("nan")
     mx = float(diffs.max()) if diffs.size else float("nan")
     warns = []
-    stop_at = from_frame + sim.t_s.size
+    stop_at = from_frame + int(np.sum(np.isfinite(alpha[0, from_frame:])))
     names = [""] if len(parts) == 1 else ["left part: ", "right part: "]
     for k in range(n):
         w = list(dict.fromkeys(x for s in parts for x in s.warnings[k]))
@@ -271,4 +292,4 @@ def _assemble(kind, parts, initial, from_frame, alpha, length, sim, *, p_n, f_ex
                          f"thickness")
         warns.append(tuple(w))
     return Comparison(kind, tuple(initial), int(from_frame), ref.frame, ref.time_s, model_t, pcs,
-                      p_n, f_ext_n, tuple(warns), sim.status, sim.message, mae, mx, sim)
+                      p_n, f_ext_n, tuple(warns), sim.status, sim.message, mae, mx, sim, dense)

@@ -29,7 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from pennaview.coupling.comparison import Comparison, _assemble, as_parts, predict, start_conditions
+from pennaview.coupling.comparison import (DENSE_SAMPLES, Comparison, _assemble, as_parts, predict,
+                                           start_conditions)
 from pennaview.coupling.engine import build_from_initial, parse_kind
 from pennaview.coupling.series import MeasuredSeries
 from pennaview.errors import GeometricLimitError, MeasurementError, ModelParameterError
@@ -135,7 +136,7 @@ def fit(
     def residual(theta):
         p, f = loads(theta)
         try:
-            alpha, _, _ = predict(mdl, initial, time_s, k, p_n=p, f_ext_n=f)
+            alpha = predict(mdl, initial, time_s, k, p_n=p, f_ext_n=f)[0]
         except GeometricLimitError:
             alpha = np.full((len(parts), time_s.size), math.pi / 2)
         pred = alpha[:, k + 1:]
@@ -148,8 +149,9 @@ def fit(
     sol = least_squares(residual, theta0, x_scale=scale, diff_step=1e-4, xtol=1e-10, ftol=1e-10)
     p_fit, f_fit = loads(sol.x)
     sd = _standard_errors(sol, n_unknown)
-    alpha, length, sim = predict(mdl, initial, time_s, k, p_n=p_fit, f_ext_n=f_fit)
-    comp = _assemble(kind, parts, initial, k, alpha, length, sim, p_n=p_fit, f_ext_n=f_fit)
+    alpha, length, sim, dense = predict(mdl, initial, time_s, k, p_n=p_fit, f_ext_n=f_fit,
+                                        dense_samples=DENSE_SAMPLES)
+    comp = _assemble(kind, parts, initial, k, alpha, length, sim, dense, p_n=p_fit, f_ext_n=f_fit)
     res = sol.fun
     return FitResult(
         p_fit, f_fit, bool(fit_f_ext), sd[0], sd[1] if fit_f_ext else float("nan"),

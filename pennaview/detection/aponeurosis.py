@@ -51,9 +51,8 @@ def strip_profiles(ridge: np.ndarray, *, n_strips: int) -> tuple[np.ndarray, np.
     rows, cols = ridge.shape
     n = max(2, min(n_strips, cols))
     edges = np.linspace(0, cols, n + 1).round().astype(int)
-    csum = np.concatenate([np.zeros((rows, 1), ridge.dtype), np.cumsum(ridge, axis=1)], axis=1)
     widths = np.maximum(edges[1:] - edges[:-1], 1)
-    prof = (csum[:, edges[1:]] - csum[:, edges[:-1]]) / widths
+    prof = np.add.reduceat(ridge, edges[:-1], axis=1) / widths
     return prof, 0.5 * (edges[:-1] + edges[1:]) - 0.5
 
 
@@ -225,14 +224,17 @@ def inner_edge(
     reach_px: float,
     peak_px: float = 2.0,
     level: float = 0.5,
+    fit_slope: bool = False,
+    huber_px: float = 1.5,
 ) -> Band:
     """Move a band's line to its muscle-side edge, where observers draw the aponeurosis.
 
     In every strip the band's level ``P`` is the brightest value within ``peak_px`` of the line
     and the muscle's level ``B`` the mean (blurring preserves means) of the ``reach_px`` rows beyond ``reach_px`` on the
     muscle side; the edge is the first crossing of ``B + level (P - B)`` going from the line
-    towards the muscle (linear interpolation). The line keeps its slope and moves by the median
-    offset over the strips where a crossing was found; thick, diffuse bands move most.
+    towards the muscle (linear interpolation). The line moves by the median offset over the
+    strips where a crossing was found (thick, diffuse bands move most); with ``fit_slope`` its
+    slope is then refitted (Huber) to the edge points.
 
     Parameters
     ----------
@@ -268,34 +270,50 @@ def inner_edge(
     around = intensity[np.clip(np.rint(y0)[:, None] + np.arange(-pk, pk + 1)[None, :], 0, rows - 1).astype(np.intp),
                        cols[:, None]]
     p_level = around.max(axis=1)
-    with np.errstate(all="ignore"):
-        b_level = np.nanmean(vals[:, reach:], axis=1)
+    beyond = vals[:, reach:]
+    count = np.isfinite(beyond).sum(axis=1)
+    b_level = np.where(count > 0, np.nansum(beyond, axis=1) / np.maximum(count, 1), np.nan)
     thr = b_level + level * (p_level - b_level)
-    offsets = []
-    for s in range(n):
-        if not np.isfinite(b_level[s]) or p_level[s] - b_level[s] <= 1e-6:
-            continue
-        v = vals[s, : reach + 1]
-        # start from the brightest sample near the line, then walk to the muscle
-        start = int(np.nanargmax(v[: pk + 1]))
-        below = np.flatnonzero(v[start:] <= thr[s])
-        if below.size == 0:
-            continue
-        k = start + int(below[0])
-        if k == 0:
-            continue
-        a, b = v[k - 1], v[k]
-        frac = (a - thr[s]) / (a - b) if a != b else 0.0
-        offsets.append((k - 1 + float(np.clip(frac, 0.0, 1.0))) + (np.rint(y0[s]) - y0[s]) * toward)
-    if len(offsets) < max(3, n // 3):
+    near = vals[:, : reach + 1]
+    # start from the brightest sample near the line, then walk to the muscle
+    start = np.nanargmax(np.where(np.isfinite(near[:, : pk + 1]), near[:, : pk + 1], -np.inf), axis=1)
+    steps = np.arange(reach + 1)[None, :]
+    crossed = (near <= thr[:, None]) & (steps > start[:, None])
+    has = crossed.any(axis=1) & np.isfinite(b_level) & (p_level - b_level > 1e-6)
+    k = np.argmax(crossed, axis=1)
+    ok = has & (k > 0)
+    kk = np.maximum(k, 1)
+    a = near[np.arange(n), kk - 1]
+    bb = near[np.arange(n), kk]
+    with np.errstate(all="ignore"):
+        frac = np.where(a != bb, (a - thr) / (a - bb), 0.0)
+    all_offsets = (kk - 1 + np.clip(np.nan_to_num(frac), 0.0, 1.0)) + (np.rint(y0) - y0) * toward
+    xs_ok = np.flatnonzero(ok)
+    offsets = all_offsets[ok]
+    if offsets.size < max(3, n // 3):
         return band
     d = toward * float(np.median(offsets))
+    slope, icpt = band.slope, band.y_centre + d
+    if fit_slope and offsets.size >= max(5, n // 2):
+        x = np.asarray(x_centres, dtype=float)[xs_ok] - band.x_centre
+        y = y0[xs_ok] + toward * np.asarray(offsets)
+        for _ in range(5):
+            res = y - (slope * x + icpt)
+            ww = np.where(np.abs(res) <= huber_px, 1.0, huber_px / np.maximum(np.abs(res), 1e-9))
+            sw, sx_, sy_ = ww.sum(), (ww * x).sum(), (ww * y).sum()
+            sxx, sxy = (ww * x * x).sum(), (ww * x * y).sum()
+            det = sw * sxx - sx_ * sx_
+            if det <= 1e-12:
+                break
+            slope = (sw * sxy - sx_ * sy_) / det
+            icpt = (sy_ - slope * sx_) / sw
+    d_curve = icpt - band.y_centre
     curve = band.curve
     if len(curve) == 3:
-        curve = (curve[0], curve[1], curve[2] + d)
+        curve = (curve[0], curve[1] + (slope - band.slope), curve[2] + d_curve)
     return Band(
-        y_centre=band.y_centre + d,
-        slope=band.slope,
+        y_centre=float(icpt),
+        slope=float(slope),
         strength=band.strength,
         x_centre=band.x_centre,
         curve=curve,

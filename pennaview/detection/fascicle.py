@@ -91,7 +91,8 @@ def fascicle_segments(
     sel = mask & (response > 0)
     if not math.isfinite(angle_rad) or sel.sum() < 10:
         return np.empty((0, 4))
-    thr = float(np.quantile(response[sel], 0.9))
+    vals = response[sel]
+    thr = float(np.partition(vals, int(0.9 * (vals.size - 1)))[int(0.9 * (vals.size - 1))])
     binary = ((response >= thr) & mask).astype(np.uint8) * 255
     lines = cv2.HoughLinesP(binary, 1, np.pi / 180, threshold=8,
                             minLineLength=max(8, mask.shape[1] // 12), maxLineGap=3)

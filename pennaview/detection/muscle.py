@@ -1,11 +1,20 @@
 """Choose the superficial and deep aponeurosis among the band candidates.
 
-The muscle is the layer between two bright bands in which oblique ridges of ONE sign dominate:
-subcutaneous fat above holds near-horizontal ridges, a second muscle below (the soleus under
-the gastrocnemius) holds other or weaker oblique texture. Each candidate pair and each sign is
-scored by the sign-consistent oblique evidence between the two lines (minus a fixed share
-``tau`` of all ridge evidence there, so adding rows without fascicles costs) plus the bands' own
+The muscle is the layer between two bright bands in which oblique lines of ONE sign dominate:
+subcutaneous fat above holds near-horizontal or wavy septa, a second muscle below (the soleus
+under the gastrocnemius, the intermedius under the vastus lateralis) holds fascicles of the
+other sign or weaker texture. Each candidate pair is scored by the sign-consistent fascicle
+evidence between the two lines, scaled by a typical muscle row's, minus a fixed cost ``tau``
+per row (so rows without fascicles make a pair worse), plus a small term for the bands' own
 strength; the best pair wins.
+
+Examples
+--------
+>>> ev = np.zeros((100, 50)); ev[30:70] = 1.0          # fascicle evidence in rows 30-70
+>>> bands = [Band(y, 0.0, 1.0, 25.0) for y in (10.0, 28.0, 72.0, 90.0)]
+>>> pair = choose_pair(bands, ev, min_thickness_px=20, margin_px=1, sign=1)
+>>> pair.superficial.y_centre, pair.deep.y_centre
+(28.0, 72.0)
 """
 
 from __future__ import annotations

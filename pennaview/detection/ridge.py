@@ -9,7 +9,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-__all__ = ["to_working", "hessian_ridges", "horizontal_ridges", "local_contrast"]
+__all__ = ["to_working", "horizontal_ridges", "local_contrast"]
 
 
 def to_working(pixels: np.ndarray, *, size_px: int) -> tuple[np.ndarray, float, float]:
@@ -44,52 +44,13 @@ def to_working(pixels: np.ndarray, *, size_px: int) -> tuple[np.ndarray, float, 
     return work, w_cols / cols, w_rows / rows
 
 
-def hessian_ridges(work: np.ndarray, *, sigma_px: float) -> tuple[np.ndarray, np.ndarray]:
-    """Bright-ridge strength and ridge direction from the Hessian at one scale.
-
-    Parameters
-    ----------
-    work : ndarray, shape (rows, cols), float32
-    sigma_px : float
-        Gaussian scale, about half the width of the lines sought.
-
-    Returns
-    -------
-    strength : ndarray, shape (rows, cols), float32
-        ``max(0, -l1 - |l2|/2) * sigma**2``: large across bright thin lines, zero on blobs
-        (both curvatures strong) and on dark lines.
-    angle_rad : ndarray, shape (rows, cols), float32
-        Direction of the ridge on screen (counter-clockwise positive, y down in the array),
-        in ``[-pi/2, pi/2)``.
-
-    Examples
-    --------
-    >>> img = np.zeros((41, 41), np.float32); img[20, :] = 1
-    >>> s, a = hessian_ridges(img, sigma_px=1.5)
-    >>> bool(s[20, 20] > 0), round(float(np.degrees(a[20, 20])), 3)
-    (True, 0.0)
-    """
-    g = cv2.GaussianBlur(work, (0, 0), sigmaX=sigma_px, sigmaY=sigma_px)
-    dxx = cv2.Sobel(g, cv2.CV_32F, 2, 0, ksize=3)
-    dyy = cv2.Sobel(g, cv2.CV_32F, 0, 2, ksize=3)
-    dxy = cv2.Sobel(g, cv2.CV_32F, 1, 1, ksize=3)
-    half_diff = 0.5 * (dxx - dyy)
-    root = np.sqrt(half_diff * half_diff + dxy * dxy)
-    mean = 0.5 * (dxx + dyy)
-    l1 = mean - root  # most negative curvature: across the ridge
-    l2 = mean + root
-    strength = np.maximum(-l1 - 0.5 * np.abs(l2), 0.0) * np.float32(sigma_px * sigma_px)
-    # Along a bright ridge the curvature is the larger eigenvalue l2 (about 0); its eigenvector
-    # lies at phi = atan2(2 dxy, dxx - dyy) / 2 in image axes (x right, y down).
-    phi = 0.5 * np.arctan2(2.0 * dxy, dxx - dyy)
-    # screen angles are counter-clockwise positive: flip y
-    angle = -phi
-    angle = (angle + np.pi / 2) % np.pi - np.pi / 2
-    return strength.astype(np.float32), angle.astype(np.float32)
-
-
 def horizontal_ridges(
-    work: np.ndarray, *, sigma_x_px: float, sigma_y_px: float, return_smoothed: bool = False
+    work: np.ndarray,
+    *,
+    sigma_x_px: float,
+    sigma_y_px: float,
+    return_smoothed: bool = False,
+    scale_sigma_y_px: float | None = None,
 ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Strength of near-horizontal bright bands: ``max(0, -d2/dy2)`` of an anisotropic blur.
 
@@ -97,7 +58,10 @@ def horizontal_ridges(
     ----------
     work : ndarray, shape (rows, cols), float32
     sigma_x_px, sigma_y_px : float
-        Blur along and across the band; a long ``sigma_x_px`` averages speckle away.
+        Blur along and across the band; a long ``sigma_x_px`` averages speckle away
+        (0: no blur along, the input is already smoothed).
+    scale_sigma_y_px : float, optional
+        The total across-band scale (for scale normalisation) when the input was pre-blurred.
 
     Returns
     -------
@@ -110,9 +74,13 @@ def horizontal_ridges(
     >>> int(np.argmax(horizontal_ridges(img, sigma_x_px=4, sigma_y_px=2)[:, 30]))
     19
     """
-    g = cv2.GaussianBlur(work, (0, 0), sigmaX=sigma_x_px, sigmaY=sigma_y_px)
+    if sigma_x_px > 0:
+        g = cv2.GaussianBlur(work, (0, 0), sigmaX=sigma_x_px, sigmaY=sigma_y_px)
+    else:
+        g = cv2.GaussianBlur(work, (1, 0), sigmaX=1e-3, sigmaY=sigma_y_px)
     d2 = cv2.Sobel(g, cv2.CV_32F, 0, 2, ksize=3)
-    ridge = np.maximum(-d2, 0.0) * np.float32(sigma_y_px * sigma_y_px)
+    s = sigma_y_px if scale_sigma_y_px is None else scale_sigma_y_px
+    ridge = np.maximum(-d2, 0.0) * np.float32(s * s)
     return (ridge, g) if return_smoothed else ridge
 
 
@@ -130,8 +98,14 @@ def local_contrast(work: np.ndarray, *, sigma_px: float) -> np.ndarray:
     >>> bool(abs(out[:12].std() / out[52:].std() - 1) < 0.2)
     True
     """
-    mean = cv2.GaussianBlur(work, (0, 0), sigmaX=sigma_px, sigmaY=sigma_px)
+    # two box passes approximate the Gaussian neighbourhood at a fraction of its cost
+    k = max(3, int(round(1.7 * sigma_px)) | 1)
+
+    def smooth(a: np.ndarray) -> np.ndarray:
+        return cv2.blur(cv2.blur(a, (k, k)), (k, k))
+
+    mean = smooth(work)
     d = work - mean
-    var = cv2.GaussianBlur(d * d, (0, 0), sigmaX=sigma_px, sigmaY=sigma_px)
+    var = smooth(d * d)
     floor = np.float32(1e-4 + 1e-3 * float(var.mean()))
     return (d / np.sqrt(var + floor)).astype(np.float32)

@@ -67,7 +67,10 @@ def _grid(n_rows: int, n_cols: int, r_lo: float, r_hi: float, bin_deg: float):
 
 def apodised_window(mask: np.ndarray, *, sigma_px: float) -> np.ndarray:
     """A smooth window from a boolean mask (its edges blurred), float32, same shape."""
-    return cv2.GaussianBlur(mask.astype(np.float32), (0, 0), sigmaX=sigma_px, sigmaY=sigma_px)
+    # two box passes approximate a Gaussian at a fraction of its cost
+    k = max(3, int(round(1.7 * sigma_px)) | 1)
+    w = cv2.blur(mask.astype(np.float32), (k, k), borderType=cv2.BORDER_CONSTANT)
+    return cv2.blur(w, (k, k), borderType=cv2.BORDER_CONSTANT)
 
 
 def _smooth_circular(v: np.ndarray, sigma_bins: float) -> np.ndarray:
@@ -136,10 +139,10 @@ def spectral_orientation(
         return next((v for v in _SIZES if v >= k), cv2.getOptimalDFTSize(k))
 
     n_r, n_c = (size(max(rows, cols)),) * 2 if square else (size(rows), size(cols))
-    spec = np.fft.rfft2(v, s=(n_r, n_c))
-    power = (spec.real * spec.real + spec.imag * spec.imag).ravel()
+    spec = np.fft.rfft2(v, s=(n_r, n_c)).ravel()
     idx, a_deg, b, counts, centres, rw = _grid(n_r, n_c, r_lo, r_hi, bin_deg)
-    w = power[idx] * rw
+    z = spec[idx]
+    w = (z.real * z.real + z.imag * z.imag) * rw
     prof = np.bincount(b, weights=w, minlength=centres.size) / np.maximum(counts, 1.0)
     prof = _smooth_circular(prof, smooth_deg / bin_deg)
     lo, hi = math.degrees(min_angle_rad), math.degrees(max_angle_rad)
@@ -176,8 +179,10 @@ def spectral_orientation(
         ring = (np.abs(centres - theta) > half) & (np.abs(centres - theta) < 4 * half)
         i0, i1 = np.searchsorted(a_deg, (theta - half, theta + half))
         if ring.sum() >= 4 and linear_floor:
-            k1, k0 = np.polyfit(centres[ring] - theta, prof[ring], 1)
-            base = k0 + k1 * (a_deg[i0:i1] - theta)
+            u, v = centres[ring] - theta, prof[ring]
+            um, vm = float(u.mean()), float(v.mean())
+            k1 = float(((u - um) * (v - vm)).sum() / max(float(((u - um) ** 2).sum()), 1e-12))
+            base = vm + k1 * (a_deg[i0:i1] - theta - um)
         else:
             base = float(np.median(prof[ring])) if ring.any() else 0.0
         ww = np.maximum(w[i0:i1] - base, 0.0)

@@ -1,16 +1,24 @@
 """Measure one B-mode image: aponeuroses, fascicle angle and direction, thickness, fascicle length.
 
-Pipeline (all at a reduced working resolution, OpenCV primitives, a few milliseconds a frame):
+Pipeline (all at a reduced working resolution, OpenCV primitives and FFTs, milliseconds a frame):
 
 1. crop the region and resize it (area averaging) so its longer side is ``work_size_px``;
-2. horizontal-ridge filter at a coarse scale, strip profiles and a small near-horizontal line
-   Hough give aponeurosis candidates, each refined by per-strip peaks and a Huber line fit;
-3. a Hessian ridge filter at the fascicle scale gives every pixel a ridge strength and
-   direction; the pair of candidates with the most sign-consistent oblique texture between
-   them is the superficial/deep aponeurosis pair, and that sign is the fascicles' direction;
-4. a vote-weighted orientation Hough over the ridge pixels between the aponeuroses gives the
-   fascicle angle (continuous votes, mean-shift refined peak: no bin quantisation);
-5. derived values per ``DESIGN.md`` and a quality score from the evidence.
+2. aponeurosis candidates: a horizontal-ridge filter at a coarse scale, strip profiles and a
+   small near-horizontal line Hough scored by a low quantile across the strips (a band must be
+   bright across most of the width);
+3. a first fascicle orientation: the spectral Hough (``detection.spectral``) of the layers
+   between strong bands, on a contrast-normalised image; the uppermost convincing layer wins
+   (the superficial muscle is the one imaged), the whole region when none convinces;
+4. the superficial/deep pair: the two candidates enclosing the most sign-consistent fascicle
+   evidence (Hessian ridge response at +angle minus -angle, integrated along the fascicle
+   direction), each row costing a share; the chosen bands get sub-pixel per-strip peaks, a
+   Huber line fit, and the line is moved to the band's muscle-side edge;
+5. the fascicle angle and direction: the spectral Hough over the muscle band between the
+   aponeuroses (power-spectrum angular profile, grid-density normalised, sub-bin refined);
+6. derived values per ``DESIGN.md`` and a quality score from the evidence.
+
+A ``prior`` (the previous cine frame) fixes the direction, seeds the angle and keeps the
+aponeurosis search near its lines.
 """
 
 from __future__ import annotations
@@ -101,7 +109,9 @@ def measure(
     if mm_per_px is not None and not (math.isfinite(mm_per_px) and mm_per_px > 0):
         raise ValueError(f"`mm_per_px` must be a positive number, got {mm_per_px!r}")
     region = (roi if roi is not None else _default_roi(arr)).validate(arr.shape)
-    crop = np.nan_to_num(arr[region.slices].astype(np.float32, copy=False))
+    crop = arr[region.slices]
+    if crop.dtype != np.float32:
+        crop = crop.astype(np.float32)
     return _measure_region(crop, region, mm_per_px, prior, params)
 
 
@@ -143,6 +153,8 @@ def _measure_region(
 ) -> Measurement:
     warnings: list[str] = []
     work, sx, sy = to_working(crop, size_px=p.work_size_px)
+    if not np.isfinite(work).all():  # NaN/inf pixels (after resizing: cheaper) count as black
+        work = np.nan_to_num(work, nan=0.0, posinf=1.0, neginf=0.0)
     rows, cols = work.shape
     xcw = (0.5 * (region.w - 1) + 0.5) * sx - 0.5
     lo_a, hi_a = math.radians(p.fas_min_angle_deg), math.radians(p.fas_max_angle_deg)
@@ -151,8 +163,11 @@ def _measure_region(
     prior_sign = None if prior is None else (1 if prior.fascicles_rise is Rise.RIGHT else -1)
 
     # -- aponeurosis candidates: long near-horizontal bright bands
-    hr, smooth = horizontal_ridges(work, sigma_x_px=p.apo_sigma_x_work_px, sigma_y_px=p.apo_sigma_y_work_px,
-                                   return_smoothed=True)
+    # along-band blur once; the edge search uses it as is, the ridge filter blurs it further across
+    edge_img = cv2.GaussianBlur(work, (0, 0), sigmaX=p.apo_sigma_x_work_px, sigmaY=p.apo_edge_sigma_y_work_px)
+    extra = math.sqrt(max(p.apo_sigma_y_work_px**2 - p.apo_edge_sigma_y_work_px**2, 0.01))
+    hr, smooth = horizontal_ridges(edge_img, sigma_x_px=0.0, sigma_y_px=extra, return_smoothed=True,
+                                   scale_sigma_y_px=p.apo_sigma_y_work_px)
     prof, xs = strip_profiles(hr, n_strips=p.apo_strips)
     iprof = strip_profiles(smooth, n_strips=p.apo_strips)[0]
     cands = band_candidates(
@@ -167,7 +182,7 @@ def _measure_region(
 
     yy = np.arange(rows, dtype=np.float32)[:, None]
     xx = np.arange(cols, dtype=np.float32)[None, :]
-    # -- a first orientation over the region's middle: the angle whose mirror-contrast finds the muscle
+    # -- a first fascicle orientation (layer by layer), whose mirror contrast then finds the muscle
     inner = (yy >= p.pre_margin_frac * rows) & (yy <= (1 - p.pre_margin_frac) * rows) & np.ones((1, cols), bool)
     # bright bands would dominate the spectrum with their own (small) tilt: leave them out
     smax = max((b.strength for b in cands), default=0.0)
@@ -177,19 +192,29 @@ def _measure_region(
             band_free &= np.abs(yy - np.asarray(b.y_at(xx), dtype=np.float32)) > p.pre_band_halfwidth_work_px
     inner &= band_free
     spec_img = local_contrast(work, sigma_px=p.contrast_sigma_work_px) if p.contrast_sigma_work_px > 0 else work
-    first = _first_orientation(spec_img, cands, inner, smax, prior_sign, p, spec_kw)
-    first_sign = None
-    if math.isfinite(first.angle_rad):
-        first_sign = 1 if first.angle_rad > 0 else -1
-    theta0 = abs(first.angle_rad) if math.isfinite(first.angle_rad) else math.radians(15.0)
+    if prior is not None and prior.fascicle_angle_rad is not None:
+        # a cine loop: the previous frame's angle (in working pixels) replaces the first search
+        first = None
+        first_sign = prior_sign
+        theta0 = math.atan(math.tan(prior.fascicle_angle_rad) * sy / sx)
+    else:
+        first = _first_orientation(spec_img, cands, inner, smax, prior_sign, p, spec_kw)
+        first_sign = None
+        if math.isfinite(first.angle_rad):
+            first_sign = 1 if first.angle_rad > 0 else -1
+        theta0 = abs(first.angle_rad) if math.isfinite(first.angle_rad) else math.radians(15.0)
     dxx, dyy, dxy = hessian(spec_img if p.evidence_on_contrast else work, sigma_px=p.fas_sigma_work_px)
     e_pos = oriented_ridge(dxx, dyy, dxy, theta0)
     e_neg = oriented_ridge(dxx, dyy, dxy, -theta0)
 
     if _DEBUG is not None:
         _DEBUG.update(work=work, sx=sx, sy=sy, cands=cands, first=first, e_pos=e_pos, e_neg=e_neg, band_free=band_free)
-    evidence = (line_integral(e_pos, theta0, length_px=p.evidence_length_work_px)
-                - line_integral(e_neg, -theta0, length_px=p.evidence_length_work_px))
+    # the evidence only has to tell layers apart: half resolution is enough
+    half = (max(1, cols // 2), max(1, rows // 2))
+    length = max(3, p.evidence_length_work_px // 2)
+    evidence = (line_integral(cv2.resize(e_pos, half, interpolation=cv2.INTER_AREA), theta0, length_px=length)
+                - line_integral(cv2.resize(e_neg, half, interpolation=cv2.INTER_AREA), -theta0, length_px=length))
+    evidence = cv2.resize(evidence, (cols, rows), interpolation=cv2.INTER_LINEAR)
     # the bands' own edges respond to oblique filters (a tilted bright band looks like a line at a
     # small angle): their neighbourhoods carry no fascicle evidence
     evidence[~band_free] = 0.0
@@ -214,13 +239,16 @@ def _measure_region(
         # the aponeurosis lines are the bands' muscle-side edges (where observers draw them)
         reach = p.apo_edge_reach_frac * max(float(pair.deep.y_at(xcw) - pair.superficial.y_at(xcw)), 1.0)
         # little vertical blur here: blur lowers a band's plateau and moves the half-level edge
-        edge_img = cv2.GaussianBlur(work, (0, 0), sigmaX=p.apo_sigma_x_work_px, sigmaY=p.apo_edge_sigma_y_work_px)
         eprof = strip_profiles(edge_img, n_strips=p.apo_strips)[0]
         pair = replace(
             pair,
-            superficial=inner_edge(pair.superficial, eprof, xs, toward=+1, reach_px=reach, level=p.apo_edge_level),
-            deep=inner_edge(pair.deep, eprof, xs, toward=-1, reach_px=reach, level=p.apo_edge_level),
+            superficial=inner_edge(pair.superficial, eprof, xs, toward=+1, reach_px=reach, level=p.apo_edge_level,
+                                    fit_slope=p.apo_edge_fit_slope),
+            deep=inner_edge(pair.deep, eprof, xs, toward=-1, reach_px=reach, level=p.apo_edge_level,
+                                    fit_slope=p.apo_edge_fit_slope),
         )
+    if pair is not None and float(pair.deep.y_at(xcw) - pair.superficial.y_at(xcw)) < 0.5 * p.min_thickness_frac * rows:
+        pair = None  # the edges met: no muscle layer between these bands
     if pair is None:
         warnings.append("aponeuroses not found: no pair of long bright bands with fascicles between them")
         mask = inner
@@ -281,6 +309,8 @@ def _measure_region(
             )
 
     quality = _quality(est, subs, pair, fas_angle is not None)
+    # little texture to go on in a small band (working pixels): trust less
+    quality *= min(1.0, float(mask.sum()) / p.full_trust_area_work_px) ** 0.5
     if quality < p.low_quality:
         warnings.append(f"low quality ({quality:.2f}): weak or inconsistent evidence; check the overlay")
     return Measurement(
@@ -354,17 +384,21 @@ def _bbox(sel: np.ndarray, rows: int, cols: int) -> tuple[int, int, int, int]:
 
 def _sub_angles(work: np.ndarray, win: np.ndarray, sign: int, n_sub: int, spec_kw: dict) -> list[float]:
     """The spectral estimate in ``n_sub`` side-by-side parts of the band (nan when empty)."""
-    cols = work.shape[1]
-    out = []
-    if n_sub < 2 or cols < 3 * n_sub:
+    out: list[float] = []
+    if n_sub < 2 or work.shape[1] < 6 * n_sub or work.shape[0] < 16:
         return out
+    # at half resolution: these only measure agreement (for the quality score)
+    half = (work.shape[1] // 2, work.shape[0] // 2)
+    work = cv2.resize(work, half, interpolation=cv2.INTER_AREA)
+    win = cv2.resize(win, half, interpolation=cv2.INTER_AREA)
+    cols = work.shape[1]
     edges = np.linspace(0, cols, n_sub + 1).round().astype(int)
     for a, b in zip(edges[:-1], edges[1:]):
         w = win[:, a:b]
-        if float(w.sum()) < 50:
+        if float(w.sum()) < 12:
             out.append(float("nan"))
             continue
-        out.append(spectral_orientation(work[:, a:b], w, sign=sign, **spec_kw).angle_rad)
+        out.append(spectral_orientation(work[:, a:b], w, sign=sign, square=False, **spec_kw).angle_rad)
     return out
 
 

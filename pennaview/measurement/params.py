@@ -28,7 +28,7 @@ class MeasureParams:
     # aponeuroses: horizontal-ridge filter scales and the near-horizontal line search
     apo_sigma_x_work_px: float = 6.0
     apo_sigma_y_work_px: float = 2.0
-    apo_max_angle_deg: float = 16.0
+    apo_max_angle_deg: float = 12.0
     apo_angle_step_deg: float = 1.0
     apo_strips: int = 16
     apo_candidates: int = 8
@@ -42,6 +42,8 @@ class MeasureParams:
     # ... at this level between the muscle's (0) and the band's (1) brightness
     apo_edge_level: float = 0.5
     apo_edge_sigma_y_work_px: float = 0.7
+    # refit the line's slope to the edge points (else keep the band's centre-line slope)
+    apo_edge_fit_slope: bool = True
     # half-width of the background-corrected intensity centroid that places a band (0: ridge peak)
     apo_centroid_half_work_px: int = 5
     # choosing the pair: share of all ridge evidence a band row must beat, weight of band strength
@@ -78,5 +80,7 @@ class MeasureParams:
     n_sub_regions: int = 3
     # the band's spectrum overrides the pair's direction only with at least this margin (0..1)
     direction_override_margin: float = 0.3
-    # quality below which a warning is given
+    # quality below which a warning is given; muscle bands smaller than this (working pixels)
+    # lower the quality
     low_quality: float = 0.3
+    full_trust_area_work_px: float = 4096.0

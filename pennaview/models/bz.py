@@ -98,6 +98,9 @@ def _geom(x, l0, tt):
     return x * c, c + x * dc, 2.0 * dc + x * d2c, c, s
 
 
+_COS_STOP = 0.01  # cos(alpha) at which the unipennate BZ run stops (89.43 deg)
+
+
 def _limit_x(l0, tt):
     return l0 - tt
 
@@ -189,10 +192,14 @@ class UnipennateBZ:
             raise ModelParameterError(
                 "the BZ models are implemented for problem 3 only (the paper's use of them)")
         l0, tt = self.l0_m, self.tt_m
-        xlim = _limit_x(l0, tt) * (1 - 1e-9)
+        xlim = _limit_x(l0, tt)
 
         def limit(t, y):
-            return xlim - y[0]
+            # The fibre force S / cos(a) grows without bound as a -> 90 deg and the solver
+            # crawls; stop at cos(a) = 0.01 (a = 89.43 deg), the geometric limit in practice.
+            if y[0] >= xlim:
+                return -1.0
+            return math.sqrt(1.0 - (tt / (l0 - y[0])) ** 2) - _COS_STOP
 
         def runaway(t, y):
             return l0 - max(abs(y[0]), abs(y[1]))
@@ -204,7 +211,8 @@ class UnipennateBZ:
                             method=method, t_eval=t_eval, events=[limit, runaway],
                             rtol=rtol, atol=atol)
         t, y, status, message = _finish(
-            sol, ["the fibre shortening x_w reached l0 - tt: pennation 90 deg",
+            sol, ["the pennation reached 89.4 deg (cos(alpha) = 0.01; the fibre shortening x_w "
+                  "approaches l0 - tt, the 90 deg limit)",
                   "a displacement exceeded l0: the solution diverges"
                   + (" (eq. 5's printed tendon sign makes the rest state a saddle)"
                      if self.printed_tendon_sign else "")])

@@ -43,12 +43,11 @@ def render_compare_figure(comparison, *, force=None, title: str | None = None):
         ls = "-" if i == 0 else "--"
         axes[0].plot(t, np.degrees(p.pennation_measured_rad), "o", ls=ls, ms=3.5, color=_MEASURED,
                      label=f"{tag}measured")
-        axes[0].plot(t, np.degrees(p.pennation_predicted_rad), ls=ls, color=_PREDICTED,
-                     label=f"{tag}predicted ({c.model.value})")
+        td, ad, ld = _model_curve(c, i)
+        axes[0].plot(td, np.degrees(ad), ls=ls, color=_PREDICTED, label=f"{tag}predicted ({c.model.value})")
         axes[1].plot(t, 1e3 * p.fascicle_length_measured_m, "o", ls=ls, ms=3.5, color=_MEASURED,
                      label=f"{tag}measured")
-        axes[1].plot(t, 1e3 * p.fascicle_length_predicted_m, ls=ls, color=_PREDICTED,
-                     label=f"{tag}model l0 - x0")
+        axes[1].plot(td, 1e3 * ld, ls=ls, color=_PREDICTED, label=f"{tag}model l0 - x0")
         axes[2].plot(t, 1e3 * p.thickness_measured_m, "o", ls=ls, ms=3.5, color=_MEASURED,
                      label=f"{tag}measured")
         model_t = np.where(np.isfinite(c.model_time_s), 1e3 * p.thickness_model_m, np.nan)
@@ -72,6 +71,15 @@ def render_compare_figure(comparison, *, force=None, title: str | None = None):
     mae = c.pennation_mae_deg
     fig.suptitle(head + (f"; pennation MAE {mae:.2f} deg" if np.isfinite(mae) else ""), fontsize=9)
     return fig
+
+
+def _model_curve(c, i: int):
+    """The model between the frames when the comparison carries it, else at the frames."""
+    if c.dense is not None:
+        t, a, length = c.dense
+        return t, a[i], length[i]
+    p = c.parts[i]
+    return c.time_s, p.pennation_predicted_rad, p.fascicle_length_predicted_m
 
 
 def write_compare_plot(path: str | os.PathLike, comparison, *, force=None, title: str | None = None) -> None:

@@ -1,0 +1,96 @@
+"""The closed loop on phantoms, through the command line.
+
+A unipennate WW model (Table 1 mechanics, the paper's step loads P = 50 N, F_ext = 10 N) is
+simulated, its pennation and (constant) thickness trajectory rendered as a phantom cine (an
+ImageJ TIFF stack that records its frame interval and mm/px), and ``pennaview compare`` is run
+on that stack with the model's own loads. Everything the comparison knows about the model's
+geometry comes from measuring the first frame.
+
+Two geometries, because the two targets pull in opposite directions (see docs/coupling.md):
+
+- the paper's own length l0 = 0.3429 m (tt = 88.7 mm): pennation 15 -> 16.9 deg. The model's
+  prediction carries the first frame's measurement error about 1:1, so prediction and
+  measurement agree within 0.5 deg; but a 1.9 deg excursion leaves the force estimate exposed
+  to the measurement's 0.1-0.2 deg errors.
+- image-sized tt = 20 mm (l0 = 77.3 mm): pennation 15 -> 29.4 deg. The force is well
+  determined (within 5 %), but the large excursion multiplies the first frame's error about
+  four-fold in the prediction.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+import tifffile
+from typer.testing import CliRunner
+
+from pennaview.cli import app
+from pennaview.models import Problem, UnipennateWW, simulate
+from pennaview.phantom import phantom_frames
+
+P_N, F_EXT_N, ALPHA0_DEG = 50.0, 10.0, 15.0
+
+
+def render_model_cine(path, *, tt_mm, mm_per_px, fps_hz, seed=0, t_end_s=1.0):
+    """Simulate WW-uni and write its motion as a phantom TIFF stack; return the true pennation."""
+    tt_m = tt_mm * 1e-3
+    model = UnipennateWW.table1(alpha_p0_deg=ALPHA0_DEG, l0_m=tt_m / math.sin(math.radians(ALPHA0_DEG)))
+    t = np.arange(int(round(t_end_s * fps_hz)) + 1) / fps_hz
+    r = simulate(model, problem=Problem.DISPLACEMENT, p_n=P_N, f_ext_n=F_EXT_N, t_eval_s=t, t_end_s=float(t[-1]))
+    alpha = np.degrees(r.alpha_rad[0])
+    frames = [np.clip(ph.pixels * 255.0 + 0.5, 0, 255).astype(np.uint8)
+              for ph in phantom_frames(list(alpha), thickness_px=tt_mm / mm_per_px, seed=seed)]
+    tifffile.imwrite(path, np.stack(frames), imagej=True, resolution=(1 / mm_per_px, 1 / mm_per_px),
+                     metadata={"unit": "mm", "finterval": 1.0 / fps_hz, "axes": "TYX"})
+    return t, alpha
+
+
+def _run(stack, out, *extra):
+    res = CliRunner().invoke(app, ["compare", str(stack), "--model", "ww-uni", "--p", str(P_N),
+                                   "--fext", str(F_EXT_N), "--out", str(out), "--json", *extra])
+    assert res.exit_code == 0, res.output
+    return json.loads(res.stdout)
+
+
+def _rows(out):
+    with open(out, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_closed_loop_paper_geometry_prediction_follows_measurement(tmp_path):
+    stack = tmp_path / "paper.tif"
+    t, alpha = render_model_cine(stack, tt_mm=342.9 * math.sin(math.radians(ALPHA0_DEG)),
+                                 mm_per_px=0.25, fps_hz=25.0)
+    s = _run(stack, tmp_path / "paper.csv", "--estimate-force")
+    assert s["frames"] == t.size and s["mm_per_px"] == pytest.approx(0.25)
+    assert s["initial"]["alpha_p0_deg"] == pytest.approx(ALPHA0_DEG, abs=0.3)
+    assert s["initial"]["l0_m"] == pytest.approx(0.3429, rel=0.03)
+    # the target: predicted and measured pennation within 0.5 deg over the whole loop
+    assert s["pennation_max_abs_diff_deg"] <= 0.5
+    rows = _rows(tmp_path / "paper.csv")
+    diffs = [abs(float(r["pennation_diff_deg"])) for r in rows]
+    assert max(diffs) == pytest.approx(s["pennation_max_abs_diff_deg"], abs=1e-3)
+    assert float(rows[-1]["pennation_predicted_deg"]) == pytest.approx(alpha[-1], abs=0.5)
+    # the force is exposed to measurement error here (a 1.9 deg excursion): loosely right
+    assert s["estimated_step_force_n"] == pytest.approx(P_N, rel=0.10)
+
+
+def test_closed_loop_image_geometry_force_is_recovered(tmp_path):
+    stack = tmp_path / "image.tif"
+    t, alpha = render_model_cine(stack, tt_mm=20.0, mm_per_px=0.1, fps_hz=50.0)
+    assert alpha[-1] - alpha[0] > 10.0
+    s = _run(stack, tmp_path / "image.csv", "--estimate-force", "--fit")
+    # the target: --estimate-force recovers the step P within 5 %
+    assert s["estimated_step_force_n"] == pytest.approx(P_N, rel=0.05)
+    assert s["fitted"]["p_n"] == pytest.approx(P_N, rel=0.05)
+    assert s["fitted"]["residual_rms_deg"] < 0.5
+    assert s["thickness_max_abs_deviation_pct"] < 5.0  # the phantom keeps the thickness
+    # the given loads: the first frame's error is amplified by the large excursion
+    assert s["given_loads_pennation_mae_deg"] < 1.5
+    rows = _rows(tmp_path / "image.csv")
+    forces = np.array([float(r["force_estimated_n"]) for r in rows])
+    assert np.median(forces[1:]) == pytest.approx(s["estimated_step_force_n"], abs=1e-2)

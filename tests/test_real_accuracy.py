@@ -1,0 +1,107 @@
+"""Agreement with three human observers on the real labelled images (``../shared/data/us-labelled``).
+
+One default parameter set for all sets; a set passes only its region from ``labels.csv``. The
+thresholds are the issue's targets where they are met; where a target is not met yet the bound is
+the level reached (so that no change can quietly make the analysis worse) and says so.
+Runs about 10-30 s (183 images).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from pennaview.io.convert import to_grey
+from pennaview.measurement import measure
+from pennaview.types import Roi
+
+pytestmark = pytest.mark.realdata
+
+# set: (fascicle angle MAE deg, pennation MAE deg or None, thickness MAE px where the labels were
+# taken, thickness MAE px at the centre (DESIGN.md's thickness_px), wrong directions)
+BOUNDS = {
+    # targets 8 px and no wrong direction not reached on this set yet: bounds at the level reached
+    "vl-ge-logiq": (1.5, None, 14.0, 25.0, 2),
+    # the labels' heights were taken at the region's left end (analysis frame), not at its
+    # centre; at the centre the two lines' tilt adds up to ~20 px on this set
+    "gm-telemed": (1.0, 1.5, 8.0, 26.0, 0),
+    "gm-philips": (1.0, 1.5, 8.0, 8.0, 0),
+}
+
+
+def _at_label_x(m) -> float:
+    """The two measured lines' vertical distance at the region's left end, analysis frame."""
+    r = m.roi
+    x = r.x if m.fascicles_rise.value == "right" else r.x + r.w - 1
+    return float(m.deep.y_at(x) - m.superficial.y_at(x))
+
+
+@pytest.fixture(scope="module")
+def results(labelled_dir):
+    with open(labelled_dir / "labels.csv", newline="") as fh:
+        labels = list(csv.DictReader(fh))
+    out = {}
+    for lab in labels:
+        raw = cv2.imread(str(labelled_dir / lab["path"]), cv2.IMREAD_UNCHANGED)
+        px = to_grey(raw, channel_order="bgr")
+        roi = Roi.parse(lab["roi"]) if lab["roi"].strip() else Roi.full(px.shape)
+        out.setdefault(lab["set"], []).append((lab, measure(px, roi=roi)))
+    return out
+
+
+@pytest.mark.parametrize("name", list(BOUNDS))
+def test_every_image_is_measured(results, name):
+    rows = results[name]
+    missing = [lab["path"] for lab, m in rows if m.fascicle_angle_rad is None or m.thickness_px is None
+               or m.deep is None or m.fascicle_length_px is None]
+    assert not missing
+
+
+@pytest.mark.parametrize("name", list(BOUNDS))
+def test_direction(results, name):
+    wrong = [lab["path"] for lab, m in results[name] if m.fascicles_rise.value != lab["fascicles_rise"]]
+    assert len(wrong) <= BOUNDS[name][4], wrong
+
+
+@pytest.mark.parametrize("name", list(BOUNDS))
+def test_fascicle_angle(results, name):
+    err = np.array([math.degrees(m.fascicle_angle_rad) - float(lab["alpha_mean"]) for lab, m in results[name]])
+    assert np.mean(np.abs(err)) <= BOUNDS[name][0]
+
+
+@pytest.mark.parametrize("name", [n for n, b in BOUNDS.items() if b[1] is not None])
+def test_pennation(results, name):
+    err = np.array([
+        math.degrees(m.pennation_angle_rad) - (float(lab["alpha_mean"]) - float(lab["gamma_mean"]))
+        for lab, m in results[name]
+    ])
+    assert np.mean(np.abs(err)) <= BOUNDS[name][1]
+
+
+@pytest.mark.parametrize("name", list(BOUNDS))
+def test_thickness_where_labelled(results, name):
+    err = np.array([_at_label_x(m) - float(lab["height_mean"]) for lab, m in results[name]])
+    assert np.mean(np.abs(err)) <= BOUNDS[name][2]
+
+
+@pytest.mark.parametrize("name", list(BOUNDS))
+def test_thickness_at_centre(results, name):
+    err = np.array([m.thickness_px - float(lab["height_mean"]) for lab, m in results[name]])
+    assert np.mean(np.abs(err)) <= BOUNDS[name][3]
+
+
+def test_quality_tracks_the_error(results):
+    """Images the tool trusts less are, on the whole, the ones it gets more wrong."""
+    q, e = [], []
+    for rows in results.values():
+        for lab, m in rows:
+            q.append(m.quality)
+            e.append(abs(math.degrees(m.fascicle_angle_rad) - float(lab["alpha_mean"])))
+    q, e = np.array(q), np.array(e)
+    assert np.all((q >= 0) & (q <= 1))
+    low = q <= np.quantile(q, 0.25)
+    assert e[low].mean() >= e[~low].mean()
