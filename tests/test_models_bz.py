@@ -85,3 +85,18 @@ def test_bipennate_bz_stiffness_is_equal_across_parts_by_construction():
 def test_bz_right_length_of_15_20_case():
     assert BipennateBZ.table1(beta_deg=20.0).l0_right_m == 0.2822
     assert BipennateBZ.table1(beta_deg=15.0).l0_right_m == 0.4029
+
+
+@pytest.mark.parametrize("model", [UnipennateBZ.table1(), BipennateBZ.table1(beta_deg=20.0)])
+def test_overload_ends_loudly_not_silently(model):
+    # 2000 N drives the fibre towards 90 deg: either a terminal event with a message or a clear
+    # error; never NaN handed on, never a stalled solver
+    from pennaview.errors import GeometricLimitError
+
+    try:
+        res = simulate(model, p_n=2000.0)
+    except GeometricLimitError as exc:
+        assert "ran away" in str(exc) and "deg" in str(exc)
+    else:
+        assert res.status in ("geometric_limit", "diverged") and res.message
+        assert np.all(np.isfinite(res.x_m)) and np.all(np.isfinite(res.alpha_rad))

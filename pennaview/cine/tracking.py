@@ -13,11 +13,13 @@ Three things make it usable without tuning:
 
 - **Weights.** A frame's measurement variance is ``r / (quality * w)``: low-``quality`` frames
   count less, and ``w`` (robust weight, 0..1) downweights outliers.
-- **Robustness.** Iteratively reweighted: after each smoothing pass, residuals are scaled by a
-  robust (MAD) noise estimate and given Huber weights; a frame far off the track barely pulls it.
+- **Robustness.** Iteratively reweighted: residuals (first against a running median, then
+  against each smoothing pass) are scaled by a robust (MAD) noise estimate and given Huber
+  weights; a frame far off the track barely pulls it.
 - **Smoothness chosen by the data.** The ratio ``lambda = q * dt**3 / r`` (process against
   measurement noise, at the median frame spacing ``dt``) is chosen by maximising the filter's
-  marginal likelihood of the measurements, unless given.
+  marginal likelihood of the measurements (the noise scale ``r`` concentrated out), unless
+  given. A loop that barely moves gets a stiff track, a fast contraction a loose one.
 
 Examples
 --------
@@ -92,7 +94,7 @@ class Track:
     smoothness : float
         The ``lambda`` used (see :class:`TrackParams`).
     noise_sd : float
-        Robust estimate of the measurement noise of a quality-1 frame.
+        Estimated measurement noise (standard deviation) of a quality-1 frame, same units.
     """
 
     value: np.ndarray

@@ -37,7 +37,13 @@ def cine(
     track: bool = typer.Option(True, "--track/--no-track", help="Smooth the series over time (raw values are kept beside)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or summary on stderr."),
 ) -> None:
-    """Measure every frame of a cine loop: one CSV row per frame."""
+    """Measure every frame of a cine loop: one CSV row per frame.
+
+    Columns: frame, time_s, the `angle` fields (roi as roi_x, roi_y, roi_w, roi_h; angles,
+    thickness and fascicle length tracked over time), the single-frame values (*_raw_*),
+    fascicle_angle_sd_deg, tracked (1 when the row holds tracked values), warning. Rows are
+    flushed as frames finish; an interrupted run keeps every finished frame in the CSV.
+    """
     from pennaview.cine.series import CineSeries, track_series
     from pennaview.cine.stream import Parallel, analyse_cine
     from pennaview.cine.table import CineCsvWriter

@@ -341,7 +341,7 @@ def _first_orientation(img, cands, inner, smax, prior_sign, p: MeasureParams, sp
     rows, cols = img.shape
     xx = np.arange(cols, dtype=np.float32)[None, :]
     yy = np.arange(rows, dtype=np.float32)[:, None]
-    strong = [b for b in cands if b.strength >= p.pre_band_frac * smax]
+    strong = [b for b in cands if b.strength >= p.layer_band_frac * smax]
     hw = p.pre_band_halfwidth_work_px
     edges = [None, *strong, None]
     lo_deg = p.fas_min_angle_deg + 1.0

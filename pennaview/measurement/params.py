@@ -64,6 +64,7 @@ class MeasureParams:
     layer_min_sharpness: float = 3.0
     layer_rel_score: float = 0.8
     pre_band_halfwidth_work_px: float = 6.0
+    layer_band_frac: float = 0.2
     # fascicles: ridge scale, band margin, orientation range, spectral Hough
     fas_sigma_work_px: float = 1.5
     fas_margin_frac: float = 0.08

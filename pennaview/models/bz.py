@@ -101,6 +101,12 @@ def _geom(x, l0, tt):
 _COS_STOP = 0.01  # cos(alpha) at which the unipennate BZ run stops (89.43 deg)
 
 
+def _deg_of(x, l0, tt) -> float:
+    """Pennation in degrees at fibre shortening ``x`` (90 past the limit)."""
+    r = tt / (l0 - x) if x < l0 - tt else 1.0
+    return math.degrees(math.asin(min(1.0, r)))
+
+
 def _limit_x(l0, tt):
     return l0 - tt
 
@@ -206,10 +212,9 @@ class UnipennateBZ:
 
         limit.terminal = True
         runaway.terminal = True
-        with np.errstate(all="ignore"):
-            sol = solve_ivp(self.make_rhs(p_n, f_ext_n), (t_eval[0], t_eval[-1]), np.zeros(4),
-                            method=method, t_eval=t_eval, events=[limit, runaway],
-                            rtol=rtol, atol=atol)
+        sol = _solve(self.make_rhs(p_n, f_ext_n), t_eval, np.zeros(4), method=method,
+                     events=[limit, runaway], rtol=rtol, atol=atol, what="unipennate BZ",
+                     describe=lambda y: f"pennation {_deg_of(y[0], l0, tt):.1f} deg")
         t, y, status, message = _finish(
             sol, ["the pennation reached 89.4 deg (cos(alpha) = 0.01; the fibre shortening x_w "
                   "approaches l0 - tt, the 90 deg limit)",
@@ -376,10 +381,11 @@ class BipennateBZ:
         runaway.terminal = True
         msg = ("a part's projected shortening x cos(alpha) stopped growing (near-90 deg "
                "pennation): the constraint x1 = x2 cos(alpha) = x3 cos(beta) breaks down")
-        with np.errstate(all="ignore"):
-            sol = solve_ivp(self.make_rhs(p_n, f_ext_n), (t_eval[0], t_eval[-1]), np.zeros(6),
-                            method=method, t_eval=t_eval,
-                            events=[make_event(0), make_event(1), runaway], rtol=rtol, atol=atol)
+        sol = _solve(self.make_rhs(p_n, f_ext_n), t_eval, np.zeros(6), method=method,
+                     events=[make_event(0), make_event(1), runaway], rtol=rtol, atol=atol,
+                     what="bipennate BZ",
+                     describe=lambda y: (f"pennation {_deg_of(y[0], *parts[0]):.1f} / "
+                                         f"{_deg_of(y[1], *parts[1]):.1f} deg"))
         t, y, status, message = _finish(
             sol, [msg, msg, "a displacement exceeded l0: the solution diverges"])
         x2, x3, xz = y[0], y[1], y[2]
@@ -396,6 +402,44 @@ class BipennateBZ:
                            "x1_m": x2 * np.cos(al), "F1_n": f12[0], "F2_n": f12[1],
                            "constraint_residual_m": x2 * np.cos(al) - x3 * np.cos(be)},
                     status=status, message=message)
+
+
+class _Runaway(Exception):
+    """Raised inside a guarded right-hand side when the state stops being finite."""
+
+
+def _guarded(rhs, max_calls: int = 200_000):
+    """Wrap ``rhs`` so a numerical blow-up ends the run instead of stalling the solver.
+
+    With the cubic damping ``c xdot^3`` a failing implicit step can drive the trial state to
+    inf and LSODA then retries forever; here a non-finite state or too many calls raise.
+    """
+    calls = [0]
+    last = [0.0, None]
+
+    def f(t, y):
+        calls[0] += 1
+        if not (np.all(np.isfinite(y)) and calls[0] < max_calls):
+            raise _Runaway(*last)
+        last[0], last[1] = t, np.array(y)
+        return rhs(t, y)
+
+    return f
+
+
+def _solve(rhs, t_eval, y0, *, method, events, rtol, atol, what, describe):
+    """``solve_ivp`` with the guard; a runaway becomes a :class:`GeometricLimitError`."""
+    try:
+        with np.errstate(all="ignore"):
+            return solve_ivp(_guarded(rhs), (t_eval[0], t_eval[-1]), y0, method=method,
+                             t_eval=t_eval, events=events, rtol=rtol, atol=atol)
+    except _Runaway as exc:
+        t, y = exc.args
+        where = "" if y is None else f", {describe(y)}"
+        raise GeometricLimitError(
+            f"the {what} solution ran away near t = {float(t):.6g} s{where}: the integrator "
+            "cannot follow it (the tendon force S / cos(alpha) grows without bound as the "
+            "pennation approaches 90 deg); lower the loads") from None
 
 
 def _finish(sol, limit_message: list):
