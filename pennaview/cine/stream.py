@@ -31,8 +31,10 @@ Processes versus threads: the measurement is numpy/OpenCV work on a small workin
 much pure Python and many small-array numpy calls in between, which hold the GIL: two threads
 measuring the same frames were no faster than one (measured: 14-15 ms a frame against 12-13 ms
 serially), while processes share nothing. Processes cost the main process about 1 ms a frame
-more (the shared-memory copy and the results coming back); ``scripts/benchmark_cine.py``
-measures both end to end. ``parallel=Parallel.THREADS`` remains available.
+more (the shared-memory copy and the results coming back). End to end on the 600-frame
+480x560 loop of ``scripts/benchmark_cine.py`` (2 cores, shared with other jobs): two processes
+110-130 frames/s, two threads 77-80, one process 71-78. ``parallel=Parallel.THREADS``
+remains available.
 
 Workers are forked (where the platform can) when the run starts, before the source is opened,
 with OpenCV set to one thread around the fork: every worker is one core's worth of work, and

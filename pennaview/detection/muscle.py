@@ -52,10 +52,10 @@ def _band_sum(cum: np.ndarray, t: np.ndarray, b: np.ndarray) -> float:
     return float((cum[np.maximum(b, t), cols] - cum[t, cols]).sum())
 
 
-def _sat(strength: float, strongest: float) -> float:
-    """Band strength relative to the strongest, saturating at half of it: a clearly strong band
-    counts fully, so a brighter skin line cannot outbid the aponeurosis below it."""
-    return min(1.0, strength / max(0.5 * strongest, 1e-12))
+def _sat(strength: float, strongest: float, frac: float = 0.5) -> float:
+    """Band strength relative to the strongest, saturating at ``frac`` of it: a clearly strong
+    band counts fully, so a brighter skin line cannot outbid the aponeurosis below it."""
+    return min(1.0, strength / max(frac * strongest, 1e-12))
 
 
 def choose_pair(
@@ -67,6 +67,8 @@ def choose_pair(
     tau: float = 0.3,
     band_weight: float = 0.1,
     sign: int | None = None,
+    sat_frac: float = 0.5,
+    deep_bands: list[Band] | None = None,
 ) -> BandPair | None:
     """The best (superficial, deep, sign) among the candidates, or None if no pair fits.
 
@@ -90,26 +92,28 @@ def choose_pair(
     sign : {+1, -1} or None
         Force the direction; None tries both.
     """
-    if len(bands) < 2:
+    deep = bands if deep_bands is None else deep_bands
+    if len(bands) < 1 or len(deep) < 1 or (deep_bands is None and len(bands) < 2):
         return None
     rows, cols = evidence.shape
     row_mean = evidence.mean(axis=1)
     xs = np.arange(cols, dtype=float)
     smax = max(b.strength for b in bands)
-    lines = [np.asarray(b.y_at(xs), dtype=float) for b in bands]
-    tops = [_rows(ln + margin_px, rows) for ln in lines]
-    bottoms = [_rows(ln - margin_px, rows) for ln in lines]
+    dmax = max(b.strength for b in deep)
+    tops = [_rows(np.asarray(b.y_at(xs), dtype=float) + margin_px, rows) for b in bands]
+    bottoms = [_rows(np.asarray(b.y_at(xs), dtype=float) - margin_px, rows) for b in deep]
     signs = (1, -1) if sign is None else (sign,)
     scored: list[tuple[float, int, int, int]] = []
+    # one scale for both signs: a layer of weak texture must not rival a muscle of strong texture
+    scale = max(float(np.quantile(row_mean, 0.9)), float(np.quantile(-row_mean, 0.9)), 1e-12)
     for sg in signs:
-        scale = max(float(np.quantile(sg * row_mean, 0.9)), 1e-12)
         cum = _column_cumsum(sg * evidence / scale - tau)
         for i, bi in enumerate(bands):
-            for j, bj in enumerate(bands):
+            for j, bj in enumerate(deep):
                 if bj.y_centre - bi.y_centre < min_thickness_px:
                     continue
                 texture = _band_sum(cum, tops[i], bottoms[j]) / cols
-                score = texture + band_weight * rows * (_sat(bi.strength, smax) + _sat(bj.strength, smax))
+                score = texture + band_weight * rows * (_sat(bi.strength, smax, sat_frac) + _sat(bj.strength, dmax, sat_frac))
                 scored.append((score, i, j, sg))
     if not scored:
         return None
@@ -117,5 +121,5 @@ def choose_pair(
     best = scored[0]
     # the runner-up with a clearly different pair (for the quality score)
     runner = next((s for s in scored[1:] if (s[1], s[2]) != (best[1], best[2])), (best[0] - 1.0,))
-    return BandPair(bands[best[1]], bands[best[2]], best[3], best[0], runner[0])
+    return BandPair(bands[best[1]], deep[best[2]], best[3], best[0], runner[0])
 

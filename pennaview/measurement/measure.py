@@ -218,12 +218,28 @@ def _measure_region(
     # the bands' own edges respond to oblique filters (a tilted bright band looks like a line at a
     # small angle): their neighbourhoods carry no fascicle evidence
     evidence[~band_free] = 0.0
+    step_cands = sprof = None
+    if p.deep_from_step:
+        # the deep aponeurosis as observers draw it: the upper edge of its (often wide, diffuse)
+        # bright zone, i.e. a long near-horizontal dark-above/bright-below step
+        g = cv2.GaussianBlur(work, (0, 0), sigmaX=p.apo_sigma_x_work_px, sigmaY=p.deep_step_sigma_work_px)
+        step = np.maximum(cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3), 0.0) * np.float32(p.deep_step_sigma_work_px)
+        sprof = strip_profiles(step, n_strips=p.apo_strips)[0]
+        step_cands = band_candidates(
+            sprof, xs, xcw,
+            max_angle_rad=math.radians(p.apo_max_angle_deg),
+            angle_step_rad=math.radians(p.apo_angle_step_deg),
+            n_candidates=p.apo_candidates,
+            min_separation_px=max(2.0, p.apo_min_separation_frac * rows),
+        )
+        if prior is not None:
+            step_cands = _near_prior(step_cands, prior, sx, sy, region, rows) or step_cands
     pair = choose_pair(
-        cands, evidence,
+        cands, evidence, deep_bands=step_cands,
         min_thickness_px=p.min_thickness_frac * rows,
         margin_px=p.pair_margin_work_px,
         tau=p.pair_tau, band_weight=p.pair_band_weight,
-        sign=prior_sign if prior_sign is not None else first_sign,
+        sign=prior_sign, sat_frac=p.pair_band_sat_frac,
     )
 
     if pair is not None:
@@ -232,8 +248,9 @@ def _measure_region(
             pair,
             superficial=refine_band(pair.superficial, prof, xs, search_px=p.apo_search_work_px, intensity=iprof,
                                     centroid_half_px=p.apo_centroid_half_work_px),
-            deep=refine_band(pair.deep, prof, xs, search_px=p.apo_search_work_px, intensity=iprof,
-                             centroid_half_px=p.apo_centroid_half_work_px),
+            deep=(refine_band(pair.deep, prof, xs, search_px=p.apo_search_work_px, intensity=iprof,
+                              centroid_half_px=p.apo_centroid_half_work_px) if sprof is None
+                  else refine_band(pair.deep, sprof, xs, search_px=p.apo_search_work_px)),
         )
     if pair is not None and p.apo_edge_reach_frac > 0:
         # the aponeurosis lines are the bands' muscle-side edges (where observers draw them)
@@ -244,9 +261,12 @@ def _measure_region(
             pair,
             superficial=inner_edge(pair.superficial, eprof, xs, toward=+1, reach_px=reach, level=p.apo_edge_level,
                                     fit_slope=p.apo_edge_fit_slope),
-            deep=inner_edge(pair.deep, eprof, xs, toward=-1, reach_px=reach, level=p.apo_edge_level,
-                                    fit_slope=p.apo_edge_fit_slope),
+            deep=pair.deep if sprof is not None else inner_edge(
+                pair.deep, eprof, xs, toward=-1, reach_px=reach, level=p.apo_edge_level,
+                fit_slope=p.apo_edge_fit_slope),
         )
+    if pair is not None and p.deep_step_reach_frac > 0:
+        pair = replace(pair, deep=_deep_step(work, pair, xs, xcw, p))
     if pair is not None and float(pair.deep.y_at(xcw) - pair.superficial.y_at(xcw)) < 0.5 * p.min_thickness_frac * rows:
         pair = None  # the edges met: no muscle layer between these bands
     if pair is None:
@@ -372,6 +392,32 @@ def _first_orientation(img, cands, inner, smax, prior_sign, p: MeasureParams, sp
         return next(est for score, est in found if score >= p.layer_rel_score * top_score)
     return spectral_orientation(img, apodised_window(inner, sigma_px=p.window_sigma_work_px),
                                 sign=prior_sign, **spec_kw)
+
+
+def _deep_step(work: np.ndarray, pair, xs: np.ndarray, xcw: float, p: MeasureParams) -> Band:
+    """The deep aponeurosis line moved to the step where the dark muscle gives way to the bright band.
+
+    The observers draw the deep aponeurosis at the upper edge of its (often wide and diffuse)
+    bright zone: the strongest dark-above/bright-below step of a smoothed image near the chosen
+    band, found by the same straight-band search as the candidates.
+    """
+    g = cv2.GaussianBlur(work, (0, 0), sigmaX=p.apo_sigma_x_work_px, sigmaY=p.deep_step_sigma_work_px)
+    step = np.maximum(cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3), 0.0)
+    prof = strip_profiles(step, n_strips=p.apo_strips)[0]
+    rows = prof.shape[0]
+    thick = max(float(pair.deep.y_at(xcw) - pair.superficial.y_at(xcw)), 1.0)
+    up, down = p.deep_step_reach_frac * thick, p.deep_step_below_frac * thick
+    yd = np.asarray(pair.deep.y_at(xs), dtype=float)
+    r = np.arange(rows, dtype=float)[:, None]
+    prof = np.where((r >= yd[None, :] - up) & (r <= yd[None, :] + down), prof, 0.0)
+    found = band_candidates(prof, xs, xcw, max_angle_rad=math.radians(p.apo_max_angle_deg),
+                            angle_step_rad=math.radians(p.apo_angle_step_deg), n_candidates=1,
+                            min_separation_px=1.0)
+    if not found:
+        return pair.deep
+    b = found[0]
+    return replace(pair.deep, y_centre=b.y_centre, slope=b.slope,
+                   curve=(0.0, b.slope, b.y_centre))
 
 
 def _bbox(sel: np.ndarray, rows: int, cols: int) -> tuple[int, int, int, int]:
