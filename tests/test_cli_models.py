@@ -161,3 +161,10 @@ def test_simulate_geometric_limit_warns():
 def test_bad_input_is_one_error_line(args, needle):
     line = _error_line(runner.invoke(app, args))
     assert needle in line
+
+
+def test_default_bz_law_spelt_out_in_the_cli_matches_the_enum():
+    from pennaview.cli.models import _DEFAULT_BZ_LAW
+    from pennaview.models import BZLaw
+
+    assert BZLaw(_DEFAULT_BZ_LAW) is BZLaw.LINEAR_PLUS_CUBIC

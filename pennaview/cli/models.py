@@ -14,17 +14,11 @@ import typer
 from pennaview.cli import app
 from pennaview.errors import ModelParameterError
 from pennaview.io.atomic import atomic_write
-from pennaview.models import (
-    BZLaw,
-    ModelKind,
-    Problem,
-    Sampled,
-    build_model,
-    simulate as run_simulation,
-    table2 as compute_table2,
-)
-
 __all__ = ["table2", "simulate", "initial_from_image", "result_rows"]
+
+# `BZLaw.LINEAR_PLUS_CUBIC.value`, spelt out so that `pennaview --help` and the image commands
+# do not import SciPy's integrators at start-up (tests/test_cli_models.py checks they agree).
+_DEFAULT_BZ_LAW = "linear+cubic"
 
 
 def initial_from_image(image: Path, *, roi, mm_per_px: float | None, frame: int | None = None,
@@ -59,10 +53,12 @@ def _num(v, nd=6):
 @app.command()
 def table2(
     json_out: bool = typer.Option(False, "--json", help="Print a JSON list."),
-    bz_law: str = typer.Option(BZLaw.LINEAR_PLUS_CUBIC.value, "--bz-law",
+    bz_law: str = typer.Option(_DEFAULT_BZ_LAW, "--bz-law",
                                help="BZ nonlinearity reading: linear+cubic, cubic or linear."),
 ) -> None:
     """Recompute the paper's Table 2 (state at t = 1 s, P = 50 N, F_ext = 10 N steps)."""
+    from pennaview.models import BZLaw, table2 as compute_table2
+
     try:
         law = BZLaw(bz_law)
     except ValueError:
@@ -97,6 +93,8 @@ def table2(
 
 def _read_series(path: Path, option: str):
     """Two-column CSV ``time_s,value`` (a header line is allowed) -> ``Sampled``."""
+    from pennaview.models import Sampled
+
     try:
         text = Path(path).read_text()
     except OSError as exc:
@@ -146,7 +144,7 @@ def simulate(
     x_csv: Path | None = typer.Option(None, "--x-csv", help="x(t) for problems 1, 2: CSV time_s,x_m."),
     fext_csv: Path | None = typer.Option(None, "--fext-csv", help="F_ext(t) CSV time_s,f_n (replaces --fext)."),
     p_csv: Path | None = typer.Option(None, "--p-csv", help="P(t) CSV time_s,p_n (replaces --p)."),
-    bz_law: str = typer.Option(BZLaw.LINEAR_PLUS_CUBIC.value, "--bz-law", help="BZ reading."),
+    bz_law: str = typer.Option(_DEFAULT_BZ_LAW, "--bz-law", help="BZ reading."),
     from_image: Path | None = typer.Option(None, "--from-image", help="Start from an image's measurement."),
     roi: list[str] | None = typer.Option(None, "--roi", help="With --from-image: X,Y,W,H; twice for a bipennate model (left, right part)."),
     frame: int | None = typer.Option(None, "--frame", help="With --from-image: frame of a multi-frame file (0-based)."),
@@ -156,6 +154,8 @@ def simulate(
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Simulate one model on one dynamics problem (step loads at t = 0 unless CSVs are given)."""
+    from pennaview.models import BZLaw, ModelKind, Problem, build_model, simulate as run_simulation
+
     try:
         kind = ModelKind(model)
     except ValueError:

@@ -69,6 +69,8 @@ def choose_pair(
     sign: int | None = None,
     sat_frac: float = 0.5,
     deep_bands: list[Band] | None = None,
+    below_rows: int = 0,
+    below_weight: float = 0.0,
 ) -> BandPair | None:
     """The best (superficial, deep, sign) among the candidates, or None if no pair fits.
 
@@ -108,12 +110,18 @@ def choose_pair(
     scale = max(float(np.quantile(row_mean, 0.9)), float(np.quantile(-row_mean, 0.9)), 1e-12)
     for sg in signs:
         cum = _column_cumsum(sg * evidence / scale - tau)
+        cum0 = _column_cumsum(sg * evidence / scale) if below_weight > 0 else None
+        # the deep aponeurosis bounds the muscle: same-sign texture going on below it counts against
+        below = [0.0 if cum0 is None else below_weight * max(
+            _band_sum(cum0, np.minimum(bottoms[j] + 2 * int(margin_px), rows),
+                      np.minimum(bottoms[j] + 2 * int(margin_px) + below_rows, rows)) / cols, 0.0)
+            for j in range(len(deep))]
         for i, bi in enumerate(bands):
             for j, bj in enumerate(deep):
                 if bj.y_centre - bi.y_centre < min_thickness_px:
                     continue
                 texture = _band_sum(cum, tops[i], bottoms[j]) / cols
-                score = texture + band_weight * rows * (_sat(bi.strength, smax, sat_frac) + _sat(bj.strength, dmax, sat_frac))
+                score = texture - below[j] + band_weight * rows * (_sat(bi.strength, smax, sat_frac) + _sat(bj.strength, dmax, sat_frac))
                 scored.append((score, i, j, sg))
     if not scored:
         return None

@@ -229,7 +229,7 @@ def _measure_region(
             sprof, xs, xcw,
             max_angle_rad=math.radians(p.apo_max_angle_deg),
             angle_step_rad=math.radians(p.apo_angle_step_deg),
-            n_candidates=p.apo_candidates,
+            n_candidates=p.deep_step_candidates,
             min_separation_px=max(2.0, p.apo_min_separation_frac * rows),
         )
         if prior is not None:
@@ -240,6 +240,7 @@ def _measure_region(
         margin_px=p.pair_margin_work_px,
         tau=p.pair_tau, band_weight=p.pair_band_weight,
         sign=prior_sign, sat_frac=p.pair_band_sat_frac,
+        below_rows=int(round(p.pair_below_frac * rows)), below_weight=p.pair_below_weight,
     )
 
     if pair is not None:
@@ -250,7 +251,7 @@ def _measure_region(
                                     centroid_half_px=p.apo_centroid_half_work_px),
             deep=(refine_band(pair.deep, prof, xs, search_px=p.apo_search_work_px, intensity=iprof,
                               centroid_half_px=p.apo_centroid_half_work_px) if sprof is None
-                  else refine_band(pair.deep, sprof, xs, search_px=p.apo_search_work_px)),
+                  else refine_band(pair.deep, sprof, xs, search_px=p.deep_step_search_work_px)),
         )
     if pair is not None and p.apo_edge_reach_frac > 0:
         # the aponeurosis lines are the bands' muscle-side edges (where observers draw them)

@@ -47,11 +47,15 @@ class MeasureParams:
     # half-width of the background-corrected intensity centroid that places a band (0: ridge peak)
     apo_centroid_half_work_px: int = 5
     # choosing the pair: share of all ridge evidence a band row must beat, weight of band strength
-    pair_tau: float = 0.25
+    pair_tau: float = 0.15
     pair_band_weight: float = 0.1
     pair_band_sat_frac: float = 0.5
+    pair_below_frac: float = 0.05
+    pair_below_weight: float = 1.0
     deep_step_reach_frac: float = 0.0
     deep_from_step: bool = True
+    deep_step_search_work_px: float = 4.0
+    deep_step_candidates: int = 8
     deep_step_below_frac: float = 0.05
     deep_step_sigma_work_px: float = 2.0
     evidence_length_work_px: int = 31
