@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
-import os
 import signal
 import subprocess
 import sys
@@ -16,13 +14,12 @@ import cv2
 import numpy as np
 import pytest
 import tifffile
-from pydicom.dataset import Dataset, FileMetaDataset
-from pydicom.uid import ExplicitVRLittleEndian, generate_uid
 from typer.testing import CliRunner
 
 from pennaview.cine.table import COLUMNS, part_path
 from pennaview.cli import app
 from pennaview.phantom import phantom_frames
+from writers import write_avi, write_dicom
 
 runner = CliRunner()
 SHAPE = (240, 280)
@@ -38,38 +35,6 @@ def loop():
     """Twelve 240x280 phantom frames (uint8) with a rising fascicle angle, and their truth."""
     ph = list(phantom_frames(ANGLES, shape=SHAPE, thickness_px=120, seed=4))
     return [_u8(p.pixels) for p in ph], [p.truth for p in ph]
-
-
-def write_avi(path, frames, fps=25.0):
-    h, w = frames[0].shape
-    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (w, h))
-    assert vw.isOpened()
-    for f in frames:
-        vw.write(cv2.cvtColor(f, cv2.COLOR_GRAY2BGR))
-    vw.release()
-    return path
-
-
-def write_dicom(path, frames, **tags):
-    stack = np.stack(frames)
-    ds = Dataset()
-    ds.file_meta = FileMetaDataset()
-    ds.file_meta.TransferSyntaxUID = ExplicitVRLittleEndian
-    ds.file_meta.MediaStorageSOPClassUID = "1.2.840.10008.5.1.4.1.1.3.1"
-    ds.file_meta.MediaStorageSOPInstanceUID = generate_uid()
-    ds.Modality = "US"
-    ds.NumberOfFrames = stack.shape[0]
-    ds.Rows, ds.Columns = stack.shape[1:]
-    ds.SamplesPerPixel = 1
-    ds.PhotometricInterpretation = "MONOCHROME2"
-    ds.BitsAllocated = ds.BitsStored = 8
-    ds.HighBit = 7
-    ds.PixelRepresentation = 0
-    for key, value in tags.items():
-        setattr(ds, key, value)
-    ds.PixelData = stack.tobytes()
-    ds.save_as(path, enforce_file_format=True)
-    return path
 
 
 def _run(args):

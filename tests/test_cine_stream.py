@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from pennaview.cine.stream import FrameResult, Parallel, analyse_cine
+from pennaview.cine.stream import Parallel, analyse_cine
 from pennaview.errors import MeasurementError, RoiError
 from pennaview.measurement.result import Measurement, Rise
 from pennaview.types import Image, Roi

@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 from pennaview.errors import ImageReadError, UnsupportedFormatError
 from pennaview.io import load_image
 from pennaview.io.convert import MAX_PIXELS
+from writers import write_dicom
 
 
 def _png_bytes(rows=40, cols=50) -> bytes:
@@ -30,28 +31,6 @@ def _jpeg_bytes() -> bytes:
     rng = np.random.default_rng(4)
     ok, buf = cv2.imencode(".jpg", rng.integers(0, 256, (64, 64, 3), dtype=np.uint8))
     return buf.tobytes()
-
-
-def write_dicom(path: Path, pixels: np.ndarray, **tags) -> Path:
-    from pydicom.dataset import Dataset, FileMetaDataset
-    from pydicom.uid import ExplicitVRLittleEndian, generate_uid
-
-    ds = Dataset()
-    ds.file_meta = FileMetaDataset()
-    ds.file_meta.TransferSyntaxUID = ExplicitVRLittleEndian
-    ds.file_meta.MediaStorageSOPClassUID = "1.2.840.10008.5.1.4.1.1.6.1"
-    ds.file_meta.MediaStorageSOPInstanceUID = generate_uid()
-    ds.Rows, ds.Columns = pixels.shape
-    ds.SamplesPerPixel = 1
-    ds.PhotometricInterpretation = "MONOCHROME2"
-    ds.BitsAllocated = ds.BitsStored = 8
-    ds.HighBit = 7
-    ds.PixelRepresentation = 0
-    for key, value in tags.items():
-        setattr(ds, key, value)
-    ds.PixelData = pixels.tobytes()
-    ds.save_as(path, enforce_file_format=True)
-    return path
 
 
 def test_missing_file(tmp_path: Path):

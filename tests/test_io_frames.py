@@ -8,49 +8,16 @@ import cv2
 import numpy as np
 import pytest
 import tifffile
-from pydicom.dataset import Dataset, FileMetaDataset
-from pydicom.uid import ExplicitVRLittleEndian, generate_uid
 
 from pennaview.errors import ImageReadError, TimingError, UnsupportedFormatError
 from pennaview.io import Frame, FrameSourceKind, TimingSource, natural_key, open_frames
+from writers import write_avi, write_dicom as write_dicom_frames
 
 LEVELS = [20, 60, 100, 140, 180, 220]
 
 
 def _frames(rows=48, cols=64):
     return [np.full((rows, cols), v, np.uint8) for v in LEVELS]
-
-
-def write_avi(path: Path, frames, fps=25.0) -> Path:
-    h, w = frames[0].shape
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (w, h))
-    assert writer.isOpened()
-    for f in frames:
-        writer.write(cv2.cvtColor(f, cv2.COLOR_GRAY2BGR))
-    writer.release()
-    return path
-
-
-def write_dicom_frames(path: Path, frames, **tags) -> Path:
-    stack = np.stack(frames)
-    ds = Dataset()
-    ds.file_meta = FileMetaDataset()
-    ds.file_meta.TransferSyntaxUID = ExplicitVRLittleEndian
-    ds.file_meta.MediaStorageSOPClassUID = "1.2.840.10008.5.1.4.1.1.3.1"
-    ds.file_meta.MediaStorageSOPInstanceUID = generate_uid()
-    ds.Modality = "US"
-    ds.NumberOfFrames = stack.shape[0]
-    ds.Rows, ds.Columns = stack.shape[1:]
-    ds.SamplesPerPixel = 1
-    ds.PhotometricInterpretation = "MONOCHROME2"
-    ds.BitsAllocated = ds.BitsStored = 8
-    ds.HighBit = 7
-    ds.PixelRepresentation = 0
-    for key, value in tags.items():
-        setattr(ds, key, value)
-    ds.PixelData = stack.tobytes()
-    ds.save_as(path, enforce_file_format=True)
-    return path
 
 
 def _levels(src) -> list[float]:
