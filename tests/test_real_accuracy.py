@@ -1,8 +1,7 @@
 """Agreement with three human observers on the real labelled images (``../shared/data/us-labelled``).
 
 One default parameter set for all sets; a set passes only its region from ``labels.csv``. The
-thresholds are the issue's targets where they are met; where a target is not met yet the bound is
-the level reached (so that no change can quietly make the analysis worse) and says so.
+thresholds are the levels reached, with a small margin, all within the issue's targets.
 Runs about 10-30 s (183 images).
 """
 
@@ -22,14 +21,19 @@ from pennaview.types import Roi
 pytestmark = pytest.mark.realdata
 
 # set: (fascicle angle MAE deg, pennation MAE deg or None, thickness MAE px where the labels were
-# taken, thickness MAE px at the centre (DESIGN.md's thickness_px), wrong directions)
+# taken, thickness MAE px at the centre (DESIGN.md's thickness_px), wrong directions).
+# The issue's targets (1.5 / 1.0 deg, 1.5 deg, 8 px, no wrong direction) hold on every set; the
+# bounds are the levels reached (scripts/benchmark_accuracy.py) with a small margin, so that no
+# change can quietly make the analysis worse.
 BOUNDS = {
-    # targets 8 px and no wrong direction not reached on this set yet: bounds at the level reached
-    "vl-ge-logiq": (1.5, None, 14.0, 25.0, 2),
+    # reached: 1.34 deg, 7.6 px, 16.9 px at the centre
+    "vl-ge-logiq": (1.45, None, 8.0, 18.0, 0),
     # the labels' heights were taken at the region's left end (analysis frame), not at its
-    # centre; at the centre the two lines' tilt adds up to ~20 px on this set
-    "gm-telemed": (1.0, 1.5, 8.0, 26.0, 0),
-    "gm-philips": (1.0, 1.5, 8.0, 8.0, 0),
+    # centre; at the centre the two lines' tilt adds up to ~20 px on this set.
+    # reached: 0.79 deg, 0.75 deg, 3.8 px, 21.6 px
+    "gm-telemed": (0.9, 0.9, 4.5, 23.0, 0),
+    # reached: 0.62 deg, 0.65 deg, 3.1 px, 5.8 px
+    "gm-philips": (0.75, 0.8, 3.6, 6.5, 0),
 }
 
 

@@ -114,8 +114,9 @@ def band_candidates(
     flat = np.ascontiguousarray(profiles, dtype=np.float32).ravel()
     vals = flat[idx] * w0 + flat[idx + n] * w1
     k = int(np.clip(round(quantile * (n - 1)), 0, n - 1))
-    # the k-th smallest value (a low quantile) of each line's profile samples
-    score = np.partition(vals, k, axis=2)[:, :, k]
+    # the k-th smallest value (a low quantile) of each line's profile samples (a full sort of
+    # the few strips is cheaper than np.partition here)
+    score = np.sort(vals, axis=2)[:, :, k]
     score = np.where(covered, score, 0.0)
     best = score.max(axis=0)
     best_a = angles[score.argmax(axis=0)]

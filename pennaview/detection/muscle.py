@@ -6,7 +6,10 @@ under the gastrocnemius, the intermedius under the vastus lateralis) holds fasci
 other sign or weaker texture. Each candidate pair is scored by the sign-consistent fascicle
 evidence between the two lines, scaled by a typical muscle row's, minus a fixed cost ``tau``
 per row (so rows without fascicles make a pair worse), plus a small term for the bands' own
-strength; the best pair wins.
+strength; the best pair wins. The scale is shared by both signs, so a second muscle of weak
+texture below cannot rival the imaged muscle's strong one, and the direction need not be known
+beforehand. The deep line may come from its own candidates (``deep_bands``): the muscle-side
+edges of the deep aponeurosis, which is often a wide diffuse bright zone.
 
 Examples
 --------
@@ -40,22 +43,20 @@ class BandPair:
 
 
 def _column_cumsum(v: np.ndarray) -> np.ndarray:
-    return np.concatenate([np.zeros((1, v.shape[1]), np.float64), np.cumsum(v, axis=0, dtype=np.float64)], axis=0)
+    # float32 is precise enough over a few hundred rows, and much cheaper than a float64 sum
+    out = np.zeros((v.shape[0] + 1, v.shape[1]), np.float32)
+    np.cumsum(v, axis=0, dtype=np.float32, out=out[1:])
+    return out
 
 
 def _rows(line: np.ndarray, rows: int) -> np.ndarray:
     return np.clip(np.rint(line).astype(np.intp), 0, rows)
 
 
-def _band_sum(cum: np.ndarray, t: np.ndarray, b: np.ndarray) -> float:
-    cols = np.arange(cum.shape[1])
-    return float((cum[np.maximum(b, t), cols] - cum[t, cols]).sum())
-
-
-def _sat(strength: float, strongest: float, frac: float = 0.5) -> float:
-    """Band strength relative to the strongest, saturating at ``frac`` of it: a clearly strong
-    band counts fully, so a brighter skin line cannot outbid the aponeurosis below it."""
-    return min(1.0, strength / max(frac * strongest, 1e-12))
+def _sat(strength: float, strongest: float) -> float:
+    """Band strength relative to the strongest, saturating at half of it: a clearly strong band
+    counts fully, so a brighter skin line cannot outbid the aponeurosis below it."""
+    return min(1.0, strength / max(0.5 * strongest, 1e-12))
 
 
 def choose_pair(
@@ -67,10 +68,7 @@ def choose_pair(
     tau: float = 0.3,
     band_weight: float = 0.1,
     sign: int | None = None,
-    sat_frac: float = 0.5,
     deep_bands: list[Band] | None = None,
-    below_rows: int = 0,
-    below_weight: float = 0.0,
 ) -> BandPair | None:
     """The best (superficial, deep, sign) among the candidates, or None if no pair fits.
 
@@ -87,12 +85,15 @@ def choose_pair(
         Rows next to each line left out of the texture sum (the bands' own blur).
     tau : float
         Cost of a row, as a share of a typical muscle row's evidence (the 90th percentile of
-        the row means): rows without fascicles make a band worse.
+        the row means, of either sign): rows without fascicles make a band worse.
     band_weight : float
         Weight of the two bands' strengths (relative to half the strongest candidate's,
         saturating at 1), in units of ``rows`` rows of typical muscle evidence.
     sign : {+1, -1} or None
         Force the direction; None tries both.
+    deep_bands : list of Band, optional
+        Candidates for the deep line (default: ``bands``); strengths are taken relative to
+        the strongest of their own list.
     """
     deep = bands if deep_bands is None else deep_bands
     if len(bands) < 1 or len(deep) < 1 or (deep_bands is None and len(bands) < 2):
@@ -108,21 +109,20 @@ def choose_pair(
     scored: list[tuple[float, int, int, int]] = []
     # one scale for both signs: a layer of weak texture must not rival a muscle of strong texture
     scale = max(float(np.quantile(row_mean, 0.9)), float(np.quantile(-row_mean, 0.9)), 1e-12)
+    top_idx = np.stack(tops)  # (n_sup, cols)
+    bot_idx = np.maximum(np.stack(bottoms)[None, :, :], top_idx[:, None, :])  # (n_sup, n_deep, cols)
+    col_idx = np.arange(cols)
+    ok = np.array([[bj.y_centre - bi.y_centre >= min_thickness_px for bj in deep] for bi in bands])
+    strength = band_weight * rows * (np.array([_sat(b.strength, smax) for b in bands])[:, None]
+                                     + np.array([_sat(b.strength, dmax) for b in deep])[None, :])
+    # every pair at once, both signs from one cumulative sum: the rows between the two lines
+    cum = _column_cumsum(evidence)
+    ev_sum = (cum[bot_idx, col_idx].sum(axis=2) - cum[top_idx, col_idx].sum(axis=1)[:, None]) / (scale * cols)
+    n_rows = (bot_idx - top_idx[:, None, :]).sum(axis=2) / cols
     for sg in signs:
-        cum = _column_cumsum(sg * evidence / scale - tau)
-        cum0 = _column_cumsum(sg * evidence / scale) if below_weight > 0 else None
-        # the deep aponeurosis bounds the muscle: same-sign texture going on below it counts against
-        below = [0.0 if cum0 is None else below_weight * max(
-            _band_sum(cum0, np.minimum(bottoms[j] + 2 * int(margin_px), rows),
-                      np.minimum(bottoms[j] + 2 * int(margin_px) + below_rows, rows)) / cols, 0.0)
-            for j in range(len(deep))]
-        for i, bi in enumerate(bands):
-            for j, bj in enumerate(deep):
-                if bj.y_centre - bi.y_centre < min_thickness_px:
-                    continue
-                texture = _band_sum(cum, tops[i], bottoms[j]) / cols
-                score = texture - below[j] + band_weight * rows * (_sat(bi.strength, smax, sat_frac) + _sat(bj.strength, dmax, sat_frac))
-                scored.append((score, i, j, sg))
+        score = sg * ev_sum - tau * n_rows + strength
+        for i, j in zip(*np.nonzero(ok)):
+            scored.append((float(score[i, j]), int(i), int(j), sg))
     if not scored:
         return None
     scored.sort(reverse=True)

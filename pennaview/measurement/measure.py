@@ -5,14 +5,18 @@ Pipeline (all at a reduced working resolution, OpenCV primitives and FFTs, milli
 1. crop the region and resize it (area averaging) so its longer side is ``work_size_px``;
 2. aponeurosis candidates: a horizontal-ridge filter at a coarse scale, strip profiles and a
    small near-horizontal line Hough scored by a low quantile across the strips (a band must be
-   bright across most of the width);
+   bright across most of the width); for the deep aponeurosis the same search over the
+   profiles' downward derivative: long dark-above/bright-below steps, the muscle-side edge of a
+   deep aponeurosis that is often a wide diffuse bright zone with more bands beneath;
 3. a first fascicle orientation: the spectral Hough (``detection.spectral``) of the layers
    between strong bands, on a contrast-normalised image; the uppermost convincing layer wins
-   (the superficial muscle is the one imaged), the whole region when none convinces;
-4. the superficial/deep pair: the two candidates enclosing the most sign-consistent fascicle
-   evidence (Hessian ridge response at +angle minus -angle, integrated along the fascicle
-   direction), each row costing a share; the chosen bands get sub-pixel per-strip peaks, a
-   Huber line fit, and the line is moved to the band's muscle-side edge;
+   (the superficial muscle is the one imaged), the whole region when none convinces; only its
+   magnitude is used (the direction is decided by the pair and the muscle band);
+4. the superficial/deep pair and the direction together: the superficial band and deep edge
+   enclosing the most sign-consistent fascicle evidence (Hessian ridge response at +angle
+   minus -angle, integrated along the fascicle direction), either sign, on one scale for both,
+   each row costing a share; the chosen lines get sub-pixel per-strip peaks and a Huber line
+   fit, and the superficial line is moved to its band's muscle-side edge;
 5. the fascicle angle and direction: the spectral Hough over the muscle band between the
    aponeuroses (power-spectrum angular profile, grid-density normalised, sub-bin refined);
 6. derived values per ``DESIGN.md`` and a quality score from the evidence.
@@ -195,13 +199,11 @@ def _measure_region(
     if prior is not None and prior.fascicle_angle_rad is not None:
         # a cine loop: the previous frame's angle (in working pixels) replaces the first search
         first = None
-        first_sign = prior_sign
         theta0 = math.atan(math.tan(prior.fascicle_angle_rad) * sy / sx)
     else:
         first = _first_orientation(spec_img, cands, inner, smax, prior_sign, p, spec_kw)
-        first_sign = None
-        if math.isfinite(first.angle_rad):
-            first_sign = 1 if first.angle_rad > 0 else -1
+        # its sign is not imposed on the pair: a deeper muscle or a fat layer can give the
+        # first estimate, and the pair search weighs both directions anyway
         theta0 = abs(first.angle_rad) if math.isfinite(first.angle_rad) else math.radians(15.0)
     dxx, dyy, dxy = hessian(spec_img if p.evidence_on_contrast else work, sigma_px=p.fas_sigma_work_px)
     e_pos = oriented_ridge(dxx, dyy, dxy, theta0)
@@ -221,10 +223,10 @@ def _measure_region(
     step_cands = sprof = None
     if p.deep_from_step:
         # the deep aponeurosis as observers draw it: the upper edge of its (often wide, diffuse)
-        # bright zone, i.e. a long near-horizontal dark-above/bright-below step
-        g = cv2.GaussianBlur(work, (0, 0), sigmaX=p.apo_sigma_x_work_px, sigmaY=p.deep_step_sigma_work_px)
-        step = np.maximum(cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3), 0.0) * np.float32(p.deep_step_sigma_work_px)
-        sprof = strip_profiles(step, n_strips=p.apo_strips)[0]
+        # bright zone, i.e. a long near-horizontal dark-above/bright-below step of the band
+        # search's smoothed strip profiles; its centre line would sit inside the zone, and a
+        # second bright band beneath (the next muscle's septa) would compete with it
+        sprof = np.maximum(np.gradient(iprof, axis=0), 0.0)
         step_cands = band_candidates(
             sprof, xs, xcw,
             max_angle_rad=math.radians(p.apo_max_angle_deg),
@@ -234,13 +236,14 @@ def _measure_region(
         )
         if prior is not None:
             step_cands = _near_prior(step_cands, prior, sx, sy, region, rows) or step_cands
+        if not step_cands:  # no step at all (a blank region): the bright bands serve as before
+            step_cands = sprof = None
     pair = choose_pair(
         cands, evidence, deep_bands=step_cands,
         min_thickness_px=p.min_thickness_frac * rows,
         margin_px=p.pair_margin_work_px,
         tau=p.pair_tau, band_weight=p.pair_band_weight,
-        sign=prior_sign, sat_frac=p.pair_band_sat_frac,
-        below_rows=int(round(p.pair_below_frac * rows)), below_weight=p.pair_below_weight,
+        sign=prior_sign,
     )
 
     if pair is not None:
@@ -266,8 +269,6 @@ def _measure_region(
                 pair.deep, eprof, xs, toward=-1, reach_px=reach, level=p.apo_edge_level,
                 fit_slope=p.apo_edge_fit_slope),
         )
-    if pair is not None and p.deep_step_reach_frac > 0:
-        pair = replace(pair, deep=_deep_step(work, pair, xs, xcw, p))
     if pair is not None and float(pair.deep.y_at(xcw) - pair.superficial.y_at(xcw)) < 0.5 * p.min_thickness_frac * rows:
         pair = None  # the edges met: no muscle layer between these bands
     if pair is None:
@@ -362,7 +363,7 @@ def _first_orientation(img, cands, inner, smax, prior_sign, p: MeasureParams, sp
     rows, cols = img.shape
     xx = np.arange(cols, dtype=np.float32)[None, :]
     yy = np.arange(rows, dtype=np.float32)[:, None]
-    strong = [b for b in cands if b.strength >= p.layer_band_frac * smax]
+    strong = [b for b in cands if b.strength >= p.pre_band_frac * smax]
     hw = p.pre_band_halfwidth_work_px
     edges = [None, *strong, None]
     lo_deg = p.fas_min_angle_deg + 1.0
@@ -393,32 +394,6 @@ def _first_orientation(img, cands, inner, smax, prior_sign, p: MeasureParams, sp
         return next(est for score, est in found if score >= p.layer_rel_score * top_score)
     return spectral_orientation(img, apodised_window(inner, sigma_px=p.window_sigma_work_px),
                                 sign=prior_sign, **spec_kw)
-
-
-def _deep_step(work: np.ndarray, pair, xs: np.ndarray, xcw: float, p: MeasureParams) -> Band:
-    """The deep aponeurosis line moved to the step where the dark muscle gives way to the bright band.
-
-    The observers draw the deep aponeurosis at the upper edge of its (often wide and diffuse)
-    bright zone: the strongest dark-above/bright-below step of a smoothed image near the chosen
-    band, found by the same straight-band search as the candidates.
-    """
-    g = cv2.GaussianBlur(work, (0, 0), sigmaX=p.apo_sigma_x_work_px, sigmaY=p.deep_step_sigma_work_px)
-    step = np.maximum(cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3), 0.0)
-    prof = strip_profiles(step, n_strips=p.apo_strips)[0]
-    rows = prof.shape[0]
-    thick = max(float(pair.deep.y_at(xcw) - pair.superficial.y_at(xcw)), 1.0)
-    up, down = p.deep_step_reach_frac * thick, p.deep_step_below_frac * thick
-    yd = np.asarray(pair.deep.y_at(xs), dtype=float)
-    r = np.arange(rows, dtype=float)[:, None]
-    prof = np.where((r >= yd[None, :] - up) & (r <= yd[None, :] + down), prof, 0.0)
-    found = band_candidates(prof, xs, xcw, max_angle_rad=math.radians(p.apo_max_angle_deg),
-                            angle_step_rad=math.radians(p.apo_angle_step_deg), n_candidates=1,
-                            min_separation_px=1.0)
-    if not found:
-        return pair.deep
-    b = found[0]
-    return replace(pair.deep, y_centre=b.y_centre, slope=b.slope,
-                   curve=(0.0, b.slope, b.y_centre))
 
 
 def _bbox(sel: np.ndarray, rows: int, cols: int) -> tuple[int, int, int, int]:

@@ -49,15 +49,13 @@ class MeasureParams:
     # choosing the pair: share of all ridge evidence a band row must beat, weight of band strength
     pair_tau: float = 0.15
     pair_band_weight: float = 0.1
-    pair_band_sat_frac: float = 0.5
-    pair_below_frac: float = 0.05
-    pair_below_weight: float = 1.0
-    deep_step_reach_frac: float = 0.0
+    # deep aponeurosis candidates: the strongest long dark-above/bright-below steps (the upper,
+    # muscle-side edge of a deep aponeurosis that is often a wide diffuse bright zone, where the
+    # observers draw it) instead of the bright bands' centres; how many, and the per-strip
+    # search about the chosen one when refining it
     deep_from_step: bool = True
-    deep_step_search_work_px: float = 4.0
-    deep_step_candidates: int = 8
-    deep_step_below_frac: float = 0.05
-    deep_step_sigma_work_px: float = 2.0
+    deep_step_candidates: int = 6
+    deep_step_search_work_px: float = 6.0
     evidence_length_work_px: int = 31
     pair_margin_work_px: float = 4.0
     # fascicle evidence from the contrast-normalised image (depth attenuation equalised)
@@ -73,7 +71,6 @@ class MeasureParams:
     layer_min_sharpness: float = 3.0
     layer_rel_score: float = 0.8
     pre_band_halfwidth_work_px: float = 6.0
-    layer_band_frac: float = 0.2
     # fascicles: ridge scale, band margin, orientation range, spectral Hough
     fas_sigma_work_px: float = 1.5
     fas_margin_frac: float = 0.08
