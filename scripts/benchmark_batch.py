@@ -14,7 +14,7 @@ machine: >= 1.7x.
 
 Usage::
 
-    .venv/bin/python scripts/benchmark_batch.py [--loops 20] [--frames 12] [--workers 2]
+    .venv/bin/python scripts/benchmark_batch.py [--loops 20] [--frames 30] [--workers 2] [--repeat 2]
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ def write_loops(folder: Path, n_loops: int, n_frames: int, shape: tuple[int, int
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--loops", type=int, default=20)
-    ap.add_argument("--frames", type=int, default=12)
+    ap.add_argument("--frames", type=int, default=30)
     ap.add_argument("--rows", type=int, default=360)
     ap.add_argument("--cols", type=int, default=420)
     ap.add_argument("--workers", type=int, default=2)

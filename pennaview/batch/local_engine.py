@@ -34,9 +34,10 @@ def available_cores() -> int:
 def run_local(jobs: Sequence[Job], workers: int, emit: Callable[[int, JobResult], None]) -> None:
     """A process pool, with a crashed worker (a segfault in a decoder) costing one input only.
 
-    At most ``workers`` jobs are in flight, so a pool that breaks names its suspects: the
-    jobs then running. A lone suspect is the culprit; several are rerun one at a time in a
-    fresh pool, and the one that crashes again alone gets the error.
+    At most two jobs per worker are in flight (one running, one queued, so a worker never
+    waits for this process to hand it the next), and a pool that breaks names its suspects:
+    the jobs then in flight. A lone suspect is the culprit; several are rerun one at a time
+    in a fresh pool, and the one that crashes again alone gets the error.
     """
     pending = collections.deque(range(len(jobs)))
     suspects: set[int] = set()
@@ -44,7 +45,7 @@ def run_local(jobs: Sequence[Job], workers: int, emit: Callable[[int, JobResult]
     pool = _new_pool(workers)
     try:
         while pending or inflight:
-            while pending and len(inflight) < workers:
+            while pending and len(inflight) < 2 * workers:
                 i = pending[0]
                 alone = i in suspects or any(j in suspects for j in inflight.values())
                 if alone and inflight:
