@@ -257,3 +257,23 @@ def test_random_bytes_only_ever_give_clean_errors(tmp_path: Path, data: bytes, s
     # Rarely a prefix is a complete image; then it must be a proper one.
     assert img.pixels.ndim == 2 and img.pixels.dtype == np.float32
     assert np.isfinite(img.pixels).all()
+
+
+def test_atomic_write_gives_ordinary_permissions_and_leaves_nothing_on_failure(tmp_path: Path):
+    import os
+    import stat
+
+    from pennaview.io.atomic import atomic_write
+
+    out = tmp_path / "result.csv"
+    with atomic_write(out) as f:
+        f.write("a,b\n")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o666 & ~mask
+    with pytest.raises(RuntimeError):
+        with atomic_write(out) as f:
+            f.write("half")
+            raise RuntimeError("boom")
+    assert out.read_text() == "a,b\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["result.csv"]
