@@ -15,7 +15,6 @@ $(STAMP): pyproject.toml
 
 demo: venv
 	$(BIN)/pennaview angle sample_images/phantom_right_20deg.png --mm-per-px 0.1 --overlay demo_overlay.png
-	@echo "overlay written to demo_overlay.png"
 
 test: venv
 	$(BIN)/lint-imports
