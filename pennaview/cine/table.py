@@ -43,16 +43,7 @@ from pennaview.measurement.result import CONTRACT_KEYS
 __all__ = ["COLUMNS", "TRACKED_COLUMNS", "RAW_COLUMNS", "CineCsvWriter", "frame_row", "part_path"]
 
 # Contract fields whose values are tracked in a finished file, and their raw twins.
-TRACKED_COLUMNS = (
-    "fascicle_angle_deg",
-    "pennation_angle_deg",
-    "superficial_aponeurosis_angle_deg",
-    "deep_aponeurosis_angle_deg",
-    "thickness_px",
-    "fascicle_length_px",
-    "thickness_mm",
-    "fascicle_length_mm",
-)
+TRACKED_COLUMNS = CONTRACT_KEYS[: CONTRACT_KEYS.index("fascicles_rise")]
 RAW_COLUMNS = tuple(
     c.replace("_deg", "_raw_deg") if c.endswith("_deg") else c.replace("_px", "_raw_px").replace("_mm", "_raw_mm")
     for c in TRACKED_COLUMNS
