@@ -123,6 +123,9 @@ def test_frame_folder_needs_a_scale_and_a_frame_rate(folder, tmp_path):
     (["--model", "ww-uni", "--fit-fext"], "--fit"),
     (["--model", "ww-uni", "--mm-per-px", "-1"], "--mm-per-px"),
     (["--model", "ww-bi", "--roi", "0,0,560,480"], "two regions"),
+    (["--model", "ww-uni", "--init-frames", "0"], "--init-frames"),
+    (["--model", "ww-uni", "--init-frames", "3", "--fit"], "--init-frames"),
+    (["--model", "ww-uni", "--init-frames", "6"], "initial_frames"),
 ])
 def test_bad_options_exit_2_with_one_line(stack, tmp_path, args, needle):
     res = _invoke("compare", stack, *args, "--out", tmp_path / "bad.csv")

@@ -90,6 +90,33 @@ def test_start_frame_without_measurement_is_refused():
     assert math.isnan(c.parts[0].pennation_diff_rad[3]) and "pennation not measured" in c.warnings[3]
 
 
+def test_start_window_tempers_the_start_frames_error():
+    # a large excursion (15 -> 29.4 deg) amplifies an error at the start frame about four-fold
+    t, a, _ = _truth()
+    seen = a.copy()
+    seen[0] += 0.3
+    one = compare(_series(t, seen), model="ww-uni", p_n=50.0, f_ext_n=10.0)
+    assert one.initial_frames == 1 and one.initial[0].alpha_p0_deg == pytest.approx(ALPHA0_DEG + 0.3)
+    assert one.pennation_max_abs_diff_deg > 0.9
+    six = compare(_series(t, seen), model="ww-uni", p_n=50.0, f_ext_n=10.0, initial_frames=6)
+    assert abs(six.initial[0].alpha_p0_deg - ALPHA0_DEG) < 0.1
+    ic = six.initial[0]
+    assert ic.l0_m == pytest.approx(ic.tt_m / math.sin(ic.alpha_p0_rad), rel=1e-12)
+    assert ic.tt_m == pytest.approx(TT_M)  # the thickness stays the start frame's
+    assert six.pennation_max_abs_diff_deg < 0.4 * one.pennation_max_abs_diff_deg
+    assert six.summary()["initial_frames"] == 6
+    # on exact motion the window changes nothing; the given loads still matter beyond it
+    exact = compare(_series(t, a), model="ww-uni", p_n=50.0, f_ext_n=10.0, initial_frames=6)
+    assert exact.initial[0].alpha_p0_deg == pytest.approx(ALPHA0_DEG, abs=1e-4)
+    assert exact.pennation_max_abs_diff_deg < 1e-3
+    wrong = compare(_series(t, a), model="ww-uni", p_n=40.0, f_ext_n=10.0, initial_frames=6)
+    assert wrong.pennation_max_abs_diff_deg > 2.0
+    with pytest.raises(ValueError, match="initial_frames"):
+        compare(_series(t, a), model="ww-uni", initial_frames=t.size)
+    with pytest.raises(ValueError, match="initial_frames"):
+        compare(_series(t, a), model="ww-uni", initial_frames=0)
+
+
 def test_thickness_departing_from_the_constant_assumption_is_reported():
     t, a, _ = _truth(fps=10.0)
     th = TT_M * 1e3 * (1.0 + 0.12 * t)  # thickening by up to 12 %
@@ -172,6 +199,10 @@ def test_bipennate_round_trip_one_series_per_part():
     assert np.degrees(r.alpha_rad[1, -1]) - a_right > 1.0  # both parts move
     summ = c.summary()
     assert summ["initial"]["alpha_p0_deg"] == pytest.approx([a_left, a_right])
+    # the start window settles both parts' alpha_p0 together; on exact motion it keeps them
+    c4 = compare((s_left, s_right), model="ww-bi", p_n=20.0, f_ext_n=10.0, initial_frames=4)
+    assert [ic.alpha_p0_deg for ic in c4.initial] == pytest.approx([a_left, a_right], abs=1e-4)
+    assert c4.pennation_max_abs_diff_deg < 1e-3
     # one shared step P fitted to both parts
     f = fit((s_left, s_right), model="ww-bi", p_n=35.0, f_ext_n=10.0)
     assert f.p_n == pytest.approx(20.0, rel=1e-3)

@@ -37,6 +37,7 @@ def compare(
     p: float = typer.Option(50.0, "--p", help="Step internal force P at the start frame, N (paper: 50)."),
     fext: float = typer.Option(10.0, "--fext", help="Step external force F_ext at the start frame, N (paper: 10)."),
     from_frame: int = typer.Option(0, "--from-frame", help="Frame the model starts from (0-based)."),
+    init_frames: int = typer.Option(1, "--init-frames", help="Frames from the start whose measured pennation sets alpha_p0: 1 = the start frame alone; more = the alpha_p0 with which the model, under the given loads, best follows those frames (least squares)."),
     estimate_force: bool = typer.Option(False, "--estimate-force", help="Solve problem 1 on the measured motion: P(t) per frame and the step P."),
     fit: bool = typer.Option(False, "--fit", help="Fit the step P (least squares on pennation); the predicted columns then use it."),
     fit_fext: bool = typer.Option(False, "--fit-fext", help="With --fit, fit F_ext too (poorly determined near equilibrium; see its standard error)."),
@@ -59,6 +60,11 @@ def compare(
         raise typer.BadParameter("needs --fit as well", param_hint="'--fit-fext'")
     if from_frame < 0:
         raise typer.BadParameter(f"must be 0 or more, got {from_frame}", param_hint="'--from-frame'")
+    if init_frames < 1:
+        raise typer.BadParameter(f"must be 1 or more, got {init_frames}", param_hint="'--init-frames'")
+    if init_frames > 1 and fit:
+        raise typer.BadParameter("settles the start under the given loads, which --fit replaces; "
+                                 "use one or the other", param_hint="'--init-frames'")
     kind = parse_kind(model)
     n_parts = n_parts_of(kind)
     rois = list(roi or [])
@@ -80,7 +86,7 @@ def compare(
                                  param_hint="'--from-frame'")
     k = int(pos[0])
     parts = series[0] if n_parts == 1 else tuple(series)
-    given = run_compare(parts, model=kind, p_n=p, f_ext_n=fext, from_frame=k)
+    given = run_compare(parts, model=kind, p_n=p, f_ext_n=fext, from_frame=k, initial_frames=init_frames)
     fitted = run_fit(parts, model=kind, p_n=p, f_ext_n=fext, fit_f_ext=fit_fext, from_frame=k) if fit else None
     shown = fitted.comparison if fitted is not None else given
     force = run_force(parts, model=kind, f_ext_n=fext, from_frame=k) if estimate_force else None
@@ -152,7 +158,8 @@ def _print_human(path, s: dict) -> None:
     lines = [
         f"input              {path} ({s['frames']} frames, start frame {s['from_frame']})",
         f"model              {s['model']} from the image: alpha_p0 = {fmt(ini['alpha_p0_deg'], '{:.2f}')} deg, "
-        f"tt = {fmt(ini['tt_m'], '{:.4f}')} m, l0 = tt/sin(alpha_p0) = {fmt(ini['l0_m'], '{:.4f}')} m",
+        f"tt = {fmt(ini['tt_m'], '{:.4f}')} m, l0 = tt/sin(alpha_p0) = {fmt(ini['l0_m'], '{:.4f}')} m"
+        + (f" (alpha_p0 settled on {s['initial_frames']} frames)" if s.get("initial_frames", 1) > 1 else ""),
         f"loads              P = {s['p_n']:.3f} N, F_ext = {s['f_ext_n']:.3f} N ({s['predicted_with']})",
         f"pennation          MAE {_show(s['pennation_mae_deg'])} deg, max |diff| {_show(s['pennation_max_abs_diff_deg'])} deg",
         f"thickness          up to {_show(s['thickness_max_abs_deviation_pct'], '{:.1f}')} % off the model's constant tt",

@@ -4,6 +4,13 @@ The model starts at rest at frame ``K`` (model time 0 = that frame's time) with 
 :mod:`pennaview.coupling.initial`, the loads step on at that instant (the paper's case), and its
 pennation, fibre length and (constant) thickness are set beside what every later frame shows.
 
+The start frame's measured pennation is one sample with its measurement error, and a large
+pennation change amplifies that error in the prediction (``sin(alpha) = tt / (l0 - x0)``). With
+``initial_frames = m > 1`` the initial pennation is instead the one with which the model, under
+the given loads, best follows (least squares) the first ``m`` frames from the start: a short
+assimilation window, after which the rest of the loop is predicted. ``tt`` stays the start
+frame's. Frames inside the window still count in the errors.
+
 Examples
 --------
 >>> import numpy as np
@@ -19,18 +26,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy.optimize import least_squares
 
 from pennaview.coupling.engine import build_from_initial, n_parts_of, parse_kind, run_forward
 from pennaview.coupling.initial import InitialConditions, initial_conditions_from_values
 from pennaview.coupling.series import MeasuredSeries
-from pennaview.errors import MeasurementError, ModelParameterError
+from pennaview.errors import GeometricLimitError, MeasurementError, ModelParameterError
 from pennaview.models import ModelKind
 
 __all__ = ["PartComparison", "Comparison", "compare", "as_parts", "start_conditions",
-           "predict", "THICKNESS_WARN_FRAC"]
+           "settle_start", "predict", "THICKNESS_WARN_FRAC"]
 
 #: Measured thickness further than this (fraction of ``tt``) from the model's constant
 #: thickness gets a per-frame warning.
@@ -82,6 +90,8 @@ class Comparison:
     status, message : the simulation's outcome (``"ok"`` or ``"geometric_limit"``).
     pennation_mae_deg, pennation_max_abs_diff_deg : over every frame from the start frame on
         with both values (all parts together); NaN when there is none.
+    initial_frames : frames from the start whose measured pennation set ``alpha_p0`` (1: the
+        start frame alone; more: :func:`settle_start`).
     simulation : the :class:`~pennaview.models.SimulationResult` behind the prediction.
     dense : ``(time_s (m,), alpha_rad (n_parts, m), fibre_length_m (n_parts, m))``: the model
         sampled densely between the frames, for drawing.
@@ -103,6 +113,7 @@ class Comparison:
     pennation_max_abs_diff_deg: float
     simulation: object = field(default=None, compare=False, repr=False)
     dense: tuple | None = field(default=None, compare=False, repr=False)
+    initial_frames: int = 1
 
     def summary(self) -> dict:
         """The ``compare --json`` summary fields (``DESIGN.md``)."""
@@ -117,6 +128,7 @@ class Comparison:
             "pennation_mae_deg": _num(self.pennation_mae_deg),
             "pennation_max_abs_diff_deg": _num(self.pennation_max_abs_diff_deg),
             "from_frame": int(self.frame[self.from_frame]),
+            "initial_frames": int(self.initial_frames),
             "frames": int(self.frame.size),
             "p_n": _num(self.p_n),
             "f_ext_n": _num(self.f_ext_n),
@@ -185,6 +197,69 @@ def start_conditions(parts: Sequence[MeasuredSeries], from_frame: int) -> tuple[
     return tuple(out)
 
 
+def settle_start(kind: ModelKind, parts: Sequence[MeasuredSeries], initial: Sequence[InitialConditions],
+                 from_frame: int, initial_frames: int, *, p_n, f_ext_n,
+                 model_params: dict | None = None) -> tuple[InitialConditions, ...]:
+    """Initial pennation(s) fitted to the first ``initial_frames`` frames under the given loads.
+
+    Least squares (:func:`scipy.optimize.least_squares`) of predicted minus measured pennation,
+    in degrees, over frames ``from_frame .. from_frame + initial_frames - 1`` of every part; the
+    unknowns are each part's ``alpha_p0`` (started at the start frame's value), ``tt`` stays
+    the start frame's and ``l0 = tt / sin(alpha_p0)`` follows. With ``initial_frames == 1`` the
+    start frame's conditions are returned unchanged.
+
+    Raises
+    ------
+    ValueError
+        ``initial_frames`` is not an integer from 1 on, or leaves no frame to predict.
+
+    Examples
+    --------
+    >>> import math, numpy as np
+    >>> t = np.arange(11) / 50.0
+    >>> truth = compare(MeasuredSeries.from_arrays(time_s=t, pennation_deg=15 + 0 * t,
+    ...                 thickness_mm=20 + 0 * t))
+    >>> seen = np.degrees(truth.parts[0].pennation_predicted_rad)
+    >>> seen[0] += 0.3  # an error at the start frame only
+    >>> s = MeasuredSeries.from_arrays(time_s=t, pennation_deg=seen, thickness_mm=20 + 0 * t)
+    >>> ics = settle_start(ModelKind.WW_UNI, (s,), start_conditions((s,), 0), 0, 6,
+    ...                    p_n=50.0, f_ext_n=10.0)
+    >>> bool(abs(ics[0].alpha_p0_deg - 15.0) < 0.1)
+    True
+    """
+    m, k = initial_frames, int(from_frame)
+    n = parts[0].n_frames
+    if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1 or k + m > n - 1:
+        raise ValueError(f"`initial_frames` must be an integer in [1, {n - 1 - k}] (at least one "
+                         f"frame after the window is predicted), got {m!r}")
+    if m == 1:
+        return tuple(initial)
+    time_s = parts[0].time_s[k:k + m] - parts[0].time_s[k]
+    meas = np.array([s.pennation_rad[k:k + m] for s in parts])
+    use = np.isfinite(meas)
+    lo, hi = 1e-3, math.pi / 2 - 1e-3
+
+    def starts(theta):
+        return tuple(replace(ic, alpha_p0_rad=float(a), l0_m=ic.tt_m / math.sin(float(a)),
+                             fascicle_length_diff_m=None if ic.fascicle_length_measured_m is None
+                             else ic.fascicle_length_measured_m - ic.tt_m / math.sin(float(a)))
+                     for ic, a in zip(initial, theta))
+
+    def residual(theta):
+        ics = starts(theta)
+        mdl = build_from_initial(kind, ics, **(model_params or {}))
+        try:
+            alpha = predict(mdl, ics, time_s, 0, p_n=p_n, f_ext_n=f_ext_n)[0]
+        except GeometricLimitError:
+            alpha = np.full(meas.shape, math.pi / 2)
+        alpha = np.where(np.isfinite(alpha), alpha, math.pi / 2)
+        return np.degrees(alpha - meas)[use]
+
+    theta0 = np.clip([ic.alpha_p0_rad for ic in initial], lo, hi)
+    sol = least_squares(residual, theta0, bounds=(lo, hi), diff_step=1e-6, xtol=1e-12, ftol=1e-12)
+    return starts(sol.x)
+
+
 def predict(model, initial: Sequence[InitialConditions], time_s: np.ndarray, from_frame: int, *,
             p_n, f_ext_n, dense_samples: int = 0):
     """Run problem 3 over the frames from ``from_frame``; per-part predicted series (NaN-padded).
@@ -223,6 +298,7 @@ def compare(
     p_n: float = 50.0,
     f_ext_n: float = 10.0,
     from_frame: int = 0,
+    initial_frames: int = 1,
     model_params: dict | None = None,
 ) -> Comparison:
     """Start ``model`` from frame ``from_frame`` of the measured series and predict the rest.
@@ -233,6 +309,9 @@ def compare(
     model : model kind (``ww-uni``, ``ww-bi``, ...).
     p_n, f_ext_n : step loads switched on at the start frame, N (the paper's 50 and 10).
     from_frame : position of the start frame in the series (0-based).
+    initial_frames : frames from the start frame whose measured pennation sets ``alpha_p0``:
+        1 (default) takes the start frame's; more fits it to those frames under the given loads
+        (:func:`settle_start`), which tempers the start frame's measurement error.
     model_params : overrides of Table 1's mechanical parameters.
 
     Returns
@@ -252,15 +331,18 @@ def compare(
         if not math.isfinite(float(v)):
             raise ModelParameterError(f"`{name}` must be a finite force in N, got {v!r}")
     initial = start_conditions(parts, from_frame)
+    initial = settle_start(kind, parts, initial, from_frame, initial_frames, p_n=float(p_n),
+                           f_ext_n=float(f_ext_n), model_params=model_params)
     mdl = build_from_initial(kind, initial, **(model_params or {}))
     ref = parts[0]
     alpha, length, sim, dense = predict(mdl, initial, ref.time_s, from_frame, p_n=p_n,
                                         f_ext_n=f_ext_n, dense_samples=DENSE_SAMPLES)
     return _assemble(kind, parts, initial, from_frame, alpha, length, sim, dense, p_n=float(p_n),
-                     f_ext_n=float(f_ext_n))
+                     f_ext_n=float(f_ext_n), initial_frames=int(initial_frames))
 
 
-def _assemble(kind, parts, initial, from_frame, alpha, length, sim, dense, *, p_n, f_ext_n) -> Comparison:
+def _assemble(kind, parts, initial, from_frame, alpha, length, sim, dense, *, p_n, f_ext_n,
+              initial_frames: int = 1) -> Comparison:
     ref = parts[0]
     n = ref.n_frames
     pcs = tuple(
@@ -292,4 +374,5 @@ def _assemble(kind, parts, initial, from_frame, alpha, length, sim, dense, *, p_
                          f"thickness")
         warns.append(tuple(w))
     return Comparison(kind, tuple(initial), int(from_frame), ref.frame, ref.time_s, model_t, pcs,
-                      p_n, f_ext_n, tuple(warns), sim.status, sim.message, mae, mx, sim, dense)
+                      p_n, f_ext_n, tuple(warns), sim.status, sim.message, mae, mx, sim, dense,
+                      int(initial_frames))
