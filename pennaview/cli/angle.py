@@ -12,7 +12,7 @@ from pennaview.cli._common import echo_json, fmt, parse_roi, positive
 
 @app.command()
 def angle(
-    image: Path = typer.Argument(..., help="Image: PNG, JPEG, BMP, TIFF, DICOM or NIfTI."),
+    image: Path = typer.Argument(..., metavar="IMAGE", help="Image: PNG, JPEG, BMP, TIFF, DICOM or NIfTI."),
     roi: str | None = typer.Option(None, "--roi", help="Region X,Y,W,H in pixels; default: the ultrasound field, found automatically."),
     frame: int | None = typer.Option(None, "--frame", help="Frame of a multi-frame file (0-based)."),
     slice_index: int | None = typer.Option(None, "--slice", help="Slice of a NIfTI volume (0-based; default: the middle one)."),

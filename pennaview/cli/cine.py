@@ -26,7 +26,7 @@ __all__ = ["cine"]
 
 @app.command()
 def cine(
-    input: Path = typer.Argument(..., help="Video (MP4, AVI), multi-frame DICOM, TIFF stack or folder of frames."),
+    input: Path = typer.Argument(..., metavar="INPUT", help="Video (MP4, AVI), multi-frame DICOM, TIFF stack or folder of frames."),
     roi: str | None = typer.Option(None, help="Region X,Y,W,H in pixels for every frame; default: the field found on the first frame."),
     fps: float | None = typer.Option(None, help="Frame rate in Hz, when the input records no frame times."),
     mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; default: the input's own, if any."),

@@ -29,7 +29,7 @@ RIGHT_PART_COLUMNS = tuple(
 
 @app.command()
 def compare(
-    input: Path = typer.Argument(..., help="Cine loop: video, multi-frame DICOM, TIFF stack or a folder of frames."),
+    input: Path = typer.Argument(..., metavar="INPUT", help="Cine loop: video, multi-frame DICOM, TIFF stack or a folder of frames."),
     model: str = typer.Option(..., "--model", help="Model: ww-uni, ww-bi (two --roi), bz-uni, bz-bi."),
     roi: list[str] | None = typer.Option(None, "--roi", help="Region X,Y,W,H in pixels, every frame; a bipennate model takes two (left part, right part). Default: the field found on the first frame."),
     fps: float | None = typer.Option(None, "--fps", help="Frame rate, when the source records none (frame folders)."),

@@ -132,7 +132,7 @@ def result_rows(res):
 
 @app.command()
 def simulate(
-    model: str = typer.Argument(..., help="ww-uni, bz-uni, hill-zajac, ww-bi, bz-bi or fusiform."),
+    model: str = typer.Argument(..., metavar="MODEL", help="ww-uni, bz-uni, hill-zajac, ww-bi, bz-bi or fusiform."),
     problem: int = typer.Option(3, "--problem", help="1: find P; 2: find F_ext; 3: find x."),
     alpha0: str = typer.Option("15", "--alpha0", help="Initial pennation, deg; A,B for bipennate."),
     l0: float | None = typer.Option(None, "--l0", help="Initial length, m (default Table 1)."),
