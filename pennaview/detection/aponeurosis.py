@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Band", "strip_profiles", "band_candidates", "refine_band", "inner_edge"]
+__all__ = ["Band", "strip_profiles", "band_candidates", "refine_band", "inner_edge", "huber_line"]
 
 
 @dataclass(frozen=True)
@@ -188,16 +188,7 @@ def refine_band(
     y = y[ok]
     w = np.maximum(b0[ok].astype(float), 1e-9)
     slope, icpt = band.slope, band.y_centre
-    for _ in range(5):
-        res = y - (slope * x + icpt)
-        ww = w * np.where(np.abs(res) <= huber_px, 1.0, huber_px / np.maximum(np.abs(res), 1e-9))
-        sw, sx_, sy_ = ww.sum(), (ww * x).sum(), (ww * y).sum()
-        sxx, sxy = (ww * x * x).sum(), (ww * x * y).sum()
-        det = sw * sxx - sx_ * sx_
-        if det <= 1e-12:
-            break
-        slope = (sw * sxy - sx_ * sy_) / det
-        icpt = (sy_ - slope * sx_) / sw
+    slope, icpt = huber_line(x, y, slope, icpt, huber_px=huber_px, weights=w)
     res = y - (slope * x + icpt)
     inl = np.abs(res) <= 3 * huber_px
     curve: tuple[float, ...] = (0.0, float(slope), float(icpt))
@@ -298,16 +289,7 @@ def inner_edge(
     if fit_slope and offsets.size >= max(5, n // 2):
         x = np.asarray(x_centres, dtype=float)[xs_ok] - band.x_centre
         y = y0[xs_ok] + toward * np.asarray(offsets)
-        for _ in range(5):
-            res = y - (slope * x + icpt)
-            ww = np.where(np.abs(res) <= huber_px, 1.0, huber_px / np.maximum(np.abs(res), 1e-9))
-            sw, sx_, sy_ = ww.sum(), (ww * x).sum(), (ww * y).sum()
-            sxx, sxy = (ww * x * x).sum(), (ww * x * y).sum()
-            det = sw * sxx - sx_ * sx_
-            if det <= 1e-12:
-                break
-            slope = (sw * sxy - sx_ * sy_) / det
-            icpt = (sy_ - slope * sx_) / sw
+        slope, icpt = huber_line(x, y, slope, icpt, huber_px=huber_px)
     d_curve = icpt - band.y_centre
     curve = band.curve
     if len(curve) == 3:
@@ -321,3 +303,30 @@ def inner_edge(
         residual_px=band.residual_px,
         support=band.support,
     )
+
+
+def huber_line(x, y, slope, icpt, *, huber_px, weights=None, iterations=5):
+    """Robust line ``y = slope * x + icpt``: iteratively reweighted least squares, Huber weights.
+
+    Starts from ``(slope, icpt)``; residuals beyond ``huber_px`` count as ``huber_px / |r|``,
+    so an outlying strip cannot pull the aponeurosis. ``weights`` (shape of ``x``) scale each
+    point's vote.
+
+    Examples
+    --------
+    >>> x = np.arange(10.0); y = 2 * x + 1; y[3] = 40.0
+    >>> [round(float(v), 1) for v in huber_line(x, y, 0.0, 0.0, huber_px=1.0, iterations=30)]
+    [2.0, 1.2]
+    """
+    w = 1.0 if weights is None else weights
+    for _ in range(iterations):
+        res = y - (slope * x + icpt)
+        ww = w * np.where(np.abs(res) <= huber_px, 1.0, huber_px / np.maximum(np.abs(res), 1e-9))
+        sw, sx_, sy_ = ww.sum(), (ww * x).sum(), (ww * y).sum()
+        sxx, sxy = (ww * x * x).sum(), (ww * x * y).sum()
+        det = sw * sxx - sx_ * sx_
+        if det <= 1e-12:
+            break
+        slope = (sw * sxy - sx_ * sy_) / det
+        icpt = (sy_ - slope * sx_) / sw
+    return slope, icpt
