@@ -11,7 +11,6 @@ Examples
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
 
@@ -113,46 +112,38 @@ def measure_series(
     TimingError, ImageReadError, UnsupportedFormatError
         From the frame reader.
     """
+    from pennaview.cine.series import CineSeries, track_series
     from pennaview.cine.stream import analyse_cine
 
     if isinstance(roi, str):
         roi = Roi.parse(roi)
     if mm_per_px is not None:
         resolve_scale(mm_per_px)  # validates it
-    frames, times, pen, th, fl, qual, warns = [], [], [], [], [], [], []
+    series, frames, warns = CineSeries(), [], []
     scale = None
     with analyse_cine(path, roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers) as run:
         for fr in run:
             if scale is None:
                 # Known once the first frame is read: stop at once rather than after the loop.
                 scale = resolve_scale(mm_per_px, run.mm_per_px)
-            m = fr.measurement
+            series.append(fr)
             frames.append(fr.index)
-            times.append(fr.time_s)
             warns.append(tuple(fr.all_warnings))
-            if m is None:
-                pen.append(np.nan), th.append(np.nan), fl.append(np.nan), qual.append(0.0)
-                continue
-            pen.append(_nan(m.pennation_angle_rad))
-            th.append(_nan(m.thickness_px) * scale * 1e-3)
-            fl.append(_nan(m.fascicle_length_px) * scale * 1e-3)
-            qual.append(float(m.quality))
         used_roi = run.roi
         run_warnings = list(run.warnings)
     if run_warnings and warns:
         warns[-1] = warns[-1] + tuple(run_warnings)
     if scale is None:
         raise MeasurementError(f"{path}: no frames to measure")
-    pen_a, th_a, fl_a = (np.asarray(v, dtype=float) for v in (pen, th, fl))
-    t = np.asarray(times, dtype=float)
-    if tracked and t.size >= 3:
-        from pennaview.cine.tracking import smooth_series
-
-        q = np.asarray(qual, dtype=float)
-        pen_a, th_a, fl_a = (smooth_series(t, v, quality=q).value for v in (pen_a, th_a, fl_a))
-    return MeasuredSeries(np.asarray(frames, dtype=int), t, pen_a, th_a, fl_a, tuple(warns),
-                          float(scale), used_roi, bool(tracked))
-
-
-def _nan(v: float | None) -> float:
-    return float("nan") if v is None or not math.isfinite(v) else float(v)
+    m_per_px = scale * 1e-3
+    if tracked and len(series) >= 3:
+        # the same smoothing as `pennaview cine`, so both report the same tracked values
+        tr = track_series(series)
+        pen_a = np.radians(tr.pennation_angle_deg)
+        th_a, fl_a = tr.thickness_px * m_per_px, tr.fascicle_length_px * m_per_px
+    else:
+        v = series.values
+        pen_a = v["fascicle_angle_rad"] - v["deep_angle_rad"]
+        th_a, fl_a = v["thickness_px"] * m_per_px, v["fascicle_length_px"] * m_per_px
+    return MeasuredSeries(np.asarray(frames, dtype=int), series.times_s, pen_a, th_a, fl_a,
+                          tuple(warns), float(scale), used_roi, bool(tracked))
