@@ -3,7 +3,7 @@
 Usage::
 
     .venv/bin/python scripts/benchmark_accuracy.py [--data DIR] [--sets vl-ge-logiq,gm-telemed]
-        [--plot BLAND_ALTMAN.png] [--csv PER_IMAGE.csv]
+        [--plot BLAND_ALTMAN.png] [--csv PER_IMAGE.csv] [--auto-roi]
 
 For every set of ``../shared/data/us-labelled`` (one default parameter set for all; a set passes
 only its region from ``labels.csv``) it prints n, unmeasured images, the mean absolute error and
@@ -26,6 +26,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from pennaview.detection.field import find_ultrasound_field
 from pennaview.io.convert import to_grey
 from pennaview.measurement import MeasureParams, measure
 from pennaview.types import Roi
@@ -87,12 +88,18 @@ def thickness_where_labelled(m) -> float | None:
     return float(m.deep.y_at(x) - m.superficial.y_at(x))
 
 
-def run(data: Path, sets: tuple[str, ...], params: MeasureParams = MeasureParams()) -> list[Row]:
-    """Measure every labelled image of ``sets``; one :class:`Row` each."""
+def run(data: Path, sets: tuple[str, ...], params: MeasureParams = MeasureParams(), *,
+        auto_roi: bool = False) -> list[Row]:
+    """Measure every labelled image of ``sets``; one :class:`Row` each.
+
+    The region is the labelled one, or with ``auto_roi`` the automatically found field."""
     out = []
     for lab in load_labels(data, sets):
         pixels = read_grey(data / lab["path"])
-        roi = Roi.parse(lab["roi"]) if lab["roi"].strip() else Roi.full(pixels.shape)
+        if auto_roi:
+            roi = find_ultrasound_field(pixels)
+        else:
+            roi = Roi.parse(lab["roi"]) if lab["roi"].strip() else Roi.full(pixels.shape)
         t0 = time.perf_counter()
         m = measure(pixels, roi=roi, params=params)
         ms = (time.perf_counter() - t0) * 1e3
@@ -209,12 +216,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sets", default=",".join(SETS))
     ap.add_argument("--plot", type=Path, help="write a Bland-Altman figure")
     ap.add_argument("--csv", type=Path, help="write the per-image results")
+    ap.add_argument("--auto-roi", action="store_true",
+                    help="analyse the automatically found field instead of the labelled region")
     args = ap.parse_args(argv)
     if not (args.data / "labels.csv").is_file():
         print(f"no labels.csv in {args.data}", file=sys.stderr)
         return 2
     sets = tuple(s.strip() for s in args.sets.split(",") if s.strip())
-    rows = run(args.data, sets)
+    rows = run(args.data, sets, auto_roi=args.auto_roi)
     print(report(summarise(rows)))
     if args.csv:
         with open(args.csv, "w", newline="") as fh:

@@ -109,3 +109,45 @@ def test_quality_tracks_the_error(results):
     assert np.all((q >= 0) & (q <= 1))
     low = q <= np.quantile(q, 0.25)
     assert e[low].mean() >= e[~low].mean()
+
+
+# the screenshot sets as a user without --roi analyses them: the automatic field (a few pixels
+# larger than the labelled crop), and the labelled crop moved by up to 12 px on every side (12
+# draws per image). Reached: automatic field 0.94 / 0.64 deg, moved crops 0.80 / 0.62 deg, no
+# wrong direction (before the superficial muscle was preferred: 1.42 deg and 1 wrong direction
+# on the automatic field, 8 in 180 moved crops on gm-telemed). Other draws of the moves can
+# still give about 1 in 180 there, hence the allowance of 1 %.
+REGION_BOUNDS = {"gm-telemed": (1.05, 0.9), "gm-philips": (0.75, 0.75)}
+MOVES_PER_IMAGE = 12
+
+
+@pytest.fixture(scope="module")
+def region_results(labelled_dir):
+    from pennaview.detection.field import find_ultrasound_field
+
+    with open(labelled_dir / "labels.csv", newline="") as fh:
+        labels = [r for r in csv.DictReader(fh) if r["set"] in REGION_BOUNDS]
+    rng = np.random.default_rng(0)
+    out: dict[tuple[str, str], list] = {}
+    for lab in labels:
+        px = to_grey(cv2.imread(str(labelled_dir / lab["path"]), cv2.IMREAD_UNCHANGED), channel_order="bgr")
+        rows, cols = px.shape
+        base = Roi.parse(lab["roi"])
+        out.setdefault((lab["set"], "auto"), []).append((lab, measure(px, roi=find_ultrasound_field(px))))
+        for d in rng.integers(-12, 13, size=(MOVES_PER_IMAGE, 4)):
+            x0, y0 = max(0, base.x + d[0]), max(0, base.y + d[1])
+            x1, y1 = min(cols, base.x + base.w - d[2]), min(rows, base.y + base.h - d[3])
+            moved = Roi(int(x0), int(y0), int(x1 - x0), int(y1 - y0))
+            out.setdefault((lab["set"], "moved"), []).append((lab, measure(px, roi=moved)))
+    return out
+
+
+@pytest.mark.parametrize("name", list(REGION_BOUNDS))
+@pytest.mark.parametrize("kind", ["auto", "moved"])
+def test_region_does_not_decide_the_muscle(region_results, name, kind):
+    """A few rows more or less of the soleus below must not swap the gastrocnemius for it."""
+    rows = region_results[(name, kind)]
+    wrong = [lab["path"] for lab, m in rows if m.fascicles_rise.value != lab["fascicles_rise"]]
+    assert len(wrong) <= (0 if kind == "auto" else len(rows) // 100), wrong
+    err = [abs(math.degrees(m.fascicle_angle_rad) - float(lab["alpha_mean"])) for lab, m in rows]
+    assert np.mean(err) <= REGION_BOUNDS[name][0 if kind == "auto" else 1]

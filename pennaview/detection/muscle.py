@@ -6,7 +6,8 @@ under the gastrocnemius, the intermedius under the vastus lateralis) holds fasci
 other sign or weaker texture. Each candidate pair is scored by the sign-consistent fascicle
 evidence between the two lines, scaled by a typical muscle row's, minus a fixed cost ``tau``
 per row (so rows without fascicles make a pair worse), plus a small term for the bands' own
-strength; the best pair wins. The scale is shared by both signs, so a second muscle of weak
+strength; the best pair wins, unless a muscle above it scores nearly as well (the superficial
+muscle is the one imaged). The scale is shared by both signs, so a second muscle of weak
 texture below cannot rival the imaged muscle's strong one, and the direction need not be known
 beforehand. The deep line may come from its own candidates (``deep_bands``): the muscle-side
 edges of the deep aponeurosis, which is often a wide diffuse bright zone.
@@ -69,6 +70,7 @@ def choose_pair(
     band_weight: float = 0.1,
     sign: int | None = None,
     deep_bands: list[Band] | None = None,
+    upper_rel_score: float = 0.8,
 ) -> BandPair | None:
     """The best (superficial, deep, sign) among the candidates, or None if no pair fits.
 
@@ -94,6 +96,11 @@ def choose_pair(
     deep_bands : list of Band, optional
         Candidates for the deep line (default: ``bands``); strengths are taken relative to
         the strongest of their own list.
+    upper_rel_score : float
+        A pair lying above the best one (its deep line no lower than the best's superficial
+        line) wins when it scores at least this share of the best, repeatedly upwards: of two
+        stacked muscles with similar evidence the superficial one is the one imaged (a few rows
+        more or less of the lower muscle in the region must not swap them); 1 turns this off.
     """
     deep = bands if deep_bands is None else deep_bands
     if len(bands) < 1 or len(deep) < 1 or (deep_bands is None and len(bands) < 2):
@@ -127,6 +134,10 @@ def choose_pair(
         return None
     scored.sort(reverse=True)
     best = scored[0]
+    if best[0] > 0:
+        near = [t for t in scored if t[0] >= upper_rel_score * best[0]]
+        while above := [t for t in near if deep[t[2]].y_centre <= bands[best[1]].y_centre]:
+            best = above[0]
     # the runner-up with a clearly different pair (for the quality score)
     runner = next((s for s in scored[1:] if (s[1], s[2]) != (best[1], best[2])), (best[0] - 1.0,))
     return BandPair(bands[best[1]], deep[best[2]], best[3], best[0], runner[0])

@@ -242,7 +242,7 @@ def _measure_region(
         cands, evidence, deep_bands=step_cands,
         min_thickness_px=p.min_thickness_frac * rows,
         margin_px=p.pair_margin_work_px,
-        tau=p.pair_tau, band_weight=p.pair_band_weight,
+        tau=p.pair_tau, band_weight=p.pair_band_weight, upper_rel_score=p.pair_upper_rel_score,
         sign=prior_sign,
     )
 

@@ -49,6 +49,8 @@ class MeasureParams:
     # choosing the pair: share of all ridge evidence a band row must beat, weight of band strength
     pair_tau: float = 0.15
     pair_band_weight: float = 0.1
+    # ... and a muscle above the best pair wins when it scores at least this share of the best
+    pair_upper_rel_score: float = 0.8
     # deep aponeurosis candidates: the strongest long dark-above/bright-below steps (the upper,
     # muscle-side edge of a deep aponeurosis that is often a wide diffuse bright zone, where the
     # observers draw it) instead of the bright bands' centres; how many, and the per-strip

@@ -1,0 +1,38 @@
+"""Choosing the aponeurosis pair among band candidates (``pennaview.detection.muscle``)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pennaview.detection.aponeurosis import Band
+from pennaview.detection.muscle import choose_pair
+
+BANDS = [Band(y, 0.0, 1.0, 50.0) for y in (10.0, 60.0, 150.0)]
+
+
+def _two_muscles(upper: float, lower: float) -> np.ndarray:
+    """Evidence of an upper muscle (rows 10-60, rising right) over a thicker lower one (60-150,
+    rising left), at the given strengths per row."""
+    ev = np.zeros((160, 100))
+    ev[10:60] = upper
+    ev[60:150] = -lower
+    return ev
+
+
+def test_the_superficial_of_two_similar_muscles_is_chosen():
+    # the lower muscle's evidence sum is larger (more rows), yet within 80 % per the score
+    pair = choose_pair(BANDS, _two_muscles(1.0, 0.75), min_thickness_px=20, margin_px=1)
+    assert (pair.superficial.y_centre, pair.deep.y_centre, pair.sign) == (10.0, 60.0, 1)
+
+
+def test_a_clearly_stronger_lower_muscle_wins():
+    pair = choose_pair(BANDS, _two_muscles(0.2, 1.0), min_thickness_px=20, margin_px=1)
+    assert (pair.superficial.y_centre, pair.deep.y_centre, pair.sign) == (60.0, 150.0, -1)
+
+
+@pytest.mark.parametrize("upper_rel_score", [1.0, 1.5])
+def test_preferring_the_upper_muscle_can_be_turned_off(upper_rel_score):
+    pair = choose_pair(BANDS, _two_muscles(1.0, 0.75), min_thickness_px=20, margin_px=1,
+                       upper_rel_score=upper_rel_score)
+    assert (pair.superficial.y_centre, pair.deep.y_centre, pair.sign) == (60.0, 150.0, -1)
