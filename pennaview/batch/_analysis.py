@@ -32,6 +32,7 @@ PRELOAD = (
     "pennaview.cine.stream",
     "pennaview.cine.series",
     "pennaview.cine.table",
+    "pennaview.cine.run",
 )
 
 
@@ -74,22 +75,15 @@ def analyse_cine_to_csv(path: Path, params: Params, target: Path, *, workers: in
     The CSV is built under a hidden temporary name beside ``target`` and moved onto it only
     when complete, so ``target`` is never a partial table (a failed run leaves it as it was).
     """
-    from pennaview.cine.series import CineSeries, track_series
-    from pennaview.cine.stream import analyse_cine
-    from pennaview.cine.table import CineCsvWriter, part_path
+    from pennaview.cine.run import write_cine_csv
+    from pennaview.cine.table import part_path
 
     work = target.with_name(f".{target.name}.work.csv")
     try:
-        series = CineSeries()
-        with analyse_cine(
-            path, roi=params.roi, fps_hz=params.fps_hz, mm_per_px=params.mm_per_px, workers=workers
-        ) as run, CineCsvWriter(work) as writer:
-            for fr in run:
-                writer.write(fr)
-                series.append(fr)
-            if len(series) == 0:
-                raise ValueError(f"{path}: no frame could be read")
-            writer.finish(track_series(series), run_warnings=tuple(run.warnings))
+        done = write_cine_csv(path, work, roi=params.roi, fps_hz=params.fps_hz, mm_per_px=params.mm_per_px,
+                              workers=workers)
+        if done.rows == 0:
+            raise ValueError(f"{path}: no frame could be read")
         with open(work, newline="", encoding="utf-8") as f:
             summary = summarise_frames(csv.DictReader(f), warning_key="warning")
         os.replace(work, target)

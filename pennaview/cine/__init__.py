@@ -4,9 +4,11 @@
   order, on several cores, in bounded memory;
 - :func:`smooth_series` (:mod:`pennaview.cine.tracking`): robust forward-backward smoothing;
 - :class:`CineSeries`, :func:`track_series` (:mod:`pennaview.cine.series`): the tracked values;
-- :class:`CineCsvWriter` (:mod:`pennaview.cine.table`): the CSV, written so no frame is lost.
+- :class:`CineCsvWriter` (:mod:`pennaview.cine.table`): the CSV, written so no frame is lost;
+- :func:`write_cine_csv` (:mod:`pennaview.cine.run`): all of it, a loop into its finished CSV.
 """
 
+from pennaview.cine.run import CineCsv, CineProgress, write_cine_csv
 from pennaview.cine.series import CineSeries, TrackedSeries, track_series
 from pennaview.cine.stream import CineRun, FrameResult, Parallel, analyse_cine
 from pennaview.cine.table import COLUMNS, CineCsvWriter
@@ -25,4 +27,7 @@ __all__ = [
     "track_series",
     "CineCsvWriter",
     "COLUMNS",
+    "write_cine_csv",
+    "CineCsv",
+    "CineProgress",
 ]

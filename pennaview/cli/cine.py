@@ -44,9 +44,8 @@ def cine(
     fascicle_angle_sd_deg, tracked (1 when the row holds tracked values), warning. Rows are
     flushed as frames finish; an interrupted run keeps every finished frame in the CSV.
     """
-    from pennaview.cine.series import CineSeries, track_series
-    from pennaview.cine.stream import Parallel, analyse_cine
-    from pennaview.cine.table import CineCsvWriter
+    from pennaview.cine.run import write_cine_csv
+    from pennaview.cine.stream import Parallel
 
     positive(fps, "--fps")
     positive(mm_per_px, "--mm-per-px")
@@ -60,56 +59,44 @@ def cine(
     if out is not None and out.is_dir():
         raise typer.BadParameter(f"{out} is a folder; give a file name such as results.csv", param_hint="'--out'")
 
-    tmpdir = None
-    target = out
-    if target is None:
-        tmpdir = tempfile.mkdtemp(prefix="pennaview-cine-")
-        target = Path(tmpdir) / "results.csv"
-    progress = _Progress(enabled=not quiet and sys.stderr.isatty())
-    series = CineSeries()
+    def stopped(kept: Path | None, rows: int, exc: BaseException) -> None:
+        if kept is not None and out is None:
+            # No file to keep them in: the finished rows go to stdout, as a run would.
+            _copy_to_stdout(kept)
+        elif kept is not None:
+            why = "interrupted" if isinstance(exc, (KeyboardInterrupt, SystemExit)) else "stopped"
+            typer.echo(f"{why}: the {rows} finished frames are in {kept}", err=True)
+
+    tmpdir = tempfile.mkdtemp(prefix="pennaview-cine-") if out is None else None
+    target = out if tmpdir is None else Path(tmpdir) / "results.csv"
     try:
-        with _sigterm_as_interrupt(), analyse_cine(
-            input, roi=region, fps_hz=fps, mm_per_px=mm_per_px, workers=workers, parallel=parallel
-        ) as run:
-            writer = CineCsvWriter(target)
-            try:
-                progress.start(run.n_frames)
-                for fr in run:
-                    writer.write(fr)
-                    series.append(fr)
-                    progress.step()
-                progress.done()
-                tracked = track_series(series) if track and len(series) else None
-                writer.finish(tracked, run_warnings=tuple(run.warnings))
-            except BaseException as exc:
-                progress.done()
-                kept = writer.abandon(keep_empty=False)
-                if kept is not None and out is None:
-                    # No file to keep them in: the finished rows go to stdout, as a run would.
-                    with open(kept, encoding="utf-8") as f:
-                        shutil.copyfileobj(f, sys.stdout)
-                    sys.stdout.flush()
-                elif kept is not None:
-                    why = "interrupted" if isinstance(exc, (KeyboardInterrupt, SystemExit)) else "stopped"
-                    typer.echo(f"{why}: the {writer.rows} finished frames are in {kept}", err=True)
-                raise
+        with _sigterm_as_interrupt():
+            done = write_cine_csv(
+                input, target, roi=region, fps_hz=fps, mm_per_px=mm_per_px, workers=workers,
+                parallel=parallel, track=track, progress=_Progress(enabled=not quiet and sys.stderr.isatty()),
+                on_stop=stopped,
+            )
         if not quiet:
-            for w in run.warnings:
+            for w in done.warnings:
                 typer.echo(f"warning: {w}", err=True)
         if plot is not None:
             from pennaview.plot.cine import plot_cine
 
-            plot_cine(series, tracked, plot, title=str(input.name))
+            plot_cine(done.series, done.tracked, plot, title=str(input.name))
         if out is None:
-            with open(target, encoding="utf-8") as f:
-                shutil.copyfileobj(f, sys.stdout)
-            sys.stdout.flush()
+            _copy_to_stdout(done.path)
         elif not quiet:
-            unmeasured = int(sum(1 for v in series.values["fascicle_angle_rad"] if not math.isfinite(v)))
-            typer.echo(f"{len(series)} frames ({unmeasured} without a fascicle angle) -> {out}", err=True)
+            typer.echo(f"{done.rows} frames ({done.frames_without_fascicle_angle} without a fascicle angle) -> {out}",
+                       err=True)
     finally:
         if tmpdir is not None:
             shutil.rmtree(tmpdir, ignore_errors=True)
+
+
+def _copy_to_stdout(path: Path) -> None:
+    with open(path, encoding="utf-8") as f:
+        shutil.copyfileobj(f, sys.stdout)
+    sys.stdout.flush()
 
 
 class _Progress:
@@ -127,7 +114,7 @@ class _Progress:
         self.total = total
         self._t0 = self._last = time.monotonic()
 
-    def step(self) -> None:
+    def step(self, result=None) -> None:
         self.n += 1
         if not self.enabled:
             return

@@ -1,0 +1,164 @@
+"""A cine loop into the per-frame CSV, start to end: measure, write, track, finish or keep.
+
+:func:`write_cine_csv` is the one loop behind ``pennaview cine`` and the batch's loops: each
+frame's row is written (and flushed) as soon as the frame is measured, the series is tracked
+once the frames end, and the complete table replaces ``out`` in one step
+(:class:`pennaview.cine.table.CineCsvWriter`). A run that stops early (an exception, Ctrl-C,
+a SIGTERM the caller turned into ``KeyboardInterrupt``) keeps the rows done so far at ``out``
+and re-raises; a frame that cannot be read or measured is a row with a warning, not a stop.
+
+Nothing here prints: a caller that shows progress passes a :class:`CineProgress`, and one
+that reports what an interrupted run kept passes ``on_stop``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+from pennaview.cine.series import CineSeries, TrackedSeries, track_series
+from pennaview.cine.stream import FrameResult, Parallel, analyse_cine
+from pennaview.cine.table import CineCsvWriter
+from pennaview.types import Roi
+
+__all__ = ["CineCsv", "CineProgress", "write_cine_csv"]
+
+
+class CineProgress(Protocol):
+    """What :func:`write_cine_csv` reports while it runs (a progress line, for example).
+
+    ``start`` once the input is open, with the frames it announces (``None``: unknown);
+    ``step`` after each frame's row is written; ``done`` once, when the frames end (before
+    the series is tracked) or the run stops.
+    """
+
+    def start(self, n_frames: int | None) -> None: ...
+
+    def step(self, result: FrameResult) -> None: ...
+
+    def done(self) -> None: ...
+
+
+@dataclass(frozen=True)
+class CineCsv:
+    """A finished run of :func:`write_cine_csv`.
+
+    Attributes
+    ----------
+    path : Path
+        The complete CSV (``out``).
+    rows : int
+        Frames written, one row each.
+    series : CineSeries
+        The per-frame values that were tracked, in frame order (for figures).
+    tracked : TrackedSeries or None
+        The tracked values merged into the CSV; ``None`` with ``track=False`` or no frame.
+    warnings : tuple of str
+        Run-level warnings (also appended to the last row's ``warning``).
+    """
+
+    path: Path
+    rows: int
+    series: CineSeries
+    tracked: TrackedSeries | None
+    warnings: tuple[str, ...]
+
+    @property
+    def frames_without_fascicle_angle(self) -> int:
+        """Frames whose fascicle angle could not be measured."""
+        return sum(1 for v in self.series.values["fascicle_angle_rad"] if not math.isfinite(v))
+
+
+def write_cine_csv(
+    source_or_path,
+    out: str | os.PathLike,
+    *,
+    roi: Roi | str | None = None,
+    fps_hz: float | None = None,
+    mm_per_px: float | None = None,
+    workers: int = 2,
+    parallel: Parallel | str = Parallel.PROCESSES,
+    track: bool = True,
+    params=None,
+    measure_fn: Callable | None = None,
+    progress: CineProgress | None = None,
+    on_stop: Callable[[Path | None, int, BaseException], None] | None = None,
+) -> CineCsv:
+    """Measure every frame of a loop into the ``pennaview cine`` CSV at ``out``.
+
+    Parameters
+    ----------
+    source_or_path : str, Path or frame source
+        As for :func:`pennaview.cine.stream.analyse_cine`: a video, multi-frame DICOM, TIFF
+        stack or frame folder, or an open frame source (an iterable of frames with ``index``,
+        ``time_s``, ``image``, ``error``; left open).
+    out : str or Path
+        The CSV (columns in :mod:`pennaview.cine.table`). Rows are streamed to ``out.part``;
+        ``out`` is replaced in one step when the table is complete.
+    roi, fps_hz, mm_per_px, workers, parallel, params, measure_fn
+        Passed to :func:`~pennaview.cine.stream.analyse_cine` (``roi`` in pixels, ``fps_hz``
+        in frames per second, ``mm_per_px`` in millimetres per pixel).
+    track : bool
+        Merge the tracked (smoothed) values into the angle fields; ``False`` keeps the raw ones.
+    progress : CineProgress, optional
+        Told when the run starts, after each frame and when the frames end.
+    on_stop : callable, optional
+        ``on_stop(kept, rows, exc)`` when the run stops early, once the ``rows`` frames done
+        are kept at ``kept`` (``out``; ``None`` when no frame was done and nothing was left);
+        ``exc`` is then re-raised.
+
+    Returns
+    -------
+    CineCsv
+
+    Raises
+    ------
+    TimingError, ImageReadError, UnsupportedFormatError
+        The input cannot be opened (``out`` is left as it was).
+    RoiError
+        ``roi`` lies outside the frames (no file is left behind).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from pennaview.io.frames import Frame
+    >>> from pennaview.phantom import phantom_frames
+    >>> from pennaview.types import Image
+    >>> loop = [Frame(k, k / 25, Image(p.pixels)) for k, p in
+    ...         enumerate(phantom_frames([18.0, 18.5, 19.0], shape=(240, 280), thickness_px=120))]
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "loop.csv"
+    >>> done = write_cine_csv(loop, out, workers=1)
+    >>> done.rows, done.frames_without_fascicle_angle, len(out.read_text().splitlines())
+    (3, 0, 4)
+    """
+    with analyse_cine(source_or_path, roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers,
+                      parallel=parallel, params=params, measure_fn=measure_fn) as run:
+        writer = CineCsvWriter(out)
+        series = CineSeries()
+        counting = progress is not None
+        try:
+            if counting:
+                progress.start(run.n_frames)
+            for fr in run:
+                writer.write(fr)
+                series.append(fr)
+                if counting:
+                    progress.step(fr)
+            if counting:
+                counting = False
+                progress.done()
+            tracked = track_series(series) if track and len(series) else None
+            path = writer.finish(tracked, run_warnings=tuple(run.warnings))
+        except BaseException as exc:
+            if counting:
+                progress.done()
+            # A run that failed before its first frame leaves no file (and `out` as it was).
+            kept = writer.abandon(keep_empty=False)
+            if on_stop is not None:
+                on_stop(kept, writer.rows, exc)
+            raise
+        return CineCsv(path, writer.rows, series, tracked, tuple(run.warnings))
