@@ -4,7 +4,9 @@ A phantom is drawn in the analysis frame (fascicles rising to the right) and mir
 fascicles should rise to the left. It holds what makes real images hard: laterally elongated
 multiplicative (Rayleigh) speckle, a skin line and subcutaneous layers above, two thick bright
 aponeurosis bands, many thin bright fascicle streaks of finite length between them, a second
-muscle with other fascicles below the deep aponeurosis, blur and depth attenuation.
+muscle with other fascicles below the deep aponeurosis, blur and depth attenuation. With
+``psf_px`` the tissue and its speckle are imaged alike through one anisotropic point-spread
+function instead, as a scanner does (slower; short fascicle fragments then look flatter).
 
 Examples
 --------
@@ -78,7 +80,8 @@ class _Layout:
     band_px: float
 
 
-def _layout(rng: np.random.Generator, shape, thickness_px, sup_angle, deep_angle, superficial_y_px, density) -> _Layout:
+def _layout(rng: np.random.Generator, shape, thickness_px, sup_angle, deep_angle, superficial_y_px, density,
+            length_px=None) -> _Layout:
     rows, cols = int(shape[0]), int(shape[1])
     xc = 0.5 * (cols - 1)
     ys = float(superficial_y_px) if superficial_y_px is not None else 0.2 * rows
@@ -88,7 +91,8 @@ def _layout(rng: np.random.Generator, shape, thickness_px, sup_angle, deep_angle
     n = max(20, int(density * area / 400.0))
     cx = rng.uniform(-0.3 * cols, 1.3 * cols, n)
     cy = rng.uniform(ys - 0.2 * thickness_px, yd + 0.2 * thickness_px, n)
-    length = rng.uniform(0.25, 0.9, n) * max(thickness_px, 60.0)
+    length = (rng.uniform(0.25, 0.9, n) * max(thickness_px, 60.0) if length_px is None
+              else rng.uniform(length_px[0], length_px[1], n))
     width = rng.uniform(1.2, 2.6, n)
     bright = rng.uniform(0.35, 1.0, n)
     streaks = np.column_stack([cx, cy, length, width, bright])
@@ -126,7 +130,8 @@ def _speckle_magnitude(re: np.ndarray, im: np.ndarray) -> np.ndarray:
     return mag / max(float(mag.mean()), 1e-9)
 
 
-def _render(lay: _Layout, fascicle_angle: float, speckle: np.ndarray, noise: float, blur_px: float) -> np.ndarray:
+def _render(lay: _Layout, fascicle_angle: float, speckle: np.ndarray | tuple[np.ndarray, np.ndarray], noise: float,
+            blur_px: float, psf_px: tuple[float, float] | None = None) -> np.ndarray:
     rows, cols, s = lay.rows, lay.cols, _SUPERSAMPLE
     canvas = np.zeros((rows * s, cols * s), np.uint8)
     # fascicles rise to the right: screen direction (cos a, -sin a)
@@ -171,9 +176,22 @@ def _render(lay: _Layout, fascicle_angle: float, speckle: np.ndarray, noise: flo
     img += 0.6 * np.exp(-0.5 * ((y - 0.03 * rows) / 2.0) ** 2)
     for yl, wl, bl in lay.sub_lines:
         img += bl * np.exp(-0.5 * ((y - yl) / wl) ** 2) * np.ones_like(x)
-    img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), sigmaX=blur_px, sigmaY=blur_px)
-    # multiplicative speckle of strength `noise`, then depth attenuation
-    img = img * ((1.0 - noise) + noise * speckle)
+    img = img.astype(np.float32)
+    if psf_px is None:
+        img = cv2.GaussianBlur(img, (0, 0), sigmaX=blur_px, sigmaY=blur_px)
+        # multiplicative speckle of strength `noise`
+        img = img * ((1.0 - noise) + noise * speckle)
+    else:
+        # the scanner's physics: the tissue's echoes from random scatterers, tissue and speckle
+        # imaged alike through one point-spread function (lateral, axial widths)
+        sx, sy = psf_px
+        re, im = speckle
+        f_re = cv2.GaussianBlur(img * re, (0, 0), sigmaX=sx, sigmaY=sy)
+        f_im = cv2.GaussianBlur(img * im, (0, 0), sigmaX=sx, sigmaY=sy)
+        echo = np.sqrt(f_re * f_re + f_im * f_im)
+        tissue = cv2.GaussianBlur(img, (0, 0), sigmaX=sx, sigmaY=sy)
+        img = (1.0 - noise) * tissue + noise * echo * (float(tissue.mean()) / max(float(echo.mean()), 1e-9))
+    # depth attenuation
     img *= np.exp(-0.9 * y / rows)
     img = img / max(float(np.quantile(img, 0.999)), 1e-6)
     return np.clip(img, 0.0, 1.0).astype(np.float32)
@@ -235,6 +253,8 @@ def make_phantom(
     superficial_y_px: float | None = None,
     blur_px: float = 1.0,
     fascicle_density: float = 1.0,
+    fascicle_length_px: tuple[float, float] | None = None,
+    psf_px: tuple[float, float] | None = None,
 ) -> Phantom:
     """A synthetic B-mode image of a pennate muscle with known architecture.
 
@@ -260,6 +280,13 @@ def make_phantom(
         Gaussian blur (the system's point spread), pixels.
     fascicle_density : float
         Relative number of fascicle streaks.
+    fascicle_length_px : (shortest, longest), optional
+        Range of the streaks' lengths; default 25-90 % of the thickness (at least 60 px).
+    psf_px : (lateral, axial), optional
+        Image tissue and speckle alike through a Gaussian point-spread function of these
+        widths (standard deviations, pixels), as a scanner does: echoes of random scatterers
+        weighted by the tissue's reflectivity, whose magnitude is the speckle. Default: the
+        cheaper model, a blur of ``blur_px`` and multiplicative laterally elongated speckle.
 
     Returns
     -------
@@ -274,10 +301,9 @@ def make_phantom(
     _check(shape, fascicle_angle_deg, thickness_px, noise, superficial_y_px)
     rng = np.random.default_rng(seed)
     a, b, g = (math.radians(v) for v in (fascicle_angle_deg, superficial_angle_deg, deep_angle_deg))
-    lay = _layout(rng, shape, thickness_px, b, g, superficial_y_px, fascicle_density)
-    re, im = _speckle(rng, lay_shape := (lay.rows, lay.cols))
-    del lay_shape
-    img = _render(lay, a, _speckle_magnitude(re, im), noise, blur_px)
+    lay = _layout(rng, shape, thickness_px, b, g, superficial_y_px, fascicle_density, fascicle_length_px)
+    re, im = _speckle(rng, (lay.rows, lay.cols))
+    img = _render(lay, a, _speckle_magnitude(re, im) if psf_px is None else (re, im), noise, blur_px, psf_px)
     if rise is Rise.LEFT:
         img = np.ascontiguousarray(img[:, ::-1])
     return Phantom(pixels=img, truth=_truth(lay, a, b, g, Rise(rise)))

@@ -125,3 +125,28 @@ def test_one_parameter_set_is_the_default():
     assert MeasureParams() == MeasureParams()
     with pytest.raises(AttributeError):
         MeasureParams().work_size_px = 3  # frozen
+
+
+def test_lateral_blur_of_short_fragments_is_compensated():
+    """Short fragments seen through a laterally wide point-spread function (tissue and speckle
+    alike, as a scanner images them) look flatter than they are; measuring that blur from the
+    speckle and dividing it out of the spectrum removes the bias."""
+    errs = {True: [], False: []}
+    for angle in (10.0, 15.0, 20.0, 25.0):
+        for seed in range(6):
+            ph = make_phantom(fascicle_angle_deg=angle, seed=seed, noise=0.6, psf_px=(4.0, 1.0),
+                              fascicle_length_px=(20.0, 60.0), fascicle_density=4.0,
+                              rise=Rise.LEFT if seed % 2 else Rise.RIGHT)
+            for on in errs:
+                m = measure(ph.pixels, roi=ph.truth.roi, params=MeasureParams(fas_compensate_psf=on))
+                errs[on].append(math.degrees(m.fascicle_angle_rad - ph.truth.fascicle_angle_rad))
+    plain, compensated = np.array(errs[False]), np.array(errs[True])
+    assert plain.mean() < -0.5  # the bias is real (reached -0.78 deg)
+    assert abs(compensated.mean()) < 0.25  # and removed (reached 0.00 deg)
+    assert np.abs(compensated).mean() < np.abs(plain).mean() - 0.15  # reached 0.76 against 1.04 deg
+
+
+def test_psf_phantom_of_long_fascicles_stays_exact():
+    ph = make_phantom(fascicle_angle_deg=18.0, seed=3, noise=0.6, psf_px=(3.0, 1.0))
+    m = measure(ph.pixels, roi=ph.truth.roi)
+    assert abs(math.degrees(m.fascicle_angle_rad - ph.truth.fascicle_angle_rad)) < 0.4

@@ -26,14 +26,14 @@ pytestmark = pytest.mark.realdata
 # bounds are the levels reached (scripts/benchmark_accuracy.py) with a small margin, so that no
 # change can quietly make the analysis worse.
 BOUNDS = {
-    # reached: 1.34 deg, 7.6 px, 16.9 px at the centre
-    "vl-ge-logiq": (1.45, None, 8.0, 18.0, 0),
+    # reached: 1.10 deg, 7.6 px, 16.9 px at the centre
+    "vl-ge-logiq": (1.2, None, 8.0, 18.0, 0),
     # the labels' heights were taken at the region's left end (analysis frame), not at its
     # centre; at the centre the two lines' tilt adds up to ~20 px on this set.
-    # reached: 0.79 deg, 0.75 deg, 3.8 px, 21.6 px
-    "gm-telemed": (0.9, 0.9, 4.5, 23.0, 0),
-    # reached: 0.62 deg, 0.65 deg, 3.1 px, 5.8 px
-    "gm-philips": (0.75, 0.8, 3.6, 6.5, 0),
+    # reached: 0.72 deg, 0.71 deg, 3.8 px, 21.6 px
+    "gm-telemed": (0.8, 0.8, 4.5, 23.0, 0),
+    # reached: 0.57 deg, 0.59 deg, 3.1 px, 5.8 px
+    "gm-philips": (0.65, 0.65, 3.6, 6.5, 0),
 }
 
 
@@ -113,11 +113,11 @@ def test_quality_tracks_the_error(results):
 
 # the screenshot sets as a user without --roi analyses them: the automatic field (a few pixels
 # larger than the labelled crop), and the labelled crop moved by up to 12 px on every side (12
-# draws per image). Reached: automatic field 0.94 / 0.64 deg, moved crops 0.80 / 0.62 deg, no
-# wrong direction (before the superficial muscle was preferred: 1.42 deg and 1 wrong direction
-# on the automatic field, 8 in 180 moved crops on gm-telemed). Other draws of the moves can
-# still give about 1 in 180 there, hence the allowance of 1 %.
-REGION_BOUNDS = {"gm-telemed": (1.05, 0.9), "gm-philips": (0.75, 0.75)}
+# draws per image). Reached: automatic field 0.81 / 0.61 deg, moved crops 0.72 / 0.58 deg, no
+# wrong direction (before the superficial muscle was preferred: 1 wrong direction on the
+# automatic field, 8 in 180 moved crops on gm-telemed). Other draws of the moves can still give
+# about 1 in 180 there, hence the allowance of 1 %.
+REGION_BOUNDS = {"gm-telemed": (0.9, 0.8), "gm-philips": (0.7, 0.65)}
 MOVES_PER_IMAGE = 12
 
 

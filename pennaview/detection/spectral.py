@@ -10,6 +10,14 @@ texture adds a flat floor. Averaging (not summing) the power of the frequency sa
 angle bin removes the Cartesian grid's density pattern, the source of the quantisation bias of
 discrete Hough transforms near 45 degrees; a baseline-subtracted weighted mean of the unbinned
 samples about the peak gives a sub-bin estimate.
+
+The scanner's point-spread function is wider laterally than axially, and short fascicle
+fragments imaged through it look flatter than they are: at a given spatial frequency it damps
+the components of larger ``|fx|`` more, so the finite-width spoke of short lines is weighed
+towards the horizontal. With ``compensate_psf`` the lateral excess blur is measured from the
+region's own speckle floor (the slope of log power against ``fx**2`` at fixed radius, away from
+the fascicles' spoke) and divided out before the peak is placed (within ``psf_search_deg`` of
+the uncompensated peak, so that amplified noise cannot move it elsewhere).
 """
 
 from __future__ import annotations
@@ -21,7 +29,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-__all__ = ["SpectralOrientation", "spectral_orientation", "apodised_window"]
+__all__ = ["SpectralOrientation", "spectral_orientation", "apodised_window", "lateral_blur_slope"]
 
 
 @dataclass(frozen=True)
@@ -42,6 +50,9 @@ class SpectralOrientation:
 
 
 _SIZES = (32, 48, 64, 96, 128, 160, 192, 256, 320, 384, 512)
+# the speckle-floor fit: radial rings, angle bins (degrees), and the fit's cap on the slope
+# (a lateral excess blur of about 2.5 working pixels; beyond it the region is not speckle)
+_PSF_RINGS, _PSF_BIN_DEG, _PSF_MAX_SLOPE = 6, 6.0, 250.0
 
 
 @functools.lru_cache(maxsize=16)
@@ -62,7 +73,47 @@ def _grid(n_rows: int, n_cols: int, r_lo: float, r_hi: float, bin_deg: float):
     counts = np.bincount(b, minlength=nb).astype(np.float64)
     centres = -90.0 + (np.arange(nb) + 0.5) * bin_deg
     weight = r.ravel()[idx]  # whitening: speckle power falls with frequency, line power less so
-    return idx, a, b, counts, centres, weight
+    fx2 = (fx * fx * np.ones_like(r)).ravel()[idx]
+    shell = np.minimum(((r.ravel()[idx] - r_lo) / max(r_hi - r_lo, 1e-12) * _PSF_RINGS).astype(np.intp),
+                       _PSF_RINGS - 1)
+    return idx, a, b, counts, centres, weight, fx2, shell
+
+
+def lateral_blur_slope(power: np.ndarray, angle_deg: np.ndarray, fx2: np.ndarray, shell: np.ndarray, *,
+                       exclude_deg: float, exclude_half_deg: float = 8.0) -> float:
+    """How much faster the power falls with ``fx**2`` than with radius: ``4 pi**2 (sx**2 - sy**2)``.
+
+    For a Gaussian point-spread function of widths ``sx`` (lateral) and ``sy`` (axial), the log
+    power at fixed radius falls linearly in ``fx**2`` with this slope. Per radial ring, the
+    mean log power of each angle bin is fitted against the bin's mean ``fx**2`` with a
+    Theil-Sen slope (robust to structure in a few bins); bins within ``exclude_half_deg`` of
+    the lines at ``+-exclude_deg`` (their spoke and its mirror) are left out. Returns the median
+    over the rings, 0 when there is too little to fit.
+    """
+    nb = int(round(180.0 / _PSF_BIN_DEG))
+    keep = (np.abs(angle_deg - exclude_deg) > exclude_half_deg) & (np.abs(angle_deg + exclude_deg) > exclude_half_deg)
+    ab = np.clip(((angle_deg[keep] + 90.0) / _PSF_BIN_DEG).astype(np.intp), 0, nb - 1)
+    key = shell[keep] * nb + ab
+    lp = np.log(np.maximum(power[keep], 1e-300))
+    n_groups = _PSF_RINGS * nb
+    counts = np.bincount(key, minlength=n_groups)
+    x = np.bincount(key, weights=fx2[keep], minlength=n_groups) / np.maximum(counts, 1)
+    # the mean log power: a speckle sample's power is exponentially distributed, so its log
+    # mean is the log of the mean power less a constant (Euler's), and the slope is unaffected
+    mlp = np.bincount(key, weights=lp, minlength=n_groups) / np.maximum(counts, 1)
+    slopes = []
+    for q in range(_PSF_RINGS):
+        g = slice(q * nb, (q + 1) * nb)
+        ok = counts[g] >= 3
+        xs, ys = x[g][ok], mlp[g][ok]
+        if xs.size < 8:
+            continue
+        i, j = np.triu_indices(xs.size, 1)
+        dx = xs[j] - xs[i]
+        good = np.abs(dx) > 1e-12
+        if good.any():
+            slopes.append(-float(np.median((ys[j] - ys[i])[good] / dx[good])))
+    return float(np.median(slopes)) if slopes else 0.0
 
 
 def apodised_window(mask: np.ndarray, *, sigma_px: float) -> np.ndarray:
@@ -96,6 +147,8 @@ def spectral_orientation(
     refine_half_deg: float = 2.0,
     square: bool = True,
     linear_floor: bool = True,
+    compensate_psf: bool = False,
+    psf_search_deg: float = 10.0,
 ) -> SpectralOrientation:
     """Dominant line orientation inside ``window`` from the angular power spectrum.
 
@@ -113,6 +166,12 @@ def spectral_orientation(
     square : bool
         Pad to a square transform (isotropic angular resolution); False pads each axis on its
         own, cheaper for thin layers.
+    compensate_psf : bool
+        Divide the lateral excess blur of the point-spread function, measured from the region's
+        speckle, out of the spectrum before the angle is placed (see the module notes); the
+        direction, ``sharpness`` and ``direction_margin`` stay those of the plain spectrum.
+    psf_search_deg : float
+        With ``compensate_psf``, how far (degrees) the peak may move from the plain spectrum's.
 
     Returns
     -------
@@ -140,7 +199,7 @@ def spectral_orientation(
 
     n_r, n_c = (size(max(rows, cols)),) * 2 if square else (size(rows), size(cols))
     spec = np.fft.rfft2(v, s=(n_r, n_c)).ravel()
-    idx, a_deg, b, counts, centres, rw = _grid(n_r, n_c, r_lo, r_hi, bin_deg)
+    idx, a_deg, b, counts, centres, rw, fx2, shell = _grid(n_r, n_c, r_lo, r_hi, bin_deg)
     z = spec[idx]
     w = (z.real * z.real + z.imag * z.imag) * rw
     prof = np.bincount(b, weights=w, minlength=centres.size) / np.maximum(counts, 1.0)
@@ -171,6 +230,15 @@ def spectral_orientation(
     e_win = max(float(prof[i]) - floor, 0.0)
     e_mir = max(float(prof[j]) - floor, 0.0)
     margin = (e_win - e_mir) / max(e_win + e_mir, 1e-12)
+    sharp = (float(prof[i]) - floor) / max(floor, 1e-12)
+    if compensate_psf:
+        slope = float(np.clip(lateral_blur_slope(w, a_deg, fx2, shell, exclude_deg=theta), 0.0, _PSF_MAX_SLOPE))
+        w = w * np.exp(slope * fx2)
+        prof = _smooth_circular(np.bincount(b, weights=w, minlength=centres.size) / np.maximum(counts, 1.0),
+                                smooth_deg / bin_deg)
+        near = in_range & (np.sign(centres) == np.sign(theta)) & (np.abs(centres - theta) <= psf_search_deg)
+        if near.any():
+            theta = float(centres[int(np.flatnonzero(near)[np.argmax(prof[near])])])
     # sub-bin refinement: baseline-subtracted weighted mean of the unbinned samples
     half = refine_half_deg
     for _ in range(3):
@@ -191,7 +259,6 @@ def spectral_orientation(
             break
         theta = float((a_deg[i0:i1] * ww).sum() / tot)
     theta = float(np.clip(abs(theta), lo, hi)) * (1 if sign > 0 else -1)
-    sharp = (float(prof[i]) - floor) / max(floor, 1e-12)
     return SpectralOrientation(
         angle_rad=math.radians(theta),
         sharpness=float(max(sharp, 0.0)),

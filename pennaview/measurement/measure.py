@@ -289,11 +289,12 @@ def _measure_region(
     r0, r1, c0, c1 = _bbox(win > 1e-3, rows, cols)
     wk_b, win_b = spec_img[r0:r1, c0:c1], win[r0:r1, c0:c1]
     sign_hint = prior_sign if prior_sign is not None else (pair.sign if pair is not None else None)
-    est = spectral_orientation(wk_b, win_b, sign=None, **spec_kw)
+    psf_kw = dict(compensate_psf=p.fas_compensate_psf, psf_search_deg=p.fas_psf_search_deg)
+    est = spectral_orientation(wk_b, win_b, sign=None, **spec_kw, **psf_kw)
     if sign_hint is not None and math.isfinite(est.angle_rad) and (est.angle_rad > 0) != (sign_hint > 0):
         # the band's own spectrum disagrees with the hint: trust it only when decisive
         if est.direction_margin < p.direction_override_margin:
-            est = spectral_orientation(wk_b, win_b, sign=sign_hint, **spec_kw)
+            est = spectral_orientation(wk_b, win_b, sign=sign_hint, **spec_kw, **psf_kw)
     sign = 1 if not math.isfinite(est.angle_rad) or est.angle_rad > 0 else -1
     rise = Rise.RIGHT if sign > 0 else Rise.LEFT
     subs = _sub_angles(wk_b, win_b, sign, p.n_sub_regions, spec_kw)

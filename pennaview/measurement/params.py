@@ -84,6 +84,10 @@ class MeasureParams:
     fas_smooth_deg: float = 1.0
     fas_refine_half_deg: float = 3.0
     window_sigma_work_px: float = 4.0
+    # divide the point-spread function's lateral excess blur (measured from the speckle) out of
+    # the muscle band's spectrum before placing the angle, letting the peak move this far
+    fas_compensate_psf: bool = True
+    fas_psf_search_deg: float = 10.0
     # local contrast normalisation before the spectra (0: off)
     contrast_sigma_work_px: float = 8.0
     n_sub_regions: int = 3
