@@ -11,7 +11,8 @@ Examples
 >>> p = pathlib.Path(tempfile.mkdtemp()) / "ph.png"
 >>> _ = cv2.imwrite(str(p), (ph.pixels * 255).astype(np.uint8))
 >>> st = from_image(p, mm_per_px=0.1)
->>> st.model.kind.value, st.initial[0].mm_per_px, st.model.l0_m == st.initial[0].l0_m
+>>> import math
+>>> st.model.kind.value, st.initial[0].mm_per_px, math.isclose(st.model.l0_m, st.initial[0].l0_m)
 ('ww-uni', 0.1, True)
 """
 
