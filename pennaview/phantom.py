@@ -299,6 +299,12 @@ def make_phantom(
     ('left', 33.0)
     """
     _check(shape, fascicle_angle_deg, thickness_px, noise, superficial_y_px)
+    if psf_px is not None and not (len(psf_px) == 2 and min(psf_px) > 0):
+        raise ValueError(f"`psf_px` must be two positive widths (lateral, axial), got {psf_px!r}")
+    if fascicle_length_px is not None and not (len(fascicle_length_px) == 2
+                                               and 0 < fascicle_length_px[0] <= fascicle_length_px[1]):
+        raise ValueError(f"`fascicle_length_px` must be (shortest, longest) with 0 < shortest <= longest, "
+                         f"got {fascicle_length_px!r}")
     rng = np.random.default_rng(seed)
     a, b, g = (math.radians(v) for v in (fascicle_angle_deg, superficial_angle_deg, deep_angle_deg))
     lay = _layout(rng, shape, thickness_px, b, g, superficial_y_px, fascicle_density, fascicle_length_px)

@@ -83,6 +83,8 @@ def test_frames_follow_the_trajectory_with_decorrelated_speckle():
         (dict(thickness_px=1000.0), "thickness_px"),
         (dict(noise=1.5), "noise"),
         (dict(shape=(10, 10)), "shape"),
+        (dict(psf_px=(3.0, 0.0)), "psf_px"),
+        (dict(fascicle_length_px=(40.0, 20.0)), "fascicle_length_px"),
     ],
 )
 def test_bad_arguments_are_named(kwargs, match):
