@@ -1,0 +1,98 @@
+"""How the accuracy on the real labelled images holds when the region or the image scale changes.
+
+Usage::
+
+    .venv/bin/python scripts/benchmark_robustness.py [--data DIR] [--moves 4] [--no-psf-compensation]
+
+For every set of ``../shared/data/us-labelled``, with the one default parameter set, it prints
+the fascicle-angle MAE and bias against the observers' mean and the number of wrong directions
+under each condition:
+
+- ``labelled``: the region from ``labels.csv`` (as ``benchmark_accuracy.py``);
+- ``automatic``: the field found by ``find_ultrasound_field`` (what a user without ``--roi`` gets);
+- ``moved``: the labelled region with each side moved by up to 12 px (``--moves`` draws per image);
+- ``half width``: the central half of the labelled region's width;
+- ``scale 0.5`` / ``scale 1.6``: the image resized by that factor (the region with it).
+
+``--no-psf-compensation`` measures with ``MeasureParams(fas_compensate_psf=False)`` instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from benchmark_accuracy import DEFAULT_DATA, SETS, load_labels, read_grey
+from pennaview.detection.field import find_ultrasound_field
+from pennaview.measurement import MeasureParams, measure
+from pennaview.types import Roi
+
+CONDITIONS = ("labelled", "automatic", "moved", "half width", "scale 0.5", "scale 1.6")
+
+
+def _scaled(pixels: np.ndarray, roi: Roi, f: float) -> tuple[np.ndarray, Roi]:
+    interp = cv2.INTER_AREA if f < 1 else cv2.INTER_LINEAR
+    out = cv2.resize(pixels, None, fx=f, fy=f, interpolation=interp)
+    rows, cols = out.shape
+    x, y = int(roi.x * f), int(roi.y * f)
+    return out, Roi(x, y, min(int(roi.w * f), cols - x), min(int(roi.h * f), rows - y))
+
+
+def _moved(roi: Roi, shape: tuple[int, int], d: np.ndarray) -> Roi:
+    rows, cols = shape
+    x0, y0 = max(0, roi.x + int(d[0])), max(0, roi.y + int(d[1]))
+    x1, y1 = min(cols, roi.x + roi.w - int(d[2])), min(rows, roi.y + roi.h - int(d[3]))
+    return Roi(x0, y0, x1 - x0, y1 - y0)
+
+
+def run(data: Path, params: MeasureParams, moves: int) -> dict[tuple[str, str], list[tuple[float, bool]]]:
+    """(set, condition) -> [(signed fascicle-angle error in degrees, wrong direction), ...]."""
+    rng = np.random.default_rng(0)
+    out: dict[tuple[str, str], list[tuple[float, bool]]] = {}
+    for lab in load_labels(data, SETS):
+        pixels = read_grey(data / lab["path"])
+        roi = Roi.parse(lab["roi"]) if lab["roi"].strip() else Roi.full(pixels.shape)
+        half = Roi(roi.x + roi.w // 4, roi.y, roi.w // 2, roi.h)
+        cases = [("labelled", pixels, roi), ("automatic", pixels, find_ultrasound_field(pixels)),
+                 ("half width", pixels, half)]
+        cases += [("moved", pixels, _moved(roi, pixels.shape, d)) for d in rng.integers(-12, 13, size=(moves, 4))]
+        cases += [(f"scale {f}", *_scaled(pixels, roi, f)) for f in (0.5, 1.6)]
+        for name, px, region in cases:
+            m = measure(px, roi=region, params=params)
+            err = math.degrees(m.fascicle_angle_rad) - float(lab["alpha_mean"]) if m.fascicle_angle_rad else math.nan
+            out.setdefault((lab["set"], name), []).append((err, m.fascicles_rise.value != lab["fascicles_rise"]))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=DEFAULT_DATA)
+    ap.add_argument("--moves", type=int, default=4, help="moved regions per image")
+    ap.add_argument("--no-psf-compensation", action="store_true")
+    args = ap.parse_args(argv)
+    if not (args.data / "labels.csv").is_file():
+        print(f"no labels.csv in {args.data}", file=sys.stderr)
+        return 2
+    params = MeasureParams(fas_compensate_psf=not args.no_psf_compensation)
+    res = run(args.data, params, args.moves)
+    print(f"{'set':<13}{'condition':<12}{'n':>5}{'MAE deg':>9}{'bias':>7}{'unmeasured':>11}{'wrong dir':>10}")
+    for s in SETS:
+        for c in CONDITIONS:
+            v = res.get((s, c))
+            if not v:
+                continue
+            e = np.array([x[0] for x in v])
+            ok = np.isfinite(e)
+            print(f"{s:<13}{c:<12}{len(v):>5}{np.abs(e[ok]).mean():>9.2f}{e[ok].mean():>+7.2f}"
+                  f"{int((~ok).sum()):>11}{sum(x[1] for x in v):>10}")
+    print(f"fascicle angle against the observers' mean; psf compensation {'off' if args.no_psf_compensation else 'on'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
