@@ -51,6 +51,8 @@ class Row:
     alpha_true: float
     gamma_true: float | None
     height_true: float
+    beta_true: float | None = None
+    beta: float | None = None
     alpha: float | None = None
     gamma: float | None = None
     height: float | None = None
@@ -104,7 +106,8 @@ def run(data: Path, sets: tuple[str, ...], params: MeasureParams = MeasureParams
         m = measure(pixels, roi=roi, params=params)
         ms = (time.perf_counter() - t0) * 1e3
         row = Row(lab["set"], lab["path"], lab["fascicles_rise"], float(lab["alpha_mean"]),
-                  _f(lab["gamma_mean"]), float(lab["height_mean"]))
+                  _f(lab["gamma_mean"]), float(lab["height_mean"]), beta_true=_f(lab["beta_mean"]))
+        row.beta = None if m.superficial is None else math.degrees(m.superficial.angle_rad)
         row.alpha = None if m.fascicle_angle_rad is None else math.degrees(m.fascicle_angle_rad)
         row.gamma = None if m.deep_angle_rad is None else math.degrees(m.deep_angle_rad)
         row.height = m.thickness_px
@@ -137,7 +140,10 @@ def summarise(rows: list[Row]) -> dict[str, dict]:
         p = _stats(pen) if pen else (math.nan, math.nan)
         h = _stats([r.height - r.height_true for r in rs if r.height is not None])
         he = _stats([r.height_edge - r.height_true for r in rs if r.height_edge is not None])
+        beta = _stats([r.beta - r.beta_true for r in rs if r.beta is not None and r.beta_true is not None])
+        gamma = _stats([r.gamma - r.gamma_true for r in rs if r.gamma is not None and r.gamma_true is not None])
         res[s] = dict(n=len(rs), unmeasured=unmeasured, wrong_direction=wrong, alpha=a, pennation=p,
+                      superficial=beta, deep=gamma,
                       thickness=h, thickness_edge=he, ms=float(np.median([r.ms for r in rs])),
                       quality=float(np.median([r.quality for r in rs])))
     return res
@@ -163,6 +169,10 @@ def report(summary: dict[str, dict]) -> str:
             f"{_fmt(v['thickness_edge'][0], 1)} {_fmt(v['thickness_edge'][1], 1)} {_fmt(fh, 1)} {_fmt(th, 1)} | "
             f"{v['ms']:5.1f} {v['quality']:5.2f}"
         )
+    lines.append("aponeurosis angles, MAE (bias) in degrees: "
+                 + "; ".join(f"{s} superficial {_fmt(v['superficial'][0]).strip()} ({_fmt(v['superficial'][1]).strip()})"
+                             f" deep {_fmt(v['deep'][0]).strip()} ({_fmt(v['deep'][1]).strip()})"
+                             for s, v in summary.items()))
     lines.append("MAE and bias (pennaview - observers' mean) in degrees and pixels; floor = observer vs other two;"
                  " TimTr = TimTrack (per-set parameters); ms = median per image incl. first-call costs")
     lines.append("thick = thickness_px as DESIGN.md defines it (at the region's horizontal centre); @lab-x = the"
