@@ -26,8 +26,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-
 from benchmark_accuracy import DEFAULT_DATA, SETS, load_labels, read_grey
+
 from pennaview.detection.field import find_ultrasound_field
 from pennaview.measurement import MeasureParams, measure
 from pennaview.types import Roi

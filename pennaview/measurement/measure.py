@@ -38,7 +38,6 @@ from pennaview.detection.fascicle import fascicle_segments, hessian, line_integr
 from pennaview.detection.muscle import choose_pair
 from pennaview.detection.ridge import horizontal_ridges, local_contrast, to_working
 from pennaview.detection.spectral import apodised_window, spectral_orientation
-from pennaview.errors import RoiError
 from pennaview.measurement.geometry import line_fit, representative_fascicle, thickness_px
 from pennaview.measurement.params import MeasureParams
 from pennaview.measurement.result import LineFit, Measurement, Rise
