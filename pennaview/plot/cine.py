@@ -5,14 +5,14 @@ Raw (single-frame) values are drawn as dots, tracked values as a line, against t
 
 from __future__ import annotations
 
-import io
 import os
 from pathlib import Path
 
 import numpy as np
 
 from pennaview.cine.series import CineSeries, TrackedSeries
-from pennaview.io.atomic import atomic_write_bytes
+# figure_format is re-exported: the cine CLI checks its --plot name here before the run starts.
+from pennaview.plot._save import encode_figure, figure_format, save_figure
 
 __all__ = ["plot_cine", "render_cine", "figure_format"]
 
@@ -42,6 +42,10 @@ def render_cine(series: CineSeries, tracked: TrackedSeries | None, *, title: str
     >>> render_cine(s, None)[:4]
     b'\\x89PNG'
     """
+    return encode_figure(_cine_figure(series, tracked, title=title), fmt, dpi=dpi)
+
+
+def _cine_figure(series: CineSeries, tracked: TrackedSeries | None, *, title: str):
     # A bare Figure renders with Agg and never touches pyplot's global state or a display.
     from matplotlib.figure import Figure
 
@@ -86,24 +90,11 @@ def render_cine(series: CineSeries, tracked: TrackedSeries | None, *, title: str
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format=fmt, dpi=dpi)
-    return buf.getvalue()
-
-
-def figure_format(path: str | os.PathLike) -> str:
-    """The matplotlib format for a figure path, or ValueError naming the suffixes accepted."""
-    p = Path(path)
-    fmt = p.suffix.lower().lstrip(".") or "png"
-    if fmt not in ("png", "pdf", "svg", "jpg", "jpeg"):
-        raise ValueError(f"`plot` {p}: unsupported figure format {fmt!r}; use .png, .pdf or .svg")
-    return fmt
+    return fig
 
 
 def plot_cine(series: CineSeries, tracked: TrackedSeries | None, path: str | os.PathLike, *,
               title: str = "") -> Path:
-    """Write the figure of :func:`render_cine` to ``path`` atomically (format from the suffix)."""
-    p = Path(path)
-    fmt = figure_format(p)
-    atomic_write_bytes(p, render_cine(series, tracked, title=title, fmt="jpeg" if fmt == "jpg" else fmt))
-    return p
+    """Write the figure of :func:`render_cine` to ``path`` atomically (format from the suffix,
+    see :func:`~pennaview.plot.save_figure`)."""
+    return save_figure(_cine_figure(series, tracked, title=title), path, dpi=110)

@@ -15,12 +15,11 @@ True
 
 from __future__ import annotations
 
-import io
 import os
 
 import numpy as np
 
-from pennaview.io.atomic import atomic_write_bytes
+from pennaview.plot._save import save_figure
 
 __all__ = ["render_compare_figure", "write_compare_plot"]
 
@@ -83,8 +82,6 @@ def _model_curve(c, i: int):
 
 
 def write_compare_plot(path: str | os.PathLike, comparison, *, force=None, title: str | None = None) -> None:
-    """Render :func:`render_compare_figure` to a PNG at ``path`` (written atomically)."""
-    fig = render_compare_figure(comparison, force=force, title=title)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    atomic_write_bytes(path, buf.getvalue())
+    """Write :func:`render_compare_figure` to ``path`` atomically, in the format of its suffix
+    (``.png``, ``.pdf``, ``.svg``; see :func:`~pennaview.plot.save_figure`)."""
+    save_figure(render_compare_figure(comparison, force=force, title=title), path, dpi=110)

@@ -5,21 +5,31 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from pennaview.io.atomic import atomic_write  # noqa: E402
+from pennaview.plot._save import save_figure
 
 __all__ = ["plot_simulation"]
 
 
 def plot_simulation(res, path: str | Path, *, dpi: int = 110) -> Path:
-    """Write a PNG of ``res`` (a ``SimulationResult``): displacements, stiffness, pennation,
-    and for the Hill-Zajac model ``F_m``, ``F_CE`` and ``Act`` (Fig. 8)."""
-    path = Path(path)
+    """Write a figure of ``res`` (a ``SimulationResult``): displacements, stiffness, pennation,
+    and for the Hill-Zajac model ``F_m``, ``F_CE`` and ``Act`` (Fig. 8).
+
+    The file is written atomically, in the format of the suffix of ``path`` (``.png``, ``.pdf``,
+    ``.svg``; see :func:`~pennaview.plot.save_figure`); returns ``path``.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from pennaview.models import Problem, build_model, simulate
+    >>> res = simulate(build_model("ww-uni"), problem=Problem(3), t_end_s=1.0, n_samples=11)
+    >>> plot_simulation(res, pathlib.Path(tempfile.mkdtemp()) / "sim.svg").read_bytes()[:5]
+    b'<?xml'
+    """
+    # A bare Figure renders with Agg and never touches pyplot's global state or a display.
+    from matplotlib.figure import Figure
+
     t = res.t_s
     n = res.n_parts
     names = ["left", "right"] if n == 2 else [""]
@@ -29,7 +39,8 @@ def plot_simulation(res, path: str | Path, *, dpi: int = 110) -> Path:
         panels += ["F_m_n", "F_CE_n", "Act"]
     cols = 3
     rows = math.ceil(len(panels) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    fig = Figure(figsize=(4.2 * cols, 3.2 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
     axes = axes.ravel()
     ax = axes[0]
     ax.plot(t, res.x_m * 1e3, label="x")
@@ -65,7 +76,4 @@ def plot_simulation(res, path: str | Path, *, dpi: int = 110) -> Path:
     fig.suptitle(f"{res.model.value}, problem {int(res.problem)}"
                  + (f" ({res.message})" if res.message else ""), fontsize=9)
     fig.tight_layout()
-    with atomic_write(path, "wb") as f:
-        fig.savefig(f, format="png", dpi=dpi)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=dpi)

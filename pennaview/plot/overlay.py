@@ -31,6 +31,8 @@ def render_overlay(pixels: np.ndarray, m: Measurement) -> np.ndarray:
     >>> render_overlay(ph.pixels, measure(ph.pixels)).shape[2]
     3
     """
+    # Truncates rather than rounds (the background up to one grey level darker): kept so
+    # overlays stay byte-identical to those already written.
     grey = np.clip(pixels * 255.0, 0, 255).astype(np.uint8)
     out = cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR)
     thick = max(1, round(max(out.shape[:2]) / 500))
