@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -34,6 +34,11 @@ from pennaview.types import Roi
 __all__ = ["Phantom", "PhantomTruth", "make_phantom", "phantom_frames"]
 
 _SUPERSAMPLE = 4
+
+
+def _band_px(rows: int) -> float:
+    """Width of an aponeurosis band for an image of ``rows`` rows, pixels."""
+    return max(6.0, 0.035 * rows)
 
 
 @dataclass(frozen=True)
@@ -112,7 +117,7 @@ def _layout(rng: np.random.Generator, shape, thickness_px, sup_angle, deep_angle
         rng.uniform(0.15, 0.4, k),
     ])
     return _Layout(rows, cols, xc, ys, yd, -math.tan(sup_angle), -math.tan(deep_angle),
-                   streaks, deep_streaks, sub_lines, band_px=max(6.0, 0.035 * rows))
+                   streaks, deep_streaks, sub_lines, band_px=_band_px(rows))
 
 
 def _speckle(rng: np.random.Generator, shape) -> tuple[np.ndarray, np.ndarray]:
@@ -230,7 +235,7 @@ def _check(shape, fascicle_angle_deg, thickness_px, noise, superficial_y_px) -> 
     if not 0.5 <= fascicle_angle_deg <= 85.0:
         raise ValueError(f"`fascicle_angle_deg` must lie in 0.5..85, got {fascicle_angle_deg!r}")
     ys = 0.2 * shape[0] if superficial_y_px is None else superficial_y_px
-    limit = shape[0] - ys - max(6.0, 0.035 * shape[0]) - 10
+    limit = shape[0] - ys - _band_px(shape[0]) - 10
     if not 10 <= thickness_px <= limit:
         raise ValueError(
             f"`thickness_px` must leave the deep aponeurosis inside the image (10..{limit:.0f}), "
@@ -371,7 +376,7 @@ def phantom_frames(
             re = keep * re + decorrelation * nre
             im = keep * im + decorrelation * nim
         # the deep aponeurosis moves with the thickness; the streaks stay (clipped to the band)
-        lay = _Layout(**{**base.__dict__, "yd": base.ys + t})
+        lay = replace(base, yd=base.ys + t)
         a = math.radians(a_deg)
         img = _render(lay, a, _speckle_magnitude(re, im), noise, blur_px)
         if rise is Rise.LEFT:

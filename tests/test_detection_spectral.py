@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from pennaview.detection.spectral import lateral_blur_slope
+from pennaview.detection.spectral import _PSF_RINGS, lateral_blur_slope
 
 
 def _spectrum_samples(img: np.ndarray, r_lo: float = 0.04, r_hi: float = 0.35):
@@ -21,7 +21,7 @@ def _spectrum_samples(img: np.ndarray, r_lo: float = 0.04, r_hi: float = 0.35):
     r = np.hypot(fx, fy) * np.ones(spec.shape)
     angle = (np.degrees(np.arctan2(fx, fy) * np.ones(spec.shape)) + 90.0) % 180.0 - 90.0
     sel = (r >= r_lo) & (r <= r_hi)
-    shell = np.minimum(((r[sel] - r_lo) / (r_hi - r_lo) * 6).astype(np.intp), 5)
+    shell = np.minimum(((r[sel] - r_lo) / (r_hi - r_lo) * _PSF_RINGS).astype(np.intp), _PSF_RINGS - 1)
     return np.abs(spec[sel]) ** 2, angle[sel], (fx * fx * np.ones(spec.shape))[sel], shell
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,8 +11,6 @@ from hypothesis import strategies as st
 
 from pennaview.detection.field import find_ultrasound_field, speckle_mask
 from pennaview.types import Roi
-
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "us-labelled"
 
 
 def _speckle(rng, rows, cols):
@@ -108,32 +105,23 @@ def test_speckle_mask_ignores_flat_and_saturated():
     assert m[:, 3:17].all() and not m[:, 25:].any()
 
 
-def _labelled():
-    if not (DATA / "labels.csv").is_file():
-        return []
-    with open(DATA / "labels.csv", newline="") as f:
+@pytest.fixture(scope="module")
+def labelled_rows(labelled_dir):
+    """The rows of ``labels.csv`` (conftest's ``labelled_dir`` skips without the data)."""
+    with open(labelled_dir / "labels.csv", newline="") as f:
         return list(csv.DictReader(f))
 
 
-ROWS = _labelled()
-
-
-def _iou_by_set():
+@pytest.fixture(scope="module")
+def iou_by_set(labelled_dir, labelled_rows):
     from pennaview.io import load_image
 
     out: dict[str, list[tuple[str, float]]] = {}
-    for r in ROWS:
-        img = load_image(DATA / r["path"])
+    for r in labelled_rows:
+        img = load_image(labelled_dir / r["path"])
         truth = Roi.parse(r["roi"]) if r["roi"] else Roi.full(img.shape)
         out.setdefault(r["set"], []).append((r["path"], find_ultrasound_field(img.pixels).iou(truth)))
     return out
-
-
-@pytest.fixture(scope="module")
-def iou_by_set():
-    if not ROWS:
-        pytest.skip("../shared/data/us-labelled is not beside the repository")
-    return _iou_by_set()
 
 
 @pytest.mark.realdata
@@ -154,16 +142,16 @@ def test_philips_reaches_iou_target(iou_by_set):
 
 
 @pytest.mark.realdata
-def test_philips_field_contains_the_labelled_crop_vertically(iou_by_set):
+def test_philips_field_contains_the_labelled_crop_vertically(labelled_dir, labelled_rows):
     """What can be asked of a field detector on gm-philips: the right depth range and a
     region overlapping most of the labelled crop."""
     from pennaview.io import load_image
 
     truth = Roi(250, 79, 350, 427)
-    for r in ROWS:
+    for r in labelled_rows:
         if r["set"] != "gm-philips":
             continue
-        roi = find_ultrasound_field(load_image(DATA / r["path"]).pixels)
+        roi = find_ultrasound_field(load_image(labelled_dir / r["path"]).pixels)
         ix = max(0, min(roi.x + roi.w, truth.x + truth.w) - max(roi.x, truth.x))
         assert ix >= 0.85 * truth.w, (r["path"], roi)
         assert abs(roi.y - truth.y) <= 15, (r["path"], roi)

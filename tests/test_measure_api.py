@@ -112,3 +112,16 @@ def test_slivers_are_handled(phantom, roi):
     # a sliver holds too little to trust
     assert m.quality < 0.5
     assert m.fascicle_angle_rad is None or m.warnings or m.quality < 0.5
+
+
+@pytest.mark.parametrize("with_prior", [False, True], ids=["still", "cine"])
+def test_without_segments_every_other_field_is_the_default_calls(phantom, with_prior):
+    prior = measure(phantom.pixels, mm_per_px=0.08) if with_prior else None
+    full = measure(phantom.pixels, mm_per_px=0.08, prior=prior)
+    lean = measure(phantom.pixels, mm_per_px=0.08, prior=prior, segments=False)
+    assert len(full.segments_px) > 0  # the default call does detect segments
+    assert lean.segments_px.shape == (0, 4)
+    # the dataclass equality leaves the overlay fields out: compare them apart
+    assert lean == full
+    assert lean.fascicle_line_px == full.fascicle_line_px
+    assert lean.to_dict() == full.to_dict()

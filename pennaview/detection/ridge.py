@@ -9,7 +9,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-__all__ = ["to_working", "horizontal_ridges", "local_contrast"]
+__all__ = ["to_working", "horizontal_ridges", "local_contrast", "box_gaussian"]
 
 
 def to_working(pixels: np.ndarray, *, size_px: int) -> tuple[np.ndarray, float, float]:
@@ -35,9 +35,12 @@ def to_working(pixels: np.ndarray, *, size_px: int) -> tuple[np.ndarray, float, 
     """
     rows, cols = pixels.shape
     s = min(1.0, size_px / max(rows, cols))
-    img = np.ascontiguousarray(pixels, dtype=np.float32)
+    # cv2.resize reads a strided view (a crop of the full image) as it is: copying the
+    # full-resolution crop first would cost more than the resize; only a region kept at full
+    # resolution becomes a contiguous array of its own
+    img = np.asarray(pixels, dtype=np.float32)
     if s >= 1.0:
-        return img, 1.0, 1.0
+        return np.ascontiguousarray(img), 1.0, 1.0
     w_cols = max(8, int(round(cols * s)))
     w_rows = max(8, int(round(rows * s)))
     work = cv2.resize(img, (w_cols, w_rows), interpolation=cv2.INTER_AREA)
@@ -98,14 +101,39 @@ def local_contrast(work: np.ndarray, *, sigma_px: float) -> np.ndarray:
     >>> bool(abs(out[:12].std() / out[52:].std() - 1) < 0.2)
     True
     """
-    # two box passes approximate the Gaussian neighbourhood at a fraction of its cost
-    k = max(3, int(round(1.7 * sigma_px)) | 1)
-
-    def smooth(a: np.ndarray) -> np.ndarray:
-        return cv2.blur(cv2.blur(a, (k, k)), (k, k))
-
-    mean = smooth(work)
+    mean = box_gaussian(work, sigma_px=sigma_px)
     d = work - mean
-    var = smooth(d * d)
+    var = box_gaussian(d * d, sigma_px=sigma_px)
     floor = np.float32(1e-4 + 1e-3 * float(var.mean()))
     return (d / np.sqrt(var + floor)).astype(np.float32)
+
+
+def box_gaussian(image: np.ndarray, *, sigma_px: float, border: int = cv2.BORDER_REFLECT_101) -> np.ndarray:
+    """A Gaussian-like blur of about ``sigma_px``: two passes of a square box filter.
+
+    Two box passes (a triangular kernel) approximate the Gaussian at a fraction of its cost,
+    which is all a neighbourhood mean or a window's soft edge needs. The box side is
+    ``max(3, round(1.7 sigma) | 1)`` pixels.
+
+    Parameters
+    ----------
+    image : ndarray, shape (rows, cols), float32
+    sigma_px : float
+        The Gaussian's standard deviation it stands for, pixels.
+    border : int
+        OpenCV border mode: the default reflects the image; ``cv2.BORDER_CONSTANT`` takes
+        zeros beyond it (a mask's window fades out at the border).
+
+    Returns
+    -------
+    ndarray, shape (rows, cols), float32
+
+    Examples
+    --------
+    >>> img = np.zeros((21, 21), np.float32); img[10, 10] = 1
+    >>> out = box_gaussian(img, sigma_px=3)
+    >>> round(float(out.sum()), 6), bool(out[10, 10] == out.max())
+    (1.0, True)
+    """
+    k = max(3, int(round(1.7 * sigma_px)) | 1)
+    return cv2.blur(cv2.blur(image, (k, k), borderType=border), (k, k), borderType=border)

@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from pennaview.detection.ridge import box_gaussian
+
 __all__ = ["SpectralOrientation", "spectral_orientation", "apodised_window", "lateral_blur_slope"]
 
 
@@ -118,10 +120,8 @@ def lateral_blur_slope(power: np.ndarray, angle_deg: np.ndarray, fx2: np.ndarray
 
 def apodised_window(mask: np.ndarray, *, sigma_px: float) -> np.ndarray:
     """A smooth window from a boolean mask (its edges blurred), float32, same shape."""
-    # two box passes approximate a Gaussian at a fraction of its cost
-    k = max(3, int(round(1.7 * sigma_px)) | 1)
-    w = cv2.blur(mask.astype(np.float32), (k, k), borderType=cv2.BORDER_CONSTANT)
-    return cv2.blur(w, (k, k), borderType=cv2.BORDER_CONSTANT)
+    # zeros beyond the image: the window fades out at the border as at the mask's own edges
+    return box_gaussian(mask.astype(np.float32), sigma_px=sigma_px, border=cv2.BORDER_CONSTANT)
 
 
 def _smooth_circular(v: np.ndarray, sigma_bins: float) -> np.ndarray:

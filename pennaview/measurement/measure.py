@@ -35,6 +35,7 @@ import numpy as np
 
 from pennaview.detection.aponeurosis import Band, band_candidates, inner_edge, refine_band, strip_profiles
 from pennaview.detection.fascicle import fascicle_segments, hessian, line_integral, oriented_ridge
+from pennaview.detection.field import find_ultrasound_field
 from pennaview.detection.muscle import choose_pair
 from pennaview.detection.ridge import horizontal_ridges, local_contrast, to_working
 from pennaview.detection.spectral import apodised_window, spectral_orientation
@@ -46,19 +47,14 @@ from pennaview.types import Roi
 __all__ = ["measure"]
 
 _DEFAULT = MeasureParams()
-# set to a dict to collect intermediate results (diagnostics, scripts); None in normal use
-_DEBUG: dict | None = None
 
 
 def _default_roi(pixels: np.ndarray) -> Roi:
-    try:
-        from pennaview.detection.field import find_ultrasound_field
-    except ImportError:
+    if min(pixels.shape) < 2:
+        # no field to find (the finder refuses such arrays): the whole image, so that
+        # ``Roi.validate`` reports it as empty or too small like any other region
         return Roi.full(pixels.shape)
-    try:
-        return find_ultrasound_field(pixels)
-    except Exception:  # noqa: BLE001 - the field finder is a convenience; fall back to the image
-        return Roi.full(pixels.shape)
+    return find_ultrasound_field(pixels)
 
 
 def measure(
@@ -68,6 +64,7 @@ def measure(
     mm_per_px: float | None = None,
     prior: Measurement | None = None,
     params: MeasureParams = _DEFAULT,
+    segments: bool = True,
 ) -> Measurement:
     """Measure fascicle angle, aponeuroses, thickness and fascicle length in one image.
 
@@ -76,8 +73,8 @@ def measure(
     pixels : ndarray, shape (rows, cols)
         Grey levels, float 0..1 (as ``pennaview.io.convert.to_grey`` gives).
     roi : Roi, optional
-        Region to analyse; default: the ultrasound field found automatically (or the whole
-        image when no field finder is available).
+        Region to analyse; default: the ultrasound field found automatically
+        (``detection.field.find_ultrasound_field``: the whole image when no field stands out).
     mm_per_px : float, optional
         Pixel size; when given, the ``*_mm`` values are filled.
     prior : Measurement, optional
@@ -85,6 +82,11 @@ def measure(
         the direction unless the evidence clearly disagrees.
     params : MeasureParams
         Tunables; the defaults serve every data set.
+    segments : bool
+        Detect the fascicle segments drawn on overlays (``segments_px``). They cost an extra
+        ridge filter and a line Hough per call and nothing else reads them: pass False when
+        no overlay is drawn (cine loops, batches); ``segments_px`` is then empty, shape (0, 4),
+        and every other field is the same.
 
     Returns
     -------
@@ -115,7 +117,7 @@ def measure(
     crop = arr[region.slices]
     if crop.dtype != np.float32:
         crop = crop.astype(np.float32)
-    return _measure_region(crop, region, mm_per_px, prior, params)
+    return _measure_region(crop, region, mm_per_px, prior, params, segments)
 
 
 def _to_full_x(xw: np.ndarray | float, sx: float, region: Roi) -> np.ndarray | float:
@@ -126,9 +128,24 @@ def _to_full_y(yw: np.ndarray | float, sy: float, region: Roi) -> np.ndarray | f
     return (np.asarray(yw, dtype=float) + 0.5) / sy - 0.5 + region.y
 
 
+def _to_work_x(x_px: float, sx: float, region: Roi) -> float:
+    """Inverse of :func:`_to_full_x`: a full-image ``x`` in working pixels."""
+    return (x_px - region.x + 0.5) * sx - 0.5
+
+
+def _to_work_y(y_px: float, sy: float, region: Roi) -> float:
+    """Inverse of :func:`_to_full_y`: a full-image ``y`` in working pixels."""
+    return (y_px - region.y + 0.5) * sy - 0.5
+
+
+def _centre_x(region: Roi) -> float:
+    """The region's horizontal centre in full-image pixels, where thickness is measured."""
+    return region.x + 0.5 * (region.w - 1)
+
+
 def _band_to_line(band: Band, sx: float, sy: float, region: Roi, rise: Rise) -> LineFit:
-    xc = region.x + 0.5 * (region.w - 1)
-    xcw = (xc - region.x + 0.5) * sx - 0.5
+    xc = _centre_x(region)
+    xcw = _to_work_x(xc, sx, region)
     yw = float(band.y_at(xcw))
     slope = band.slope * sx / sy
     # curve in full pixels about the full-image centre: y = sum c_k (x - xc)^k
@@ -152,14 +169,15 @@ def _band_to_line(band: Band, sx: float, sy: float, region: Roi, rise: Rise) -> 
 
 
 def _measure_region(
-    crop: np.ndarray, region: Roi, mm_per_px: float | None, prior: Measurement | None, p: MeasureParams
+    crop: np.ndarray, region: Roi, mm_per_px: float | None, prior: Measurement | None, p: MeasureParams,
+    segments: bool,
 ) -> Measurement:
     warnings: list[str] = []
     work, sx, sy = to_working(crop, size_px=p.work_size_px)
     if not np.isfinite(work).all():  # NaN/inf pixels (after resizing: cheaper) count as black
         work = np.nan_to_num(work, nan=0.0, posinf=1.0, neginf=0.0)
     rows, cols = work.shape
-    xcw = (0.5 * (region.w - 1) + 0.5) * sx - 0.5
+    xcw = _to_work_x(_centre_x(region), sx, region)
     lo_a, hi_a = math.radians(p.fas_min_angle_deg), math.radians(p.fas_max_angle_deg)
     spec_kw = dict(min_angle_rad=lo_a, max_angle_rad=hi_a, r_lo=p.fas_r_lo, r_hi=p.fas_r_hi,
                    bin_deg=p.fas_bin_deg, smooth_deg=p.fas_smooth_deg, refine_half_deg=p.fas_refine_half_deg)
@@ -197,7 +215,6 @@ def _measure_region(
     spec_img = local_contrast(work, sigma_px=p.contrast_sigma_work_px) if p.contrast_sigma_work_px > 0 else work
     if prior is not None and prior.fascicle_angle_rad is not None:
         # a cine loop: the previous frame's angle (in working pixels) replaces the first search
-        first = None
         theta0 = math.atan(math.tan(prior.fascicle_angle_rad) * sy / sx)
     else:
         first = _first_orientation(spec_img, cands, inner, smax, prior_sign, p, spec_kw)
@@ -207,9 +224,6 @@ def _measure_region(
     dxx, dyy, dxy = hessian(spec_img if p.evidence_on_contrast else work, sigma_px=p.fas_sigma_work_px)
     e_pos = oriented_ridge(dxx, dyy, dxy, theta0)
     e_neg = oriented_ridge(dxx, dyy, dxy, -theta0)
-
-    if _DEBUG is not None:
-        _DEBUG.update(work=work, sx=sx, sy=sy, cands=cands, first=first, e_pos=e_pos, e_neg=e_neg, band_free=band_free)
     # the evidence only has to tell layers apart: half resolution is enough
     half = (max(1, cols // 2), max(1, rows // 2))
     length = max(3, p.evidence_length_work_px // 2)
@@ -308,7 +322,7 @@ def _measure_region(
     sup = deep = None
     thick = length = None
     fline = None
-    xc = region.x + 0.5 * (region.w - 1)
+    xc = _centre_x(region)
     if sup_b is not None and deep_b is not None:
         sup = _band_to_line(sup_b, sx, sy, region, rise)
         deep = _band_to_line(deep_b, sx, sy, region, rise)
@@ -321,7 +335,7 @@ def _measure_region(
                 length, fline = rep
 
     segs = np.empty((0, 4))
-    if fas_angle is not None:
+    if segments and fas_angle is not None:
         resp = oriented_ridge(dxx, dyy, dxy, est.angle_rad)
         sw = fascicle_segments(resp, mask, angle_rad=est.angle_rad)
         if sw.size:
@@ -428,10 +442,10 @@ def _near_prior(cands: list[Band], prior: Measurement, sx: float, sy: float, reg
     """Candidates within 15 % of the height of the prior's aponeurosis lines."""
     if prior.superficial is None or prior.deep is None:
         return []
-    xc = region.x + 0.5 * (region.w - 1)
+    xc = _centre_x(region)
     keep = []
     for ln in (prior.superficial, prior.deep):
-        yw = (float(ln.y_at(xc)) - region.y + 0.5) * sy - 0.5
+        yw = _to_work_y(float(ln.y_at(xc)), sy, region)
         near = [b for b in cands if abs(b.y_centre - yw) <= 0.15 * rows]
         keep.extend(near)
     uniq = {id(b): b for b in keep}
