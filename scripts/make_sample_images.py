@@ -6,9 +6,9 @@ rerunning reproduces the committed files byte for byte.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
-import sys
 from dataclasses import fields
 from pathlib import Path
 
@@ -60,4 +60,7 @@ def _plain(truth) -> dict:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / "sample_images")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("out_dir", nargs="?", type=Path, default=Path(__file__).resolve().parents[1] / "sample_images",
+                    help="folder to write (default: the repository's sample_images/)")
+    main(ap.parse_args().out_dir)
