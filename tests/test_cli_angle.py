@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 from pennaview.cli import app
 from pennaview.measurement.result import CONTRACT_KEYS, Rise
 from pennaview.phantom import make_phantom
+from writers import error_line
 
 runner = CliRunner()
 
@@ -23,14 +24,6 @@ def phantom_png(tmp_path_factory):
     path = tmp_path_factory.mktemp("img") / "phantom.png"
     cv2.imwrite(str(path), np.clip(ph.pixels * 255 + 0.5, 0, 255).astype(np.uint8))
     return path, ph.truth
-
-
-def _error_line(result) -> str:
-    assert result.exit_code == 2, (result.exit_code, result.stdout, result.stderr, result.exception)
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
-    assert "Traceback" not in result.stderr + result.stdout
-    return lines[0]
 
 
 def test_json_contract(phantom_png):
@@ -84,14 +77,14 @@ def test_human_output_and_overlay(phantom_png, tmp_path):
 )
 def test_bad_roi(phantom_png, roi, message):
     path, _ = phantom_png
-    line = _error_line(runner.invoke(app, ["angle", str(path), "--roi", roi]))
+    line = error_line(runner.invoke(app, ["angle", str(path), "--roi", roi]))
     assert __import__("re").search(message, line), line
 
 
 @pytest.mark.parametrize("value", ["0", "-0.1", "nan"])
 def test_bad_scale(phantom_png, value):
     path, _ = phantom_png
-    line = _error_line(runner.invoke(app, ["angle", str(path), "--mm-per-px", value]))
+    line = error_line(runner.invoke(app, ["angle", str(path), "--mm-per-px", value]))
     assert "--mm-per-px" in line and "positive" in line
 
 
@@ -115,7 +108,7 @@ def _bad_inputs(tmp_path):
 def test_every_bad_file_is_one_clean_error(tmp_path):
     for name in _bad_inputs(tmp_path):
         res = runner.invoke(app, ["angle", str(tmp_path / name)])
-        line = _error_line(res)
+        line = error_line(res)
         assert name in line, line
 
 

@@ -11,6 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from pennaview.cli import app
+from writers import error_line
 
 runner = CliRunner()
 
@@ -28,14 +29,6 @@ PRINTED = {
 
 def _decimals(s: str) -> int:
     return len(s.split(".")[1]) if "." in s else 0
-
-
-def _error_line(result) -> str:
-    assert result.exit_code == 2, (result.exit_code, result.stdout, result.stderr)
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
-    assert "Traceback" not in result.stderr + result.stdout
-    return lines[0]
 
 
 @pytest.fixture(scope="module")
@@ -159,7 +152,7 @@ def test_simulate_geometric_limit_warns():
     (["table2", "--bz-law", "nope"], "bz-law"),
 ])
 def test_bad_input_is_one_error_line(args, needle):
-    line = _error_line(runner.invoke(app, args))
+    line = error_line(runner.invoke(app, args))
     assert needle in line
 
 

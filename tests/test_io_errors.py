@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gzip
+import os
 import re
 import struct
 from pathlib import Path
@@ -41,6 +42,14 @@ def test_missing_file(tmp_path: Path):
 def test_folder(tmp_path: Path):
     with pytest.raises(ImageReadError, match=r"is a folder, not an image file$"):
         load_image(tmp_path)
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="named pipes are POSIX only")
+def test_named_pipe_is_not_a_regular_file(tmp_path: Path):
+    p = tmp_path / "pipe.png"
+    os.mkfifo(p)  # stat() on a pipe does not block; opening it would
+    with pytest.raises(ImageReadError, match=r"pipe\.png is not a regular file$"):
+        load_image(p)
 
 
 def test_empty_file(tmp_path: Path):
@@ -170,6 +179,13 @@ def test_recognised_unsupported_formats(tmp_path: Path, head: bytes, name: str):
 def test_gzip_that_is_not_nifti(tmp_path: Path):
     p = tmp_path / "x.nii.gz"
     p.write_bytes(gzip.compress(b"just some text, not a volume" * 20))
+    with pytest.raises(UnsupportedFormatError, match=r"holds gzip archive data"):
+        load_image(p)
+
+
+def test_gzip_magic_with_a_broken_stream(tmp_path: Path):
+    p = tmp_path / "x.nii.gz"
+    p.write_bytes(b"\x1f\x8b\x00" + bytes(64))  # compression method 0 does not exist
     with pytest.raises(UnsupportedFormatError, match=r"holds gzip archive data"):
         load_image(p)
 

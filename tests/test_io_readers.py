@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import cv2
@@ -10,10 +11,10 @@ import numpy as np
 import pydicom
 import pytest
 import tifffile
-from pydicom.dataset import Dataset, FileMetaDataset
-from pydicom.uid import ExplicitVRLittleEndian, generate_uid
+from pydicom.dataset import Dataset
 
 from pennaview.io import Format, load_image, sniff_file
+import writers
 
 RNG = np.random.default_rng(7)
 
@@ -120,6 +121,14 @@ def test_tiff_rgb_and_rgba(tmp_path: Path, dtype):
     np.testing.assert_allclose(load_image(pa).pixels, got, atol=1e-4) if dtype == np.uint8 else None
 
 
+def test_tiff_signed_is_shifted_to_start_at_black(tmp_path: Path):
+    arr = np.arange(-300, 300, dtype=np.int16).reshape(20, 30)
+    p = tmp_path / "s.tif"
+    tifffile.imwrite(p, arr)
+    got = load_image(p).pixels
+    np.testing.assert_allclose(got, (arr - arr.min()) / (arr.max() - arr.min()), atol=1e-6)
+
+
 def test_tiff_palette_and_miniswhite(tmp_path: Path):
     idx = np.array([[0, 1], [2, 3]], np.uint8)
     cmap = np.zeros((3, 256), np.uint16)
@@ -150,46 +159,9 @@ def test_tiff_pages_as_frames(tmp_path: Path):
 # ---- DICOM --------------------------------------------------------------------------------
 
 
-def write_dicom(
-    path: Path,
-    pixels: np.ndarray,
-    *,
-    photometric: str = "MONOCHROME2",
-    preamble: bool = True,
-    **tags,
-) -> Path:
-    """Write a minimal, valid uncompressed DICOM (frames first for multi-frame)."""
-    colour = photometric not in ("MONOCHROME1", "MONOCHROME2")
-    frames_axis = pixels.ndim == (4 if colour else 3)
-    meta = FileMetaDataset()
-    meta.TransferSyntaxUID = ExplicitVRLittleEndian
-    meta.MediaStorageSOPClassUID = "1.2.840.10008.5.1.4.1.1.3.1"  # US multi-frame
-    meta.MediaStorageSOPInstanceUID = generate_uid()
-    ds = Dataset()
-    ds.file_meta = meta
-    ds.SOPClassUID = meta.MediaStorageSOPClassUID
-    ds.SOPInstanceUID = meta.MediaStorageSOPInstanceUID
-    ds.Modality = "US"
-    shape = pixels.shape[1:] if frames_axis else pixels.shape
-    ds.Rows, ds.Columns = int(shape[0]), int(shape[1])
-    if frames_axis:
-        ds.NumberOfFrames = int(pixels.shape[0])
-    ds.SamplesPerPixel = 3 if colour else 1
-    if colour:
-        ds.PlanarConfiguration = 0
-    ds.PhotometricInterpretation = photometric
-    bits = pixels.dtype.itemsize * 8
-    ds.BitsAllocated, ds.BitsStored, ds.HighBit = bits, bits, bits - 1
-    ds.PixelRepresentation = 1 if np.issubdtype(pixels.dtype, np.signedinteger) else 0
-    for key, value in tags.items():
-        setattr(ds, key, value)
-    ds.PixelData = np.ascontiguousarray(pixels).tobytes()
-    if preamble:
-        ds.save_as(path, enforce_file_format=True)
-    else:
-        ds.file_meta = FileMetaDataset()
-        pydicom.dcmwrite(path, ds, enforce_file_format=False, implicit_vr=True, little_endian=True)
-    return path
+# Fully identified files (SOP class and instance, Modality in the data set), US multi-frame
+# SOP class even for one frame: every reader test below was written against such files.
+write_dicom = partial(writers.write_dicom, sop_class_uid=writers.US_MULTIFRAME, identify=True)
 
 
 def test_dicom_monochrome2_with_pixel_spacing(tmp_path: Path):

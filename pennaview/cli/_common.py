@@ -9,7 +9,7 @@ import typer
 
 from pennaview.types import Roi
 
-__all__ = ["parse_roi", "positive", "echo_json", "fmt"]
+__all__ = ["parse_roi", "positive", "echo_json", "fmt", "clock"]
 
 
 def parse_roi(text: str | None) -> Roi | None:
@@ -32,3 +32,21 @@ def echo_json(obj) -> None:
 def fmt(value: float | None, unit: str, digits: int = 2) -> str:
     """``12.34 deg`` or ``n/a``."""
     return "n/a" if value is None else f"{value:.{digits}f} {unit}"
+
+
+def clock(seconds: float) -> str:
+    """A duration as ``m:ss`` or ``h:mm:ss`` (rounded to the second; negative as 0).
+
+    A rate of 0 frames per second gives an infinite time left: ``--:--``, not a crash.
+
+    Examples
+    --------
+    >>> clock(75.4), clock(3725.0), clock(-2.0), clock(float("inf"))
+    ('1:15', '1:02:05', '0:00', '--:--')
+    """
+    if not math.isfinite(seconds):
+        return "--:--"
+    s = int(round(max(0.0, seconds)))
+    h, rem = divmod(s, 3600)
+    m, s = divmod(rem, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"

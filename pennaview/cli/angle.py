@@ -9,6 +9,8 @@ import typer
 from pennaview.cli import app
 from pennaview.cli._common import echo_json, fmt, parse_roi, positive
 
+__all__ = ["angle"]
+
 
 @app.command()
 def angle(
@@ -27,9 +29,7 @@ def angle(
 
     positive(mm_per_px, "--mm-per-px")
     img = load_image(image, frame=frame, slice_index=slice_index, slice_axis=slice_axis)
-    region = parse_roi(roi)
-    if region is not None:
-        region.validate(img.shape)
+    region = parse_roi(roi)  # `measure` checks it against the image, with the error line
     scale = mm_per_px if mm_per_px is not None else img.mm_per_px
     result = measure(img.pixels, roi=region, mm_per_px=scale)
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import parse_roi, positive
+from pennaview.cli._common import clock, parse_roi, positive
 
 __all__ = ["batch", "format_progress"]
 
@@ -97,7 +97,7 @@ def batch(
     if not quiet:
         fps_done = report.frames / report.elapsed_s if report.elapsed_s > 0 else 0.0
         typer.echo(
-            f"{n} inputs: {ok} ok, {skipped} skipped, 0 errors in {_clock(report.elapsed_s)} "
+            f"{n} inputs: {ok} ok, {skipped} skipped, 0 errors in {clock(report.elapsed_s)} "
             f"({fps_done:.1f} frames/s, {report.engine.value}); summary: {report.summary_path}",
             err=True,
         )
@@ -112,15 +112,8 @@ def format_progress(p) -> str:
     >>> format_progress(NS(done=3, total=10, ok=2, skipped=1, errors=0, frames_per_s=12.5, eta_s=75.0))
     '3/10 inputs (2 ok, 1 skipped, 0 errors)  12.5 frames/s  1:15 left'
     """
-    left = "time left unknown" if p.eta_s is None else f"{_clock(p.eta_s)} left"
+    left = "time left unknown" if p.eta_s is None else f"{clock(p.eta_s)} left"
     return (
         f"{p.done}/{p.total} inputs ({p.ok} ok, {p.skipped} skipped, {p.errors} errors)  "
         f"{p.frames_per_s:.1f} frames/s  {left}"
     )
-
-
-def _clock(seconds: float) -> str:
-    s = int(round(max(0.0, seconds)))
-    h, rem = divmod(s, 3600)
-    m, s = divmod(rem, 60)
-    return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"

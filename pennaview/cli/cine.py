@@ -19,7 +19,7 @@ from pathlib import Path
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import parse_roi, positive
+from pennaview.cli._common import clock, parse_roi, positive
 
 __all__ = ["cine"]
 
@@ -128,7 +128,7 @@ class _Progress:
         rate = self.n / el
         if self.total:
             left = max(self.total - self.n, 0) / rate if rate > 0 else math.inf
-            text = f"{self.n}/{self.total} frames  {rate:.0f} frames/s  {_clock(left)} left"
+            text = f"{self.n}/{self.total} frames  {rate:.0f} frames/s  {clock(left)} left"
         else:
             text = f"{self.n} frames  {rate:.0f} frames/s"
         sys.stderr.write("\r" + text.ljust(60))
@@ -141,13 +141,6 @@ class _Progress:
             sys.stderr.write("\n")
             sys.stderr.flush()
             self._shown = False
-
-
-def _clock(seconds: float) -> str:
-    if not math.isfinite(seconds):
-        return "--:--"
-    s = int(round(seconds))
-    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
 
 
 @contextlib.contextmanager

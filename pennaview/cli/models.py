@@ -41,13 +41,23 @@ def initial_from_image(image: Path, *, roi, mm_per_px: float | None, frame: int 
     # --- image coupling: end -------------------------------------------------------------------
 
 
-def _num(v, nd=6):
+def _num(v):
     if v is None:
         return None
     if isinstance(v, list):
-        return [_num(u, nd) for u in v]
+        return [_num(u) for u in v]
     v = float(v)
     return v if math.isfinite(v) else None
+
+
+def _bz_law(text: str):
+    """``--bz-law`` text -> ``BZLaw``, or the one error line both commands give."""
+    from pennaview.models import BZLaw
+
+    try:
+        return BZLaw(text)
+    except ValueError:
+        raise ModelParameterError(f"`--bz-law` must be linear+cubic, cubic or linear, got {text!r}") from None
 
 
 @app.command()
@@ -57,13 +67,9 @@ def table2(
                                help="BZ nonlinearity reading: linear+cubic, cubic or linear."),
 ) -> None:
     """Recompute the paper's Table 2 (state at t = 1 s, P = 50 N, F_ext = 10 N steps)."""
-    from pennaview.models import BZLaw, table2 as compute_table2
+    from pennaview.models import table2 as compute_table2
 
-    try:
-        law = BZLaw(bz_law)
-    except ValueError:
-        raise ModelParameterError(f"`--bz-law` must be linear+cubic, cubic or linear, got {bz_law!r}") from None
-    rows = compute_table2(bz_law=law)
+    rows = compute_table2(bz_law=_bz_law(bz_law))
     if json_out:
         out = []
         for r in rows:
@@ -154,7 +160,7 @@ def simulate(
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Simulate one model on one dynamics problem (step loads at t = 0 unless CSVs are given)."""
-    from pennaview.models import BZLaw, ModelKind, Problem, build_model, simulate as run_simulation
+    from pennaview.models import ModelKind, Problem, build_model, simulate as run_simulation
 
     try:
         kind = ModelKind(model)
@@ -163,10 +169,7 @@ def simulate(
         raise ModelParameterError(f"MODEL must be one of {names}; got {model!r}") from None
     if problem not in (1, 2, 3):
         raise ModelParameterError(f"`--problem` must be 1, 2 or 3, got {problem}")
-    try:
-        law = BZLaw(bz_law)
-    except ValueError:
-        raise ModelParameterError(f"`--bz-law` must be linear+cubic, cubic or linear, got {bz_law!r}") from None
+    law = _bz_law(bz_law)
     alpha0_arg: str | float = alpha0
     if from_image is not None:
         init = initial_from_image(from_image, roi=list(roi or []) or None, mm_per_px=mm_per_px,

@@ -17,6 +17,7 @@ import pydicom.pixels
 from pydicom.dataset import Dataset
 
 from pennaview.errors import ImageReadError
+from pennaview.io.convert import short_reason as _why
 from pennaview.io.convert import to_grey
 from pennaview.io.raster import check_size
 
@@ -177,8 +178,6 @@ def _to_grey(arr: np.ndarray, header: Dataset, *, source: str) -> np.ndarray:
             raise ImageReadError(
                 f"{source}: could not apply the DICOM palette ({_why(exc)})"
             ) from None
-    if np.issubdtype(arr.dtype, np.signedinteger) and arr.size and int(arr.min()) < 0:
-        arr = (arr.astype(np.float64) - float(arr.min())).astype(np.float32)
     grey = to_grey(arr, channel_order="rgb", source=source)
     if photometric == "MONOCHROME1":
         grey = 1.0 - grey
@@ -290,8 +289,3 @@ def dicom_frame_rate_hz(ds: Dataset) -> float | None:
     except (AttributeError, KeyError, TypeError, ValueError):
         pass
     return None
-
-
-def _why(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return text[0][:200] if text else type(exc).__name__

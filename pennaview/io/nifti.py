@@ -14,6 +14,7 @@ import numpy as np
 from nibabel.fileholders import FileHolder
 
 from pennaview.errors import ImageReadError
+from pennaview.io.convert import short_reason as _why
 from pennaview.io.convert import to_grey
 from pennaview.io.raster import check_size
 
@@ -130,8 +131,3 @@ def read_nifti_slice(
     meta = {"shape": shape, "slice_axis": slice_axis, "n_slices": n_slices,
             "slice_index": index[slice_axis] if ndim >= 3 else 0}
     return pixels, scale, meta
-
-
-def _why(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return text[0][:200] if text else type(exc).__name__

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -27,9 +28,10 @@ def check_file(path: str | os.PathLike) -> Path:
         raise ImageReadError(f"no such file: {p}") from None
     except OSError as exc:
         raise ImageReadError(f"{p}: cannot access ({exc.strerror or exc})") from None
-    if p.is_dir():
+    # The stat result answers both questions; `is_dir()`/`is_file()` would stat twice more.
+    if stat.S_ISDIR(st.st_mode):
         raise ImageReadError(f"{p} is a folder, not an image file")
-    if not p.is_file():
+    if not stat.S_ISREG(st.st_mode):
         raise ImageReadError(f"{p} is not a regular file")
     if st.st_size == 0:
         raise ImageReadError(f"{p} is empty (0 bytes), not an image")

@@ -7,7 +7,6 @@ A file called ``scan.png`` that holds a DICOM data set is read as DICOM; a text 
 from __future__ import annotations
 
 import enum
-import gzip
 import struct
 import zlib
 
@@ -157,7 +156,7 @@ def _gunzip_head(head: bytes, n: int = 544) -> bytes:
     try:
         d = zlib.decompressobj(16 + zlib.MAX_WBITS)
         return d.decompress(head, n)
-    except (zlib.error, gzip.BadGzipFile, EOFError):
+    except zlib.error:  # the only error a decompressor object raises; it never reads a file
         return b""
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import tifffile
 
 from pennaview.errors import ImageReadError
+from pennaview.io.convert import short_reason as _why
 from pennaview.io.convert import to_grey
 from pennaview.io.raster import check_size
 
@@ -79,7 +80,6 @@ def read_page(tif: tifffile.TiffFile, index: int, *, source: str) -> np.ndarray:
     if arr.ndim == 3 and arr.shape[-1] > 4 and shape[0] == arr.shape[0]:
         # A volumetric page (imagedepth > 1): keep the first plane.
         arr = arr[0]
-    arr = _unsigned(arr)
     grey = to_grey(arr, channel_order="rgb", source=source)
     if photometric == tifffile.PHOTOMETRIC.MINISWHITE:
         grey = 1.0 - grey
@@ -130,14 +130,3 @@ def tiff_scale(tif: tifffile.TiffFile) -> tuple[float, float] | None:
         return None
 
 
-def _unsigned(arr: np.ndarray) -> np.ndarray:
-    if np.issubdtype(arr.dtype, np.signedinteger):
-        lo = int(arr.min()) if arr.size else 0
-        if lo < 0:
-            return (arr.astype(np.float64) - lo).astype(np.float32)
-    return arr
-
-
-def _why(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return text[0][:200] if text else type(exc).__name__
