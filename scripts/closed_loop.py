@@ -31,7 +31,7 @@ import numpy as np
 import tifffile
 
 from pennaview.coupling import compare, estimate_force, fit, measure_series
-from pennaview.models import Problem, UnipennateWW, simulate
+from pennaview.models import Problem, build_model, simulate
 from pennaview.phantom import phantom_frames
 
 
@@ -52,8 +52,8 @@ def run_once(a, seed: int, *, verbose: bool) -> dict:
     say = print if verbose else (lambda *_: None)
     out_dir = a.out_dir if verbose else a.out_dir / f"seed{seed}"
     tt_m = a.thickness_mm * 1e-3
-    l0_m = tt_m / math.sin(math.radians(a.alpha0))
-    truth_model = UnipennateWW.table1(alpha_p0_deg=a.alpha0, l0_m=l0_m)
+    truth_model = build_model("ww-uni", alpha0_deg=a.alpha0, tt_m=tt_m)  # l0 = tt / sin(alpha_p0)
+    l0_m = truth_model.l0_m
     n = int(round(a.t_end * a.fps)) + 1
     t = np.arange(n) / a.fps
     sim = simulate(truth_model, problem=Problem.DISPLACEMENT, p_n=a.p, f_ext_n=a.fext, t_eval_s=t,

@@ -100,3 +100,17 @@ def test_overload_ends_loudly_not_silently(model):
     else:
         assert res.status in ("geometric_limit", "diverged") and res.message
         assert np.all(np.isfinite(res.x_m)) and np.all(np.isfinite(res.alpha_rad))
+
+
+def test_bipennate_bz_takes_a_sampled_load():
+    # problems.simulate documents p_n as a (t_s, values) pair; a constant one equals the steps
+    m = BipennateBZ.table1(beta_deg=20.0)
+    t = np.linspace(0.0, 1.0, 51)
+    sampled = simulate(m, p_n=(t, np.full(t.size, 50.0)))
+    steps = simulate(m, p_n=(50.0, 50.0))
+    assert sampled.status == steps.status == "ok"
+    np.testing.assert_allclose(sampled.x0_m, steps.x0_m, rtol=1e-9, atol=1e-14)
+    np.testing.assert_allclose(sampled.p_n, 50.0, rtol=1e-12)
+    np.testing.assert_allclose(sampled.extra["F1_n"], steps.extra["F1_n"], rtol=1e-7, atol=1e-9)
+    with pytest.raises(Exception, match=r"needs 2 internal forces \(P2, P3\), got 3"):
+        simulate(m, p_n=(50.0, 50.0, 50.0))

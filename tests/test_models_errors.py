@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -14,11 +15,7 @@ from pennaview.models import (BipennateBZ, BipennateWW, FusiformWW, HillZajac, P
 
 
 def _uni(**kw):
-    base = dict(alpha_p0_rad=math.radians(15), l0_m=0.3429, m0_kg=0.021, m1_kg=0.307, m2_kg=0.021,
-                K0_n_per_m=5000.0, K1_n_per_m=937.5, K2_n_per_m=5000.0, L0_ns_per_m=500.0,
-                L1_ns_per_m=93.75, L2_ns_per_m=500.0)
-    base.update(kw)
-    return UnipennateWW(**base)
+    return dataclasses.replace(UnipennateWW.table1(), **kw)
 
 
 @pytest.mark.parametrize("deg", [0.0, -5.0, 90.0, 120.0, float("nan")])
@@ -194,3 +191,31 @@ def test_build_model_overrides():
         build_model("ww-uni", K1_n_per_m=-1.0)
     with pytest.raises(ModelParameterError, match="no parameter 'spring'"):
         build_model("bz-uni", spring=1.0)
+
+
+def test_non_negative_parameters_take_numpy_scalars_and_reject_non_numbers():
+    # one check for every ">= 0" parameter: numpy scalars pass as they do for "> 0" ones,
+    # anything that is not a number is a ModelParameterError naming the argument
+    bz = dataclasses.replace(UnipennateBZ.table1(), K_w_n_per_m=np.float32(900.0))
+    assert bz.K_w_n_per_m == 900.0
+    with pytest.raises(ModelParameterError, match="`K_PE_n_per_m` must be a finite number >= 0"):
+        HillZajac(ww=UnipennateWW.table1(), K_PE_n_per_m="stiff")
+    with pytest.raises(ModelParameterError, match="`L_ns_per_m` must be a finite number >= 0"):
+        HillZajac(ww=UnipennateWW.table1(), L_ns_per_m=-1.0)
+
+
+def test_sampled_arrays_match_the_scalar_calls():
+    t = np.linspace(0.0, 1.0, 41)
+    s = Sampled(t, np.sin(2 * t) + t**3)
+    probe = np.array([-0.5, 0.0, 0.013, 0.37, 0.5, 0.999, 1.0, 1.7])
+    np.testing.assert_allclose(s.sample(probe), [s.value(v) for v in probe], rtol=1e-14, atol=1e-15)
+    for n in (1, 2, 3):
+        np.testing.assert_allclose(s.derivative_array(probe, n), [s.derivative(v, n) for v in probe],
+                                   rtol=1e-12, atol=1e-12)
+    assert s.derivative_array(probe, 1)[0] == 0.0 and s.derivative_array(probe, 1)[-1] == 0.0
+    short = Sampled([0.0, 1.0], [0.0, 2.0])  # linear spline: no second derivative
+    assert np.all(short.derivative_array(probe, 2) == 0.0)
+    step = as_signal(10.0)
+    assert step.derivative_array(probe, 1).tolist() == [0.0] * probe.size
+    f = as_signal(lambda t: t**2)
+    np.testing.assert_allclose(f.derivative_array([0.25, 0.5], 1), [0.5, 1.0], rtol=1e-6)

@@ -67,3 +67,22 @@ def test_table2_geometry_point():
     s = g.fibre_state(0.03952, l0_m=0.3429, alpha_p0_rad=math.radians(15.0))
     assert round(math.degrees(s.alpha_rad), 2) == 16.92
     assert round(s.x0_m, 5) == 0.03800
+
+
+@settings(max_examples=200, deadline=None)
+@given(a0=angles, l0=lengths, frac=fracs)
+def test_pennation_from_fibre_shortening_is_4a(a0, l0, frac):
+    a0 = math.radians(a0)
+    s = g.fibre_state(frac * g.limit_x_m(l0, a0), l0_m=l0, alpha_p0_rad=a0)
+    got = g.pennation_from_x0_rad(s.x0_m, l0_m=l0, alpha_p0_rad=a0)
+    assert got == pytest.approx(s.alpha_rad, rel=1e-9, abs=1e-12)
+    assert got == pytest.approx(g.paper_alpha_4a(s.x0_m, l0_m=l0, alpha_p0_rad=a0), rel=1e-12)
+
+
+def test_pennation_from_fibre_shortening_at_and_past_the_limit():
+    a0, l0 = math.radians(15.0), 0.4029
+    x0l = g.limit_x0_m(l0, a0)
+    assert x0l == pytest.approx(l0 - l0 * math.sin(a0), rel=1e-15)
+    assert float(g.x0_from_x(g.limit_x_m(l0, a0), l0_m=l0, alpha_p0_rad=a0)) == pytest.approx(x0l)
+    a = g.pennation_from_x0_rad([0.0, x0l, x0l + 0.01, l0 + 0.1], l0_m=l0, alpha_p0_rad=a0)
+    np.testing.assert_allclose(a, [a0, math.pi / 2, math.pi / 2, math.pi / 2], rtol=1e-15)

@@ -8,14 +8,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pennaview.errors import ModelParameterError
+from pennaview.errors import GeometricLimitError, ModelParameterError
 
 __all__ = [
     "ModelKind",
     "Problem",
     "SimulationResult",
     "check_positive",
+    "check_non_negative",
     "check_pennation",
+    "finish_solve",
     "DEG",
 ]
 
@@ -49,6 +51,13 @@ def check_positive(name: str, value: float) -> None:
     """Raise :class:`ModelParameterError` unless ``value`` is finite and > 0."""
     if not (isinstance(value, (int, float, np.floating, np.integer)) and math.isfinite(value) and value > 0):
         raise ModelParameterError(f"`{name}` must be a positive finite number, got {value!r}")
+
+
+def check_non_negative(name: str, value: float) -> None:
+    """Raise :class:`ModelParameterError` unless ``value`` is finite and >= 0."""
+    if not (isinstance(value, (int, float, np.floating, np.integer)) and math.isfinite(value)
+            and value >= 0):
+        raise ModelParameterError(f"`{name}` must be a finite number >= 0, got {value!r}")
 
 
 def check_pennation(name: str, alpha_rad: float, *, allow_zero: bool = False) -> None:
@@ -117,7 +126,7 @@ def stiffness(f_ext_n, x0_m, cos_alpha):
     return out
 
 
-def final_dict(res_kwargs: dict, *, extra_names=()) -> dict:
+def final_dict(res_kwargs: dict) -> dict:
     """The ``final`` mapping: last sample, angles in degrees, lists for two-part models."""
     def last(a):
         a = np.asarray(a)
@@ -138,6 +147,62 @@ def final_dict(res_kwargs: dict, *, extra_names=()) -> dict:
     for k, v in res_kwargs.get("extra", {}).items():
         out[k] = last(v)
     return out
+
+
+def finish_solve(sol, events=()) -> tuple[np.ndarray, np.ndarray, str, str]:
+    """Times, states, status and message of a finished ``solve_ivp`` run.
+
+    Parameters
+    ----------
+    sol : the ``solve_ivp`` result (or an object with its ``t``, ``y``, ``status``,
+        ``message``, ``t_events``, ``y_events`` fields).
+    events : one ``(status, message)`` pair per event function passed to ``solve_ivp``,
+        for example ``("geometric_limit", "pennation 90 deg")``.
+
+    Returns
+    -------
+    t : ``(n_t,)`` times, with the terminal event's time appended when it lies past the
+        last output time.
+    y : ``(n_state, n_t)`` states, likewise.
+    status : ``"ok"`` or the status of the event that stopped the run.
+    message : empty, or ``"stopped at t = ... s: <message>"``.
+
+    Raises
+    ------
+    GeometricLimitError
+        When the integrator failed or produced non-finite values: nothing past that point
+        can be trusted, so no partial result is handed on.
+
+    Examples
+    --------
+    >>> from scipy.integrate import solve_ivp
+    >>> def wall(t, y):
+    ...     return 1.0 - y[0]
+    >>> wall.terminal = True
+    >>> sol = solve_ivp(lambda t, y: [1.0], (0.0, 2.0), [0.0], t_eval=[0.0, 0.5, 1.5],
+    ...                 events=wall)
+    >>> t, y, status, message = finish_solve(sol, [("geometric_limit", "the wall")])
+    >>> np.round(t, 9).tolist(), status, message
+    ([0.0, 0.5, 1.0], 'geometric_limit', 'stopped at t = 1 s: the wall')
+    """
+    if sol.status == -1:
+        raise GeometricLimitError(f"the integrator failed: {sol.message}")
+    t, y = sol.t, sol.y
+    status, message = "ok", ""
+    if sol.status == 1:
+        hits = [(k, te[0]) for k, te in enumerate(sol.t_events or []) if len(te)]
+        if hits:
+            k, te = hits[0]
+            if t.size == 0 or te > t[-1]:
+                t = np.append(t, te)
+                y = np.hstack([y, sol.y_events[k][0][:, None]])
+        else:  # a terminal stop without a recorded event: report where the run ended
+            k, te = 0, t[-1]
+        status, text = events[k]
+        message = f"stopped at t = {float(te):.6g} s: {text}"
+    if not np.all(np.isfinite(y)):
+        raise GeometricLimitError("the integration produced non-finite values")
+    return t, y, status, message
 
 
 def _deg(v):

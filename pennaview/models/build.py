@@ -21,7 +21,7 @@ from dataclasses import replace
 import numpy as np
 
 from pennaview.errors import ModelParameterError
-from pennaview.models.base import DEG, ModelKind, check_pennation, check_positive
+from pennaview.models.base import DEG, ModelKind, check_pennation, check_positive, stiffness
 from pennaview.models.bz import TABLE1_BZ, BipennateBZ, BZLaw, UnipennateBZ
 from pennaview.models.hill_zajac import HillZajac
 from pennaview.models.ww import TABLE1_WW, BipennateWW, FusiformWW, UnipennateWW, WWPart
@@ -53,7 +53,8 @@ def parse_alpha0(text: str | float | tuple, *, kind: ModelKind | str) -> tuple[f
     return vals
 
 
-def _length(alpha_deg: float, l0_m, tt_m, default: float, *, allow_zero=False) -> float:
+def _length(alpha_deg: float, l0_m, tt_m, default: float | None = None, *,
+            allow_zero=False) -> float | None:
     a = alpha_deg * DEG
     check_pennation("alpha0", a, allow_zero=allow_zero)
     if tt_m is not None:
@@ -138,7 +139,8 @@ def _build(kind, *, alpha0_deg, l0_m, tt_m, bz_law):
         right = WWPart.table1(alpha_p0_deg=b, l0_m=_length(b, l0s[1], tts[1], dflt))
         return BipennateWW(m_kg=TABLE1_WW["m_kg"][0], left=left, right=right)
     given = [(l0s[i], tts[i]) for i in range(2)]
-    lengths = [None if l is None and t is None else _length(ang, l, t, 1.0)
+    # no length given -> None: BipennateBZ.table1 picks Table 1's length for that case
+    lengths = [None if l is None and t is None else _length(ang, l, t)
                for ang, (l, t) in zip((a, b), given)]
     return BipennateBZ.table1(alpha_deg=a, beta_deg=b, l0_left_m=lengths[0],
                               l0_right_m=lengths[1], law=BZLaw(bz_law))
@@ -187,4 +189,4 @@ def static_equilibrium_ww(model: UnipennateWW, *, p_n: float = 50.0, f_ext_n: fl
     x = brentq(resid, lo, hi, xtol=1e-15, rtol=1e-13)
     g = fibre_state(x, l0_m=model.l0_m, alpha_p0_rad=model.alpha_p0_rad)
     return {"x_m": x, "x0_m": g.x0_m, "alpha_deg": math.degrees(g.alpha_rad),
-            "stiffness_n_per_m": f_ext_n / (g.x0_m * g.cos_alpha)}
+            "stiffness_n_per_m": float(stiffness(f_ext_n, g.x0_m, g.cos_alpha))}

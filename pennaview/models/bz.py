@@ -42,8 +42,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from pennaview.errors import GeometricLimitError, ModelParameterError
-from pennaview.models.base import DEG, ModelKind, Problem, check_pennation, check_positive, stiffness
-from pennaview.models.loads import as_signal
+from pennaview.models import geometry
+from pennaview.models.base import (DEG, ModelKind, Problem, check_non_negative, check_pennation,
+                                   check_positive, finish_solve, stiffness)
+from pennaview.models.loads import as_signal, per_part_signals
 
 __all__ = ["BZLaw", "UnipennateBZ", "BipennateBZ", "TABLE1_BZ"]
 
@@ -81,9 +83,8 @@ def _law_coeffs(law: BZLaw, K: float, C: float):
 
 
 def _check_element(name: str, lin: float, cub: float) -> None:
-    for n, v in ((name, lin), (name + " correction", cub)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-            raise ModelParameterError(f"`{n}` must be a finite number >= 0, got {v!r}")
+    check_non_negative(name, lin)
+    check_non_negative(name + " correction", cub)
     if lin + cub <= 0:
         raise ModelParameterError(f"`{name}`: linear and cubic coefficients cannot both be 0")
 
@@ -101,14 +102,10 @@ def _geom(x, l0, tt):
 _COS_STOP = 0.01  # cos(alpha) at which the unipennate BZ run stops (89.43 deg)
 
 
-def _deg_of(x, l0, tt) -> float:
-    """Pennation in degrees at fibre shortening ``x`` (90 past the limit)."""
-    r = tt / (l0 - x) if x < l0 - tt else 1.0
-    return math.degrees(math.asin(min(1.0, r)))
-
-
-def _limit_x(l0, tt):
-    return l0 - tt
+def _deg_of(x0_m, l0_m, alpha_p0_rad) -> float:
+    """Pennation in degrees at fibre shortening ``x0_m`` (90 past the limit), for messages."""
+    return math.degrees(float(geometry.pennation_from_x0_rad(x0_m, l0_m=l0_m,
+                                                             alpha_p0_rad=alpha_p0_rad)))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -155,7 +152,8 @@ class UnipennateBZ:
 
     @property
     def tt_m(self) -> float:
-        return self.l0_m * math.sin(self.alpha_p0_rad)
+        """Constant thickness ``l0 sin(alpha_p0)``."""
+        return float(geometry.thickness_m(self.l0_m, self.alpha_p0_rad))
 
     @classmethod
     def table1(cls, *, alpha_p0_deg: float = 15.0, l0_m: float = TABLE1_BZ["l0_m"],
@@ -197,8 +195,8 @@ class UnipennateBZ:
         if problem != Problem.DISPLACEMENT:
             raise ModelParameterError(
                 "the BZ models are implemented for problem 3 only (the paper's use of them)")
-        l0, tt = self.l0_m, self.tt_m
-        xlim = _limit_x(l0, tt)
+        l0, tt, a0 = self.l0_m, self.tt_m, self.alpha_p0_rad
+        xlim = geometry.limit_x0_m(l0, a0)
 
         def limit(t, y):
             # The fibre force S / cos(a) grows without bound as a -> 90 deg and the solver
@@ -214,15 +212,15 @@ class UnipennateBZ:
         runaway.terminal = True
         sol = _solve(self.make_rhs(p_n, f_ext_n), t_eval, np.zeros(4), method=method,
                      events=[limit, runaway], rtol=rtol, atol=atol, what="unipennate BZ",
-                     describe=lambda y: f"pennation {_deg_of(y[0], l0, tt):.1f} deg")
-        t, y, status, message = _finish(
-            sol, ["the pennation reached 89.4 deg (cos(alpha) = 0.01; the fibre shortening x_w "
-                  "approaches l0 - tt, the 90 deg limit)",
-                  "a displacement exceeded l0: the solution diverges"
-                  + (" (eq. 5's printed tendon sign makes the rest state a saddle)"
-                     if self.printed_tendon_sign else "")])
+                     describe=lambda y: f"pennation {_deg_of(y[0], l0, a0):.1f} deg")
+        t, y, status, message = finish_solve(sol, [
+            ("geometric_limit", "the pennation reached 89.4 deg (cos(alpha) = 0.01; the fibre "
+                                "shortening x_w approaches l0 - tt, the 90 deg limit)"),
+            ("diverged", "a displacement exceeded l0: the solution diverges"
+             + (" (eq. 5's printed tendon sign makes the rest state a saddle)"
+                if self.printed_tendon_sign else ""))])
         xw, xz = y[0], y[1]
-        al = np.arcsin(np.clip(tt / (l0 - xw), -1.0, 1.0))
+        al = geometry.pennation_from_x0_rad(xw, l0_m=l0, alpha_p0_rad=a0)
         c = np.cos(al)
         fe = as_signal(f_ext_n, name="f_ext_n").sample(t)
         return dict(t_s=t, x_m=xw * c, x0_m=xw[None, :], alpha_rad=al[None, :],
@@ -305,23 +303,25 @@ class BipennateBZ:
 
     @property
     def tt_left_m(self) -> float:
-        return self.l0_left_m * math.sin(self.alpha_rad)
+        """Constant thickness of the left part."""
+        return float(geometry.thickness_m(self.l0_left_m, self.alpha_rad))
 
     @property
     def tt_right_m(self) -> float:
-        return self.l0_right_m * math.sin(self.beta_rad)
+        """Constant thickness of the right part."""
+        return float(geometry.thickness_m(self.l0_right_m, self.beta_rad))
 
     def _pieces(self, p_n, f_ext_n):
-        ps = p_n if isinstance(p_n, (list, tuple)) else (p_n, p_n)
-        if len(ps) != 2:
-            raise ModelParameterError(f"`p_n` needs 2 internal forces (P2, P3), got {len(ps)}")
-        return (as_signal(ps[0], name="p_n").value, as_signal(ps[1], name="p_n").value,
-                as_signal(f_ext_n, name="f_ext_n").value)
+        """Signals ``(P2, P3, F_ext)`` and the ``(l0, tt)`` of both parts for :meth:`_forces`."""
+        p2, p3 = per_part_signals(p_n, 2, parts="P2, P3")
+        # the thicknesses once here, not per right-hand-side call
+        geo = (self.l0_left_m, self.tt_left_m, self.l0_right_m, self.tt_right_m)
+        return p2, p3, as_signal(f_ext_n, name="f_ext_n"), geo
 
-    def _forces(self, t, y, P2, P3, F):
+    def _forces(self, t, y, P2, P3, F, geo):
         """Accelerations and the eliminated internal forces ``F1``, ``F2`` at ``(t, y)``."""
         x2, x3, xz, v2, v3, vz = y
-        l2, t2, l3, t3 = self.l0_left_m, self.tt_left_m, self.l0_right_m, self.tt_right_m
+        l2, t2, l3, t3 = geo
         p2, dp2, ddp2, ca, _ = _geom(x2, l2, t2)
         p3, dp3, ddp3, cb, _ = _geom(x3, l3, t3)
         d, dd = xz - p2, vz - dp2 * v2
@@ -343,10 +343,11 @@ class BipennateBZ:
 
     def make_rhs(self, p_n, f_ext_n):
         """Right-hand side ``f(t, y)`` of problem 3 (numbers = steps at t = 0)."""
-        P2, P3, F = self._pieces(p_n, f_ext_n)
+        p2, p3, fe, geo = self._pieces(p_n, f_ext_n)
+        P2, P3, F = p2.value, p3.value, fe.value
 
         def rhs(t, y):
-            a2, a3, az, *_ = self._forces(t, y, P2, P3, F)
+            a2, a3, az, *_ = self._forces(t, y, P2, P3, F, geo)
             return np.array([y[3], y[4], y[5], a2, a3, az])
 
         return rhs
@@ -359,16 +360,18 @@ class BipennateBZ:
         if problem != Problem.DISPLACEMENT:
             raise ModelParameterError(
                 "the BZ models are implemented for problem 3 only (the paper's use of them)")
-        P2, P3, F = self._pieces(p_n, f_ext_n)
-        parts = ((self.l0_left_m, self.tt_left_m), (self.l0_right_m, self.tt_right_m))
+        p2, p3, fe, geo = self._pieces(p_n, f_ext_n)
+        parts = ((self.l0_left_m, self.tt_left_m, self.alpha_rad),
+                 (self.l0_right_m, self.tt_right_m, self.beta_rad))
 
         def make_event(k):
-            l0, tt = parts[k]
+            l0, tt, a0 = parts[k]
+            xlim = geometry.limit_x0_m(l0, a0)
 
             def ev(t, y):
                 # d(x cos a)/dx > 0: beyond its zero the constraint x1 = x cos(a) has no
                 # unique solution; this comes before the 90 deg limit itself.
-                if y[k] >= l0 - tt:
+                if y[k] >= xlim:
                     return -1.0
                 return _geom(y[k], l0, tt)[1]
 
@@ -384,20 +387,22 @@ class BipennateBZ:
         sol = _solve(self.make_rhs(p_n, f_ext_n), t_eval, np.zeros(6), method=method,
                      events=[make_event(0), make_event(1), runaway], rtol=rtol, atol=atol,
                      what="bipennate BZ",
-                     describe=lambda y: (f"pennation {_deg_of(y[0], *parts[0]):.1f} / "
-                                         f"{_deg_of(y[1], *parts[1]):.1f} deg"))
-        t, y, status, message = _finish(
-            sol, [msg, msg, "a displacement exceeded l0: the solution diverges"])
+                     describe=lambda y: "pennation " + " / ".join(
+                         f"{_deg_of(y[k], l0, a0):.1f}" for k, (l0, _, a0) in enumerate(parts))
+                     + " deg")
+        t, y, status, message = finish_solve(sol, [
+            ("geometric_limit", msg), ("geometric_limit", msg),
+            ("diverged", "a displacement exceeded l0: the solution diverges")])
         x2, x3, xz = y[0], y[1], y[2]
-        al = np.arcsin(self.tt_left_m / (self.l0_left_m - x2))
-        be = np.arcsin(self.tt_right_m / (self.l0_right_m - x3))
-        fe = as_signal(f_ext_n, name="f_ext_n").sample(t)
-        ps = p_n if isinstance(p_n, (list, tuple)) else (p_n, p_n)
-        f12 = np.array([self._forces(tk, y[:, k], P2, P3, F)[3:5] for k, tk in enumerate(t)]).T
+        al = geometry.pennation_from_x0_rad(x2, l0_m=self.l0_left_m, alpha_p0_rad=self.alpha_rad)
+        be = geometry.pennation_from_x0_rad(x3, l0_m=self.l0_right_m, alpha_p0_rad=self.beta_rad)
+        f12 = np.array([self._forces(tk, y[:, k], p2.value, p3.value, fe.value, geo)[3:5]
+                        for k, tk in enumerate(t)]).T
+        fe = fe.sample(t)
         return dict(t_s=t, x_m=xz, x0_m=np.array([x2, x3]), alpha_rad=np.array([al, be]),
                     stiffness_n_per_m=np.array([stiffness(fe, x2, np.cos(al)),
                                                 stiffness(fe, x3, np.cos(be))]),
-                    p_n=np.array([as_signal(p, name="p_n").sample(t) for p in ps]), f_ext_n=fe,
+                    p_n=np.array([p2.sample(t), p3.sample(t)]), f_ext_n=fe,
                     extra={"x_z_m": xz, "x2_m": x2, "x3_m": x3,
                            "x1_m": x2 * np.cos(al), "F1_n": f12[0], "F2_n": f12[1],
                            "constraint_residual_m": x2 * np.cos(al) - x3 * np.cos(be)},
@@ -440,24 +445,3 @@ def _solve(rhs, t_eval, y0, *, method, events, rtol, atol, what, describe):
             f"the {what} solution ran away near t = {float(t):.6g} s{where}: the integrator "
             "cannot follow it (the tendon force S / cos(alpha) grows without bound as the "
             "pennation approaches 90 deg); lower the loads") from None
-
-
-def _finish(sol, limit_message: list):
-    """Times, states, status and message of a BZ run (event state appended); one message per
-    event function."""
-    if sol.status == -1:
-        raise GeometricLimitError(f"the integrator failed: {sol.message}")
-    t, y = sol.t, sol.y
-    status, message = "ok", ""
-    if sol.status == 1:
-        for k, (te, ye) in enumerate(zip(sol.t_events, sol.y_events)):
-            if len(te):
-                if t.size == 0 or te[0] > t[-1]:
-                    t = np.append(t, te[0])
-                    y = np.hstack([y, ye[0][:, None]])
-                status = "diverged" if "diverges" in limit_message[k] else "geometric_limit"
-                message = f"stopped at t = {float(te[0]):.6g} s: {limit_message[k]}"
-                break
-    if not np.all(np.isfinite(y)):
-        raise GeometricLimitError("the integration produced non-finite values")
-    return t, y, status, message

@@ -9,6 +9,8 @@ thickness ``tt = l0 * sin(alpha_p0)`` (paper section 2.1). When the insertion mo
 the fibre shortening is ``x0 = l0 - l`` and its rate is ``xdot0 = xdot * cos(alpha_p)``. These are
 (4A)-(4D) solved once by hand, so no root finding is needed inside an ODE right-hand side.
 The pennation reaches 90 degrees (``l = tt``) at ``x = l0*cos(alpha_p0)``: the geometric limit.
+Models whose state is the fibre shortening itself (BZ, ``x0 = x_w``) use the same geometry read
+from ``x0``: ``sin(alpha_p) = tt / (l0 - x0)`` (4A), 90 degrees at ``x0 = l0 - tt``.
 
 Examples
 --------
@@ -16,6 +18,8 @@ Examples
 >>> g = fibre_state(0.03952, l0_m=0.3429, alpha_p0_rad=math.radians(15.0))
 >>> round(math.degrees(g.alpha_rad), 2), round(g.x0_m, 5)
 (16.92, 0.038)
+>>> round(math.degrees(pennation_from_x0_rad(0.038, l0_m=0.3429, alpha_p0_rad=math.radians(15.0))), 2)
+16.92
 """
 
 from __future__ import annotations
@@ -29,9 +33,11 @@ __all__ = [
     "FibreState",
     "thickness_m",
     "limit_x_m",
+    "limit_x0_m",
     "fibre_state",
     "fibre_length_m",
     "pennation_rad",
+    "pennation_from_x0_rad",
     "x0_from_x",
     "x_from_x0",
     "x0_rate",
@@ -71,6 +77,11 @@ def limit_x_m(l0_m: float, alpha_p0_rad: float) -> float:
     return l0_m * math.cos(alpha_p0_rad)
 
 
+def limit_x0_m(l0_m: float, alpha_p0_rad: float) -> float:
+    """Fibre shortening at which the pennation reaches 90 degrees: ``l0 - tt``."""
+    return l0_m - l0_m * math.sin(alpha_p0_rad)
+
+
 def fibre_state(x_m: float, *, l0_m: float, alpha_p0_rad: float) -> FibreState:
     """Scalar closed-form geometry at insertion displacement ``x_m`` (see module docstring)."""
     d = l0_m * math.cos(alpha_p0_rad) - x_m
@@ -91,6 +102,19 @@ def pennation_rad(x_m, *, l0_m, alpha_p0_rad):
     """Pennation angle at insertion displacement ``x_m``; 90 deg exactly at the limit."""
     d = l0_m * np.cos(alpha_p0_rad) - np.asarray(x_m, dtype=float)
     return np.arctan2(l0_m * np.sin(alpha_p0_rad), d)
+
+
+def pennation_from_x0_rad(x0_m, *, l0_m, alpha_p0_rad):
+    """Pennation angle at fibre shortening ``x0_m``: (4A), ``arcsin(tt / (l0 - x0))``.
+
+    90 deg at and past the limit ``x0 = l0 - tt`` (where (4A) has no solution), so a state
+    that overshoots it in an integrator's last step still reports a finite angle.
+    """
+    x0 = np.asarray(x0_m, dtype=float)
+    tt = l0_m * math.sin(alpha_p0_rad)
+    past = x0 >= l0_m - tt
+    ratio = tt / np.where(past, tt, l0_m - x0)
+    return np.where(past, math.pi / 2, np.arcsin(np.minimum(ratio, 1.0)))
 
 
 def x0_from_x(x_m, *, l0_m, alpha_p0_rad):

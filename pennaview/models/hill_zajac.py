@@ -41,13 +41,12 @@ Examples
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from pennaview.errors import ModelParameterError
-from pennaview.models.base import ModelKind, Problem, check_positive
+from pennaview.models.base import ModelKind, Problem, check_non_negative, check_positive
 from pennaview.models.curves import ThelenCurves
 from pennaview.models.ww import TABLE1_WW, UnipennateWW
 
@@ -83,9 +82,7 @@ class HillZajac:
         for n in ("M_kg", "K_t_n_per_m", "l_slack_m", "F_max_n", "v_max_per_s"):
             check_positive(n, getattr(self, n))
         for n in ("K_PE_n_per_m", "L_ns_per_m"):
-            v = getattr(self, n)
-            if not (math.isfinite(v) and v >= 0):
-                raise ModelParameterError(f"`{n}` must be a finite number >= 0, got {v!r}")
+            check_non_negative(n, getattr(self, n))
         if self.l_opt_m is not None:
             check_positive("l_opt_m", self.l_opt_m)
 

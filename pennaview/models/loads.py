@@ -1,7 +1,8 @@
 """Input signals for the dynamics problems: steps, callables and sampled series.
 
 Every signal answers ``value(t)`` and ``derivative(t, n)`` (``n`` = 1, 2, 3) for scalar ``t`` in
-seconds; problem 1 needs up to the third derivative of the prescribed displacement.
+seconds, and ``sample(t_s)``, ``derivative_array(t_s, n)`` for arrays of times (the runners'
+outputs); problem 1 needs up to the third derivative of the prescribed displacement.
 
 Examples
 --------
@@ -13,6 +14,10 @@ Examples
 >>> q = Sampled.from_arrays(t, 2.0 * t**2)
 >>> round(q.value(0.5), 6), round(q.derivative(0.5, 2), 6)
 (0.5, 4.0)
+>>> np.round(q.derivative_array([0.25, 0.5, 2.0], 1), 6).tolist()
+[1.0, 2.0, 0.0]
+>>> len(per_part_signals((t, 2.0 * t), 2))
+2
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from scipy.interpolate import make_interp_spline
 
 from pennaview.errors import ModelParameterError
 
-__all__ = ["Signal", "Step", "Function", "Sampled", "as_signal"]
+__all__ = ["Signal", "Step", "Function", "Sampled", "as_signal", "per_part_signals"]
 
 
 class Signal:
@@ -41,6 +46,10 @@ class Signal:
     def sample(self, t_s) -> np.ndarray:
         """Values at the times ``t_s`` (shape ``(n,)``)."""
         return np.array([self.value(float(t)) for t in np.atleast_1d(t_s)], dtype=float)
+
+    def derivative_array(self, t_s, n: int = 1) -> np.ndarray:
+        """``n``-th derivative at the times ``t_s`` (shape ``(n_t,)``)."""
+        return np.array([self.derivative(float(t), n) for t in np.atleast_1d(t_s)], dtype=float)
 
 
 @dataclass(frozen=True)
@@ -63,6 +72,9 @@ class Step(Signal):
     def sample(self, t_s):
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
         return np.where(t >= self.t0_s, self.amplitude, 0.0)
+
+    def derivative_array(self, t_s, n=1):
+        return np.zeros(np.atleast_1d(np.asarray(t_s, dtype=float)).shape)
 
 
 @dataclass(frozen=True)
@@ -152,6 +164,20 @@ class Sampled(Signal):
             return 0.0
         return float(self._spline(t, nu=n))
 
+    def sample(self, t_s):
+        # One spline call for all times: the runners sample thousands of output times.
+        t = np.atleast_1d(np.asarray(t_s, dtype=float))
+        inside = np.clip(t, self.t_s[0], self.t_s[-1])
+        return np.where(t < self.t_s[0], self.values[0],
+                        np.where(t > self.t_s[-1], self.values[-1], self._spline(inside)))
+
+    def derivative_array(self, t_s, n=1):
+        t = np.atleast_1d(np.asarray(t_s, dtype=float))
+        if n > self._spline.k:
+            return np.zeros(t.shape)
+        inside = (t >= self.t_s[0]) & (t <= self.t_s[-1])
+        return np.where(inside, self._spline(np.clip(t, self.t_s[0], self.t_s[-1]), nu=n), 0.0)
+
 
 def as_signal(obj, *, name: str = "load") -> Signal:
     """A number becomes a :class:`Step` at t = 0, a callable a :class:`Function`;
@@ -170,3 +196,28 @@ def as_signal(obj, *, name: str = "load") -> Signal:
         f"`{name}` must be a number (a step at t = 0), a callable f(t), a (t_s, values) pair "
         f"or a Signal, got {type(obj).__name__}"
     )
+
+
+def per_part_signals(p_n, n: int, *, parts: str = "one per part") -> list[Signal]:
+    """The internal force of each of ``n`` parts as signals.
+
+    Parameters
+    ----------
+    p_n : one load for every part (any form :func:`as_signal` takes, including a
+        ``(t_s, values)`` pair of arrays), or a list/tuple of ``n`` such loads, one per part.
+    n : number of parts.
+    parts : how the error names the expected forces, e.g. ``"P2, P3"``.
+
+    Returns
+    -------
+    list of ``n`` :class:`Signal`.
+    """
+    # A pair of arrays is one sampled load, not two per-part loads: as_signal cannot take a
+    # bare array, so the reading is never ambiguous.
+    sampled_pair = (isinstance(p_n, tuple) and len(p_n) == 2
+                    and all(isinstance(v, np.ndarray) for v in p_n))
+    if isinstance(p_n, (list, tuple)) and not sampled_pair:
+        if len(p_n) != n:
+            raise ModelParameterError(f"`p_n` needs {n} internal forces ({parts}), got {len(p_n)}")
+        return [as_signal(p, name="p_n") for p in p_n]
+    return [as_signal(p_n, name="p_n")] * n

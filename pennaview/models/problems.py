@@ -84,6 +84,4 @@ def simulate(
         kw[name] = np.asarray(kw[name], dtype=float)
     for name in ("x0_m", "alpha_rad", "stiffness_n_per_m", "p_n"):
         kw[name] = np.atleast_2d(np.asarray(kw[name], dtype=float))
-    final = final_dict(kw)
-    final.update(kw.pop("final_extra", {}))
-    return SimulationResult(model=model.kind, problem=problem, final=final, **kw)
+    return SimulationResult(model=model.kind, problem=problem, final=final_dict(kw), **kw)

@@ -27,8 +27,10 @@ import numpy as np
 from scipy.integrate import odeint, solve_ivp
 
 from pennaview.errors import GeometricLimitError, ModelParameterError
-from pennaview.models.base import DEG, ModelKind, Problem, check_pennation, check_positive, stiffness
-from pennaview.models.loads import Signal, Step, as_signal
+from pennaview.models import geometry
+from pennaview.models.base import (DEG, ModelKind, Problem, check_pennation, check_positive,
+                                   finish_solve, stiffness)
+from pennaview.models.loads import Signal, Step, as_signal, per_part_signals
 
 __all__ = ["WWPart", "UnipennateWW", "BipennateWW", "FusiformWW", "TABLE1_WW"]
 
@@ -74,7 +76,7 @@ class WWPart:
     @property
     def tt_m(self) -> float:
         """Constant thickness ``l0 sin(alpha_p0)``."""
-        return self.l0_m * math.sin(self.alpha_p0_rad)
+        return float(geometry.thickness_m(self.l0_m, self.alpha_p0_rad))
 
     @classmethod
     def table1(cls, *, alpha_p0_deg: float = 15.0, l0_m: float = TABLE1_WW["l0_m"]) -> "WWPart":
@@ -114,18 +116,18 @@ class _WWBase:
 
     def limit_x_m(self) -> float:
         """Insertion displacement at which the first part reaches 90 deg pennation."""
-        return min(p.l0_m * math.cos(p.alpha_p0_rad) for p in self.parts)
+        return min(geometry.limit_x_m(p.l0_m, p.alpha_p0_rad) for p in self.parts)
 
     # ---- problem 3 ------------------------------------------------------------------------
     def make_rhs(self, p_n, f_ext_n, *, _reuse_output: bool = False):
         """Right-hand side ``f(t, y)`` of problem 3 for the given loads (numbers = steps)."""
-        ps = _per_part(p_n, self.n_parts)
+        ps = per_part_signals(p_n, self.n_parts)
         fe = as_signal(f_ext_n, name="f_ext_n")
         n = self.n_parts
         if n == 1 and _is_step0(ps[0]) and _is_step0(fe):
             return self._rhs_uni_steps(ps[0].amplitude, fe.amplitude, _reuse_output)
         m_ins = self.m_ins_kg
-        geo = [(p.l0_m, p.l0_m * math.cos(p.alpha_p0_rad), p.tt_m) for p in self.parts]
+        geo = [(p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m) for p in self.parts]
         par = [(p.m1_kg, p.m2_kg, p.K0_n_per_m, p.K1_n_per_m, p.K2_n_per_m,
                 p.L0_ns_per_m, p.L1_ns_per_m, p.L2_ns_per_m) for p in self.parts]
         sqrt = math.sqrt
@@ -169,7 +171,7 @@ class _WWBase:
         m0, m1, m2 = self.m_ins_kg, p.m1_kg, p.m2_kg
         k0, k1, k2 = p.K0_n_per_m, p.K1_n_per_m, p.K2_n_per_m
         c0, c1, c2 = p.L0_ns_per_m, p.L1_ns_per_m, p.L2_ns_per_m
-        l0, l0c, tt2 = p.l0_m, p.l0_m * math.cos(p.alpha_p0_rad), p.tt_m ** 2
+        l0, l0c, tt2 = p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m ** 2
         sqrt = math.sqrt
         out = np.empty(6)
 
@@ -214,7 +216,7 @@ class _WWBase:
             base[j2, i2] = -(k1 + k2) / m2
             base[j2, j1] = c1 / m2
             base[j2, j2] = -(c1 + c2) / m2
-        geo = [(p.l0_m, p.l0_m * math.cos(p.alpha_p0_rad), p.tt_m, p.m1_kg, p.K0_n_per_m,
+        geo = [(p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m, p.m1_kg, p.K0_n_per_m,
                 p.L0_ns_per_m) for p in self.parts]
 
         def jac(t, y):
@@ -254,11 +256,12 @@ class _WWBase:
         """Per part ``(x0, alpha, cos alpha)`` arrays of shape ``(n_parts, n_t)``."""
         x0s, als, cs = [], [], []
         for p in self.parts:
-            d = p.l0_m * math.cos(p.alpha_p0_rad) - x
-            ll = np.hypot(d, p.tt_m)
-            x0s.append(p.l0_m - ll)
-            als.append(np.arctan2(p.tt_m, d))
-            cs.append(d / ll)
+            g = dict(l0_m=p.l0_m, alpha_p0_rad=p.alpha_p0_rad)
+            x0s.append(geometry.x0_from_x(x, **g))
+            als.append(geometry.pennation_rad(x, **g))
+            # cos(alpha_p) = dx0/dx (4C): exactly 0 at the 90 deg limit, where np.cos of the
+            # angle would leave a 6e-17 residue
+            cs.append(geometry.x0_rate(x, 1.0, **g))
         return np.array(x0s), np.array(als), np.array(cs)
 
     def _run(self, problem, *, p_n, f_ext_n, x_m, t_eval, rtol, atol, method):
@@ -298,12 +301,12 @@ class _WWBase:
             kw = {"jac": jac} if method in ("LSODA", "BDF", "Radau") else {}
             sol = solve_ivp(rhs, (t_eval[0], t_eval[-1]), self.initial_state(), method=method,
                             t_eval=t_eval, events=limit, rtol=rtol, atol=atol, **kw)
-        status, message = _outcome(sol, "the insertion displacement reached l0*cos(alpha_p0): "
-                                   "pennation 90 deg, fibre length = thickness")
-        t, y = _with_event(sol)
+        t, y, status, message = finish_solve(sol, [(
+            "geometric_limit", "the insertion displacement reached l0*cos(alpha_p0): "
+            "pennation 90 deg, fibre length = thickness")])
         x = y[0]
         x0, al, c = self._geometry_series(x)
-        ps = _per_part(p_n, n)
+        ps = per_part_signals(p_n, n)
         fe = as_signal(f_ext_n, name="f_ext_n").sample(t)
         extra = {}
         suf = [""] if n == 1 else ["_left", "_right"]
@@ -334,9 +337,9 @@ class _WWBase:
         n = self.n_parts
         xs = as_signal(x_m, name="x_m")
         self._check_x_input(xs, t_eval)
-        ps = _per_part(p_n, n)
+        ps = per_part_signals(p_n, n)
         parts = self.parts
-        geo = [(p.l0_m, p.l0_m * math.cos(p.alpha_p0_rad), p.tt_m) for p in parts]
+        geo = [(p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m) for p in parts]
 
         def rhs(t, y):
             x, v = xs.value(t), xs.derivative(t, 1)
@@ -356,21 +359,20 @@ class _WWBase:
 
         sol = solve_ivp(rhs, (t_eval[0], t_eval[-1]), np.zeros(4 * n), method=method,
                         t_eval=t_eval, rtol=rtol, atol=atol)
-        status, message = _outcome(sol, "")
-        t = sol.t
+        t, y, status, message = finish_solve(sol)
         x = xs.sample(t)
-        v = np.array([xs.derivative(float(tt_), 1) for tt_ in t])
-        acc = np.array([xs.derivative(float(tt_), 2) for tt_ in t])
+        v = xs.derivative_array(t, 1)
+        acc = xs.derivative_array(t, 2)
         x0, al, c = self._geometry_series(x)
         force = self.m_ins_kg * acc
         extra = {}
         suf = [""] if n == 1 else ["_left", "_right"]
         for i, p in enumerate(parts):
-            x1, x1d = sol.y[4 * i], sol.y[4 * i + 2]
+            x1, x1d = y[4 * i], y[4 * i + 2]
             s0 = p.L0_ns_per_m * (v * c[i] - x1d) + p.K0_n_per_m * (x0[i] - x1)
             force = force + s0 * c[i]
             extra[f"x1{suf[i]}_m"] = x1
-            extra[f"x2{suf[i]}_m"] = sol.y[4 * i + 1]
+            extra[f"x2{suf[i]}_m"] = y[4 * i + 1]
         fe = -force
         return dict(t_s=t, x_m=x, x0_m=x0, alpha_rad=al, stiffness_n_per_m=stiffness(fe, x0, c),
                     p_n=np.array([s.sample(t) for s in ps]), f_ext_n=fe, extra=extra,
@@ -387,49 +389,51 @@ class _WWBase:
         m1, m2 = p.m1_kg, p.m2_kg
         k0, k1, k2 = p.K0_n_per_m, p.K1_n_per_m, p.K2_n_per_m
         c0, c1, c2 = p.L0_ns_per_m, p.L1_ns_per_m, p.L2_ns_per_m
-        l0, l0c, tt = p.l0_m, p.l0_m * math.cos(p.alpha_p0_rad), p.tt_m
+        l0, l0c, tt = p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m
 
-        def kin(t, x1, x2, q):
+        def kin(x, v, acc, f, ll, x1, q):
             # Eq. 3 line 1 solved for x1dot; q = m1 x1dot + m2 x2dot (momentum of the part).
-            x, v, acc = xs.value(t), xs.derivative(t, 1), xs.derivative(t, 2)
-            d = l0c - x
-            ll = math.hypot(d, tt)
-            c = d / ll
+            # Arithmetic only, so one code serves the scalar rhs and the vectorised outputs.
+            c = (l0c - x) / ll
             x0, x0d = l0 - ll, v * c
-            g = (fe.value(t) + m0 * acc) / (c0 * c)
+            g = (f + m0 * acc) / (c0 * c)
             x1d = x0d + k0 * (x0 - x1) / c0 + g
             x2d = (q - m1 * x1d) / m2
-            return x, v, acc, d, ll, c, x0, x0d, g, x1d, x2d
+            return c, x0, x0d, g, x1d, x2d
+
+        def kin_at(t, x1, q):
+            x = xs.value(t)
+            return kin(x, xs.derivative(t, 1), xs.derivative(t, 2), fe.value(t),
+                       math.hypot(l0c - x, tt), x1, q)
 
         def rhs(t, y):
             x1, x2, q = y
-            *_, x0, x0d, g, x1d, x2d = kin(t, x1, x2, q)
+            _, x0, x0d, _, x1d, x2d = kin_at(t, x1, q)
             qd = -c0 * (x1d - x0d) - k0 * (x1 - x0) - c2 * x2d - k2 * x2
             return np.array([x1d, x2d, qd])
 
         t0 = float(t_eval[0])
-        x1d0 = kin(t0, 0.0, 0.0, 0.0)[9]
+        x1d0 = kin_at(t0, 0.0, 0.0)[4]
         sol = solve_ivp(rhs, (t0, float(t_eval[-1])), np.array([0.0, 0.0, m1 * x1d0]),
                         method=method, t_eval=t_eval, rtol=rtol, atol=atol)
-        status, message = _outcome(sol, "")
-        t = sol.t
-        P = np.empty_like(t)
-        for k, tk in enumerate(t):
-            x1, x2, q = sol.y[:, k]
-            x, v, acc, d, ll, c, x0, x0d, g, x1d, x2d = kin(tk, x1, x2, q)
-            s = tt / ll
-            alpha_dot = tt * v / ll**2
-            x0dd = acc * c - v * s * alpha_dot
-            gd = ((fe.derivative(tk, 1) + m0 * xs.derivative(tk, 3)) / (c0 * c)
-                  + g * s * alpha_dot / c)
-            x1dd = x0dd + k0 * (x0d - x1d) / c0 + gd
-            P[k] = m1 * x1dd + c0 * (x1d - x0d) + k0 * (x1 - x0) + c1 * (x1d - x2d) + k1 * (x1 - x2)
-        x = xs.sample(t)
+        t, y, status, message = finish_solve(sol)
+        x1, x2, q = y
+        x, v, acc = xs.sample(t), xs.derivative_array(t, 1), xs.derivative_array(t, 2)
+        ll = geometry.fibre_length_m(x, l0_m=l0, alpha_p0_rad=p.alpha_p0_rad)
+        c, x0, x0d, g, x1d, x2d = kin(x, v, acc, fe.sample(t), ll, x1, q)
+        # P from eq. 3 line 2 needs x1ddot: the time derivative of kin's x1dot
+        s = tt / ll
+        alpha_dot = tt * v / ll**2
+        x0dd = acc * c - v * s * alpha_dot
+        gd = ((fe.derivative_array(t, 1) + m0 * xs.derivative_array(t, 3)) / (c0 * c)
+              + g * s * alpha_dot / c)
+        x1dd = x0dd + k0 * (x0d - x1d) / c0 + gd
+        P = m1 * x1dd + c0 * (x1d - x0d) + k0 * (x1 - x0) + c1 * (x1d - x2d) + k1 * (x1 - x2)
         x0, al, cs = self._geometry_series(x)
         f = fe.sample(t)
         return dict(t_s=t, x_m=x, x0_m=x0, alpha_rad=al, stiffness_n_per_m=stiffness(f, x0, cs),
                     p_n=P[None, :], f_ext_n=f,
-                    extra={"x1_m": sol.y[0], "x2_m": sol.y[1]}, status=status, message=message)
+                    extra={"x1_m": x1, "x2_m": x2}, status=status, message=message)
 
 
 class _OdeSolution:
@@ -454,39 +458,6 @@ def _odeint(rhs, jac, y0, t_eval, rtol, atol):
 
 def _is_step0(sig) -> bool:
     return isinstance(sig, Step) and sig.t0_s == 0.0
-
-
-def _with_event(sol):
-    """Output times and states, with the terminal event's state appended when one fired."""
-    t, y = sol.t, sol.y
-    if sol.status == 1 and sol.t_events and len(sol.t_events[0]):
-        te = float(sol.t_events[0][0])
-        if t.size == 0 or te > t[-1]:
-            t = np.append(t, te)
-            y = np.hstack([y, sol.y_events[0][0][:, None]])
-    return t, y
-
-
-def _per_part(p_n, n):
-    sampled_pair = (isinstance(p_n, tuple) and len(p_n) == 2
-                    and all(isinstance(v, np.ndarray) for v in p_n))
-    if isinstance(p_n, (list, tuple)) and not sampled_pair:
-        if len(p_n) != n:
-            raise ModelParameterError(f"`p_n` needs {n} internal forces (one per part), got {len(p_n)}")
-        return [as_signal(p, name="p_n") for p in p_n]
-    s = as_signal(p_n, name="p_n")
-    return [s] * n
-
-
-def _outcome(sol, limit_message):
-    if sol.status == -1:
-        raise GeometricLimitError(f"the integrator failed: {sol.message}")
-    if not np.all(np.isfinite(sol.y)):
-        raise GeometricLimitError("the integration produced non-finite values")
-    if sol.status == 1:
-        t_hit = float(sol.t_events[0][0]) if sol.t_events and len(sol.t_events[0]) else float(sol.t[-1])
-        return "geometric_limit", f"stopped at t = {t_hit:.6g} s: {limit_message}"
-    return "ok", ""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -524,7 +495,8 @@ class UnipennateWW(_WWBase):
 
     @property
     def tt_m(self) -> float:
-        return self.l0_m * math.sin(self.alpha_p0_rad)
+        """Constant thickness ``l0 sin(alpha_p0)``."""
+        return float(geometry.thickness_m(self.l0_m, self.alpha_p0_rad))
 
     @property
     def parts(self) -> tuple[WWPart, ...]:
