@@ -8,7 +8,6 @@ import sys
 
 import numpy as np
 import pytest
-import tifffile
 from typer.testing import CliRunner
 
 from pennaview.cine.series import CineSeries, track_series
@@ -22,6 +21,7 @@ from pennaview.plot import figure_format, save_figure
 from pennaview.plot.cine import plot_cine
 from pennaview.plot.compare import write_compare_plot
 from pennaview.plot.models import plot_simulation
+from writers import to_u8, write_tiff_stack
 
 #: The first bytes of each format, from the format's own specification.
 MAGIC = {".png": b"\x89PNG\r\n\x1a\n", ".pdf": b"%PDF-", ".svg": b"<?xml", ".jpg": b"\xff\xd8\xff"}
@@ -117,10 +117,6 @@ def test_simulation_figure_needs_no_pyplot():
     assert done.returncode == 0, done.stderr
 
 
-def _u8(p):
-    return np.clip(p * 255.0 + 0.5, 0, 255).astype(np.uint8)
-
-
 def test_cli_simulate_plot_svg_and_bad_suffix(tmp_path):
     fig = tmp_path / "sim.svg"
     res = CliRunner().invoke(app, ["simulate", "ww-uni", "--plot", str(fig), "--n-samples", "21"])
@@ -132,11 +128,22 @@ def test_cli_simulate_plot_svg_and_bad_suffix(tmp_path):
     assert lines == [f"error: `plot` {tmp_path / 'sim.xyz'}: unsupported figure format 'xyz'; use .png, .pdf or .svg"]
 
 
+@pytest.mark.parametrize("command", [["simulate", "ww-uni", "--n-samples", "21"], ["compare", "LOOP", "--model", "ww-uni"]])
+def test_a_bad_figure_name_fails_before_any_work(tmp_path, command):
+    """No run and no results file: the name is checked first, as ``cine`` does."""
+    loop = write_tiff_stack(tmp_path / "loop.tif", [to_u8(ph.pixels) for ph in phantom_frames([16.0, 17.0], seed=2)],
+                            interval_s=0.1, mm_per_px=0.1)
+    args = [str(loop) if a == "LOOP" else a for a in command]
+    out = tmp_path / "results.csv"
+    res = CliRunner().invoke(app, [*args, "--out", str(out), "--plot", str(tmp_path / "f.xyz")])
+    assert res.exit_code == 2
+    assert "unsupported figure format 'xyz'" in res.stderr
+    assert not out.exists()
+
+
 def test_cli_compare_plot_pdf(tmp_path):
-    frames = [_u8(ph.pixels) for ph in phantom_frames(np.linspace(16.0, 21.0, 6), thickness_px=200.0, seed=2)]
-    stack = tmp_path / "loop.tif"
-    tifffile.imwrite(stack, np.stack(frames), imagej=True, resolution=(10.0, 10.0),
-                     metadata={"unit": "mm", "finterval": 0.1, "axes": "TYX"})
+    frames = [to_u8(ph.pixels) for ph in phantom_frames(np.linspace(16.0, 21.0, 6), thickness_px=200.0, seed=2)]
+    stack = write_tiff_stack(tmp_path / "loop.tif", frames, interval_s=0.1, mm_per_px=0.1)
     fig = tmp_path / "cmp.pdf"
     res = CliRunner().invoke(app, ["compare", str(stack), "--model", "ww-uni", "--out", str(tmp_path / "c.csv"),
                                    "--plot", str(fig)])

@@ -9,7 +9,7 @@ import typer
 
 from pennaview.types import Roi
 
-__all__ = ["parse_roi", "positive", "echo_json", "fmt", "clock"]
+__all__ = ["parse_roi", "positive", "figure_name", "echo_json", "fmt", "clock"]
 
 
 def parse_roi(text: str | None) -> Roi | None:
@@ -22,6 +22,15 @@ def positive(value: float | None, name: str) -> float | None:
     if value is not None and not (math.isfinite(value) and value > 0):
         raise typer.BadParameter(f"must be a positive number, got {value}", param_hint=f"'{name}'")
     return value
+
+
+def figure_name(path):
+    """Check a ``--plot`` name's format before any work (a bad one fails now, not after a run)."""
+    if path is not None:
+        from pennaview.plot import figure_format  # matplotlib-free, imported only when asked
+
+        figure_format(path)
+    return path
 
 
 def echo_json(obj) -> None:

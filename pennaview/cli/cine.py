@@ -19,7 +19,7 @@ from pathlib import Path
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import clock, parse_roi, positive
+from pennaview.cli._common import clock, figure_name, parse_roi, positive
 
 __all__ = ["cine"]
 
@@ -52,10 +52,7 @@ def cine(
     region = parse_roi(roi)
     if parallel not in {p.value for p in Parallel}:
         raise typer.BadParameter(f"must be processes or threads, got {parallel!r}", param_hint="'--parallel'")
-    if plot is not None:
-        from pennaview.plot.cine import figure_format
-
-        figure_format(plot)  # a bad figure name fails now, not after the whole loop
+    figure_name(plot)
     if out is not None and out.is_dir():
         raise typer.BadParameter(f"{out} is a folder; give a file name such as results.csv", param_hint="'--out'")
 

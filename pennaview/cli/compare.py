@@ -10,7 +10,7 @@ import numpy as np
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import echo_json, positive
+from pennaview.cli._common import echo_json, figure_name, positive
 
 __all__ = ["compare", "CSV_COLUMNS", "RIGHT_PART_COLUMNS"]
 
@@ -44,7 +44,7 @@ def compare(
     raw: bool = typer.Option(False, "--raw", help="Use single-frame values instead of the tracked (temporally smoothed) ones."),
     workers: int = typer.Option(1, "--workers", min=1, help="Processes measuring frames (1 = in this process)."),
     out: Path = typer.Option(..., "--out", help="CSV, one row per frame."),
-    plot: Path | None = typer.Option(None, "--plot", help="PNG: measured vs predicted pennation, fascicle length, thickness against time."),
+    plot: Path | None = typer.Option(None, "--plot", help="Figure (PNG, PDF, SVG): measured vs predicted pennation, fascicle length, thickness against time."),
     json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON summary object."),
 ) -> None:
     """Measure every frame, start MODEL from the first (or --from-frame K), predict the rest."""
@@ -56,6 +56,7 @@ def compare(
 
     positive(fps, "--fps")
     positive(mm_per_px, "--mm-per-px")
+    figure_name(plot)
     if fit_fext and not fit:
         raise typer.BadParameter("needs --fit as well", param_hint="'--fit-fext'")
     if from_frame < 0:

@@ -12,8 +12,10 @@ import numpy as np
 import typer
 
 from pennaview.cli import app
+from pennaview.cli._common import figure_name
 from pennaview.errors import ModelParameterError
 from pennaview.io.atomic import atomic_write
+
 __all__ = ["table2", "simulate", "initial_from_image", "result_rows"]
 
 # `BZLaw.LINEAR_PLUS_CUBIC.value`, spelt out so that `pennaview --help` and the image commands
@@ -156,7 +158,7 @@ def simulate(
     frame: int | None = typer.Option(None, "--frame", help="With --from-image: frame of a multi-frame file (0-based)."),
     mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="With --from-image: scale."),
     out: Path | None = typer.Option(None, "--out", help="Trajectory CSV."),
-    plot: Path | None = typer.Option(None, "--plot", help="Figure PNG of the time series."),
+    plot: Path | None = typer.Option(None, "--plot", help="Figure (PNG, PDF, SVG) of the time series."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Simulate one model on one dynamics problem (step loads at t = 0 unless CSVs are given)."""
@@ -169,6 +171,7 @@ def simulate(
         raise ModelParameterError(f"MODEL must be one of {names}; got {model!r}") from None
     if problem not in (1, 2, 3):
         raise ModelParameterError(f"`--problem` must be 1, 2 or 3, got {problem}")
+    figure_name(plot)
     law = _bz_law(bz_law)
     alpha0_arg: str | float = alpha0
     if from_image is not None:
