@@ -18,42 +18,28 @@ from typer.testing import CliRunner
 from pennaview.cli import app
 from pennaview.cli.batch import format_progress
 from pennaview.phantom import make_phantom, phantom_frames
+import writers
+from writers import error_line, to_u8
 
 runner = CliRunner()
 SHAPE = (160, 200)
 
 
-def _u8(pixels: np.ndarray) -> np.ndarray:
-    return np.clip(pixels * 255.0 + 0.5, 0, 255).astype(np.uint8)
-
-
 def write_avi(path: Path, n_frames: int, seed: int) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 25.0, SHAPE[::-1], False)
-    for ph in phantom_frames(np.linspace(18, 22, n_frames), shape=SHAPE, thickness_px=80.0, seed=seed):
-        w.write(_u8(ph.pixels))
-    w.release()
-    return path
+    frames = phantom_frames(np.linspace(18, 22, n_frames), shape=SHAPE, thickness_px=80.0, seed=seed)
+    return writers.write_avi(path, [to_u8(ph.pixels) for ph in frames], 25.0, grey=True)
 
 
 def write_png(path: Path, seed: int) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     ph = make_phantom(shape=SHAPE, fascicle_angle_deg=20.0, thickness_px=80.0, seed=seed)
-    cv2.imwrite(str(path), _u8(ph.pixels))
+    cv2.imwrite(str(path), to_u8(ph.pixels))
     return path
 
 
 def summary(out: Path) -> list[dict]:
     with open(out / "summary.csv", newline="", encoding="utf-8") as f:
         return list(csv.DictReader(f))
-
-
-def _error_line(res) -> str:
-    assert res.exit_code == 2, (res.exit_code, res.stdout, res.stderr)
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
-    assert "Traceback" not in res.stderr + res.stdout
-    return lines[0]
 
 
 def test_cli_runs_a_batch_with_a_relative_parent_path(tmp_path, monkeypatch):
@@ -80,7 +66,7 @@ def test_cli_exits_2_with_one_line_when_an_input_failed_but_finishes_the_others(
     write_png(tmp_path / "good.png", seed=1)
     (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\n" + b"\x00" * 20)  # truncated PNG
     res = runner.invoke(app, ["batch", str(tmp_path), "--out-dir", str(tmp_path / "out")])
-    line = _error_line(res)
+    line = error_line(res)
     assert "1 of 2 inputs failed (1 ok, 0 skipped)" in line and "summary.csv" in line
     assert {Path(r["input"]).name: r["status"] for r in summary(tmp_path / "out")} == {
         "bad.png": "error",
@@ -102,7 +88,7 @@ def test_cli_bad_usage_is_one_error_line(tmp_path, args, expect):
     x = write_png(tmp_path / "x.png", seed=1)
     args = [a.replace("{x}", str(x)) for a in args]
     res = runner.invoke(app, ["batch", *args, "--out-dir", str(tmp_path / "out")])
-    assert expect in _error_line(res)
+    assert expect in error_line(res)
 
 
 def test_cli_reports_an_unreachable_scheduler(tmp_path):
@@ -115,7 +101,7 @@ def test_cli_reports_an_unreachable_scheduler(tmp_path):
             ["batch", str(x), "--out-dir", str(tmp_path / "out")],
             env={"PENNAVIEW_SCHEDULER": "tcp://127.0.0.1:9"},
         )
-    assert "Dask scheduler at tcp://127.0.0.1:9" in _error_line(res)
+    assert "Dask scheduler at tcp://127.0.0.1:9" in error_line(res)
 
 
 def test_progress_line():

@@ -23,6 +23,8 @@ from pennaview.batch.stats import QUANTITIES
 from pennaview.cine.table import COLUMNS as CINE_COLUMNS
 from pennaview.measurement.result import CONTRACT_KEYS
 from pennaview.phantom import make_phantom, phantom_frames
+import writers
+from writers import to_u8
 
 SHAPE = (160, 200)
 PARAMS = Params(fps_hz=25.0, mm_per_px=0.2)
@@ -30,23 +32,15 @@ PARAMS = Params(fps_hz=25.0, mm_per_px=0.2)
 VOLATILE = ("seconds", "finished_utc", "host")
 
 
-def _u8(pixels: np.ndarray) -> np.ndarray:
-    return np.clip(pixels * 255.0 + 0.5, 0, 255).astype(np.uint8)
-
-
 def write_avi(path: Path, angles, seed: int) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 25.0, SHAPE[::-1], False)
-    for ph in phantom_frames(angles, shape=SHAPE, thickness_px=80.0, seed=seed):
-        w.write(_u8(ph.pixels))
-    w.release()
-    return path
+    frames = phantom_frames(angles, shape=SHAPE, thickness_px=80.0, seed=seed)
+    return writers.write_avi(path, [to_u8(ph.pixels) for ph in frames], 25.0, grey=True)
 
 
 def write_png(path: Path, angle: float, seed: int) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     ph = make_phantom(shape=SHAPE, fascicle_angle_deg=angle, thickness_px=80.0, seed=seed)
-    ok, buf = cv2.imencode(".png", _u8(ph.pixels))
+    ok, buf = cv2.imencode(".png", to_u8(ph.pixels))
     path.write_bytes(buf.tobytes())  # cv2.imwrite cannot take every unicode name
     return path
 
@@ -60,7 +54,7 @@ def make_inputs(root: Path) -> dict[str, Path]:
         "newline": write_png(root / "we\nird -x.png", 25.0, seed=4),
         "dash": write_png(root / "-rf.png", 15.0, seed=5),
     }
-    stack = np.stack([_u8(f.pixels) for f in phantom_frames([20, 21, 22], shape=SHAPE, thickness_px=80.0, seed=6)])
+    stack = np.stack([to_u8(f.pixels) for f in phantom_frames([20, 21, 22], shape=SHAPE, thickness_px=80.0, seed=6)])
     p["tiff"] = root / "a b" / "stack.tif"
     p["tiff"].parent.mkdir()
     tifffile.imwrite(p["tiff"], stack, photometric="minisblack")

@@ -19,22 +19,18 @@ from typer.testing import CliRunner
 from pennaview.cine.table import COLUMNS, part_path
 from pennaview.cli import app
 from pennaview.phantom import phantom_frames
-from writers import write_avi, write_dicom
+from writers import to_u8, write_avi, write_dicom
 
 runner = CliRunner()
 SHAPE = (240, 280)
 ANGLES = [18.0 + 0.5 * k for k in range(12)]
 
 
-def _u8(px):
-    return np.clip(px * 255 + 0.5, 0, 255).astype(np.uint8)
-
-
 @pytest.fixture(scope="module")
 def loop():
     """Twelve 240x280 phantom frames (uint8) with a rising fascicle angle, and their truth."""
     ph = list(phantom_frames(ANGLES, shape=SHAPE, thickness_px=120, seed=4))
-    return [_u8(p.pixels) for p in ph], [p.truth for p in ph]
+    return [to_u8(p.pixels) for p in ph], [p.truth for p in ph]
 
 
 def _run(args):

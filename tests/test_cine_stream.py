@@ -166,6 +166,27 @@ def test_field_found_on_the_first_frame_and_kept():
         assert math.degrees(res.measurement.fascicle_angle_rad) == pytest.approx(truth, abs=1.5)
 
 
+def test_the_default_measurement_skips_the_overlay_segments_and_nothing_else():
+    from pennaview.measurement import measure
+    from pennaview.phantom import phantom_frames
+
+    frames = [f.pixels for f in phantom_frames([20.0, 22.0], shape=(240, 280), thickness_px=120, seed=4)]
+
+    class Src:
+        kind, frame_rate_hz, mm_per_px, n_frames = "fake", 10.0, 0.1, 2
+
+        def __iter__(self):
+            return (_Frame(k, k / 10.0, Image(p)) for k, p in enumerate(frames))
+
+    with analyse_cine(Src(), roi=Roi(0, 0, 280, 240), workers=1) as run:
+        results = list(run)
+    full = measure(frames[0], roi=Roi(0, 0, 280, 240), mm_per_px=0.1)
+    assert len(full.segments_px) > 0  # a full measurement of this frame finds segments
+    ref = results[0].measurement
+    assert ref.segments_px.shape == (0, 4) and results[1].measurement.segments_px.shape == (0, 4)
+    assert ref.to_dict() == full.to_dict()  # every value the same without them
+
+
 def test_bad_arguments_are_named():
     with pytest.raises(ValueError, match="workers"):
         analyse_cine(_Source(2), workers=0)

@@ -18,25 +18,19 @@ from pennaview.cli import app
 from pennaview.cli.compare import CSV_COLUMNS, RIGHT_PART_COLUMNS
 from pennaview.measurement.result import Rise
 from pennaview.phantom import phantom_frames
+from writers import to_u8, write_tiff_stack
 
 CONTRACT = ("frame,time_s,pennation_measured_deg,pennation_predicted_deg,pennation_diff_deg,"
             "fascicle_length_measured_mm,fascicle_length_predicted_mm,thickness_measured_mm,"
             "thickness_model_mm").split(",")
 
 
-def _u8(p):
-    return np.clip(p * 255.0 + 0.5, 0, 255).astype(np.uint8)
-
-
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
     """Six frames, pennation rising 16 -> 21 deg, thickness 200 px; 10 fps; 0.1 mm/px recorded."""
     d = tmp_path_factory.mktemp("cine")
-    frames = [_u8(ph.pixels) for ph in phantom_frames(np.linspace(16.0, 21.0, 6), thickness_px=200.0, seed=2)]
-    p = d / "loop.tif"
-    tifffile.imwrite(p, np.stack(frames), imagej=True, resolution=(10.0, 10.0),
-                     metadata={"unit": "mm", "finterval": 0.1, "axes": "TYX"})
-    return p
+    frames = [to_u8(ph.pixels) for ph in phantom_frames(np.linspace(16.0, 21.0, 6), thickness_px=200.0, seed=2)]
+    return write_tiff_stack(d / "loop.tif", frames, interval_s=0.1, mm_per_px=0.1)
 
 
 @pytest.fixture(scope="module")
@@ -139,9 +133,8 @@ def test_bipennate_compare_with_two_regions(tmp_path):
     top = phantom_frames(np.linspace(15.0, 18.0, 5), shape=(300, 400), thickness_px=150.0, seed=4)
     bottom = phantom_frames(np.linspace(20.0, 24.0, 5), shape=(300, 400), thickness_px=150.0, seed=5,
                             rise=Rise.LEFT)
-    stack = np.stack([_u8(np.vstack([a.pixels, b.pixels])) for a, b in zip(top, bottom)])
-    p = tmp_path / "bi.tif"
-    tifffile.imwrite(p, stack, imagej=True, resolution=(10.0, 10.0), metadata={"unit": "mm", "finterval": 0.1, "axes": "TYX"})
+    frames = [to_u8(np.vstack([a.pixels, b.pixels])) for a, b in zip(top, bottom)]
+    p = write_tiff_stack(tmp_path / "bi.tif", frames, interval_s=0.1, mm_per_px=0.1)
     out = tmp_path / "bi.csv"
     res = _invoke("compare", p, "--model", "ww-bi", "--roi", "0,0,400,300", "--roi", "0,300,400,300",
                   "--p", "20", "--out", out, "--json")
@@ -161,7 +154,7 @@ def test_simulate_from_image(tmp_path):
     from pennaview.phantom import make_phantom
 
     p = tmp_path / "still.png"
-    cv2.imwrite(str(p), _u8(make_phantom(fascicle_angle_deg=18.0, thickness_px=200.0, seed=3).pixels))
+    cv2.imwrite(str(p), to_u8(make_phantom(fascicle_angle_deg=18.0, thickness_px=200.0, seed=3).pixels))
     res = _invoke("simulate", "ww-uni", "--from-image", p, "--mm-per-px", "0.1", "--json")
     assert res.exit_code == 0, res.output
     s = json.loads(res.stdout)

@@ -33,12 +33,12 @@ import math
 
 import numpy as np
 import pytest
-import tifffile
 from typer.testing import CliRunner
 
 from pennaview.cli import app
 from pennaview.models import Problem, UnipennateWW, simulate
 from pennaview.phantom import phantom_frames
+from writers import to_u8, write_tiff_stack
 
 P_N, F_EXT_N, ALPHA0_DEG = 50.0, 10.0, 15.0
 
@@ -54,11 +54,9 @@ def render_model_cine(path, *, tt_mm, mm_per_px, fps_hz, seed=0, t_end_s=1.0):
     t = np.arange(int(round(t_end_s * fps_hz)) + 1) / fps_hz
     r = simulate(model, problem=Problem.DISPLACEMENT, p_n=P_N, f_ext_n=F_EXT_N, t_eval_s=t, t_end_s=float(t[-1]))
     alpha = np.degrees(r.alpha_rad[0])
-    frames = [np.clip(ph.pixels * 255.0 + 0.5, 0, 255).astype(np.uint8)
-              for ph in phantom_frames(list(alpha), thickness_px=tt_mm / mm_per_px, noise=NOISE,
-                                                     seed=seed)]
-    tifffile.imwrite(path, np.stack(frames), imagej=True, resolution=(1 / mm_per_px, 1 / mm_per_px),
-                     metadata={"unit": "mm", "finterval": 1.0 / fps_hz, "axes": "TYX"})
+    frames = [to_u8(ph.pixels)
+              for ph in phantom_frames(list(alpha), thickness_px=tt_mm / mm_per_px, noise=NOISE, seed=seed)]
+    write_tiff_stack(path, frames, interval_s=1.0 / fps_hz, mm_per_px=mm_per_px)
     return t, alpha
 
 

@@ -20,6 +20,7 @@ from pennaview.measurement.result import LineFit, Measurement, Rise
 from pennaview.models import BipennateWW, UnipennateWW
 from pennaview.phantom import make_phantom
 from pennaview.types import Roi
+from writers import to_u8
 
 
 def _measurement(*, fascicle_deg=22.0, deep_deg=-3.0, thickness_px=180.0, length_px=500.0,
@@ -80,7 +81,7 @@ def test_unmeasured_or_out_of_range_pennation_is_refused_with_the_reason():
 
 
 def _write(path, pixels):
-    cv2.imwrite(str(path), np.clip(pixels * 255.0 + 0.5, 0, 255).astype(np.uint8))
+    cv2.imwrite(str(path), to_u8(pixels))
     return path
 
 
@@ -96,6 +97,15 @@ def test_from_image_uses_the_measurement_of_the_region(tmp_path):
     # and the measurement sees the phantom's truth (loosely: this is not the measurement's test)
     assert ic.alpha_p0_deg == pytest.approx(18.0, abs=1.0)
     assert ic.tt_m == pytest.approx(0.02, rel=0.05)
+
+
+def test_from_image_measures_without_the_overlay_segments(tmp_path):
+    ph = make_phantom(fascicle_angle_deg=18.0, thickness_px=200.0, seed=3)
+    p = _write(tmp_path / "still.png", ph.pixels)
+    (m,) = from_image(p, mm_per_px=0.1, model="ww-uni").measurements
+    full = measure(cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) / 255.0, mm_per_px=0.1)
+    assert len(full.segments_px) > 0 and m.segments_px.shape == (0, 4)
+    assert m.to_dict() == full.to_dict()
 
 
 def test_from_image_without_scale_fails_before_measuring(tmp_path):

@@ -62,10 +62,9 @@ def analyse_still(path: Path, params: Params, *, image: Image | None = None) -> 
     from pennaview.measurement import measure
 
     img = image if image is not None else load_image(path)
-    if params.roi is not None:
-        params.roi.validate(img.shape)
     scale = params.mm_per_px if params.mm_per_px is not None else img.mm_per_px
-    obj = measure(img.pixels, roi=params.roi, mm_per_px=scale).to_dict()
+    # No overlay is drawn in a batch: skip the fascicle segments (the JSON has none).
+    obj = measure(img.pixels, roi=params.roi, mm_per_px=scale, segments=False).to_dict()
     return obj, summarise_frames([obj])
 
 

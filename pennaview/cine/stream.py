@@ -220,8 +220,9 @@ def analyse_cine(
     params : MeasureParams, optional
         Measurement options (default: the measurement's defaults).
     measure_fn : callable, optional
-        Replacement for :func:`pennaview.measurement.measure` with the same signature (must be
-        picklable, i.e. a module-level function, for ``processes``).
+        Replacement for :func:`pennaview.measurement.measure`, called with its keywords but
+        ``segments`` (must be picklable, i.e. a module-level function, for ``processes``). The
+        default measures without the overlay-only fascicle segments (``segments=False``).
 
     Returns
     -------
@@ -319,7 +320,7 @@ def _results(run: CineRun, source, *, roi, mm_per_px, params, measure_fn, execut
                                       _Context(run.roi, run.mm_per_px, None, params, measure_fn))
                 tries += 1
                 if _usable(result.measurement) or tries >= _MAX_REFERENCE_TRIES:
-                    prior = _lean(result.measurement) if _usable(result.measurement) else None
+                    prior = result.measurement if _usable(result.measurement) else None
                     ctx = _Context(run.roi, run.mm_per_px, prior, params, measure_fn)
                 yield result
                 continue
@@ -427,11 +428,6 @@ def _usable(m: Measurement | None) -> bool:
     return m is not None and m.fascicle_angle_rad is not None and m.quality > 0
 
 
-def _lean(m: Measurement) -> Measurement:
-    """The prior without its segment list (it is sent with every chunk)."""
-    return dataclasses.replace(m, segments_px=np.empty((0, 4)))
-
-
 def _region(run: CineRun, frame, roi: Roi | None) -> Roi:
     pixels = frame.image.pixels
     if roi is not None:
@@ -514,8 +510,6 @@ class _Slots:
             self.free.append(token[2])
 
     def close(self) -> None:
-        import contextlib
-
         self.shm.close()
         with contextlib.suppress(FileNotFoundError):
             self.shm.unlink()
@@ -545,11 +539,15 @@ def _measure_chunk(work: list) -> list[FrameResult]:
 
 
 def _measure_one(index: int, time_s: float, pixels: np.ndarray, ctx: _Context) -> FrameResult:
-    fn = ctx.measure_fn
+    fn, extra = ctx.measure_fn, {}
     if fn is None:
         from pennaview.measurement import measure as fn
+
+        # Nothing draws a cine frame's fascicle segments; without them the prior sent with
+        # every chunk stays small too.
+        extra = {"segments": False}
     try:
-        m = fn(pixels, roi=ctx.roi, mm_per_px=ctx.mm_per_px, prior=ctx.prior, params=ctx.params)
+        m = fn(pixels, roi=ctx.roi, mm_per_px=ctx.mm_per_px, prior=ctx.prior, params=ctx.params, **extra)
     except RoiError as exc:
         return FrameResult(index, _time(time_s), None, (f"frame {index}: {exc}",))
     except Exception as exc:  # noqa: BLE001 - one frame must not end the run

@@ -213,13 +213,17 @@ def _max_likelihood(t, z, unit_var, dt, params: TrackParams) -> tuple[float, flo
     only ``lambda`` is searched (bounded, on a log scale).
     """
 
+    # The noise scale of every point tried, so the winner's need not be filtered again.
+    scale: dict[float, float] = {}
+
     def nll(log_lam: float) -> float:
-        logdet, ss, n = _innovations(t, z, unit_var, math.exp(log_lam) / dt**3)
+        logdet, ss, n, _ = _forward(t, z, unit_var, math.exp(log_lam) / dt**3)
+        scale[log_lam] = ss / n
         return 0.5 * (logdet + n * math.log(max(ss / n, 1e-300)))
 
     lo, hi = math.log(params.smoothness_min), math.log(params.smoothness_max)
-    lam = float(math.exp(_minimise_1d(nll, lo, hi, tol=0.2)))
-    return lam, _scale_at(t, z, unit_var, lam / dt**3)
+    log_lam = _minimise_1d(nll, lo, hi, tol=0.2)
+    return float(math.exp(log_lam)), scale[log_lam]
 
 
 def _minimise_1d(f, lo: float, hi: float, *, tol: float, grid: int = 9) -> float:
@@ -255,7 +259,8 @@ def _running_median(z: np.ndarray, k: int) -> np.ndarray:
 
 
 def _scale_at(t, z, unit_var, q_unit) -> float:
-    _, ss, n = _innovations(t, z, unit_var, q_unit)
+    """The concentrated noise scale: mean squared standardised innovation at ``q_unit``."""
+    _, ss, n, _ = _forward(t, z, unit_var, q_unit)
     return ss / n
 
 
@@ -272,13 +277,25 @@ def _init_state(t, z, var):
     return float(z[0]), 0.0, float(var[0]), (10.0 * spread / span) ** 2
 
 
-def _innovations(t, z, var, q) -> tuple[float, float, int]:
-    """Forward filter: sum of log innovation variances, of squared standardised innovations, count."""
+def _forward(t, z, var, q, *, keep: bool = False):
+    """Kalman filter forward from the first measurement.
+
+    Returns ``(logdet, ss, count, filtered)``. Without ``keep``: the sums of the log innovation
+    variances and of the squared standardised innovations, their count, and ``filtered=None``
+    (all the likelihood needs). With ``keep``: ``logdet = ss = 0`` and ``filtered`` the filtered
+    state and covariance at every frame, lists ``(a, v, p00, p01, p11)`` (what the smoother needs).
+    """
     n = z.size
-    a, v, p00, p11 = _init_state(t, z, var)
+    a, v, p00, p11 = _init_state(t, z, var)  # already the state given the first measurement
     p01 = 0.0
     # The first measurement initialises the state; its innovation is not counted.
     logdet = ss = 0.0
+    filtered = None
+    if keep:
+        fa, fv = [0.0] * n, [0.0] * n  # filtered state
+        f00, f01, f11 = [0.0] * n, [0.0] * n, [0.0] * n  # filtered covariance
+        fa[0], fv[0], f00[0], f01[0], f11[0] = a, v, p00, p01, p11
+        filtered = (fa, fv, f00, f01, f11)
     tl, zl, vl = t.tolist(), z.tolist(), var.tolist()
     for i in range(1, n):
         dt, q00, q01, q11 = _transition(tl[i] - tl[i - 1], q)
@@ -286,33 +303,22 @@ def _innovations(t, z, var, q) -> tuple[float, float, int]:
         p00, p01, p11 = (p00 + 2 * dt * p01 + dt * dt * p11 + q00, p01 + dt * p11 + q01, p11 + q11)
         s = p00 + vl[i]
         e = zl[i] - a
-        logdet += math.log(s)
-        ss += e * e / s
+        if not keep:
+            logdet += math.log(s)
+            ss += e * e / s
         k0, k1 = p00 / s, p01 / s
         a, v = a + k0 * e, v + k1 * e
         p00, p01, p11 = (1 - k0) * p00, (1 - k0) * p01, p11 - k1 * p01
-    return logdet, ss, max(n - 1, 1)
+        if keep:
+            fa[i], fv[i], f00[i], f01[i], f11[i] = a, v, p00, p01, p11
+    return logdet, ss, max(n - 1, 1), filtered
 
 
 def _rts(t, z, var, q):
     """Kalman filter forward, Rauch-Tung-Striebel backward; position mean and variance."""
     n = z.size
-    tl, zl, vl = t.tolist(), z.tolist(), var.tolist()
-    fa, fv = [0.0] * n, [0.0] * n  # filtered state
-    f00, f01, f11 = [0.0] * n, [0.0] * n, [0.0] * n  # filtered covariance
-    a, v, p00, p11 = _init_state(t, z, var)  # already the state given the first measurement
-    p01 = 0.0
-    fa[0], fv[0], f00[0], f01[0], f11[0] = a, v, p00, p01, p11
-    for i in range(1, n):
-        dt, q00, q01, q11 = _transition(tl[i] - tl[i - 1], q)
-        a = a + dt * v
-        p00, p01, p11 = (p00 + 2 * dt * p01 + dt * dt * p11 + q00, p01 + dt * p11 + q01, p11 + q11)
-        s = p00 + vl[i]
-        e = zl[i] - a
-        k0, k1 = p00 / s, p01 / s
-        a, v = a + k0 * e, v + k1 * e
-        p00, p01, p11 = (1 - k0) * p00, (1 - k0) * p01, p11 - k1 * p01
-        fa[i], fv[i], f00[i], f01[i], f11[i] = a, v, p00, p01, p11
+    tl = t.tolist()
+    fa, fv, f00, f01, f11 = _forward(t, z, var, q, keep=True)[3]
 
     mean, pvar = [0.0] * n, [0.0] * n
     sa, sv, s00, s01, s11 = fa[-1], fv[-1], f00[-1], f01[-1], f11[-1]

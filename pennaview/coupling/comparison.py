@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -37,7 +37,7 @@ from pennaview.coupling.series import MeasuredSeries
 from pennaview.errors import GeometricLimitError, MeasurementError, ModelParameterError
 from pennaview.models import ModelKind
 
-__all__ = ["PartComparison", "Comparison", "compare", "as_parts", "start_conditions",
+__all__ = ["PartComparison", "Comparison", "compare", "as_parts", "check_loads", "start_conditions",
            "settle_start", "predict", "THICKNESS_WARN_FRAC"]
 
 #: Measured thickness further than this (fraction of ``tt``) from the model's constant
@@ -174,6 +174,27 @@ def as_parts(series: MeasuredSeries | Sequence[MeasuredSeries], kind: ModelKind)
     return parts
 
 
+def check_loads(**loads_n) -> None:
+    """Refuse a load (keyword = its name) that is not a finite force in N.
+
+    Raises
+    ------
+    ModelParameterError
+        Naming the load, e.g. "`p_n` must be a finite force in N, got nan".
+
+    Examples
+    --------
+    >>> check_loads(p_n=50.0, f_ext_n=10.0)
+    >>> check_loads(p_n=50.0, f_ext_n=float("inf"))
+    Traceback (most recent call last):
+    ...
+    pennaview.errors.ModelParameterError: `f_ext_n` must be a finite force in N, got inf
+    """
+    for name, v in loads_n.items():
+        if not math.isfinite(float(v)):
+            raise ModelParameterError(f"`{name}` must be a finite force in N, got {v!r}")
+
+
 def start_conditions(parts: Sequence[MeasuredSeries], from_frame: int) -> tuple[InitialConditions, ...]:
     """Initial conditions of each part from position ``from_frame`` of its series."""
     n = parts[0].n_frames
@@ -240,10 +261,11 @@ def settle_start(kind: ModelKind, parts: Sequence[MeasuredSeries], initial: Sequ
     lo, hi = 1e-3, math.pi / 2 - 1e-3
 
     def starts(theta):
-        return tuple(replace(ic, alpha_p0_rad=float(a), l0_m=ic.tt_m / math.sin(float(a)),
-                             fascicle_length_diff_m=None if ic.fascicle_length_measured_m is None
-                             else ic.fascicle_length_measured_m - ic.tt_m / math.sin(float(a)))
-                     for ic, a in zip(initial, theta))
+        # The bounds keep every alpha inside (0, 90) deg, so the mapping never refuses one.
+        return tuple(initial_conditions_from_values(
+            pennation_rad=float(a), thickness_m=ic.tt_m,
+            fascicle_length_m=ic.fascicle_length_measured_m, mm_per_px=ic.mm_per_px)
+            for ic, a in zip(initial, theta))
 
     def residual(theta):
         ics = starts(theta)
@@ -327,9 +349,7 @@ def compare(
     """
     kind = parse_kind(model)
     parts = as_parts(series, kind)
-    for name, v in (("p_n", p_n), ("f_ext_n", f_ext_n)):
-        if not math.isfinite(float(v)):
-            raise ModelParameterError(f"`{name}` must be a finite force in N, got {v!r}")
+    check_loads(p_n=p_n, f_ext_n=f_ext_n)
     initial = start_conditions(parts, from_frame)
     initial = settle_start(kind, parts, initial, from_frame, initial_frames, p_n=float(p_n),
                            f_ext_n=float(f_ext_n), model_params=model_params)

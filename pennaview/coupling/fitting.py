@@ -29,11 +29,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from pennaview.coupling.comparison import (DENSE_SAMPLES, Comparison, _assemble, as_parts, predict,
-                                           start_conditions)
+from pennaview.coupling.comparison import (DENSE_SAMPLES, Comparison, _assemble, as_parts, check_loads,
+                                           predict, start_conditions)
 from pennaview.coupling.engine import build_from_initial, parse_kind
 from pennaview.coupling.series import MeasuredSeries
-from pennaview.errors import GeometricLimitError, MeasurementError, ModelParameterError
+from pennaview.errors import GeometricLimitError, MeasurementError
 from pennaview.models import ModelKind
 
 __all__ = ["FitResult", "fit"]
@@ -126,9 +126,7 @@ def fit(
         raise MeasurementError(
             f"fitting {n_unknown} load(s) needs at least {n_unknown + 1} measured frames after "
             f"the start frame; got {int(use.sum())}")
-    for name, v in (("p_n", p_n), ("f_ext_n", f_ext_n)):
-        if not math.isfinite(float(v)):
-            raise ModelParameterError(f"`{name}` must be a finite force in N, got {v!r}")
+    check_loads(p_n=p_n, f_ext_n=f_ext_n)
 
     def loads(theta):
         return float(theta[0]), float(theta[1]) if fit_f_ext else float(f_ext_n)

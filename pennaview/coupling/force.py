@@ -144,8 +144,7 @@ def estimate_force(
     x_all, x0_all = kinematics_from_pennation(s.pennation_rad, ic)
     x_all[:k] = np.nan
     x0_all[:k] = np.nan
-    have = np.isfinite(x_all)
-    have[:k] = False
+    have = np.isfinite(x_all)  # false before the start frame too (NaN there)
     if have.sum() < 5:
         raise MeasurementError(
             f"force estimation needs at least 5 measured frames from the start frame on; got {int(have.sum())}")
@@ -163,7 +162,7 @@ def estimate_force(
     p[k:k + res.t_s.size] = res.p_n[0]
     p[~have] = np.nan
     xs = np.full(n, np.nan)
-    xs[k:k + t_run.size] = [sig.value(float(t)) for t in t_run]
+    xs[k:k + t_run.size] = spline(np.clip(t_run, 0.0, tk[-1])) - offset  # = sig.value at each t
     after = p[k + 1:]
     after = after[np.isfinite(after)]
     step = float(np.median(after)) if after.size else float("nan")

@@ -79,8 +79,7 @@ class MeasuredSeries:
 
 
 def _arr(v) -> np.ndarray:
-    return np.array([np.nan if x is None else float(x) for x in np.ravel(np.asarray(v, dtype=object))],
-                    dtype=float)
+    return np.array(v, dtype=float).ravel()  # None -> NaN
 
 
 def measure_series(

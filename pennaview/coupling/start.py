@@ -40,7 +40,8 @@ class ImageStart:
     ----------
     model : the model (Table 1 mechanics, the image's geometry).
     initial : one :class:`InitialConditions` per part.
-    measurements : the measurement of each region.
+    measurements : the measurement of each region (without fascicle segments: ``segments_px``
+        is empty).
     source : the image path (and frame).
     """
 
@@ -103,10 +104,8 @@ def from_image(
         raise ModelParameterError(f"the {kind.value} model takes one region, got {len(rois)}")
     img = load_image(path, frame=frame)
     scale = resolve_scale(mm_per_px, img.mm_per_px)
-    for r in rois:
-        if r is not None:
-            r.validate(img.shape)
-    ms = tuple(measure(img.pixels, roi=r, mm_per_px=scale) for r in rois)
+    # A model needs the angles and lengths only, not the overlay's fascicle segments.
+    ms = tuple(measure(img.pixels, roi=r, mm_per_px=scale, segments=False) for r in rois)
     initial = tuple(initial_conditions(m, mm_per_px=scale) for m in ms)
     mdl = build_from_initial(kind, initial, **(model_params or {}))
     src = str(path) if frame is None else f"{path}[{frame}]"
