@@ -24,30 +24,15 @@ import math
 import sys
 from pathlib import Path
 
-import cv2
 import numpy as np
 from benchmark_accuracy import DEFAULT_DATA, SETS, load_labels, read_grey
+from realdata import moved, scaled
 
 from pennaview.detection.field import find_ultrasound_field
 from pennaview.measurement import MeasureParams, measure
 from pennaview.types import Roi
 
 CONDITIONS = ("labelled", "automatic", "moved", "half width", "scale 0.5", "scale 1.6")
-
-
-def _scaled(pixels: np.ndarray, roi: Roi, f: float) -> tuple[np.ndarray, Roi]:
-    interp = cv2.INTER_AREA if f < 1 else cv2.INTER_LINEAR
-    out = cv2.resize(pixels, None, fx=f, fy=f, interpolation=interp)
-    rows, cols = out.shape
-    x, y = int(roi.x * f), int(roi.y * f)
-    return out, Roi(x, y, min(int(roi.w * f), cols - x), min(int(roi.h * f), rows - y))
-
-
-def _moved(roi: Roi, shape: tuple[int, int], d: np.ndarray) -> Roi:
-    rows, cols = shape
-    x0, y0 = max(0, roi.x + int(d[0])), max(0, roi.y + int(d[1]))
-    x1, y1 = min(cols, roi.x + roi.w - int(d[2])), min(rows, roi.y + roi.h - int(d[3]))
-    return Roi(x0, y0, x1 - x0, y1 - y0)
 
 
 def run(data: Path, params: MeasureParams, moves: int) -> dict[tuple[str, str], list[tuple[float, bool]]]:
@@ -60,8 +45,8 @@ def run(data: Path, params: MeasureParams, moves: int) -> dict[tuple[str, str], 
         half = Roi(roi.x + roi.w // 4, roi.y, roi.w // 2, roi.h)
         cases = [("labelled", pixels, roi), ("automatic", pixels, find_ultrasound_field(pixels)),
                  ("half width", pixels, half)]
-        cases += [("moved", pixels, _moved(roi, pixels.shape, d)) for d in rng.integers(-12, 13, size=(moves, 4))]
-        cases += [(f"scale {f}", *_scaled(pixels, roi, f)) for f in (0.5, 1.6)]
+        cases += [("moved", pixels, moved(roi, pixels.shape, d)) for d in rng.integers(-12, 13, size=(moves, 4))]
+        cases += [(f"scale {f}", *scaled(pixels, roi, f)) for f in (0.5, 1.6)]
         for name, px, region in cases:
             m = measure(px, roi=region, params=params)
             err = math.degrees(m.fascicle_angle_rad) - float(lab["alpha_mean"]) if m.fascicle_angle_rad else math.nan

@@ -59,6 +59,9 @@ def _paper_static(m, P, F):
     x2 = f / k2
     x1 = x2 + (P + f) / k1
     x0 = x1 + f / k0
+    # (4A) reaches 90 deg at x0 = l0 (1 - sin alpha_p0): a draw whose springs alone put x0 near
+    # or past it has no static state for fsolve to find, and is not this test's case
+    assume(x0 < 0.8 * l0 * (1 - math.sin(a0)))
     def scaled(z):  # forces / K1 so every residual is in metres
         r = eqs(z)
         return [r[0] / k1, r[1] / k1, r[2] / k1, r[3]]

@@ -34,6 +34,7 @@ class Band:
     curve: tuple[float, ...] = ()
     residual_px: float = 0.0
     support: float = 0.0
+    prominence: float = 0.0
 
     def y_at(self, x: np.ndarray | float) -> np.ndarray | float:
         return self.y_centre + self.slope * (np.asarray(x, dtype=float) - self.x_centre)
@@ -131,8 +132,11 @@ def band_candidates(
             if best[i] >= best[lo:hi].max():
                 picked.append(int(i))
     picked.sort()
+    # the typical straight line through the region (its texture): what a band must stand out from
+    typical = float(np.median(best[best > 0])) if (best > 0).any() else 0.0
     return [
-        Band(y_centre=float(i), slope=float(np.tan(best_a[i])), strength=float(best[i]), x_centre=x_centre)
+        Band(y_centre=float(i), slope=float(np.tan(best_a[i])), strength=float(best[i]), x_centre=x_centre,
+             prominence=float(best[i]) / max(typical, 1e-12))
         for i in picked
     ]
 
@@ -204,6 +208,7 @@ def refine_band(
         curve=curve,
         residual_px=mad,
         support=float(inl.sum()) / n,
+        prominence=band.prominence,
     )
 
 
@@ -302,6 +307,7 @@ def inner_edge(
         curve=curve,
         residual_px=band.residual_px,
         support=band.support,
+        prominence=band.prominence,
     )
 
 

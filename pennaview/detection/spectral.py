@@ -49,6 +49,7 @@ class SpectralOrientation:
     direction_margin: float
     angles_rad: np.ndarray
     profile: np.ndarray
+    runner_up_contrast: float = 0.0
 
 
 _SIZES = (32, 48, 64, 96, 128, 160, 192, 256, 320, 384, 512)
@@ -133,6 +134,12 @@ def _smooth_circular(v: np.ndarray, sigma_bins: float) -> np.ndarray:
     return np.convolve(ext, ker, mode="valid")
 
 
+def _profile(values: np.ndarray, b: np.ndarray, counts: np.ndarray, sigma_bins: float) -> np.ndarray:
+    """Smoothed per-bin mean of ``values`` (one per frequency sample) over the angle bins."""
+    return _smooth_circular(np.bincount(b, weights=values, minlength=counts.size) / np.maximum(counts, 1.0),
+                            sigma_bins)
+
+
 def spectral_orientation(
     image: np.ndarray,
     window: np.ndarray,
@@ -146,11 +153,21 @@ def spectral_orientation(
     smooth_deg: float = 1.0,
     refine_half_deg: float = 2.0,
     square: bool = True,
-    linear_floor: bool = True,
     compensate_psf: bool = False,
     psf_search_deg: float = 10.0,
 ) -> SpectralOrientation:
-    """Dominant line orientation inside ``window`` from the angular power spectrum.
+    """Dominant one-sided line orientation inside ``window`` from the antisymmetric power spectrum.
+
+    The beam runs vertically, so everything the scanner adds (speckle, the point-spread
+    function's lateral smear, reverberation, horizontal bands) is mirror-symmetric about the
+    vertical axis in expectation: its power at ``(fx, fy)`` equals its power at ``(fx, -fy)``.
+    Fascicles are not: they all lean one way. The difference ``P(fx, fy) - P(fx, -fy)`` keeps
+    the fascicles' spoke and cancels the symmetric floor, however anisotropic it is, so a
+    broad near-horizontal lobe of speckle can neither win the peak search nor drag the estimate
+    towards the horizontal. The peak is placed on the contrast
+    ``(P(a) - P(-a)) / (P(a) + P(-a))`` of the angular profiles (relative noise is the same at
+    every angle, so a weak spoke on a quiet floor counts as much as a strong one on a loud
+    floor), then refined as the mean angle of the positive antisymmetric power about it.
 
     Parameters
     ----------
@@ -176,6 +193,12 @@ def spectral_orientation(
     Returns
     -------
     SpectralOrientation
+        ``direction_margin`` is the contrast at the peak (0..1: 0 when the two mirror angles
+        carry the same power, 1 when all of it is on the winning side); ``runner_up_contrast``
+        the contrast of the best other peak more than ``2 * refine_half_deg`` away, of either
+        sign (how close a second orientation came); ``sharpness`` the peak's one-sided excess
+        over the profile's median, relative to that median; ``profile`` the symmetric angular
+        power profile on ``angles_rad``.
 
     Examples
     --------
@@ -185,6 +208,10 @@ def spectral_orientation(
     >>> est = spectral_orientation(img, np.ones_like(img), min_angle_rad=0.05, max_angle_rad=1.3)
     >>> abs(math.degrees(est.angle_rad) - math.degrees(math.atan(53 / 127))) < 0.5
     True
+    >>> mirrored = spectral_orientation(img[:, ::-1].copy(), np.ones_like(img), min_angle_rad=0.05,
+    ...                                 max_angle_rad=1.3)
+    >>> bool(abs(mirrored.angle_rad + est.angle_rad) < 1e-6)
+    True
     """
     rows, cols = image.shape
     wsum = float(window.sum())
@@ -192,77 +219,61 @@ def spectral_orientation(
         return SpectralOrientation(float("nan"), 0.0, 0.0, np.empty(0), np.empty(0))
     mean = float((image * window).sum()) / wsum
     v = ((image - mean) * window).astype(np.float32)
+
     # square sampling keeps the angular resolution isotropic; a few fixed sizes keep the
     # frequency-grid cache small
     def size(k: int) -> int:
         return next((v for v in _SIZES if v >= k), cv2.getOptimalDFTSize(k))
 
     n_r, n_c = (size(max(rows, cols)),) * 2 if square else (size(rows), size(cols))
-    spec = np.fft.rfft2(v, s=(n_r, n_c)).ravel()
+    spec = np.fft.rfft2(v, s=(n_r, n_c))
     idx, a_deg, b, counts, centres, rw, fx2, shell = _grid(n_r, n_c, r_lo, r_hi, bin_deg)
-    z = spec[idx]
-    w = (z.real * z.real + z.imag * z.imag) * rw
-    prof = np.bincount(b, weights=w, minlength=centres.size) / np.maximum(counts, 1.0)
-    prof = _smooth_circular(prof, smooth_deg / bin_deg)
+    power = spec.real * spec.real + spec.imag * spec.imag
+    # (fx, -fy) is row -k of the half-plane transform: the sample's mirror image about the beam axis
+    p_sym = power.ravel()[idx] * rw
+    p_anti = p_sym - power[(-np.arange(n_r)) % n_r].ravel()[idx] * rw
+    sigma_bins = smooth_deg / bin_deg
+    prof = _profile(p_sym, b, counts, sigma_bins)
+    prof_anti = _profile(p_anti, b, counts, sigma_bins)
+    # the angle bins are symmetric about 0: reversing a profile mirrors it
+    contrast = prof_anti / np.maximum(prof + prof[::-1], 1e-30)
     lo, hi = math.degrees(min_angle_rad), math.degrees(max_angle_rad)
-    absc = np.abs(centres)
-    in_range = (absc >= lo) & (absc <= hi)
-    pos = in_range & (centres > 0)
-    neg = in_range & (centres < 0)
-    floor = float(np.median(prof[in_range])) if in_range.any() else 0.0
-    # only interior local maxima count: the broad lobe of horizontal speckle and of the
-    # aponeuroses' own tilt rises towards 0 degrees and would otherwise win at the range's edge
-    peak = np.zeros_like(in_range)
-    peak[1:-1] = (prof[1:-1] >= prof[:-2]) & (prof[1:-1] > prof[2:])
-    pos &= peak
-    neg &= peak
-    p_best = float(prof[pos].max()) if pos.any() else 0.0
-    n_best = float(prof[neg].max()) if neg.any() else 0.0
-    if sign is None:
-        sign = 1 if p_best >= n_best else -1
-    side = pos if sign > 0 else neg
-    if not side.any() or max(p_best, n_best) <= 0:
+    in_range = (np.abs(centres) >= lo) & (np.abs(centres) <= hi)
+    # interior local maxima only: a profile rising to the range's edge holds no peak there
+    peak = np.zeros(centres.size, bool)
+    peak[1:-1] = (contrast[1:-1] >= contrast[:-2]) & (contrast[1:-1] > contrast[2:])
+    peaks = in_range & peak & (contrast > 0)
+    side = peaks if sign is None else peaks & (np.sign(centres) == sign)
+    if not side.any():
         return SpectralOrientation(float("nan"), 0.0, 0.0, np.radians(centres), prof)
-    i = int(np.flatnonzero(side)[np.argmax(prof[side])])
+    i = int(np.flatnonzero(side)[np.argmax(contrast[side])])
     theta = float(centres[i])
-    # direction: peak excess over the floor, compared with the same angle mirrored
-    j = int(np.argmin(np.abs(centres + theta)))
-    e_win = max(float(prof[i]) - floor, 0.0)
-    e_mir = max(float(prof[j]) - floor, 0.0)
-    margin = (e_win - e_mir) / max(e_win + e_mir, 1e-12)
-    sharp = (float(prof[i]) - floor) / max(floor, 1e-12)
+    sgn = 1 if theta > 0 else -1
+    others = peaks & (np.abs(centres - theta) > 2 * refine_half_deg)
+    runner = float(contrast[others].max()) if others.any() else 0.0
+    floor = float(np.median(prof[in_range]))
+    sharp = max(float(prof_anti[i]), 0.0) / max(floor, 1e-30)
     if compensate_psf:
-        slope = float(np.clip(lateral_blur_slope(w, a_deg, fx2, shell, exclude_deg=theta), 0.0, _PSF_MAX_SLOPE))
-        w = w * np.exp(slope * fx2)
-        prof = _smooth_circular(np.bincount(b, weights=w, minlength=centres.size) / np.maximum(counts, 1.0),
-                                smooth_deg / bin_deg)
-        near = in_range & (np.sign(centres) == np.sign(theta)) & (np.abs(centres - theta) <= psf_search_deg)
-        if near.any():
-            theta = float(centres[int(np.flatnonzero(near)[np.argmax(prof[near])])])
-    # sub-bin refinement: baseline-subtracted weighted mean of the unbinned samples
-    half = refine_half_deg
+        slope = float(np.clip(lateral_blur_slope(p_sym, a_deg, fx2, shell, exclude_deg=theta), 0.0, _PSF_MAX_SLOPE))
+        p_anti = p_anti * np.exp(slope * fx2)
+        near = in_range & (np.sign(centres) == sgn) & (np.abs(centres - theta) <= psf_search_deg)
+        comp = _profile(p_anti, b, counts, sigma_bins)
+        theta = float(centres[int(np.flatnonzero(near)[np.argmax(comp[near])])])
+    # sub-bin refinement: the mean angle of the one-sided power about the peak (no floor to
+    # subtract: the antisymmetric spectrum has none)
     for _ in range(3):
-        # the floor under the peak: a straight line through the profile on both sides, so that a
-        # floor sloping up towards the horizontal (speckle) does not drag the estimate down
-        ring = (np.abs(centres - theta) > half) & (np.abs(centres - theta) < 4 * half)
-        i0, i1 = np.searchsorted(a_deg, (theta - half, theta + half))
-        if ring.sum() >= 4 and linear_floor:
-            u, v = centres[ring] - theta, prof[ring]
-            um, vm = float(u.mean()), float(v.mean())
-            k1 = float(((u - um) * (v - vm)).sum() / max(float(((u - um) ** 2).sum()), 1e-12))
-            base = vm + k1 * (a_deg[i0:i1] - theta - um)
-        else:
-            base = float(np.median(prof[ring])) if ring.any() else 0.0
-        ww = np.maximum(w[i0:i1] - base, 0.0)
+        i0, i1 = np.searchsorted(a_deg, (theta - refine_half_deg, theta + refine_half_deg))
+        ww = np.maximum(p_anti[i0:i1], 0.0)
         tot = float(ww.sum())
         if tot <= 0:
             break
         theta = float((a_deg[i0:i1] * ww).sum() / tot)
-    theta = float(np.clip(abs(theta), lo, hi)) * (1 if sign > 0 else -1)
+    theta = float(np.clip(abs(theta), lo, hi)) * sgn
     return SpectralOrientation(
         angle_rad=math.radians(theta),
-        sharpness=float(max(sharp, 0.0)),
-        direction_margin=float(np.clip(margin, 0.0, 1.0)),
+        sharpness=sharp,
+        direction_margin=float(np.clip(contrast[i], 0.0, 1.0)),
         angles_rad=np.radians(centres),
         profile=prof,
+        runner_up_contrast=runner,
     )
