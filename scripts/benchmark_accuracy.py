@@ -91,6 +91,7 @@ class Row:
     warnings: list[str] = field(default_factory=list)
     kind: str = "us-labelled"
     roi_kind: str = ""
+    features: dict = field(default_factory=dict)
 
 
 def thickness_where_labelled(m) -> float | None:
@@ -137,6 +138,7 @@ def _fill(row: Row, m, ms: float) -> Row:
     row.quality = m.quality
     row.ms = ms
     row.warnings = list(m.warnings)
+    row.features = dict(m.quality_features)
     return row
 
 

@@ -85,6 +85,7 @@ def write_cine_csv(
     track: bool = True,
     params=None,
     measure_fn: Callable | None = None,
+    rise: str | None = None,
     progress: CineProgress | None = None,
     on_stop: Callable[[Path | None, int, BaseException], None] | None = None,
 ) -> CineCsv:
@@ -99,7 +100,7 @@ def write_cine_csv(
     out : str or Path
         The CSV (columns in :mod:`pennaview.cine.table`). Rows are streamed to ``out.part``;
         ``out`` is replaced in one step when the table is complete.
-    roi, fps_hz, mm_per_px, workers, parallel, params, measure_fn
+    roi, fps_hz, mm_per_px, workers, parallel, params, measure_fn, rise
         Passed to :func:`~pennaview.cine.stream.analyse_cine` (``roi`` in pixels, ``fps_hz``
         in frames per second, ``mm_per_px`` in millimetres per pixel).
     track : bool
@@ -136,7 +137,7 @@ def write_cine_csv(
     (3, 0, 4)
     """
     with analyse_cine(source_or_path, roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers,
-                      parallel=parallel, params=params, measure_fn=measure_fn) as run:
+                      parallel=parallel, params=params, measure_fn=measure_fn, rise=rise) as run:
         writer = CineCsvWriter(out)
         series = CineSeries()
         counting = progress is not None

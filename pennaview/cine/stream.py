@@ -112,6 +112,7 @@ class _Context:
     prior: Measurement | None
     params: Any
     measure_fn: Callable | None
+    rise: str | None = None
 
 
 class CineRun:
@@ -194,6 +195,7 @@ def analyse_cine(
     max_in_flight: int | None = None,
     params=None,
     measure_fn: Callable | None = None,
+    rise: str | None = None,
 ) -> CineRun:
     """Analyse every frame of a cine loop, streaming results in frame order.
 
@@ -223,6 +225,9 @@ def analyse_cine(
         Replacement for :func:`pennaview.measurement.measure`, called with its keywords but
         ``segments`` (must be picklable, i.e. a module-level function, for ``processes``). The
         default measures without the overlay-only fascicle segments (``segments=False``).
+    rise : {'right', 'left'}, optional
+        The fascicles' direction when the user knows it: every frame is measured with it
+        (``rise_source`` ``"given"``); default: detected on the reference frame and kept.
 
     Returns
     -------
@@ -280,7 +285,7 @@ def analyse_cine(
         raise
 
     def factory(run: CineRun):
-        return _results(run, source, roi=roi, mm_per_px=mm_per_px, params=params,
+        return _results(run, source, roi=roi, mm_per_px=mm_per_px, params=params, rise=rise,
                         measure_fn=measure_fn, executor=executor, parallel=parallel,
                         chunk_frames=chunk_frames, max_in_flight=max_in_flight)
 
@@ -293,7 +298,7 @@ def analyse_cine(
 # the stream
 
 
-def _results(run: CineRun, source, *, roi, mm_per_px, params, measure_fn, executor, parallel,
+def _results(run: CineRun, source, *, roi, mm_per_px, params, rise, measure_fn, executor, parallel,
              chunk_frames, max_in_flight) -> Iterator[FrameResult]:
     frames = _guarded(iter(source), run)
     ctx: _Context | None = None
@@ -317,11 +322,11 @@ def _results(run: CineRun, source, *, roi, mm_per_px, params, measure_fn, execut
                     run.roi = _region(run, frame, roi)
                 run.mm_per_px = _scale(mm_per_px, frame, source)
                 result = _measure_one(frame.index, frame.time_s, frame.image.pixels,
-                                      _Context(run.roi, run.mm_per_px, None, params, measure_fn))
+                                      _Context(run.roi, run.mm_per_px, None, params, measure_fn, rise))
                 tries += 1
                 if _usable(result.measurement) or tries >= _MAX_REFERENCE_TRIES:
                     prior = result.measurement if _usable(result.measurement) else None
-                    ctx = _Context(run.roi, run.mm_per_px, prior, params, measure_fn)
+                    ctx = _Context(run.roi, run.mm_per_px, prior, params, measure_fn, rise)
                 yield result
                 continue
 
@@ -546,6 +551,8 @@ def _measure_one(index: int, time_s: float, pixels: np.ndarray, ctx: _Context) -
         # Nothing draws a cine frame's fascicle segments; without them the prior sent with
         # every chunk stays small too.
         extra = {"segments": False}
+    if ctx.rise is not None:
+        extra["rise"] = ctx.rise
     try:
         m = fn(pixels, roi=ctx.roi, mm_per_px=ctx.mm_per_px, prior=ctx.prior, params=ctx.params, **extra)
     except RoiError as exc:

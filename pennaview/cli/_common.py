@@ -9,12 +9,26 @@ import typer
 
 from pennaview.types import Roi
 
-__all__ = ["parse_roi", "positive", "figure_name", "echo_json", "fmt", "clock"]
+__all__ = ["parse_roi", "parse_rise", "RISE_HELP", "positive", "figure_name", "echo_json", "fmt", "clock"]
 
 
 def parse_roi(text: str | None) -> Roi | None:
     """``"X,Y,W,H"`` -> :class:`Roi` (validated against the image later, by the library)."""
     return None if text is None else Roi.parse(text)
+
+
+RISE_HELP = ("Which way the fascicles rise on screen, right or left, when you know it (the probe's "
+             "orientation); default: detected from the image.")
+
+
+def parse_rise(text: str | None) -> str | None:
+    """``--rise``: ``right``, ``left`` or not given."""
+    if text is None:
+        return None
+    value = text.strip().lower()
+    if value not in ("right", "left"):
+        raise typer.BadParameter(f"must be right or left, got {text!r}", param_hint="'--rise'")
+    return value
 
 
 def positive(value: float | None, name: str) -> float | None:

@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import echo_json, fmt, parse_roi, positive
+from pennaview.cli._common import RISE_HELP, echo_json, fmt, parse_rise, parse_roi, positive
 
 __all__ = ["angle"]
 
@@ -20,6 +20,7 @@ def angle(
     slice_index: int | None = typer.Option(None, "--slice", help="Slice of a NIfTI volume (0-based; default: the middle one)."),
     slice_axis: int = typer.Option(2, "--slice-axis", help="Axis of the NIfTI volume to slice along."),
     mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; overrides the file's own scale."),
+    rise: str | None = typer.Option(None, "--rise", metavar="right|left", help=RISE_HELP),
     json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON object (the documented fields)."),
     overlay: Path | None = typer.Option(None, "--overlay", help="Write a PNG with the region, aponeuroses and fascicles drawn."),
 ) -> None:
@@ -28,10 +29,11 @@ def angle(
     from pennaview.measurement import measure
 
     positive(mm_per_px, "--mm-per-px")
+    given_rise = parse_rise(rise)
     img = load_image(image, frame=frame, slice_index=slice_index, slice_axis=slice_axis)
     region = parse_roi(roi)  # `measure` checks it against the image, with the error line
     scale = mm_per_px if mm_per_px is not None else img.mm_per_px
-    result = measure(img.pixels, roi=region, mm_per_px=scale)
+    result = measure(img.pixels, roi=region, mm_per_px=scale, rise=given_rise)
 
     if overlay is not None:
         from pennaview.plot.overlay import write_overlay
@@ -50,7 +52,7 @@ def _print_human(path, shape, m, *, auto_roi: bool, overlay) -> None:
     lines = [
         f"image              {path} ({cols}x{rows} px)",
         f"region             x={x} y={y} w={w} h={h}" + ("  (found automatically)" if auto_roi else ""),
-        f"fascicles rise     {d['fascicles_rise']}",
+        f"fascicles rise     {d['fascicles_rise']} ({d['rise_source']})",
         f"fascicle angle     {fmt(d['fascicle_angle_deg'], 'deg')}  (against the image horizontal)",
         f"pennation angle    {fmt(d['pennation_angle_deg'], 'deg')}  (against the deep aponeurosis)",
         f"superficial apon.  {fmt(d['superficial_aponeurosis_angle_deg'], 'deg')}",

@@ -19,7 +19,7 @@ from pathlib import Path
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import clock, figure_name, parse_roi, positive
+from pennaview.cli._common import RISE_HELP, clock, figure_name, parse_rise, parse_roi, positive
 
 __all__ = ["cine"]
 
@@ -30,6 +30,7 @@ def cine(
     roi: str | None = typer.Option(None, help="Region X,Y,W,H in pixels for every frame; default: the field found on the first frame."),
     fps: float | None = typer.Option(None, help="Frame rate in Hz, when the input records no frame times."),
     mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; default: the input's own, if any."),
+    rise: str | None = typer.Option(None, "--rise", metavar="right|left", help=RISE_HELP),
     out: Path | None = typer.Option(None, help="Results CSV; default: printed on stdout at the end."),
     plot: Path | None = typer.Option(None, help="Figure (PNG, PDF, SVG): angles, thickness and fascicle length against time."),
     workers: int = typer.Option(2, min=1, help="Processes (or threads) measuring frames."),
@@ -50,6 +51,7 @@ def cine(
     positive(fps, "--fps")
     positive(mm_per_px, "--mm-per-px")
     region = parse_roi(roi)
+    given_rise = parse_rise(rise)
     if parallel not in {p.value for p in Parallel}:
         raise typer.BadParameter(f"must be processes or threads, got {parallel!r}", param_hint="'--parallel'")
     figure_name(plot)
@@ -70,7 +72,7 @@ def cine(
         with _sigterm_as_interrupt():
             done = write_cine_csv(
                 input, target, roi=region, fps_hz=fps, mm_per_px=mm_per_px, workers=workers,
-                parallel=parallel, track=track, progress=_Progress(enabled=not quiet and sys.stderr.isatty()),
+                parallel=parallel, track=track, rise=given_rise, progress=_Progress(enabled=not quiet and sys.stderr.isatty()),
                 on_stop=stopped,
             )
         if not quiet:

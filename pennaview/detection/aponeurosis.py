@@ -24,7 +24,9 @@ class Band:
 
     ``curve`` holds quadratic coefficients (highest power first) in ``x - x_centre``;
     ``strength`` is the band's ridge score; ``residual_px`` the robust spread of the per-strip
-    peaks about the line; ``support`` the fraction of strips that found the band.
+    peaks about the line; ``support`` the fraction of strips that found the band;
+    ``prominence`` its score over the median best-line score across the region's rows (how far
+    it stands out from the texture around it).
     """
 
     y_centre: float

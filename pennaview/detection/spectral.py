@@ -50,6 +50,7 @@ class SpectralOrientation:
     angles_rad: np.ndarray
     profile: np.ndarray
     runner_up_contrast: float = 0.0
+    opposite_contrast: float = 0.0
 
 
 _SIZES = (32, 48, 64, 96, 128, 160, 192, 256, 320, 384, 512)
@@ -196,7 +197,8 @@ def spectral_orientation(
         ``direction_margin`` is the contrast at the peak (0..1: 0 when the two mirror angles
         carry the same power, 1 when all of it is on the winning side); ``runner_up_contrast``
         the contrast of the best other peak more than ``2 * refine_half_deg`` away, of either
-        sign (how close a second orientation came); ``sharpness`` the peak's one-sided excess
+        sign (how close a second orientation came), ``opposite_contrast`` that of the best peak
+        of the other sign (how close the other direction came); ``sharpness`` the peak's one-sided excess
         over the profile's median, relative to that median; ``profile`` the symmetric angular
         power profile on ``angles_rad``.
 
@@ -251,6 +253,8 @@ def spectral_orientation(
     sgn = 1 if theta > 0 else -1
     others = peaks & (np.abs(centres - theta) > 2 * refine_half_deg)
     runner = float(contrast[others].max()) if others.any() else 0.0
+    opposite = peaks & (np.sign(centres) != sgn)
+    opp = float(contrast[opposite].max()) if opposite.any() else 0.0
     floor = float(np.median(prof[in_range]))
     sharp = max(float(prof_anti[i]), 0.0) / max(floor, 1e-30)
     if compensate_psf:
@@ -276,4 +280,5 @@ def spectral_orientation(
         angles_rad=np.radians(centres),
         profile=prof,
         runner_up_contrast=runner,
+        opposite_contrast=opp,
     )

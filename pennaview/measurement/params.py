@@ -34,17 +34,20 @@ class MeasureParams:
     apo_candidates: int = 8
     apo_min_separation_frac: float = 0.05
     min_thickness_frac: float = 0.2
+    # an aponeurosis is a continuous band far brighter along its line than a line through the
+    # muscle's own texture: its line score must be this many times the region's median line
+    # score (inside a muscle the strongest bands reach 1.5-2.5 times, aponeuroses 4-30 times)
+    apo_min_prominence: float = 2.5
     # per-strip peak search about a candidate line when refining it
     apo_search_work_px: float = 4.0
-    # the line is moved to the band's muscle-side edge, looked for within this share of the
-    # thickness (0: keep the band's centre line)
+    # the superficial line is moved to its band's muscle-side edge (where observers draw it),
+    # looked for within this share of the thickness
     apo_edge_reach_frac: float = 0.12
     # ... at this level between the muscle's (0) and the band's (1) brightness
     apo_edge_level: float = 0.5
     apo_edge_sigma_y_work_px: float = 0.7
-    # refit the line's slope to the edge points (else keep the band's centre-line slope)
-    apo_edge_fit_slope: bool = True
-    # half-width of the background-corrected intensity centroid that places a band (0: ridge peak)
+    # half-width of the background-corrected intensity centroid that places a band (the ridge
+    # filter's peak is pushed away from the brighter side of a band on an uneven background)
     apo_centroid_half_work_px: int = 5
     # choosing the pair: share of all ridge evidence a band row must beat, weight of band strength
     pair_tau: float = 0.15
@@ -55,13 +58,13 @@ class MeasureParams:
     # muscle-side edge of a deep aponeurosis that is often a wide diffuse bright zone, where the
     # observers draw it) instead of the bright bands' centres; how many, and the per-strip
     # search about the chosen one when refining it
-    deep_from_step: bool = True
     deep_step_candidates: int = 6
     deep_step_search_work_px: float = 6.0
     evidence_length_work_px: int = 31
     pair_margin_work_px: float = 4.0
-    # fascicle evidence from the contrast-normalised image (depth attenuation equalised)
-    evidence_on_contrast: bool = True
+    # a cine frame keeps the band candidates within this share of the height of the previous
+    # frame's lines (a muscle moves less than that between frames)
+    prior_reach_frac: float = 0.15
     # first orientation estimate: rows left out at the top and bottom of the region
     pre_margin_frac: float = 0.1
     # ... and bands at least this strong (relative to the strongest) with this half-width
@@ -73,6 +76,8 @@ class MeasureParams:
     layer_min_sharpness: float = 3.0
     layer_rel_score: float = 0.8
     pre_band_halfwidth_work_px: float = 6.0
+    # the evidence's angle when a region has no oblique texture at all (a typical pennation)
+    fallback_angle_deg: float = 15.0
     # fascicles: ridge scale, band margin, orientation range, spectral Hough
     fas_sigma_work_px: float = 1.5
     fas_margin_frac: float = 0.08
@@ -84,16 +89,25 @@ class MeasureParams:
     fas_smooth_deg: float = 1.0
     fas_refine_half_deg: float = 3.0
     window_sigma_work_px: float = 4.0
+    # a muscle band smaller than this (working pixels) after its margins keeps its margins
+    min_band_area_work_px: int = 50
     # divide the point-spread function's lateral excess blur (measured from the speckle) out of
     # the muscle band's spectrum before placing the angle, letting the peak move this far
     fas_compensate_psf: bool = True
     fas_psf_search_deg: float = 10.0
-    # local contrast normalisation before the spectra (0: off)
+    # local contrast normalisation before the spectra and the evidence: equalises depth
+    # attenuation and keeps a few bright septa from outweighing a muscle's texture
     contrast_sigma_work_px: float = 8.0
     n_sub_regions: int = 3
     # the band's spectrum overrides the pair's direction only with at least this margin (0..1)
     direction_override_margin: float = 0.3
-    # quality below which a warning is given; muscle bands smaller than this (working pixels)
-    # lower the quality
-    low_quality: float = 0.3
-    full_trust_area_work_px: float = 4096.0
+    # quality: a logistic function of the evidence features (``stages.QUALITY_FEATURES``):
+    # intercept, then one weight per feature; fitted to whether each result on us-labelled and
+    # us-masks (599 images) was a gross error (angle > 5 deg off, wrong direction, thickness
+    # > 15 % off), ``scripts/calibrate_quality.py``; the feature values of a typical good result
+    # (their medians), from which a warning's reasons are told
+    quality_weights: tuple[float, ...] = (-18.6, 0.471, -0.391, -0.927, 0.484, -1.56, 2.17)
+    quality_typical: tuple[float, ...] = (-0.467, 0.194, 0.592, 2.58, 0.275, 9.86)
+    # below this quality the result is likely wrong and says so (cross-validated, leaving out one
+    # of the six groups at a time: 52 % of the gross errors warned, 10 % of the good results)
+    warn_quality: float = 0.8

@@ -29,6 +29,7 @@ CONTRACT_KEYS = (
     "fascicle_length_mm",
     "fascicles_rise",
     "roi",
+    "rise_source",
     "quality",
     "warnings",
 )
@@ -75,7 +76,10 @@ def _num(v: float | None, nd: int = 3) -> float | None:
 class Measurement:
     """Muscle architecture measured in one image.
 
-    Values that could not be measured are ``None`` and ``warnings`` says why.
+    Values that could not be measured are ``None`` and ``warnings`` says why. ``rise_source``
+    says whether the direction was ``"given"`` (``rise=``, or a previous frame that was given
+    it) or ``"detected"``. ``quality_features`` are the evidence features ``quality`` was computed
+    from (``measurement.stages.confidence``; diagnostics, not part of the JSON).
     ``segments_px`` (shape ``(n, 4)``, ``x1, y1, x2, y2`` in screen pixels) are the detected
     fascicle segments and ``fascicle_line_px`` the representative fascicle's end points, both
     kept for overlays.
@@ -93,6 +97,8 @@ class Measurement:
     warnings: tuple[str, ...] = ()
     segments_px: np.ndarray = field(default_factory=lambda: np.empty((0, 4)), compare=False, repr=False)
     fascicle_line_px: tuple[float, float, float, float] | None = field(default=None, compare=False)
+    rise_source: str = "detected"
+    quality_features: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def superficial_angle_rad(self) -> float | None:
@@ -134,6 +140,7 @@ class Measurement:
             "fascicle_length_mm": _num(self.fascicle_length_mm, 4),
             "fascicles_rise": self.fascicles_rise.value,
             "roi": self.roi.as_list(),
+            "rise_source": self.rise_source,
             "quality": _num(self.quality, 3),
             "warnings": list(self.warnings),
         }

@@ -1,0 +1,626 @@
+"""The stages of :func:`pennaview.measurement.measure`, each a function with a small frozen result.
+
+All work at a reduced working resolution (OpenCV primitives and FFTs, milliseconds a frame), in
+one coordinate convention: working pixels ``(x_w, y_w)`` of the region resized so its longer side
+is ``work_size_px``, x to the right, y down; :class:`Working` converts to and from full-image
+pixels. Directions are signs: ``+1`` when the fascicles rise to the right on screen.
+
+1. :func:`working_region`: the region, area-averaged to the working size, and its
+   contrast-normalised copy (the input of every spectrum);
+2. :func:`find_bands`: aponeurosis candidates, long near-horizontal bright bands (a small line
+   Hough over strip profiles of a horizontal-ridge filter), and for the deep aponeurosis the
+   long dark-above/bright-below steps (the muscle-side edge of a deep aponeurosis, which is
+   often a wide diffuse bright zone with more bands beneath);
+3. :func:`first_orientation`: the fascicles' magnitude of angle before the muscle is known,
+   from the layers between strong bands (the uppermost convincing layer wins);
+4. :func:`aponeurosis_pair`: the superficial band and deep edge enclosing the most
+   sign-consistent fascicle evidence, both directions weighed, refined to sub-pixel lines at the
+   bands' muscle-side edges;
+5. :func:`muscle_window`: the apodised window of the muscle band between them (the whole region
+   when there is no pair);
+6. :func:`fascicle_direction`: the sign, given by the user, kept from the previous cine frame,
+   or read off the band's antisymmetric spectrum;
+7. :func:`fascicle_orientation`: the angle from the band's antisymmetric spectrum with that sign,
+   and the same in side-by-side parts of the band (their spread enters the confidence);
+8. :func:`derived_values`: the aponeurosis lines, thickness and fascicle length in full-image
+   pixels, as ``DESIGN.md`` defines them;
+9. :func:`confidence`: the quality score and the warnings.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import cv2
+import numpy as np
+
+from pennaview.detection.aponeurosis import Band, band_candidates, inner_edge, refine_band, strip_profiles
+from pennaview.detection.fascicle import hessian, line_integral, oriented_ridge
+from pennaview.detection.muscle import BandPair, choose_pair
+from pennaview.detection.ridge import horizontal_ridges, local_contrast, to_working
+from pennaview.detection.spectral import SpectralOrientation, apodised_window, spectral_orientation
+from pennaview.measurement.geometry import line_fit, representative_fascicle, thickness_px
+from pennaview.measurement.params import MeasureParams
+from pennaview.measurement.result import LineFit, Measurement, Rise
+from pennaview.types import Roi
+
+__all__ = [
+    "Working", "Bands", "Pair", "Direction", "Orientation", "Derived", "Confidence", "QUALITY_FEATURES",
+    "working_region", "find_bands", "first_orientation", "aponeurosis_pair", "muscle_window",
+    "fascicle_direction", "fascicle_orientation", "derived_values", "confidence",
+]
+
+
+# -- 1. the region at the working resolution
+
+
+@dataclass(frozen=True)
+class Working:
+    """The region resized to the working resolution, with the conversions to full-image pixels.
+
+    ``image`` and ``contrast`` have shape ``(rows, cols)``; ``scale_x``, ``scale_y`` are working
+    pixels per input pixel (they differ by rounding only).
+    """
+
+    image: np.ndarray
+    contrast: np.ndarray
+    scale_x: float
+    scale_y: float
+    region: Roi
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.image.shape
+
+    @property
+    def centre_x_px(self) -> float:
+        """The region's horizontal centre in full-image pixels, where thickness is measured."""
+        return self.region.x + 0.5 * (self.region.w - 1)
+
+    @property
+    def centre_x(self) -> float:
+        """The same in working pixels."""
+        return self.to_work_x(self.centre_x_px)
+
+    def to_full_x(self, xw):
+        return (np.asarray(xw, dtype=float) + 0.5) / self.scale_x - 0.5 + self.region.x
+
+    def to_full_y(self, yw):
+        return (np.asarray(yw, dtype=float) + 0.5) / self.scale_y - 0.5 + self.region.y
+
+    def to_work_x(self, x_px: float) -> float:
+        return (x_px - self.region.x + 0.5) * self.scale_x - 0.5
+
+    def to_work_y(self, y_px: float) -> float:
+        return (y_px - self.region.y + 0.5) * self.scale_y - 0.5
+
+    def angle_to_full(self, angle_rad: float) -> float:
+        """A working-pixel line angle as the same line's angle in full-image pixels."""
+        return math.atan(math.tan(angle_rad) * self.scale_x / self.scale_y)
+
+    def angle_to_work(self, angle_rad: float) -> float:
+        return math.atan(math.tan(angle_rad) * self.scale_y / self.scale_x)
+
+
+def working_region(crop: np.ndarray, region: Roi, p: MeasureParams) -> Working:
+    """Resize ``crop`` (the region's pixels, float32) to the working size; NaN/inf count as black.
+
+    Examples
+    --------
+    >>> w = working_region(np.ones((100, 400), np.float32), Roi(10, 0, 400, 100), MeasureParams())
+    >>> w.shape, round(w.centre_x_px, 1), round(float(w.to_full_x(w.centre_x)), 6)
+    ((64, 256), 209.5, 209.5)
+    """
+    work, sx, sy = to_working(crop, size_px=p.work_size_px)
+    if not np.isfinite(work).all():  # cheaper after resizing
+        work = np.nan_to_num(work, nan=0.0, posinf=1.0, neginf=0.0)
+    return Working(work, local_contrast(work, sigma_px=p.contrast_sigma_work_px), sx, sy, region)
+
+
+# -- 2. band candidates
+
+
+@dataclass(frozen=True)
+class Bands:
+    """Aponeurosis candidates and the strip profiles they came from, working pixels.
+
+    ``bright``: bright bands (either aponeurosis); ``steps``: dark-above/bright-below steps (the
+    deep aponeurosis's upper edge). Profiles have shape ``(rows, strips)``: ``ridge`` of the
+    horizontal-ridge filter, ``intensity`` of the smoothed image, ``step`` its downward
+    derivative, ``edge`` of the image blurred along the bands only; ``x_strips`` the strips'
+    centres; ``band_free`` (shape of the region) is False about the strong bands.
+    """
+
+    bright: tuple[Band, ...]
+    steps: tuple[Band, ...]
+    ridge: np.ndarray
+    intensity: np.ndarray
+    step: np.ndarray
+    edge: np.ndarray
+    x_strips: np.ndarray
+    band_free: np.ndarray
+
+    @property
+    def strongest(self) -> float:
+        return max((b.strength for b in self.bright), default=0.0)
+
+    def strong(self, p: MeasureParams) -> list[Band]:
+        """The bands whose strength is at least ``pre_band_frac`` of the strongest."""
+        return [b for b in self.bright if b.strength >= p.pre_band_frac * self.strongest]
+
+
+def _candidates(profiles: np.ndarray, xs: np.ndarray, w: Working, p: MeasureParams, n: int) -> list[Band]:
+    return band_candidates(
+        profiles, xs, w.centre_x,
+        max_angle_rad=math.radians(p.apo_max_angle_deg),
+        angle_step_rad=math.radians(p.apo_angle_step_deg),
+        n_candidates=n,
+        min_separation_px=max(2.0, p.apo_min_separation_frac * w.shape[0]),
+    )
+
+
+def find_bands(w: Working, p: MeasureParams, prior: Measurement | None = None) -> Bands:
+    """Long near-horizontal bright bands and dark-to-bright steps across the region.
+
+    With a ``prior`` (the previous cine frame) only candidates near its aponeurosis lines are
+    kept (when at least two are).
+
+    Examples
+    --------
+    >>> img = np.zeros((120, 256), np.float32); img[20:23] = 1.0; img[90:93] = 1.0
+    >>> w = working_region(img, Roi(0, 0, 256, 120), MeasureParams())
+    >>> [round(b.y_centre) for b in find_bands(w, MeasureParams()).bright][:2]
+    [21, 91]
+    """
+    rows, cols = w.shape
+    # along-band blur once; the edge search uses it as is, the ridge filter blurs it further across
+    edge_img = cv2.GaussianBlur(w.image, (0, 0), sigmaX=p.apo_sigma_x_work_px, sigmaY=p.apo_edge_sigma_y_work_px)
+    extra = math.sqrt(max(p.apo_sigma_y_work_px**2 - p.apo_edge_sigma_y_work_px**2, 0.01))
+    hr, smooth = horizontal_ridges(edge_img, sigma_x_px=0.0, sigma_y_px=extra, return_smoothed=True,
+                                   scale_sigma_y_px=p.apo_sigma_y_work_px)
+    prof, xs = strip_profiles(hr, n_strips=p.apo_strips)
+    iprof = strip_profiles(smooth, n_strips=p.apo_strips)[0]
+    eprof = strip_profiles(edge_img, n_strips=p.apo_strips)[0]
+    # the deep aponeurosis as observers draw it: the upper edge of its (often wide, diffuse)
+    # bright zone, a long dark-above/bright-below step; its centre line would sit inside the
+    # zone, and a second bright band beneath (the next muscle's septa) would compete with it
+    sprof = np.maximum(np.gradient(iprof, axis=0), 0.0)
+    bright = _candidates(prof, xs, w, p, p.apo_candidates)
+    steps = _candidates(sprof, xs, w, p, p.deep_step_candidates)
+    if prior is not None:
+        bright = _near_prior(bright, prior, w, p) or bright
+        steps = _near_prior(steps, prior, w, p) or steps
+    yy = np.arange(rows, dtype=np.float32)[:, None]
+    xx = np.arange(cols, dtype=np.float32)[None, :]
+    smax = max((b.strength for b in bright), default=0.0)
+    band_free = np.ones((rows, cols), bool)
+    for b in bright:
+        if b.strength >= p.pre_band_frac * smax:
+            band_free &= np.abs(yy - np.asarray(b.y_at(xx), dtype=np.float32)) > p.pre_band_halfwidth_work_px
+    return Bands(tuple(bright), tuple(steps), prof, iprof, sprof, eprof, xs, band_free)
+
+
+def _near_prior(cands: list[Band], prior: Measurement, w: Working, p: MeasureParams) -> list[Band]:
+    """Candidates within ``prior_reach_frac`` of the height of the prior's aponeurosis lines."""
+    if prior.superficial is None or prior.deep is None:
+        return []
+    rows = w.shape[0]
+    keep = []
+    for ln in (prior.superficial, prior.deep):
+        yw = w.to_work_y(float(ln.y_at(w.centre_x_px)))
+        keep.extend(b for b in cands if abs(b.y_centre - yw) <= p.prior_reach_frac * rows)
+    uniq = {id(b): b for b in keep}
+    out = sorted(uniq.values(), key=lambda b: b.y_centre)
+    return out if len(out) >= 2 else []
+
+
+def _spec_kw(p: MeasureParams) -> dict:
+    return dict(min_angle_rad=math.radians(p.fas_min_angle_deg), max_angle_rad=math.radians(p.fas_max_angle_deg),
+                r_lo=p.fas_r_lo, r_hi=p.fas_r_hi, bin_deg=p.fas_bin_deg, smooth_deg=p.fas_smooth_deg,
+                refine_half_deg=p.fas_refine_half_deg)
+
+
+def _inner_mask(w: Working, bands: Bands, p: MeasureParams) -> np.ndarray:
+    """The region less ``pre_margin_frac`` of its height at top and bottom and the strong bands."""
+    rows, cols = w.shape
+    yy = np.arange(rows, dtype=np.float32)[:, None]
+    inner = (yy >= p.pre_margin_frac * rows) & (yy <= (1 - p.pre_margin_frac) * rows) & np.ones((1, cols), bool)
+    return inner & bands.band_free
+
+
+# -- 3. a first orientation
+
+
+def first_orientation(w: Working, bands: Bands, p: MeasureParams, sign: int | None = None) -> float:
+    """Magnitude of the fascicle angle (working pixels, radians) before the muscle is known.
+
+    The layers between consecutive strong bands are examined one by one: those whose spectrum
+    shows a clear one-sided peak qualify (a muscle, not fat septa or a band's leftovers), scored
+    by that contrast and the square root of their area; the uppermost layer scoring at least
+    ``layer_rel_score`` of the best gives the estimate (the superficial muscle is the one imaged:
+    gastrocnemius over soleus, vastus lateralis over intermedius; thin fat layers are not).
+    Without such a layer the whole region does, and without any oblique texture
+    ``fallback_angle_deg``. Its sign is not used: a deeper muscle or a fat layer can give it.
+    """
+    rows, cols = w.shape
+    img = w.contrast
+    spec_kw = _spec_kw(p)
+    inner = _inner_mask(w, bands, p)
+    xx = np.arange(cols, dtype=np.float32)[None, :]
+    yy = np.arange(rows, dtype=np.float32)[:, None]
+    hw = p.pre_band_halfwidth_work_px
+    edges = [None, *bands.strong(p), None]
+    lo_deg = p.fas_min_angle_deg + 1.0
+    found = []
+    for upper, lower in zip(edges[:-1], edges[1:]):
+        top = 0 if upper is None else int(max(0, math.floor(min(upper.y_at(0.0), upper.y_at(cols - 1.0)) + hw)))
+        bot = rows if lower is None else int(min(rows, math.ceil(max(lower.y_at(0.0), lower.y_at(cols - 1.0)) - hw)))
+        if bot - top < p.layer_min_frac * rows:
+            continue
+        sub_y = yy[top:bot]
+        mask = np.ones((bot - top, cols), bool)
+        if upper is not None:
+            mask &= sub_y >= np.asarray(upper.y_at(xx), dtype=np.float32) + hw
+        if lower is not None:
+            mask &= sub_y <= np.asarray(lower.y_at(xx), dtype=np.float32) - hw
+        mask &= inner[top:bot]
+        if mask.mean() < 0.5:
+            continue
+        est = spectral_orientation(img[top:bot], apodised_window(mask, sigma_px=p.window_sigma_work_px),
+                                   sign=sign, square=False, **spec_kw)
+        if (math.isfinite(est.angle_rad) and est.direction_margin >= p.layer_min_margin
+                and est.sharpness >= p.layer_min_sharpness and abs(math.degrees(est.angle_rad)) >= lo_deg):
+            found.append((est.direction_margin * math.sqrt(float(mask.sum()) / (rows * cols)), est))
+    if found:
+        top_score = max(f[0] for f in found)
+        est = next(est for score, est in found if score >= p.layer_rel_score * top_score)
+    else:
+        est = spectral_orientation(img, apodised_window(inner, sigma_px=p.window_sigma_work_px), sign=sign, **spec_kw)
+    return abs(est.angle_rad) if math.isfinite(est.angle_rad) else math.radians(p.fallback_angle_deg)
+
+
+# -- 4. the aponeurosis pair
+
+
+@dataclass(frozen=True)
+class Pair:
+    """The chosen aponeuroses (working pixels) or ``None`` with the ``reason``.
+
+    ``sign`` is the direction the pair's evidence favoured; ``score`` and ``runner_up_score`` are
+    the best pair's and the best clearly different pair's (:func:`detection.muscle.choose_pair`).
+    """
+
+    superficial: Band | None
+    deep: Band | None
+    sign: int | None = None
+    score: float = 0.0
+    runner_up_score: float = 0.0
+    reason: str = ""
+
+    @property
+    def found(self) -> bool:
+        return self.superficial is not None and self.deep is not None
+
+
+def _fascicle_evidence(w: Working, bands: Bands, theta0: float, p: MeasureParams) -> np.ndarray:
+    """Signed oblique evidence: ridges at ``+theta0`` integrated along that direction, less the same
+    at ``-theta0`` (positive where lines rising to the right dominate), shape of the region."""
+    rows, cols = w.shape
+    dxx, dyy, dxy = hessian(w.contrast, sigma_px=p.fas_sigma_work_px)
+    e_pos = oriented_ridge(dxx, dyy, dxy, theta0)
+    e_neg = oriented_ridge(dxx, dyy, dxy, -theta0)
+    # the evidence only has to tell layers apart: half resolution is enough
+    half = (max(1, cols // 2), max(1, rows // 2))
+    length = max(3, p.evidence_length_work_px // 2)
+    ev = (line_integral(cv2.resize(e_pos, half, interpolation=cv2.INTER_AREA), theta0, length_px=length)
+          - line_integral(cv2.resize(e_neg, half, interpolation=cv2.INTER_AREA), -theta0, length_px=length))
+    ev = cv2.resize(ev, (cols, rows), interpolation=cv2.INTER_LINEAR)
+    # the bands' own edges respond to oblique filters (a tilted bright band looks like a line at a
+    # small angle): their neighbourhoods carry no fascicle evidence
+    ev[~bands.band_free] = 0.0
+    return ev
+
+
+def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, sign: int | None = None) -> Pair:
+    """The superficial and deep aponeurosis: the muscle whose fascicles fill the region.
+
+    Only bands whose line score is at least ``apo_min_prominence`` times the median line's
+    through the region qualify. Of those, the pair enclosing the most sign-consistent fascicle
+    evidence at ``+-theta0`` wins (rows without it cost a share;
+    :func:`detection.muscle.choose_pair`); with ``sign`` only that direction is weighed. The two lines are then refined (sub-pixel per-strip peaks, a robust line fit) and
+    moved to the bands' muscle-side edges, where observers draw them.
+    """
+    rows = w.shape[0]
+    # an aponeurosis stands out from the muscle's own texture; a region inside the muscle has none
+    bright = [b for b in bands.bright if b.prominence >= p.apo_min_prominence]
+    steps = [b for b in bands.steps if b.prominence >= p.apo_min_prominence]
+    if not bright or not steps:
+        return Pair(None, None, reason="no band in the region stands out from the muscle's texture "
+                                       "(a region inside the muscle)")
+    evidence = _fascicle_evidence(w, bands, theta0, p)
+    chosen: BandPair | None = choose_pair(
+        bright, evidence, deep_bands=steps,
+        min_thickness_px=p.min_thickness_frac * rows,
+        margin_px=p.pair_margin_work_px,
+        tau=p.pair_tau, band_weight=p.pair_band_weight, upper_rel_score=p.pair_upper_rel_score,
+        sign=sign,
+    )
+    if chosen is None:
+        return Pair(None, None, reason="no pair of long bright bands with fascicles between them")
+    sup = refine_band(chosen.superficial, bands.ridge, bands.x_strips, search_px=p.apo_search_work_px,
+                      intensity=bands.intensity, centroid_half_px=p.apo_centroid_half_work_px)
+    deep = refine_band(chosen.deep, bands.step, bands.x_strips, search_px=p.deep_step_search_work_px)
+    # the superficial line goes to its band's muscle-side edge (the deep one is already an edge),
+    # looked for within a share of the thickness
+    xc = w.centre_x
+    reach = p.apo_edge_reach_frac * max(float(deep.y_at(xc) - sup.y_at(xc)), 1.0)
+    sup = inner_edge(sup, bands.edge, bands.x_strips, toward=+1, reach_px=reach, level=p.apo_edge_level,
+                     fit_slope=True)
+    if float(deep.y_at(xc) - sup.y_at(xc)) < 0.5 * p.min_thickness_frac * rows:
+        return Pair(None, None, reason="no muscle layer between the bands: their edges meet")
+    return Pair(sup, deep, chosen.sign, chosen.score, chosen.runner_up_score)
+
+
+# -- 5. the muscle band's window
+
+
+def muscle_window(w: Working, bands: Bands, pair: Pair, p: MeasureParams) -> tuple[np.ndarray, np.ndarray]:
+    """The muscle band between the aponeuroses (less ``fas_margin_frac`` of the thickness at each)
+    as a boolean mask and its apodised window, shape of the region; without a pair, the region
+    less its margins and strong bands."""
+    rows, cols = w.shape
+    if not pair.found:
+        mask = _inner_mask(w, bands, p)
+    else:
+        yy = np.arange(rows, dtype=np.float32)[:, None]
+        xx = np.arange(cols, dtype=np.float32)[None, :]
+        top = np.asarray(pair.superficial.y_at(xx), dtype=np.float32)
+        bot = np.asarray(pair.deep.y_at(xx), dtype=np.float32)
+        m = p.fas_margin_frac * max(float(pair.deep.y_at(w.centre_x) - pair.superficial.y_at(w.centre_x)), 1.0)
+        mask = (yy >= top + m) & (yy <= bot - m)
+        if mask.sum() < p.min_band_area_work_px:
+            mask = (yy >= top) & (yy <= bot)
+    return mask, apodised_window(mask, sigma_px=p.window_sigma_work_px)
+
+
+def _bbox(sel: np.ndarray) -> tuple[slice, slice]:
+    r = np.flatnonzero(sel.any(axis=1))
+    c = np.flatnonzero(sel.any(axis=0))
+    if r.size == 0 or c.size == 0:
+        return slice(None), slice(None)
+    return slice(int(r[0]), int(r[-1]) + 1), slice(int(c[0]), int(c[-1]) + 1)
+
+
+# -- 6. the direction
+
+
+@dataclass(frozen=True)
+class Direction:
+    """Which way the fascicles rise (``sign`` +1: right) and how that was decided.
+
+    ``source`` is ``"given"`` (by the user, or a previous frame that was given it) or
+    ``"detected"``; ``estimate`` the band's free spectral estimate when one was made.
+    """
+
+    sign: int
+    source: str
+    estimate: SpectralOrientation | None = None
+
+    @property
+    def rise(self) -> Rise:
+        return Rise.RIGHT if self.sign > 0 else Rise.LEFT
+
+
+def fascicle_direction(
+    w: Working, window: np.ndarray, pair: Pair, p: MeasureParams, *, given: Direction | None = None,
+    prior_sign: int | None = None,
+) -> Direction:
+    """The fascicles' direction: ``given`` as it is, else from the muscle band's spectrum.
+
+    The antisymmetric spectrum of the band says which way its fascicles lean. A hint (the
+    previous cine frame's sign, else the pair's evidence) overrides it only when the spectrum is
+    not decisive (contrast below ``direction_override_margin``).
+    """
+    if given is not None:
+        return given
+    sl = _bbox(window > 1e-3)
+    est = spectral_orientation(w.contrast[sl], window[sl], sign=None, **_spec_kw(p),
+                               compensate_psf=p.fas_compensate_psf, psf_search_deg=p.fas_psf_search_deg)
+    hint = prior_sign if prior_sign is not None else pair.sign
+    if not math.isfinite(est.angle_rad):
+        return Direction(hint if hint is not None else 1, "detected")
+    sign = 1 if est.angle_rad > 0 else -1
+    if hint is not None and sign != hint and est.direction_margin < p.direction_override_margin:
+        return Direction(hint, "detected")
+    return Direction(sign, "detected", est)
+
+
+# -- 7. the fascicle orientation
+
+
+@dataclass(frozen=True)
+class Orientation:
+    """The band's spectral estimate with the chosen sign (working pixels) and the same estimate in
+    ``n_sub_regions`` side-by-side parts of the band (radians; nan where a part is empty)."""
+
+    estimate: SpectralOrientation
+    sub_angles_rad: tuple[float, ...]
+
+    @property
+    def measured(self) -> bool:
+        return math.isfinite(self.estimate.angle_rad)
+
+
+def fascicle_orientation(w: Working, window: np.ndarray, direction: Direction, p: MeasureParams) -> Orientation:
+    """The fascicle angle over the muscle band: the antisymmetric spectrum with the direction fixed."""
+    sl = _bbox(window > 1e-3)
+    img, win = w.contrast[sl], window[sl]
+    est = direction.estimate
+    if est is None or not math.isfinite(est.angle_rad) or (est.angle_rad > 0) != (direction.sign > 0):
+        est = spectral_orientation(img, win, sign=direction.sign, **_spec_kw(p),
+                                   compensate_psf=p.fas_compensate_psf, psf_search_deg=p.fas_psf_search_deg)
+    return Orientation(est, tuple(_sub_angles(img, win, direction.sign, p)))
+
+
+def _sub_angles(img: np.ndarray, win: np.ndarray, sign: int, p: MeasureParams) -> list[float]:
+    """The spectral estimate in ``n_sub_regions`` side-by-side parts of the band."""
+    n_sub = p.n_sub_regions
+    out: list[float] = []
+    if n_sub < 2 or img.shape[1] < 6 * n_sub or img.shape[0] < 16:
+        return out
+    # at half resolution: these only measure agreement (for the confidence)
+    half = (img.shape[1] // 2, img.shape[0] // 2)
+    img = cv2.resize(img, half, interpolation=cv2.INTER_AREA)
+    win = cv2.resize(win, half, interpolation=cv2.INTER_AREA)
+    edges = np.linspace(0, img.shape[1], n_sub + 1).round().astype(int)
+    for a, b in zip(edges[:-1], edges[1:]):
+        ww = win[:, a:b]
+        if float(ww.sum()) < 12:
+            out.append(float("nan"))
+            continue
+        out.append(spectral_orientation(img[:, a:b], ww, sign=sign, square=False, **_spec_kw(p)).angle_rad)
+    return out
+
+
+# -- 8. derived values
+
+
+@dataclass(frozen=True)
+class Derived:
+    """The results in full-image pixels (``None`` where not measurable, with ``warnings``)."""
+
+    fascicle_angle_rad: float | None
+    superficial: LineFit | None
+    deep: LineFit | None
+    thickness_px: float | None
+    fascicle_length_px: float | None
+    fascicle_line_px: tuple[float, float, float, float] | None
+    warnings: tuple[str, ...] = ()
+
+
+def _band_to_line(band: Band, w: Working, rise: Rise) -> LineFit:
+    xc = w.centre_x_px
+    xcw = w.centre_x
+    sx, sy = w.scale_x, w.scale_y
+    yw = float(band.y_at(xcw))
+    # curve in full pixels about the full-image centre: y = sum c_k (x - xc)^k
+    curve: tuple[float, ...] = ()
+    if len(band.curve) == 3:
+        a, b, c = band.curve
+        # work: y_w = a u^2 + b u + c with u = x_w - band.x_centre; x_w = (x - xc) sx + xcw
+        d = xcw - band.x_centre
+        a2 = a * sx * sx
+        b2 = (2 * a * d + b) * sx
+        c2 = a * d * d + b * d + c
+        curve = (a2 / sy, b2 / sy, float(w.to_full_y(c2)))
+    return line_fit(x_centre_px=xc, y_centre_px=float(w.to_full_y(yw)), slope=band.slope * sx / sy, rise=rise,
+                    curve=curve, score=band.strength)
+
+
+def derived_values(w: Working, pair: Pair, direction: Direction, orientation: Orientation) -> Derived:
+    """Fascicle angle, aponeurosis lines, thickness and fascicle length as ``DESIGN.md`` defines them."""
+    warnings: list[str] = []
+    angle = abs(w.angle_to_full(orientation.estimate.angle_rad)) if orientation.measured else None
+    if angle is None:
+        warnings.append("fascicle angle not measured: no oblique line-like texture in the region")
+    if not pair.found:
+        warnings.append("thickness, pennation angle and fascicle length need both aponeuroses: not measured")
+        return Derived(angle, None, None, None, None, None, tuple(warnings))
+    rise = direction.rise
+    sup, deep = _band_to_line(pair.superficial, w, rise), _band_to_line(pair.deep, w, rise)
+    thick = thickness_px(sup, deep, w.centre_x_px)
+    length = fline = None
+    if angle is not None:
+        rep = representative_fascicle(sup, deep, fascicle_angle_rad=angle, rise=rise, x_px=w.centre_x_px)
+        if rep is None:
+            warnings.append("fascicle length not measured: the fascicle is parallel to an aponeurosis")
+        else:
+            length, fline = rep
+    return Derived(angle, sup, deep, thick, length, fline, tuple(warnings))
+
+
+# -- 9. confidence
+
+#: The evidence features the quality is computed from, in ``MeasureParams.quality_weights`` order.
+QUALITY_FEATURES = ("log_contrast", "opposite_ratio", "runner_up_ratio", "log_deep_prominence",
+                    "inner_band_ratio", "log_band_area")
+
+_REASONS = {
+    "log_contrast": "weak one-sided fascicle texture (spectral contrast {contrast:.2f})",
+    "opposite_ratio": "the other fascicle direction reaches {opposite_pct:.0f} % of the chosen one's strength",
+    "runner_up_ratio": "another fascicle orientation reaches {runner_pct:.0f} % of the chosen one's strength",
+    "log_deep_prominence": "the deep aponeurosis barely stands out from the muscle's texture",
+    "inner_band_ratio": "a band inside the muscle is nearly as bright as the superficial aponeurosis "
+                        "(the aponeurosis pair may be wrong)",
+    "log_band_area": "little muscle texture to measure (a small or thin band)",
+}
+
+
+@dataclass(frozen=True)
+class Confidence:
+    """``quality`` (0..1), the evidence ``features`` it was computed from, and the warnings."""
+
+    quality: float
+    features: dict
+    warnings: tuple[str, ...] = ()
+
+
+def _inner_band_ratio(bands: Bands, pair: Pair, rows: int) -> float:
+    """The strongest bright band well inside the pair over the superficial aponeurosis's band."""
+    if not pair.found:
+        return 0.0
+    near = 0.05 * rows
+    sy, dy = pair.superficial.y_centre, pair.deep.y_centre
+    own = [b.strength for b in bands.bright if abs(b.y_centre - sy) <= near]
+    ref = max(own) if own else min(b.strength for b in bands.bright)
+    inside = [b.strength for b in bands.bright if sy + near < b.y_centre < dy - near]
+    return max(inside) / max(ref, 1e-12) if inside else 0.0
+
+
+def confidence(orientation: Orientation, pair: Pair, bands: Bands, mask: np.ndarray, direction: Direction,
+               p: MeasureParams) -> Confidence:
+    """How much to trust the result: the estimated probability that it is not a gross error.
+
+    ``quality = 1 / (1 + exp(-(b0 + sum_i b_i f_i)))`` over the scale-free evidence features
+    :data:`QUALITY_FEATURES`: the band spectrum's one-sided contrast (log), the other
+    direction's and the best other orientation's contrast relative to it, the deep
+    aponeurosis's prominence (log), the brightest band inside the muscle relative to the
+    superficial aponeurosis's, and the band's area in working pixels (log). The weights
+    ``MeasureParams.quality_weights`` were fitted (logistic regression) to whether each result
+    on ``us-labelled`` and ``us-masks`` was a gross error: fascicle angle more than 5 deg off,
+    the wrong direction, or thickness more than 15 % off. Below ``warn_quality`` a warning says
+    so and names the one or two features furthest below a typical good result
+    (``MeasureParams.quality_typical``).
+    """
+    est = orientation.estimate
+    if not orientation.measured:
+        return Confidence(0.0, {})
+    c = max(est.direction_margin, 1e-3)
+    f = {
+        "log_contrast": math.log(c),
+        "opposite_ratio": est.opposite_contrast / c,
+        "runner_up_ratio": est.runner_up_contrast / c,
+        # without a pair nothing rests on an aponeurosis: a neutral, typical value
+        "log_deep_prominence": math.log(pair.deep.prominence) if pair.found else math.log(10.0),
+        "inner_band_ratio": _inner_band_ratio(bands, pair, mask.shape[0]),
+        "log_band_area": math.log(max(float(mask.sum()), 1.0)),
+    }
+    b0, *b = p.quality_weights
+    z = b0 + sum(bi * f[k] for bi, k in zip(b, QUALITY_FEATURES))
+    q = 1.0 / (1.0 + math.exp(-z))
+    warnings = []
+    if direction.source == "given" and est.opposite_contrast > max(2.0 * est.direction_margin, p.direction_override_margin):
+        other = "left" if direction.sign > 0 else "right"
+        warnings.append(f"the fascicles look as if they rise to the {other}, against the given direction; "
+                        f"check --rise")
+    if q < p.warn_quality:
+        cost = {k: bi * (f[k] - t) for bi, k, t in zip(b, QUALITY_FEATURES, p.quality_typical)}
+        if est.runner_up_contrast == est.opposite_contrast:
+            cost.pop("runner_up_ratio")  # the same peak: told once, as the other direction
+        worst = [k for k in sorted(cost, key=cost.get) if cost[k] < 0][:2]
+        values = dict(contrast=est.direction_margin, opposite_pct=100 * f["opposite_ratio"],
+                      runner_pct=100 * f["runner_up_ratio"])
+        why = "; ".join(_REASONS[k].format(**values) for k in worst) or "weak evidence"
+        warnings.append(f"likely wrong (quality {q:.2f}): {why}; check the overlay")
+    return Confidence(q, f, tuple(warnings))
