@@ -80,7 +80,10 @@ def _grid(n_rows: int, n_cols: int, r_lo: float, r_hi: float, bin_deg: float):
     fx2 = (fx * fx * np.ones_like(r)).ravel()[idx]
     shell = np.minimum(((r.ravel()[idx] - r_lo) / max(r_hi - r_lo, 1e-12) * _PSF_RINGS).astype(np.intp),
                        _PSF_RINGS - 1)
-    return idx, a, b, counts, centres, weight, fx2, shell
+    # each sample's mirror image about the beam axis, (fx, -fy): row -k of the half-plane transform
+    n_half = fx.shape[1]
+    mirror = ((-(idx // n_half)) % n_rows) * n_half + idx % n_half
+    return idx, mirror, a, b, counts, centres, weight, fx2, shell
 
 
 def lateral_blur_slope(power: np.ndarray, angle_deg: np.ndarray, fx2: np.ndarray, shell: np.ndarray, *,
@@ -229,11 +232,11 @@ def spectral_orientation(
 
     n_r, n_c = (size(max(rows, cols)),) * 2 if square else (size(rows), size(cols))
     spec = np.fft.rfft2(v, s=(n_r, n_c))
-    idx, a_deg, b, counts, centres, rw, fx2, shell = _grid(n_r, n_c, r_lo, r_hi, bin_deg)
-    power = spec.real * spec.real + spec.imag * spec.imag
-    # (fx, -fy) is row -k of the half-plane transform: the sample's mirror image about the beam axis
-    p_sym = power.ravel()[idx] * rw
-    p_anti = p_sym - power[(-np.arange(n_r)) % n_r].ravel()[idx] * rw
+    idx, mirror, a_deg, b, counts, centres, rw, fx2, shell = _grid(n_r, n_c, r_lo, r_hi, bin_deg)
+    flat = spec.ravel()
+    z, zm = flat[idx], flat[mirror]
+    p_sym = (z.real * z.real + z.imag * z.imag) * rw
+    p_anti = p_sym - (zm.real * zm.real + zm.imag * zm.imag) * rw
     sigma_bins = smooth_deg / bin_deg
     prof = _profile(p_sym, b, counts, sigma_bins)
     prof_anti = _profile(p_anti, b, counts, sigma_bins)
@@ -247,7 +250,10 @@ def spectral_orientation(
     peaks = in_range & peak & (contrast > 0)
     side = peaks if sign is None else peaks & (np.sign(centres) == sign)
     if not side.any():
-        return SpectralOrientation(float("nan"), 0.0, 0.0, np.radians(centres), prof)
+        # nothing leans this way (a given sign the image contradicts): say how strong the other was
+        other = peaks & (np.sign(centres) == -sign) if sign is not None else peaks
+        opp = float(contrast[other].max()) if other.any() else 0.0
+        return SpectralOrientation(float("nan"), 0.0, 0.0, np.radians(centres), prof, opposite_contrast=opp)
     i = int(np.flatnonzero(side)[np.argmax(contrast[side])])
     theta = float(centres[i])
     sgn = 1 if theta > 0 else -1

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from pennaview.detection.fascicle import fascicle_segments, hessian, oriented_ridge
+from pennaview.detection.fascicle import fascicle_segments, oriented_ridge
 from pennaview.detection.field import find_ultrasound_field
 from pennaview.measurement import stages as st
 from pennaview.measurement.params import MeasureParams
@@ -144,7 +144,7 @@ def _measure_region(
     warnings += [*derived.warnings, *conf.warnings]
     segs = np.empty((0, 4))
     if segments and orientation.measured:
-        segs = _segments(w, mask, orientation.estimate.angle_rad, p)
+        segs = _segments(w, mask, orientation.estimate.angle_rad)
     return Measurement(
         roi=region,
         fascicles_rise=direction.rise,
@@ -163,9 +163,9 @@ def _measure_region(
     )
 
 
-def _segments(w: st.Working, mask: np.ndarray, angle_rad: float, p: MeasureParams) -> np.ndarray:
+def _segments(w: st.Working, mask: np.ndarray, angle_rad: float) -> np.ndarray:
     """The fascicle segments drawn on overlays, ``(n, 4)`` full-image ``x1, y1, x2, y2``."""
-    resp = oriented_ridge(*hessian(w.contrast, sigma_px=p.fas_sigma_work_px), angle_rad)
+    resp = oriented_ridge(*w.hessian, angle_rad)
     sw = fascicle_segments(resp, mask, angle_rad=angle_rad)
     if not sw.size:
         return np.empty((0, 4))

@@ -101,6 +101,9 @@ class MeasureParams:
     n_sub_regions: int = 3
     # the band's spectrum overrides the pair's direction only with at least this margin (0..1)
     direction_override_margin: float = 0.3
+    # lines leaning the other way at this share of the chosen direction's spectral contrast make
+    # the direction undecidable (warned; on the real sets 4 good results and 4 gross errors reach it)
+    ambiguous_direction_ratio: float = 0.8
     # quality: a logistic function of the evidence features (``stages.QUALITY_FEATURES``):
     # intercept, then one weight per feature; fitted to whether each result on us-labelled and
     # us-masks (599 images) was a gross error (angle > 5 deg off, wrong direction, thickness

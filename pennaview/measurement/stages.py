@@ -60,7 +60,8 @@ class Working:
     """The region resized to the working resolution, with the conversions to full-image pixels.
 
     ``image`` and ``contrast`` have shape ``(rows, cols)``; ``scale_x``, ``scale_y`` are working
-    pixels per input pixel (they differ by rounding only).
+    pixels per input pixel (they differ by rounding only); ``hessian`` is ``(dxx, dyy, dxy)`` of
+    ``contrast`` at the fascicles' scale (the evidence and the overlay's segments share it).
     """
 
     image: np.ndarray
@@ -68,6 +69,7 @@ class Working:
     scale_x: float
     scale_y: float
     region: Roi
+    hessian: tuple[np.ndarray, np.ndarray, np.ndarray] = ()
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -115,7 +117,8 @@ def working_region(crop: np.ndarray, region: Roi, p: MeasureParams) -> Working:
     work, sx, sy = to_working(crop, size_px=p.work_size_px)
     if not np.isfinite(work).all():  # cheaper after resizing
         work = np.nan_to_num(work, nan=0.0, posinf=1.0, neginf=0.0)
-    return Working(work, local_contrast(work, sigma_px=p.contrast_sigma_work_px), sx, sy, region)
+    contrast = local_contrast(work, sigma_px=p.contrast_sigma_work_px)
+    return Working(work, contrast, sx, sy, region, hessian(contrast, sigma_px=p.fas_sigma_work_px))
 
 
 # -- 2. band candidates
@@ -307,7 +310,7 @@ def _fascicle_evidence(w: Working, bands: Bands, theta0: float, p: MeasureParams
     """Signed oblique evidence: ridges at ``+theta0`` integrated along that direction, less the same
     at ``-theta0`` (positive where lines rising to the right dominate), shape of the region."""
     rows, cols = w.shape
-    dxx, dyy, dxy = hessian(w.contrast, sigma_px=p.fas_sigma_work_px)
+    dxx, dyy, dxy = w.hessian
     e_pos = oriented_ridge(dxx, dyy, dxy, theta0)
     e_neg = oriented_ridge(dxx, dyy, dxy, -theta0)
     # the evidence only has to tell layers apart: half resolution is enough
@@ -371,7 +374,14 @@ def muscle_window(w: Working, bands: Bands, pair: Pair, p: MeasureParams) -> tup
     less its margins and strong bands."""
     rows, cols = w.shape
     if not pair.found:
-        mask = _inner_mask(w, bands, p)
+        # inside a muscle the "bands" are its own texture: cut out only those that stand out
+        # (cutting strips out of the window would stripe its spectrum)
+        yy = np.arange(rows, dtype=np.float32)[:, None]
+        xx = np.arange(cols, dtype=np.float32)[None, :]
+        mask = (yy >= p.pre_margin_frac * rows) & (yy <= (1 - p.pre_margin_frac) * rows) & np.ones((1, cols), bool)
+        for b in bands.strong(p):
+            if b.prominence >= p.apo_min_prominence:
+                mask &= np.abs(yy - np.asarray(b.y_at(xx), dtype=np.float32)) > p.pre_band_halfwidth_work_px
     else:
         yy = np.arange(rows, dtype=np.float32)[:, None]
         xx = np.arange(cols, dtype=np.float32)[None, :]
@@ -594,8 +604,13 @@ def confidence(orientation: Orientation, pair: Pair, bands: Bands, mask: np.ndar
     (``MeasureParams.quality_typical``).
     """
     est = orientation.estimate
+    warnings = []
+    if direction.source == "given" and est.opposite_contrast > max(2.0 * est.direction_margin, p.direction_override_margin):
+        other = "left" if direction.sign > 0 else "right"
+        warnings.append(f"the fascicles look as if they rise to the {other}, against the given direction; "
+                        f"check --rise")
     if not orientation.measured:
-        return Confidence(0.0, {})
+        return Confidence(0.0, {}, tuple(warnings))
     c = max(est.direction_margin, 1e-3)
     f = {
         "log_contrast": math.log(c),
@@ -609,14 +624,15 @@ def confidence(orientation: Orientation, pair: Pair, bands: Bands, mask: np.ndar
     b0, *b = p.quality_weights
     z = b0 + sum(bi * f[k] for bi, k in zip(b, QUALITY_FEATURES))
     q = 1.0 / (1.0 + math.exp(-z))
-    warnings = []
-    if direction.source == "given" and est.opposite_contrast > max(2.0 * est.direction_margin, p.direction_override_margin):
-        other = "left" if direction.sign > 0 else "right"
-        warnings.append(f"the fascicles look as if they rise to the {other}, against the given direction; "
-                        f"check --rise")
+    if direction.source == "detected" and f["opposite_ratio"] >= p.ambiguous_direction_ratio:
+        # two oblique textures leaning opposite ways about equally: which is the muscle's is not
+        # decidable from the spectrum (tilted septa against steep fascicles, two muscles)
+        q = min(q, p.warn_quality - 0.01)
+        warnings.append(f"direction uncertain: lines leaning the other way reach {100 * f['opposite_ratio']:.0f} % "
+                        f"of the chosen direction's strength; give --rise if you know it")
     if q < p.warn_quality:
         cost = {k: bi * (f[k] - t) for bi, k, t in zip(b, QUALITY_FEATURES, p.quality_typical)}
-        if est.runner_up_contrast == est.opposite_contrast:
+        if est.runner_up_contrast == est.opposite_contrast or warnings:
             cost.pop("runner_up_ratio")  # the same peak: told once, as the other direction
         worst = [k for k in sorted(cost, key=cost.get) if cost[k] < 0][:2]
         values = dict(contrast=est.direction_margin, opposite_pct=100 * f["opposite_ratio"],

@@ -1,0 +1,265 @@
+"""Each stage of the measurement on its own, on synthetic inputs with exact truth.
+
+The stages are those of :mod:`pennaview.measurement.stages`; ``measure`` runs them in order. Also
+here: the direction override (``rise=``), a region inside the muscle, and the confidence's
+warnings on results that are known to be wrong.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from pennaview.detection.spectral import spectral_orientation
+from pennaview.measurement import MeasureParams, measure
+from pennaview.measurement import stages as st
+from pennaview.measurement.result import Rise
+from pennaview.phantom import make_phantom
+from pennaview.types import Roi
+
+P = MeasureParams()
+KW = dict(min_angle_rad=math.radians(3), max_angle_rad=math.radians(75))
+
+
+def _lines(shape, angle_deg, spacing, width=1, value=1.0):
+    """Bright straight lines at screen ``angle_deg`` (rising right when positive), every ``spacing`` px."""
+    img = np.zeros(shape, np.float32)
+    rows, cols = shape
+    t = math.tan(math.radians(angle_deg))
+    for c in range(-3 * max(shape), 3 * max(shape), spacing):
+        cv2.line(img, (0, rows - 1 - c), (cols - 1, int(round(rows - 1 - c - t * (cols - 1)))), value, width)
+    return img
+
+
+def _lateral_speckle(shape, seed, sx=4.0, sy=0.8):
+    """Speckle as a scanner blurs it: far wider across the beam than along it (symmetric)."""
+    rng = np.random.default_rng(seed)
+    n = rng.standard_normal(shape).astype(np.float32)
+    return cv2.GaussianBlur(n, (0, 0), sigmaX=sx, sigmaY=sy)
+
+
+# -- the antisymmetric spectrum
+
+
+@pytest.mark.parametrize("angle", [8.0, 20.0, 35.0, 50.0])
+@pytest.mark.parametrize("sign", [1, -1])
+def test_weak_lines_beat_a_strong_symmetric_speckle_lobe(angle, sign):
+    """Laterally smeared speckle puts a broad, strong lobe near the horizontal on both sides; it is
+    mirror-symmetric, so it cancels, and weak oblique lines of one sign are found under it."""
+    shape = (128, 256)
+    speckle = _lateral_speckle(shape, seed=int(angle))
+    lines = _lines(shape, sign * angle, spacing=9)
+    img = speckle / speckle.std() + 0.5 * lines / lines.std()
+    est = spectral_orientation(img, np.ones(shape, np.float32), **KW)
+    assert np.sign(est.angle_rad) == sign
+    assert math.degrees(est.angle_rad) == pytest.approx(sign * angle, abs=0.5)
+
+
+def test_mirror_image_gives_the_mirror_angle_exactly():
+    img = _lateral_speckle((96, 160), seed=3) + 0.4 * _lines((96, 160), 27.0, spacing=8)
+    win = np.ones_like(img)
+    a = spectral_orientation(img, win, **KW)
+    b = spectral_orientation(np.ascontiguousarray(img[:, ::-1]), win, **KW)
+    assert b.angle_rad == pytest.approx(-a.angle_rad, abs=1e-9)
+    assert b.direction_margin == pytest.approx(a.direction_margin, abs=1e-9)
+
+
+def test_pure_symmetric_speckle_has_no_direction():
+    """Speckle alone leans neither way: its best one-sided contrast (the largest of many noisy
+    bins) stays well below that of real lines, and about as strong a peak leans the other way."""
+    win = np.ones((128, 256), np.float32)
+    for seed in range(4):
+        est = spectral_orientation(_lateral_speckle((128, 256), seed=seed), win, **KW)
+        assert est.direction_margin < 0.5
+        assert est.opposite_contrast > 0.5 * est.direction_margin
+    lines = spectral_orientation(_lines((128, 256), 20.0, 9) + 0.5 * _lateral_speckle((128, 256), 0), win, **KW)
+    assert lines.direction_margin > 0.8
+
+
+def test_a_given_sign_is_kept_and_the_other_side_reported():
+    img = _lines((128, 256), 30.0, spacing=9) + 0.3 * _lateral_speckle((128, 256), seed=1)
+    forced = spectral_orientation(img, np.ones_like(img), sign=-1, **KW)
+    # nothing leans that way: no angle, and how strong the other side was
+    assert not math.isfinite(forced.angle_rad) or forced.angle_rad < 0
+    assert forced.opposite_contrast > max(2 * forced.direction_margin, 0.8)
+
+
+# -- the stages on a phantom
+
+
+@pytest.fixture(scope="module")
+def phantom():
+    return make_phantom(fascicle_angle_deg=25.0, rise=Rise.LEFT, noise=0.4, seed=11, superficial_angle_deg=1.0,
+                        deep_angle_deg=-2.0)
+
+
+@pytest.fixture(scope="module")
+def staged(phantom):
+    region = phantom.truth.roi
+    crop = phantom.pixels[region.slices].astype(np.float32)
+    w = st.working_region(crop, region, P)
+    bands = st.find_bands(w, P)
+    theta0 = st.first_orientation(w, bands, P)
+    pair = st.aponeurosis_pair(w, bands, theta0, P)
+    mask, window = st.muscle_window(w, bands, pair, P)
+    direction = st.fascicle_direction(w, window, pair, P)
+    orientation = st.fascicle_orientation(w, window, direction, P)
+    derived = st.derived_values(w, pair, direction, orientation)
+    conf = st.confidence(orientation, pair, bands, mask, direction, P)
+    return dict(w=w, bands=bands, theta0=theta0, pair=pair, mask=mask, direction=direction,
+                orientation=orientation, derived=derived, conf=conf)
+
+
+def test_working_region_round_trips_coordinates(staged):
+    w = staged["w"]
+    for x in (0.0, 17.5, 300.0):
+        assert float(w.to_full_x(w.to_work_x(x))) == pytest.approx(x, abs=1e-9)
+        assert float(w.to_full_y(w.to_work_y(x))) == pytest.approx(x, abs=1e-9)
+    assert w.angle_to_full(w.angle_to_work(0.4)) == pytest.approx(0.4, abs=1e-12)
+    assert max(w.shape) == P.work_size_px
+
+
+def test_bands_include_both_aponeuroses_and_stand_out(staged, phantom):
+    w, bands = staged["w"], staged["bands"]
+    t = phantom.truth
+    ys = [float(w.to_full_y(b.y_centre)) for b in bands.bright]
+    for y_true in (t.superficial_y_px, t.superficial_y_px + t.thickness_px):
+        near = [b for b, y in zip(bands.bright, ys) if abs(y - y_true) < 15]
+        assert near and max(b.prominence for b in near) >= P.apo_min_prominence
+
+
+def test_first_orientation_is_the_fascicles_magnitude(staged, phantom):
+    w = staged["w"]
+    got = abs(w.angle_to_full(staged["theta0"]))
+    assert math.degrees(got) == pytest.approx(math.degrees(phantom.truth.fascicle_angle_rad), abs=1.5)
+
+
+def test_pair_is_the_muscle(staged, phantom):
+    pair, w = staged["pair"], staged["w"]
+    assert pair.found and pair.sign == -1
+    t = phantom.truth
+    assert float(w.to_full_y(pair.superficial.y_at(w.centre_x))) == pytest.approx(t.superficial_y_px, abs=3)
+    thick = float(pair.deep.y_at(w.centre_x) - pair.superficial.y_at(w.centre_x)) / w.scale_y
+    assert thick == pytest.approx(t.thickness_px, rel=0.02)
+
+
+def test_window_lies_between_the_aponeuroses(staged):
+    pair, mask, w = staged["pair"], staged["mask"], staged["w"]
+    rows = np.flatnonzero(mask[:, int(w.centre_x)])
+    assert rows.min() > pair.superficial.y_at(w.centre_x)
+    assert rows.max() < pair.deep.y_at(w.centre_x)
+
+
+def test_direction_is_detected_and_a_given_one_kept(staged):
+    assert staged["direction"].rise is Rise.LEFT and staged["direction"].source == "detected"
+    given = st.Direction(1, "given")
+    w, pair = staged["w"], staged["pair"]
+    _, window = st.muscle_window(w, staged["bands"], pair, P)
+    assert st.fascicle_direction(w, window, pair, P, given=given) is given
+
+
+def test_orientation_and_derived_values(staged, phantom):
+    t = phantom.truth
+    d = staged["derived"]
+    assert math.degrees(d.fascicle_angle_rad) == pytest.approx(math.degrees(t.fascicle_angle_rad), abs=0.3)
+    assert d.thickness_px == pytest.approx(t.thickness_px, rel=0.01)
+    assert d.fascicle_length_px > d.thickness_px / math.sin(d.fascicle_angle_rad + 0.2)
+    assert len(staged["orientation"].sub_angles_rad) == P.n_sub_regions
+
+
+def test_confidence_of_a_clean_phantom(staged):
+    conf = staged["conf"]
+    assert conf.quality > 0.9 and conf.warnings == ()
+    assert set(conf.features) == set(st.QUALITY_FEATURES)
+
+
+# -- the override, a region inside the muscle, warnings on known failures
+
+
+@pytest.mark.parametrize("rise", [Rise.RIGHT, Rise.LEFT])
+def test_given_rise_is_reported_as_given(rise):
+    ph = make_phantom(fascicle_angle_deg=30.0, rise=rise, seed=2)
+    detected = measure(ph.pixels, roi=ph.truth.roi)
+    given = measure(ph.pixels, roi=ph.truth.roi, rise=rise.value)
+    assert detected.rise_source == "detected" and given.rise_source == "given"
+    assert given.fascicles_rise is rise
+    assert given.fascicle_angle_rad == pytest.approx(detected.fascicle_angle_rad, abs=1e-9)
+    assert given.to_dict()["rise_source"] == "given"
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_a_wrong_given_rise_says_so(seed):
+    ph = make_phantom(fascicle_angle_deg=30.0, rise=Rise.RIGHT, seed=seed)
+    m = measure(ph.pixels, roi=ph.truth.roi, rise="left")
+    assert m.fascicles_rise is Rise.LEFT and m.rise_source == "given"
+    assert any("against the given direction" in w for w in m.warnings)
+    assert m.quality < P.warn_quality
+
+
+def test_bad_rise_is_named():
+    ph = make_phantom(seed=1)
+    with pytest.raises(ValueError, match="`rise` must be 'right' or 'left'"):
+        measure(ph.pixels, rise="up")
+
+
+def test_a_prior_passes_a_given_direction_on():
+    ph = make_phantom(fascicle_angle_deg=20.0, rise=Rise.RIGHT, seed=4)
+    first = measure(ph.pixels, roi=ph.truth.roi, rise="right")
+    nxt = measure(ph.pixels, roi=ph.truth.roi, prior=first)
+    assert nxt.rise_source == "given" and nxt.fascicles_rise is Rise.RIGHT
+
+
+@pytest.mark.parametrize("angle", [20.0, 30.0, 45.0])
+@pytest.mark.parametrize("rise", [Rise.RIGHT, Rise.LEFT])
+def test_region_inside_the_muscle_gives_the_angle_and_nulls(angle, rise):
+    """No aponeurosis in the region: the mean fascicle angle of the lines in it; thickness,
+    pennation and fascicle length are null, and a warning says why. (A phantom fascicle flatter
+    than ``apo_max_angle_deg`` is one long bright line and may pass for an aponeurosis.)"""
+    ph = make_phantom(fascicle_angle_deg=angle, rise=rise, seed=int(angle), noise=0.4)
+    t = ph.truth
+    top = int(t.superficial_y_px + 0.2 * t.thickness_px)
+    inner = Roi(t.roi.x + 20, top, t.roi.w - 40, int(0.6 * t.thickness_px))
+    m = measure(ph.pixels, roi=inner)
+    assert m.fascicles_rise is rise
+    assert math.degrees(m.fascicle_angle_rad) == pytest.approx(angle, abs=0.5)
+    assert m.superficial is None and m.deep is None
+    assert m.thickness_px is None and m.fascicle_length_px is None and m.pennation_angle_rad is None
+    assert any("need both aponeuroses" in w for w in m.warnings)
+
+
+@pytest.mark.parametrize("tilt", [0.0, 2.0])
+@pytest.mark.parametrize("angle", [40.0, 55.0])
+def test_steep_fascicles_under_near_horizontal_septa_keep_their_direction(angle, tilt):
+    """Bright near-horizontal septa (fat, aponeurosis texture, reverberation) inside the region
+    must not turn a steep muscle into a flat one, either way round."""
+    ph = make_phantom(fascicle_angle_deg=angle, rise=Rise.LEFT, seed=7, noise=0.4)
+    px = np.clip(ph.pixels.astype(np.float32) + _lines(ph.pixels.shape, tilt, spacing=23, width=2, value=0.6), 0, 1)
+    for img, rise in ((px, Rise.LEFT), (np.ascontiguousarray(px[:, ::-1]), Rise.RIGHT)):
+        m = measure(img, roi=Roi.full(img.shape))
+        assert m.fascicles_rise is rise
+        assert math.degrees(m.fascicle_angle_rad) == pytest.approx(angle, abs=1.5)
+
+
+@pytest.mark.parametrize("angle", [40.0, 55.0])
+def test_septa_leaning_the_other_way_make_the_direction_uncertain(angle):
+    """Clean septa tilted 4 deg one way against steep fascicles leaning the other: the spectrum
+    cannot tell which is the muscle, and the result says so instead of a confident number."""
+    ph = make_phantom(fascicle_angle_deg=angle, rise=Rise.LEFT, seed=7, noise=0.4)
+    px = np.clip(ph.pixels.astype(np.float32) + _lines(ph.pixels.shape, 4.0, spacing=23, width=2, value=0.6), 0, 1)
+    m = measure(px, roi=Roi.full(px.shape))
+    if m.fascicles_rise is Rise.RIGHT:  # the septa won
+        assert any(w.startswith("direction uncertain") for w in m.warnings)
+        assert m.quality < P.warn_quality
+    given = measure(px, roi=Roi.full(px.shape), rise="left")
+    assert math.degrees(given.fascicle_angle_rad) == pytest.approx(angle, abs=1.5)
+
+
+def test_texture_free_region_warns():
+    rng = np.random.default_rng(0)
+    noise = cv2.GaussianBlur(rng.random((300, 400)).astype(np.float32), (0, 0), sigmaX=3, sigmaY=1)
+    m = measure(noise)
+    assert m.quality < P.warn_quality
+    assert any(w.startswith("likely wrong") or "not measured" in w for w in m.warnings)
