@@ -76,18 +76,14 @@ def collect(shared: Path) -> list[dict]:
     field) and its region moves."""
     items = []
     labelled, masks, single = shared / LABELLED_DIR.name, shared / MASKS_DIR.name, shared / SINGLE_DIR.name
-    if (labelled / "labels.csv").is_file():
-        for lab in load_labels(labelled):
-            items.append(dict(dataset="us-labelled", set=lab["set"], path=str(labelled / lab["path"]),
+    for name, folder, load, set_key in (("us-labelled", labelled, load_labels, "set"),
+                                        ("us-masks", masks, load_masks, "group")):
+        if not (folder / "labels.csv").is_file():
+            print(f"no labels.csv in {folder}; {name} left out", file=sys.stderr)
+            continue
+        for lab in load(folder):
+            items.append(dict(dataset=name, set=lab[set_key], path=str(folder / lab["path"]),
                               rel=lab["path"], roi=lab["roi"]))
-    else:
-        print(f"no labels.csv in {labelled}; us-labelled left out", file=sys.stderr)
-    if (masks / "labels.csv").is_file():
-        for lab in load_masks(masks):
-            items.append(dict(dataset="us-masks", set=lab["group"], path=str(masks / lab["path"]),
-                              rel=lab["path"], roi=lab["roi"]))
-    else:
-        print(f"no labels.csv in {masks}; us-masks left out", file=sys.stderr)
     if single.is_dir():
         for p in single_images(single):
             items.append(dict(dataset="us-single", set="us-single", path=str(p), rel=p.name, roi=None))

@@ -38,6 +38,12 @@ class MeasureParams:
     # muscle's own texture: its line score must be this many times the region's median line
     # score (inside a muscle the strongest bands reach 1.5-2.5 times, aponeuroses 4-30 times)
     apo_min_prominence: float = 2.5
+    # ... and an aponeurosis bounding the muscle stands out far more than a septum inside it: a
+    # band this many times as prominent beyond a chosen line replaces it, unless the layer between
+    # holds fascicles of the other sign (mean evidence below this share of a typical muscle row's,
+    # negated: another muscle)
+    apo_outer_rel_prominence: float = 3.0
+    apo_outer_opposite_frac: float = 0.3
     # per-strip peak search about a candidate line when refining it
     apo_search_work_px: float = 4.0
     # the superficial line is moved to its band's muscle-side edge (where observers draw it),
@@ -109,8 +115,9 @@ class MeasureParams:
     # us-masks (599 images) was a gross error (angle > 5 deg off, wrong direction, thickness
     # > 15 % off), ``scripts/calibrate_quality.py``; the feature values of a typical good result
     # (their medians), from which a warning's reasons are told
-    quality_weights: tuple[float, ...] = (-18.6, 0.471, -0.391, -0.927, 0.484, -1.56, 2.17)
-    quality_typical: tuple[float, ...] = (-0.467, 0.194, 0.592, 2.58, 0.275, 9.86)
-    # below this quality the result is likely wrong and says so (cross-validated, leaving out one
-    # of the six groups at a time: 52 % of the gross errors warned, 10 % of the good results)
-    warn_quality: float = 0.8
+    quality_weights: tuple[float, ...] = (-13.4, 0.318, -0.589, -0.985, 0.505, -1.52, 1.64)
+    quality_typical: tuple[float, ...] = (-0.482, 0.196, 0.593, 2.59, 0.273, 9.86)
+    # below this quality the result is likely wrong and says so: 61 % of the gross errors and 10 %
+    # of the good results on the two sets (cross-validated, leaving out one of the six groups at a
+    # time: 39 % and 12 %)
+    warn_quality: float = 0.85

@@ -331,7 +331,9 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
     Only bands whose line score is at least ``apo_min_prominence`` times the median line's
     through the region qualify. Of those, the pair enclosing the most sign-consistent fascicle
     evidence at ``+-theta0`` wins (rows without it cost a share;
-    :func:`detection.muscle.choose_pair`); with ``sign`` only that direction is weighed. The two lines are then refined (sub-pixel per-strip peaks, a robust line fit) and
+    :func:`detection.muscle.choose_pair`); with ``sign`` only that direction is weighed. A far
+    more prominent band just beyond a chosen line replaces it (:func:`_outer_aponeuroses`).
+    The two lines are then refined (sub-pixel per-strip peaks, a robust line fit) and
     moved to the bands' muscle-side edges, where observers draw them.
     """
     rows = w.shape[0]
@@ -351,6 +353,7 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
     )
     if chosen is None:
         return Pair(None, None, reason="no pair of long bright bands with fascicles between them")
+    chosen = _outer_aponeuroses(chosen, bright, steps, evidence, p)
     sup = refine_band(chosen.superficial, bands.ridge, bands.x_strips, search_px=p.apo_search_work_px,
                       intensity=bands.intensity, centroid_half_px=p.apo_centroid_half_work_px)
     deep = refine_band(chosen.deep, bands.step, bands.x_strips, search_px=p.deep_step_search_work_px)
@@ -363,6 +366,38 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
     if float(deep.y_at(xc) - sup.y_at(xc)) < 0.5 * p.min_thickness_frac * rows:
         return Pair(None, None, reason="no muscle layer between the bands: their edges meet")
     return Pair(sup, deep, chosen.sign, chosen.score, chosen.runner_up_score)
+
+
+def _outer_aponeuroses(chosen: BandPair, bright: list[Band], steps: list[Band], evidence: np.ndarray,
+                       p: MeasureParams) -> BandPair:
+    """Widen the pair to a far more prominent band beyond either line, unless another muscle
+    lies between.
+
+    An aponeurosis bounding a muscle stands out far more than a septum inside it; where a band
+    ``apo_outer_rel_prominence`` times as prominent as a chosen line lies beyond it, and the layer
+    between holds no fascicles of the other sign (its mean evidence is above
+    ``-apo_outer_opposite_frac`` of a typical muscle row's), the chosen line was intramuscular
+    (a muscle whose fascicles are faint near one aponeurosis) and the prominent band is the
+    aponeurosis.
+    """
+    rows = evidence.shape[0]
+    row_ev = evidence.mean(axis=1) * chosen.sign
+    typical = max(float(np.quantile(np.abs(row_ev), 0.9)), 1e-12)
+
+    def same_muscle(y0: float, y1: float) -> bool:
+        a, b = int(max(0.0, y0)), int(min(float(rows), y1))
+        return b - a < 2 or float(row_ev[a:b].mean()) > -p.apo_outer_opposite_frac * typical
+
+    k = p.apo_outer_rel_prominence
+    sup, deep = chosen.superficial, chosen.deep
+    up = [b for b in bright if b.y_centre < sup.y_centre and b.prominence >= k * sup.prominence
+          and same_muscle(b.y_centre, sup.y_centre)]
+    down = [b for b in steps if b.y_centre > deep.y_centre and b.prominence >= k * deep.prominence
+            and same_muscle(deep.y_centre, b.y_centre)]
+    if not up and not down:
+        return chosen
+    return replace(chosen, superficial=max(up, key=lambda b: b.prominence) if up else sup,
+                   deep=max(down, key=lambda b: b.prominence) if down else deep)
 
 
 # -- 5. the muscle band's window

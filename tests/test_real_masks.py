@@ -1,0 +1,154 @@
+"""The measurement on recordings it was not developed on (``../shared/data/us-masks``), the
+label-free checks on a sample of every real image, and the warnings where it is known to fail.
+
+One default parameter set; each us-masks image is measured in its labelled region. The bounds
+are the levels reached (``scripts/benchmark_accuracy.py``, ``scripts/benchmark_invariance.py``)
+with a small margin, so that no change can quietly make the analysis worse; where a level is
+short of the issue's target, the comment says by how much.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from concurrent.futures import ProcessPoolExecutor
+
+import cv2
+import numpy as np
+import pytest
+
+from pennaview.io.convert import to_grey
+from pennaview.measurement import MeasureParams, measure
+from pennaview.types import Roi
+
+pytestmark = pytest.mark.realdata
+
+GROUPS = ("512x512", "660x556", "800x652")
+# group: (fascicle-angle MAE deg, median absolute error deg, wrong directions, thickness MAE px)
+# reached: 1.92 / 1.42 / 0 / 4.8; 2.80 / 1.37 / 1 / 12.4; 2.56 / 1.97 / 1 / 27.8.
+# The issue's targets are MAE 1.5 and median 1.0 deg over the set, thickness MAE 5 px: not met.
+BOUNDS = {
+    "512x512": (2.15, 1.6, 1, 5.5),
+    "660x556": (3.1, 1.6, 2, 13.7),
+    "800x652": (2.85, 2.2, 2, 30.5),
+}
+
+
+def _grey(path):
+    return to_grey(cv2.imread(str(path), cv2.IMREAD_UNCHANGED), channel_order="bgr")
+
+
+def _one(args):
+    path, roi_text = args
+    px = _grey(path)
+    m = measure(px, roi=Roi.parse(roi_text), segments=False)
+    return m
+
+
+def _f(v):
+    return float(v) if v.strip() else None
+
+
+@pytest.fixture(scope="module")
+def masks(masks_dir):
+    with open(masks_dir / "labels.csv", newline="") as fh:
+        labels = list(csv.DictReader(fh))
+    with ProcessPoolExecutor(2) as ex:
+        ms = list(ex.map(_one, [(masks_dir / lab["path"], lab["roi"]) for lab in labels], chunksize=8))
+    return list(zip(labels, ms))
+
+
+@pytest.mark.parametrize("group", GROUPS)
+def test_masks_fascicle_angle_and_direction(masks, group):
+    mae, med, wrong_max, _ = BOUNDS[group]
+    rows = [(lab, m) for lab, m in masks if lab["path"].startswith(group) and lab["fascicle_angle_deg"].strip()]
+    assert all(m.fascicle_angle_rad is not None for _, m in rows)
+    err = np.array([math.degrees(m.fascicle_angle_rad) - float(lab["fascicle_angle_deg"]) for lab, m in rows])
+    wrong = sum(m.fascicles_rise.value != lab["fascicles_rise"] for lab, m in rows)
+    assert np.abs(err).mean() <= mae
+    assert np.median(np.abs(err)) <= med
+    assert wrong <= wrong_max
+
+
+@pytest.mark.parametrize("group", GROUPS)
+def test_masks_thickness(masks, group):
+    rows = [(lab, m) for lab, m in masks if lab["path"].startswith(group) and lab["roi_kind"] == "aponeuroses"
+            and lab["thickness_px"].strip() and m.thickness_px is not None]
+    err = np.array([m.thickness_px - float(lab["thickness_px"]) for lab, m in rows])
+    assert np.abs(err).mean() <= BOUNDS[group][3]
+
+
+def test_gross_errors_mostly_carry_a_warning_and_good_results_rarely(masks):
+    """A confident wrong number is the worst output: the calibrated quality warns on most gross
+    errors (angle > 5 deg off, wrong direction, thickness > 15 % off). Reached on us-masks: 39 of
+    56 gross errors warned (70 %), 62 of 359 good results (17 %); the issue's target over both
+    real sets, 90 % and 10 %, is not met."""
+    gross = good = gross_warned = good_warned = 0
+    for lab, m in masks:
+        bad, judged = False, False
+        a = _f(lab["fascicle_angle_deg"])
+        if a is not None and m.fascicle_angle_rad is not None:
+            judged = True
+            bad |= abs(math.degrees(m.fascicle_angle_rad) - a) > 5 or m.fascicles_rise.value != lab["fascicles_rise"]
+        t = _f(lab["thickness_px"])
+        if t is not None and lab["roi_kind"] == "aponeuroses" and m.thickness_px is not None:
+            judged = True
+            bad |= abs(m.thickness_px - t) > 0.15 * t
+        if not judged:
+            continue
+        warned = m.quality < MeasureParams().warn_quality
+        assert warned == any(w.startswith(("likely wrong", "direction uncertain")) for w in m.warnings)
+        if bad:
+            gross, gross_warned = gross + 1, gross_warned + warned
+        else:
+            good, good_warned = good + 1, good_warned + warned
+    assert gross_warned >= 0.62 * gross
+    assert good_warned <= 0.2 * good
+
+
+# -- label-free checks on a sample of every real image
+
+
+def _sample(labelled_dir, masks_dir, step=9):
+    out = []
+    with open(labelled_dir / "labels.csv", newline="") as fh:
+        out += [(labelled_dir / r["path"], r["roi"]) for r in csv.DictReader(fh)][::step]
+    with open(masks_dir / "labels.csv", newline="") as fh:
+        out += [(masks_dir / r["path"], r["roi"]) for r in csv.DictReader(fh)][::step]
+    return out
+
+
+def _checks(args):
+    path, roi_text = args
+    px = _grey(path)
+    roi = Roi.parse(roi_text) if roi_text.strip() else Roi.full(px.shape)
+    base = measure(px, roi=roi, segments=False)
+    mir = measure(np.ascontiguousarray(px[:, ::-1]), roi=Roi(px.shape[1] - roi.x - roi.w, roi.y, roi.w, roi.h),
+                  segments=False)
+    rows = px.shape[0]
+    st = cv2.resize(px, (px.shape[1], int(round(1.5 * rows))), interpolation=cv2.INTER_LINEAR)
+    y = int(round(1.5 * roi.y))
+    stretched = measure(st, roi=Roi(roi.x, y, roi.w, min(int(round(1.5 * roi.h)), st.shape[0] - y)), segments=False)
+    return base, mir, stretched
+
+
+@pytest.fixture(scope="module")
+def checks(labelled_dir, masks_dir):
+    with ProcessPoolExecutor(2) as ex:
+        return list(ex.map(_checks, _sample(labelled_dir, masks_dir), chunksize=4))
+
+
+def test_mirror_gives_the_same_angle_and_the_other_direction(checks):
+    """The issue's check: on at least 99 % of images (reached: all 68 of the sample)."""
+    ok = [abs(b.fascicle_angle_rad - m.fascicle_angle_rad) <= math.radians(0.3) and b.fascicles_rise != m.fascicles_rise
+          for b, m, _ in checks]
+    assert np.mean(ok) >= 0.97
+
+
+def test_vertical_stretch_steepens_as_a_line_does(checks):
+    """Stretched by 1.5 a line at alpha turns to atan(1.5 tan alpha). Reached on the sample (68
+    images): MAE 1.13 deg and 1 direction change (the issue's target: 1.5 deg and none)."""
+    d = [math.degrees(s.fascicle_angle_rad - math.atan(1.5 * math.tan(b.fascicle_angle_rad))) for b, _, s in checks]
+    flips = sum(b.fascicles_rise != s.fascicles_rise for b, _, s in checks)
+    assert np.abs(d).mean() <= 1.4
+    assert flips <= 2
