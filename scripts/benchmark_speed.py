@@ -18,7 +18,6 @@ import time
 from pathlib import Path
 
 import cv2
-import numpy as np
 
 from pennaview.measurement import measure
 from pennaview.phantom import make_phantom

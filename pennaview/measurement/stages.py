@@ -176,7 +176,6 @@ def find_bands(w: Working, p: MeasureParams, prior: Measurement | None = None) -
     >>> [round(b.y_centre) for b in find_bands(w, MeasureParams()).bright][:2]
     [21, 91]
     """
-    rows, cols = w.shape
     # along-band blur once; the edge search uses it as is, the ridge filter blurs it further across
     edge_img = cv2.GaussianBlur(w.image, (0, 0), sigmaX=p.apo_sigma_x_work_px, sigmaY=p.apo_edge_sigma_y_work_px)
     extra = math.sqrt(max(p.apo_sigma_y_work_px**2 - p.apo_edge_sigma_y_work_px**2, 0.01))
@@ -194,14 +193,20 @@ def find_bands(w: Working, p: MeasureParams, prior: Measurement | None = None) -
     if prior is not None:
         bright = _near_prior(bright, prior, w, p) or bright
         steps = _near_prior(steps, prior, w, p) or steps
+    smax = max((b.strength for b in bright), default=0.0)
+    band_free = _away_from([b for b in bright if b.strength >= p.pre_band_frac * smax], w.shape, p)
+    return Bands(tuple(bright), tuple(steps), prof, iprof, sprof, eprof, xs, band_free)
+
+
+def _away_from(bands: list[Band], shape: tuple[int, int], p: MeasureParams) -> np.ndarray:
+    """False within ``pre_band_halfwidth_work_px`` of any of ``bands``, shape ``shape``."""
+    rows, cols = shape
     yy = np.arange(rows, dtype=np.float32)[:, None]
     xx = np.arange(cols, dtype=np.float32)[None, :]
-    smax = max((b.strength for b in bright), default=0.0)
-    band_free = np.ones((rows, cols), bool)
-    for b in bright:
-        if b.strength >= p.pre_band_frac * smax:
-            band_free &= np.abs(yy - np.asarray(b.y_at(xx), dtype=np.float32)) > p.pre_band_halfwidth_work_px
-    return Bands(tuple(bright), tuple(steps), prof, iprof, sprof, eprof, xs, band_free)
+    away = np.ones((rows, cols), bool)
+    for b in bands:
+        away &= np.abs(yy - np.asarray(b.y_at(xx), dtype=np.float32)) > p.pre_band_halfwidth_work_px
+    return away
 
 
 def _near_prior(cands: list[Band], prior: Measurement, w: Working, p: MeasureParams) -> list[Band]:
@@ -224,12 +229,11 @@ def _spec_kw(p: MeasureParams) -> dict:
                 refine_half_deg=p.fas_refine_half_deg)
 
 
-def _inner_mask(w: Working, bands: Bands, p: MeasureParams) -> np.ndarray:
-    """The region less ``pre_margin_frac`` of its height at top and bottom and the strong bands."""
-    rows, cols = w.shape
+def _inner_mask(w: Working, away: np.ndarray, p: MeasureParams) -> np.ndarray:
+    """The region less ``pre_margin_frac`` of its height at top and bottom, where ``away``."""
+    rows = w.shape[0]
     yy = np.arange(rows, dtype=np.float32)[:, None]
-    inner = (yy >= p.pre_margin_frac * rows) & (yy <= (1 - p.pre_margin_frac) * rows) & np.ones((1, cols), bool)
-    return inner & bands.band_free
+    return (yy >= p.pre_margin_frac * rows) & (yy <= (1 - p.pre_margin_frac) * rows) & away
 
 
 # -- 3. a first orientation
@@ -249,7 +253,7 @@ def first_orientation(w: Working, bands: Bands, p: MeasureParams, sign: int | No
     rows, cols = w.shape
     img = w.contrast
     spec_kw = _spec_kw(p)
-    inner = _inner_mask(w, bands, p)
+    inner = _inner_mask(w, bands.band_free, p)
     xx = np.arange(cols, dtype=np.float32)[None, :]
     yy = np.arange(rows, dtype=np.float32)[:, None]
     hw = p.pre_band_halfwidth_work_px
@@ -411,12 +415,8 @@ def muscle_window(w: Working, bands: Bands, pair: Pair, p: MeasureParams) -> tup
     if not pair.found:
         # inside a muscle the "bands" are its own texture: cut out only those that stand out
         # (cutting strips out of the window would stripe its spectrum)
-        yy = np.arange(rows, dtype=np.float32)[:, None]
-        xx = np.arange(cols, dtype=np.float32)[None, :]
-        mask = (yy >= p.pre_margin_frac * rows) & (yy <= (1 - p.pre_margin_frac) * rows) & np.ones((1, cols), bool)
-        for b in bands.strong(p):
-            if b.prominence >= p.apo_min_prominence:
-                mask &= np.abs(yy - np.asarray(b.y_at(xx), dtype=np.float32)) > p.pre_band_halfwidth_work_px
+        prominent = [b for b in bands.strong(p) if b.prominence >= p.apo_min_prominence]
+        mask = _inner_mask(w, _away_from(prominent, w.shape, p), p)
     else:
         yy = np.arange(rows, dtype=np.float32)[:, None]
         xx = np.arange(cols, dtype=np.float32)[None, :]
