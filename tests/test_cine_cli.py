@@ -208,3 +208,17 @@ def test_no_track_keeps_raw_values(tmp_path, loop):
     _run([avi, "--out", out, "--quiet", "--no-track", "--workers", "1"])
     rows = _rows(out)
     assert all(r["tracked"] == "0" and r["fascicle_angle_deg"] == r["fascicle_angle_raw_deg"] for r in rows)
+
+
+@pytest.mark.parametrize("rise", [None, "right", "left"])
+def test_rise_is_given_to_every_frame(tmp_path, loop, rise):
+    """The phantom loop rises right: without --rise it is detected, with it every frame is
+    measured with the given direction (a wrong one is said to be against the image)."""
+    frames, _ = loop
+    avi = write_avi(tmp_path / "loop.avi", frames[:6], fps=30.0)
+    out = tmp_path / "res.csv"
+    _run([avi, "--out", out, "--workers", "1", "--quiet"] + (["--rise", rise] if rise else []))
+    rows = _rows(out)
+    assert {r["rise_source"] for r in rows} == {"given" if rise else "detected"}
+    assert {r["fascicles_rise"] for r in rows} == {rise or "right"}
+    assert all(("check --rise" in r["warning"]) == (rise == "left") for r in rows)

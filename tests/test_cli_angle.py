@@ -43,6 +43,25 @@ def test_json_contract(phantom_png):
     assert isinstance(obj["warnings"], list)
 
 
+@pytest.mark.parametrize("rise", ["left", "LEFT", "right"])
+def test_rise_is_given_and_reported(phantom_png, rise):
+    path, _ = phantom_png
+    res = runner.invoke(app, ["angle", str(path), "--json", "--rise", rise])
+    assert res.exit_code == 0, res.stderr
+    obj = json.loads(res.stdout)
+    assert obj["fascicles_rise"] == rise.lower() and obj["rise_source"] == "given"
+    # the phantom rises left: giving right is contradicted, and says so
+    assert any("check --rise" in w for w in obj["warnings"]) == (rise == "right")
+
+
+@pytest.mark.parametrize("bad", ["up", "", " "])
+def test_bad_rise_is_one_error_line(phantom_png, bad):
+    path, _ = phantom_png
+    res = runner.invoke(app, ["angle", str(path), "--rise", bad])
+    assert res.exit_code == 2
+    assert "--rise" in error_line(res) and "right or left" in error_line(res)
+
+
 def test_without_scale_mm_are_null_and_roi_is_reported(phantom_png):
     path, _ = phantom_png
     res = runner.invoke(app, ["angle", str(path), "--json", "--roi", "20,30,500,400"])

@@ -8,6 +8,7 @@ warnings on results that are known to be wrong.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -155,10 +156,13 @@ def test_window_lies_between_the_aponeuroses(staged):
 
 def test_direction_is_detected_and_a_given_one_kept(staged):
     assert staged["direction"].rise is Rise.LEFT and staged["direction"].source == "detected"
-    given = st.Direction(1, "given")
     w, pair = staged["w"], staged["pair"]
     _, window = st.muscle_window(w, staged["bands"], pair, P)
-    assert st.fascicle_direction(w, window, pair, P, given=given) is given
+    agreeing = st.fascicle_direction(w, window, pair, P, given=st.Direction(-1, "given"))
+    assert (agreeing.sign, agreeing.source, agreeing.contradicted) == (-1, "given", False)
+    assert agreeing.estimate is not None and agreeing.estimate.angle_rad < 0
+    wrong = st.fascicle_direction(w, window, pair, P, given=st.Direction(1, "given"))
+    assert (wrong.sign, wrong.source, wrong.contradicted) == (1, "given", True)
 
 
 def test_orientation_and_derived_values(staged, phantom):
@@ -166,8 +170,8 @@ def test_orientation_and_derived_values(staged, phantom):
     d = staged["derived"]
     assert math.degrees(d.fascicle_angle_rad) == pytest.approx(math.degrees(t.fascicle_angle_rad), abs=0.3)
     assert d.thickness_px == pytest.approx(t.thickness_px, rel=0.01)
-    assert d.fascicle_length_px > d.thickness_px / math.sin(d.fascicle_angle_rad + 0.2)
-    assert len(staged["orientation"].sub_angles_rad) == P.n_sub_regions
+    assert d.fascicle_length_px == pytest.approx(t.fascicle_length_px, rel=0.02)
+    assert staged["orientation"].estimate.angle_rad < 0  # rises left
 
 
 def test_confidence_of_a_clean_phantom(staged):
@@ -250,9 +254,10 @@ def test_septa_leaning_the_other_way_make_the_direction_uncertain(angle):
     ph = make_phantom(fascicle_angle_deg=angle, rise=Rise.LEFT, seed=7, noise=0.4)
     px = np.clip(ph.pixels.astype(np.float32) + _lines(ph.pixels.shape, 4.0, spacing=23, width=2, value=0.6), 0, 1)
     m = measure(px, roi=Roi.full(px.shape))
-    if m.fascicles_rise is Rise.RIGHT:  # the septa won
-        assert any(w.startswith("direction uncertain") for w in m.warnings)
-        assert m.quality < P.warn_quality
+    # either the fascicles win, or the septa do and the result says it is unsure
+    right_and_sure = m.fascicles_rise is Rise.LEFT and math.degrees(m.fascicle_angle_rad) == pytest.approx(angle, abs=1.5)
+    warned = any(w.startswith("direction uncertain") for w in m.warnings) and m.quality < P.warn_quality
+    assert right_and_sure or warned
     given = measure(px, roi=Roi.full(px.shape), rise="left")
     assert math.degrees(given.fascicle_angle_rad) == pytest.approx(angle, abs=1.5)
 
@@ -262,4 +267,38 @@ def test_texture_free_region_warns():
     noise = cv2.GaussianBlur(rng.random((300, 400)).astype(np.float32), (0, 0), sigmaX=3, sigmaY=1)
     m = measure(noise)
     assert m.quality < P.warn_quality
-    assert any(w.startswith("likely wrong") or "not measured" in w for w in m.warnings)
+    assert any(w.startswith(("likely wrong", "direction uncertain")) for w in m.warnings)
+
+
+@pytest.mark.parametrize("shape", [(300, 400), (12, 700), (480, 560)])
+def test_blank_region_measures_nothing(shape):
+    m = measure(np.full(shape, 0.5, np.float32), roi=Roi.full(shape))
+    assert m.fascicle_angle_rad is None and m.thickness_px is None and m.quality == 0.0
+    assert m.warnings == ("nothing measured: the region is blank (no texture)",)
+
+
+def test_a_prior_of_the_other_direction_does_not_spoil_the_pair():
+    """A cine frame whose previous frame had the other direction: when the band clearly
+    disagrees, the direction flips and the aponeuroses are chosen again for it."""
+    left = make_phantom(fascicle_angle_deg=20.0, rise=Rise.LEFT, seed=3)
+    prior = measure(left.pixels, roi=left.truth.roi)
+    ph = make_phantom(fascicle_angle_deg=20.0, rise=Rise.RIGHT, seed=4)
+    m = measure(ph.pixels, roi=ph.truth.roi, prior=prior)
+    assert m.fascicles_rise is Rise.RIGHT
+    assert m.thickness_px == pytest.approx(ph.truth.thickness_px, rel=0.02)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), math.inf, math.pi / 2, 0.0])
+def test_a_prior_with_an_unusable_angle_is_ignored(bad):
+    ph = make_phantom(fascicle_angle_deg=25.0, seed=5)
+    good = measure(ph.pixels, roi=ph.truth.roi)
+    prior = replace(good, fascicle_angle_rad=bad)
+    m = measure(ph.pixels, roi=ph.truth.roi, prior=prior)
+    assert math.degrees(m.fascicle_angle_rad) == pytest.approx(25.0, abs=0.5)
+
+
+def test_quality_weights_match_the_features():
+    assert len(P.quality_weights) == len(st.QUALITY_FEATURES) + 1
+    assert len(P.quality_typical) == len(st.QUALITY_FEATURES)
+    with pytest.raises(ValueError, match="`quality_weights` needs 7 values"):
+        MeasureParams(quality_weights=(1.0, 2.0))

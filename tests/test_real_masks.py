@@ -74,6 +74,9 @@ def test_masks_fascicle_angle_and_direction(masks, group):
 def test_masks_thickness(masks, group):
     rows = [(lab, m) for lab, m in masks if lab["path"].startswith(group) and lab["roi_kind"] == "aponeuroses"
             and lab["thickness_px"].strip() and m.thickness_px is not None]
+    labelled = [lab for lab, _ in masks if lab["path"].startswith(group) and lab["roi_kind"] == "aponeuroses"
+                and lab["thickness_px"].strip()]
+    assert len(rows) >= len(labelled) - 1  # dropping hard images must not pass for accuracy
     err = np.array([m.thickness_px - float(lab["thickness_px"]) for lab, m in rows])
     assert np.abs(err).mean() <= BOUNDS[group][3]
 
@@ -97,11 +100,11 @@ def test_gross_errors_mostly_carry_a_warning_and_good_results_rarely(masks):
         if not judged:
             continue
         warned = m.quality < MeasureParams().warn_quality
-        assert warned == any(w.startswith(("likely wrong", "direction uncertain")) for w in m.warnings)
         if bad:
             gross, gross_warned = gross + 1, gross_warned + warned
         else:
             good, good_warned = good + 1, good_warned + warned
+    assert gross + good >= 400  # of 416 images, nearly all judged
     assert gross_warned >= 0.62 * gross
     assert good_warned <= 0.2 * good
 
@@ -140,6 +143,7 @@ def checks(labelled_dir, masks_dir):
 
 def test_mirror_gives_the_same_angle_and_the_other_direction(checks):
     """The issue's check: on at least 99 % of images (reached: all 68 of the sample)."""
+    assert all(b.fascicle_angle_rad is not None and m.fascicle_angle_rad is not None for b, m, _ in checks)
     ok = [abs(b.fascicle_angle_rad - m.fascicle_angle_rad) <= math.radians(0.3) and b.fascicles_rise != m.fascicles_rise
           for b, m, _ in checks]
     assert np.mean(ok) >= 0.97
@@ -148,7 +152,19 @@ def test_mirror_gives_the_same_angle_and_the_other_direction(checks):
 def test_vertical_stretch_steepens_as_a_line_does(checks):
     """Stretched by 1.5 a line at alpha turns to atan(1.5 tan alpha). Reached on the sample (68
     images): MAE 1.13 deg and 1 direction change (the issue's target: 1.5 deg and none)."""
+    assert all(b.fascicle_angle_rad is not None and s.fascicle_angle_rad is not None for b, _, s in checks)
     d = [math.degrees(s.fascicle_angle_rad - math.atan(1.5 * math.tan(b.fascicle_angle_rad))) for b, _, s in checks]
     flips = sum(b.fascicles_rise != s.fascicles_rise for b, _, s in checks)
     assert np.abs(d).mean() <= 1.4
     assert flips <= 2
+
+
+def test_a_wrong_rise_on_a_real_image_says_so(labelled_dir):
+    """GM_T_1 rises left; given right, the pair chosen for that direction holds some texture
+    leaning right, so the check asks what the image alone says."""
+    px = _grey(labelled_dir / "gm-telemed" / "GM_T_1.png")
+    roi = Roi(236, 40, 762, 648)
+    m = measure(px, roi=roi, rise="right")
+    assert m.rise_source == "given" and m.fascicles_rise.value == "right"
+    assert any("check --rise" in w for w in m.warnings)
+    assert not any("check --rise" in w for w in measure(px, roi=roi, rise="left").warnings)

@@ -25,6 +25,7 @@ __all__ = ["SMOOTHED", "CineSeries", "TrackedSeries", "track_series"]
 # Quantities smoothed independently, in the analysis frame; angles in radians.
 SMOOTHED = ("fascicle_angle_rad", "superficial_angle_rad", "deep_angle_rad", "thickness_px",
             "fascicle_length_px")
+_NON_NEGATIVE = ("fascicle_angle_rad", "thickness_px", "fascicle_length_px")
 
 
 class CineSeries:
@@ -121,7 +122,9 @@ def track_series(series: CineSeries, *, params: TrackParams = TrackParams()) -> 
     sd = np.full(len(t), np.nan)
     for k in SMOOTHED:
         tr = smooth_series(t, vals[k], quality=q, params=params)
-        out[k] = tr.value
+        # the analysis frame makes the fascicle angle positive, and a length is one: a track
+        # carried past its last confident frames must not cross zero
+        out[k] = np.maximum(tr.value, 0.0) if k in _NON_NEGATIVE else tr.value
         if k == "fascicle_angle_rad":
             sd = tr.sd
     mm = series.mm_per_px

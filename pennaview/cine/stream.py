@@ -227,7 +227,8 @@ def analyse_cine(
         default measures without the overlay-only fascicle segments (``segments=False``).
     rise : {'right', 'left'}, optional
         The fascicles' direction when the user knows it: every frame is measured with it
-        (``rise_source`` ``"given"``); default: detected on the reference frame and kept.
+        (``rise_source`` ``"given"``); default: detected, the reference frame's direction
+        carried to the others as a hint that a clearly disagreeing frame overrides.
 
     Returns
     -------

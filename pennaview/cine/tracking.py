@@ -43,7 +43,10 @@ __all__ = ["TrackParams", "Track", "smooth_series"]
 
 # Normal-consistency factor of the median absolute deviation.
 _MAD_TO_SD = 1.4826
-_MIN_QUALITY = 1e-3
+# A frame's quality (the probability that it is not grossly wrong) weighs it at least this much:
+# a "likely wrong" frame still counts a twentieth of a sure one, so the track cannot be carried
+# by a few confident frames past long stretches of doubtful ones.
+_MIN_QUALITY = 0.05
 
 
 @dataclass(frozen=True)

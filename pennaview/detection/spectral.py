@@ -1,23 +1,27 @@
-"""Fascicle orientation from the angular distribution of the region's power spectrum.
+"""Fascicle orientation from the angular distribution of the region's antisymmetric power spectrum.
 
 By the projection-slice theorem, the power spectrum along a direction is the spectrum of the
 Radon (Hough) projection of the image at the perpendicular angle: long parallel bright lines
 (fascicles) put their energy on a narrow spoke through the origin, normal to the lines, so the
 angular profile of the spectral power is a Hough accumulator over orientation in which every
-pixel votes with its contrast, summed along entire lines. Short, laterally elongated speckle
-spreads its energy over a broad range of angles near the horizontal instead, and isotropic
-texture adds a flat floor. Averaging (not summing) the power of the frequency samples in each
-angle bin removes the Cartesian grid's density pattern, the source of the quantisation bias of
-discrete Hough transforms near 45 degrees; a baseline-subtracted weighted mean of the unbinned
-samples about the peak gives a sub-bin estimate.
+pixel votes with its contrast, summed along entire lines. Averaging (not summing) the power of
+the frequency samples in each angle bin removes the Cartesian grid's density pattern, the source
+of the quantisation bias of discrete Hough transforms near 45 degrees.
 
-The scanner's point-spread function is wider laterally than axially, and short fascicle
-fragments imaged through it look flatter than they are: at a given spatial frequency it damps
-the components of larger ``|fx|`` more, so the finite-width spoke of short lines is weighed
-towards the horizontal. With ``compensate_psf`` the lateral excess blur is measured from the
-region's own speckle floor (the slope of log power against ``fx**2`` at fixed radius, away from
-the fascicles' spoke) and divided out before the peak is placed (within ``psf_search_deg`` of
-the uncompensated peak, so that amplified noise cannot move it elsewhere).
+The beam runs vertically, so what the scanner adds is mirror-symmetric about the vertical axis
+in expectation: speckle smeared laterally by the point-spread function (a broad, strong lobe
+near the horizontal), reverberation, horizontal bands. Fascicles all lean one way. The
+antisymmetric spectrum ``P(fx, fy) - P(fx, -fy)`` keeps their spoke and cancels that floor,
+whatever its anisotropy: the peak is placed on the one-sided contrast
+``(P(a) - P(-a)) / (P(a) + P(-a))`` of the angular profiles and refined as the mean angle of the
+positive antisymmetric power about it (no floor to subtract).
+
+The point-spread function also weighs the finite-width spoke of short fascicle fragments towards
+the horizontal (it damps the components of larger ``|fx|`` more). With ``compensate_psf`` the
+lateral excess blur is measured from the region's own speckle floor (the slope of log power
+against ``fx**2`` at fixed radius, away from the fascicles' spoke) and divided out before the
+peak is refined (within ``psf_search_deg`` of the contrast peak, so that amplified noise cannot
+move it elsewhere).
 """
 
 from __future__ import annotations
@@ -38,10 +42,13 @@ __all__ = ["SpectralOrientation", "spectral_orientation", "apodised_window", "la
 class SpectralOrientation:
     """Orientation estimate, screen frame (counter-clockwise positive), radians.
 
-    ``angle_rad`` is signed: positive when the lines rise to the right. ``sharpness`` is the
-    peak's height above the floor relative to the floor (0 = no peak); ``direction_margin``
-    (0..1) the normalised excess of peak energy on the winning side over its mirror angle;
-    ``profile`` the smoothed per-bin mean power on ``angles_rad`` (for diagnostics).
+    ``angle_rad`` is signed: positive when the lines rise to the right (nan: no one-sided peak).
+    ``direction_margin`` (0..1) is the one-sided contrast at the peak: 0 when the angle and its
+    mirror carry the same power, 1 when all of it is on the winning side. ``runner_up_contrast``
+    is the contrast of the best other peak (either sign, more than two refinement half-widths
+    away), ``opposite_contrast`` that of the best peak of the other sign. ``sharpness`` is the
+    peak's one-sided excess over the profile's median, relative to that median. ``profile`` is
+    the smoothed per-bin mean power on ``angles_rad`` (for diagnostics).
     """
 
     angle_rad: float

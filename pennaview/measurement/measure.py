@@ -3,14 +3,17 @@
 :func:`measure` validates its arguments once and runs the stages of
 :mod:`pennaview.measurement.stages` in order: the working region, band candidates, a first
 orientation, the aponeurosis pair, the muscle band's window, the direction, the fascicle
-orientation, the derived values and the confidence. A ``prior`` (the previous cine frame) fixes
-the direction unless the band clearly disagrees, seeds the evidence's angle and keeps the
-aponeurosis search near its lines; a given ``rise`` fixes the direction everywhere.
+orientation, the derived values and the confidence. A ``prior`` (the previous cine frame) sets
+the direction for the aponeurosis search unless the muscle band clearly disagrees (then the
+search is run again for the band's direction), seeds the evidence's angle and keeps the
+aponeurosis search near its lines; a given ``rise`` fixes the direction everywhere, and a
+doubtful result is checked against the direction the image alone would give.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -41,6 +44,7 @@ def _as_rise(rise) -> Rise | None:
         return Rise(str(rise).strip().lower())
     except ValueError:
         raise ValueError(f"`rise` must be 'right' or 'left' (which way the fascicles rise on screen), got {rise!r}") from None
+
 
 def measure(
     pixels: np.ndarray,
@@ -86,7 +90,7 @@ def measure(
     Raises
     ------
     RoiError
-        ``roi`` is empty or outside the image.
+        ``roi`` is empty, outside the image or smaller than 8x8 pixels.
     ValueError
         ``pixels`` is not a 2-D array, ``mm_per_px`` is not positive or ``rise`` is neither
         'right' nor 'left'.
@@ -127,18 +131,33 @@ def _measure_region(
     prior_sign = None if prior is None else (1 if prior.fascicles_rise is Rise.RIGHT else -1)
 
     w = st.working_region(crop, region, p)
+    if not w.textured(p):
+        return Measurement(roi=region, fascicles_rise=given.rise if given else Rise.RIGHT, fascicle_angle_rad=None,
+                           superficial=None, deep=None, thickness_px=None, fascicle_length_px=None, quality=0.0,
+                           mm_per_px=mm_per_px, rise_source=given.source if given else "detected",
+                           warnings=("nothing measured: the region is blank (no texture)",))
     bands = st.find_bands(w, p, prior)
-    if prior is not None and prior.fascicle_angle_rad is not None:
-        # a cine loop: the previous frame's angle replaces the first search
-        theta0 = abs(w.angle_to_work(prior.fascicle_angle_rad))
-    else:
-        theta0 = st.first_orientation(w, bands, p, sign=fixed if fixed is not None else prior_sign)
-    pair = st.aponeurosis_pair(w, bands, theta0, p, sign=fixed if fixed is not None else prior_sign)
+    pair_sign = fixed if fixed is not None else prior_sign
+    theta0 = _prior_angle(prior, w, p)
+    if theta0 is None:
+        theta0 = st.first_orientation(w, bands, p, sign=pair_sign)
+    pair = st.aponeurosis_pair(w, bands, theta0, p, sign=pair_sign)
     mask, window = st.muscle_window(w, bands, pair, p)
     direction = st.fascicle_direction(w, window, pair, p, given=given, prior_sign=prior_sign)
+    if pair_sign is not None and direction.sign != pair_sign:
+        # the band clearly leans against the previous frame's direction: the pair was chosen for
+        # the other one, so choose it again for this one
+        pair = st.aponeurosis_pair(w, bands, theta0, p, sign=direction.sign)
+        mask, window = st.muscle_window(w, bands, pair, p)
+        direction = st.Direction(direction.sign, direction.source)
     orientation = st.fascicle_orientation(w, window, direction, p)
     derived = st.derived_values(w, pair, direction, orientation)
     conf = st.confidence(orientation, pair, bands, mask, direction, p)
+    if given is not None and conf.quality < p.warn_quality and not direction.contradicted:
+        # a doubtful result with a given direction: would the image alone say the other one?
+        if _detected_against(w, bands, theta0, given.sign, p):
+            direction = replace(direction, contradicted=True)
+            conf = st.confidence(orientation, pair, bands, mask, direction, p)
 
     warnings = [] if pair.found else [f"aponeuroses not found: {pair.reason}"]
     warnings += [*derived.warnings, *conf.warnings]
@@ -161,6 +180,25 @@ def _measure_region(
         rise_source=direction.source,
         quality_features=conf.features,
     )
+
+
+def _detected_against(w: st.Working, bands: st.Bands, theta0: float, sign: int, p: MeasureParams) -> bool:
+    """Whether the direction found without any given one is decisively the other than ``sign``."""
+    pair = st.aponeurosis_pair(w, bands, theta0, p)
+    _, window = st.muscle_window(w, bands, pair, p)
+    found = st.fascicle_direction(w, window, pair, p)
+    return (found.estimate is not None and found.sign != sign
+            and found.estimate.direction_margin >= p.direction_override_margin)
+
+
+def _prior_angle(prior: Measurement | None, w: st.Working, p: MeasureParams) -> float | None:
+    """The previous cine frame's fascicle angle (working pixels) as the evidence's angle, when it
+    has a usable one (finite, within the fascicles' range)."""
+    a = None if prior is None else prior.fascicle_angle_rad
+    if a is None or not math.isfinite(a):
+        return None
+    lo, hi = math.radians(p.fas_min_angle_deg), math.radians(p.fas_max_angle_deg)
+    return float(np.clip(abs(w.angle_to_work(float(np.clip(abs(a), lo, hi)))), lo, hi))
 
 
 def _segments(w: st.Working, mask: np.ndarray, angle_rad: float) -> np.ndarray:

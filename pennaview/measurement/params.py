@@ -55,7 +55,8 @@ class MeasureParams:
     # half-width of the background-corrected intensity centroid that places a band (the ridge
     # filter's peak is pushed away from the brighter side of a band on an uneven background)
     apo_centroid_half_work_px: int = 5
-    # choosing the pair: share of all ridge evidence a band row must beat, weight of band strength
+    # choosing the pair: a row's cost as a share of a typical muscle row's evidence, the weight
+    # of the bands' strength
     pair_tau: float = 0.15
     pair_band_weight: float = 0.1
     # ... and a muscle above the best pair wins when it scores at least this share of the best
@@ -95,7 +96,8 @@ class MeasureParams:
     fas_smooth_deg: float = 1.0
     fas_refine_half_deg: float = 3.0
     window_sigma_work_px: float = 4.0
-    # a muscle band smaller than this (working pixels) after its margins keeps its margins
+    # a muscle band smaller than this (working pixels) once its margins are left out is taken
+    # whole, margins included
     min_band_area_work_px: int = 50
     # divide the point-spread function's lateral excess blur (measured from the speckle) out of
     # the muscle band's spectrum before placing the angle, letting the peak move this far
@@ -104,8 +106,11 @@ class MeasureParams:
     # local contrast normalisation before the spectra and the evidence: equalises depth
     # attenuation and keeps a few bright septa from outweighing a muscle's texture
     contrast_sigma_work_px: float = 8.0
-    n_sub_regions: int = 3
-    # the band's spectrum overrides the pair's direction only with at least this margin (0..1)
+    # a region whose contrast-normalised image varies less than this is blank (unit scale where
+    # there is texture; rounding noise of about 1e-4 where there is none)
+    min_texture: float = 0.05
+    # the band's spectrum overrides the pair's or the previous frame's direction only with at
+    # least this contrast (0..1), and contradicts a given direction from this contrast on
     direction_override_margin: float = 0.3
     # lines leaning the other way at this share of the chosen direction's spectral contrast make
     # the direction undecidable (warned; on the real sets 4 good results and 4 gross errors reach it)
@@ -117,7 +122,15 @@ class MeasureParams:
     # (their medians), from which a warning's reasons are told
     quality_weights: tuple[float, ...] = (-13.4, 0.318, -0.589, -0.985, 0.505, -1.52, 1.64)
     quality_typical: tuple[float, ...] = (-0.482, 0.196, 0.593, 2.59, 0.273, 9.86)
-    # below this quality the result is likely wrong and says so: 61 % of the gross errors and 10 %
-    # of the good results on the two sets (cross-validated, leaving out one of the six groups at a
-    # time: 39 % and 12 %)
+    # below this quality the result is likely wrong and says so: this warning alone reaches 61 %
+    # of the gross errors and 10 % of the good results on the two sets (cross-validated, leaving
+    # out one of the six groups at a time: 39 % and 12 %)
     warn_quality: float = 0.85
+
+    def __post_init__(self) -> None:
+        # one weight per quality feature (measurement.stages.QUALITY_FEATURES) plus the intercept
+        n = 6
+        if len(self.quality_weights) != n + 1 or len(self.quality_typical) != n:
+            raise ValueError(f"`quality_weights` needs {n + 1} values (the intercept, then one per quality "
+                             f"feature) and `quality_typical` {n}; got {len(self.quality_weights)} and "
+                             f"{len(self.quality_typical)}")

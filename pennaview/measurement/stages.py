@@ -13,15 +13,15 @@ pixels. Directions are signs: ``+1`` when the fascicles rise to the right on scr
    often a wide diffuse bright zone with more bands beneath);
 3. :func:`first_orientation`: the fascicles' magnitude of angle before the muscle is known,
    from the layers between strong bands (the uppermost convincing layer wins);
-4. :func:`aponeurosis_pair`: the superficial band and deep edge enclosing the most
-   sign-consistent fascicle evidence, both directions weighed, refined to sub-pixel lines at the
-   bands' muscle-side edges;
+4. :func:`aponeurosis_pair`: of the bands that stand out from the texture, the superficial band
+   and deep edge enclosing the most sign-consistent fascicle evidence, both directions weighed,
+   widened to a far more prominent band just beyond either line, refined to sub-pixel lines at
+   the bands' muscle-side edges;
 5. :func:`muscle_window`: the apodised window of the muscle band between them (the whole region
    when there is no pair);
 6. :func:`fascicle_direction`: the sign, given by the user, kept from the previous cine frame,
    or read off the band's antisymmetric spectrum;
-7. :func:`fascicle_orientation`: the angle from the band's antisymmetric spectrum with that sign,
-   and the same in side-by-side parts of the band (their spread enters the confidence);
+7. :func:`fascicle_orientation`: the angle from the band's antisymmetric spectrum with that sign;
 8. :func:`derived_values`: the aponeurosis lines, thickness and fascicle length in full-image
    pixels, as ``DESIGN.md`` defines them;
 9. :func:`confidence`: the quality score and the warnings.
@@ -69,7 +69,7 @@ class Working:
     scale_x: float
     scale_y: float
     region: Roi
-    hessian: tuple[np.ndarray, np.ndarray, np.ndarray] = ()
+    hessian: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -86,22 +86,32 @@ class Working:
         return self.to_work_x(self.centre_x_px)
 
     def to_full_x(self, xw):
+        """Working-pixel ``x`` (scalar or array) in full-image pixels."""
         return (np.asarray(xw, dtype=float) + 0.5) / self.scale_x - 0.5 + self.region.x
 
     def to_full_y(self, yw):
+        """Working-pixel ``y`` (scalar or array) in full-image pixels."""
         return (np.asarray(yw, dtype=float) + 0.5) / self.scale_y - 0.5 + self.region.y
 
     def to_work_x(self, x_px: float) -> float:
+        """Full-image ``x`` in working pixels."""
         return (x_px - self.region.x + 0.5) * self.scale_x - 0.5
 
     def to_work_y(self, y_px: float) -> float:
+        """Full-image ``y`` in working pixels."""
         return (y_px - self.region.y + 0.5) * self.scale_y - 0.5
+
+    def textured(self, p: MeasureParams) -> bool:
+        """Whether the region holds any texture: the contrast-normalised image has unit scale
+        where it does, and only rounding noise where the region is blank."""
+        return float(self.contrast.std()) >= p.min_texture
 
     def angle_to_full(self, angle_rad: float) -> float:
         """A working-pixel line angle as the same line's angle in full-image pixels."""
         return math.atan(math.tan(angle_rad) * self.scale_x / self.scale_y)
 
     def angle_to_work(self, angle_rad: float) -> float:
+        """A full-image line angle as the same line's angle in working pixels."""
         return math.atan(math.tan(angle_rad) * self.scale_y / self.scale_x)
 
 
@@ -292,17 +302,12 @@ def first_orientation(w: Working, bands: Bands, p: MeasureParams, sign: int | No
 
 @dataclass(frozen=True)
 class Pair:
-    """The chosen aponeuroses (working pixels) or ``None`` with the ``reason``.
-
-    ``sign`` is the direction the pair's evidence favoured; ``score`` and ``runner_up_score`` are
-    the best pair's and the best clearly different pair's (:func:`detection.muscle.choose_pair`).
-    """
+    """The chosen aponeuroses (working pixels) or ``None`` with the ``reason``; ``sign`` is the
+    direction the pair's evidence favoured."""
 
     superficial: Band | None
     deep: Band | None
     sign: int | None = None
-    score: float = 0.0
-    runner_up_score: float = 0.0
     reason: str = ""
 
     @property
@@ -369,7 +374,7 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
                      fit_slope=True)
     if float(deep.y_at(xc) - sup.y_at(xc)) < 0.5 * p.min_thickness_frac * rows:
         return Pair(None, None, reason="no muscle layer between the bands: their edges meet")
-    return Pair(sup, deep, chosen.sign, chosen.score, chosen.runner_up_score)
+    return Pair(sup, deep, chosen.sign)
 
 
 def _outer_aponeuroses(chosen: BandPair, bright: list[Band], steps: list[Band], evidence: np.ndarray,
@@ -445,16 +450,22 @@ class Direction:
     """Which way the fascicles rise (``sign`` +1: right) and how that was decided.
 
     ``source`` is ``"given"`` (by the user, or a previous frame that was given it) or
-    ``"detected"``; ``estimate`` the band's free spectral estimate when one was made.
+    ``"detected"``; ``estimate`` the band's free spectral estimate when it agrees with ``sign``;
+    ``contradicted`` is True when a given direction is clearly contradicted by that estimate.
     """
 
     sign: int
     source: str
     estimate: SpectralOrientation | None = None
+    contradicted: bool = False
 
     @property
     def rise(self) -> Rise:
         return Rise.RIGHT if self.sign > 0 else Rise.LEFT
+
+
+# a window below this weight is outside the band (the apodised edge's tail)
+_WINDOW_EDGE = 1e-3
 
 
 def fascicle_direction(
@@ -465,20 +476,41 @@ def fascicle_direction(
 
     The antisymmetric spectrum of the band says which way its fascicles lean. A hint (the
     previous cine frame's sign, else the pair's evidence) overrides it only when the spectrum is
-    not decisive (contrast below ``direction_override_margin``).
+    not decisive (contrast below ``direction_override_margin``). A given direction is kept, and
+    marked ``contradicted`` when the spectrum decisively leans the other way.
+
+    Parameters
+    ----------
+    w : Working
+    window : ndarray, shape of the region
+        The muscle band's apodised window (:func:`muscle_window`).
+    pair : Pair
+    p : MeasureParams
+    given : Direction, optional
+        The user's direction (``source`` ``"given"``).
+    prior_sign : {+1, -1}, optional
+        The previous cine frame's direction.
+
+    Returns
+    -------
+    Direction
     """
-    if given is not None:
-        return given
-    sl = _bbox(window > 1e-3)
+    sl = _bbox(window > _WINDOW_EDGE)
     est = spectral_orientation(w.contrast[sl], window[sl], sign=None, **_spec_kw(p),
                                compensate_psf=p.fas_compensate_psf, psf_search_deg=p.fas_psf_search_deg)
+    found = 1 if est.angle_rad > 0 else -1
+    if given is not None:
+        if not math.isfinite(est.angle_rad):
+            return Direction(given.sign, "given")
+        if found == given.sign:
+            return Direction(given.sign, "given", est)
+        return Direction(given.sign, "given", None, est.direction_margin >= p.direction_override_margin)
     hint = prior_sign if prior_sign is not None else pair.sign
     if not math.isfinite(est.angle_rad):
         return Direction(hint if hint is not None else 1, "detected")
-    sign = 1 if est.angle_rad > 0 else -1
-    if hint is not None and sign != hint and est.direction_margin < p.direction_override_margin:
+    if hint is not None and found != hint and est.direction_margin < p.direction_override_margin:
         return Direction(hint, "detected")
-    return Direction(sign, "detected", est)
+    return Direction(found, "detected", est)
 
 
 # -- 7. the fascicle orientation
@@ -486,11 +518,9 @@ def fascicle_direction(
 
 @dataclass(frozen=True)
 class Orientation:
-    """The band's spectral estimate with the chosen sign (working pixels) and the same estimate in
-    ``n_sub_regions`` side-by-side parts of the band (radians; nan where a part is empty)."""
+    """The muscle band's spectral estimate with the chosen sign (working pixels)."""
 
     estimate: SpectralOrientation
-    sub_angles_rad: tuple[float, ...]
 
     @property
     def measured(self) -> bool:
@@ -498,34 +528,14 @@ class Orientation:
 
 
 def fascicle_orientation(w: Working, window: np.ndarray, direction: Direction, p: MeasureParams) -> Orientation:
-    """The fascicle angle over the muscle band: the antisymmetric spectrum with the direction fixed."""
-    sl = _bbox(window > 1e-3)
-    img, win = w.contrast[sl], window[sl]
+    """The fascicle angle over the muscle band: the antisymmetric spectrum with the direction fixed
+    (the direction stage's own estimate when it has that sign)."""
     est = direction.estimate
     if est is None or not math.isfinite(est.angle_rad) or (est.angle_rad > 0) != (direction.sign > 0):
-        est = spectral_orientation(img, win, sign=direction.sign, **_spec_kw(p),
+        sl = _bbox(window > _WINDOW_EDGE)
+        est = spectral_orientation(w.contrast[sl], window[sl], sign=direction.sign, **_spec_kw(p),
                                    compensate_psf=p.fas_compensate_psf, psf_search_deg=p.fas_psf_search_deg)
-    return Orientation(est, tuple(_sub_angles(img, win, direction.sign, p)))
-
-
-def _sub_angles(img: np.ndarray, win: np.ndarray, sign: int, p: MeasureParams) -> list[float]:
-    """The spectral estimate in ``n_sub_regions`` side-by-side parts of the band."""
-    n_sub = p.n_sub_regions
-    out: list[float] = []
-    if n_sub < 2 or img.shape[1] < 6 * n_sub or img.shape[0] < 16:
-        return out
-    # at half resolution: these only measure agreement (for the confidence)
-    half = (img.shape[1] // 2, img.shape[0] // 2)
-    img = cv2.resize(img, half, interpolation=cv2.INTER_AREA)
-    win = cv2.resize(win, half, interpolation=cv2.INTER_AREA)
-    edges = np.linspace(0, img.shape[1], n_sub + 1).round().astype(int)
-    for a, b in zip(edges[:-1], edges[1:]):
-        ww = win[:, a:b]
-        if float(ww.sum()) < 12:
-            out.append(float("nan"))
-            continue
-        out.append(spectral_orientation(img[:, a:b], ww, sign=sign, square=False, **_spec_kw(p)).angle_rad)
-    return out
+    return Orientation(est)
 
 
 # -- 8. derived values
@@ -593,13 +603,20 @@ QUALITY_FEATURES = ("log_contrast", "opposite_ratio", "runner_up_ratio", "log_de
 
 _REASONS = {
     "log_contrast": "weak one-sided fascicle texture (spectral contrast {contrast:.2f})",
-    "opposite_ratio": "the other fascicle direction reaches {opposite_pct:.0f} % of the chosen one's strength",
-    "runner_up_ratio": "another fascicle orientation reaches {runner_pct:.0f} % of the chosen one's strength",
+    "opposite_ratio": "the other fascicle direction is {opposite}",
+    "runner_up_ratio": "another fascicle orientation is {runner}",
     "log_deep_prominence": "the deep aponeurosis barely stands out from the muscle's texture",
     "inner_band_ratio": "a band inside the muscle is nearly as bright as the superficial aponeurosis "
                         "(the aponeurosis pair may be wrong)",
     "log_band_area": "little muscle texture to measure (a small or thin band)",
 }
+# a band within this share of the height of a chosen line is that line's own band
+_OWN_BAND_FRAC = 0.05
+
+
+def _strength_words(ratio: float) -> str:
+    """How strong a rival peak is against the chosen one, in words."""
+    return "stronger than the chosen one" if ratio > 1.0 else f"{100 * ratio:.0f} % as strong as the chosen one"
 
 
 @dataclass(frozen=True)
@@ -615,7 +632,7 @@ def _inner_band_ratio(bands: Bands, pair: Pair, rows: int) -> float:
     """The strongest bright band well inside the pair over the superficial aponeurosis's band."""
     if not pair.found:
         return 0.0
-    near = 0.05 * rows
+    near = _OWN_BAND_FRAC * rows
     sy, dy = pair.superficial.y_centre, pair.deep.y_centre
     own = [b.strength for b in bands.bright if abs(b.y_centre - sy) <= near]
     ref = max(own) if own else min(b.strength for b in bands.bright)
@@ -640,38 +657,39 @@ def confidence(orientation: Orientation, pair: Pair, bands: Bands, mask: np.ndar
     """
     est = orientation.estimate
     warnings = []
-    if direction.source == "given" and est.opposite_contrast > max(2.0 * est.direction_margin, p.direction_override_margin):
+    if direction.contradicted:
         other = "left" if direction.sign > 0 else "right"
-        warnings.append(f"the fascicles look as if they rise to the {other}, against the given direction; "
+        warnings.append(f"the fascicles look as if they rise to the {other}, against the given direction: "
                         f"check --rise")
     if not orientation.measured:
         return Confidence(0.0, {}, tuple(warnings))
     c = max(est.direction_margin, 1e-3)
+    typical = dict(zip(QUALITY_FEATURES, p.quality_typical, strict=True))
     f = {
         "log_contrast": math.log(c),
         "opposite_ratio": est.opposite_contrast / c,
         "runner_up_ratio": est.runner_up_contrast / c,
-        # without a pair nothing rests on an aponeurosis: a neutral, typical value
-        "log_deep_prominence": math.log(pair.deep.prominence) if pair.found else math.log(10.0),
-        "inner_band_ratio": _inner_band_ratio(bands, pair, mask.shape[0]),
+        # without a pair nothing rests on an aponeurosis: the typical values (no contribution)
+        "log_deep_prominence": math.log(pair.deep.prominence) if pair.found else typical["log_deep_prominence"],
+        "inner_band_ratio": _inner_band_ratio(bands, pair, mask.shape[0]) if pair.found else typical["inner_band_ratio"],
         "log_band_area": math.log(max(float(mask.sum()), 1.0)),
     }
     b0, *b = p.quality_weights
-    z = b0 + sum(bi * f[k] for bi, k in zip(b, QUALITY_FEATURES))
+    z = b0 + sum(bi * f[k] for bi, k in zip(b, QUALITY_FEATURES, strict=True))
     q = 1.0 / (1.0 + math.exp(-z))
     if direction.source == "detected" and f["opposite_ratio"] >= p.ambiguous_direction_ratio:
         # two oblique textures leaning opposite ways about equally: which is the muscle's is not
         # decidable from the spectrum (tilted septa against steep fascicles, two muscles)
-        q = min(q, p.warn_quality - 0.01)
-        warnings.append(f"direction uncertain: lines leaning the other way reach {100 * f['opposite_ratio']:.0f} % "
-                        f"of the chosen direction's strength; give --rise if you know it")
+        q = min(q, p.warn_quality * (1 - 1e-6))
+        warnings.append(f"direction uncertain: lines leaning the other way are "
+                        f"{_strength_words(f['opposite_ratio'])} (give --rise if you know it)")
     if q < p.warn_quality:
-        cost = {k: bi * (f[k] - t) for bi, k, t in zip(b, QUALITY_FEATURES, p.quality_typical)}
+        cost = {k: bi * (f[k] - typical[k]) for bi, k in zip(b, QUALITY_FEATURES, strict=True)}
         if est.runner_up_contrast == est.opposite_contrast or warnings:
-            cost.pop("runner_up_ratio")  # the same peak: told once, as the other direction
+            cost.pop("runner_up_ratio")  # the same peak as the other direction: told once
         worst = [k for k in sorted(cost, key=cost.get) if cost[k] < 0][:2]
-        values = dict(contrast=est.direction_margin, opposite_pct=100 * f["opposite_ratio"],
-                      runner_pct=100 * f["runner_up_ratio"])
-        why = "; ".join(_REASONS[k].format(**values) for k in worst) or "weak evidence"
-        warnings.append(f"likely wrong (quality {q:.2f}): {why}; check the overlay")
+        values = dict(contrast=est.direction_margin, opposite=_strength_words(f["opposite_ratio"]),
+                      runner=_strength_words(f["runner_up_ratio"]))
+        why = ", ".join(_REASONS[k].format(**values) for k in worst) or "weak evidence"
+        warnings.append(f"likely wrong (quality {q:.2f}): {why} (check the overlay)")
     return Confidence(q, f, tuple(warnings))
