@@ -125,3 +125,34 @@ def test_without_segments_every_other_field_is_the_default_calls(phantom, with_p
     assert lean == full
     assert lean.fascicle_line_px == full.fascicle_line_px
     assert lean.to_dict() == full.to_dict()
+
+
+def test_image_and_text_region_are_accepted(phantom):
+    """The package's own Image (its scale used unless one is given) and a region as typed."""
+    from pennaview.types import Image
+
+    arr = measure(phantom.pixels, roi=phantom.truth.roi)
+    img = measure(Image(phantom.pixels, mm_per_px=0.1), roi=",".join(map(str, phantom.truth.roi.as_list())))
+    assert img.fascicle_angle_rad == pytest.approx(arr.fascicle_angle_rad, abs=1e-12)
+    assert img.mm_per_px == 0.1 and img.thickness_mm == pytest.approx(arr.thickness_px * 0.1)
+    assert measure(Image(phantom.pixels, mm_per_px=0.1), mm_per_px=0.2).mm_per_px == 0.2
+    with pytest.raises(RoiError, match="X,Y,W,H"):
+        measure(phantom.pixels, roi="1,2,3")
+    with pytest.raises(TypeError, match="`roi` must be a Roi or 'x,y,w,h'"):
+        measure(phantom.pixels, roi=(0, 0, 10, 10))
+
+
+def test_public_api_from_the_package():
+    import subprocess
+    import sys
+
+    import pennaview
+
+    for name in pennaview.__all__:
+        assert getattr(pennaview, name) is not None
+    assert pennaview.measure is measure
+    with pytest.raises(AttributeError):
+        pennaview.no_such_name  # noqa: B018
+    # importing the package alone loads none of the numerics (the command line starts fast)
+    code = "import sys, pennaview; print(int(any(m in sys.modules for m in ('numpy', 'cv2', 'scipy'))))"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "0"

@@ -22,7 +22,7 @@ from pennaview.detection.field import find_ultrasound_field
 from pennaview.measurement import stages as st
 from pennaview.measurement.params import MeasureParams
 from pennaview.measurement.result import Measurement, Rise
-from pennaview.types import Roi
+from pennaview.types import Image, Roi
 
 __all__ = ["measure"]
 
@@ -47,9 +47,9 @@ def _as_rise(rise) -> Rise | None:
 
 
 def measure(
-    pixels: np.ndarray,
+    pixels: np.ndarray | Image,
     *,
-    roi: Roi | None = None,
+    roi: Roi | str | None = None,
     mm_per_px: float | None = None,
     prior: Measurement | None = None,
     rise: Rise | str | None = None,
@@ -60,13 +60,16 @@ def measure(
 
     Parameters
     ----------
-    pixels : ndarray, shape (rows, cols)
-        Grey levels, float 0..1 (as ``pennaview.io.convert.to_grey`` gives).
-    roi : Roi, optional
-        Region to analyse; default: the ultrasound field found automatically
-        (``detection.field.find_ultrasound_field``: the whole image when no field stands out).
+    pixels : ndarray, shape (rows, cols), or Image
+        Grey levels, float 0..1 (as ``pennaview.io.convert.to_grey`` gives), or an
+        :class:`~pennaview.types.Image` (``pennaview.load_image``), whose scale is used when
+        ``mm_per_px`` is not given.
+    roi : Roi or str, optional
+        Region to analyse, a :class:`~pennaview.types.Roi` or ``"x,y,w,h"``; default: the
+        ultrasound field found automatically (``detection.field.find_ultrasound_field``: the
+        whole image when no field stands out).
     mm_per_px : float, optional
-        Pixel size; when given, the ``*_mm`` values are filled.
+        Pixel size; when given (or known from an ``Image``), the ``*_mm`` values are filled.
     prior : Measurement, optional
         The previous frame's result in a cine loop: narrows the aponeurosis search and fixes
         the direction unless the evidence clearly disagrees (a prior whose direction was given
@@ -105,6 +108,13 @@ def measure(
     >>> measure(ph.pixels, rise="left").rise_source
     'given'
     """
+    if isinstance(pixels, Image):
+        mm_per_px = pixels.mm_per_px if mm_per_px is None else mm_per_px
+        pixels = pixels.pixels
+    if isinstance(roi, str):
+        roi = Roi.parse(roi)
+    elif roi is not None and not isinstance(roi, Roi):
+        raise TypeError(f"`roi` must be a Roi or 'x,y,w,h', got {type(roi).__name__}")
     arr = np.asarray(pixels)
     if arr.ndim != 2:
         raise ValueError(f"`pixels` must be a 2-D grey image, got an array of shape {arr.shape}")
