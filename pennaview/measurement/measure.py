@@ -137,7 +137,6 @@ def _measure_region(
         given = st.Direction(1 if rise is Rise.RIGHT else -1, "given")
     elif prior is not None and prior.rise_source == "given":
         given = st.Direction(1 if prior.fascicles_rise is Rise.RIGHT else -1, "given")
-    fixed = None if given is None else given.sign
     prior_sign = None if prior is None else (1 if prior.fascicles_rise is Rise.RIGHT else -1)
 
     w = st.working_region(crop, region, p)
@@ -147,7 +146,7 @@ def _measure_region(
                            mm_per_px=mm_per_px, rise_source=given.source if given else "detected",
                            warnings=("nothing measured: the region is blank (no texture)",))
     bands = st.find_bands(w, p, prior)
-    pair_sign = fixed if fixed is not None else prior_sign
+    pair_sign = given.sign if given is not None else prior_sign
     theta0 = _prior_angle(prior, w, p)
     if theta0 is None:
         theta0 = st.first_orientation(w, bands, p, sign=pair_sign)

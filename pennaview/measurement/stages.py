@@ -69,7 +69,7 @@ class Working:
     scale_x: float
     scale_y: float
     region: Roi
-    hessian: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    hessian: tuple[np.ndarray, np.ndarray, np.ndarray]
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -154,13 +154,14 @@ class Bands:
     x_strips: np.ndarray
     band_free: np.ndarray
 
-    @property
-    def strongest(self) -> float:
-        return max((b.strength for b in self.bright), default=0.0)
-
     def strong(self, p: MeasureParams) -> list[Band]:
-        """The bands whose strength is at least ``pre_band_frac`` of the strongest."""
-        return [b for b in self.bright if b.strength >= p.pre_band_frac * self.strongest]
+        """The bright bands whose strength is at least ``pre_band_frac`` of the strongest."""
+        return _strong(self.bright, p)
+
+
+def _strong(bright, p: MeasureParams) -> list[Band]:
+    smax = max((b.strength for b in bright), default=0.0)
+    return [b for b in bright if b.strength >= p.pre_band_frac * smax]
 
 
 def _candidates(profiles: np.ndarray, xs: np.ndarray, w: Working, p: MeasureParams, n: int) -> list[Band]:
@@ -203,8 +204,7 @@ def find_bands(w: Working, p: MeasureParams, prior: Measurement | None = None) -
     if prior is not None:
         bright = _near_prior(bright, prior, w, p) or bright
         steps = _near_prior(steps, prior, w, p) or steps
-    smax = max((b.strength for b in bright), default=0.0)
-    band_free = _away_from([b for b in bright if b.strength >= p.pre_band_frac * smax], w.shape, p)
+    band_free = _away_from(_strong(bright, p), w.shape, p)
     return Bands(tuple(bright), tuple(steps), prof, iprof, sprof, eprof, xs, band_free)
 
 
