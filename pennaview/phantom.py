@@ -31,7 +31,7 @@ from pennaview.measurement.geometry import line_fit, representative_fascicle
 from pennaview.measurement.result import Rise
 from pennaview.types import Roi
 
-__all__ = ["Phantom", "PhantomTruth", "make_phantom", "phantom_frames"]
+__all__ = ["Phantom", "PhantomTruth", "make_phantom", "phantom_frames", "sweep_angles", "stretched_loop", "lag_frames"]
 
 _SUPERSAMPLE = 4
 
@@ -382,3 +382,117 @@ def phantom_frames(
         if rise is Rise.LEFT:
             img = np.ascontiguousarray(img[:, ::-1])
         yield Phantom(pixels=img, truth=_truth(lay, a, b, g, Rise(rise)))
+
+
+def sweep_angles(frame_rate_hz: float, sweep_s: float, *, low_deg: float = 12.0, high_deg: float = 50.0,
+                 hold_s: float = 0.3) -> np.ndarray:
+    """A contraction's fascicle-angle trajectory: hold, ``low -> high -> low`` as one raised-cosine
+    cycle lasting ``sweep_s``, hold.
+
+    Parameters
+    ----------
+    frame_rate_hz : float
+        Frames per second.
+    sweep_s : float
+        Duration of the whole rise and fall, seconds. The rise then takes ``sweep_s / 2`` and is
+        fastest at its middle, ``pi / 2`` times its mean rate.
+    low_deg, high_deg : float
+        The resting and the peak angle.
+    hold_s : float
+        Rest before and after, seconds.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Degrees, one per frame; the peak is at frame ``round(hold_s * fps) + n_sweep // 2``.
+
+    Examples
+    --------
+    >>> a = sweep_angles(30.0, 1.14)  # 12 -> 50 deg in 0.57 s: 20 deg in 0.3 s on average
+    >>> len(a), float(a.min()), round(float(a.max()), 1)
+    (52, 12.0, 50.0)
+    """
+    if not (frame_rate_hz > 0 and sweep_s > 0 and hold_s >= 0):
+        raise ValueError("`frame_rate_hz` and `sweep_s` must be positive and `hold_s` not negative")
+    n_hold, n_sweep = int(round(hold_s * frame_rate_hz)), int(round(sweep_s * frame_rate_hz))
+    t = np.arange(n_sweep) / frame_rate_hz
+    sweep = low_deg + (high_deg - low_deg) * (1.0 - np.cos(2.0 * np.pi * t / sweep_s)) / 2.0
+    return np.concatenate([np.full(n_hold, low_deg), sweep, np.full(n_hold, low_deg)])
+
+
+def stretched_loop(pixels: np.ndarray, roi: Roi, n_frames: int, *, stretch_max: float = 2.2,
+                   ) -> tuple[list[np.ndarray], Roi, np.ndarray]:
+    """A cine loop made from one real image whose fascicles steepen frame by frame, as they do in
+    a contraction: frame ``k`` is the image with its aspect ratio changed by ``s_k`` (from 1 to
+    ``stretch_max``), so that a line at ``alpha`` turns to ``atan(s_k tan alpha)``.
+
+    The aspect is changed by compressing the image horizontally by ``1 / s_k`` about the region's
+    centre (the same as stretching it vertically by ``s_k`` and rescaling by ``1 / s_k``), so every
+    frame keeps the image's size and depth. The region analysed in every frame is the region's
+    middle ``1 / stretch_max`` of its width, full height: it holds the same tissue throughout.
+
+    Parameters
+    ----------
+    pixels : ndarray, shape (rows, cols)
+    roi : Roi
+        The muscle's region in ``pixels``.
+    n_frames : int
+        Frames of the loop (at least 2).
+    stretch_max : float
+        The last frame's ``s`` (greater than 1).
+
+    Returns
+    -------
+    frames : list of ndarray, each shaped like ``pixels``
+    region : Roi
+        The region to analyse in every frame.
+    stretch : ndarray, shape (n_frames,)
+        ``s_k`` of every frame.
+
+    Examples
+    --------
+    >>> img = np.random.default_rng(0).random((100, 120)).astype(np.float32)
+    >>> frames, region, s = stretched_loop(img, Roi(10, 10, 100, 80), 5, stretch_max=2.0)
+    >>> len(frames), region.as_text(), s.tolist()
+    (5, '35,10,50,80', [1.0, 1.25, 1.5, 1.75, 2.0])
+    """
+    if n_frames < 2 or not stretch_max > 1:
+        raise ValueError("`n_frames` must be at least 2 and `stretch_max` greater than 1")
+    xc = roi.x + roi.w / 2.0
+    stretch = 1.0 + (stretch_max - 1.0) * np.arange(n_frames) / (n_frames - 1)
+    rows, cols = pixels.shape
+    src = np.asarray(pixels, np.float32)
+    frames = []
+    for s in stretch:
+        # resized by area (no aliasing of the speckle), placed so that x = xc stays put
+        narrow = cv2.resize(src, (max(1, int(round(cols / s))), rows), interpolation=cv2.INTER_AREA)
+        frame = np.zeros_like(src)
+        x0 = int(round(xc - xc / s))
+        frame[:, x0:x0 + narrow.shape[1]] = narrow[:, : cols - x0]
+        frames.append(frame)
+    w = max(8, int(roi.w / stretch_max))
+    return frames, Roi(int(round(xc - w / 2.0)), roi.y, w, roi.h), stretch
+
+
+def lag_frames(values: np.ndarray, truth: np.ndarray, *, reach: int = 4) -> float:
+    """How many frames a tracked series runs behind its known truth (negative: ahead).
+
+    The shift that lays ``values`` best over ``truth`` (least mean squared difference over
+    integer shifts up to ``reach`` frames, refined by a parabola through the best three).
+
+    Examples
+    --------
+    >>> truth = sweep_angles(30.0, 1.14)
+    >>> round(lag_frames(np.roll(truth, 2), truth), 1)
+    2.0
+    """
+    v, z = np.asarray(values, dtype=float), np.asarray(truth, dtype=float)
+    n = len(z)
+    cost = [float(np.nanmean((v[max(d, 0): n + min(d, 0)] - z[max(-d, 0): n - max(d, 0)]) ** 2))
+            for d in range(-reach, reach + 1)]
+    i = int(np.argmin(cost))
+    if 0 < i < len(cost) - 1:
+        c0, c1, c2 = cost[i - 1], cost[i], cost[i + 1]
+        den = c0 - 2.0 * c1 + c2
+        return float(i - reach + (0.5 * (c0 - c2) / den if den > 0 else 0.0))
+    return float(i - reach)

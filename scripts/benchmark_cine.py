@@ -13,7 +13,15 @@ Prints:
    labels in ``../shared/data/us-labelled/labels.csv``): mean absolute difference from the
    observers' mean, raw against tracked.
 
-Usage: ``.venv/bin/python scripts/benchmark_cine.py [--skip-long] [--skip-real] [--work-dir DIR]``
+5. end to end on an mp4 of a real recording's size (1148x624 at 61 Hz, a 718x568 region);
+6. phantom contractions 12 -> 50 -> 12 deg at 30, 60 and 150 Hz, both directions, fast (20 deg
+   in 0.3 s on average) and slow: direction changes, tracked error, lag at the peak;
+7. loops made from every real labelled image of ``../shared/data``, steepened frame by frame (a
+   line at alpha turns to atan(s tan alpha), s 1 -> 2.2): direction changes, wrong directions,
+   second passes, and how closely the tracked angle follows atan(s tan a0).
+
+Usage: ``.venv/bin/python scripts/benchmark_cine.py [--skip-long] [--skip-real] [--skip-sweeps]
+[--stretch-step N] [--work-dir DIR]``
 (``--work-dir`` keeps the generated loops for the next run; the speed figures are only as good
 as the machine is idle: the load average is printed beside them.)
 """
@@ -190,8 +198,7 @@ def memory(tmp: Path, n: int) -> None:
 
 
 def real_series() -> None:
-    from pennaview.cine.series import CineSeries, track_series
-    from pennaview.cine.stream import analyse_cine
+    from pennaview.cine.run import write_cine_csv
 
     labels = LABELLED / "labels.csv"
     if not labels.is_file():
@@ -211,13 +218,10 @@ def real_series() -> None:
         with tempfile.TemporaryDirectory() as d:
             for k, (step, row) in enumerate(items):
                 os.symlink(LABELLED / row["path"], Path(d) / f"frame_{k:02d}.png")
-            series = CineSeries()
             roi = items[0][1]["roi"] or None
             # sampled every 50 steps of the recording: evenly spaced in time
-            with analyse_cine(d, fps_hz=1.0, roi=roi, workers=1) as run:
-                for fr in run:
-                    series.append(fr)
-            tracked = track_series(series)
+            done = write_cine_csv(d, Path(d) / "r.csv", fps_hz=1.0, roi=roi, workers=1)
+            series, tracked = done.series, done.tracked
         raw = np.degrees(series.values["fascicle_angle_rad"])
         trk = tracked.fascicle_angle_deg
         obs = np.array([float(r["alpha_mean"]) for _, r in items])
@@ -233,6 +237,117 @@ def real_series() -> None:
           f"tracked {np.mean(trk_err):.2f} deg (observers among themselves: 1.69 deg)")
 
 
+def _in_process(images, fps: float, **kw):
+    """``write_cine_csv`` on frames held in a list (both passes, tracking): the rows, and the run."""
+    from pennaview.cine.run import write_cine_csv
+    from pennaview.io.frames import Frame
+    from pennaview.types import Image
+
+    loop = [Frame(k, k / fps, Image(np.asarray(p, np.float32))) for k, p in enumerate(images)]
+    with tempfile.TemporaryDirectory() as d:
+        done = write_cine_csv(loop, Path(d) / "r.csv", **kw)
+        return read_csv(done.path), done
+
+
+def sweeps() -> None:
+    """Phantom contractions 12 -> 50 -> 12 deg at 30, 60 and 150 Hz, both directions, fast and slow."""
+    from pennaview.measurement.result import Rise
+    from pennaview.phantom import lag_frames, sweep_angles
+
+    print("\n== phantom contractions 12 -> 50 -> 12 deg (240x280, noise 0.5): fast = 20 deg in 0.3 s "
+          "on average (sweep 1.14 s), slow = sweep 4 s")
+    print("   fps  sweep  rise   frames  direction changes  MAE raw  MAE tracked  max tracked  lag (frames)  peak error")
+    for fps in (30.0, 60.0, 150.0):
+        for sweep_s, speed_name in ((1.14, "fast"), (4.0, "slow")):
+            for rise in (Rise.RIGHT, Rise.LEFT):
+                truth = sweep_angles(fps, sweep_s)
+                imgs = [p.pixels for p in phantom_frames(list(truth), shape=(240, 280), thickness_px=120,
+                                                         noise=0.5, seed=3, rise=rise)]
+                rows, _ = _in_process(imgs, fps, workers=2)
+                raw, trk = col(rows, "fascicle_angle_raw_deg"), col(rows, "fascicle_angle_deg")
+                changes = sum(1 for r in rows if r["fascicles_rise"] != rise.value)
+                peak = int(np.argmax(truth))
+                print(f"   {fps:4.0f}  {speed_name:5s} {rise.value:5s}  {len(rows):6d}  {changes:17d}  "
+                      f"{np.nanmean(np.abs(raw - truth)):7.3f}  {np.nanmean(np.abs(trk - truth)):11.3f}  "
+                      f"{np.nanmax(np.abs(trk - truth)):11.2f}  {lag_frames(trk, truth):+12.2f}  "
+                      f"{trk[peak] - truth[peak]:+10.2f}")
+
+
+def _stretched_one(item):
+    from pennaview.phantom import stretched_loop
+
+    name, path, roi_text, rise, n = item
+    import realdata
+
+    pixels = realdata.read_grey(path)
+    roi = realdata.labelled_roi({"roi": roi_text}, pixels.shape)
+    frames, region, s = stretched_loop(pixels, roi, n)
+    rows, done = _in_process(frames, 30.0, roi=region, workers=1)
+    raw, trk = np.radians(col(rows, "fascicle_angle_raw_deg")), col(rows, "fascicle_angle_deg")
+    a0 = np.nanmedian(np.arctan(np.tan(raw) / s))
+    err = np.nanmean(np.abs(trk - np.degrees(np.arctan(s * np.tan(a0))))) if np.isfinite(a0) else np.nan
+    rises = {r["fascicles_rise"] for r in rows}
+    return name, len(rises) > 1, bool(rise) and rises != {rise}, err, done.direction.revised
+
+
+def stretched_real(step: int, n_frames: int = 24) -> None:
+    """Loops made from every ``step``-th real labelled image, steepened frame by frame (s 1 -> 2.2)."""
+    import multiprocessing
+
+    import realdata
+
+    items = []
+    if realdata.LABELLED_DIR.is_dir():
+        items += [(r["set"], realdata.LABELLED_DIR / r["path"], r["roi"], r["fascicles_rise"], n_frames)
+                  for r in realdata.load_labels(realdata.LABELLED_DIR)]
+    if realdata.MASKS_DIR.is_dir():
+        items += [(r["group"], realdata.MASKS_DIR / r["path"], r["roi"], r["fascicles_rise"], n_frames)
+                  for r in realdata.load_masks(realdata.MASKS_DIR) if r["fascicle_angle_deg"].strip()]
+    items = items[::step]
+    if not items:
+        print("\n== steepened real loops: ../shared/data not found, skipped")
+        return
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        res = pool.map(_stretched_one, items, chunksize=4)
+    print(f"\n== real images steepened frame by frame ({n_frames} frames at 30 Hz, a line at alpha turns to "
+          f"atan(s tan alpha), s 1 -> 2.2; every {step}th labelled image)")
+    print("   set           loops  direction changes  wrong direction  second passes  "
+          "tracked MAE vs atan(s tan a0)  loops within 1.5")
+    by = defaultdict(list)
+    for r in res:
+        by[r[0]].append(r)
+    for name in (*realdata.LABELLED_SETS, *realdata.MASK_GROUPS):
+        rs = by.get(name, [])
+        if not rs:
+            continue
+        err = np.array([r[3] for r in rs])
+        print(f"   {name:12s}  {len(rs):5d}  {sum(r[1] for r in rs):17d}  {sum(r[2] for r in rs):15d}  "
+              f"{sum(r[4] for r in rs):13d}  {np.nanmean(err):29.2f}  {np.mean(err <= 1.5):15.0%}")
+
+
+def real_size_speed(tmp: Path, n: int = 300, runs: int = 3) -> None:
+    """End to end on an mp4 the size of a Telemed recording (1148x624), with a 718x568 region."""
+    mp4 = tmp / "telemed_size.mp4"
+    if not mp4.is_file():
+        vw = cv2.VideoWriter(str(mp4), cv2.VideoWriter_fourcc(*"mp4v"), 61.0, (1148, 624))
+        angles = 21.0 - 5.0 * np.cos(2 * np.pi * np.arange(n) / 120.0)
+        for ph in phantom_frames(list(angles), shape=(568, 718), thickness_px=330, seed=4):
+            frame = np.zeros((624, 1148), np.uint8)
+            frame[28:596, 215:933] = np.clip(ph.pixels * 255 + 0.5, 0, 255).astype(np.uint8)
+            vw.write(cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR))
+        vw.release()
+    print(f"\n== speed at a real recording's size: {n} frames 1148x624 mp4 (61 Hz), region 718x568, end to end")
+    rates = []
+    for _ in range(runs):
+        out = tmp / "res_telemed_size.csv"
+        el, _, _, cpu = run_cli([str(mp4), "--roi", "215,28,718,568", "--out", str(out), "--quiet"])
+        assert len(read_csv(out)) == n
+        rates.append(n / el)
+        print(f"   {el:6.2f} s  {n / el:6.1f} frames/s wall clock (CPU {cpu / n * 1e3:4.1f} ms/frame, "
+              f"load before {os.getloadavg()[0]:.1f})")
+    print(f"   median {np.median(rates):.1f} frames/s")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--frames", type=int, default=600)
@@ -240,6 +355,9 @@ def main() -> None:
     ap.add_argument("--skip-long", action="store_true", help="skip the long-loop memory run")
     ap.add_argument("--skip-real", action="store_true")
     ap.add_argument("--work-dir", type=Path, help="keep the generated loops here and reuse them")
+    ap.add_argument("--skip-sweeps", action="store_true", help="skip the phantom contractions")
+    ap.add_argument("--stretch-step", type=int, default=1,
+                    help="steepened real loops from every N-th labelled image (0: skip)")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="bench-cine-") as d:
         tmp = Path(d)
@@ -248,8 +366,13 @@ def main() -> None:
             tmp = a.work_dir
         res, truth = speed(tmp, a.frames)
         phantom_accuracy(res, truth)
+        real_size_speed(tmp)
+        if not a.skip_sweeps:
+            sweeps()
         if not a.skip_real:
             real_series()
+            if a.stretch_step:
+                stretched_real(a.stretch_step)
         if not a.skip_long:
             memory(tmp, a.frames_long)
 

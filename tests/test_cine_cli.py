@@ -219,6 +219,6 @@ def test_rise_is_given_to_every_frame(tmp_path, loop, rise):
     out = tmp_path / "res.csv"
     _run([avi, "--out", out, "--workers", "1", "--quiet"] + (["--rise", rise] if rise else []))
     rows = _rows(out)
-    assert {r["rise_source"] for r in rows} == {"given" if rise else "detected"}
+    assert {r["rise_source"] for r in rows} == {"given" if rise else "loop"}
     assert {r["fascicles_rise"] for r in rows} == {rise or "right"}
     assert all(("check --rise" in r["warning"]) == (rise == "left") for r in rows)

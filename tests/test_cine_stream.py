@@ -55,7 +55,7 @@ def _frame_of(pixels, roi):
     return int(round(float(pixels[roi.y, roi.x]) * 1000))
 
 
-def fake_measure(pixels, *, roi=None, mm_per_px=None, prior=None, params=None):
+def fake_measure(pixels, *, roi=None, mm_per_px=None, prior=None, params=None, rise=None, rise_source="given"):
     """Angle = frame number (deg); the prior's angle is reported in a warning; random delays."""
     k = _frame_of(pixels, roi)
     time.sleep(random.random() * 0.004)  # scramble completion order across workers
@@ -68,7 +68,7 @@ def fake_measure(pixels, *, roi=None, mm_per_px=None, prior=None, params=None):
                        mm_per_px=mm_per_px, warnings=(note,))
 
 
-def unmeasurable_until_4(pixels, *, roi=None, mm_per_px=None, prior=None, params=None):
+def unmeasurable_until_4(pixels, *, roi=None, mm_per_px=None, prior=None, params=None, rise=None, rise_source="given"):
     k = _frame_of(pixels, roi)
     angle = None if k < 4 else math.radians(10 + k)
     return Measurement(roi, Rise.RIGHT, angle, None, None, None, None, 0.0 if angle is None else 0.8,
@@ -184,7 +184,9 @@ def test_the_default_measurement_skips_the_overlay_segments_and_nothing_else():
     assert len(full.segments_px) > 0  # a full measurement of this frame finds segments
     ref = results[0].measurement
     assert ref.segments_px.shape == (0, 4) and results[1].measurement.segments_px.shape == (0, 4)
-    assert ref.to_dict() == full.to_dict()  # every value the same without them
+    # every value the same without them; the reference frame's direction is the loop's
+    assert ref.rise_source == "loop" and full.rise_source == "detected"
+    assert dict(ref.to_dict(), rise_source="detected") == full.to_dict()
 
 
 def test_bad_arguments_are_named():
@@ -215,7 +217,7 @@ def test_a_read_error_ending_the_source_is_a_run_warning():
 _PARENT = os.getpid()
 
 
-def dies_in_a_worker(pixels, *, roi=None, mm_per_px=None, prior=None, params=None):
+def dies_in_a_worker(pixels, *, roi=None, mm_per_px=None, prior=None, params=None, rise=None, rise_source="given"):
     k = _frame_of(pixels, roi)
     if k == 10 and os.getpid() != _PARENT:
         os._exit(3)  # a crash in native code, or the kernel's OOM killer

@@ -2,14 +2,17 @@
 
 - :func:`analyse_cine` (:mod:`pennaview.cine.stream`): frames in, :class:`FrameResult` out, in
   order, on several cores, in bounded memory;
-- :func:`smooth_series` (:mod:`pennaview.cine.tracking`): robust forward-backward smoothing;
+- :func:`loop_direction` (:mod:`pennaview.cine.direction`): one fascicle direction per loop;
+- :func:`smooth_series` (:mod:`pennaview.cine.tracking`): robust forward-backward smoothing that
+  refuses jumps no muscle makes;
 - :class:`CineSeries`, :func:`track_series` (:mod:`pennaview.cine.series`): the tracked values;
 - :class:`CineCsvWriter` (:mod:`pennaview.cine.table`): the CSV, written so no frame is lost;
 - :func:`write_cine_csv` (:mod:`pennaview.cine.run`): all of it, a loop into its finished CSV.
 """
 
+from pennaview.cine.direction import LoopDirection, LoopDirectionParams, loop_direction
 from pennaview.cine.run import CineCsv, CineProgress, write_cine_csv
-from pennaview.cine.series import CineSeries, TrackedSeries, track_series
+from pennaview.cine.series import CineSeries, TrackedSeries, TrackLimits, track_series
 from pennaview.cine.stream import CineRun, FrameResult, Parallel, analyse_cine
 from pennaview.cine.table import COLUMNS, CineCsvWriter
 from pennaview.cine.tracking import Track, TrackParams, smooth_series
@@ -19,11 +22,15 @@ __all__ = [
     "CineRun",
     "FrameResult",
     "Parallel",
+    "loop_direction",
+    "LoopDirection",
+    "LoopDirectionParams",
     "smooth_series",
     "Track",
     "TrackParams",
     "CineSeries",
     "TrackedSeries",
+    "TrackLimits",
     "track_series",
     "CineCsvWriter",
     "COLUMNS",

@@ -15,11 +15,12 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
+from pennaview.cine.direction import LoopDirection, loop_direction
 from pennaview.cine.series import CineSeries, TrackedSeries, track_series
 from pennaview.cine.stream import FrameResult, Parallel, analyse_cine
 from pennaview.cine.table import CineCsvWriter
@@ -59,6 +60,9 @@ class CineCsv:
         The tracked values merged into the CSV; ``None`` with ``track=False`` or no frame.
     warnings : tuple of str
         Run-level warnings (also appended to the last row's ``warning``).
+    direction : LoopDirection or None
+        The one direction every frame was measured with and how it was decided; ``None`` when
+        no frame could be measured.
     """
 
     path: Path
@@ -66,6 +70,7 @@ class CineCsv:
     series: CineSeries
     tracked: TrackedSeries | None
     warnings: tuple[str, ...]
+    direction: LoopDirection | None = None
 
     @property
     def frames_without_fascicle_angle(self) -> int:
@@ -136,8 +141,39 @@ def write_cine_csv(
     >>> done.rows, done.frames_without_fascicle_angle, len(out.read_text().splitlines())
     (3, 0, 4)
     """
-    with analyse_cine(source_or_path, roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers,
-                      parallel=parallel, params=params, measure_fn=measure_fn, rise=rise) as run:
+    kw = dict(roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers, parallel=parallel,
+              params=params, measure_fn=measure_fn)
+    first = _one_pass(source_or_path, out, kw, rise, "given", progress)
+    verdict = first.direction
+    if first.error is not None:
+        return _stopped(first, on_stop)
+    if verdict is not None and verdict.flip and _reopenable(source_or_path):
+        # most frames lean against the reference frame's direction: measure the loop again the
+        # other way; until that pass is complete, `out` holds the first pass's rows
+        kept = first.writer.abandon()
+        second = _one_pass(source_or_path, out, kw, verdict.other, "loop", progress, revised=True)
+        if second.error is not None:
+            second.writer.discard()
+            if on_stop is not None:
+                on_stop(kept, first.writer.rows, second.error)
+            raise second.error
+        first = second
+    return _finished(first, track, on_stop)
+
+
+@dataclass
+class _Pass:
+    """One pass over the loop: its rows streamed to ``writer``, not finished yet."""
+
+    writer: CineCsvWriter
+    series: CineSeries
+    warnings: list
+    direction: LoopDirection | None
+    error: BaseException | None = None
+
+
+def _one_pass(source, out, kw: dict, rise: str | None, rise_source: str, progress, *, revised: bool = False) -> _Pass:
+    with analyse_cine(source, rise=rise, rise_source=rise_source, **kw) as run:
         writer = CineCsvWriter(out)
         series = CineSeries()
         counting = progress is not None
@@ -149,17 +185,43 @@ def write_cine_csv(
                 series.append(fr)
                 if counting:
                     progress.step(fr)
-            if counting:
-                counting = False
-                progress.done()
-            tracked = track_series(series) if track and len(series) else None
-            path = writer.finish(tracked, run_warnings=tuple(run.warnings))
-        except BaseException as exc:
+        except BaseException as exc:  # kept and re-raised by the caller
+            return _Pass(writer, series, list(run.warnings), None, exc)
+        finally:
             if counting:
                 progress.done()
-            # A run that failed before its first frame leaves no file (and `out` as it was).
-            kept = writer.abandon(keep_empty=False)
-            if on_stop is not None:
-                on_stop(kept, writer.rows, exc)
-            raise
-        return CineCsv(path, writer.rows, series, tracked, tuple(run.warnings))
+        direction = None
+        if run.rise is not None:
+            direction = loop_direction(series.direction_evidence, rise=run.rise, source=run.rise_source,
+                                       frame_index=series.frame_index, revised=revised)
+        return _Pass(writer, series, list(run.warnings), direction)
+
+
+def _reopenable(source) -> bool:
+    """Whether the frames can be read a second time (a path, or frames held in a sequence)."""
+    return isinstance(source, (str, os.PathLike, Sequence))
+
+
+def _stopped(done: _Pass, on_stop):
+    # A run that failed before its first frame leaves no file (and `out` as it was).
+    kept = done.writer.abandon(keep_empty=False)
+    if on_stop is not None:
+        on_stop(kept, done.writer.rows, done.error)
+    raise done.error
+
+
+def _finished(done: _Pass, track: bool, on_stop) -> CineCsv:
+    warnings = list(done.warnings)
+    d = done.direction
+    if d is not None:
+        warnings += d.warnings
+        if d.flip:  # frames that cannot be read again: say so, do not flip silently
+            warnings.append(f"most frames ({d.frames_against} of {d.frames_measured}) look as if their fascicles "
+                            f"rise to the {d.other}, against the first frame: give --rise {d.other} if they do")
+    try:
+        tracked = track_series(done.series) if track and len(done.series) else None
+        path = done.writer.finish(tracked, run_warnings=tuple(warnings))
+    except BaseException as exc:
+        done.error = exc
+        _stopped(done, on_stop)
+    return CineCsv(path, done.writer.rows, done.series, tracked, tuple(warnings), d)

@@ -20,16 +20,50 @@ import numpy as np
 from pennaview.cine.stream import FrameResult
 from pennaview.cine.tracking import TrackParams, smooth_series
 
-__all__ = ["SMOOTHED", "CineSeries", "TrackedSeries", "track_series"]
+__all__ = ["SMOOTHED", "TrackLimits", "CineSeries", "TrackedSeries", "track_series"]
 
 # Quantities smoothed independently, in the analysis frame; angles in radians.
 SMOOTHED = ("fascicle_angle_rad", "superficial_angle_rad", "deep_angle_rad", "thickness_px",
             "fascicle_length_px")
 _NON_NEGATIVE = ("fascicle_angle_rad", "thickness_px", "fascicle_length_px")
+_ANGLES = ("fascicle_angle_rad", "superficial_angle_rad", "deep_angle_rad")
+# how a refused value is named in its warning, and the CSV column that keeps it
+_WORDS = {"fascicle_angle_rad": ("fascicle angle", "fascicle_angle_raw_deg"),
+          "superficial_angle_rad": ("superficial aponeurosis angle", "superficial_aponeurosis_angle_raw_deg"),
+          "deep_angle_rad": ("deep aponeurosis angle", "deep_aponeurosis_angle_raw_deg"),
+          "thickness_px": ("thickness", "thickness_raw_px"),
+          "fascicle_length_px": ("fascicle length", "fascicle_length_raw_px")}
+
+
+@dataclass(frozen=True)
+class TrackLimits:
+    """How fast a muscle's architecture can change: a frame's value further from the track than
+    these rates allow in one frame interval is refused (:func:`track_series`).
+
+    Attributes
+    ----------
+    angle_deg_per_s : float
+        Fascicle and aponeurosis angles. A maximal contraction turns fascicles by about 20 deg in
+        0.3 s (about 100 deg/s at its fastest); 300 deg/s is three times that.
+    length_per_s : float
+        Thickness and fascicle length, as a share of their median over the loop per second.
+        Fascicles shorten by up to about half in 0.3 s in the fastest contractions (about
+        250 %/s at the fastest); 400 %/s is well beyond it.
+    """
+
+    angle_deg_per_s: float = 300.0
+    length_per_s: float = 4.0
+
+    def __post_init__(self) -> None:
+        for name in ("angle_deg_per_s", "length_per_s"):
+            v = getattr(self, name)
+            if not (v > 0 and math.isfinite(v)):
+                raise ValueError(f"`{name}` must be a positive number, got {v!r}")
 
 
 class CineSeries:
-    """Accumulates the smoothed quantities, quality, time and scale of each frame, in order.
+    """Accumulates the smoothed quantities, quality, time, scale and direction evidence of each
+    frame, in order.
 
     Examples
     --------
@@ -40,6 +74,8 @@ class CineSeries:
     """
 
     def __init__(self) -> None:
+        self._i: list[int] = []
+        self._e: list[float] = []
         self._t: list[float] = []
         self._q: list[float] = []
         self._mm: list[float] = []
@@ -50,6 +86,8 @@ class CineSeries:
 
     def append(self, result: FrameResult) -> None:
         m = result.measurement
+        self._i.append(int(result.index))
+        self._e.append(float(m.direction_evidence) if m is not None else math.nan)
         self._t.append(math.nan if result.time_s is None else float(result.time_s))
         self._q.append(float(m.quality) if m is not None else math.nan)
         mm = m.mm_per_px if m is not None else None
@@ -57,6 +95,15 @@ class CineSeries:
         for k in SMOOTHED:
             v = getattr(m, k, None) if m is not None else None
             self._v[k].append(math.nan if v is None else float(v))
+
+    @property
+    def frame_index(self) -> np.ndarray:
+        return np.asarray(self._i, dtype=int)
+
+    @property
+    def direction_evidence(self) -> np.ndarray:
+        """Each frame's ``Measurement.direction_evidence`` (NaN: none)."""
+        return np.asarray(self._e, dtype=float)
 
     @property
     def times_s(self) -> np.ndarray:
@@ -80,7 +127,9 @@ class TrackedSeries:
     """Tracked values, one per frame (NaN where the frame had no raw value).
 
     Angles are in degrees and lengths in pixels or millimetres, as in the CSV; ``fascicle_angle_sd_deg``
-    is the smoother's posterior standard deviation of the fascicle angle.
+    is the smoother's posterior standard deviation of the fascicle angle. ``warnings`` has one
+    string per frame (empty when none): the single-frame values that were refused as jumps no
+    muscle makes (:class:`TrackLimits`); the raw value stays in the CSV's ``*_raw_*`` column.
     """
 
     fascicle_angle_deg: np.ndarray
@@ -92,18 +141,23 @@ class TrackedSeries:
     thickness_mm: np.ndarray
     fascicle_length_mm: np.ndarray
     fascicle_angle_sd_deg: np.ndarray
+    warnings: tuple[str, ...] = ()
 
     def as_dict(self) -> dict[str, np.ndarray]:
-        return {f: getattr(self, f) for f in self.__dataclass_fields__}
+        """The per-frame value arrays by CSV column (``warnings`` apart)."""
+        return {f: getattr(self, f) for f in self.__dataclass_fields__ if f != "warnings"}
 
 
-def track_series(series: CineSeries, *, params: TrackParams = TrackParams()) -> TrackedSeries:
+def track_series(series: CineSeries, *, params: TrackParams = TrackParams(),
+                 limits: TrackLimits = TrackLimits()) -> TrackedSeries:
     """Smooth every tracked quantity of a run (see the module docstring).
 
     Parameters
     ----------
     series : CineSeries
     params : TrackParams
+    limits : TrackLimits
+        The fastest each quantity can change; faster single-frame jumps are refused.
 
     Returns
     -------
@@ -120,8 +174,16 @@ def track_series(series: CineSeries, *, params: TrackParams = TrackParams()) -> 
         t = np.arange(len(t), dtype=float)  # no usable times: frames are evenly spaced
     out: dict[str, np.ndarray] = {}
     sd = np.full(len(t), np.nan)
+    notes: list[list[str]] = [[] for _ in range(len(t))]
     for k in SMOOTHED:
-        tr = smooth_series(t, vals[k], quality=q, params=params)
+        if k in _ANGLES:
+            rate = math.radians(limits.angle_deg_per_s)
+        else:
+            typical = np.nanmedian(vals[k]) if np.isfinite(vals[k]).any() else math.nan
+            rate = limits.length_per_s * typical if typical > 0 else None
+        tr = smooth_series(t, vals[k], quality=q, max_rate=rate, params=params)
+        for i in np.flatnonzero(tr.refused):
+            notes[i].append(_refused_words(k, vals[k][i], tr.value[i]))
         # the analysis frame makes the fascicle angle positive, and a length is one: a track
         # carried past its last confident frames must not cross zero
         out[k] = np.maximum(tr.value, 0.0) if k in _NON_NEGATIVE else tr.value
@@ -138,4 +200,15 @@ def track_series(series: CineSeries, *, params: TrackParams = TrackParams()) -> 
         thickness_mm=out["thickness_px"] * mm,
         fascicle_length_mm=out["fascicle_length_px"] * mm,
         fascicle_angle_sd_deg=np.degrees(sd),
+        warnings=tuple("; ".join(n) for n in notes),
     )
+
+
+def _refused_words(k: str, raw: float, tracked: float) -> str:
+    what, column = _WORDS[k]
+    if k in _ANGLES:
+        values = f"{math.degrees(raw):.1f} deg, {abs(math.degrees(raw - tracked)):.1f} deg off the track"
+    else:
+        values = f"{raw:.1f} px, {abs(raw - tracked):.1f} px off the track"
+    return (f"single-frame {what} refused ({values}: no muscle moves that fast between frames); "
+            f"tracked value used, single-frame one kept in {column}")

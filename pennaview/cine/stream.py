@@ -4,8 +4,9 @@ How a loop is analysed (:func:`analyse_cine`):
 
 1. **Reference frame.** The first readable frame fixes the region (``roi`` if given, else the
    ultrasound field found on it, kept for every frame) and is measured fully, with no prior.
-2. **Prior for the rest.** The reference measurement (its region, aponeurosis positions,
-   fascicle side and angle) is the ``prior`` of every later frame. Chaining each frame's result
+2. **Prior for the rest.** The reference measurement (its region, aponeurosis positions and
+   angle) is the ``prior`` of every later frame, and its direction (unless ``rise`` is given) is
+   the loop's: every frame is measured with it (:mod:`pennaview.cine.direction`). Chaining each frame's result
    into the next would serialise the loop (frame *k* could not start before *k-1* ended) and
    would let one bad frame mislead all that follow; a single good reference keeps the frames
    independent, so they run in parallel, and the temporal smoother
@@ -113,6 +114,7 @@ class _Context:
     params: Any
     measure_fn: Callable | None
     rise: str | None = None
+    rise_source: str = "given"
 
 
 class CineRun:
@@ -132,6 +134,12 @@ class CineRun:
         The region analysed in every frame; known once the first frame is read.
     mm_per_px : float or None
         Scale used (the given one, else the source's); known once the first frame is read.
+    rise : str or None
+        The fascicles' direction every frame is measured with (``"right"``/``"left"``): the
+        given one, else the reference frame's (see :func:`analyse_cine`); known once the
+        reference frame is measured.
+    rise_source : str
+        ``"given"`` or ``"loop"``.
     warnings : list of str
         Run-level warnings (a truncated source, a field not found).
     """
@@ -147,6 +155,8 @@ class CineRun:
         self.kind: str = str(getattr(kind, "value", kind))
         self.roi: Roi | None = None
         self.mm_per_px: float | None = None
+        self.rise: str | None = None
+        self.rise_source: str = "loop"
         self.warnings: list[str] = []
         self._slots: _Slots | None = None
         self._broken = False
@@ -196,6 +206,7 @@ def analyse_cine(
     params=None,
     measure_fn: Callable | None = None,
     rise: str | None = None,
+    rise_source: str = "given",
 ) -> CineRun:
     """Analyse every frame of a cine loop, streaming results in frame order.
 
@@ -227,8 +238,13 @@ def analyse_cine(
         default measures without the overlay-only fascicle segments (``segments=False``).
     rise : {'right', 'left'}, optional
         The fascicles' direction when the user knows it: every frame is measured with it
-        (``rise_source`` ``"given"``); default: detected, the reference frame's direction
-        carried to the others as a hint that a clearly disagreeing frame overrides.
+        (``rise_source`` ``"given"``). Default: one direction for the loop
+        (:mod:`pennaview.cine.direction`): the reference frame's own, with which every frame is
+        measured (``rise_source`` ``"loop"``); each frame's ``direction_evidence`` says how its
+        texture leans, and :func:`pennaview.cine.run.write_cine_csv` measures the loop again the
+        other way when most frames lean against it.
+    rise_source : {'given', 'loop'}
+        How a given ``rise`` was decided: by the user, or for this loop by an earlier pass.
 
     Returns
     -------
@@ -262,6 +278,10 @@ def analyse_cine(
         raise ValueError(f"`mm_per_px` must be a positive number, got {mm_per_px!r}")
     if isinstance(roi, str):
         roi = Roi.parse(roi)
+    if rise is not None and str(rise) not in ("right", "left"):
+        raise ValueError(f"`rise` must be 'right' or 'left', got {rise!r}")
+    if rise_source not in ("given", "loop"):
+        raise ValueError(f"`rise_source` must be 'given' or 'loop', got {rise_source!r}")
     parallel = Parallel(parallel)
     if params is None:
         from pennaview.measurement.params import MeasureParams
@@ -286,8 +306,8 @@ def analyse_cine(
         raise
 
     def factory(run: CineRun):
-        return _results(run, source, roi=roi, mm_per_px=mm_per_px, params=params, rise=rise,
-                        measure_fn=measure_fn, executor=executor, parallel=parallel,
+        return _results(run, source, roi=roi, mm_per_px=mm_per_px, params=params,
+                        rise=None if rise is None else str(rise), rise_source=rise_source, measure_fn=measure_fn, executor=executor, parallel=parallel,
                         chunk_frames=chunk_frames, max_in_flight=max_in_flight)
 
     # Frames in flight at most: the queued chunks plus the one being filled.
@@ -299,8 +319,8 @@ def analyse_cine(
 # the stream
 
 
-def _results(run: CineRun, source, *, roi, mm_per_px, params, rise, measure_fn, executor, parallel,
-             chunk_frames, max_in_flight) -> Iterator[FrameResult]:
+def _results(run: CineRun, source, *, roi, mm_per_px, params, rise, rise_source, measure_fn, executor,
+             parallel, chunk_frames, max_in_flight) -> Iterator[FrameResult]:
     frames = _guarded(iter(source), run)
     ctx: _Context | None = None
     tries = 0
@@ -323,11 +343,20 @@ def _results(run: CineRun, source, *, roi, mm_per_px, params, rise, measure_fn, 
                     run.roi = _region(run, frame, roi)
                 run.mm_per_px = _scale(mm_per_px, frame, source)
                 result = _measure_one(frame.index, frame.time_s, frame.image.pixels,
-                                      _Context(run.roi, run.mm_per_px, None, params, measure_fn, rise))
+                                      _Context(run.roi, run.mm_per_px, None, params, measure_fn, rise, rise_source))
                 tries += 1
                 if _usable(result.measurement) or tries >= _MAX_REFERENCE_TRIES:
                     prior = result.measurement if _usable(result.measurement) else None
-                    ctx = _Context(run.roi, run.mm_per_px, prior, params, measure_fn, rise)
+                    loop_rise, loop_source = rise, rise_source
+                    if loop_rise is None:
+                        # one direction for the loop: the reference frame's, for every frame
+                        loop_rise = prior.fascicles_rise.value if prior is not None else "right"
+                        loop_source = "loop"
+                        if result.measurement is not None:
+                            result = dataclasses.replace(
+                                result, measurement=dataclasses.replace(result.measurement, rise_source="loop"))
+                    run.rise, run.rise_source = loop_rise, loop_source
+                    ctx = _Context(run.roi, run.mm_per_px, prior, params, measure_fn, loop_rise, loop_source)
                 yield result
                 continue
 
@@ -554,6 +583,8 @@ def _measure_one(index: int, time_s: float, pixels: np.ndarray, ctx: _Context) -
         extra = {"segments": False}
     if ctx.rise is not None:
         extra["rise"] = ctx.rise
+        if ctx.rise_source != "given":
+            extra["rise_source"] = ctx.rise_source
     try:
         m = fn(pixels, roi=ctx.roi, mm_per_px=ctx.mm_per_px, prior=ctx.prior, params=ctx.params, **extra)
     except RoiError as exc:

@@ -175,7 +175,7 @@ class CineCsvWriter:
             prev = None
             for i, row in enumerate(reader):
                 if tr is not None:
-                    _merge(row, i, tr, col)
+                    _merge(row, i, tr, col, tracked.warnings)
                 if prev is not None:
                     out.writerow(prev)
                 prev = row
@@ -203,6 +203,15 @@ class CineCsvWriter:
         os.replace(self.part, self.path)
         return self.path
 
+    def discard(self) -> None:
+        """Drop the rows written so far (``OUT.part``); ``OUT`` is left as it was.
+
+        For a second pass over a loop whose first pass is already kept at ``OUT``.
+        """
+        self._close_part()
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(self.part)
+
     def _close_part(self) -> None:
         if not self._closed:
             self._f.flush()
@@ -218,7 +227,7 @@ class CineCsvWriter:
             self.abandon()
 
 
-def _merge(row: list[str], i: int, tr: dict, col: dict) -> None:
+def _merge(row: list[str], i: int, tr: dict, col: dict, notes: tuple[str, ...]) -> None:
     fa = tr["fascicle_angle_deg"][i]
     if not math.isfinite(fa):
         return
@@ -228,3 +237,7 @@ def _merge(row: list[str], i: int, tr: dict, col: dict) -> None:
             row[col[c]] = _rounded(c, float(v))
     row[col["fascicle_angle_sd_deg"]] = _rounded("fascicle_angle_sd_deg", float(tr["fascicle_angle_sd_deg"][i]))
     row[col["tracked"]] = "1"
+    note = notes[i] if i < len(notes) else ""
+    if note:
+        w = row[col["warning"]]
+        row[col["warning"]] = f"{w}; {note}" if w else note

@@ -65,6 +65,11 @@ class TrackParams:
         Reweighting passes (1 = plain weighted smoother, no outlier handling).
     smoothness_min, smoothness_max : float
         Search bounds of the maximum-likelihood ``lambda``.
+    refuse_k : float
+        A frame is *refused* (weight 0, its value kept as the raw one only) when it lies more
+        than ``refuse_k`` robust standard deviations from the track **and** further than the
+        quantity can move in one frame interval (``max_rate`` of :func:`smooth_series`). Four
+        standard deviations: a Gaussian measurement error reaches it once in 16,000 frames.
     """
 
     smoothness: float | None = None
@@ -72,6 +77,7 @@ class TrackParams:
     iterations: int = 4
     smoothness_min: float = 1e-9
     smoothness_max: float = 1e3
+    refuse_k: float = 4.0
 
     def __post_init__(self) -> None:
         if self.smoothness is not None and not (self.smoothness > 0 and math.isfinite(self.smoothness)):
@@ -80,6 +86,8 @@ class TrackParams:
             raise ValueError(f"`huber_k` must be positive, got {self.huber_k!r}")
         if self.iterations < 1:
             raise ValueError(f"`iterations` must be at least 1, got {self.iterations!r}")
+        if not self.refuse_k > 0:
+            raise ValueError(f"`refuse_k` must be positive, got {self.refuse_k!r}")
 
 
 @dataclass(frozen=True)
@@ -98,6 +106,9 @@ class Track:
         The ``lambda`` used (see :class:`TrackParams`).
     noise_sd : float
         Estimated measurement noise (standard deviation) of a quality-1 frame, same units.
+    refused : ndarray of bool, shape (n,)
+        Frames whose value was refused as a jump no muscle makes (see ``TrackParams.refuse_k``);
+        they do not pull the track (weight 0).
     """
 
     value: np.ndarray
@@ -105,6 +116,11 @@ class Track:
     weight: np.ndarray
     smoothness: float
     noise_sd: float
+    refused: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.refused is None:
+            object.__setattr__(self, "refused", np.zeros(self.value.shape, dtype=bool))
 
 
 def smooth_series(
@@ -112,6 +128,7 @@ def smooth_series(
     values: np.ndarray,
     *,
     quality: np.ndarray | None = None,
+    max_rate: float | None = None,
     params: TrackParams = TrackParams(),
 ) -> Track:
     """Robustly smooth one per-frame series forward and backward (Kalman + RTS).
@@ -124,6 +141,10 @@ def smooth_series(
         Per-frame estimates in any unit; NaN for frames without one.
     quality : array_like, shape (n,), optional
         Per-frame trust 0..1 (``Measurement.quality``); default all 1.
+    max_rate : float, optional
+        The fastest the quantity can change, units per second: a frame further from the
+        track than that rate allows in one frame interval (and than ``refuse_k`` standard
+        deviations) is refused. ``None``: nothing is refused.
     params : TrackParams
 
     Returns
@@ -191,11 +212,34 @@ def smooth_series(
             break
         w = _huber(zz - mean, qq, params.huber_k)
 
-    value, post_sd, weight = nan.copy(), nan.copy(), nan.copy()
+    refused = np.zeros(m, dtype=bool)
+    if max_rate is not None:
+        refused = _jumps(tt, zz - mean, math.sqrt(sigma2), max_rate, params.refuse_k)
+        if refused.any():
+            # the track again without them (a refused frame is a missing one)
+            w = np.where(refused, 1e-9, w)
+            mean, post_var = _rts(tt, zz, sigma2 / (qq * w), lam * sigma2 / dt**3)
+            w = np.where(refused, 0.0, w)
+
+    value, post_sd, weight, out_refused = nan.copy(), nan.copy(), nan.copy(), np.zeros(n, dtype=bool)
     value[have] = mean
     post_sd[have] = np.sqrt(np.maximum(post_var, 0.0))
     weight[have] = w
-    return Track(value, post_sd, weight, float(lam), float(math.sqrt(sigma2)))
+    out_refused[have] = refused
+    return Track(value, post_sd, weight, float(lam), float(math.sqrt(sigma2)), out_refused)
+
+
+def _jumps(t, resid, noise_sd, max_rate: float, k: float) -> np.ndarray:
+    """Frames further from the track than ``k`` standard deviations (of a quality-1 frame: a doubtful
+    frame gets no wider tolerance) and than ``max_rate`` allows in the interval to their nearer
+    neighbour frame."""
+    gaps = np.diff(t)
+    left = np.concatenate([[np.inf], gaps])
+    right = np.concatenate([gaps, [np.inf]])
+    step = np.minimum(left, right)
+    step = np.where(np.isfinite(step) & (step > 0), step, float(np.median(gaps[gaps > 0])) if np.any(gaps > 0) else 1.0)
+    far = np.abs(resid) > k * noise_sd
+    return far & (np.abs(resid) > max_rate * step)
 
 
 def _huber(resid: np.ndarray, quality: np.ndarray, k: float) -> np.ndarray:

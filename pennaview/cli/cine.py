@@ -76,6 +76,8 @@ def cine(
                 on_stop=stopped,
             )
         if not quiet:
+            if done.direction is not None:
+                typer.echo(done.direction.describe(), err=True)
             for w in done.warnings:
                 typer.echo(f"warning: {w}", err=True)
         if plot is not None:
@@ -110,7 +112,7 @@ class _Progress:
         self._shown = False
 
     def start(self, total: int | None) -> None:
-        self.total = total
+        self.total, self.n = total, 0  # (again for a second pass)
         self._t0 = self._last = time.monotonic()
 
     def step(self, result=None) -> None:

@@ -53,6 +53,7 @@ def measure(
     mm_per_px: float | None = None,
     prior: Measurement | None = None,
     rise: Rise | str | None = None,
+    rise_source: str = "given",
     params: MeasureParams = _DEFAULT,
     segments: bool = True,
 ) -> Measurement:
@@ -72,11 +73,15 @@ def measure(
         Pixel size; when given (or known from an ``Image``), the ``*_mm`` values are filled.
     prior : Measurement, optional
         The previous frame's result in a cine loop: narrows the aponeurosis search and fixes
-        the direction unless the evidence clearly disagrees (a prior whose direction was given
-        passes it on as given).
+        the direction unless the evidence clearly disagrees (a prior whose direction was given,
+        or decided for the loop, passes it on as it was).
     rise : {'right', 'left'} or Rise, optional
         Which way the fascicles rise on screen, when the user knows it: fixes the direction
         for every stage (``rise_source`` is then ``"given"``); default: detected.
+    rise_source : {'given', 'loop'}
+        How a given ``rise`` was decided: by the user (``"given"``) or once for a whole cine
+        loop (``"loop"``, :mod:`pennaview.cine.direction`); it is the result's ``rise_source``
+        and words the warning when the image leans the other way.
     params : MeasureParams
         Tunables; the defaults serve every data set.
     segments : bool
@@ -121,22 +126,25 @@ def measure(
     if mm_per_px is not None and not (math.isfinite(mm_per_px) and mm_per_px > 0):
         raise ValueError(f"`mm_per_px` must be a positive number, got {mm_per_px!r}")
     given = _as_rise(rise)
+    if rise_source not in ("given", "loop"):
+        raise ValueError(f"`rise_source` must be 'given' or 'loop', got {rise_source!r}")
     region = (roi if roi is not None else _default_roi(arr)).validate(arr.shape)
     crop = arr[region.slices]
     if crop.dtype != np.float32:
         crop = crop.astype(np.float32)
-    return _measure_region(crop, region, mm_per_px, prior, given, params, segments)
+    return _measure_region(crop, region, mm_per_px, prior, given, rise_source, params, segments)
 
 
 def _measure_region(
     crop: np.ndarray, region: Roi, mm_per_px: float | None, prior: Measurement | None, rise: Rise | None,
-    p: MeasureParams, segments: bool,
+    rise_source: str, p: MeasureParams, segments: bool,
 ) -> Measurement:
     given = None
     if rise is not None:
-        given = st.Direction(1 if rise is Rise.RIGHT else -1, "given")
-    elif prior is not None and prior.rise_source == "given":
-        given = st.Direction(1 if prior.fascicles_rise is Rise.RIGHT else -1, "given")
+        given = st.Direction(1 if rise is Rise.RIGHT else -1, rise_source)
+    elif prior is not None and prior.rise_source in ("given", "loop"):
+        # a previous frame's direction that was given, or decided for the whole loop, is kept
+        given = st.Direction(1 if prior.fascicles_rise is Rise.RIGHT else -1, prior.rise_source)
     prior_sign = None if prior is None else (1 if prior.fascicles_rise is Rise.RIGHT else -1)
 
     w = st.working_region(crop, region, p)
@@ -188,6 +196,7 @@ def _measure_region(
         fascicle_line_px=derived.fascicle_line_px,
         rise_source=direction.source,
         quality_features=conf.features,
+        direction_evidence=st.direction_evidence(orientation, direction),
     )
 
 

@@ -78,7 +78,11 @@ class Measurement:
 
     Values that could not be measured are ``None`` and ``warnings`` says why. ``rise_source``
     says whether the direction was ``"given"`` (``rise=``, or a previous frame that was given
-    it) or ``"detected"``. ``quality_features`` are the evidence features ``quality`` was computed
+    it), ``"detected"`` in this image, or decided once for a whole cine ``"loop"``
+    (:mod:`pennaview.cine.direction`). ``direction_evidence`` is how clearly the image's own
+    texture leans the chosen way: ``log`` of the muscle band's one-sided spectral contrast in
+    that direction over the contrast in the other, clipped to +-3 (negative: the image leans the
+    other way; NaN: not measured). ``quality_features`` are the evidence features ``quality`` was computed
     from (``measurement.stages.confidence``; diagnostics, not part of the JSON).
     ``segments_px`` (shape ``(n, 4)``, ``x1, y1, x2, y2`` in screen pixels) are the detected
     fascicle segments and ``fascicle_line_px`` the representative fascicle's end points, both
@@ -99,6 +103,7 @@ class Measurement:
     fascicle_line_px: tuple[float, float, float, float] | None = field(default=None, compare=False)
     rise_source: str = "detected"
     quality_features: dict = field(default_factory=dict, compare=False, repr=False)
+    direction_evidence: float = field(default=math.nan, compare=False)
 
     @property
     def superficial_angle_rad(self) -> float | None:

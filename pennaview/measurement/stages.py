@@ -48,7 +48,7 @@ from pennaview.types import Roi
 __all__ = [
     "Working", "Bands", "Pair", "Direction", "Orientation", "Derived", "Confidence", "QUALITY_FEATURES",
     "working_region", "find_bands", "first_orientation", "aponeurosis_pair", "muscle_window",
-    "fascicle_direction", "fascicle_orientation", "derived_values", "confidence",
+    "fascicle_direction", "fascicle_orientation", "derived_values", "confidence", "direction_evidence",
 ]
 
 
@@ -449,8 +449,8 @@ def _bbox(sel: np.ndarray) -> tuple[slice, slice]:
 class Direction:
     """Which way the fascicles rise (``sign`` +1: right) and how that was decided.
 
-    ``source`` is ``"given"`` (by the user, or a previous frame that was given it) or
-    ``"detected"``; ``estimate`` the band's free spectral estimate when it agrees with ``sign``;
+    ``source`` is ``"given"`` (by the user, or a previous frame that was given it),
+    ``"loop"`` (decided once for a whole cine loop) or ``"detected"``; ``estimate`` the band's free spectral estimate when it agrees with ``sign``;
     ``contradicted`` is True when a given direction is clearly contradicted by that estimate.
     """
 
@@ -487,7 +487,7 @@ def fascicle_direction(
     pair : Pair
     p : MeasureParams
     given : Direction, optional
-        The user's direction (``source`` ``"given"``).
+        A direction fixed beforehand (``source`` ``"given"``: by the user; ``"loop"``: for a cine loop).
     prior_sign : {+1, -1}, optional
         The previous cine frame's direction.
 
@@ -501,10 +501,10 @@ def fascicle_direction(
     found = 1 if est.angle_rad > 0 else -1
     if given is not None:
         if not math.isfinite(est.angle_rad):
-            return Direction(given.sign, "given")
+            return Direction(given.sign, given.source)
         if found == given.sign:
-            return Direction(given.sign, "given", est)
-        return Direction(given.sign, "given", None, est.direction_margin >= p.direction_override_margin)
+            return Direction(given.sign, given.source, est)
+        return Direction(given.sign, given.source, None, est.direction_margin >= p.direction_override_margin)
     hint = prior_sign if prior_sign is not None else pair.sign
     if not math.isfinite(est.angle_rad):
         return Direction(hint if hint is not None else 1, "detected")
@@ -659,8 +659,12 @@ def confidence(orientation: Orientation, pair: Pair, bands: Bands, mask: np.ndar
     warnings = []
     if direction.contradicted:
         other = "left" if direction.sign > 0 else "right"
-        warnings.append(f"the fascicles look as if they rise to the {other}, against the given direction: "
-                        f"check --rise")
+        if direction.source == "loop":
+            warnings.append(f"this frame's fascicles look as if they rise to the {other}, against the "
+                            f"direction decided for the loop")
+        else:
+            warnings.append(f"the fascicles look as if they rise to the {other}, against the given direction: "
+                            f"check --rise")
     if not orientation.measured:
         return Confidence(0.0, {}, tuple(warnings))
     c = max(est.direction_margin, 1e-3)
@@ -693,3 +697,29 @@ def confidence(orientation: Orientation, pair: Pair, bands: Bands, mask: np.ndar
         why = ", ".join(_REASONS[k].format(**values) for k in worst) or "weak evidence"
         warnings.append(f"likely wrong (quality {q:.2f}): {why} (check the overlay)")
     return Confidence(q, f, tuple(warnings))
+
+
+# |log| of a contrast ratio beyond this is no more telling (one side has no peak at all)
+_EVIDENCE_CLIP = 3.0
+
+
+def direction_evidence(orientation: Orientation, direction: Direction) -> float:
+    """How clearly the band leans the chosen way: ``log(contrast / opposite contrast)``.
+
+    Clipped to ``+-3``; negative when the other direction's one-sided texture is the stronger,
+    ``-3`` when the chosen direction has no peak at all and the spectrum decisively leans the
+    other way, NaN when nothing was measured. A cine loop sums it over frames to decide its one
+    direction (:mod:`pennaview.cine.direction`).
+
+    Examples
+    --------
+    >>> from pennaview.detection.spectral import SpectralOrientation
+    >>> est = SpectralOrientation(0.3, 1.0, 0.6, np.zeros(0), np.zeros(0), opposite_contrast=0.2)
+    >>> round(direction_evidence(Orientation(est), Direction(1, "loop")), 4)  # log(0.6 / 0.2)
+    1.0986
+    """
+    est = orientation.estimate
+    if not orientation.measured:
+        return -_EVIDENCE_CLIP if direction.contradicted else math.nan
+    ratio = max(est.direction_margin, 1e-6) / max(est.opposite_contrast, 1e-6)
+    return float(np.clip(math.log(ratio), -_EVIDENCE_CLIP, _EVIDENCE_CLIP))
