@@ -100,8 +100,8 @@ class LoopDirection:
         """One line for the run's summary."""
         how = "given (--rise)" if self.source == "given" else (
             "decided from all frames, after a second pass" if self.revised else "decided from all frames")
-        return (f"fascicles rise to the {self.rise} in every frame, {how}: {self.frames_agree} of "
-                f"{self.frames_measured} measured frames lean that way")
+        return (f"fascicles rise to the {self.rise} in every frame, {how} "
+                f"({self.frames_agree} of {self.frames_measured} measured frames lean that way)")
 
     @property
     def warnings(self) -> tuple[str, ...]:

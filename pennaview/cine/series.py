@@ -13,7 +13,7 @@ each frame's scale.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -130,6 +130,7 @@ class TrackedSeries:
     is the smoother's posterior standard deviation of the fascicle angle. ``warnings`` has one
     string per frame (empty when none): the single-frame values that were refused as jumps no
     muscle makes (:class:`TrackLimits`); the raw value stays in the CSV's ``*_raw_*`` column.
+    ``refused`` maps each quantity of :data:`SMOOTHED` to its boolean per-frame mask of them.
     """
 
     fascicle_angle_deg: np.ndarray
@@ -142,10 +143,11 @@ class TrackedSeries:
     fascicle_length_mm: np.ndarray
     fascicle_angle_sd_deg: np.ndarray
     warnings: tuple[str, ...] = ()
+    refused: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, np.ndarray]:
-        """The per-frame value arrays by CSV column (``warnings`` apart)."""
-        return {f: getattr(self, f) for f in self.__dataclass_fields__ if f != "warnings"}
+        """The per-frame value arrays by CSV column (``warnings`` and ``refused`` apart)."""
+        return {f: getattr(self, f) for f in self.__dataclass_fields__ if f not in ("warnings", "refused")}
 
 
 def track_series(series: CineSeries, *, params: TrackParams = TrackParams(),
@@ -175,6 +177,7 @@ def track_series(series: CineSeries, *, params: TrackParams = TrackParams(),
     out: dict[str, np.ndarray] = {}
     sd = np.full(len(t), np.nan)
     notes: list[list[str]] = [[] for _ in range(len(t))]
+    refused: dict[str, np.ndarray] = {}
     for k in SMOOTHED:
         if k in _ANGLES:
             rate = math.radians(limits.angle_deg_per_s)
@@ -182,6 +185,7 @@ def track_series(series: CineSeries, *, params: TrackParams = TrackParams(),
             typical = np.nanmedian(vals[k]) if np.isfinite(vals[k]).any() else math.nan
             rate = limits.length_per_s * typical if typical > 0 else None
         tr = smooth_series(t, vals[k], quality=q, max_rate=rate, params=params)
+        refused[k] = tr.refused
         for i in np.flatnonzero(tr.refused):
             notes[i].append(_refused_words(k, vals[k][i], tr.value[i]))
         # the analysis frame makes the fascicle angle positive, and a length is one: a track
@@ -201,6 +205,7 @@ def track_series(series: CineSeries, *, params: TrackParams = TrackParams(),
         fascicle_length_mm=out["fascicle_length_px"] * mm,
         fascicle_angle_sd_deg=np.degrees(sd),
         warnings=tuple("; ".join(n) for n in notes),
+        refused=refused,
     )
 
 

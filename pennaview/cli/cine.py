@@ -83,7 +83,8 @@ def cine(
         if plot is not None:
             from pennaview.plot.cine import plot_cine
 
-            plot_cine(done.series, done.tracked, plot, title=str(input.name))
+            title = str(input.name) + (f"\n{done.direction.describe()}" if done.direction is not None else "")
+            plot_cine(done.series, done.tracked, plot, title=title)
         if out is None:
             _copy_to_stdout(done.path)
         elif not quiet:

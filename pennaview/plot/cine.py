@@ -1,6 +1,7 @@
 """Time-series figure of a cine run: fascicle angle, pennation, thickness, fascicle length.
 
-Raw (single-frame) values are drawn as dots, tracked values as a line, against time.
+Raw (single-frame) values are drawn as dots, tracked values as a line, against time; frames
+whose single-frame value the tracking refused as a jump are crosses.
 """
 
 from __future__ import annotations
@@ -78,17 +79,27 @@ def _cine_figure(series: CineSeries, tracked: TrackedSeries | None, *, title: st
     )
     fig = Figure(figsize=(8.0, 8.5))
     axes = fig.subplots(len(panels), 1, sharex=True)
+    # the refused single-frame values behind each panel's quantity
+    behind = {"fascicle": ("fascicle_angle_rad",), "pennation": ("fascicle_angle_rad", "deep_angle_rad"),
+              "thickness": ("thickness_px",), "length": ("fascicle_length_px",)}
     for ax, (key, label) in zip(axes, panels):
         ax.plot(t, raw[key], ".", ms=3, color="0.55", label="raw (single frame)")
+        masks = [tracked.refused[q] for q in behind[key] if tracked is not None and q in tracked.refused]
+        refused = np.logical_or.reduce(masks) if masks else np.zeros(t.shape, dtype=bool)
+        if refused.shape == t.shape and refused.any():
+            ax.plot(t[refused], raw[key][refused], "x", ms=5, color="tab:orange", label="refused (a jump)")
         if trk is not None:
             ax.plot(t, trk[key], "-", lw=1.6, color="tab:red", label="tracked")
         ax.set_ylabel(label)
         ax.ticklabel_format(axis="y", useOffset=False)
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="best", fontsize="small")
+    for ax in axes:
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="best", fontsize="small")
+            break
     axes[-1].set_xlabel("time (s)")
     if title:
-        fig.suptitle(title)
+        fig.suptitle(title, fontsize="medium")
     fig.tight_layout()
     return fig
 
