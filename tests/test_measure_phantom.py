@@ -131,8 +131,9 @@ def test_lateral_blur_of_short_fragments_is_compensated():
     """Short fragments seen through a laterally wide point-spread function (tissue and speckle
     alike, as a scanner images them) look flatter than they are. The antisymmetric spectrum
     keeps the speckle's symmetric lobe from pulling the peak (the plain estimate was 0.78 deg
-    flat before it); measuring the blur from the speckle and dividing it out lowers the error
-    further without a bias of its own."""
+    flat before it); the mean over the spoke's whole lobe is still pulled flat by the blur
+    (-0.71 deg), and measuring the blur from the speckle and dividing it out removes that without
+    a bias of its own."""
     errs = {True: [], False: []}
     for angle in (10.0, 15.0, 20.0, 25.0):
         for seed in range(6):
@@ -143,9 +144,9 @@ def test_lateral_blur_of_short_fragments_is_compensated():
                 m = measure(ph.pixels, roi=ph.truth.roi, params=MeasureParams(fas_compensate_psf=on))
                 errs[on].append(math.degrees(m.fascicle_angle_rad - ph.truth.fascicle_angle_rad))
     plain, compensated = np.array(errs[False]), np.array(errs[True])
-    assert -0.4 < plain.mean() < 0.0  # a small flattening is left (reached -0.17 deg)
-    assert abs(compensated.mean()) < 0.25  # and removed (reached +0.13 deg)
-    assert np.abs(compensated).mean() < np.abs(plain).mean() - 0.05  # reached 0.75 against 0.85 deg
+    assert -1.0 < plain.mean() < -0.3  # the blur flattens the lobe (reached -0.71 deg)
+    assert abs(compensated.mean()) < 0.25  # and is removed (reached +0.07 deg)
+    assert np.abs(compensated).mean() < np.abs(plain).mean() - 0.2  # reached 0.37 against 0.73 deg
 
 
 def test_psf_phantom_of_long_fascicles_stays_exact():

@@ -14,7 +14,9 @@ near the horizontal), reverberation, horizontal bands. Fascicles all lean one wa
 antisymmetric spectrum ``P(fx, fy) - P(fx, -fy)`` keeps their spoke and cancels that floor,
 whatever its anisotropy: the peak is placed on the one-sided contrast
 ``(P(a) - P(-a)) / (P(a) + P(-a))`` of the angular profiles and refined as the mean angle of the
-positive antisymmetric power about it (no floor to subtract).
+positive antisymmetric power about it, or over its whole lobe (``lobe_frac``: fascicles a few
+degrees apart, as across a curved muscle, make one broad or double lobe whose humps a peak alone
+would jump between) (no floor to subtract).
 
 The point-spread function also weighs the finite-width spoke of short fascicle fragments towards
 the horizontal (it damps the components of larger ``|fx|`` more). With ``compensate_psf`` the
@@ -163,6 +165,7 @@ def spectral_orientation(
     bin_deg: float = 0.25,
     smooth_deg: float = 1.0,
     refine_half_deg: float = 2.0,
+    lobe_frac: float = 0.0,
     square: bool = True,
     compensate_psf: bool = False,
     psf_search_deg: float = 10.0,
@@ -200,6 +203,10 @@ def spectral_orientation(
         direction, ``sharpness`` and ``direction_margin`` stay those of the plain spectrum.
     psf_search_deg : float
         With ``compensate_psf``, how far (degrees) the peak may move from the plain spectrum's.
+    lobe_frac : float
+        0..1: the angle is the mean of the one-sided power over the peak's whole lobe, the
+        contiguous same-signed angles whose contrast stays above ``lobe_frac`` of the peak's
+        (widened by ``refine_half_deg``); 0: over ``refine_half_deg`` about the peak only.
 
     Returns
     -------
@@ -276,10 +283,24 @@ def spectral_orientation(
         near = in_range & (np.sign(centres) == sgn) & (np.abs(centres - theta) <= psf_search_deg)
         comp = _profile(p_anti, b, counts, sigma_bins)
         theta = float(centres[int(np.flatnonzero(near)[np.argmax(comp[near])])])
+    # the peak's lobe: the contiguous same-signed angles whose contrast stays above lobe_frac of
+    # the peak's (two fascicle populations a few degrees apart merge into one mean)
+    span_lo, span_hi = theta, theta
+    if lobe_frac > 0:
+        j = int(np.argmin(np.abs(centres - theta)))
+        lobe = prof_anti if not compensate_psf else comp
+        thr = lobe_frac * lobe[j]
+        a0 = j
+        while a0 - 1 >= 0 and in_range[a0 - 1] and np.sign(centres[a0 - 1]) == sgn and lobe[a0 - 1] >= thr:
+            a0 -= 1
+        a1 = j
+        while a1 + 1 < centres.size and in_range[a1 + 1] and np.sign(centres[a1 + 1]) == sgn and lobe[a1 + 1] >= thr:
+            a1 += 1
+        span_lo, span_hi = float(centres[a0]), float(centres[a1])
     # sub-bin refinement: the mean angle of the one-sided power about the peak (no floor to
     # subtract: the antisymmetric spectrum has none)
     for _ in range(3):
-        i0, i1 = np.searchsorted(a_deg, (theta - refine_half_deg, theta + refine_half_deg))
+        i0, i1 = np.searchsorted(a_deg, (min(theta, span_lo) - refine_half_deg, max(theta, span_hi) + refine_half_deg))
         ww = np.maximum(p_anti[i0:i1], 0.0)
         tot = float(ww.sum())
         if tot <= 0:

@@ -101,6 +101,13 @@ class MeasureParams:
     min_band_area_work_px: int = 50
     # divide the point-spread function's lateral excess blur (measured from the speckle) out of
     # the muscle band's spectrum before placing the angle, letting the peak move this far
+    # the fascicle angle is the mean over the spectral peak's whole lobe: the contiguous angles
+    # whose one-sided power stays above this share of the peak's. Fascicles across a muscle
+    # differ by several degrees (curvature, regional architecture), so their spoke is a broad or
+    # double lobe; a peak alone jumps between its humps as the image changes slightly (seen on
+    # real images steepened frame by frame), the lobe's mean does not. 0.5: the lobe at half its
+    # height (its full width at half maximum), the usual width of a peak.
+    fas_lobe_frac: float = 0.5
     fas_compensate_psf: bool = True
     fas_psf_search_deg: float = 10.0
     # local contrast normalisation before the spectra and the evidence: equalises depth
@@ -134,3 +141,5 @@ class MeasureParams:
             raise ValueError(f"`quality_weights` needs {n + 1} values (the intercept, then one per quality "
                              f"feature) and `quality_typical` {n}; got {len(self.quality_weights)} and "
                              f"{len(self.quality_typical)}")
+        if not 0.0 <= self.fas_lobe_frac < 1.0:
+            raise ValueError(f"`fas_lobe_frac` must lie in [0, 1), got {self.fas_lobe_frac!r}")
