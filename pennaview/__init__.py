@@ -30,7 +30,17 @@ _PUBLIC = {
     "MeasureParams": "pennaview.measurement",
     "Measurement": "pennaview.measurement",
     "Rise": "pennaview.measurement",
-    "simulate": "pennaview.models",
+    "simulate": "pennaview.coupling.api",
+    "compare": "pennaview.coupling.api",
+    "build_model": "pennaview.models",
+    "table2": "pennaview.models",
+    "from_image": "pennaview.coupling",
+    "measure_series": "pennaview.coupling",
+    "MeasuredSeries": "pennaview.coupling",
+    "estimate_force": "pennaview.coupling",
+    "fit": "pennaview.coupling",
+    "run_batch": "pennaview.batch",
+    "write_table": "pennaview.io.tables",
     "UnipennateWW": "pennaview.models",
     "UnipennateBZ": "pennaview.models",
     "BipennateWW": "pennaview.models",
@@ -39,6 +49,7 @@ _PUBLIC = {
     "HillZajac": "pennaview.models",
     "analyse_cine": "pennaview.cine.stream",
     "write_cine_csv": "pennaview.cine.run",
+    "array_frames": "pennaview.io.frames",
 }
 
 __all__ = ["__version__", *_PUBLIC]

@@ -16,7 +16,6 @@ import pytest
 from typer.testing import CliRunner
 
 from pennaview.cli import app
-from pennaview.cli.batch import format_progress
 from pennaview.phantom import make_phantom, phantom_frames
 import writers
 from writers import error_line, to_u8
@@ -62,23 +61,39 @@ def test_cli_runs_a_batch_with_a_relative_parent_path(tmp_path, monkeypatch):
     assert [r["status"] for r in summary(out)] == ["skipped", "skipped"]
 
 
-def test_cli_exits_2_with_one_line_when_an_input_failed_but_finishes_the_others(tmp_path):
+def test_cli_exits_1_when_an_input_failed_but_finishes_the_others(tmp_path):
     write_png(tmp_path / "good.png", seed=1)
     (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\n" + b"\x00" * 20)  # truncated PNG
-    res = runner.invoke(app, ["batch", str(tmp_path), "--out-dir", str(tmp_path / "out")])
-    line = error_line(res)
-    assert "1 of 2 inputs failed (1 ok, 0 skipped)" in line and "summary.csv" in line
-    assert {Path(r["input"]).name: r["status"] for r in summary(tmp_path / "out")} == {
-        "bad.png": "error",
-        "good.png": "ok",
-    }
+    missing = tmp_path / "typo.png"
+    res = runner.invoke(app, ["batch", str(tmp_path), str(missing), "nothing-*.avi", "--out-dir", str(tmp_path / "out")])
+    assert res.exit_code == 1, (res.stderr, res.exception)
+    assert "Traceback" not in res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert lines[-1].startswith("4 inputs: 1 ok, 0 skipped, 3 errors") and "summary.csv" in lines[-1]
+    errors = [ln for ln in lines if ln.startswith("error: ")]
+    assert len(errors) == 3 and any("typo.png" in ln and "no such file" in ln for ln in errors)
+    rows = {Path(r["input"]).name: r for r in summary(tmp_path / "out")}
+    assert {k: r["status"] for k, r in rows.items()} == {
+        "bad.png": "error", "good.png": "ok", "typo.png": "error", "nothing-*.avi": "error"}
+    assert "no such file or folder" in rows["typo.png"]["error"]
+    assert "no file matches the pattern" in rows["nothing-*.avi"]["error"]
+    # the good one has its result and its quality, direction and aponeurosis angles summarised
+    good = rows["good.png"]
+    assert good["fascicles_rise"] == "right" and 0 < float(good["quality_mean"]) <= 1
+    assert good["deep_aponeurosis_angle_deg_mean"] != "" and good["superficial_aponeurosis_angle_deg_mean"] != ""
+
+
+def test_cli_exit_0_when_all_went_well_and_2_when_it_cannot_start(tmp_path):
+    x = write_png(tmp_path / "x.png", seed=1)
+    assert runner.invoke(app, ["batch", str(x), "-o", str(tmp_path / "out"), "-q"]).exit_code == 0
+    assert "--regions" in error_line(runner.invoke(app, ["batch", "-o", str(tmp_path / "o")]))
+    assert "--regions" in error_line(runner.invoke(app, ["batch", "--regions", str(tmp_path / "no.csv"),
+                                                         "-o", str(tmp_path / "o")]))
 
 
 @pytest.mark.parametrize(
     "args, expect",
     [
-        (["nothing-*.avi"], "no file matches"),
-        (["missing.png"], "no such file or folder"),
         (["{x}", "--workers", "0"], "--workers"),
         (["{x}", "--mm-per-px", "-1"], "--mm-per-px"),
         (["{x}", "--roi", "1,2,3"], "roi"),
@@ -104,11 +119,17 @@ def test_cli_reports_an_unreachable_scheduler(tmp_path):
     assert "Dask scheduler at tcp://127.0.0.1:9" in error_line(res)
 
 
-def test_progress_line():
-    from pennaview.batch import Progress
-
-    p = Progress(total=8, done=4, ok=2, skipped=1, errors=1, frames=50, elapsed_s=10.0, eta_s=13.3, last=None)
-    assert format_progress(p) == "4/8 inputs (2 ok, 1 skipped, 1 errors)  5.0 frames/s  0:13 left"
+def test_progress_lines_when_stderr_is_not_a_terminal(tmp_path):
+    """CliRunner's stderr is no terminal: a plain line at every tenth of the inputs."""
+    ins = [write_png(tmp_path / f"in/s{k}.png", seed=k) for k in range(5)]
+    res = runner.invoke(app, ["batch", *map(str, ins), "-o", str(tmp_path / "out"), "-w", "1"])
+    assert res.exit_code == 0, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert "\r" not in res.stderr
+    assert [ln.split(" (")[0] for ln in lines[:-1]] == [f"{k}/5 inputs" for k in range(1, 6)]
+    assert "(100 %)" in lines[-2] and "0 errors" in lines[-2]
+    quiet = runner.invoke(app, ["batch", *map(str, ins), "-o", str(tmp_path / "out"), "--quiet", "--force"])
+    assert quiet.exit_code == 0 and quiet.stderr == ""
 
 
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs a named pipe")
@@ -185,7 +206,7 @@ def test_frame_folders_are_cine_inputs_and_need_a_rate(tmp_path):
         assert [float(r["time_s"]) for r in csv.DictReader(f)] == [0.0, 0.05, 0.1]
     # the same folder without a frame rate: an error row naming the missing option
     res = runner.invoke(app, ["batch", str(frames), "--frame-folders", "-o", str(tmp_path / "o2")])
-    assert res.exit_code == 2
+    assert res.exit_code == 1
     (row,) = summary(tmp_path / "o2")
     assert row["status"] == "error" and "fps" in row["error"].lower()
 
@@ -209,6 +230,6 @@ def test_roi_and_scale_reach_every_input_and_are_recorded(tmp_path):
     assert {(r["roi_x"], r["roi_y"], r["roi_w"], r["roi_h"]) for r in rows} == {("10", "5", "180", "150")}
     # an ROI outside an image is that input's error, not the batch's
     res = runner.invoke(app, ["batch", str(still), "-o", str(tmp_path / "o2"), "--roi", "0,0,999,999"])
-    assert res.exit_code == 2
+    assert res.exit_code == 1
     (row,) = summary(tmp_path / "o2")
     assert row["status"] == "error" and "outside" in row["error"]

@@ -184,9 +184,9 @@ def test_sigterm_keeps_the_finished_frames(tmp_path, loop):
 
 
 def test_progress_line_shows_frames_rate_and_time_left(capsys):
-    from pennaview.cli.cine import _Progress
+    from pennaview.cli._progress import ProgressLine as _Progress
 
-    p = _Progress(enabled=True, every_s=0.0)
+    p = _Progress("frames", enabled=True, tty=True, every_s=0.0)
     p.start(100)
     for _ in range(40):
         p.step()
@@ -194,7 +194,7 @@ def test_progress_line_shows_frames_rate_and_time_left(capsys):
     err = capsys.readouterr().err
     last = err.strip().split("\r")[-1]
     assert last.startswith("40/100 frames") and "frames/s" in last and "left" in last
-    quiet = _Progress(enabled=False)
+    quiet = _Progress("frames", enabled=False)
     quiet.start(10)
     quiet.step()
     quiet.done()

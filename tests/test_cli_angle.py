@@ -87,10 +87,10 @@ def test_human_output_and_overlay(phantom_png, tmp_path):
 @pytest.mark.parametrize(
     "roi, message",
     [
-        ("1,2,3", r"`roi` must be X,Y,W,H"),
-        ("a,b,c,d", r"`roi` must be X,Y,W,H"),
-        ("0,0,0,10", r"`roi` .* is empty"),
-        ("500,400,200,200", r"`roi` .* lies outside the 560x480 image"),
+        ("1,2,3", r"`--roi` must be X,Y,W,H"),
+        ("a,b,c,d", r"`--roi` must be X,Y,W,H"),
+        ("0,0,0,10", r"`--roi` .* is empty"),
+        ("500,400,200,200", r"`--roi` .* lies outside the 560x480 image"),
         ("-5,0,50,50", r"lies outside"),
     ],
 )

@@ -65,7 +65,14 @@ def test_table2_bz_rows_carry_the_papers_values_beside_ours(table):
     bz = [r for r in table if r["model"].startswith("bz")]
     assert len(bz) == 5
     uni = next(r for r in bz if r["model"] == "bz-uni")
-    assert uni["paper"]["stiffness_n_per_m"] == "278.2"
+    assert uni["paper"]["stiffness_n_per_m"] == 278.2
+    # every number is a JSON number (the paper's "[-]" is null), never a string
+    for r in table:
+        for v in [*(r[k] for k in ("alpha0_deg", "alpha_1s_deg", "stiffness_n_per_m", "x_1s_m", "x0_1s_m")),
+                  *r["paper"].values()]:
+            assert v is None or isinstance(v, float), (r["model"], v)
+    fus = next(r for r in table if r["model"] == "fusiform")
+    assert fus["paper"]["alpha0_deg"] is None and fus["paper"]["x_1s_m"] == 0.03867
     assert (uni["x_name"], uni["x0_name"]) == ("x1", "x_w")
     assert all(math.isfinite(r["x_1s_m"]) for r in bz)
 
@@ -140,11 +147,11 @@ def test_simulate_geometric_limit_warns():
     (["simulate", "ww-uni", "--alpha0", "95"], "alpha0"),
     (["simulate", "ww-uni", "--alpha0", "0"], "alpha0"),
     (["simulate", "ww-bi", "--alpha0", "15,20,25"], "alpha0"),
-    (["simulate", "ww-uni", "--l0", "-0.3"], "l0_m"),
-    (["simulate", "ww-uni", "--l0", "0.1", "--tt", "0.2"], "tt_m"),
+    (["simulate", "ww-uni", "--l0", "-0.3"], "`--l0`"),
+    (["simulate", "ww-uni", "--l0", "0.1", "--tt", "0.2"], "--tt"),
     (["simulate", "ww-uni", "--problem", "4"], "problem"),
     (["simulate", "ww-uni", "--problem", "1"], "x-csv"),
-    (["simulate", "ww-uni", "--t-end", "0"], "t_end_s"),
+    (["simulate", "ww-uni", "--t-end", "0"], "`--t-end`"),
     (["simulate", "ww-uni", "--x-csv", "/nonexistent/x.csv", "--problem", "1"], "x-csv"),
     (["simulate", "ww-uni", "--from-image", "/nonexistent/img.png"], "img.png"),
     (["simulate", "ww-uni", "--x-csv", "x.csv"], "x-csv"),

@@ -99,7 +99,7 @@ def test_human_output(stack, tmp_path):
 
 def test_frame_folder_needs_a_scale_and_a_frame_rate(folder, tmp_path):
     out = tmp_path / "x.csv"
-    res = _invoke("compare", folder, "--model", "ww-uni", "--fps", "10", "--out", out)
+    res = _invoke("compare", folder, "--model", "ww-uni", "--fps", "10", "--out", out, "--quiet")
     assert res.exit_code == 2
     assert res.stderr.startswith("error:") and "--mm-per-px" in res.stderr
     assert "Traceback" not in res.output and not out.exists()
@@ -119,10 +119,10 @@ def test_frame_folder_needs_a_scale_and_a_frame_rate(folder, tmp_path):
     (["--model", "ww-bi", "--roi", "0,0,560,480"], "two regions"),
     (["--model", "ww-uni", "--init-frames", "0"], "--init-frames"),
     (["--model", "ww-uni", "--init-frames", "3", "--fit"], "--init-frames"),
-    (["--model", "ww-uni", "--init-frames", "6"], "initial_frames"),
+    (["--model", "ww-uni", "--init-frames", "6"], "`--init-frames`"),
 ])
 def test_bad_options_exit_2_with_one_line(stack, tmp_path, args, needle):
-    res = _invoke("compare", stack, *args, "--out", tmp_path / "bad.csv")
+    res = _invoke("compare", stack, *args, "--out", tmp_path / "bad.csv", "--quiet")
     assert res.exit_code == 2, res.output
     assert res.stderr.startswith("error:") and needle in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1

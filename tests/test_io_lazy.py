@@ -24,7 +24,6 @@ def _modules_after(code: str) -> set[str]:
 def test_cli_import_loads_no_reader_library():
     loaded = _modules_after("import pennaview.cli")
     assert not loaded & set(HEAVY), sorted(loaded & set(HEAVY))
-    assert "pennaview.io.atomic" in loaded
     assert not {m for m in loaded if m.startswith("pennaview.io.")} - {"pennaview.io.atomic"}
 
 

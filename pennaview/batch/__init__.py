@@ -12,6 +12,7 @@ from pennaview.batch.jobs import Job, JobResult, Params, run_job
 from pennaview.batch.kinds import Engine, InputKind, Status
 from pennaview.batch.local_engine import available_cores
 from pennaview.batch.naming import assign_names, safe_stem
+from pennaview.batch.regions import Region, params_for, read_regions
 from pennaview.batch.stats import FrameSummary, summarise_frames
 from pennaview.batch.summary import SUMMARY_COLUMNS, SUMMARY_NAME, write_summary
 
@@ -25,13 +26,16 @@ __all__ = [
     "JobResult",
     "Params",
     "Progress",
+    "Region",
     "Status",
     "SUMMARY_COLUMNS",
     "SUMMARY_NAME",
     "assign_names",
     "available_cores",
     "expand_inputs",
+    "params_for",
     "plan_jobs",
+    "read_regions",
     "run_batch",
     "run_job",
     "run_jobs",

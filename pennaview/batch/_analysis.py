@@ -56,15 +56,23 @@ def classify(path: Path) -> tuple[InputKind, Image | None]:
     return InputKind.STILL, image
 
 
-def analyse_still(path: Path, params: Params, *, image: Image | None = None) -> tuple[dict, FrameSummary]:
-    """Measure one still: the ``pennaview angle --json`` object and its one-frame summary."""
+def analyse_still(path: Path, params: Params, *, image: Image | None = None, overlay: Path | None = None,
+                  overlay_writer=None) -> tuple[dict, FrameSummary]:
+    """Measure one still: the ``pennaview angle --json`` object and its one-frame summary.
+
+    With ``overlay`` and ``overlay_writer``, ``overlay_writer(overlay, pixels, measurement)``
+    draws the overlay picture too (the only case that needs the fascicle segments).
+    """
     from pennaview.io.reader import load_image
     from pennaview.measurement import measure
 
     img = image if image is not None else load_image(path)
     scale = params.mm_per_px if params.mm_per_px is not None else img.mm_per_px
-    # No overlay is drawn in a batch: skip the fascicle segments (the JSON has none).
-    obj = measure(img.pixels, roi=params.roi, mm_per_px=scale, segments=False).to_dict()
+    draw = overlay is not None and overlay_writer is not None
+    m = measure(img.pixels, roi=params.roi, mm_per_px=scale, rise=params.rise, segments=draw)
+    if draw:
+        overlay_writer(overlay, img.pixels, m)
+    obj = m.to_dict()
     return obj, summarise_frames([obj])
 
 
@@ -80,7 +88,7 @@ def analyse_cine_to_csv(path: Path, params: Params, target: Path, *, workers: in
     work = target.with_name(f".{target.name}.work.csv")
     try:
         done = write_cine_csv(path, work, roi=params.roi, fps_hz=params.fps_hz, mm_per_px=params.mm_per_px,
-                              workers=workers)
+                              rise=params.rise, workers=workers)
         if done.rows == 0:
             raise ValueError(f"{path}: no frame could be read")
         with open(work, newline="", encoding="utf-8") as f:

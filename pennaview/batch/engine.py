@@ -26,6 +26,7 @@ from pennaview.batch.jobs import Job, JobResult, Params
 from pennaview.batch.kinds import Engine, Status
 from pennaview.batch.local_engine import available_cores, run_local
 from pennaview.batch.naming import assign_names
+from pennaview.batch.regions import Region, params_for
 from pennaview.batch.summary import SUMMARY_NAME, write_summary
 
 __all__ = [
@@ -88,8 +89,15 @@ def plan_jobs(
     force: bool = False,
     frame_folders: bool = False,
     cine_workers: int = 1,
+    regions: Sequence[Region] = (),
+    overlay_writer: Callable | None = None,
 ) -> list[Job]:
     """Expand INPUTS (:func:`~pennaview.batch.inputs.expand_inputs`) into named jobs.
+
+    An input that does not exist (or a pattern matching nothing) becomes a job too, whose
+    result is its error row. ``regions`` (:func:`~pennaview.batch.regions.read_regions`) give
+    per-input parameters; with no INPUTS, their paths are the inputs. ``overlay_writer`` is
+    passed to every job (:class:`~pennaview.batch.jobs.Job`).
 
     Examples
     --------
@@ -102,19 +110,24 @@ def plan_jobs(
     ['x_y-', 'x_y-']
     """
     out = Path(out_dir)
-    paths = expand_inputs(inputs, frame_folders=frame_folders, exclude=[out])
+    inputs = list(inputs)
+    if not inputs and regions:
+        inputs = [r.path for r in regions]
+    paths = expand_inputs(inputs, frame_folders=frame_folders, exclude=[out], keep_missing=True)
     names = assign_names(paths)
+    per_input = params_for(paths, regions, params)
     return [
         Job(
             input=os.fspath(p),
             path=os.path.abspath(p),
             name=n,
             out_dir=os.fspath(out),
-            params=params,
+            params=pp,
             force=force,
             cine_workers=cine_workers,
+            overlay_writer=overlay_writer,
         )
-        for p, n in zip(paths, names)
+        for p, n, pp in zip(paths, names, per_input)
     ]
 
 
@@ -183,6 +196,8 @@ def run_batch(
     force: bool = False,
     frame_folders: bool = False,
     on_progress: Callable[[Progress], None] | None = None,
+    regions: Sequence[Region] = (),
+    overlay_writer: Callable | None = None,
 ) -> BatchReport:
     """Analyse many inputs; one result file each in ``out_dir`` plus ``summary.csv``.
 
@@ -206,6 +221,11 @@ def run_batch(
         Read each folder as one cine input (a folder of frames) instead of searching it.
     on_progress : callable(Progress), optional
         Called after each finished input (the summary is already rewritten then).
+    regions : sequence of Region
+        Per-input region, scale and direction (``--regions``); with no INPUTS, the inputs.
+    overlay_writer : callable, optional
+        Draws each still's overlay to ``DIR/<name>.overlay.png``
+        (:func:`pennaview.plot.overlay.write_overlay`).
 
     Returns
     -------
@@ -214,21 +234,23 @@ def run_batch(
     Raises
     ------
     ValueError
-        No input, a missing input or a pattern matching nothing, or a bad option.
+        No input at all, or a bad option. A missing or unreadable input does not raise: it is
+        an ``error`` row of the summary, and the others are analysed.
 
     Examples
     --------
     >>> import tempfile, pathlib
     >>> d = pathlib.Path(tempfile.mkdtemp())
     >>> _ = (d / "bad.png").write_text("not an image")
-    >>> rep = run_batch([d / "bad.png"], d / "out", workers=1)
+    >>> rep = run_batch([d / "bad.png", d / "missing.png"], d / "out", workers=1)
     >>> [r.status.value for r in rep.results], rep.summary_path.name
-    (['error'], 'summary.csv')
+    (['error', 'error'], 'summary.csv')
     """
     out = Path(out_dir)
     engine = Engine.DASK if scheduler else Engine.LOCAL
     n_workers = _check_workers(workers) if engine is Engine.LOCAL else 0
-    jobs = plan_jobs(inputs, out, params=params, force=force, frame_folders=frame_folders)
+    jobs = plan_jobs(inputs, out, params=params, force=force, frame_folders=frame_folders, regions=regions,
+                     overlay_writer=overlay_writer)
     if engine is Engine.LOCAL:
         # `workers` is the budget of processes: one input each while there are enough inputs;
         # with fewer, a cine analysis spreads its frames over the spare ones.

@@ -30,6 +30,7 @@ def expand_inputs(
     *,
     frame_folders: bool = False,
     exclude: Iterable[str | os.PathLike] = (),
+    keep_missing: bool = False,
 ) -> list[Path]:
     """Expand INPUTS into the list of inputs to analyse.
 
@@ -45,6 +46,10 @@ def expand_inputs(
         True: each folder is one cine input, a folder of frames.
     exclude : iterable of path-like
         Folders whose contents are never inputs (the output folder).
+    keep_missing : bool
+        True: an input that does not exist, a pattern that matches nothing and a folder that
+        holds no input are kept as they were given, to become that input's error row (the
+        batch goes on with the others). False: they raise.
 
     Returns
     -------
@@ -54,7 +59,8 @@ def expand_inputs(
     Raises
     ------
     ValueError
-        An input that does not exist, a pattern or folder that yields nothing, or no input.
+        No input at all; with ``keep_missing=False``, also an input that does not exist or a
+        pattern or folder that yields nothing.
 
     Examples
     --------
@@ -81,6 +87,8 @@ def expand_inputs(
         p = Path(text)
         if p.exists() or p.is_symlink():
             found = _expand_existing(p, frame_folders)
+            if not found and p.is_dir() and keep_missing:
+                found = [p]  # read as a folder of frames, it fails with its own message
             if not found and p.is_dir():
                 raise ValueError(
                     f"`INPUTS`: folder {text!r} holds no image, DICOM, TIFF or video file "
@@ -90,9 +98,15 @@ def expand_inputs(
                 add(q)
             continue
         if not _GLOB_CHARS & set(text):
+            if keep_missing:
+                add(p)
+                continue
             raise ValueError(f"`INPUTS`: no such file or folder: {text!r}")
         matches = sorted(glob.glob(text, recursive=True))
         if not matches:
+            if keep_missing:
+                add(p)
+                continue
             raise ValueError(f"`INPUTS`: no file matches the pattern {text!r}")
         for m in matches:
             for q in _expand_existing(Path(m), frame_folders):

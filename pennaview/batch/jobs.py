@@ -21,6 +21,7 @@ from pennaview.batch.kinds import InputKind, Status
 from pennaview.batch.record import (
     RECORD_KEY,
     cine_record_path,
+    overlay_path,
     cine_result_path,
     read_up_to_date_record,
     sha256_file,
@@ -47,16 +48,21 @@ class Params:
         Frame rate for cine inputs that record none (frame folders).
     mm_per_px : float or None
         Scale overriding whatever the files record.
+    rise : {'right', 'left'} or None
+        The fascicles' direction when known (``--regions`` column ``rise``); None detects it.
 
     Examples
     --------
     >>> Params(roi=Roi(0, 0, 64, 48), mm_per_px=0.1).to_dict()
     {'roi': [0, 0, 64, 48], 'fps_hz': None, 'mm_per_px': 0.1}
+    >>> Params(rise="left").to_dict()["rise"]
+    'left'
     """
 
     roi: Roi | None = None
     fps_hz: float | None = None
     mm_per_px: float | None = None
+    rise: str | None = None
 
     def __post_init__(self) -> None:
         for name in ("fps_hz", "mm_per_px"):
@@ -65,14 +71,20 @@ class Params:
                 raise ValueError(f"`{name}` must be a positive number, got {v!r}")
         if self.roi is not None and not isinstance(self.roi, Roi):
             raise ValueError(f"`roi` must be a Roi, got {self.roi!r}")
+        if self.rise not in (None, "right", "left"):
+            raise ValueError(f"`rise` must be right or left, got {self.rise!r}")
 
     def to_dict(self) -> dict:
-        """JSON-ready values, as recorded in the provenance."""
-        return {
+        """JSON-ready values, as recorded in the provenance (``rise`` only when given, so the
+        records of earlier versions stay up to date)."""
+        d = {
             "roi": None if self.roi is None else self.roi.as_list(),
             "fps_hz": None if self.fps_hz is None else float(self.fps_hz),
             "mm_per_px": None if self.mm_per_px is None else float(self.mm_per_px),
         }
+        if self.rise is not None:
+            d["rise"] = self.rise
+        return d
 
 
 @dataclass(frozen=True)
@@ -97,6 +109,10 @@ class Job:
     cine_workers : int
         Processes a cine analysis may use for itself; 1 when the batch already keeps every
         core busy. It does not change results, so it is not recorded.
+    overlay_writer : callable or None
+        ``overlay_writer(path, pixels, measurement)`` draws a still's overlay to
+        ``DIR/<name>.overlay.png`` (the CLI passes :func:`pennaview.plot.overlay.write_overlay`;
+        a module-level function, so it travels to worker processes). None: no overlay.
     """
 
     input: str
@@ -106,6 +122,7 @@ class Job:
     force: bool = False
     cine_workers: int = 1
     path: str = ""
+    overlay_writer: object = None
 
     def __post_init__(self) -> None:
         # Absolute now, in the process that knows the working folder the names refer to.
@@ -158,6 +175,7 @@ class JobResult:
             "unmeasured_frames": "" if s is None else s.unmeasured_frames,
             "seconds": f"{self.seconds:.3f}",
             "error": self.error,
+            "fascicles_rise": "" if s is None else s.fascicles_rise,
         }
         for col in STAT_COLUMNS:
             v = None if s is None else s.stats.get(col)
@@ -219,16 +237,20 @@ def one_line(exc: BaseException) -> str:
 def _run(job: Job, t0: float) -> JobResult:
     path = Path(job.path)
     if not (path.exists() or path.is_symlink()):
+        if set("*?[") & set(job.input):
+            raise FileNotFoundError(f"no file matches the pattern {job.input!r}")
         raise FileNotFoundError(f"no such file or folder: {job.input}")
     out_dir = Path(job.out_dir)
     params = job.params.to_dict()
     version = pennaview.__version__
     digest = sha256_input(path)
+    overlay = overlay_path(out_dir, job.name) if job.overlay_writer is not None else None
     if not job.force:
         rec = read_up_to_date_record(
             out_dir, job.name, input_sha256=digest, params=params, version=version
         )
-        if rec is not None:
+        # a still whose overlay was asked for but is missing is done again
+        if rec is not None and (overlay is None or rec["kind"] != InputKind.STILL.value or overlay.exists()):
             return JobResult(
                 input=job.input,
                 name=job.name,
@@ -248,7 +270,8 @@ def _run(job: Job, t0: float) -> JobResult:
     kind, still = _analysis.classify(path)
     out_dir.mkdir(parents=True, exist_ok=True)
     if kind is InputKind.STILL:
-        obj, summary = _analysis.analyse_still(path, job.params, image=still)
+        obj, summary = _analysis.analyse_still(path, job.params, image=still, overlay=overlay,
+                                               overlay_writer=job.overlay_writer)
         seconds = time.perf_counter() - t0
         target = still_result_path(out_dir, job.name)
         record.update(_tail(kind, target, seconds, summary))

@@ -22,6 +22,7 @@ __all__ = [
     "still_result_path",
     "cine_result_path",
     "cine_record_path",
+    "overlay_path",
     "read_up_to_date_record",
 ]
 
@@ -74,6 +75,11 @@ def still_result_path(out_dir: str | os.PathLike, name: str) -> Path:
 def cine_result_path(out_dir: str | os.PathLike, name: str) -> Path:
     """``DIR/<name>.csv``."""
     return Path(out_dir) / f"{name}.csv"
+
+
+def overlay_path(out_dir: str | os.PathLike, name: str) -> Path:
+    """A still's overlay picture (``batch --overlays``): ``DIR/<name>.overlay.png``."""
+    return Path(out_dir) / f"{name}.overlay.png"
 
 
 def cine_record_path(out_dir: str | os.PathLike, name: str) -> Path:

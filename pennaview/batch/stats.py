@@ -11,7 +11,7 @@ from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
-__all__ = ["QUANTITIES", "CORE_QUANTITIES", "STAT_COLUMNS", "FrameSummary", "summarise_frames"]
+__all__ = ["QUANTITIES", "CORE_QUANTITIES", "STAT_COLUMNS", "FrameSummary", "summarise_frames", "rise_text"]
 
 #: Quantities summarised, as named in the `angle` contract.
 QUANTITIES = (
@@ -21,6 +21,9 @@ QUANTITIES = (
     "thickness_mm",
     "fascicle_length_px",
     "fascicle_length_mm",
+    "superficial_aponeurosis_angle_deg",
+    "deep_aponeurosis_angle_deg",
+    "quality",
 )
 #: A frame missing any of these counts as unmeasured (mm values need a scale, so they don't).
 CORE_QUANTITIES = ("fascicle_angle_deg", "pennation_angle_deg", "thickness_px", "fascicle_length_px")
@@ -47,25 +50,33 @@ class FrameSummary:
     warnings : str
         The most frequent distinct warnings, ``"; "``-joined, each with its frame count when
         it occurred on more than one frame.
+    fascicles_rise : str
+        The fascicles' direction (:func:`rise_text`): ``right``, ``left``, both with counts
+        when the frames disagree, or ``""`` when no frame says.
     """
 
     frames: int
     unmeasured_frames: int
     stats: dict = field(default_factory=dict)
     warnings: str = ""
+    fascicles_rise: str = ""
 
     def to_dict(self) -> dict:
+        """JSON-ready, as recorded in a result's provenance."""
         return {
             "frames": self.frames,
             "unmeasured_frames": self.unmeasured_frames,
             "stats": dict(self.stats),
             "warnings": self.warnings,
+            "fascicles_rise": self.fascicles_rise,
         }
 
     @classmethod
     def from_dict(cls, d: Mapping) -> "FrameSummary":
+        """The inverse of :meth:`to_dict` (keys a record of an older version lacks are empty)."""
         stats = {k: d.get("stats", {}).get(k) for k in STAT_COLUMNS}
-        return cls(int(d["frames"]), int(d["unmeasured_frames"]), stats, str(d.get("warnings", "")))
+        return cls(int(d["frames"]), int(d["unmeasured_frames"]), stats, str(d.get("warnings", "")),
+                   str(d.get("fascicles_rise", "")))
 
 
 def summarise_frames(frames: Iterable[Mapping], *, warning_key: str = "warnings") -> FrameSummary:
@@ -96,6 +107,7 @@ def summarise_frames(frames: Iterable[Mapping], *, warning_key: str = "warnings"
     """
     values: dict[str, list[float]] = {q: [] for q in QUANTITIES}
     warnings: Counter[str] = Counter()
+    rises: Counter[str] = Counter()
     n = unmeasured = 0
     for row in frames:
         n += 1
@@ -107,11 +119,27 @@ def summarise_frames(frames: Iterable[Mapping], *, warning_key: str = "warnings"
             unmeasured += 1
         for w in _warning_list(row.get(warning_key)):
             warnings[w] += 1
+        if row.get("fascicles_rise") in ("right", "left") and got["fascicle_angle_deg"] is not None:
+            rises[row["fascicles_rise"]] += 1
     stats: dict[str, float | None] = {}
     for q in QUANTITIES:
         mean, sd = _mean_sd(values[q])
         stats[f"{q}_mean"], stats[f"{q}_sd"] = mean, sd
-    return FrameSummary(n, unmeasured, stats, _format_warnings(warnings))
+    return FrameSummary(n, unmeasured, stats, _format_warnings(warnings), rise_text(rises))
+
+
+def rise_text(counts: Mapping[str, int]) -> str:
+    """The direction of an input's frames: one word when they agree, counts when not.
+
+    Examples
+    --------
+    >>> rise_text({"right": 9}), rise_text({"right": 7, "left": 2}), rise_text({})
+    ('right', 'right (7 frames), left (2 frames)', '')
+    """
+    seen = [(k, c) for k, c in sorted(counts.items(), key=lambda kc: -kc[1]) if c > 0]
+    if len(seen) <= 1:
+        return seen[0][0] if seen else ""
+    return ", ".join(f"{k} ({c} frames)" for k, c in seen)
 
 
 def _number(v: object) -> float | None:

@@ -14,9 +14,10 @@ from pennaview.io.atomic import atomic_write
 __all__ = ["SUMMARY_NAME", "SUMMARY_COLUMNS", "write_summary"]
 
 SUMMARY_NAME = "summary.csv"
-#: The contract columns (DESIGN.md), the per-quantity mean and sd, then the warnings.
+#: The contract columns (docs/design.md), the direction, the per-quantity mean and sd (angles,
+#: thickness, fascicle length, both aponeurosis angles, quality), then the warnings.
 SUMMARY_COLUMNS = (
-    ("input", "status", "result", "frames", "unmeasured_frames", "seconds", "error")
+    ("input", "status", "result", "frames", "unmeasured_frames", "seconds", "error", "fascicles_rise")
     + STAT_COLUMNS
     + ("warnings",)
 )

@@ -59,7 +59,7 @@ import numpy as np
 
 from pennaview.errors import PennaviewError, RoiError
 from pennaview.measurement.result import Measurement
-from pennaview.types import Roi
+from pennaview.types import Image, Roi
 
 __all__ = ["Parallel", "FrameResult", "CineRun", "analyse_cine"]
 
@@ -147,7 +147,7 @@ class CineRun:
         self.kind: str = str(getattr(kind, "value", kind))
         self.roi: Roi | None = None
         self.mm_per_px: float | None = None
-        self.warnings: list[str] = []
+        self.warnings: list[str] = list(getattr(source, "warnings", ()))  # e.g. an --fps overridden
         self._slots: _Slots | None = None
         self._broken = False
         self._n_slots = n_slots
@@ -201,10 +201,12 @@ def analyse_cine(
 
     Parameters
     ----------
-    source_or_path : str, Path or FrameSource
+    source_or_path : str, Path, FrameSource or ndarray
         A video, multi-frame DICOM, TIFF stack or frame folder (opened with
-        :func:`pennaview.io.frames.open_frames`), or an already open frame source (an iterable
-        of frames with ``index``, ``time_s``, ``image``, ``error``; left open).
+        :func:`pennaview.io.frames.open_frames`), an already open frame source (an iterable
+        of frames with ``index``, ``time_s``, ``image``, ``error``; left open), or a loop in
+        memory: an array ``(frames, rows, cols)`` or a list of 2-D arrays or Images
+        (:func:`pennaview.io.frames.array_frames`; times from ``fps_hz``).
     roi : Roi or "X,Y,W,H", optional
         Region analysed in every frame; default: the ultrasound field of the first frame.
     fps_hz : float, optional
@@ -271,6 +273,12 @@ def analyse_cine(
     # Start the pool before opening the source: forked workers then copy a process that holds
     # no decoder threads or open video handles.
     executor = _make_executor(parallel, workers) if workers > 1 else None
+    if isinstance(source_or_path, np.ndarray) or (
+            isinstance(source_or_path, (list, tuple)) and source_or_path
+            and isinstance(source_or_path[0], (np.ndarray, Image))):
+        from pennaview.io.frames import array_frames  # a loop in memory (a notebook's stack)
+
+        source_or_path = array_frames(source_or_path, fps_hz=fps_hz, mm_per_px=mm_per_px)
     try:
         if isinstance(source_or_path, (str, os.PathLike)):
             from pennaview.io.frames import open_frames

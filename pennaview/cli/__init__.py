@@ -7,6 +7,7 @@ status 2; see :class:`_Group`.
 
 from __future__ import annotations
 
+import re
 import sys
 
 import typer
@@ -19,7 +20,7 @@ except ImportError:  # pragma: no cover
 
 from pennaview.errors import PennaviewError
 
-__all__ = ["app", "main"]
+__all__ = ["app", "main", "option_words", "OPTION_WORDS"]
 
 
 class _Group(TyperGroup):
@@ -43,8 +44,31 @@ class _Group(TyperGroup):
         return rv
 
 
+#: The library names its arguments as in Python (`fps_hz`); on the command line the user typed
+#: the option, so a message says that instead.
+OPTION_WORDS = {
+    "fps_hz": "--fps", "mm_per_px": "--mm-per-px", "roi": "--roi", "rise": "--rise",
+    "frame": "--frame", "slice_index": "--slice", "slice_axis": "--slice-axis",
+    "t_end_s": "--t-end", "n_samples": "--n-samples", "initial_frames": "--init-frames",
+    "from_frame": "--from-frame", "tt_m": "--tt", "l0_m": "--l0", "alpha_deg": "--alpha0",
+    "alpha0_deg": "--alpha0", "p_n": "--p", "f_ext_n": "--fext", "x_m": "--x-csv",
+    "workers": "--workers", "bz_law": "--bz-law", "regions": "--regions",
+}
+
+
+def option_words(message: str) -> str:
+    """A library message in the command line's words: `fps_hz` -> `--fps`.
+
+    Examples
+    --------
+    >>> option_words("`fps_hz` must be a positive number, got -1; `roi` too")
+    '`--fps` must be a positive number, got -1; `--roi` too'
+    """
+    return re.sub(r"`([a-z][a-z0-9_]*)`", lambda m: f"`{OPTION_WORDS.get(m.group(1), m.group(1))}`", message)
+
+
 def _fail(message: str) -> None:
-    line = " ".join(str(message).split()) or "invalid input"
+    line = " ".join(option_words(str(message)).split()) or "invalid input"
     typer.echo(f"error: {line}", err=True)
     sys.exit(2)
 
@@ -55,8 +79,29 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
-    help="Measure pennate muscle architecture in ultrasound images and run the paper's muscle models.",
+    context_settings={"help_option_names": ["-h", "--help"]},
+    help="Measure pennate muscle architecture in ultrasound images and run the paper's muscle models.\n\n"
+    "Exit status: 0 when the command ran (values that could not be measured are empty or null, with "
+    "a warning), 2 when it could not start (bad input or option: one line 'error: ...' on stderr), "
+    "1 from `batch` when some inputs failed while the others were done (each failure is an error "
+    "row of its summary).",
 )
+
+
+def _version(value: bool) -> None:
+    if value:
+        from pennaview import __version__
+
+        typer.echo(f"pennaview {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                 help="Print the version and exit."),
+) -> None:
+    """Measure pennate muscle architecture in ultrasound images and run the paper's muscle models."""
 
 # Command modules register on `app` when imported.
 from pennaview.cli import angle as _angle  # noqa: E402,F401

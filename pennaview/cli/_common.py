@@ -9,7 +9,7 @@ import typer
 
 from pennaview.types import Roi
 
-__all__ = ["parse_roi", "parse_rise", "RISE_HELP", "positive", "figure_name", "echo_json", "fmt", "clock"]
+__all__ = ["parse_roi", "parse_rise", "RISE_HELP", "positive", "figure_name", "echo_json", "fmt", "sig", "clock"]
 
 
 def parse_roi(text: str | None) -> Roi | None:
@@ -52,9 +52,30 @@ def echo_json(obj) -> None:
     typer.echo(json.dumps(obj, allow_nan=False))
 
 
-def fmt(value: float | None, unit: str, digits: int = 2) -> str:
-    """``12.34 deg`` or ``n/a``."""
-    return "n/a" if value is None else f"{value:.{digits}f} {unit}"
+def sig(value, digits: int = 4) -> str:
+    """A number for people: ``digits`` significant digits (``n/a`` when missing).
+
+    Examples
+    --------
+    >>> sig(16.9234567), sig(0.0395231), sig(275.06), sig(None), sig(3), sig("x")
+    ('16.92', '0.03952', '275.1', 'n/a', '3', 'x')
+    >>> sig([15.0, 20.123])
+    '15 / 20.12'
+    """
+    if value is None:
+        return "n/a"
+    if isinstance(value, (list, tuple)):
+        return " / ".join(sig(v, digits) for v in value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return str(value)
+    if isinstance(value, float) and not math.isfinite(value):
+        return "n/a"
+    return f"{value:.{digits}g}"
+
+
+def fmt(value: float | None, unit: str, digits: int = 4) -> str:
+    """``12.34 deg`` (``digits`` significant digits) or ``n/a``."""
+    return "n/a" if value is None else f"{sig(value, digits)} {unit}"
 
 
 def clock(seconds: float) -> str:

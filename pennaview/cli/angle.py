@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import RISE_HELP, echo_json, fmt, parse_rise, parse_roi, positive
+from pennaview.cli._common import RISE_HELP, echo_json, fmt, parse_rise, parse_roi, positive, sig
 
 __all__ = ["angle"]
 
@@ -34,6 +35,12 @@ def angle(
     region = parse_roi(roi)  # `measure` checks it against the image, with the error line
     scale = mm_per_px if mm_per_px is not None else img.mm_per_px
     result = measure(img.pixels, roi=region, mm_per_px=scale, rise=given_rise)
+    n_frames = int(img.meta.get("n_frames", 1) or 1)
+    if n_frames > 1:  # say which frame was measured, in the result's own warnings
+        used = 0 if frame is None else frame
+        note = (f"a {n_frames}-frame file: frame {used} was measured"
+                + (" (the first; choose one with --frame, or measure them all with `pennaview cine`)" if frame is None else ""))
+        result = replace(result, warnings=(*result.warnings, note))
 
     if overlay is not None:
         from pennaview.plot.overlay import write_overlay
@@ -57,8 +64,8 @@ def _print_human(path, shape, m, *, auto_roi: bool, overlay) -> None:
         f"pennation angle    {fmt(d['pennation_angle_deg'], 'deg')}  (against the deep aponeurosis)",
         f"superficial apon.  {fmt(d['superficial_aponeurosis_angle_deg'], 'deg')}",
         f"deep aponeurosis   {fmt(d['deep_aponeurosis_angle_deg'], 'deg')}",
-        f"thickness          {fmt(d['thickness_px'], 'px', 1)}" + _mm(d["thickness_mm"]),
-        f"fascicle length    {fmt(d['fascicle_length_px'], 'px', 1)}" + _mm(d["fascicle_length_mm"]),
+        f"thickness          {fmt(d['thickness_px'], 'px')}" + _mm(d["thickness_mm"]),
+        f"fascicle length    {fmt(d['fascicle_length_px'], 'px')}" + _mm(d["fascicle_length_mm"]),
         f"quality            {d['quality']:.2f} (0..1)",
     ]
     lines += [f"warning: {w}" for w in d["warnings"]]
@@ -68,4 +75,4 @@ def _print_human(path, shape, m, *, auto_roi: bool, overlay) -> None:
 
 
 def _mm(value: float | None) -> str:
-    return "" if value is None else f"  = {value:.2f} mm"
+    return "" if value is None else f"  = {sig(value)} mm"

@@ -2,23 +2,23 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import typer
 
 from pennaview.cli import app
 from pennaview.cli._common import clock, parse_roi, positive
+from pennaview.cli._progress import ProgressLine
 
-__all__ = ["batch", "format_progress"]
+__all__ = ["batch"]
 
 
 @app.command()
 def batch(
-    inputs: list[str] = typer.Argument(
-        ...,
+    inputs: list[str] | None = typer.Argument(
+        None,
         help="Files, folders (searched at any depth) or glob patterns ('data/**/*.avi', quoted) "
-        "of stills and cine inputs.",
+        "of stills and cine inputs; default: the paths of --regions.",
         metavar="INPUTS",
         show_default=False,
     ),
@@ -51,31 +51,48 @@ def batch(
     frame_folders: bool = typer.Option(
         False, "--frame-folders", help="Read each folder given as one cine input (a folder of frames)."
     ),
+    regions: Path | None = typer.Option(
+        None, "--regions", help="CSV of per-input regions: columns path,roi (x,y,w,h, quoted; empty: found "
+        "automatically), optional mm_per_px and rise (or fascicles_rise); paths relative to the CSV. "
+        "A labels table such as us-labelled/labels.csv works as it is.",
+    ),
+    overlays: bool = typer.Option(
+        False, "--overlays", help="Also draw each still's overlay picture, DIR/<name>.overlay.png."
+    ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress and no closing line."),
 ) -> None:
     """Analyse many inputs: DIR/<name>.json per still, DIR/<name>.csv per loop, DIR/summary.csv.
 
     A rerun skips inputs whose result is complete and up to date (same input bytes,
     parameters and pennaview version); an interrupted batch so continues where it stopped.
-    Exit status 2 when an input failed (the others are done; see the summary).
+    A missing or unreadable input is one error row of the summary; the others go on.
+    Exit status: 0 when every input was done, 1 when some failed (see their error rows),
+    2 when the batch could not start (bad option, unreadable --regions).
     """
-    from pennaview.batch import Params, Status, run_batch
+    from pennaview.batch import Params, Status, read_regions, run_batch
 
     positive(fps, "--fps")
     positive(mm_per_px, "--mm-per-px")
     params = Params(roi=parse_roi(roi), fps_hz=fps, mm_per_px=mm_per_px)
-    show = not quiet and sys.stderr.isatty()
-    drawn = False
+    rows = read_regions(regions) if regions is not None else []
+    if not inputs and not rows:
+        raise typer.BadParameter("give the inputs to analyse, or --regions FILE.csv", param_hint="'INPUTS'")
+    writer = None
+    if overlays:
+        from pennaview.plot.overlay import write_overlay as writer
+    line = ProgressLine("inputs", enabled=not quiet)
+    started = False
 
     def on_progress(p) -> None:
-        nonlocal drawn
-        if show:
-            typer.echo("\r" + format_progress(p) + "\x1b[K", err=True, nl=False)
-            drawn = True
+        nonlocal started
+        if not started:
+            line.start(p.total)
+            started = True
+        line.update(p.done, f"{p.ok} ok, {p.skipped} skipped, {p.errors} errors, {p.frames_per_s:.3g} frames/s")
 
     try:
         report = run_batch(
-            inputs,
+            inputs or [],
             out_dir,
             params=params,
             workers=workers,
@@ -83,37 +100,23 @@ def batch(
             force=force,
             frame_folders=frame_folders,
             on_progress=on_progress,
+            regions=rows,
+            overlay_writer=writer,
         )
     finally:
-        if drawn:
-            typer.echo(err=True)
+        line.done()
     n = len(report.results)
     ok, skipped, errors = (report.count(s) for s in (Status.OK, Status.SKIPPED, Status.ERROR))
     if errors:
-        raise ValueError(
-            f"{errors} of {n} inputs failed ({ok} ok, {skipped} skipped); "
-            f"see {report.summary_path}"
-        )
-    if not quiet:
+        for r in report.results:
+            if r.status is Status.ERROR:
+                typer.echo(f"error: {r.input}: {r.error}", err=True)
+    if not quiet or errors:
         fps_done = report.frames / report.elapsed_s if report.elapsed_s > 0 else 0.0
         typer.echo(
-            f"{n} inputs: {ok} ok, {skipped} skipped, 0 errors in {clock(report.elapsed_s)} "
-            f"({fps_done:.1f} frames/s, {report.engine.value}); summary: {report.summary_path}",
+            f"{n} inputs: {ok} ok, {skipped} skipped, {errors} errors in {clock(report.elapsed_s)} "
+            f"({fps_done:.3g} frames/s, {report.engine.value}); summary written to {report.summary_path}",
             err=True,
         )
-
-
-def format_progress(p) -> str:
-    """One progress line: inputs done, statuses, frames per second, time left.
-
-    Examples
-    --------
-    >>> from types import SimpleNamespace as NS
-    >>> format_progress(NS(done=3, total=10, ok=2, skipped=1, errors=0, frames_per_s=12.5, eta_s=75.0))
-    '3/10 inputs (2 ok, 1 skipped, 0 errors)  12.5 frames/s  1:15 left'
-    """
-    left = "time left unknown" if p.eta_s is None else f"{clock(p.eta_s)} left"
-    return (
-        f"{p.done}/{p.total} inputs ({p.ok} ok, {p.skipped} skipped, {p.errors} errors)  "
-        f"{p.frames_per_s:.1f} frames/s  {left}"
-    )
+    if errors:
+        raise typer.Exit(1)

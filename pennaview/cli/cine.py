@@ -7,19 +7,18 @@ roi_h``; tracked values in the ``angle`` fields, single-frame values in the ``*_
 from __future__ import annotations
 
 import contextlib
-import math
 import shutil
 import signal
 import sys
 import tempfile
 import threading
-import time
 from pathlib import Path
 
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import RISE_HELP, clock, figure_name, parse_rise, parse_roi, positive
+from pennaview.cli._common import RISE_HELP, figure_name, parse_rise, parse_roi, positive
+from pennaview.cli._progress import ProgressLine
 
 __all__ = ["cine"]
 
@@ -27,26 +26,28 @@ __all__ = ["cine"]
 @app.command()
 def cine(
     input: Path = typer.Argument(..., metavar="INPUT", help="Video (MP4, AVI), multi-frame DICOM, TIFF stack or folder of frames."),
-    roi: str | None = typer.Option(None, help="Region X,Y,W,H in pixels for every frame; default: the field found on the first frame."),
-    fps: float | None = typer.Option(None, help="Frame rate in Hz, when the input records no frame times."),
+    roi: str | None = typer.Option(None, "--roi", help="Region X,Y,W,H in pixels for every frame; default: the field found on the first frame."),
+    fps: float | None = typer.Option(None, "--fps", help="Frame rate in Hz, used when the input records no frame times (the input's own timing wins; a disagreeing --fps is warned)."),
     mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; default: the input's own, if any."),
     rise: str | None = typer.Option(None, "--rise", metavar="right|left", help=RISE_HELP),
-    out: Path | None = typer.Option(None, help="Results CSV; default: printed on stdout at the end."),
-    plot: Path | None = typer.Option(None, help="Figure (PNG, PDF, SVG): angles, thickness and fascicle length against time."),
-    workers: int = typer.Option(2, min=1, help="Processes (or threads) measuring frames."),
-    parallel: str = typer.Option("processes", help="How frames are spread over cores: processes or threads."),
+    out: Path | None = typer.Option(None, "--out", help="Results table: .csv (rows streamed as frames finish), .xlsx (an Excel workbook: sheets rows and run) or .json; default: CSV on stdout at the end."),
+    plot: Path | None = typer.Option(None, "--plot", help="Figure (PNG, PDF, SVG): angles, thickness and fascicle length against time."),
+    workers: int = typer.Option(2, "--workers", min=1, help="Processes (or threads) measuring frames."),
+    parallel: str = typer.Option("processes", "--parallel", help="How frames are spread over cores: processes or threads."),
     track: bool = typer.Option(True, "--track/--no-track", help="Smooth the series over time (raw values are kept beside)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or summary on stderr."),
 ) -> None:
-    """Measure every frame of a cine loop: one CSV row per frame.
+    """Measure every frame of a cine loop: one row per frame.
 
     Columns: frame, time_s, the `angle` fields (roi as roi_x, roi_y, roi_w, roi_h; angles,
     thickness and fascicle length tracked over time), the single-frame values (*_raw_*),
     fascicle_angle_sd_deg, tracked (1 when the row holds tracked values), warning. Rows are
-    flushed as frames finish; an interrupted run keeps every finished frame in the CSV.
+    streamed to a CSV as frames finish; an interrupted run keeps every finished frame (in
+    the --out file, whatever its format). Progress goes to stderr (--quiet: none).
     """
     from pennaview.cine.run import write_cine_csv
     from pennaview.cine.stream import Parallel
+    from pennaview.io.tables import table_format
 
     positive(fps, "--fps")
     positive(mm_per_px, "--mm-per-px")
@@ -55,8 +56,9 @@ def cine(
     if parallel not in {p.value for p in Parallel}:
         raise typer.BadParameter(f"must be processes or threads, got {parallel!r}", param_hint="'--parallel'")
     figure_name(plot)
-    if out is not None and out.is_dir():
-        raise typer.BadParameter(f"{out} is a folder; give a file name such as results.csv", param_hint="'--out'")
+    fmt = table_format(out, option="--out") if out is not None else "csv"
+    params = {"input": str(input), "roi": roi, "fps": fps, "mm_per_px": mm_per_px, "rise": given_rise,
+              "track": track}
 
     def stopped(kept: Path | None, rows: int, exc: BaseException) -> None:
         if kept is not None and out is None:
@@ -64,20 +66,30 @@ def cine(
             _copy_to_stdout(kept)
         elif kept is not None:
             why = "interrupted" if isinstance(exc, (KeyboardInterrupt, SystemExit)) else "stopped"
-            typer.echo(f"{why}: the {rows} finished frames are in {kept}", err=True)
+            where = _finish_table(kept, out, fmt, params, rows=rows, complete=False)
+            typer.echo(f"{why}: the {rows} finished frames are in {where}", err=True)
 
+    # Rows always stream to a CSV: `out` itself for .csv, else a hidden one beside `out`,
+    # turned into the workbook / JSON once the run ends (or stops).
     tmpdir = tempfile.mkdtemp(prefix="pennaview-cine-") if out is None else None
-    target = out if tmpdir is None else Path(tmpdir) / "results.csv"
+    if tmpdir is not None:
+        target = Path(tmpdir) / "results.csv"
+    else:
+        target = out if fmt == "csv" else out.with_name(f".{out.name}.rows.csv")
+    progress = ProgressLine("frames", enabled=not quiet)
     try:
         with _sigterm_as_interrupt():
             done = write_cine_csv(
                 input, target, roi=region, fps_hz=fps, mm_per_px=mm_per_px, workers=workers,
-                parallel=parallel, track=track, rise=given_rise, progress=_Progress(enabled=not quiet and sys.stderr.isatty()),
+                parallel=parallel, track=track, rise=given_rise, progress=progress,
                 on_stop=stopped,
             )
         if not quiet:
             for w in done.warnings:
                 typer.echo(f"warning: {w}", err=True)
+        if out is not None:
+            _finish_table(done.path, out, fmt, params, rows=done.rows, complete=True,
+                          warnings=done.warnings)
         if plot is not None:
             from pennaview.plot.cine import plot_cine
 
@@ -85,61 +97,48 @@ def cine(
         if out is None:
             _copy_to_stdout(done.path)
         elif not quiet:
-            typer.echo(f"{done.rows} frames ({done.frames_without_fascicle_angle} without a fascicle angle) -> {out}",
-                       err=True)
+            typer.echo(f"{done.rows} frames ({done.frames_without_fascicle_angle} without a fascicle angle) "
+                       f"written to {out}", err=True)
+        if plot is not None and not quiet:
+            typer.echo(f"figure written to {plot}", err=True)
     finally:
         if tmpdir is not None:
             shutil.rmtree(tmpdir, ignore_errors=True)
+
+
+def _finish_table(rows_csv: Path, out: Path, fmt: str, params: dict, *, rows: int, complete: bool,
+                  warnings=()) -> Path:
+    """Write the streamed CSV as ``out`` in its format, with the run sheet; return where the rows are.
+
+    A CSV is already in place. Otherwise the workbook or JSON replaces ``out`` atomically and
+    the streamed CSV is removed; should that fail, the CSV is kept and named.
+    """
+    if fmt == "csv":
+        return rows_csv
+    import csv as _csv
+
+    import pennaview
+    from pennaview.batch.stats import summarise_frames
+    from pennaview.io.tables import convert_csv
+
+    with open(rows_csv, newline="", encoding="utf-8") as f:
+        stats = summarise_frames(_csv.DictReader(f), warning_key="warning")
+    summary = {"frames": rows, "complete": complete, "unmeasured_frames": stats.unmeasured_frames,
+               **stats.stats, "warnings": list(warnings), "pennaview_version": pennaview.__version__}
+    try:
+        convert_csv(rows_csv, out, params=params, summary=summary)
+    except Exception:
+        if complete:
+            raise
+        return rows_csv  # stopping anyway: the streamed rows stay where they are
+    rows_csv.unlink(missing_ok=True)
+    return out
 
 
 def _copy_to_stdout(path: Path) -> None:
     with open(path, encoding="utf-8") as f:
         shutil.copyfileobj(f, sys.stdout)
     sys.stdout.flush()
-
-
-class _Progress:
-    """``frames done, frames/s, time left`` on one refreshed stderr line (terminals only)."""
-
-    def __init__(self, *, enabled: bool, every_s: float = 0.25) -> None:
-        self.enabled = enabled
-        self.every_s = every_s
-        self.n = 0
-        self.total: int | None = None
-        self._t0 = self._last = 0.0
-        self._shown = False
-
-    def start(self, total: int | None) -> None:
-        self.total = total
-        self._t0 = self._last = time.monotonic()
-
-    def step(self, result=None) -> None:
-        self.n += 1
-        if not self.enabled:
-            return
-        now = time.monotonic()
-        if now - self._last >= self.every_s:
-            self._last = now
-            self._show(now)
-
-    def _show(self, now: float) -> None:
-        el = max(now - self._t0, 1e-9)
-        rate = self.n / el
-        if self.total:
-            left = max(self.total - self.n, 0) / rate if rate > 0 else math.inf
-            text = f"{self.n}/{self.total} frames  {rate:.0f} frames/s  {clock(left)} left"
-        else:
-            text = f"{self.n} frames  {rate:.0f} frames/s"
-        sys.stderr.write("\r" + text.ljust(60))
-        sys.stderr.flush()
-        self._shown = True
-
-    def done(self) -> None:
-        if self.enabled and self._shown:
-            self._show(time.monotonic())
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-            self._shown = False
 
 
 @contextlib.contextmanager

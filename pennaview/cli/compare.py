@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
@@ -10,7 +9,8 @@ import numpy as np
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import echo_json, figure_name, positive
+from pennaview.cli._common import echo_json, figure_name, positive, sig
+from pennaview.cli._progress import ProgressLine
 
 __all__ = ["compare", "CSV_COLUMNS", "RIGHT_PART_COLUMNS"]
 
@@ -43,9 +43,10 @@ def compare(
     fit_fext: bool = typer.Option(False, "--fit-fext", help="With --fit, fit F_ext too (poorly determined near equilibrium; see its standard error)."),
     raw: bool = typer.Option(False, "--raw", help="Use single-frame values instead of the tracked (temporally smoothed) ones."),
     workers: int = typer.Option(1, "--workers", min=1, help="Processes measuring frames (1 = in this process)."),
-    out: Path = typer.Option(..., "--out", help="CSV, one row per frame."),
+    out: Path = typer.Option(..., "--out", help="Per-frame table: .csv, .xlsx (sheets rows and run) or .json."),
     plot: Path | None = typer.Option(None, "--plot", help="Figure (PNG, PDF, SVG): measured vs predicted pennation, fascicle length, thickness against time."),
     json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON summary object."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress on stderr."),
 ) -> None:
     """Measure every frame, start MODEL from the first (or --from-frame K), predict the rest."""
     from pennaview.coupling import compare as run_compare
@@ -57,6 +58,9 @@ def compare(
     positive(fps, "--fps")
     positive(mm_per_px, "--mm-per-px")
     figure_name(plot)
+    from pennaview.io.tables import table_format
+
+    table_format(out, option="--out")  # a bad name fails now, not after measuring every frame
     if fit_fext and not fit:
         raise typer.BadParameter("needs --fit as well", param_hint="'--fit-fext'")
     if from_frame < 0:
@@ -79,8 +83,13 @@ def compare(
         raise typer.BadParameter("force estimation (problem 1) needs a unipennate model: a bipennate "
                                  "insertion cannot split one motion into two forces", param_hint="'--estimate-force'")
 
-    series = [measure_series(input, roi=r, fps_hz=fps, mm_per_px=mm_per_px, tracked=not raw,
-                             workers=workers) for r in (rois or [None])]
+    regions = rois or [None]
+    series = []
+    for i, r in enumerate(regions):
+        label = f"region {i + 1}/{len(regions)}: " if len(regions) > 1 else ""
+        series.append(measure_series(input, roi=r, fps_hz=fps, mm_per_px=mm_per_px, tracked=not raw,
+                                     workers=workers,
+                                     progress=ProgressLine("frames", enabled=not quiet, label=label)))
     pos = np.flatnonzero(series[0].frame == from_frame)
     if pos.size == 0:
         raise typer.BadParameter(f"frame {from_frame} is not in the input ({series[0].n_frames} frames)",
@@ -92,7 +101,6 @@ def compare(
     shown = fitted.comparison if fitted is not None else given
     force = run_force(parts, model=kind, f_ext_n=fext, from_frame=k) if estimate_force else None
 
-    _write_csv(out, shown, force)
     if plot is not None:
         from pennaview.plot.compare import write_compare_plot
 
@@ -111,6 +119,10 @@ def compare(
     summary["out"] = str(out)
     if plot is not None:
         summary["plot"] = str(plot)
+    params = {"input": str(input), "model": kind.value, "roi": rois or None, "fps": fps, "mm_per_px": mm_per_px,
+              "p": p, "fext": fext, "from_frame": from_frame, "init_frames": init_frames,
+              "estimate_force": estimate_force, "fit": fit, "fit_fext": fit_fext, "raw": raw}
+    _write_table(out, shown, force, params=params, summary=summary)
     if json_out:
         echo_json(summary)
         return
@@ -125,60 +137,58 @@ def _cell(v, scale: float = 1.0, nd: int = 4) -> str:
     return "" if v is None or not math.isfinite(v) else f"{v * scale:.{nd}f}"
 
 
-def _write_csv(path: Path, c, force) -> None:
-    from pennaview.io.atomic import atomic_write
+def _write_table(path: Path, c, force, *, params: dict, summary: dict) -> None:
+    from pennaview.io.tables import write_table
 
     two = len(c.parts) == 2
     head = list(CSV_COLUMNS) + (list(RIGHT_PART_COLUMNS) if two else [])
     head += ["force_estimated_n"] if force is not None else []
     head += ["warning"]
-    with atomic_write(path, newline="") as f:
-        w = csv.writer(f)
-        w.writerow(head)
-        for i in range(c.frame.size):
-            row = [int(c.frame[i]), _cell(c.time_s[i], nd=6)]
-            for pc in c.parts:
-                row += [
-                    _cell(pc.pennation_measured_rad[i], 180 / math.pi),
-                    _cell(pc.pennation_predicted_rad[i], 180 / math.pi),
-                    _cell(pc.pennation_diff_rad[i], 180 / math.pi),
-                    _cell(pc.fascicle_length_measured_m[i], 1e3),
-                    _cell(pc.fascicle_length_predicted_m[i], 1e3),
-                    _cell(pc.thickness_measured_m[i], 1e3),
-                    _cell(pc.thickness_model_m if math.isfinite(c.model_time_s[i]) else math.nan, 1e3),
-                ]
-            if force is not None:
-                row.append(_cell(force.p_n[i], nd=3))
-            row.append("; ".join(c.warnings[i]))
-            w.writerow(row)
+    rows = []
+    for i in range(c.frame.size):
+        row = [int(c.frame[i]), _cell(c.time_s[i], nd=6)]
+        for pc in c.parts:
+            row += [
+                _cell(pc.pennation_measured_rad[i], 180 / math.pi),
+                _cell(pc.pennation_predicted_rad[i], 180 / math.pi),
+                _cell(pc.pennation_diff_rad[i], 180 / math.pi),
+                _cell(pc.fascicle_length_measured_m[i], 1e3),
+                _cell(pc.fascicle_length_predicted_m[i], 1e3),
+                _cell(pc.thickness_measured_m[i], 1e3),
+                _cell(pc.thickness_model_m if math.isfinite(c.model_time_s[i]) else math.nan, 1e3),
+            ]
+        if force is not None:
+            row.append(_cell(force.p_n[i], nd=3))
+        row.append("; ".join(c.warnings[i]))
+        rows.append(row)
+    write_table(path, head, rows, params=params, summary=summary)
 
 
 def _print_human(path, s: dict) -> None:
     ini = s["initial"]
-    fmt = (lambda v, f: f.format(v) if not isinstance(v, list) else " / ".join(f.format(x) for x in v))
     lines = [
         f"input              {path} ({s['frames']} frames, start frame {s['from_frame']})",
-        f"model              {s['model']} from the image: alpha_p0 = {fmt(ini['alpha_p0_deg'], '{:.2f}')} deg, "
-        f"tt = {fmt(ini['tt_m'], '{:.4f}')} m, l0 = tt/sin(alpha_p0) = {fmt(ini['l0_m'], '{:.4f}')} m"
+        f"model              {s['model']} from the image: alpha_p0 = {sig(ini['alpha_p0_deg'])} deg, "
+        f"tt = {sig(ini['tt_m'])} m, l0 = tt/sin(alpha_p0) = {sig(ini['l0_m'])} m"
         + (f" (alpha_p0 settled on {s['initial_frames']} frames)" if s.get("initial_frames", 1) > 1 else ""),
-        f"loads              P = {s['p_n']:.3f} N, F_ext = {s['f_ext_n']:.3f} N ({s['predicted_with']})",
+        f"loads              P = {sig(s['p_n'])} N, F_ext = {sig(s['f_ext_n'])} N ({s['predicted_with']})",
         f"pennation          MAE {_show(s['pennation_mae_deg'])} deg, max |diff| {_show(s['pennation_max_abs_diff_deg'])} deg",
-        f"thickness          up to {_show(s['thickness_max_abs_deviation_pct'], '{:.1f}')} % off the model's constant tt",
+        f"thickness          up to {_show(s['thickness_max_abs_deviation_pct'])} % off the model's constant tt",
     ]
     if "estimated_step_force_n" in s:
-        lines.append(f"estimated step P   {_show(s['estimated_step_force_n'], '{:.2f}')} N (problem 1, median over frames)")
+        lines.append(f"estimated step P   {_show(s['estimated_step_force_n'])} N (problem 1, median over frames)")
     if "fitted" in s:
         f = s["fitted"]
-        lines.append(f"fitted             P = {_show(f['p_n'], '{:.3f}')} N (sd {_show(f['p_sd_n'], '{:.3f}')}), "
-                     f"F_ext = {_show(f['f_ext_n'], '{:.3f}')} N; residual RMS {_show(f['residual_rms_deg'])} deg "
+        lines.append(f"fitted             P = {_show(f['p_n'])} N (sd {_show(f['p_sd_n'])}), "
+                     f"F_ext = {_show(f['f_ext_n'])} N; residual RMS {_show(f['residual_rms_deg'])} deg "
                      f"(was {_show(f['initial_residual_rms_deg'])})")
     if s.get("message"):
         lines.append(f"warning: {s['message']}")
-    lines.append(f"per-frame table    {s['out']}")
+    lines.append(f"per-frame table    written to {s['out']}")
     if "plot" in s:
-        lines.append(f"figure             {s['plot']}")
+        lines.append(f"figure             written to {s['plot']}")
     typer.echo("\n".join(lines))
 
 
-def _show(v, f: str = "{:.3f}") -> str:
-    return "n/a" if v is None else f.format(v)
+def _show(v) -> str:
+    return sig(v)

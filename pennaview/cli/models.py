@@ -12,9 +12,8 @@ import numpy as np
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import figure_name
+from pennaview.cli._common import figure_name, sig
 from pennaview.errors import ModelParameterError
-from pennaview.io.atomic import atomic_write
 
 __all__ = ["table2", "simulate", "initial_from_image", "result_rows"]
 
@@ -78,6 +77,8 @@ def table2(
             d = r.as_json()
             for k in ("alpha0_deg", "alpha_1s_deg", "stiffness_n_per_m", "x_1s_m", "x0_1s_m"):
                 d[k] = _num(d[k])
+            # the paper's printed values as numbers too ("[-]" in the paper: null)
+            d["paper"] = {k: _num(v) for k, v in d["paper"].items()}
             out.append(d)
         typer.echo(json.dumps(out))
         return
@@ -157,7 +158,7 @@ def simulate(
     roi: list[str] | None = typer.Option(None, "--roi", help="With --from-image: X,Y,W,H; twice for a bipennate model (left, right part)."),
     frame: int | None = typer.Option(None, "--frame", help="With --from-image: frame of a multi-frame file (0-based)."),
     mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="With --from-image: scale."),
-    out: Path | None = typer.Option(None, "--out", help="Trajectory CSV."),
+    out: Path | None = typer.Option(None, "--out", help="Trajectory table: .csv, .xlsx (sheets rows and run) or .json."),
     plot: Path | None = typer.Option(None, "--plot", help="Figure (PNG, PDF, SVG) of the time series."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
@@ -172,6 +173,10 @@ def simulate(
     if problem not in (1, 2, 3):
         raise ModelParameterError(f"`--problem` must be 1, 2 or 3, got {problem}")
     figure_name(plot)
+    from pennaview.io.tables import table_format, write_table
+
+    if out is not None:
+        table_format(out, option="--out")  # a bad name fails now, not after the run
     law = _bz_law(bz_law)
     alpha0_arg: str | float = alpha0
     if from_image is not None:
@@ -192,13 +197,6 @@ def simulate(
                          x_m=x_sig, n_samples=n_samples)
     if res.message:
         typer.echo(f"warning: {res.message}", err=True)
-    if out is not None:
-        header, data = result_rows(res)
-        with atomic_write(out, newline="") as f:
-            w = csv.writer(f)
-            w.writerow(header)
-            for row in data:
-                w.writerow(["" if not math.isfinite(v) else f"{v:.10g}" for v in row])
     if plot is not None:
         from pennaview.plot.models import plot_simulation
 
@@ -213,11 +211,32 @@ def simulate(
     if from_image is not None:  # image coupling (issue 6): what the model was started from
         params["from_image"] = init["from_image"]
     final = {k: _num(v) for k, v in res.final.items()}
+    if out is not None:
+        header, data = result_rows(res)
+        write_table(out, header, ([float(f"{v:.10g}") if math.isfinite(v) else None for v in row] for row in data),
+                    params=params, summary={"status": res.status, "message": res.message, "final": final})
     if json_out:
         typer.echo(json.dumps({"params": params, "final": final, "status": res.status,
                                "message": res.message}))
         return
-    typer.echo(f"{kind.value}, problem {problem}, t = {final['t_s']:g} s ({res.status})")
+    if from_image is not None:
+        typer.echo(_start_line(init["from_image"]))
+    typer.echo(f"{kind.value}, problem {problem}, t = {sig(final['t_s'])} s ({res.status})")
     for k, v in final.items():
         if k != "t_s":
-            typer.echo(f"  {k:<22} {v}")
+            typer.echo(f"  {k:<22} {sig(v)}")
+    if out is not None:
+        typer.echo(f"trajectory written to {out}")
+    if plot is not None:
+        typer.echo(f"figure written to {plot}")
+
+
+def _start_line(st: dict) -> str:
+    """What ``--from-image`` measured and started the model from, in words."""
+    ics = st["initial"] if isinstance(st["initial"], list) else [st["initial"]]
+    parts = []
+    for ic in ics:
+        parts.append(f"alpha_p0 = {sig(ic['alpha_p0_deg'])} deg, tt = {sig(ic['tt_m'] * 1e3)} mm, "
+                     f"l0 = tt/sin(alpha_p0) = {sig(ic['l0_m'] * 1e3)} mm (measured fascicle "
+                     f"{sig(None if ic['fascicle_length_measured_m'] is None else ic['fascicle_length_measured_m'] * 1e3)} mm)")
+    return (f"started from {st['source']} at {sig(ics[0]['mm_per_px'])} mm/px: " + "; ".join(parts))

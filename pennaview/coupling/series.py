@@ -90,12 +90,14 @@ def measure_series(
     mm_per_px: float | None = None,
     tracked: bool = True,
     workers: int = 1,
+    progress=None,
 ) -> MeasuredSeries:
     """Measure every frame of a cine input (:func:`pennaview.cine.stream.analyse_cine`).
 
     Parameters
     ----------
-    path : video, multi-frame DICOM, TIFF stack or folder of frames.
+    path : video, multi-frame DICOM, TIFF stack or folder of frames, or a loop in memory, an
+        array ``(frames, rows, cols)`` (with ``fps_hz``).
     roi : region measured in every frame (default: the field found on the first frame).
     fps_hz : frame rate when the source records none.
     mm_per_px : pixel size; default the source's own. One of them is required.
@@ -103,6 +105,8 @@ def measure_series(
         ``False`` keeps the single-frame values.
     workers : processes measuring frames (1: in this process; more processes are forked, which
         can hang if this process has already run OpenCV, so 1 is the safe default).
+    progress : :class:`pennaview.cine.CineProgress`, optional
+        Told when the frames start (with their number), after each frame and when they end.
 
     Raises
     ------
@@ -121,6 +125,8 @@ def measure_series(
     series, frames, warns = CineSeries(), [], []
     scale = None
     with analyse_cine(path, roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers) as run:
+        if progress is not None:
+            progress.start(run.n_frames)
         for fr in run:
             if scale is None:
                 # Known once the first frame is read: stop at once rather than after the loop.
@@ -128,6 +134,10 @@ def measure_series(
             series.append(fr)
             frames.append(fr.index)
             warns.append(tuple(fr.all_warnings))
+            if progress is not None:
+                progress.step(fr)
+        if progress is not None:
+            progress.done()
         used_roi = run.roi
         run_warnings = list(run.warnings)
     if run_warnings and warns:

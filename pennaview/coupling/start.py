@@ -22,12 +22,14 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from pennaview.coupling.engine import build_from_initial, n_parts_of, parse_kind
 from pennaview.coupling.initial import InitialConditions, initial_conditions, resolve_scale
 from pennaview.errors import ModelParameterError
 from pennaview.measurement.result import Measurement
 from pennaview.models import ModelKind
-from pennaview.types import Roi
+from pennaview.types import Image, Roi
 
 __all__ = ["ImageStart", "from_image", "from_image_bipennate"]
 
@@ -63,7 +65,7 @@ def _rois(roi) -> list[Roi | None]:
 
 
 def from_image(
-    path: str | os.PathLike,
+    path: str | os.PathLike | Image | np.ndarray,
     *,
     roi: Roi | str | Sequence[Roi | str] | None = None,
     frame: int | None = None,
@@ -75,7 +77,8 @@ def from_image(
 
     Parameters
     ----------
-    path : an image (PNG, JPEG, BMP, TIFF, DICOM, ...).
+    path : an image file (PNG, JPEG, BMP, TIFF, DICOM, ...), an :class:`~pennaview.types.Image`
+        (``pennaview.load_image``; its scale is used) or a 2-D array of grey levels.
     roi : region ``x,y,w,h`` (default: the ultrasound field); a bipennate model takes two.
     frame : frame of a multi-frame file.
     mm_per_px : pixel size; default the file's own (DICOM tags). Required one way or the other.
@@ -92,6 +95,7 @@ def from_image(
         Bad region or unreadable file.
     """
     from pennaview.io import load_image
+    from pennaview.io.convert import to_grey
     from pennaview.measurement import measure
 
     kind = parse_kind(model)
@@ -102,13 +106,18 @@ def from_image(
                                   "(give --roi twice: left part, then right part)")
     if n == 1 and len(rois) != 1:
         raise ModelParameterError(f"the {kind.value} model takes one region, got {len(rois)}")
-    img = load_image(path, frame=frame)
+    if isinstance(path, Image):
+        img, src = path, path.source or "image"
+    elif isinstance(path, np.ndarray):
+        img, src = Image(to_grey(path, source="image")), "array"
+    else:
+        img = load_image(path, frame=frame)
+        src = str(path) if frame is None else f"{path}[{frame}]"
     scale = resolve_scale(mm_per_px, img.mm_per_px)
     # A model needs the angles and lengths only, not the overlay's fascicle segments.
     ms = tuple(measure(img.pixels, roi=r, mm_per_px=scale, segments=False) for r in rois)
     initial = tuple(initial_conditions(m, mm_per_px=scale) for m in ms)
     mdl = build_from_initial(kind, initial, **(model_params or {}))
-    src = str(path) if frame is None else f"{path}[{frame}]"
     return ImageStart(mdl, initial, ms, src)
 
 

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 __all__ = [
     "load_image",
     "open_frames",
+    "array_frames",
     "Frame",
     "FrameSource",
     "FrameSourceKind",
@@ -42,6 +43,7 @@ _HOME = {
     "sniff_file": "reader",
     "check_file": "reader",
     "open_frames": "frames",
+    "array_frames": "frames",
     "Frame": "frames",
     "FrameSource": "frames",
     "FrameSourceKind": "frames",
@@ -60,6 +62,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time `__getattr__` does 
         FrameSource,
         FrameSourceKind,
         TimingSource,
+        array_frames,
         natural_key,
         open_frames,
     )

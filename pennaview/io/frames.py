@@ -3,7 +3,9 @@ folder of frames.
 
 Memory stays at about one frame whatever the length of the loop. Frame times come from the
 source's own timestamps when it has them, else from ``fps_hz``; without either,
-:func:`open_frames` raises :class:`~pennaview.errors.TimingError`.
+:func:`open_frames` raises :class:`~pennaview.errors.TimingError`. The source's own timing wins
+because it is what the scanner recorded (a DICOM's per-frame times need not be regular); an
+``fps_hz`` that disagrees with it by more than 1 % is named in :attr:`FrameSource.warnings`.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from pennaview.io.sniff import Format
 from pennaview.types import Image
 
 __all__ = [
+    "array_frames",
     "FrameSourceKind",
     "TimingSource",
     "Frame",
@@ -110,6 +113,8 @@ class FrameSource:
     mm_per_px : float or None
         Scale when the source records it (DICOM spacing tags; a folder's first frame).
     timing : TimingSource
+    warnings : tuple of str
+        What the caller should be told about the source (a given ``fps_hz`` it overrides).
     """
 
     def __init__(
@@ -126,8 +131,10 @@ class FrameSource:
         files: list[Path] | None = None,
         header=None,
         first: Image | None = None,
+        warnings: tuple[str, ...] = (),
     ) -> None:
         self.path = path
+        self.warnings = tuple(warnings)
         self.kind = kind
         self.n_frames = n_frames
         self.frame_rate_hz = frame_rate_hz
@@ -331,9 +338,22 @@ def open_frames(path: str | os.PathLike, *, fps_hz: float | None = None) -> Fram
 
 
 def _need_fps(p: Path, what: str) -> TimingError:
-    return TimingError(
-        f"{p}: {what} records no frame times; give --fps (the frame rate in Hz, `fps_hz`)"
-    )
+    return TimingError(f"{p}: {what} records no frame times; give --fps (the frame rate in Hz)")
+
+
+def _fps_ignored(what: str, own_hz: float | None, fps_hz: float | None) -> tuple[str, ...]:
+    """The warning for a given ``fps_hz`` that the source's own timing overrides.
+
+    Examples
+    --------
+    >>> _fps_ignored("the video", 30.0, 100.0)
+    ('--fps 100 Hz ignored: the video records its own timing (30 Hz), which is used',)
+    >>> _fps_ignored("the video", 30.0, 30.1), _fps_ignored("the video", None, 30.0)
+    ((), ())
+    """
+    if fps_hz is None or not own_hz or abs(fps_hz - own_hz) <= 0.01 * own_hz:
+        return ()
+    return (f"--fps {fps_hz:.4g} Hz ignored: {what} records its own timing ({own_hz:.4g} Hz), which is used",)
 
 
 def _open_capture(p: Path) -> "cv2.VideoCapture":
@@ -376,6 +396,7 @@ def _open_video(p: Path, fps_hz: float | None) -> FrameSource:
         mm_per_px=None,
         mm_per_px_xy=None,
         timing=TimingSource.SOURCE if own else TimingSource.FPS,
+        warnings=_fps_ignored("the video", own, fps_hz),
     )
 
 
@@ -385,6 +406,10 @@ def _open_dicom(p: Path, fps_hz: float | None) -> FrameSource:
     times = _dicom.dicom_frame_times_s(header, n)
     rate = _dicom.dicom_frame_rate_hz(header)
     timing = TimingSource.SOURCE
+    warns: tuple[str, ...] = ()
+    if times is not None and n > 1:
+        span = times[-1] - times[0]
+        warns = _fps_ignored("the DICOM", rate or ((n - 1) / span if span > 0 else None), fps_hz)
     if times is None:
         if fps_hz is None and n > 1:
             raise _need_fps(p, "this DICOM (no FrameTime, FrameTimeVector or CineRate)")
@@ -402,6 +427,7 @@ def _open_dicom(p: Path, fps_hz: float | None) -> FrameSource:
         timing=timing,
         times_s=times,
         header=header,
+        warnings=warns,
     )
 
 
@@ -438,6 +464,7 @@ def _open_tiff(p: Path, fps_hz: float | None) -> FrameSource:
         mm_per_px_xy=scale,
         timing=timing,
         times_s=[0.0] if rate is None else None,
+        warnings=_fps_ignored("the TIFF stack", rate, fps_hz) if timing is TimingSource.SOURCE else (),
     )
 
 
@@ -479,3 +506,39 @@ def _open_folder(p: Path, fps_hz: float | None) -> FrameSource:
         files=files,
         first=first,
     )
+
+
+def array_frames(stack, *, fps_hz: float | None = None, mm_per_px: float | None = None) -> list[Frame]:
+    """A cine loop held in memory, ``(frames, rows, cols)``, as frames to analyse.
+
+    Parameters
+    ----------
+    stack : array-like, shape (frames, rows, cols), or a sequence of 2-D arrays or Images
+        Grey levels (any integer type or float 0..1: :func:`pennaview.io.convert.to_grey`).
+    fps_hz : float, optional
+        Frame rate; without it the frames have no times (fine for measuring, not for models).
+    mm_per_px : float, optional
+        Pixel size given to every frame (an Image keeps its own when this is None).
+
+    Returns
+    -------
+    list of Frame
+
+    Examples
+    --------
+    >>> fr = array_frames(np.zeros((3, 8, 8), np.uint8), fps_hz=10)
+    >>> [(f.index, f.time_s, f.image.shape) for f in fr]
+    [(0, 0.0, (8, 8)), (1, 0.1, (8, 8)), (2, 0.2, (8, 8))]
+    """
+    if fps_hz is not None and not (math.isfinite(float(fps_hz)) and float(fps_hz) > 0):
+        raise ValueError(f"`fps_hz` must be a positive number of frames per second, got {fps_hz!r}")
+    if isinstance(stack, np.ndarray) and stack.ndim != 3:
+        raise ValueError(f"a cine stack must be (frames, rows, cols), got an array of shape {stack.shape}")
+    out = []
+    for k, item in enumerate(stack):
+        if isinstance(item, Image):
+            img = item if mm_per_px is None else Image(item.pixels, mm_per_px, None, item.source, item.meta)
+        else:
+            img = Image(to_grey(np.asarray(item), source=f"frame {k}"), mm_per_px, None, f"frame {k}")
+        out.append(Frame(k, None if fps_hz is None else round(k / float(fps_hz), 9), img))
+    return out

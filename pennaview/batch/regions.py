@@ -1,0 +1,137 @@
+"""Per-input regions for a batch: ``pennaview batch --regions FILE.csv``.
+
+The file is a CSV with a header line and the columns
+
+- ``path``: the input, relative to the CSV's own folder (or absolute);
+- ``roi``: ``x,y,w,h`` in pixels (quoted, since it holds commas); empty: found automatically;
+- optionally ``mm_per_px``: the scale (empty: the file's own, or the batch's ``--mm-per-px``);
+- optionally ``rise`` (or ``fascicles_rise``): ``right`` or ``left`` (empty: detected).
+
+Other columns are ignored, so a table of labels such as ``us-labelled/labels.csv`` (columns
+``set,path,roi,fascicles_rise,...``) works as it is.
+
+Examples
+--------
+>>> import tempfile, pathlib
+>>> d = pathlib.Path(tempfile.mkdtemp())
+>>> _ = (d / "r.csv").write_text('path,roi,rise\\na.png,"0,0,64,48",left\\nb.png,,\\n')
+>>> [(r.path.name, r.roi, r.rise) for r in read_regions(d / "r.csv")]
+[('a.png', Roi(x=0, y=0, w=64, h=48), 'left'), ('b.png', None, None)]
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from pennaview.batch.jobs import Params
+from pennaview.types import Roi
+
+__all__ = ["Region", "read_regions", "params_for"]
+
+
+@dataclass(frozen=True)
+class Region:
+    """One row of a ``--regions`` file.
+
+    Attributes
+    ----------
+    path : Path
+        The input, resolved against the CSV's folder.
+    roi : Roi or None
+    mm_per_px : float or None
+    rise : {'right', 'left'} or None
+    """
+
+    path: Path
+    roi: Roi | None = None
+    mm_per_px: float | None = None
+    rise: str | None = None
+
+
+def read_regions(csv_path: str | os.PathLike) -> list[Region]:
+    """Read a ``--regions`` file (format above), checking every row before any work.
+
+    Parameters
+    ----------
+    csv_path : path-like
+
+    Returns
+    -------
+    list of Region
+        In the file's order.
+
+    Raises
+    ------
+    ValueError
+        The file cannot be read, lacks the ``path`` or ``roi`` column, or a row holds a bad
+        region, scale or direction (the message names the line).
+    """
+    p = Path(csv_path)
+    try:
+        with open(p, newline="", encoding="utf-8-sig") as f:
+            rows = list(csv.DictReader(f))
+            header = rows[0].keys() if rows else []
+    except OSError as exc:
+        raise ValueError(f"`--regions`: cannot read {p}: {exc.strerror or exc}") from None
+    if not rows:
+        raise ValueError(f"`--regions`: {p} holds no rows (a header line path,roi then one line per input)")
+    missing = [c for c in ("path", "roi") if c not in header]
+    if missing:
+        raise ValueError(f"`--regions`: {p} lacks the column{'s' * (len(missing) > 1)} {', '.join(missing)} "
+                         f"(it has {', '.join(header)})")
+    out = []
+    for line, row in enumerate(rows, start=2):
+        where = f"`--regions` {p.name} line {line}"
+        text = (row.get("path") or "").strip()
+        if not text:
+            raise ValueError(f"{where}: empty path")
+        path = Path(text) if os.path.isabs(text) else p.parent / text
+        roi = None
+        if (row.get("roi") or "").strip():
+            try:
+                roi = Roi.parse(row["roi"])
+            except ValueError as exc:
+                raise ValueError(f"{where}: {exc}") from None
+        scale = None
+        if (row.get("mm_per_px") or "").strip():
+            try:
+                scale = float(row["mm_per_px"])
+            except ValueError:
+                scale = math.nan
+            if not (math.isfinite(scale) and scale > 0):
+                raise ValueError(f"{where}: mm_per_px must be a positive number, got {row['mm_per_px']!r}")
+        rise_text = (row.get("rise") or row.get("fascicles_rise") or "").strip().lower() or None
+        if rise_text not in (None, "right", "left"):
+            raise ValueError(f"{where}: rise must be right or left, got {rise_text!r}")
+        out.append(Region(path, roi, scale, rise_text))
+    return out
+
+
+def params_for(paths: Iterable[Path], regions: Iterable[Region], base: Params) -> list[Params]:
+    """The parameters of each input: ``base``, with its ``--regions`` row where it has one.
+
+    An input is matched to a row by its resolved path; a row's empty cells keep ``base``'s
+    values (its ``--roi``, ``--mm-per-px``).
+
+    Examples
+    --------
+    >>> rows = [Region(Path("/d/a.png"), Roi(0, 0, 10, 10), None, "left")]
+    >>> [p.roi for p in params_for([Path("/d/a.png"), Path("/d/b.png")], rows, Params())]
+    [Roi(x=0, y=0, w=10, h=10), None]
+    """
+    by_path: Mapping[Path, Region] = {os.path.realpath(r.path): r for r in regions}
+    out = []
+    for p in paths:
+        r = by_path.get(os.path.realpath(p))
+        if r is None:
+            out.append(base)
+            continue
+        out.append(replace(base, roi=r.roi if r.roi is not None else base.roi,
+                           mm_per_px=r.mm_per_px if r.mm_per_px is not None else base.mm_per_px,
+                           rise=r.rise if r.rise is not None else base.rise))
+    return out

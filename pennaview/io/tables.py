@@ -1,0 +1,268 @@
+"""Result tables by file name: ``.csv``, ``.xlsx`` (a real Excel workbook) or ``.json``.
+
+One writer serves every command that writes a table (``cine``, ``simulate``, ``compare``):
+:func:`table_format` checks the name before any work is done, :func:`write_table` writes the
+rows with the run's parameters and summary, atomically (:mod:`pennaview.io.atomic`), and
+:func:`convert_csv` turns a CSV streamed while a run went on (the cine table) into the format
+asked for.
+
+The three formats hold the same content:
+
+- ``.csv``: the rows only (header line, then one line per row; an empty cell is a value that
+  could not be measured). The parameters and summary are what the command prints.
+- ``.xlsx``: sheet ``rows`` (the same table, numbers stored as numbers, empty cells empty) and
+  sheet ``run`` (two columns ``key, value``: the parameters under ``params.``, then the
+  summary under ``summary.``; nested values as dotted keys, lists as JSON text).
+- ``.json``: one object ``{"params": {...}, "summary": {...}, "columns": [...], "rows":
+  [{column: value, ...}, ...]}``; numbers as numbers, a missing value as ``null``.
+
+Examples
+--------
+>>> import tempfile, pathlib, json
+>>> d = pathlib.Path(tempfile.mkdtemp())
+>>> _ = write_table(d / "t.json", ["frame", "angle_deg", "warning"], [[0, "12.5", ""], [1, None, "dark"]],
+...                 params={"fps": 30}, summary={"frames": 2})
+>>> obj = json.loads((d / "t.json").read_text())
+>>> obj["rows"][0], obj["rows"][1]["angle_deg"], obj["params"]
+({'frame': 0, 'angle_deg': 12.5, 'warning': ''}, None, {'fps': 30})
+>>> table_format(d / "t.txt", option="--out")
+Traceback (most recent call last):
+...
+pennaview.errors.UnsupportedFormatError: `--out` t.txt: the format is chosen by the name's ending; use .csv, .xlsx or .json
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+
+from pennaview.errors import UnsupportedFormatError
+from pennaview.io.atomic import atomic_write, atomic_write_bytes
+
+__all__ = ["TABLE_FORMATS", "TEXT_COLUMNS", "table_format", "write_table", "convert_csv", "typed_cell"]
+
+#: File-name endings -> format.
+TABLE_FORMATS = {".csv": "csv", ".xlsx": "xlsx", ".json": "json"}
+#: Columns kept as text in ``.xlsx`` and ``.json`` even when a cell looks like a number.
+TEXT_COLUMNS = frozenset({"warning", "warnings", "error", "input", "status", "result", "path",
+                          "fascicles_rise", "rise_source", "scale_source", "model"})
+
+
+def table_format(path: str | os.PathLike, *, option: str = "--out") -> str:
+    """The format of a table named ``path``: ``"csv"``, ``"xlsx"`` or ``"json"``.
+
+    Parameters
+    ----------
+    path : path-like
+        The output's name; its ending (any case) chooses the format.
+    option : str
+        The option as the user typed it, for the error message.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    UnsupportedFormatError
+        Any other ending (raised before the run starts, so no work is lost).
+    IsADirectoryError
+        ``path`` is an existing folder.
+
+    Examples
+    --------
+    >>> table_format("run.XLSX")
+    'xlsx'
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise IsADirectoryError(f"`{option}` {p} is a folder; give a file name such as results.csv")
+    fmt = TABLE_FORMATS.get(p.suffix.lower())
+    if fmt is None:
+        raise UnsupportedFormatError(
+            f"`{option}` {p.name}: the format is chosen by the name's ending; use .csv, .xlsx or .json")
+    return fmt
+
+
+def typed_cell(value, column: str = ""):
+    """A cell as JSON/Excel wants it: numbers as numbers, empty or non-finite as ``None``.
+
+    Text that reads as a number becomes one (CSV rows are often formatted already), except in
+    :data:`TEXT_COLUMNS`.
+
+    Examples
+    --------
+    >>> typed_cell("3"), typed_cell("2.50"), typed_cell(""), typed_cell(float("nan")), typed_cell("7", "warning")
+    (3, 2.5, None, None, '7')
+    """
+    if value is None:
+        return None
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if hasattr(value, "item") and not isinstance(value, str):  # NumPy scalars
+        return typed_cell(value.item(), column)
+    text = str(value)
+    if column in TEXT_COLUMNS:
+        return text
+    if text == "":
+        return None
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        v = float(text)
+    except ValueError:
+        return text
+    return v if math.isfinite(v) else None
+
+
+def _csv_cell(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float) or (hasattr(value, "item") and not isinstance(value, str)):
+        v = value.item() if hasattr(value, "item") else value
+        if isinstance(v, float):
+            return "" if not math.isfinite(v) else repr(v)
+        return str(v)
+    return str(value)
+
+
+def write_table(
+    path: str | os.PathLike,
+    columns: Sequence[str],
+    rows: Iterable[Sequence],
+    *,
+    params: Mapping | None = None,
+    summary: Mapping | None = None,
+    option: str = "--out",
+) -> Path:
+    """Write a table in the format its name asks for, atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        ``.csv``, ``.xlsx`` or ``.json`` (:func:`table_format`).
+    columns : sequence of str
+        The header.
+    rows : iterable of sequences
+        One sequence per row, in ``columns`` order: numbers, text (numbers already formatted
+        as text are stored as numbers in ``.xlsx`` and ``.json``), or ``None`` / NaN for a
+        value that could not be measured.
+    params, summary : mapping, optional
+        The run's parameters and summary, JSON-ready (``.xlsx`` sheet ``run``, ``.json`` keys;
+        not in a ``.csv``).
+    option : str
+        The option named in an error.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "t.csv"
+    >>> _ = write_table(p, ["a", "b"], [[1, 0.5], [2, None]])
+    >>> p.read_text().splitlines()
+    ['a,b', '1,0.5', '2,']
+    """
+    fmt = table_format(path, option=option)
+    path = Path(path)
+    columns = list(columns)
+    if fmt == "csv":
+        with atomic_write(path, newline="", encoding="utf-8") as f:
+            w = csv.writer(f, lineterminator="\n")
+            w.writerow(columns)
+            for row in rows:
+                w.writerow([_csv_cell(v) for v in row])
+        return path
+    typed = ([typed_cell(v, c) for v, c in zip(row, columns)] for row in rows)
+    if fmt == "json":
+        obj = {"params": _jsonable(params or {}), "summary": _jsonable(summary or {}), "columns": columns,
+               "rows": [dict(zip(columns, r)) for r in typed]}
+        with atomic_write(path, encoding="utf-8") as f:
+            json.dump(obj, f, indent=1, allow_nan=False)
+            f.write("\n")
+        return path
+    atomic_write_bytes(path, _workbook_bytes(columns, typed, params or {}, summary or {}))
+    return path
+
+
+def convert_csv(
+    csv_path: str | os.PathLike,
+    path: str | os.PathLike,
+    *,
+    params: Mapping | None = None,
+    summary: Mapping | None = None,
+    option: str = "--out",
+) -> Path:
+    """Rewrite a finished CSV table as ``path`` (any format of :func:`table_format`).
+
+    Rows are read one at a time, so the CSV may be long; the CSV itself is left in place.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, json
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "r.csv").write_text("frame,time_s\\n0,0.0\\n1,0.04\\n")
+    >>> _ = convert_csv(d / "r.csv", d / "r.json")
+    >>> json.loads((d / "r.json").read_text())["rows"][1]
+    {'frame': 1, 'time_s': 0.04}
+    """
+    with open(csv_path, newline="", encoding="utf-8") as f:
+        reader = csv.reader(f)
+        columns = next(reader, [])
+        return write_table(path, columns, reader, params=params, summary=summary, option=option)
+
+
+def _jsonable(v):
+    if isinstance(v, Mapping):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, os.PathLike):
+        return os.fspath(v)
+    if isinstance(v, (str, bool)) or v is None:
+        return v
+    return typed_cell(v)
+
+
+def _flat(prefix: str, v, out: list) -> None:
+    if isinstance(v, Mapping):
+        for k, x in v.items():
+            _flat(f"{prefix}.{k}", x, out)
+    elif isinstance(v, (list, tuple)):
+        out.append((prefix, json.dumps(_jsonable(v))))
+    else:
+        out.append((prefix, _jsonable(v)))
+
+
+def _workbook_bytes(columns: list, rows: Iterable[list], params: Mapping, summary: Mapping) -> bytes:
+    from openpyxl import Workbook  # only when a workbook is asked for
+
+    wb = Workbook(write_only=True)  # streams rows: memory stays small for long loops
+    sheet = wb.create_sheet("rows")
+    sheet.append(columns)
+    for r in rows:
+        sheet.append(r)
+    run = wb.create_sheet("run")
+    run.append(["key", "value"])
+    items: list = []
+    _flat("params", dict(params), items)
+    _flat("summary", dict(summary), items)
+    for k, v in items:
+        run.append([k, v])
+    buf = io.BytesIO()
+    wb.save(buf)
+    return buf.getvalue()
