@@ -1,6 +1,6 @@
 """Types shared by every layer: the region of interest and a loaded image.
 
-Coordinates (see ``DESIGN.md``): x to the right, y down, origin at the top-left pixel.
+Coordinates (see ``docs/design.md``): x to the right, y down, origin at the top-left pixel.
 Arrays are indexed ``(row, col)`` = ``(y, x)``.
 """
 

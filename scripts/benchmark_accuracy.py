@@ -221,7 +221,7 @@ def report(summary: dict[str, dict]) -> str:
                              for s, v in summary.items()))
     lines.append("MAE and bias (pennaview - observers' mean) in degrees and pixels; floor = observer vs other two;"
                  " TimTr = TimTrack (per-set parameters); ms = median per image incl. first-call costs")
-    lines.append("thick = thickness_px as DESIGN.md defines it (at the region's horizontal centre); @lab-x = the"
+    lines.append("thick = thickness_px as docs/design.md defines it (at the region's horizontal centre); @lab-x = the"
                  " same two lines' distance at the region's left end in the analysis frame, where the labels were"
                  " taken")
     return "\n".join(lines)

@@ -63,7 +63,7 @@ def test_inverse_and_limit():
 
 
 def test_table2_geometry_point():
-    # DESIGN.md: x = 0.03952 m gives alpha 16.92 deg, x0 0.03800 m at l0 = 0.3429 m, 15 deg
+    # docs/design.md: x = 0.03952 m gives alpha 16.92 deg, x0 0.03800 m at l0 = 0.3429 m, 15 deg
     s = g.fibre_state(0.03952, l0_m=0.3429, alpha_p0_rad=math.radians(15.0))
     assert round(math.degrees(s.alpha_rad), 2) == 16.92
     assert round(s.x0_m, 5) == 0.03800

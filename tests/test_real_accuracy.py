@@ -21,7 +21,7 @@ from pennaview.types import Roi
 pytestmark = pytest.mark.realdata
 
 # set: (fascicle angle MAE deg, pennation MAE deg or None, thickness MAE px where the labels were
-# taken, thickness MAE px at the centre (DESIGN.md's thickness_px), wrong directions).
+# taken, thickness MAE px at the centre (docs/design.md's thickness_px), wrong directions).
 # The targets (1.5 / 1.0 deg, 1.5 deg, 8 px, no wrong direction) hold on every set; the
 # bounds are the levels reached (scripts/benchmark_accuracy.py) with a small margin, so that no
 # change can quietly make the analysis worse.

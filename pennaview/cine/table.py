@@ -3,7 +3,7 @@
 Columns, in order (one row per frame):
 
 - ``frame``, ``time_s``
-- the ``pennaview angle --json`` fields (``DESIGN.md``), with ``roi`` written as four integer
+- the ``pennaview angle --json`` fields (``docs/design.md``), with ``roi`` written as four integer
   columns ``roi_x, roi_y, roi_w, roi_h`` and ``warnings`` moved to the last column. In a
   finished file the angle, thickness and length fields hold the **tracked** values
   (:mod:`pennaview.cine.series`); ``quality``, ``fascicles_rise`` and the region are the frame's own.

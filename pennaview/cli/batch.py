@@ -81,13 +81,10 @@ def batch(
     if overlays:
         from pennaview.plot.overlay import write_overlay as writer
     line = ProgressLine("inputs", enabled=not quiet)
-    started = False
+    line.start(None)  # the clock starts now; the number of inputs is known at the first result
 
     def on_progress(p) -> None:
-        nonlocal started
-        if not started:
-            line.start(p.total)
-            started = True
+        line.total = p.total
         line.update(p.done, f"{p.ok} ok, {p.skipped} skipped, {p.errors} errors, {p.frames_per_s:.3g} frames/s")
 
     try:
@@ -110,7 +107,8 @@ def batch(
     if errors:
         for r in report.results:
             if r.status is Status.ERROR:
-                typer.echo(f"error: {r.input}: {r.error}", err=True)
+                text = r.error if r.input in r.error else f"{r.input}: {r.error}"
+                typer.echo(f"error: {text}", err=True)
     if not quiet or errors:
         fps_done = report.frames / report.elapsed_s if report.elapsed_s > 0 else 0.0
         typer.echo(

@@ -14,7 +14,7 @@ from pennaview.cli._progress import ProgressLine
 
 __all__ = ["compare", "CSV_COLUMNS", "RIGHT_PART_COLUMNS"]
 
-#: The contract columns (DESIGN.md); ``force_estimated_n`` follows with --estimate-force,
+#: The contract columns (docs/design.md); ``force_estimated_n`` follows with --estimate-force,
 #: ``warning`` is always last.
 CSV_COLUMNS = (
     "frame", "time_s", "pennation_measured_deg", "pennation_predicted_deg", "pennation_diff_deg",

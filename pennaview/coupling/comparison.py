@@ -116,7 +116,7 @@ class Comparison:
     initial_frames: int = 1
 
     def summary(self) -> dict:
-        """The ``compare --json`` summary fields (``DESIGN.md``)."""
+        """The ``compare --json`` summary fields (``docs/design.md``)."""
         ic = self.initial
         first = ic[0].to_dict()
         initial = {k: first[k] for k in ("alpha_p0_deg", "l0_m", "tt_m")}

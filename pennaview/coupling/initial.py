@@ -1,4 +1,4 @@
-"""Image measurement -> model initial conditions (``DESIGN.md``, "Image to model").
+"""Image measurement -> model initial conditions (``docs/design.md``, "Image to model").
 
 The paper's models keep the muscle thickness ``tt`` constant and need ``l * sin(alpha_p) = tt``
 at every instant, so the initial fibre length is *derived*, not measured:

@@ -1,4 +1,4 @@
-"""Derived quantities exactly as ``DESIGN.md`` defines them, in full-image screen pixels."""
+"""Derived quantities exactly as ``docs/design.md`` defines them, in full-image screen pixels."""
 
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ def thickness_px(superficial: LineFit, deep: LineFit, x_px: float) -> float:
 def representative_fascicle(
     superficial: LineFit, deep: LineFit, *, fascicle_angle_rad: float, rise: Rise, x_px: float
 ) -> tuple[float, tuple[float, float, float, float]] | None:
-    """Length and end points of the representative fascicle (``DESIGN.md``).
+    """Length and end points of the representative fascicle (``docs/design.md``).
 
     The line at the fascicle angle through the point midway between the aponeuroses at
     ``x_px``, cut by both aponeurosis lines (extrapolated as needed).

@@ -1,6 +1,6 @@
 """The result of measuring one image: frozen dataclasses, radians inside, degrees at ``to_dict``.
 
-Angles follow ``DESIGN.md``: measured in the *analysis frame* (the screen frame, mirrored
+Angles follow ``docs/design.md``: measured in the *analysis frame* (the screen frame, mirrored
 left-right when fascicles rise to the left), counter-clockwise positive, against the image
 horizontal unless the name says otherwise.
 """
@@ -17,7 +17,7 @@ from pennaview.types import Roi
 
 __all__ = ["Rise", "LineFit", "Measurement", "CONTRACT_KEYS"]
 
-# The `pennaview angle --json` keys, in order (DESIGN.md).
+# The `pennaview angle --json` keys, in order (docs/design.md).
 CONTRACT_KEYS = (
     "fascicle_angle_deg",
     "pennation_angle_deg",
@@ -128,7 +128,7 @@ class Measurement:
         return self.fascicle_length_px * self.mm_per_px
 
     def to_dict(self) -> dict:
-        """The ``pennaview angle --json`` object (``DESIGN.md``), degrees and plain types."""
+        """The ``pennaview angle --json`` object (``docs/design.md``), degrees and plain types."""
         return {
             "fascicle_angle_deg": _deg(self.fascicle_angle_rad),
             "pennation_angle_deg": _deg(self.pennation_angle_rad),

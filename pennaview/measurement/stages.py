@@ -23,7 +23,7 @@ pixels. Directions are signs: ``+1`` when the fascicles rise to the right on scr
    or read off the band's antisymmetric spectrum;
 7. :func:`fascicle_orientation`: the angle from the band's antisymmetric spectrum with that sign;
 8. :func:`derived_values`: the aponeurosis lines, thickness and fascicle length in full-image
-   pixels, as ``DESIGN.md`` defines them;
+   pixels, as ``docs/design.md`` defines them;
 9. :func:`confidence`: the quality score and the warnings.
 """
 
@@ -574,7 +574,7 @@ def _band_to_line(band: Band, w: Working, rise: Rise) -> LineFit:
 
 
 def derived_values(w: Working, pair: Pair, direction: Direction, orientation: Orientation) -> Derived:
-    """Fascicle angle, aponeurosis lines, thickness and fascicle length as ``DESIGN.md`` defines them."""
+    """Fascicle angle, aponeurosis lines, thickness and fascicle length as ``docs/design.md`` defines them."""
     warnings: list[str] = []
     angle = abs(w.angle_to_full(orientation.estimate.angle_rad)) if orientation.measured else None
     if angle is None:

@@ -2,7 +2,7 @@
 
 ``build_model`` is the one entry the CLI and the image coupling use: Table 1 supplies every
 other parameter. With a thickness ``tt_m`` the length follows the fixed-thickness geometry,
-``l0 = tt / sin(alpha_p0)`` (DESIGN.md, "Image to model").
+``l0 = tt / sin(alpha_p0)`` (docs/design.md, "Image to model").
 
 Examples
 --------

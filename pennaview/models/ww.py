@@ -36,7 +36,7 @@ __all__ = ["WWPart", "UnipennateWW", "BipennateWW", "FusiformWW", "TABLE1_WW"]
 
 #: Table 1 (Triceps brachii long head; refs [22, 25] of the paper): masses kg, K N/m, L N s/m.
 TABLE1_WW = {
-    "l0_m": 0.3429,  # musculotendon length; DESIGN.md: the l0 that reproduces Table 2
+    "l0_m": 0.3429,  # musculotendon length; docs/design.md: the l0 that reproduces Table 2
     "m_kg": (0.021, 0.307, 0.021),
     "K_n_per_m": (5000.0, 937.5, 5000.0),
     "L_ns_per_m": (500.0, 93.75, 500.0),
