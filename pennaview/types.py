@@ -19,6 +19,13 @@ __all__ = ["Roi", "Image"]
 class Roi:
     """A rectangular region of interest in pixels, ``x, y, w, h``.
 
+    Attributes
+    ----------
+    x, y : int
+        The top-left pixel (x to the right, y down).
+    w, h : int
+        Width and height in pixels.
+
     Examples
     --------
     >>> Roi.parse("10,20,300,200")
@@ -100,6 +107,14 @@ class Image:
         ``(x, y)`` pixel size when the source gives both.
     source : str
         Where the image came from (path, ``path[frame]``), for messages.
+    meta : dict
+        What the reader knows besides (``format``, ``n_frames``, ...).
+
+    Examples
+    --------
+    >>> img = Image(np.zeros((48, 64), np.float32), mm_per_px=0.1)
+    >>> img.shape, img.mm_per_px
+    ((48, 64), 0.1)
     """
 
     pixels: np.ndarray

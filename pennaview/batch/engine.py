@@ -42,8 +42,24 @@ __all__ = [
 class Progress:
     """The state of a running batch, given to ``on_progress`` after each finished input.
 
-    ``frames`` counts the frames analysed by this run (skipped inputs are not analysed);
-    ``eta_s`` is None until an input has been analysed.
+    Attributes
+    ----------
+    total, done : int
+        Inputs in the batch and inputs finished.
+    ok, skipped, errors : int
+        Finished inputs by status.
+    frames : int
+        Frames analysed by this run (skipped inputs are not analysed).
+    elapsed_s : float
+    eta_s : float or None
+        Time left, None until an input has been analysed.
+    last : JobResult
+        The input that just finished.
+
+    Examples
+    --------
+    >>> Progress(4, 2, 1, 1, 0, 50, 10.0, 10.0, None).frames_per_s
+    5.0
     """
 
     total: int
@@ -63,7 +79,26 @@ class Progress:
 
 @dataclass(frozen=True)
 class BatchReport:
-    """The outcome of :func:`run_batch`; ``results`` in input order."""
+    """The outcome of :func:`run_batch`.
+
+    Attributes
+    ----------
+    out_dir : Path
+    summary_path : Path
+        ``out_dir / "summary.csv"``.
+    results : tuple of JobResult
+        In input order.
+    engine : Engine
+    workers : int
+        Local processes used (0 with Dask).
+    elapsed_s : float
+
+    Examples
+    --------
+    >>> rep = BatchReport(Path("o"), Path("o/summary.csv"), (), Engine.LOCAL, 1, 0.0)
+    >>> rep.count(Status.ERROR), rep.frames
+    (0, 0)
+    """
 
     out_dir: Path
     summary_path: Path
@@ -98,6 +133,24 @@ def plan_jobs(
     result is its error row. ``regions`` (:func:`~pennaview.batch.regions.read_regions`) give
     per-input parameters; with no INPUTS, their paths are the inputs. ``overlay_writer`` is
     passed to every job (:class:`~pennaview.batch.jobs.Job`).
+
+    Parameters
+    ----------
+    inputs : iterable of str or path-like
+        Files, folders and glob patterns.
+    out_dir : path-like
+        The batch's output folder.
+    params : Params
+        The parameters of every input without a ``regions`` row.
+    force, frame_folders, cine_workers
+        As for :func:`run_batch` and :class:`~pennaview.batch.jobs.Job`.
+    regions : sequence of Region
+    overlay_writer : callable, optional
+
+    Returns
+    -------
+    list of Job
+        In input order, each with a result name unique in ``out_dir``.
 
     Examples
     --------
@@ -164,6 +217,14 @@ def run_jobs(
         Dask asked for but not installed.
     OSError
         The scheduler cannot be reached.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> jobs = plan_jobs([d / "missing.png"], d / "out")
+    >>> [r.status.value for r in run_jobs(jobs, workers=1)]
+    ['error']
     """
     engine = Engine(engine)
     results: list[JobResult | None] = [None] * len(jobs)

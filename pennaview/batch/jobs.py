@@ -113,6 +113,13 @@ class Job:
         ``overlay_writer(path, pixels, measurement)`` draws a still's overlay to
         ``DIR/<name>.overlay.png`` (the CLI passes :func:`pennaview.plot.overlay.write_overlay`;
         a module-level function, so it travels to worker processes). None: no overlay.
+
+    Examples
+    --------
+    >>> import os
+    >>> j = Job("scans/a.png", "a", "out")
+    >>> os.path.isabs(j.out_dir) and os.path.isabs(j.path)
+    True
     """
 
     input: str
@@ -134,10 +141,29 @@ class Job:
 class JobResult:
     """What became of one input: one row of ``summary.csv``.
 
-    ``result`` is the result file's name inside the output folder ("" on error); ``seconds``
-    the time its analysis took (for a skipped input, the time recorded when it was made);
-    ``cpu_seconds`` the processor time the job's own process spent on it in this run (not
-    counting a cine analysis's helper processes).
+    Attributes
+    ----------
+    input, name : str
+        The input as given and its result name.
+    status : Status
+    kind : InputKind or None
+        Still or cine (None when the input could not be read).
+    result : str
+        The result file's name inside the output folder ("" on error).
+    summary : FrameSummary or None
+    seconds : float
+        The time its analysis took (for a skipped input, the time recorded when it was made).
+    error : str
+        One line, for an error row.
+    cpu_seconds : float
+        The processor time the job's own process spent on it in this run (not counting a cine
+        analysis's helper processes).
+
+    Examples
+    --------
+    >>> r = JobResult("a.png", "a", Status.ERROR, error="no such file or folder: a.png")
+    >>> r.to_row()["status"], r.frames, r.computed
+    ('error', 0, False)
     """
 
     input: str

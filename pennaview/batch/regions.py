@@ -45,6 +45,11 @@ class Region:
     roi : Roi or None
     mm_per_px : float or None
     rise : {'right', 'left'} or None
+
+    Examples
+    --------
+    >>> Region(Path("a.png"), Roi.parse("0,0,64,48")).roi.as_text()
+    '0,0,64,48'
     """
 
     path: Path
@@ -70,6 +75,15 @@ def read_regions(csv_path: str | os.PathLike) -> list[Region]:
     ValueError
         The file cannot be read, lacks the ``path`` or ``roi`` column, or a row holds a bad
         region, scale or direction (the message names the line).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "r.csv").write_text('path,roi,mm_per_px\\nsub/a.png,"0,0,64,48",0.08\\n')
+    >>> (r,) = read_regions(d / "r.csv")
+    >>> r.path.relative_to(d).as_posix(), r.mm_per_px
+    ('sub/a.png', 0.08)
     """
     p = Path(csv_path)
     try:
@@ -115,8 +129,20 @@ def read_regions(csv_path: str | os.PathLike) -> list[Region]:
 def params_for(paths: Iterable[Path], regions: Iterable[Region], base: Params) -> list[Params]:
     """The parameters of each input: ``base``, with its ``--regions`` row where it has one.
 
-    An input is matched to a row by its resolved path; a row's empty cells keep ``base``'s
-    values (its ``--roi``, ``--mm-per-px``).
+    Parameters
+    ----------
+    paths : iterable of Path
+        The inputs.
+    regions : iterable of Region
+        The rows; an input is matched to a row by its resolved path.
+    base : Params
+        The batch's own options; a row's empty cells keep its values (``--roi``,
+        ``--mm-per-px``).
+
+    Returns
+    -------
+    list of Params
+        One per input, in order.
 
     Examples
     --------

@@ -36,6 +36,16 @@ def write_summary(out_dir: str | os.PathLike, results: Iterable[JobResult]) -> P
     -------
     Path
         The summary file.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, csv
+    >>> from pennaview.batch.kinds import Status
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> p = write_summary(d, [JobResult("x.png", "x", Status.ERROR, error="unreadable")])
+    >>> row = next(csv.DictReader(p.open()))
+    >>> row["status"], row["error"], row["quality_mean"]
+    ('error', 'unreadable', '')
     """
     path = Path(out_dir) / SUMMARY_NAME
     with atomic_write(path, newline="", encoding="utf-8") as f:

@@ -51,8 +51,24 @@ DENSE_SAMPLES = 400
 class PartComparison:
     """One model part against one measured region; arrays ``(n_frames,)``, NaN where unknown.
 
-    ``pennation_predicted_rad`` and ``fascicle_length_predicted_m`` are NaN before the start
-    frame and after a geometric-limit stop.
+    Attributes
+    ----------
+    pennation_measured_rad, pennation_predicted_rad : ndarray
+        Measured and predicted pennation (predicted: NaN before the start frame and after a
+        geometric-limit stop).
+    fascicle_length_measured_m, fascicle_length_predicted_m : ndarray
+        Measured fascicle length and the model's fibre length ``l0 - x0``.
+    thickness_measured_m : ndarray
+    thickness_model_m : float
+        The model's constant thickness ``tt``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pc = PartComparison(np.array([0.30]), np.array([0.31]), np.array([0.07]), np.array([0.07]),
+    ...                     np.array([0.021]), 0.020)
+    >>> round(float(pc.pennation_diff_rad[0]), 3), round(float(pc.thickness_deviation_frac[0]), 3)
+    (0.01, 0.05)
     """
 
     pennation_measured_rad: np.ndarray
@@ -346,6 +362,18 @@ def compare(
         The start frame has no pennation or thickness.
     ModelParameterError
         Unknown model, wrong number of regions, bad loads.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pennaview.coupling import measure_series
+    >>> from pennaview.phantom import phantom_frames
+    >>> stack = np.stack([p.pixels for p in phantom_frames(np.linspace(16, 20, 6), thickness_px=200.0, seed=2)])
+    >>> series = measure_series(stack, fps_hz=10.0, mm_per_px=0.1)
+    >>> c = compare(series, model="ww-uni")
+    >>> s = c.summary()
+    >>> s["frames"], s["model"], round(s["initial"]["tt_m"], 3)
+    (6, 'ww-uni', 0.02)
     """
     kind = parse_kind(model)
     parts = as_parts(series, kind)

@@ -112,6 +112,17 @@ def fit(
     ------
     MeasurementError
         Fewer measured frames after the start than unknowns.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pennaview.coupling import measure_series
+    >>> from pennaview.phantom import phantom_frames
+    >>> stack = np.stack([p.pixels for p in phantom_frames(np.linspace(16, 20, 6), thickness_px=200.0, seed=2)])
+    >>> series = measure_series(stack, fps_hz=10.0, mm_per_px=0.1)
+    >>> f = fit(series)
+    >>> f.p_n > 0, f.comparison.frame.size
+    (True, 6)
     """
     kind = parse_kind(model)
     parts = as_parts(series, kind)

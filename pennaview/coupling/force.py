@@ -129,6 +129,17 @@ def estimate_force(
         For a model other than ``ww-uni``.
     MeasurementError
         Fewer than 5 measured frames from the start frame on.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pennaview.coupling import measure_series
+    >>> from pennaview.phantom import phantom_frames
+    >>> stack = np.stack([p.pixels for p in phantom_frames(np.linspace(16, 20, 6), thickness_px=200.0, seed=2)])
+    >>> series = measure_series(stack, fps_hz=10.0, mm_per_px=0.1)
+    >>> est = estimate_force(series)
+    >>> est.p_n.shape, est.status in ("ok", "poor")
+    ((6,), True)
     """
     kind = parse_kind(model)
     if kind is not ModelKind.WW_UNI:

@@ -157,6 +157,15 @@ def initial_conditions(measurement: Measurement, *, mm_per_px: float | None = No
     MeasurementError
         When the pennation or thickness could not be measured (the measurement's warnings are
         quoted) or lie outside the model's range.
+
+    Examples
+    --------
+    >>> import math
+    >>> from pennaview.measurement import measure
+    >>> from pennaview.phantom import make_phantom
+    >>> ic = initial_conditions(measure(make_phantom(thickness_px=200.0, seed=1).pixels), mm_per_px=0.1)
+    >>> round(ic.tt_m, 3), math.isclose(ic.l0_m, ic.tt_m / math.sin(ic.alpha_p0_rad))
+    (0.02, True)
     """
     scale = resolve_scale(mm_per_px, measurement.mm_per_px)
     alpha = measurement.pennation_angle_rad

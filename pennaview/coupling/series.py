@@ -108,12 +108,26 @@ def measure_series(
     progress : :class:`pennaview.cine.CineProgress`, optional
         Told when the frames start (with their number), after each frame and when they end.
 
+    Returns
+    -------
+    MeasuredSeries
+        Per frame: time, pennation (rad), thickness and fascicle length (m), warnings.
+
     Raises
     ------
     ScaleRequiredError
         Neither ``mm_per_px`` nor the source gives a scale.
     TimingError, ImageReadError, UnsupportedFormatError
         From the frame reader.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pennaview.phantom import phantom_frames
+    >>> stack = np.stack([p.pixels for p in phantom_frames(np.linspace(16, 20, 6), thickness_px=200.0, seed=2)])
+    >>> series = measure_series(stack, fps_hz=10.0, mm_per_px=0.1)
+    >>> series.n_frames, float(series.time_s[-1]), round(float(series.thickness_m[0]), 3)
+    (6, 0.5, 0.02)
     """
     from pennaview.cine.series import CineSeries, track_series
     from pennaview.cine.stream import analyse_cine

@@ -93,6 +93,19 @@ def from_image(
         The pennation or thickness could not be measured.
     RoiError, ImageReadError
         Bad region or unreadable file.
+
+    Returns
+    -------
+    ImageStart
+        The model, its initial conditions per part and the measurements they came from.
+
+    Examples
+    --------
+    >>> from pennaview.phantom import make_phantom
+    >>> st = from_image(make_phantom(fascicle_angle_deg=18.0, thickness_px=200.0, seed=3).pixels,
+    ...                 mm_per_px=0.1)
+    >>> st.source, round(st.initial[0].tt_m, 3), type(st.model).__name__
+    ('array', 0.02, 'UnipennateWW')
     """
     from pennaview.io import load_image
     from pennaview.io.convert import to_grey
@@ -130,6 +143,30 @@ def from_image_bipennate(
     model: ModelKind | str = ModelKind.WW_BI,
     model_params: dict | None = None,
 ) -> ImageStart:
-    """:func:`from_image` for a bipennate model: ``rois`` = (left part, right part)."""
+    """:func:`from_image` for a bipennate model.
+
+    Parameters
+    ----------
+    path : path, Image or ndarray
+        As for :func:`from_image`.
+    rois : pair of Roi or "x,y,w,h"
+        The left part's region, then the right part's.
+    frame, mm_per_px, model_params
+        As for :func:`from_image`.
+    model : ModelKind or str
+        ``ww-bi`` (default) or ``bz-bi``.
+
+    Returns
+    -------
+    ImageStart
+
+    Examples
+    --------
+    >>> from pennaview.phantom import make_phantom
+    >>> px = make_phantom(shape=(480, 560), fascicle_angle_deg=18.0, thickness_px=200.0, seed=3).pixels
+    >>> st = from_image_bipennate(px, rois=["0,0,280,480", "280,0,280,480"], mm_per_px=0.1)
+    >>> len(st.initial), type(st.model).__name__
+    (2, 'BipennateWW')
+    """
     return from_image(path, roi=list(rois), frame=frame, mm_per_px=mm_per_px, model=model,
                       model_params=model_params)

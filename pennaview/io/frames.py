@@ -85,6 +85,16 @@ class Frame:
 def natural_key(name: str) -> tuple:
     """Sort key putting ``frame_2`` before ``frame_10``.
 
+    Parameters
+    ----------
+    name : str
+        A file name.
+
+    Returns
+    -------
+    tuple
+        Digits compared as numbers, the rest case-insensitively.
+
     Examples
     --------
     >>> sorted(["f10.png", "f2.png", "f1.png"], key=natural_key)

@@ -20,7 +20,28 @@ __all__ = ["load_image", "sniff_file", "check_file"]
 
 
 def check_file(path: str | os.PathLike) -> Path:
-    """Check that ``path`` is an existing, non-empty, readable file; return it as a Path."""
+    """Check that ``path`` is an existing, non-empty, readable file.
+
+    Parameters
+    ----------
+    path : path-like
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ImageReadError
+        Missing, a folder, empty or unreadable (the message says which).
+
+    Examples
+    --------
+    >>> check_file("/no/such.png")
+    Traceback (most recent call last):
+    ...
+    pennaview.errors.ImageReadError: no such file: /no/such.png
+    """
     p = Path(path)
     try:
         st = p.stat()
@@ -39,7 +60,24 @@ def check_file(path: str | os.PathLike) -> Path:
 
 
 def sniff_file(path: str | os.PathLike) -> Format:
-    """The :class:`~pennaview.io.sniff.Format` of an existing file, from its first bytes."""
+    """The :class:`~pennaview.io.sniff.Format` of an existing file, from its first bytes.
+
+    Parameters
+    ----------
+    path : path-like
+
+    Returns
+    -------
+    Format
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, cv2, numpy as np
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "x.png"
+    >>> _ = cv2.imwrite(str(p), np.zeros((8, 8), np.uint8))
+    >>> sniff_file(p).name
+    'PNG'
+    """
     p = check_file(path)
     return sniff_bytes(_read_head(p))
 

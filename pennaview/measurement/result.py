@@ -46,10 +46,25 @@ class Rise(str, enum.Enum):
 class LineFit:
     """An aponeurosis in image (screen) coordinates, pixels.
 
-    ``y = y_centre_px + slope * (x - x_centre_px)`` is the straight line; ``curve`` holds
-    polynomial coefficients (highest power first, in ``x - x_centre_px``) of the fitted curve
-    kept for drawing. ``angle_rad`` is the line's angle in the analysis frame against the image
-    horizontal, counter-clockwise positive.
+    Attributes
+    ----------
+    x_centre_px, y_centre_px : float
+        A point of the line (the region's horizontal centre).
+    slope : float
+        Screen slope: ``y = y_centre_px + slope * (x - x_centre_px)``.
+    angle_rad : float
+        The line's angle in the analysis frame against the image horizontal, counter-clockwise
+        positive.
+    curve : tuple of float
+        Polynomial coefficients (highest power first, in ``x - x_centre_px``) of the fitted
+        curve kept for drawing; empty when none.
+    score : float
+        The band's line score (how much it stands out).
+
+    Examples
+    --------
+    >>> float(LineFit(100.0, 50.0, 0.1, -0.0997).y_at(110.0))
+    51.0
     """
 
     x_centre_px: float
@@ -74,15 +89,45 @@ def _num(v: float | None, nd: int = 3) -> float | None:
 
 @dataclass(frozen=True)
 class Measurement:
-    """Muscle architecture measured in one image.
+    """Muscle architecture measured in one image (radians inside; :meth:`to_dict` for degrees).
 
-    Values that could not be measured are ``None`` and ``warnings`` says why. ``rise_source``
-    says whether the direction was ``"given"`` (``rise=``, or a previous frame that was given
-    it) or ``"detected"``. ``quality_features`` are the evidence features ``quality`` was computed
-    from (``measurement.stages.confidence``; diagnostics, not part of the JSON).
-    ``segments_px`` (shape ``(n, 4)``, ``x1, y1, x2, y2`` in screen pixels) are the detected
-    fascicle segments and ``fascicle_line_px`` the representative fascicle's end points, both
-    kept for overlays.
+    Values that could not be measured are ``None`` and ``warnings`` says why.
+
+    Attributes
+    ----------
+    roi : Roi
+        The region analysed.
+    fascicles_rise : Rise
+        Which way the fascicles rise on screen.
+    fascicle_angle_rad : float or None
+        Fascicle against the image horizontal, analysis frame (always positive).
+    superficial, deep : LineFit or None
+        The aponeurosis lines (their muscle-side edges).
+    thickness_px, fascicle_length_px : float or None
+        As ``docs/design.md`` defines them, pixels.
+    quality : float
+        0..1, the estimated probability that the result is not a gross error.
+    mm_per_px : float or None
+        The scale the ``*_mm`` values use.
+    warnings : tuple of str
+    segments_px : ndarray, shape (n, 4)
+        Detected fascicle segments ``x1, y1, x2, y2`` in screen pixels, for overlays (empty
+        when measured with ``segments=False``).
+    fascicle_line_px : tuple of 4 float or None
+        The representative fascicle's end points, for overlays.
+    rise_source : str
+        ``"given"`` (``rise=``, or a previous frame that was given it) or ``"detected"``.
+    quality_features : dict
+        The evidence features ``quality`` was computed from (diagnostics, not in the JSON).
+
+    Examples
+    --------
+    >>> from pennaview.phantom import make_phantom
+    >>> from pennaview.measurement import measure
+    >>> m = measure(make_phantom(fascicle_angle_deg=20.0, seed=1).pixels, mm_per_px=0.1)
+    >>> d = m.to_dict()
+    >>> round(d["fascicle_angle_deg"]), d["fascicles_rise"], round(d["thickness_mm"] / d["thickness_px"], 3)
+    (20, 'right', 0.1)
     """
 
     roi: Roi

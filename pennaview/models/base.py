@@ -95,6 +95,13 @@ class SimulationResult:
     final : name -> float or list of floats, the state at the last time, degrees for angles.
     status : ``"ok"``, ``"geometric_limit"`` or (BZ models) ``"diverged"``.
     message : empty, or why the run stopped early.
+
+    Examples
+    --------
+    >>> from pennaview.models import UnipennateWW, simulate
+    >>> r = simulate(UnipennateWW.table1(), n_samples=11)
+    >>> r.t_s.shape, r.alpha_rad.shape, r.n_parts, r.status
+    ((11,), (1, 11), 1, 'ok')
     """
 
     model: ModelKind

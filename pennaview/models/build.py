@@ -32,7 +32,21 @@ __all__ = ["build_model", "parse_alpha0", "static_force_ratio", "static_equilibr
 def parse_alpha0(text: str | float | tuple, *, kind: ModelKind | str) -> tuple[float, ...]:
     """``"15"`` or ``"15,20"`` -> degrees tuple of the length the model needs (2 for bipennate).
 
-    A single value for a bipennate model is used for both parts.
+    Parameters
+    ----------
+    text : str, float or tuple
+        ``"DEG"``, ``"A,B"``, a number or a pair; a single value for a bipennate model is used
+        for both parts.
+    kind : ModelKind or str
+
+    Returns
+    -------
+    tuple of float
+
+    Examples
+    --------
+    >>> parse_alpha0("15,20", kind="ww-bi"), parse_alpha0(15, kind="ww-bi"), parse_alpha0("18", kind="ww-uni")
+    ((15.0, 20.0), (15.0, 15.0), (18.0,))
     """
     kind = ModelKind(kind)
     if isinstance(text, str):
@@ -96,6 +110,23 @@ def build_model(kind: ModelKind | str, *, alpha0_deg=15.0, l0_m=None, tt_m=None,
     bz_law : reading of the BZ nonlinearity.
     **overrides : other fields of the model's dataclass (for example ``K1_n_per_m=900.0``),
         validated like the rest.
+
+    Returns
+    -------
+    UnipennateWW, UnipennateBZ, HillZajac, BipennateWW, BipennateBZ or FusiformWW
+
+    Raises
+    ------
+    ModelParameterError
+        An unknown kind, a parameter out of range or one the model does not have.
+
+    Examples
+    --------
+    >>> m = build_model("ww-uni", alpha0_deg=20.0, tt_m=0.02)
+    >>> type(m).__name__, round(m.l0_m, 5)                   # l0 = tt / sin(alpha0)
+    ('UnipennateWW', 0.05848)
+    >>> len(build_model("ww-bi", alpha0_deg="15,20").parts)
+    2
     """
     model = _build(kind, alpha0_deg=alpha0_deg, l0_m=l0_m, tt_m=tt_m, bz_law=bz_law)
     if overrides:
@@ -156,7 +187,23 @@ def _pair(v, name):
 
 
 def static_force_ratio(alpha_deg):
-    """Fig. 17's normalised static force ``F_ext / F_m = cos(alpha_p)`` (eq. 1), array in/out."""
+    """Fig. 17's normalised static force ``F_ext / F_m = cos(alpha_p)`` (eq. 1).
+
+    Parameters
+    ----------
+    alpha_deg : float or array-like
+        Pennation angles in [0, 90) degrees.
+
+    Returns
+    -------
+    ndarray
+        Same shape.
+
+    Examples
+    --------
+    >>> static_force_ratio([0.0, 60.0]).round(3).tolist()
+    [1.0, 0.5]
+    """
     a = np.asarray(alpha_deg, dtype=float)
     if np.any((a < 0) | (a >= 90)) or not np.all(np.isfinite(a)):
         raise ModelParameterError("`alpha_deg` must lie in [0, 90) degrees")
@@ -169,7 +216,24 @@ def static_equilibrium_ww(model: UnipennateWW, *, p_n: float = 50.0, f_ext_n: fl
     Statics of eq. (3): the upper fragment carries ``f = -F_ext / cos(alpha_p)`` (line 1), the
     lower one the same (lines 2 + 3), the active one ``P + f``; so
     ``x0 = f/K0 + (P + f)/K1 + f/K2``, solved together with the geometry ``x0(x)``.
-    Returns ``x_m``, ``x0_m``, ``alpha_deg``, ``stiffness_n_per_m``.
+
+    Parameters
+    ----------
+    model : UnipennateWW
+    p_n, f_ext_n : float
+        The constant internal and external forces, N.
+
+    Returns
+    -------
+    dict
+        ``x_m``, ``x0_m``, ``alpha_deg``, ``stiffness_n_per_m``.
+
+    Examples
+    --------
+    >>> from pennaview.models import UnipennateWW
+    >>> eq = static_equilibrium_ww(UnipennateWW.table1())
+    >>> sorted(eq), eq["alpha_deg"] > 15
+    (['alpha_deg', 'stiffness_n_per_m', 'x0_m', 'x_m'], True)
     """
     from scipy.optimize import brentq
 

@@ -122,6 +122,12 @@ class UnipennateBZ:
     printed_tendon_sign : use eq. (5)'s sign of the tendon force on ``m_z`` (diverges).
 
     State ``[x_w, x_z, xdot_w, xdot_z]``; ``x1 = x_w cos(alpha_p)`` is reported as ``x_m``.
+
+    Examples
+    --------
+    >>> from pennaview.models import simulate
+    >>> simulate(UnipennateBZ.table1()).status
+    'ok'
     """
 
     alpha_p0_rad: float
@@ -245,6 +251,13 @@ class BipennateBZ:
     omega_c_per_s : Baumgarte rate holding ``x2 cos(alpha) = x3 cos(beta)``.
 
     State ``[x2, x3, x_z, xdot2, xdot3, xdot_z]``; ``x_z`` is reported as ``x_m``.
+
+    Examples
+    --------
+    >>> from pennaview.models import simulate
+    >>> r = simulate(BipennateBZ.table1())
+    >>> r.n_parts, r.status
+    (2, 'ok')
     """
 
     alpha_rad: float

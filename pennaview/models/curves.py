@@ -30,7 +30,24 @@ __all__ = ["ThelenCurves"]
 
 @dataclass(frozen=True, kw_only=True)
 class ThelenCurves:
-    """Thelen 2003 curves with OpenSim's default constants (names as in OpenSim)."""
+    """Thelen 2003 curves with OpenSim's default constants (names as in OpenSim).
+
+    Attributes
+    ----------
+    KshapeActive, KshapePassive : float
+        Shape factors of the active and passive force-length curves.
+    FmaxMuscleStrain : float
+        Passive muscle strain at maximal isometric force.
+    Af, Flen : float
+        Force-velocity shape factor and maximal lengthening force (normalised).
+    FmaxTendonStrain : float
+        Tendon strain at maximal isometric force.
+
+    Examples
+    --------
+    >>> float(ThelenCurves().active_fl(1.0))
+    1.0
+    """
 
     KshapeActive: float = 0.45
     KshapePassive: float = 5.0

@@ -60,7 +60,28 @@ _SPECIFIC_TENSION_PA = 0.3e6  # our choice, see module docstring
 
 @dataclass(frozen=True, kw_only=True)
 class HillZajac:
-    """Hill-Zajac unipennate model driven by a unipennate WW model (see module docstring)."""
+    """Hill-Zajac unipennate model driven by a unipennate WW model (see module docstring).
+
+    Parameters
+    ----------
+    ww : UnipennateWW
+        The WW model whose motion drives eq. (6)-(8).
+    M_kg : muscle mass.
+    K_PE_n_per_m, L_ns_per_m : parallel elastic stiffness and damping.
+    K_t_n_per_m, l_slack_m : tendon stiffness and slack length.
+    F_max_n, l_opt_m, v_max_per_s : maximal isometric force, optimal fibre length (default the
+        WW ``l0``) and maximal shortening velocity (optimal lengths per second).
+    curves : ThelenCurves
+        The force-length and force-velocity curves.
+    use_force_velocity : bool
+        Divide the activation by the force-velocity factor.
+
+    Examples
+    --------
+    >>> from pennaview.models import simulate
+    >>> round(simulate(HillZajac.table1()).final["alpha_deg"], 2)          # as WW: Table 2
+    16.92
+    """
 
     ww: UnipennateWW
     M_kg: float = _VOLUME_M3 * _DENSITY_KG_PER_M3
@@ -116,9 +137,29 @@ class HillZajac:
 
 def hill_zajac_outputs(model: HillZajac, *, x0_m, xdot_m_per_s, xddot_m_per_s2, alpha_rad,
                        f_ext_n) -> dict:
-    """Eq. (6)-(8) on given WW series (all shape ``(n_t,)``); returns ``F_m_n``, ``F_CE_n``,
-    ``Act``, the tendon elongation (linear ``K_t`` of eq. 6 and Thelen's curve), and the
-    normalised fibre length and velocity."""
+    """Eq. (6)-(8) on given WW series.
+
+    Parameters
+    ----------
+    model : HillZajac
+    x0_m, xdot_m_per_s, xddot_m_per_s2, alpha_rad, f_ext_n : ndarray, shape (n_t,)
+        The fibre shortening, the insertion's velocity and acceleration, the pennation and the
+        external force over time.
+
+    Returns
+    -------
+    dict
+        ``F_m_n``, ``F_CE_n``, ``Act``, the tendon elongation (linear ``K_t`` of eq. 6 and
+        Thelen's curve), and the normalised fibre length and velocity, each shape ``(n_t,)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pennaview.models import HillZajac, simulate
+    >>> r = simulate(HillZajac.table1())
+    >>> "Act" in r.extra, bool(np.all(np.isfinite(r.extra["F_m_n"])))
+    (True, True)
+    """
     c = np.cos(alpha_rad)
     x0dot = xdot_m_per_s * c
     f_m = (model.M_kg * xddot_m_per_s2 + f_ext_n) / c

@@ -35,7 +35,14 @@ __all__ = ["Signal", "Step", "Function", "Sampled", "as_signal", "per_part_signa
 
 
 class Signal:
-    """Base class: a scalar function of time with derivatives."""
+    """Base class: a scalar function of time with derivatives (:class:`Step`, :class:`Function`,
+    :class:`Sampled`); subclasses give ``value(t)`` and ``derivative(t, n)``.
+
+    Examples
+    --------
+    >>> as_signal(lambda t: 2.0 * t).sample([0.0, 1.0]).tolist()
+    [0.0, 2.0]
+    """
 
     def value(self, t: float) -> float:  # pragma: no cover - interface
         raise NotImplementedError
@@ -54,7 +61,20 @@ class Signal:
 
 @dataclass(frozen=True)
 class Step(Signal):
-    """``amplitude * sigma(t - t0_s)``: the paper's step load (derivatives zero for t != t0)."""
+    """``amplitude * sigma(t - t0_s)``: the paper's step load (derivatives zero for t != t0).
+
+    Attributes
+    ----------
+    amplitude : float
+        The load after the step (N, or m for a displacement).
+    t0_s : float
+        When it switches on.
+
+    Examples
+    --------
+    >>> Step(50.0).sample([-1.0, 0.0, 0.5]).tolist()
+    [0.0, 50.0, 50.0]
+    """
 
     amplitude: float
     t0_s: float = 0.0
@@ -180,8 +200,25 @@ class Sampled(Signal):
 
 
 def as_signal(obj, *, name: str = "load") -> Signal:
-    """A number becomes a :class:`Step` at t = 0, a callable a :class:`Function`;
-    a ``(t_s, values)`` pair a :class:`Sampled`; a :class:`Signal` is returned as is."""
+    """Any load the models accept, as a :class:`Signal`.
+
+    Parameters
+    ----------
+    obj : float, callable, (t_s, values) pair or Signal
+        A number becomes a :class:`Step` at t = 0, a callable a :class:`Function`, a
+        ``(t_s, values)`` pair a :class:`Sampled`; a :class:`Signal` is returned as is.
+    name : str
+        The argument's name, for errors.
+
+    Returns
+    -------
+    Signal
+
+    Examples
+    --------
+    >>> as_signal(50.0)
+    Step(amplitude=50.0, t0_s=0.0)
+    """
     if isinstance(obj, Signal):
         return obj
     if isinstance(obj, (int, float, np.floating, np.integer)) and not isinstance(obj, bool):

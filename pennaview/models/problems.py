@@ -60,6 +60,14 @@ def simulate(
     SimulationResult
         ``status == "geometric_limit"`` with a ``message`` when a terminal event (pennation
         reaching 90 deg) stopped the run early.
+
+    Examples
+    --------
+    >>> from pennaview.models import UnipennateWW
+    >>> fwd = simulate(UnipennateWW.table1())                        # problem 3: find x(t)
+    >>> inv = simulate(UnipennateWW.table1(), problem=1, x_m=(fwd.t_s, fwd.x_m))   # find P(t)
+    >>> round(float(inv.p_n[0][-1]), 1)                              # the 50 N step recovered
+    50.0
     """
     try:
         problem = Problem(int(problem))

@@ -45,7 +45,30 @@ X_NAMES = {
 
 @dataclass(frozen=True)
 class Table2Row:
-    """One Table 2 row (one part of one case), ours beside the paper's printed strings."""
+    """One Table 2 row (one part of one case), ours beside the paper's printed strings.
+
+    Attributes
+    ----------
+    model : str
+        The model kind (``ww-uni``, ...).
+    case : str or None
+        ``"15/20"`` for a bipennate case, else None.
+    part : str or None
+        ``"left"`` or ``"right"`` for a bipennate model, else None.
+    alpha0_deg, alpha_1s_deg : float
+        Initial pennation and pennation at ``t_s``, degrees.
+    stiffness_n_per_m, x_1s_m, x0_1s_m : float
+        Stiffness and the two displacements at ``t_s``.
+    x_name, x0_name : str
+        The paper's names of the two displacement columns for this model.
+    paper : dict
+        The paper's printed values of the same five quantities, as strings (None: "[-]").
+
+    Examples
+    --------
+    >>> table2()[3].case, table2()[3].part
+    ('15/15', 'left')
+    """
 
     model: str
     case: str | None
@@ -89,7 +112,25 @@ def table2(*, p_n: float = 50.0, f_ext_n: float = 10.0, t_s: float = 1.0,
            bz_law: BZLaw = BZLaw.LINEAR_PLUS_CUBIC) -> list[Table2Row]:
     """Recompute every Table 2 row (12 rows: one per part of each case), Table 1 parameters.
 
-    ``bz_law`` picks the reading of the BZ nonlinearity (see :mod:`.bz`).
+    Parameters
+    ----------
+    p_n, f_ext_n : float
+        The step loads, N (the paper's 50 and 10).
+    t_s : float
+        The time the state is read at, s (the paper's 1 s).
+    bz_law : BZLaw
+        The reading of the BZ nonlinearity (see :mod:`.bz`).
+
+    Returns
+    -------
+    list of Table2Row
+        Ours beside the paper's printed values (``paper``).
+
+    Examples
+    --------
+    >>> rows = table2()
+    >>> len(rows), rows[0].model, round(rows[0].stiffness_n_per_m, 1), rows[0].paper["stiffness_n_per_m"]
+    (12, 'ww-uni', 275.1, '275.1')
     """
     kw = dict(p_n=p_n, f_ext_n=f_ext_n, t_end_s=t_s, n_samples=11)
     rows: list[Table2Row] = []

@@ -470,6 +470,13 @@ class UnipennateWW(_WWBase):
     l0_m : initial length of the model (Table 2 is reproduced with 0.3429 m).
     m0_kg, m1_kg, m2_kg : masses (insertion, between fragments).
     K0_n_per_m, K1_n_per_m, K2_n_per_m, L0_ns_per_m, L1_ns_per_m, L2_ns_per_m : fragments.
+
+    Examples
+    --------
+    >>> from pennaview.models import simulate
+    >>> m = UnipennateWW.table1()                    # Table 1: 15 deg, l0 = 0.3429 m
+    >>> round(simulate(m).final["alpha_deg"], 2)     # Table 2, t = 1 s
+    16.92
     """
 
     alpha_p0_rad: float
@@ -516,7 +523,19 @@ class UnipennateWW(_WWBase):
 
 @dataclass(frozen=True, kw_only=True)
 class FusiformWW(UnipennateWW):
-    """Fusiform muscle model: unipennate WW at zero pennation (Table 2 footnote)."""
+    """Fusiform muscle model: unipennate WW at zero pennation (Table 2 footnote).
+
+    Parameters
+    ----------
+    alpha_p0_rad : must be 0.
+    The other parameters are those of :class:`UnipennateWW`.
+
+    Examples
+    --------
+    >>> from pennaview.models import simulate
+    >>> round(simulate(FusiformWW.table1()).final["stiffness_n_per_m"], 1)   # Table 2: 258.6
+    258.6
+    """
 
     alpha_p0_rad: float = 0.0
     kind = ModelKind.FUSIFORM
@@ -545,6 +564,13 @@ class BipennateWW(_WWBase):
     ----------
     m_kg : insertion mass (the paper's ``m``, shared by ``m01`` and ``m02``).
     left, right : the two :class:`WWPart` (pennation ``alpha_p1``, ``alpha_p2``).
+
+    Examples
+    --------
+    >>> from pennaview.models import simulate
+    >>> r = simulate(BipennateWW.table1(alpha_p01_deg=15.0, alpha_p02_deg=20.0))
+    >>> [round(a, 2) for a in r.final["alpha_deg"]]                        # Table 2, 15/20
+    [17.41, 23.16]
     """
 
     m_kg: float
