@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
-import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import cv2
@@ -19,7 +16,7 @@ from typer.testing import CliRunner
 from pennaview.cine.table import COLUMNS, part_path
 from pennaview.cli import app
 from pennaview.phantom import phantom_frames
-from writers import to_u8, write_avi, write_dicom
+from writers import sigterm_once_rows, to_u8, write_avi, write_dicom
 
 runner = CliRunner()
 SHAPE = (240, 280)
@@ -163,18 +160,10 @@ def test_sigterm_keeps_the_finished_frames(tmp_path, loop):
     frames, _ = loop
     avi = write_avi(tmp_path / "long.avi", frames * 40)  # 480 frames
     out = tmp_path / "res.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "pennaview", "cine", str(avi), "--out", str(out),
-                             "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     part = part_path(out)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if part.exists() and part.read_text().count("\n") > 20:
-            break
-        time.sleep(0.05)
-    assert proc.poll() is None, "the run ended before it could be interrupted"
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    code, err = sigterm_once_rows([sys.executable, "-m", "pennaview", "cine", str(avi), "--out", str(out),
+                                   "--workers", "2"], part)
+    assert code == 130, err
     assert not part.exists()
     rows = _rows(out)
     assert 20 <= len(rows) < 480

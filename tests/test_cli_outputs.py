@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 from pennaview.cine.table import COLUMNS
 from pennaview.cli import app
 from pennaview.phantom import make_phantom, phantom_frames
-from writers import error_line, to_u8, write_avi, write_dicom, write_tiff_stack
+from writers import error_line, sigterm_once_rows, to_u8, write_avi, write_dicom, write_tiff_stack
 
 runner = CliRunner()
 
@@ -199,28 +199,16 @@ def test_messages_name_the_options_as_typed(args, typed, leaked):
 
 def test_interrupted_cine_keeps_the_finished_frames_in_the_workbook(tmp_path):
     """Rows stream to a hidden CSV beside the workbook; SIGTERM turns the finished ones into it."""
-    import signal
-    import subprocess
     import sys
-    import time
 
     from pennaview.cine.table import part_path
 
     frames = [to_u8(p.pixels) for p in phantom_frames(np.linspace(18, 21, 12), shape=(240, 280), thickness_px=120, seed=4)]
     avi = write_avi(tmp_path / "long.avi", frames * 40)  # 480 frames
     out = tmp_path / "res.xlsx"
-    proc = subprocess.Popen([sys.executable, "-m", "pennaview", "cine", str(avi), "--out", str(out), "--workers", "2"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    part = part_path(tmp_path / ".res.xlsx.rows.csv")
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if part.exists() and part.read_text().count("\n") > 20:
-            break
-        time.sleep(0.05)
-    assert proc.poll() is None, "the run ended before it could be interrupted"
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    code, err = sigterm_once_rows([sys.executable, "-m", "pennaview", "cine", str(avi), "--out", str(out),
+                                   "--workers", "2"], part_path(tmp_path / ".res.xlsx.rows.csv"))
+    assert code == 130, err
     assert f"finished frames are in {out}".encode() in err
     rows, run = _sheet(out)
     assert tuple(rows[0]) == COLUMNS and 20 <= len(rows) - 1 < 480

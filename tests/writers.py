@@ -16,6 +16,7 @@ __all__ = [
     "US_IMAGE",
     "US_MULTIFRAME",
     "error_line",
+    "sigterm_once_rows",
     "to_u8",
     "write_avi",
     "write_dicom",
@@ -128,3 +129,22 @@ def error_line(result) -> str:
     assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
     assert "Traceback" not in result.stderr + result.stdout
     return lines[0]
+
+
+def sigterm_once_rows(cmd, part: Path, rows: int = 20, timeout_s: float = 120.0):
+    """Run ``cmd``, send it SIGTERM once ``part`` holds more than ``rows`` lines; return
+    ``(returncode, stderr bytes)``. Fails if the run ends before it could be interrupted."""
+    import signal
+    import subprocess
+    import time
+
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and proc.poll() is None:
+        if part.exists() and part.read_text().count("\n") > rows:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    return proc.returncode, err
