@@ -215,3 +215,11 @@ def test_interrupted_cine_keeps_the_finished_frames_in_the_workbook(tmp_path):
     assert [r[0] for r in rows[1:]] == list(range(len(rows) - 1))
     assert run["summary.complete"] is False and run["summary.frames"] == len(rows) - 1
     assert not list(tmp_path.glob(".res.xlsx*"))
+
+
+def test_compare_warns_of_an_fps_the_source_overrides(tmp_path, stack):
+    res = _ok("compare", stack, "--model", "ww-uni", "--fps", "25", "--out", tmp_path / "c.csv")
+    assert "warning: --fps 25 Hz ignored: the TIFF stack records its own timing (10 Hz), which is used" in res.stderr
+    with open(tmp_path / "c.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert float(rows[1]["time_s"]) == pytest.approx(0.1) and "--fps 25 Hz ignored" in rows[-1]["warning"]

@@ -90,6 +90,9 @@ def compare(
         series.append(measure_series(input, roi=r, fps_hz=fps, mm_per_px=mm_per_px, tracked=not raw,
                                      workers=workers,
                                      progress=ProgressLine("frames", enabled=not quiet, label=label)))
+    if not quiet:
+        for w in series[0].run_warnings:
+            typer.echo(f"warning: {w}", err=True)
     pos = np.flatnonzero(series[0].frame == from_frame)
     if pos.size == 0:
         raise typer.BadParameter(f"frame {from_frame} is not in the input ({series[0].n_frames} frames)",

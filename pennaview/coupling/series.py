@@ -37,6 +37,8 @@ class MeasuredSeries:
     mm_per_px : scale used.
     roi : the region measured (None when unknown).
     tracked : whether the values are the temporally smoothed (tracked) ones.
+    run_warnings : the run's own warnings (an ``--fps`` the source's timing overrides, a
+        truncated source), also appended to the last frame's.
     """
 
     frame: np.ndarray
@@ -48,6 +50,7 @@ class MeasuredSeries:
     mm_per_px: float
     roi: Roi | None = None
     tracked: bool = False
+    run_warnings: tuple[str, ...] = ()
 
     @property
     def n_frames(self) -> int:
@@ -169,4 +172,4 @@ def measure_series(
         pen_a = v["fascicle_angle_rad"] - v["deep_angle_rad"]
         th_a, fl_a = v["thickness_px"] * m_per_px, v["fascicle_length_px"] * m_per_px
     return MeasuredSeries(np.asarray(frames, dtype=int), series.times_s, pen_a, th_a, fl_a,
-                          tuple(warns), float(scale), used_roi, bool(tracked))
+                          tuple(warns), float(scale), used_roi, bool(tracked), tuple(run_warnings))
