@@ -223,7 +223,8 @@ def real_series() -> None:
             done = write_cine_csv(d, Path(d) / "r.csv", fps_hz=1.0, roi=roi, workers=1)
             series, tracked = done.series, done.tracked
         raw = np.degrees(series.values["fascicle_angle_rad"])
-        trk = tracked.fascicle_angle_deg
+        # frames 50 steps apart are too far apart in time to track: the CSV keeps them as measured
+        trk = tracked.fascicle_angle_deg if tracked is not None else raw
         obs = np.array([float(r["alpha_mean"]) for _, r in items])
         ok = np.isfinite(raw)
         e_raw, e_trk = np.abs(raw[ok] - obs[ok]), np.abs(trk[ok] - obs[ok])
@@ -232,9 +233,9 @@ def real_series() -> None:
         per.append((f"{subj}_{leg}", len(items), int(ok.sum()), e_raw.mean(), e_trk.mean()))
     print("\n== real vl-ge-logiq series (9 frames each), fascicle angle vs the observers' mean")
     for name, n, m, a, b in per:
-        print(f"   {name:8s} frames {m}/{n}  MAE raw {a:5.2f}  tracked {b:5.2f} deg")
+        print(f"   {name:8s} frames {m}/{n}  MAE raw {a:5.2f}  in the CSV {b:5.2f} deg")
     print(f"   all {len(raw_err)} frames of {len(per)} series: MAE raw {np.mean(raw_err):.2f} deg, "
-          f"tracked {np.mean(trk_err):.2f} deg (observers among themselves: 1.69 deg)")
+          f"in the CSV {np.mean(trk_err):.2f} deg (observers among themselves: 1.69 deg)")
 
 
 def _in_process(images, fps: float, **kw):

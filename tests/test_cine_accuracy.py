@@ -72,19 +72,25 @@ def _vl_series(labelled_dir: Path):
 
 
 @pytest.mark.realdata
-def test_real_series_tracked_at_least_as_close_to_the_observers(labelled_dir, tmp_path):
-    raw_err, trk_err = [], []
+def test_real_series_sampled_a_second_apart_are_kept_as_measured(labelled_dir, tmp_path):
+    """The 17 vl-ge-logiq series are every 50th step of a recording (frames far apart in time):
+    they are not smoothed, each row says so, and they stay as close to the observers as the
+    tracked values were before (0.98 deg MAE, the cine issue's figure)."""
+    from pennaview.cine.run import write_cine_csv
+
+    err = []
     for (subj, leg), items in _vl_series(labelled_dir).items():
         d = tmp_path / f"{subj}_{leg}"
         d.mkdir()
         for k, (_, row) in enumerate(items):
             os.symlink(labelled_dir / row["path"], d / f"frame_{k}.png")  # link, never copy
-        # the frames are every 50th step of one recording: evenly spaced in time
-        series, tracked = _analyse(d, fps_hz=1.0, workers=1)
+        done = write_cine_csv(d, tmp_path / f"{subj}_{leg}.csv", fps_hz=1.0, workers=1)
+        assert done.tracked is None and any("too far apart to track" in w for w in done.warnings)
+        with open(done.path, newline="") as f:
+            rows = list(csv.DictReader(f))
+        assert {r["tracked"] for r in rows} == {"0"}
+        assert all(r["fascicle_angle_deg"] == r["fascicle_angle_raw_deg"] for r in rows)
         obs = np.array([float(r["alpha_mean"]) for _, r in items])
-        raw = np.degrees(series.values["fascicle_angle_rad"])
-        ok = np.isfinite(raw)
-        raw_err.extend(np.abs(raw[ok] - obs[ok]))
-        trk_err.extend(np.abs(tracked.fascicle_angle_deg[ok] - obs[ok]))
-    assert len(raw_err) >= 100
-    assert np.mean(trk_err) <= np.mean(raw_err)
+        err.extend(np.abs(np.array([float(r["fascicle_angle_deg"]) for r in rows]) - obs))
+    assert len(err) >= 100
+    assert np.mean(err) <= 0.98

@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
-import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import cv2
@@ -19,7 +16,7 @@ from typer.testing import CliRunner
 from pennaview.cine.table import COLUMNS, part_path
 from pennaview.cli import app
 from pennaview.phantom import phantom_frames
-from writers import to_u8, write_avi, write_dicom
+from writers import sigterm_once_rows, to_u8, write_avi, write_dicom
 
 runner = CliRunner()
 SHAPE = (240, 280)
@@ -163,18 +160,10 @@ def test_sigterm_keeps_the_finished_frames(tmp_path, loop):
     frames, _ = loop
     avi = write_avi(tmp_path / "long.avi", frames * 40)  # 480 frames
     out = tmp_path / "res.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "pennaview", "cine", str(avi), "--out", str(out),
-                             "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     part = part_path(out)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if part.exists() and part.read_text().count("\n") > 20:
-            break
-        time.sleep(0.05)
-    assert proc.poll() is None, "the run ended before it could be interrupted"
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    code, err = sigterm_once_rows([sys.executable, "-m", "pennaview", "cine", str(avi), "--out", str(out),
+                                   "--workers", "2"], part)
+    assert code == 130, err
     assert not part.exists()
     rows = _rows(out)
     assert 20 <= len(rows) < 480
@@ -184,9 +173,9 @@ def test_sigterm_keeps_the_finished_frames(tmp_path, loop):
 
 
 def test_progress_line_shows_frames_rate_and_time_left(capsys):
-    from pennaview.cli.cine import _Progress
+    from pennaview.cli._progress import ProgressLine as _Progress
 
-    p = _Progress(enabled=True, every_s=0.0)
+    p = _Progress("frames", enabled=True, tty=True, every_s=0.0)
     p.start(100)
     for _ in range(40):
         p.step()
@@ -194,7 +183,7 @@ def test_progress_line_shows_frames_rate_and_time_left(capsys):
     err = capsys.readouterr().err
     last = err.strip().split("\r")[-1]
     assert last.startswith("40/100 frames") and "frames/s" in last and "left" in last
-    quiet = _Progress(enabled=False)
+    quiet = _Progress("frames", enabled=False)
     quiet.start(10)
     quiet.step()
     quiet.done()

@@ -26,6 +26,7 @@ from pennaview.batch.jobs import Job, JobResult, Params
 from pennaview.batch.kinds import Engine, Status
 from pennaview.batch.local_engine import available_cores, run_local
 from pennaview.batch.naming import assign_names
+from pennaview.batch.regions import Region, params_for
 from pennaview.batch.summary import SUMMARY_NAME, write_summary
 
 __all__ = [
@@ -41,8 +42,24 @@ __all__ = [
 class Progress:
     """The state of a running batch, given to ``on_progress`` after each finished input.
 
-    ``frames`` counts the frames analysed by this run (skipped inputs are not analysed);
-    ``eta_s`` is None until an input has been analysed.
+    Attributes
+    ----------
+    total, done : int
+        Inputs in the batch and inputs finished.
+    ok, skipped, errors : int
+        Finished inputs by status.
+    frames : int
+        Frames analysed by this run (skipped inputs are not analysed).
+    elapsed_s : float
+    eta_s : float or None
+        Time left, None until an input has been analysed.
+    last : JobResult
+        The input that just finished.
+
+    Examples
+    --------
+    >>> Progress(4, 2, 1, 1, 0, 50, 10.0, 10.0, None).frames_per_s
+    5.0
     """
 
     total: int
@@ -62,7 +79,26 @@ class Progress:
 
 @dataclass(frozen=True)
 class BatchReport:
-    """The outcome of :func:`run_batch`; ``results`` in input order."""
+    """The outcome of :func:`run_batch`.
+
+    Attributes
+    ----------
+    out_dir : Path
+    summary_path : Path
+        ``out_dir / "summary.csv"``.
+    results : tuple of JobResult
+        In input order.
+    engine : Engine
+    workers : int
+        Local processes used (0 with Dask).
+    elapsed_s : float
+
+    Examples
+    --------
+    >>> rep = BatchReport(Path("o"), Path("o/summary.csv"), (), Engine.LOCAL, 1, 0.0)
+    >>> rep.count(Status.ERROR), rep.frames
+    (0, 0)
+    """
 
     out_dir: Path
     summary_path: Path
@@ -88,8 +124,33 @@ def plan_jobs(
     force: bool = False,
     frame_folders: bool = False,
     cine_workers: int = 1,
+    regions: Sequence[Region] = (),
+    overlay_writer: Callable | None = None,
 ) -> list[Job]:
     """Expand INPUTS (:func:`~pennaview.batch.inputs.expand_inputs`) into named jobs.
+
+    An input that does not exist (or a pattern matching nothing) becomes a job too, whose
+    result is its error row. ``regions`` (:func:`~pennaview.batch.regions.read_regions`) give
+    per-input parameters; with no INPUTS, their paths are the inputs. ``overlay_writer`` is
+    passed to every job (:class:`~pennaview.batch.jobs.Job`).
+
+    Parameters
+    ----------
+    inputs : iterable of str or path-like
+        Files, folders and glob patterns.
+    out_dir : path-like
+        The batch's output folder.
+    params : Params
+        The parameters of every input without a ``regions`` row.
+    force, frame_folders, cine_workers
+        As for :func:`run_batch` and :class:`~pennaview.batch.jobs.Job`.
+    regions : sequence of Region
+    overlay_writer : callable, optional
+
+    Returns
+    -------
+    list of Job
+        In input order, each with a result name unique in ``out_dir``.
 
     Examples
     --------
@@ -102,19 +163,24 @@ def plan_jobs(
     ['x_y-', 'x_y-']
     """
     out = Path(out_dir)
-    paths = expand_inputs(inputs, frame_folders=frame_folders, exclude=[out])
+    inputs = list(inputs)
+    if not inputs and regions:
+        inputs = [r.path for r in regions]
+    paths = expand_inputs(inputs, frame_folders=frame_folders, exclude=[out], keep_missing=True)
     names = assign_names(paths)
+    per_input = params_for(paths, regions, params)
     return [
         Job(
             input=os.fspath(p),
             path=os.path.abspath(p),
             name=n,
             out_dir=os.fspath(out),
-            params=params,
+            params=pp,
             force=force,
             cine_workers=cine_workers,
+            overlay_writer=overlay_writer,
         )
-        for p, n in zip(paths, names)
+        for p, n, pp in zip(paths, names, per_input)
     ]
 
 
@@ -151,6 +217,14 @@ def run_jobs(
         Dask asked for but not installed.
     OSError
         The scheduler cannot be reached.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> jobs = plan_jobs([d / "missing.png"], d / "out")
+    >>> [r.status.value for r in run_jobs(jobs, workers=1)]
+    ['error']
     """
     engine = Engine(engine)
     results: list[JobResult | None] = [None] * len(jobs)
@@ -183,6 +257,8 @@ def run_batch(
     force: bool = False,
     frame_folders: bool = False,
     on_progress: Callable[[Progress], None] | None = None,
+    regions: Sequence[Region] = (),
+    overlay_writer: Callable | None = None,
 ) -> BatchReport:
     """Analyse many inputs; one result file each in ``out_dir`` plus ``summary.csv``.
 
@@ -206,6 +282,11 @@ def run_batch(
         Read each folder as one cine input (a folder of frames) instead of searching it.
     on_progress : callable(Progress), optional
         Called after each finished input (the summary is already rewritten then).
+    regions : sequence of Region
+        Per-input region, scale and direction (``--regions``); with no INPUTS, the inputs.
+    overlay_writer : callable, optional
+        Draws each still's overlay to ``DIR/<name>.overlay.png``
+        (:func:`pennaview.plot.overlay.write_overlay`).
 
     Returns
     -------
@@ -214,21 +295,23 @@ def run_batch(
     Raises
     ------
     ValueError
-        No input, a missing input or a pattern matching nothing, or a bad option.
+        No input at all, or a bad option. A missing or unreadable input does not raise: it is
+        an ``error`` row of the summary, and the others are analysed.
 
     Examples
     --------
     >>> import tempfile, pathlib
     >>> d = pathlib.Path(tempfile.mkdtemp())
     >>> _ = (d / "bad.png").write_text("not an image")
-    >>> rep = run_batch([d / "bad.png"], d / "out", workers=1)
+    >>> rep = run_batch([d / "bad.png", d / "missing.png"], d / "out", workers=1)
     >>> [r.status.value for r in rep.results], rep.summary_path.name
-    (['error'], 'summary.csv')
+    (['error', 'error'], 'summary.csv')
     """
     out = Path(out_dir)
     engine = Engine.DASK if scheduler else Engine.LOCAL
     n_workers = _check_workers(workers) if engine is Engine.LOCAL else 0
-    jobs = plan_jobs(inputs, out, params=params, force=force, frame_folders=frame_folders)
+    jobs = plan_jobs(inputs, out, params=params, force=force, frame_folders=frame_folders, regions=regions,
+                     overlay_writer=overlay_writer)
     if engine is Engine.LOCAL:
         # `workers` is the budget of processes: one input each while there are enough inputs;
         # with fewer, a cine analysis spreads its frames over the spare ones.

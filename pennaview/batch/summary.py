@@ -14,9 +14,10 @@ from pennaview.io.atomic import atomic_write
 __all__ = ["SUMMARY_NAME", "SUMMARY_COLUMNS", "write_summary"]
 
 SUMMARY_NAME = "summary.csv"
-#: The contract columns (DESIGN.md), the per-quantity mean and sd, then the warnings.
+#: The contract columns (docs/design.md), the direction, the per-quantity mean and sd (angles,
+#: thickness, fascicle length, both aponeurosis angles, quality), then the warnings.
 SUMMARY_COLUMNS = (
-    ("input", "status", "result", "frames", "unmeasured_frames", "seconds", "error")
+    ("input", "status", "result", "frames", "unmeasured_frames", "seconds", "error", "fascicles_rise")
     + STAT_COLUMNS
     + ("warnings",)
 )
@@ -35,6 +36,16 @@ def write_summary(out_dir: str | os.PathLike, results: Iterable[JobResult]) -> P
     -------
     Path
         The summary file.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, csv
+    >>> from pennaview.batch.kinds import Status
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> p = write_summary(d, [JobResult("x.png", "x", Status.ERROR, error="unreadable")])
+    >>> row = next(csv.DictReader(p.open()))
+    >>> row["status"], row["error"], row["quality_mean"]
+    ('error', 'unreadable', '')
     """
     path = Path(out_dir) / SUMMARY_NAME
     with atomic_write(path, newline="", encoding="utf-8") as f:

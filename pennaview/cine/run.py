@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Protocol
 
 from pennaview.cine.direction import LoopDirection, loop_direction
-from pennaview.cine.series import CineSeries, TrackedSeries, track_series
+from pennaview.cine.series import CineSeries, TrackedSeries, too_sparse, track_series
 from pennaview.cine.stream import FrameResult, Parallel, analyse_cine
 from pennaview.cine.table import CineCsvWriter
 from pennaview.types import Roi
@@ -109,7 +109,9 @@ def write_cine_csv(
         Passed to :func:`~pennaview.cine.stream.analyse_cine` (``roi`` in pixels, ``fps_hz``
         in frames per second, ``mm_per_px`` in millimetres per pixel).
     track : bool
-        Merge the tracked (smoothed) values into the angle fields; ``False`` keeps the raw ones.
+        Merge the tracked (smoothed) values into the angle fields; ``False`` keeps the raw ones,
+        and so does a loop whose frames are too far apart in time to track
+        (:func:`pennaview.cine.series.too_sparse`, with a run warning).
     progress : CineProgress, optional
         Told when the run starts, after each frame and when the frames end.
     on_stop : callable, optional
@@ -218,8 +220,11 @@ def _finished(done: _Pass, track: bool, on_stop) -> CineCsv:
         if d.flip:  # frames that cannot be read again: say so, do not flip silently
             warnings.append(f"most frames ({d.frames_against} of {d.frames_measured}) look as if their fascicles "
                             f"rise to the {d.other}, against the first frame: give --rise {d.other} if they do")
+    sparse = too_sparse(done.series) if track else None
+    if sparse is not None:
+        warnings.append(sparse)
     try:
-        tracked = track_series(done.series) if track and len(done.series) else None
+        tracked = track_series(done.series) if track and len(done.series) and sparse is None else None
         path = done.writer.finish(tracked, run_warnings=tuple(warnings))
     except BaseException as exc:
         done.error = exc

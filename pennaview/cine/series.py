@@ -20,7 +20,7 @@ import numpy as np
 from pennaview.cine.stream import FrameResult
 from pennaview.cine.tracking import TrackParams, smooth_series
 
-__all__ = ["SMOOTHED", "TrackLimits", "CineSeries", "TrackedSeries", "track_series"]
+__all__ = ["SMOOTHED", "TrackLimits", "CineSeries", "TrackedSeries", "track_series", "too_sparse"]
 
 # Quantities smoothed independently, in the analysis frame; angles in radians.
 SMOOTHED = ("fascicle_angle_rad", "superficial_angle_rad", "deep_angle_rad", "thickness_px",
@@ -49,13 +49,19 @@ class TrackLimits:
         Thickness and fascicle length, as a share of their median over the loop per second.
         Fascicles shorten by up to about half in 0.3 s in the fastest contractions (about
         250 %/s at the fastest); 400 %/s is well beyond it.
+    max_interval_s : float
+        Frames further apart than this (seconds, median interval) are not tracked at all: a
+        contraction changes pennation by 20 deg in 0.3 s, so frames 0.1 s or more apart (a loop
+        below 10 Hz, or frames sampled from a recording) can differ by anything a muscle does,
+        and smoothing them would only blur real changes (:func:`too_sparse`).
     """
 
     angle_deg_per_s: float = 300.0
     length_per_s: float = 4.0
+    max_interval_s: float = 0.1
 
     def __post_init__(self) -> None:
-        for name in ("angle_deg_per_s", "length_per_s"):
+        for name in ("angle_deg_per_s", "length_per_s", "max_interval_s"):
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
                 raise ValueError(f"`{name}` must be a positive number, got {v!r}")
@@ -148,6 +154,28 @@ class TrackedSeries:
     def as_dict(self) -> dict[str, np.ndarray]:
         """The per-frame value arrays by CSV column (``warnings`` and ``refused`` apart)."""
         return {f: getattr(self, f) for f in self.__dataclass_fields__ if f not in ("warnings", "refused")}
+
+
+def too_sparse(series: CineSeries, limits: TrackLimits = TrackLimits()) -> str | None:
+    """Why a run's frames are too far apart in time to be tracked, or ``None`` when they are not.
+
+    Examples
+    --------
+    >>> s = CineSeries()
+    >>> for k in range(3):
+    ...     s.append(FrameResult(k, float(k), None))
+    >>> too_sparse(s)
+    'frames are 1 s apart (slower than 10 Hz): too far apart to track, the single-frame values are kept'
+    """
+    t = series.times_s
+    if len(t) < 2 or not np.all(np.isfinite(t)):
+        return None
+    gaps = np.diff(t)
+    gaps = gaps[gaps > 0]
+    if not gaps.size or float(np.median(gaps)) <= limits.max_interval_s:
+        return None
+    return (f"frames are {float(np.median(gaps)):.3g} s apart (slower than {1 / limits.max_interval_s:.3g} Hz): "
+            f"too far apart to track, the single-frame values are kept")
 
 
 def track_series(series: CineSeries, *, params: TrackParams = TrackParams(),

@@ -37,6 +37,8 @@ class MeasuredSeries:
     mm_per_px : scale used.
     roi : the region measured (None when unknown).
     tracked : whether the values are the temporally smoothed (tracked) ones.
+    run_warnings : the run's own warnings (an ``--fps`` the source's timing overrides, a
+        truncated source), also appended to the last frame's.
     """
 
     frame: np.ndarray
@@ -48,6 +50,7 @@ class MeasuredSeries:
     mm_per_px: float
     roi: Roi | None = None
     tracked: bool = False
+    run_warnings: tuple[str, ...] = ()
 
     @property
     def n_frames(self) -> int:
@@ -90,12 +93,14 @@ def measure_series(
     mm_per_px: float | None = None,
     tracked: bool = True,
     workers: int = 1,
+    progress=None,
 ) -> MeasuredSeries:
     """Measure every frame of a cine input (:func:`pennaview.cine.stream.analyse_cine`).
 
     Parameters
     ----------
-    path : video, multi-frame DICOM, TIFF stack or folder of frames.
+    path : video, multi-frame DICOM, TIFF stack or folder of frames, or a loop in memory, an
+        array ``(frames, rows, cols)`` (with ``fps_hz``).
     roi : region measured in every frame (default: the field found on the first frame).
     fps_hz : frame rate when the source records none.
     mm_per_px : pixel size; default the source's own. One of them is required.
@@ -103,6 +108,13 @@ def measure_series(
         ``False`` keeps the single-frame values.
     workers : processes measuring frames (1: in this process; more processes are forked, which
         can hang if this process has already run OpenCV, so 1 is the safe default).
+    progress : :class:`pennaview.cine.CineProgress`, optional
+        Told when the frames start (with their number), after each frame and when they end.
+
+    Returns
+    -------
+    MeasuredSeries
+        Per frame: time, pennation (rad), thickness and fascicle length (m), warnings.
 
     Raises
     ------
@@ -110,6 +122,15 @@ def measure_series(
         Neither ``mm_per_px`` nor the source gives a scale.
     TimingError, ImageReadError, UnsupportedFormatError
         From the frame reader.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pennaview.phantom import phantom_frames
+    >>> stack = np.stack([p.pixels for p in phantom_frames(np.linspace(16, 20, 6), thickness_px=200.0, seed=2)])
+    >>> series = measure_series(stack, fps_hz=10.0, mm_per_px=0.1)
+    >>> series.n_frames, float(series.time_s[-1]), round(float(series.thickness_m[0]), 3)
+    (6, 0.5, 0.02)
     """
     from pennaview.cine.series import CineSeries, track_series
     from pennaview.cine.stream import analyse_cine
@@ -121,6 +142,8 @@ def measure_series(
     series, frames, warns = CineSeries(), [], []
     scale = None
     with analyse_cine(path, roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers) as run:
+        if progress is not None:
+            progress.start(run.n_frames)
         for fr in run:
             if scale is None:
                 # Known once the first frame is read: stop at once rather than after the loop.
@@ -128,6 +151,10 @@ def measure_series(
             series.append(fr)
             frames.append(fr.index)
             warns.append(tuple(fr.all_warnings))
+            if progress is not None:
+                progress.step(fr)
+        if progress is not None:
+            progress.done()
         used_roi = run.roi
         run_warnings = list(run.warnings)
     if run_warnings and warns:
@@ -145,4 +172,4 @@ def measure_series(
         pen_a = v["fascicle_angle_rad"] - v["deep_angle_rad"]
         th_a, fl_a = v["thickness_px"] * m_per_px, v["fascicle_length_px"] * m_per_px
     return MeasuredSeries(np.asarray(frames, dtype=int), series.times_s, pen_a, th_a, fl_a,
-                          tuple(warns), float(scale), used_roi, bool(tracked))
+                          tuple(warns), float(scale), used_roi, bool(tracked), tuple(run_warnings))

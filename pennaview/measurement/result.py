@@ -1,6 +1,6 @@
 """The result of measuring one image: frozen dataclasses, radians inside, degrees at ``to_dict``.
 
-Angles follow ``DESIGN.md``: measured in the *analysis frame* (the screen frame, mirrored
+Angles follow ``docs/design.md``: measured in the *analysis frame* (the screen frame, mirrored
 left-right when fascicles rise to the left), counter-clockwise positive, against the image
 horizontal unless the name says otherwise.
 """
@@ -17,7 +17,7 @@ from pennaview.types import Roi
 
 __all__ = ["Rise", "LineFit", "Measurement", "CONTRACT_KEYS"]
 
-# The `pennaview angle --json` keys, in order (DESIGN.md).
+# The `pennaview angle --json` keys, in order (docs/design.md).
 CONTRACT_KEYS = (
     "fascicle_angle_deg",
     "pennation_angle_deg",
@@ -46,10 +46,25 @@ class Rise(str, enum.Enum):
 class LineFit:
     """An aponeurosis in image (screen) coordinates, pixels.
 
-    ``y = y_centre_px + slope * (x - x_centre_px)`` is the straight line; ``curve`` holds
-    polynomial coefficients (highest power first, in ``x - x_centre_px``) of the fitted curve
-    kept for drawing. ``angle_rad`` is the line's angle in the analysis frame against the image
-    horizontal, counter-clockwise positive.
+    Attributes
+    ----------
+    x_centre_px, y_centre_px : float
+        A point of the line (the region's horizontal centre).
+    slope : float
+        Screen slope: ``y = y_centre_px + slope * (x - x_centre_px)``.
+    angle_rad : float
+        The line's angle in the analysis frame against the image horizontal, counter-clockwise
+        positive.
+    curve : tuple of float
+        Polynomial coefficients (highest power first, in ``x - x_centre_px``) of the fitted
+        curve kept for drawing; empty when none.
+    score : float
+        The band's line score (how much it stands out).
+
+    Examples
+    --------
+    >>> float(LineFit(100.0, 50.0, 0.1, -0.0997).y_at(110.0))
+    51.0
     """
 
     x_centre_px: float
@@ -74,19 +89,50 @@ def _num(v: float | None, nd: int = 3) -> float | None:
 
 @dataclass(frozen=True)
 class Measurement:
-    """Muscle architecture measured in one image.
+    """Muscle architecture measured in one image (radians inside; :meth:`to_dict` for degrees).
 
-    Values that could not be measured are ``None`` and ``warnings`` says why. ``rise_source``
-    says whether the direction was ``"given"`` (``rise=``, or a previous frame that was given
-    it), ``"detected"`` in this image, or decided once for a whole cine ``"loop"``
-    (:mod:`pennaview.cine.direction`). ``direction_evidence`` is how clearly the image's own
-    texture leans the chosen way: ``log`` of the muscle band's one-sided spectral contrast in
-    that direction over the contrast in the other, clipped to +-3 (negative: the image leans the
-    other way; NaN: not measured). ``quality_features`` are the evidence features ``quality`` was computed
-    from (``measurement.stages.confidence``; diagnostics, not part of the JSON).
-    ``segments_px`` (shape ``(n, 4)``, ``x1, y1, x2, y2`` in screen pixels) are the detected
-    fascicle segments and ``fascicle_line_px`` the representative fascicle's end points, both
-    kept for overlays.
+    Values that could not be measured are ``None`` and ``warnings`` says why.
+
+    Attributes
+    ----------
+    roi : Roi
+        The region analysed.
+    fascicles_rise : Rise
+        Which way the fascicles rise on screen.
+    fascicle_angle_rad : float or None
+        Fascicle against the image horizontal, analysis frame (always positive).
+    superficial, deep : LineFit or None
+        The aponeurosis lines (their muscle-side edges).
+    thickness_px, fascicle_length_px : float or None
+        As ``docs/design.md`` defines them, pixels.
+    quality : float
+        0..1, the estimated probability that the result is not a gross error.
+    mm_per_px : float or None
+        The scale the ``*_mm`` values use.
+    warnings : tuple of str
+    segments_px : ndarray, shape (n, 4)
+        Detected fascicle segments ``x1, y1, x2, y2`` in screen pixels, for overlays (empty
+        when measured with ``segments=False``).
+    fascicle_line_px : tuple of 4 float or None
+        The representative fascicle's end points, for overlays.
+    rise_source : str
+        ``"given"`` (``rise=``, or a previous frame that was given it), ``"detected"`` in this
+        image, or decided once for a whole cine ``"loop"`` (:mod:`pennaview.cine.direction`).
+    quality_features : dict
+        The evidence features ``quality`` was computed from (diagnostics, not in the JSON).
+    direction_evidence : float
+        How clearly the image's own texture leans the chosen way: ``log`` of the muscle band's
+        one-sided spectral contrast in that direction over the contrast in the other, clipped to
+        +-3 (negative: the image leans the other way; NaN: not measured).
+
+    Examples
+    --------
+    >>> from pennaview.phantom import make_phantom
+    >>> from pennaview.measurement import measure
+    >>> m = measure(make_phantom(fascicle_angle_deg=20.0, seed=1).pixels, mm_per_px=0.1)
+    >>> d = m.to_dict()
+    >>> round(d["fascicle_angle_deg"]), d["fascicles_rise"], round(d["thickness_mm"] / d["thickness_px"], 3)
+    (20, 'right', 0.1)
     """
 
     roi: Roi
@@ -133,7 +179,7 @@ class Measurement:
         return self.fascicle_length_px * self.mm_per_px
 
     def to_dict(self) -> dict:
-        """The ``pennaview angle --json`` object (``DESIGN.md``), degrees and plain types."""
+        """The ``pennaview angle --json`` object (``docs/design.md``), degrees and plain types."""
         return {
             "fascicle_angle_deg": _deg(self.fascicle_angle_rad),
             "pennation_angle_deg": _deg(self.pennation_angle_rad),
