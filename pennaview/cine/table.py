@@ -142,7 +142,11 @@ class CineCsvWriter:
 
     def write(self, result: FrameResult) -> None:
         """Append one frame's row and flush it to the operating system."""
-        self._csv.writerow(frame_row(result))
+        self.write_row(frame_row(result))
+
+    def write_row(self, row: list[str]) -> None:
+        """Append a row made earlier by :func:`frame_row` (a run kept in memory), and flush it."""
+        self._csv.writerow(row)
         self._f.flush()
         self.rows += 1
         now = time.monotonic()

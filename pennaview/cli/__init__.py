@@ -64,6 +64,7 @@ from pennaview.cli import models as _models  # noqa: E402,F401
 from pennaview.cli import batch as _batch  # noqa: E402,F401
 from pennaview.cli import cine as _cine  # noqa: E402,F401
 from pennaview.cli import compare as _compare  # noqa: E402,F401
+from pennaview.cli import view as _view  # noqa: E402,F401
 
 
 def main() -> None:

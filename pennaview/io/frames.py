@@ -146,6 +146,11 @@ class FrameSource:
             f"frame_rate_hz={self.frame_rate_hz}, mm_per_px={self.mm_per_px})"
         )
 
+    @property
+    def files(self) -> list[Path] | None:
+        """A folder's frame files in order (``None`` for other kinds)."""
+        return None if self._files is None else list(self._files)
+
     def __enter__(self) -> "FrameSource":
         return self
 

@@ -1,0 +1,177 @@
+"""The page's web application (Starlette): a token on every request, fixed routes, own assets.
+
+Security, as the README states it:
+
+- every request must carry the session's random token (``?token=`` or the
+  ``X-Pennaview-Token`` header); any other gets 403 and nothing else;
+- the ``Host`` header must name this machine's loopback (``127.0.0.1`` or ``localhost``), so a
+  page elsewhere cannot reach the server through a rebinding DNS name;
+- the routes are fixed; the assets are read from the package once, at start, into memory, and
+  looked up by name: no part of a request reaches the file system; the only file served is the
+  input the session was started with (its frames);
+- responses forbid caching, sniffing, framing, referrers and any resource from elsewhere
+  (``Content-Security-Policy``).
+"""
+
+from __future__ import annotations
+
+import hmac
+import json
+from importlib import resources
+from urllib.parse import parse_qs
+
+from starlette.applications import Starlette
+from starlette.concurrency import run_in_threadpool
+from starlette.requests import Request
+from starlette.responses import JSONResponse, PlainTextResponse, Response
+from starlette.routing import Route
+
+from pennaview.errors import PennaviewError
+from pennaview.view.session import ViewSession
+
+__all__ = ["build_app", "ASSETS", "TOKEN_HEADER"]
+
+TOKEN_HEADER = "x-pennaview-token"
+#: The page's own files, by name, with their media types.
+ASSETS = {"view.js": "text/javascript", "view.css": "text/css", "plots.js": "text/javascript"}
+_SECURITY_HEADERS = [
+    (b"content-security-policy", b"default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' blob: data:; "
+                                 b"connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'"),
+    (b"x-content-type-options", b"nosniff"),
+    (b"referrer-policy", b"no-referrer"),
+    (b"cache-control", b"no-store"),
+    (b"x-frame-options", b"DENY"),
+]
+
+
+def _load_assets() -> dict[str, bytes]:
+    root = resources.files("pennaview.view") / "assets"
+    out = {name: (root / name).read_bytes() for name in ASSETS}
+    out["index.html"] = (root / "index.html").read_bytes()
+    return out
+
+
+class _Guard:
+    """ASGI middleware: refuse a request without the token or with a foreign ``Host``."""
+
+    def __init__(self, app, token: str, hosts: set[str]) -> None:
+        self.app, self.token, self.hosts = app, token.encode(), {h.encode() for h in hosts}
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            if scope["type"] == "lifespan":
+                return await self.app(scope, receive, send)
+            return  # no websockets
+        headers = dict(scope.get("headers") or [])
+        given = headers.get(TOKEN_HEADER.encode())
+        if given is None:
+            values = parse_qs(scope.get("query_string", b"").decode("latin-1")).get("token")
+            given = values[0].encode("latin-1", "replace") if values else b""
+        host_ok = headers.get(b"host", b"") in self.hosts
+        if not host_ok or not hmac.compare_digest(given, self.token):
+            why = "forbidden: this page needs the token from the URL `pennaview view` printed"
+            await PlainTextResponse(why if host_ok else "forbidden: unknown host", status_code=403)(scope, receive, send)
+            return
+
+        async def send_secure(message):
+            if message["type"] == "http.response.start":
+                message = dict(message)
+                message["headers"] = list(message.get("headers", [])) + _SECURITY_HEADERS
+            await send(message)
+
+        await self.app(scope, receive, send_secure)
+
+
+def _int(request: Request, name: str, default: int = 0) -> int:
+    try:
+        return int(request.query_params.get(name, default))
+    except ValueError:
+        raise ValueError(f"`{name}` must be an integer") from None
+
+
+def build_app(session: ViewSession, token: str, port: int):
+    """The ASGI application serving ``session`` on ``127.0.0.1:port`` to holders of ``token``.
+
+    Examples
+    --------
+    >>> import uvicorn
+    >>> session = ViewSession("image.png")  # doctest: +SKIP
+    >>> uvicorn.run(build_app(session, "a-long-random-token", 8000), host="127.0.0.1", port=8000)  # doctest: +SKIP
+    """
+    assets = _load_assets()
+    index = assets["index.html"].replace(b"{{token}}", token.encode())
+
+    async def page(request: Request):
+        return Response(index, media_type="text/html; charset=utf-8")
+
+    async def asset(request: Request):
+        name = request.path_params["name"]
+        if name not in ASSETS:  # looked up, never opened
+            return PlainTextResponse("not found", status_code=404)
+        return Response(assets[name], media_type=ASSETS[name] + "; charset=utf-8")
+
+    def _error(exc: Exception, status: int = 400):
+        return JSONResponse({"error": " ".join(str(exc).split()) or type(exc).__name__}, status_code=status)
+
+    async def info(request: Request):
+        return JSONResponse(await run_in_threadpool(session.info))
+
+    async def measure(request: Request):
+        try:
+            body = json.loads(await request.body() or b"{}")
+            rise = body.get("rise")
+            out = await run_in_threadpool(session.measure, frame=int(body.get("frame", 0)), roi=body.get("roi"),
+                                          rise=None if rise in (None, "auto") else rise, apply=bool(body.get("apply")))
+            out["command"] = session.command()
+            out["generation"] = session.loop.generation if session.loop is not None else 0
+        except (PennaviewError, ValueError, IndexError, TypeError) as exc:
+            return _error(exc)
+        return JSONResponse(out)
+
+    async def frame(request: Request):
+        try:
+            data, media = await run_in_threadpool(session.frame_image, _int(request, "k"))
+        except (PennaviewError, ValueError, IndexError) as exc:
+            return _error(exc, 404)
+        return Response(data, media_type=media)
+
+    async def series(request: Request):
+        return Response(await run_in_threadpool(session.series, _int(request, "since")), media_type="application/json")
+
+    async def tracked(request: Request):
+        return JSONResponse(await run_in_threadpool(session.tracked))
+
+    stem = session.path.stem or "pennaview"
+
+    def _download(data: bytes, media: str, name: str) -> Response:
+        return Response(data, media_type=media, headers={"content-disposition": f'attachment; filename="{name}"'})
+
+    async def export(request: Request):
+        what = request.path_params["what"]
+        try:
+            if what == "result.json":
+                return _download(await run_in_threadpool(session.export_json), "application/json", f"{stem}-view.json")
+            if what == "result.csv":
+                return _download(await run_in_threadpool(session.export_csv), "text/csv", f"{stem}-view.csv")
+            if what == "overlay.png":
+                k = _int(request, "frame")
+                return _download(await run_in_threadpool(session.overlay_png, k), "image/png", f"{stem}-overlay-{k}.png")
+            if what == "command.txt":
+                return _download((session.command() + "\n").encode(), "text/plain", f"{stem}-command.txt")
+        except (PennaviewError, ValueError, IndexError) as exc:
+            return _error(exc)
+        return PlainTextResponse("not found", status_code=404)
+
+    routes = [
+        Route("/", page),
+        Route("/assets/{name}", asset),
+        Route("/api/info", info),
+        Route("/api/measure", measure, methods=["POST"]),
+        Route("/api/frame", frame),
+        Route("/api/series", series),
+        Route("/api/tracked", tracked),
+        Route("/export/{what}", export),
+    ]
+    app = Starlette(routes=routes)
+    hosts = {f"127.0.0.1:{port}", f"localhost:{port}"}
+    return _Guard(app, token, hosts)

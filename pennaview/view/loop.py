@@ -1,0 +1,193 @@
+"""A loop measured in the background, as ``pennaview cine`` measures it, while the page is open.
+
+:class:`LoopAnalysis` runs :func:`pennaview.cine.stream.analyse_cine` (the same streaming,
+bounded-memory analysis as ``cine``: a reference frame, worker processes, results in frame
+order) in a thread and keeps, per finished frame, only what the page and the exports need:
+its JSON record for the page (values, warnings, overlay geometry; a few hundred bytes), its
+``cine`` CSV row, and the few numbers the tracker smooths (:class:`~pennaview.cine.series.CineSeries`).
+The last measurements are kept whole for the overlay PNG, a bounded number of them. A new
+region or direction stops the run and starts another (a new ``generation``).
+"""
+
+from __future__ import annotations
+
+import collections
+import copy
+import csv
+import io
+import json
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+from pennaview.cine.series import CineSeries, TrackedSeries, track_series
+from pennaview.cine.stream import FrameResult, analyse_cine
+from pennaview.cine.table import CineCsvWriter, frame_row
+from pennaview.measurement.result import Measurement
+from pennaview.types import Roi
+from pennaview.view.geometry import measurement_view
+
+__all__ = ["LoopAnalysis", "frame_record"]
+
+# Whole measurements kept for the overlay PNG of a recent frame.
+_KEEP_MEASUREMENTS = 64
+# While frames arrive, the series is tracked again only after this many times what tracking it
+# last cost (smoothing 10,000 frames takes seconds): at most a tenth of a core goes to it.
+_TRACK_DUTY = 10.0
+
+
+def frame_record(fr: FrameResult) -> dict:
+    """The page's record of one frame: ``frame``, ``time_s``, ``m`` (or ``None``), ``warnings``.
+
+    Examples
+    --------
+    >>> frame_record(FrameResult(4, 0.16, None, ("frame 4: unreadable",)))
+    {'frame': 4, 'time_s': 0.16, 'm': None, 'warnings': ['frame 4: unreadable']}
+    """
+    m = None if fr.measurement is None else measurement_view(fr.measurement, segments=False)
+    if m is not None:
+        del m["warnings"]  # the frame's warnings, the measurement's among them, are below
+    return {"frame": int(fr.index), "time_s": fr.time_s, "m": m, "warnings": list(fr.all_warnings)}
+
+
+class LoopAnalysis:
+    """Measure every frame of a loop in a background thread; read what is done at any time.
+
+    Parameters
+    ----------
+    path : Path
+        The loop (any input ``cine`` reads).
+    roi : Roi or None
+        Region of every frame; ``None``: the field found on the first frame.
+    rise : {'right', 'left'} or None
+        Direction, or ``None`` to detect it.
+    fps_hz, mm_per_px : float or None
+        As ``cine``'s ``--fps`` and ``--mm-per-px``.
+    workers : int
+        Processes measuring frames.
+    generation : int
+        This run's number (the page discards records of an older one).
+    """
+
+    def __init__(self, path: Path, *, roi: Roi | None, rise: str | None, fps_hz: float | None,
+                 mm_per_px: float | None, workers: int = 2, generation: int = 0) -> None:
+        self.path = Path(path)
+        self.roi, self.rise, self.fps_hz, self.mm_per_px = roi, rise, fps_hz, mm_per_px
+        self.workers = workers
+        self.generation = generation
+        self.n_frames: int | None = None
+        self.warnings: list[str] = []
+        self.error: str | None = None
+        self.done = False
+        self._records: list[bytes] = []
+        self._rows: list[str] = []  # CSV lines, one string each (a list of cells costs much more)
+        self._series = CineSeries()
+        self._recent: collections.OrderedDict[int, Measurement] = collections.OrderedDict()
+        self._tracked: tuple[int, TrackedSeries] | None = None
+        self._tracked_next_s = 0.0
+        self._track_lock = threading.Lock()
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"pennaview-view-loop-{generation}", daemon=True)
+
+    def start(self) -> "LoopAnalysis":
+        self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        try:
+            with analyse_cine(self.path, roi=self.roi, fps_hz=self.fps_hz, mm_per_px=self.mm_per_px,
+                              workers=self.workers, rise=self.rise) as run:
+                self.n_frames = run.n_frames
+                for fr in run:
+                    if self._stop.is_set():
+                        break
+                    self._add(fr)
+                self.warnings = list(run.warnings)
+        except Exception as exc:  # shown on the page; the frames done stay
+            self.error = " ".join(str(exc).split()) or type(exc).__name__
+        finally:
+            self.done = True
+
+    def _add(self, fr: FrameResult) -> None:
+        record = json.dumps(frame_record(fr), allow_nan=False, separators=(",", ":")).encode()
+        with self._lock:
+            self._records.append(record)
+            self._rows.append(_csv_line(frame_row(fr)))
+            self._series.append(fr)
+            if fr.measurement is not None:
+                self._recent[fr.index] = fr.measurement
+                while len(self._recent) > _KEEP_MEASUREMENTS:
+                    self._recent.popitem(last=False)
+
+    def stop(self, timeout_s: float = 10.0) -> None:
+        """Stop after the frame in hand; the worker pool and the source are released."""
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout_s)
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """Wait for the run to end; ``True`` when it has."""
+        self._thread.join(timeout_s)
+        return not self._thread.is_alive()
+
+    def __len__(self) -> int:
+        return len(self._records)
+
+    def records_json(self, since: int = 0) -> bytes:
+        """The records of frames ``since`` onwards, as one JSON array."""
+        with self._lock:
+            part = self._records[max(0, since):]
+        return b"[" + b",".join(part) + b"]"
+
+    def measurement(self, index: int) -> Measurement | None:
+        """The measurement of frame ``index`` when it is among the last kept, else ``None``."""
+        with self._lock:
+            return self._recent.get(index)
+
+    def tracked(self) -> TrackedSeries | None:
+        """The tracked series of the frames done so far.
+
+        While the run goes on, an earlier (shorter) tracking is returned until tracking again is
+        due (:data:`_TRACK_DUTY`); once the run is done, the complete one.
+        """
+        with self._track_lock:  # one tracking at a time
+            with self._lock:
+                n, done = len(self._series), self.done
+                last = self._tracked
+                if n == 0:
+                    return None
+                if last is not None and (last[0] == n or (not done and time.monotonic() < self._tracked_next_s)):
+                    return last[1]
+                series = copy.deepcopy(self._series)  # tracked outside the lock: frames keep coming
+            t0 = time.monotonic()
+            tr = track_series(series)
+            cost = time.monotonic() - t0
+            with self._lock:
+                self._tracked = (n, tr)
+                self._tracked_next_s = time.monotonic() + _TRACK_DUTY * cost
+            return tr
+
+    def csv_bytes(self) -> bytes:
+        """The ``pennaview cine`` CSV of the frames done: tracked values merged in once finished."""
+        done = self.done
+        with self._lock:
+            rows = list(self._rows)
+        tracked = self.tracked() if done else None
+        if tracked is not None and len(tracked.fascicle_angle_deg) != len(rows):
+            tracked = None
+        with tempfile.TemporaryDirectory(prefix="pennaview-view-") as tmp:
+            out = Path(tmp) / "results.csv"
+            writer = CineCsvWriter(out)
+            for row in csv.reader(io.StringIO("".join(rows))):
+                writer.write_row(row)
+            writer.finish(tracked, run_warnings=tuple(self.warnings) if done else ())
+            return out.read_bytes()
+
+
+
+def _csv_line(cells: list[str]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(cells)
+    return buf.getvalue()

@@ -1,0 +1,83 @@
+"""Serve a :class:`~pennaview.view.session.ViewSession` on the loopback until Ctrl-C.
+
+The socket is bound here, to ``127.0.0.1`` only (there is no option for another address), before
+the URL is announced, so the page can be opened at once; uvicorn serves it. Ctrl-C (or SIGTERM)
+stops the server, then the session (the background analysis and its workers) in every case.
+"""
+
+from __future__ import annotations
+
+import secrets
+import socket
+import threading
+import webbrowser
+from collections.abc import Callable
+
+from pennaview.view.session import ViewSession
+
+__all__ = ["HOST", "serve", "bind"]
+
+HOST = "127.0.0.1"
+
+
+def bind(port: int = 0) -> socket.socket:
+    """A listening TCP socket on ``127.0.0.1:port`` (0: any free port).
+
+    Examples
+    --------
+    >>> s = bind(0); s.getsockname()[0]; s.close()
+    '127.0.0.1'
+    """
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    try:
+        sock.bind((HOST, port))
+        sock.listen(64)
+    except OSError as exc:
+        sock.close()
+        raise OSError(f"--port {port}: cannot listen on {HOST}:{port} ({exc.strerror or exc}); "
+                      "choose another port or 0 for any free one") from None
+    sock.set_inheritable(False)
+    return sock
+
+
+def serve(session: ViewSession, *, port: int = 0, open_browser: bool = True,
+          on_ready: Callable[[str], None] | None = None, token: str | None = None) -> None:
+    """Serve ``session`` until interrupted; the session is closed on the way out.
+
+    Parameters
+    ----------
+    session : ViewSession
+    port : int
+        ``--port``; 0 picks a free port.
+    open_browser : bool
+        Open the page in the default browser.
+    on_ready : callable, optional
+        Called with the page's URL (token included) once the socket listens.
+    token : str, optional
+        The secret every request must carry; default: 24 random bytes, URL-safe.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        After a clean stop on Ctrl-C (uvicorn re-raises the signal it caught).
+    """
+    import uvicorn
+
+    from pennaview.view.app import build_app
+
+    token = token or secrets.token_urlsafe(24)
+    sock = bind(port)
+    try:
+        actual = sock.getsockname()[1]
+        url = f"http://{HOST}:{actual}/?token={token}"
+        config = uvicorn.Config(build_app(session, token, actual), log_level="warning", lifespan="off",
+                                access_log=False, timeout_graceful_shutdown=2, server_header=False)
+        server = uvicorn.Server(config)
+        if on_ready is not None:
+            on_ready(url)
+        if open_browser:
+            threading.Thread(target=webbrowser.open, args=(url,), daemon=True).start()
+        server.run(sockets=[sock])
+    finally:
+        sock.close()
+        session.close()

@@ -1,0 +1,410 @@
+"""What one ``pennaview view`` page looks at: the input, the chosen region and direction, the
+measurements, and what the exports write.
+
+:class:`ViewSession` opens the input once (a still, or a loop any ``cine`` input reads),
+measures the first frame before the page is served (its overlay is there at once) and, for a
+loop, starts the background analysis (:class:`~pennaview.view.loop.LoopAnalysis`). The page
+changes the region and the direction through :meth:`ViewSession.measure`; with ``apply`` the
+loop is measured again with them. Nothing here knows about HTTP.
+"""
+
+from __future__ import annotations
+
+import collections
+import csv
+import io
+import json
+import math
+import shlex
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from pennaview.errors import RoiError, UnsupportedFormatError
+from pennaview.io.reader import load_image, sniff_file
+from pennaview.io.sniff import Format
+from pennaview.measurement import measure
+from pennaview.measurement.result import CONTRACT_KEYS, Measurement
+from pennaview.types import Roi
+from pennaview.view.geometry import measurement_view
+from pennaview.view.loop import LoopAnalysis
+
+__all__ = ["ViewOptions", "ViewSession", "read_compare_csv", "COMPARE_COLUMNS"]
+
+#: Columns of a ``pennaview compare`` CSV the page plots (``frame`` first).
+COMPARE_COLUMNS = ("frame", "pennation_measured_deg", "pennation_predicted_deg")
+_FRAME_CACHE = 48  # encoded frames kept for replay
+_STILL_CSV = tuple(c for k in CONTRACT_KEYS if k != "warnings"
+                   for c in (("roi_x", "roi_y", "roi_w", "roi_h") if k == "roi" else (k,))) + ("mm_per_px", "warning")
+
+
+@dataclass(frozen=True)
+class ViewOptions:
+    """The command line's options, as typed (the reproducing command line repeats them).
+
+    Attributes
+    ----------
+    roi : Roi or None
+        ``--roi``; ``None``: the ultrasound field found automatically.
+    rise : {'right', 'left'} or None
+        ``--rise``; ``None``: detected.
+    mm_per_px : float or None
+        ``--mm-per-px``; ``None``: the input's own scale, if any.
+    fps_hz : float or None
+        ``--fps`` (a loop without frame times).
+    workers : int
+        Processes measuring a loop's frames.
+    compare : Path or None
+        A ``pennaview compare`` CSV of the same loop, plotted against the measured frames.
+    """
+
+    roi: Roi | None = None
+    rise: str | None = None
+    mm_per_px: float | None = None
+    fps_hz: float | None = None
+    workers: int = 2
+    compare: Path | None = None
+
+
+def read_compare_csv(path: Path) -> dict:
+    """The measured and predicted pennation of a ``pennaview compare`` CSV, by frame.
+
+    Returns
+    -------
+    dict
+        ``frame``, ``pennation_measured_deg``, ``pennation_predicted_deg`` (lists; ``None``
+        where the cell is empty), and ``time_s`` when the CSV has it.
+
+    Raises
+    ------
+    UnsupportedFormatError
+        The file is not a ``compare`` CSV.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "c.csv"
+    >>> _ = p.write_text("frame,time_s,pennation_measured_deg,pennation_predicted_deg\\n0,0,20.1,20.1\\n1,0.04,20.5,\\n")
+    >>> read_compare_csv(p)["pennation_predicted_deg"]
+    [20.1, None]
+    """
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UnsupportedFormatError(f"--compare {path}: cannot read it as a CSV ({exc})") from None
+    reader = csv.DictReader(io.StringIO(text))
+    missing = [c for c in COMPARE_COLUMNS if c not in (reader.fieldnames or ())]
+    if missing:
+        raise UnsupportedFormatError(f"--compare {path} is not a `pennaview compare` CSV (no {', '.join(missing)} column)")
+    out: dict[str, list] = {c: [] for c in (*COMPARE_COLUMNS, "time_s")}
+    for row in reader:
+        try:
+            out["frame"].append(int(row["frame"]))
+            for c in COMPARE_COLUMNS[1:] + ("time_s",):
+                v = (row.get(c) or "").strip()
+                out[c].append(float(v) if v else None)
+        except ValueError:
+            raise UnsupportedFormatError(f"--compare {path}: row {len(out['frame']) + 1} is not numbers") from None
+    return out
+
+
+def _still_kind(path: Path) -> bool:
+    """A single image (``angle``'s input) rather than a loop (``cine``'s)."""
+    if path.is_dir():
+        return False
+    fmt = sniff_file(path)
+    if fmt in (Format.PNG, Format.JPEG, Format.BMP, Format.NIFTI):
+        return True
+    if fmt in (Format.TIFF, Format.DICOM):
+        return load_image(path).meta.get("n_frames", 1) == 1
+    return False
+
+
+class ViewSession:
+    """One input on the page: settings, measurements and exports (thread-safe).
+
+    Parameters
+    ----------
+    path : Path
+        A still (PNG, JPEG, BMP, TIFF, DICOM, NIfTI) or a loop (video, multi-frame DICOM,
+        TIFF stack, folder of frames).
+    options : ViewOptions
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, cv2
+    >>> from pennaview.phantom import make_phantom
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "still.png"
+    >>> _ = cv2.imwrite(str(p), (make_phantom(seed=2).pixels * 255).astype("uint8"))
+    >>> s = ViewSession(p, ViewOptions(mm_per_px=0.1))
+    >>> s.kind, round(s.measure(roi="60,80,400,300")["fascicle_angle_deg"])
+    ('still', 20)
+    >>> s.command().split()[3:]  # before apply=True the region is still the automatic one
+    ['--mm-per-px', '0.1']
+    >>> s.close()
+    """
+
+    def __init__(self, path: str | Path, options: ViewOptions = ViewOptions()) -> None:
+        self.path = Path(path)
+        self.options = options
+        self.roi: Roi | None = options.roi  # the user's region; None = found automatically
+        self.rise: str | None = options.rise
+        self._lock = threading.Lock()
+        self._frames: collections.OrderedDict[int, bytes] = collections.OrderedDict()
+        self._generation = 0
+        self.loop: LoopAnalysis | None = None
+        self.compare = read_compare_csv(options.compare) if options.compare is not None else None
+        if _still_kind(self.path):
+            self.kind = "still"
+            image = load_image(self.path)
+            self._still = image.pixels
+            self.shape = image.shape
+            self.n_frames = 1
+            self.frame_rate_hz = None
+            self.mm_per_px = options.mm_per_px if options.mm_per_px is not None else image.mm_per_px
+            self.source_kind = "still"
+            self.reader = None
+        else:
+            from pennaview.io.frames import open_frames
+            from pennaview.view.frames import FrameReader
+
+            self.kind = "loop"
+            self._still = None
+            with open_frames(self.path, fps_hz=options.fps_hz) as src:
+                self.reader = FrameReader(src)
+                self.n_frames = src.n_frames
+                self.frame_rate_hz = src.frame_rate_hz
+                self.source_kind = src.kind.value
+                self.mm_per_px = options.mm_per_px if options.mm_per_px is not None else src.mm_per_px
+            first = self.reader.pixels(0)
+            self.shape = first.shape
+        if self.roi is not None:
+            self.roi.validate(self.shape)
+        # The first frame at once: its overlay is ready before the page asks.
+        self.first = self._measure(0, self.roi, self.rise)
+        # A loop's region is fixed on its first frame, as `cine` fixes it.
+        self.loop_roi = self.first.roi
+        if self.kind == "loop":
+            self._restart_loop()
+
+    # -- measuring ------------------------------------------------------------------------
+    def pixels(self, frame: int) -> np.ndarray:
+        """Grey pixels of ``frame`` (0 for a still)."""
+        if self.kind == "still":
+            if frame != 0:
+                raise IndexError(f"a still has one frame, 0; got {frame}")
+            return self._still
+        return self.reader.pixels(frame)
+
+    def _measure(self, frame: int, roi: Roi | None, rise: str | None) -> Measurement:
+        if roi is None and self.kind == "loop" and frame != 0:
+            roi = self.loop_roi
+        return measure(self.pixels(frame), roi=roi, mm_per_px=self.mm_per_px, rise=rise)
+
+    def measure(self, *, frame: int = 0, roi: Roi | str | list | None = None, rise: str | None = None,
+                apply: bool = False) -> dict:
+        """Measure ``frame`` with ``roi`` and ``rise`` (as the page shows it).
+
+        Parameters
+        ----------
+        frame : int
+        roi : Roi, "x,y,w,h", [x, y, w, h] or None
+            ``None``: the current region (the user's, else the one found automatically).
+        rise : {'right', 'left'} or None
+            ``None``: detected.
+        apply : bool
+            Make ``roi`` and ``rise`` the session's: the exports and the reproducing command use
+            them, and a loop is measured again with them.
+
+        Returns
+        -------
+        dict
+            :func:`~pennaview.view.geometry.measurement_view` of the result, with ``frame``.
+        """
+        region = _as_roi(roi)
+        if region is not None:
+            region.validate(self.shape)
+        if rise not in (None, "right", "left"):
+            raise ValueError(f"`rise` must be right, left or automatic, got {rise!r}")
+        use = region if region is not None else self.roi
+        m = self._measure(frame, use, rise)
+        if apply:
+            with self._lock:
+                changed = (use, rise) != (self.roi, self.rise)
+                self.roi, self.rise = use, rise
+                if frame == 0 or self.kind == "still":
+                    self.first = m
+                if self.kind == "loop" and changed:
+                    self.loop_roi = use if use is not None else self.loop_roi
+                    self._restart_loop()
+        out = measurement_view(m)
+        out["frame"] = frame
+        return out
+
+    def _restart_loop(self) -> None:
+        old = self.loop
+        if old is not None:
+            old.stop()
+        self._generation += 1
+        o = self.options
+        self.loop = LoopAnalysis(self.path, roi=self.roi, rise=self.rise, fps_hz=o.fps_hz, mm_per_px=o.mm_per_px,
+                                 workers=o.workers, generation=self._generation).start()
+
+    # -- what the page reads ----------------------------------------------------------------
+    def info(self) -> dict:
+        """The page's start: the input, its frames, the settings and the first measurement."""
+        first = measurement_view(self.first)
+        first["frame"] = 0
+        rows, cols = self.shape
+        return {
+            "input": self.path.name,
+            "kind": self.kind,
+            "source_kind": self.source_kind,
+            "width": cols,
+            "height": rows,
+            "n_frames": self.n_frames,
+            "frame_rate_hz": self.frame_rate_hz,
+            "mm_per_px": self.mm_per_px,
+            "roi": None if self.roi is None else self.roi.as_list(),
+            "rise": self.rise,
+            "first": first,
+            "generation": self._generation,
+            "compare": self.compare,
+            "command": self.command(),
+        }
+
+    def frame_image(self, frame: int) -> tuple[bytes, str]:
+        """Frame ``frame`` encoded for the page: ``(bytes, media type)``; PNG for a still, JPEG for a loop."""
+        with self._lock:
+            hit = self._frames.get(frame)
+            if hit is not None:
+                self._frames.move_to_end(frame)
+                return hit, self._media
+        grey = np.clip(self.pixels(frame) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+        if self.kind == "still":
+            ok, buf = cv2.imencode(".png", grey)
+        else:
+            ok, buf = cv2.imencode(".jpg", grey, [cv2.IMWRITE_JPEG_QUALITY, 92])
+        if not ok:  # pragma: no cover - encoding a uint8 array does not fail
+            raise OSError(f"could not encode frame {frame}")
+        data = buf.tobytes()
+        with self._lock:
+            self._frames[frame] = data
+            while len(self._frames) > _FRAME_CACHE:
+                self._frames.popitem(last=False)
+        return data, self._media
+
+    @property
+    def _media(self) -> str:
+        return "image/png" if self.kind == "still" else "image/jpeg"
+
+    def series(self, since: int = 0) -> bytes:
+        """The loop's finished frames from ``since``, with the run's state, as JSON bytes."""
+        loop = self.loop
+        if loop is None:
+            return b'{"generation":0,"done":true,"frames":[]}'
+        head = {"generation": loop.generation, "done": loop.done, "n_frames": loop.n_frames or self.n_frames,
+                "frames_done": len(loop), "warnings": loop.warnings, "error": loop.error, "since": since}
+        body = json.dumps(head, allow_nan=False)[:-1]
+        return body.encode() + b',"frames":' + loop.records_json(since) + b"}"
+
+    def tracked(self) -> dict:
+        """The tracked (smoothed) series of the loop's finished frames, degrees and px / mm."""
+        loop = self.loop
+        tr = loop.tracked() if loop is not None else None
+        if tr is None:
+            return {"generation": getattr(loop, "generation", 0), "n": 0}
+        keys = ("fascicle_angle_deg", "pennation_angle_deg", "thickness_px", "fascicle_length_px",
+                "thickness_mm", "fascicle_length_mm")
+        out = {k: [None if not math.isfinite(v) else round(float(v), 4) for v in getattr(tr, k)] for k in keys}
+        out["generation"], out["n"] = loop.generation, len(tr.fascicle_angle_deg)
+        return out
+
+    # -- exports --------------------------------------------------------------------------
+    def command(self) -> str:
+        """The command line that reproduces what is shown (region and direction as chosen)."""
+        args = ["pennaview", "angle" if self.kind == "still" else "cine", str(self.path)]
+        if self.roi is not None:
+            args += ["--roi", self.roi.as_text()]
+        if self.rise is not None:
+            args += ["--rise", self.rise]
+        if self.options.fps_hz is not None:
+            args += ["--fps", repr(self.options.fps_hz)]
+        if self.options.mm_per_px is not None:
+            args += ["--mm-per-px", repr(self.options.mm_per_px)]
+        if self.kind == "loop":
+            args += ["--out", "results.csv"]
+        return " ".join(shlex.quote(a) for a in args)
+
+    def export_csv(self) -> bytes:
+        """A still: one row of the ``angle`` fields; a loop: the ``pennaview cine`` CSV of the frames done."""
+        if self.kind == "loop":
+            return self.loop.csv_bytes()
+        d = self.first.to_dict()
+        cells = {k: ("" if v is None else str(v)) for k, v in d.items() if k not in ("roi", "warnings")}
+        cells.update(zip(("roi_x", "roi_y", "roi_w", "roi_h"), map(str, d["roi"])))
+        cells["mm_per_px"] = "" if self.mm_per_px is None else repr(self.mm_per_px)
+        cells["warning"] = "; ".join(d["warnings"])
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(_STILL_CSV)
+        w.writerow([cells[c] for c in _STILL_CSV])
+        return buf.getvalue().encode()
+
+    def export_json(self) -> bytes:
+        """What is shown as one JSON object: the settings, the command, and the measurement(s)."""
+        out = {"input": str(self.path), "kind": self.kind, "command": self.command(),
+               "roi": None if self.roi is None else self.roi.as_list(), "rise": self.rise,
+               "mm_per_px": self.mm_per_px}
+        if self.kind == "still":
+            out["measurement"] = self.first.to_dict()
+        else:
+            loop = self.loop
+            frames = json.loads(loop.records_json())
+            tr = self.tracked()
+            for i, f in enumerate(frames):
+                if f["m"] is not None:
+                    f["m"].pop("geometry", None)
+                if i < tr["n"]:
+                    f["tracked"] = {k: tr[k][i] for k in tr if k not in ("generation", "n")}
+            out.update(frame_rate_hz=self.frame_rate_hz, n_frames=self.n_frames, done=loop.done,
+                       warnings=loop.warnings, frames=frames)
+            if self.compare is not None:
+                out["compare"] = self.compare
+        return json.dumps(out, allow_nan=False, indent=1).encode()
+
+    def overlay_png(self, frame: int = 0) -> bytes:
+        """The overlay picture of ``frame`` as ``angle --overlay`` draws it."""
+        from pennaview.plot.overlay import render_overlay
+
+        m = self.first if frame == 0 and self.kind == "still" else None
+        if m is None and self.loop is not None:
+            m = self.loop.measurement(frame)
+        if m is None:
+            m = self._measure(frame, self.roi, self.rise)
+        ok, buf = cv2.imencode(".png", render_overlay(self.pixels(frame), m))
+        if not ok:  # pragma: no cover
+            raise OSError(f"could not encode the overlay of frame {frame}")
+        return buf.tobytes()
+
+    def close(self) -> None:
+        """Stop the background analysis and release the input."""
+        if self.loop is not None:
+            self.loop.stop()
+        if self.reader is not None:
+            self.reader.close()
+
+
+def _as_roi(roi) -> Roi | None:
+    if roi is None or isinstance(roi, Roi):
+        return roi
+    if isinstance(roi, str):
+        return Roi.parse(roi)
+    try:
+        x, y, w, h = (int(round(float(v))) for v in roi)
+    except (TypeError, ValueError):
+        raise RoiError(f"`roi` must be X,Y,W,H (four integers), got {roi!r}") from None
+    return Roi(x, y, w, h)

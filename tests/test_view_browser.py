@@ -1,0 +1,263 @@
+"""``pennaview view`` in a real browser: Playwright driving Debian's headless chromium.
+
+Each test starts the real command (a subprocess, stopped with Ctrl-C) and uses the page as a
+user would: drag the region, switch the direction, step frames, click a plot, export.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import tempfile
+
+import cv2
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from pennaview.cli import app
+from pennaview.phantom import make_phantom, phantom_frames
+from viewtools import CHROMIUM_ARGS, ViewProcess, chromium_path
+from writers import to_u8, write_avi
+
+sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (pip install -e '.[test]')")
+pytest.importorskip("uvicorn", reason="the view extra is not installed (pip install -e '.[view]')")
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    exe = chromium_path()
+    with sync_api.sync_playwright() as pw, tempfile.TemporaryDirectory(prefix="pennaview-chromium-") as profile:
+        ctx = pw.chromium.launch_persistent_context(profile, executable_path=exe, headless=True, args=CHROMIUM_ARGS,
+                                                    viewport={"width": 1280, "height": 900}, accept_downloads=True,
+                                                    bypass_csp=True)  # page.wait_for_function evaluates strings
+        try:
+            yield ctx
+        finally:
+            ctx.close()
+
+
+@pytest.fixture
+def page(browser):
+    pg = browser.new_page()
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    yield pg
+    pg.close()
+    assert not errors, errors
+
+
+@pytest.fixture(scope="module")
+def still(tmp_path_factory):
+    path = tmp_path_factory.mktemp("still") / "still.png"
+    cv2.imwrite(str(path), to_u8(make_phantom(fascicle_angle_deg=22.0, seed=3).pixels))
+    return path
+
+
+@pytest.fixture(scope="module")
+def loop(tmp_path_factory):
+    frames = [to_u8(p.pixels) for p in phantom_frames([18.0 + 0.5 * k for k in range(12)], shape=(240, 280),
+                                                      thickness_px=120, seed=4)]
+    frames[10] = np.full_like(frames[10], 128)  # a blank frame: measured with a warning
+    return write_avi(tmp_path_factory.mktemp("loop") / "loop.avi", frames, fps=25.0)
+
+
+def _angle(path, *args) -> dict:
+    res = runner.invoke(app, ["angle", str(path), "--json", *map(str, args)])
+    assert res.exit_code == 0, res.output
+    return json.loads(res.stdout)
+
+
+def _wait_idle(page) -> None:
+    page.wait_for_function("document.body.dataset.idle === '1' && !window.pennaview.state.inFlight && !window.pennaview.state.pending")
+
+
+def _value(page, key: str) -> str:
+    return page.get_attribute(f"#v-{key}", "data-value")
+
+
+def _drag(page, selector: str, dx: float, dy: float) -> None:
+    box = page.locator(selector).bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(x, y)
+    page.mouse.down()
+    for k in range(1, 6):
+        page.mouse.move(x + dx * k / 5, y + dy * k / 5)
+    page.mouse.up()
+
+
+def test_still_drag_direction_and_export(page, still, tmp_path):
+    view = ViewProcess(still, "--mm-per-px", "0.1")
+    try:
+        page.goto(view.url)
+        page.wait_for_selector("body[data-ready='1']")
+        first = page.input_value("#roi-text")
+        assert page.locator("#line-deep").count() == 1 and page.locator("#layer-segments line").count() > 0
+        assert _value(page, "thickness_px") and "mm" in page.inner_text("#v-thickness_px")
+
+        # drag the lower-right corner up and left, then move the whole region
+        _drag(page, "#handle-se", -120, -80)
+        _wait_idle(page)
+        _drag(page, "#roi-rect", 40, 20)
+        _wait_idle(page)
+        roi = page.input_value("#roi-text")
+        assert roi != first
+        x, y, w, h = map(int, roi.split(","))
+        assert w < int(first.split(",")[2])
+        want = _angle(still, "--roi", roi, "--mm-per-px", "0.1")
+        assert float(_value(page, "fascicle_angle_deg")) == want["fascicle_angle_deg"]
+        assert _value(page, "roi") == ",".join(map(str, want["roi"]))
+        assert float(_value(page, "thickness_px")) == want["thickness_px"]
+
+        # the direction: given as left, the measurement is `angle --rise left`'s
+        page.check("input[name=rise][value=left]")
+        _wait_idle(page)
+        page.wait_for_function("document.getElementById('v-fascicles_rise').textContent.includes('given')")
+        want_left = _angle(still, "--roi", roi, "--mm-per-px", "0.1", "--rise", "left")
+        assert _value(page, "fascicles_rise") == "left"
+        assert _value(page, "fascicle_angle_deg") == ("" if want_left["fascicle_angle_deg"] is None
+                                                       else str(want_left["fascicle_angle_deg"]))
+        page.check("input[name=rise][value=auto]")
+        _wait_idle(page)
+        page.wait_for_function("document.getElementById('v-fascicles_rise').textContent.includes('detected')")
+
+        # a layer toggle hides its layer
+        page.uncheck("#layers input[data-layer=fascicle]")
+        assert not page.locator("#line-fascicle").is_visible()
+
+        # exports: what is shown, and the command that reproduces it
+        got = {}
+        for link in ("json", "csv", "png", "command"):
+            with page.expect_download() as dl:
+                page.click(f"#export-{link}")
+            target = tmp_path / f"export-{link}"
+            dl.value.save_as(target)
+            got[link] = target
+        exported = json.loads(got["json"].read_text())
+        assert exported["measurement"]["roi"] == want["roi"]
+        assert exported["measurement"]["fascicle_angle_deg"] == want["fascicle_angle_deg"]
+        row = next(csv.DictReader(io.StringIO(got["csv"].read_text())))
+        assert float(row["fascicle_angle_deg"]) == want["fascicle_angle_deg"] and row["roi_w"] == str(w)
+        png = cv2.imread(str(got["png"]))
+        assert png is not None and png.shape[:2] == cv2.imread(str(still)).shape[:2]
+        command = got["command"].read_text().split()
+        assert command[:2] == ["pennaview", "angle"] and command[command.index("--roi") + 1] == roi
+        assert _angle(still, *command[3:]) == want  # the command line reproduces the measurement
+    finally:
+        code, err = view.stop()
+    assert code == 0 and "stopped" in err
+
+
+def _cine_rows(path) -> list[dict]:
+    res = runner.invoke(app, ["cine", str(path), "--workers", "1", "-q"])
+    assert res.exit_code == 0, res.output
+    return list(csv.DictReader(io.StringIO(res.stdout)))
+
+
+def test_loop_frames_plots_and_compare(page, loop, tmp_path):
+    rows = _cine_rows(loop)
+    compare = tmp_path / "compare.csv"
+    with open(compare, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["frame", "time_s", "pennation_measured_deg", "pennation_predicted_deg", "warning"])
+        for r in rows:
+            p = r["pennation_angle_deg"]
+            w.writerow([r["frame"], r["time_s"], p, round(float(p) * 0.98, 3) if p else "", ""])
+    view = ViewProcess(loop, "--compare", compare)
+    try:
+        page.goto(view.url)
+        page.wait_for_selector("body[data-loop-done='1']", timeout=60_000)
+        assert page.locator("#plot-compare canvas").count() == 1
+        n = len(rows)
+        warned = [int(r["frame"]) for r in rows if r["warning"]]
+        assert 10 in warned
+        for plot in ("fascicle", "pennation", "thickness", "length", "compare"):  # marked on the time axis
+            assert page.evaluate(f"window.pennaview.state.plots.{plot}.marks") == warned
+        # step: the next frame's numbers are those `cine` measured for it
+        page.click("#next")
+        page.wait_for_function("window.pennaview.state.frame === 1")
+        assert page.inner_text("#frame-label").startswith("frame 1 / 11")
+        assert float(_value(page, "fascicle_angle_deg")) == float(rows[1]["fascicle_angle_raw_deg"])
+        page.keyboard.press("ArrowRight")
+        page.wait_for_function("window.pennaview.state.frame === 2")
+        assert float(_value(page, "pennation_angle_deg")) == float(rows[2]["pennation_angle_raw_deg"])
+
+        # click the fascicle-angle plot where frame 8 is
+        box = page.locator("#plot-fascicle canvas").bounding_box()
+        left, right = 44, 8  # the plot's margins (plots.js)
+        x = box["x"] + left + (box["width"] - left - right) * 8 / (n - 1)
+        page.mouse.click(x, box["y"] + box["height"] / 2)
+        page.wait_for_function("window.pennaview.state.frame === 8")
+        assert page.input_value("#slider") == "8"
+        assert float(_value(page, "fascicle_angle_deg")) == float(rows[8]["fascicle_angle_raw_deg"])
+        img = page.evaluate("document.getElementById('frame-img').src")
+        assert "k=8" in img
+
+        # play runs and pause stops it
+        page.click("#slider")  # focus away from the plot
+        page.evaluate("window.pennaview.state.frame = 0")
+        page.click("#play")
+        page.wait_for_function("window.pennaview.state.frame >= 3")
+        page.click("#play")
+        assert page.inner_text("#play") == "Play"
+
+        # a new region: the loop is measured again with it (cine --roi)
+        page.fill("#roi-text", "30,20,230,200")
+        page.click("#roi-set")
+        page.wait_for_function("window.pennaview.state.generation >= 2")
+        page.wait_for_selector("body[data-loop-done='1']")
+        page.wait_for_function("window.pennaview.state.records.length === 12 && window.pennaview.state.done")
+        with page.expect_download() as dl:
+            page.click("#export-csv")
+        dl.value.save_as(tmp_path / "loop.csv")
+        exported = list(csv.DictReader(open(tmp_path / "loop.csv")))
+        assert [(r["roi_x"], r["roi_w"]) for r in exported] == [("30", "230")] * n
+        res = runner.invoke(app, ["cine", str(loop), "--roi", "30,20,230,200", "--workers", "1", "-q"])
+        assert res.exit_code == 0
+        assert exported == list(csv.DictReader(io.StringIO(res.stdout)))  # exactly the `cine` CSV
+        with page.expect_download() as dl:
+            page.click("#export-json")
+        dl.value.save_as(tmp_path / "loop.json")
+        data = json.loads((tmp_path / "loop.json").read_text())
+        assert data["command"].split()[:2] == ["pennaview", "cine"] and "--roi 30,20,230,200" in data["command"]
+        assert len(data["frames"]) == n and data["compare"]["frame"] == list(range(n))
+    finally:
+        code, err = view.stop()
+    assert code == 0, err
+
+
+def test_request_without_token_is_refused(still):
+    import urllib.error
+    import urllib.request
+
+    view = ViewProcess(still)
+    try:
+        def status(path, headers=None):
+            req = urllib.request.Request(view.base + path, headers=headers or {})
+            try:
+                with urllib.request.urlopen(req, timeout=10) as r:
+                    return r.status, r.read()
+            except urllib.error.HTTPError as exc:
+                return exc.code, exc.read()
+
+        for path in ("/", "/api/info", "/api/frame?k=0", "/export/result.json", "/assets/view.js",
+                     f"/api/info?token={view.token[:-1]}", "/api/info?token="):
+            code, body = status(path)
+            assert code == 403 and b"forbidden" in body, path
+        assert status(f"/api/info?token={view.token}")[0] == 200
+        assert status("/api/info", {"X-Pennaview-Token": view.token})[0] == 200
+        # a page elsewhere, through a name that resolves here, is refused too
+        assert status(f"/api/info?token={view.token}", {"Host": "evil.example:80"})[0] == 403
+        # no request path reaches the file system
+        for path in ("/assets/..%2f..%2fpyproject.toml", "/assets/../../pyproject.toml", "/assets/index.html.bak",
+                     "/etc/passwd"):
+            code, body = status(path + f"?token={view.token}")
+            assert code == 404 and b"[project]" not in body, path
+        code, body = status(f"/assets/view.js?token={view.token}")
+        assert code == 200 and b"pennaview" in body
+    finally:
+        code, err = view.stop()
+    assert code == 0 and "stopped" in err

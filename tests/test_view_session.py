@@ -1,0 +1,135 @@
+"""``pennaview view`` below the browser: the session, the frame reader, the command line."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import cv2
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from pennaview.cli import app
+from pennaview.io.frames import open_frames
+from pennaview.measurement import measure
+from pennaview.phantom import make_phantom, phantom_frames
+from pennaview.view.frames import FrameReader
+from pennaview.view.session import ViewOptions, ViewSession, read_compare_csv
+from viewtools import ViewProcess
+from writers import error_line, to_u8, write_avi, write_dicom, write_tiff_stack
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def frames():
+    return [to_u8(p.pixels) for p in phantom_frames([18.0 + 0.5 * k for k in range(6)], shape=(240, 280),
+                                                    thickness_px=120, seed=5)]
+
+
+@pytest.fixture(scope="module")
+def still(tmp_path_factory):
+    path = tmp_path_factory.mktemp("still") / "still.png"
+    cv2.imwrite(str(path), to_u8(make_phantom(fascicle_angle_deg=24.0, seed=6).pixels))
+    return path
+
+
+def _inputs(tmp_path, frames):
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    for k, f in enumerate(frames):
+        cv2.imwrite(str(folder / f"f{k}.png"), f)
+    return {
+        "video": write_avi(tmp_path / "loop.avi", frames, fps=25.0),
+        "tiff": write_tiff_stack(tmp_path / "loop.tif", frames, interval_s=0.04, mm_per_px=0.1),
+        "dicom": write_dicom(tmp_path / "loop.dcm", np.stack(frames), FrameTime="40"),
+        "folder": folder,
+    }
+
+
+def test_frame_reader_matches_the_stream_in_any_order(tmp_path, frames):
+    for kind, path in _inputs(tmp_path, frames).items():
+        with open_frames(path, fps_hz=25.0) as src:
+            streamed = [f.image.pixels for f in src]
+            reader = FrameReader(src)
+        try:
+            for k in (4, 0, 5, 1, 2, 3, 3):
+                np.testing.assert_array_equal(reader.pixels(k), streamed[k], err_msg=f"{kind} frame {k}")
+            with pytest.raises(IndexError):
+                reader.pixels(len(frames) + (1 if kind != "video" else 5))
+        finally:
+            reader.close()
+
+
+def test_still_measures_as_measure_does(still):
+    s = ViewSession(still, ViewOptions(mm_per_px=0.2))
+    try:
+        pixels = s.pixels(0)
+        got = s.measure(roi=[50, 70, 420, 300], rise="left")
+        want = measure(pixels, roi="50,70,420,300", mm_per_px=0.2, rise="left").to_dict()
+        assert {k: got[k] for k in want} == want
+        assert s.command().split()[-2:] == ["--mm-per-px", "0.2"]  # not applied: the automatic region still
+        s.measure(roi="50,70,420,300", rise="left", apply=True)
+        assert "--roi 50,70,420,300 --rise left" in s.command()
+        exported = json.loads(s.export_json())
+        assert exported["measurement"] == want
+        with pytest.raises(ValueError, match="outside"):
+            s.measure(roi=[500, 400, 200, 200])
+        with pytest.raises(ValueError, match="rise"):
+            s.measure(rise="up")
+    finally:
+        s.close()
+
+
+def test_loop_session_is_cine(tmp_path, frames):
+    avi = write_avi(tmp_path / "loop.avi", frames, fps=25.0)
+    s = ViewSession(avi, ViewOptions(workers=1, mm_per_px=0.1))
+    try:
+        assert s.kind == "loop" and s.n_frames == len(frames)
+        assert s.loop.wait(60)
+        out = tmp_path / "cine.csv"
+        res = runner.invoke(app, ["cine", str(avi), "--workers", "1", "--mm-per-px", "0.1", "--out", str(out), "-q"])
+        assert res.exit_code == 0
+        assert s.export_csv().decode() == out.read_text()
+        series = json.loads(s.series(2))
+        assert series["done"] and [f["frame"] for f in series["frames"]] == list(range(2, len(frames)))
+        tracked = s.tracked()
+        rows = list(csv.DictReader(io.StringIO(out.read_text())))
+        assert tracked["fascicle_angle_deg"] == [float(r["fascicle_angle_deg"]) for r in rows]
+        png = cv2.imdecode(np.frombuffer(s.overlay_png(3), np.uint8), cv2.IMREAD_COLOR)
+        assert png.shape[:2] == frames[0].shape
+    finally:
+        s.close()
+
+
+def test_compare_csv(tmp_path):
+    good = tmp_path / "c.csv"
+    good.write_text("frame,time_s,pennation_measured_deg,pennation_predicted_deg,warning\n0,0,20,20,\n1,0.04,21,20.5,\n")
+    assert read_compare_csv(good)["pennation_measured_deg"] == [20.0, 21.0]
+    bad = tmp_path / "b.csv"
+    bad.write_text("frame,time_s,fascicle_angle_deg\n0,0,20\n")
+    with pytest.raises(ValueError, match="not a `pennaview compare` CSV"):
+        read_compare_csv(bad)
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["missing.png"], "missing.png"),
+    (["{still}", "--roi", "500,400,300,300"], "outside"),
+    (["{still}", "--rise", "up"], "--rise"),
+    (["{still}", "--mm-per-px", "-1"], "--mm-per-px"),
+    (["{still}", "--compare", "{still}"], "--compare"),
+])
+def test_bad_input_is_one_error_line(still, tmp_path, args, needle):
+    res = runner.invoke(app, ["view", *(a.format(still=still) for a in args), "--no-browser"])
+    assert res.exit_code == 2
+    assert needle in error_line(res)
+
+
+def test_ctrl_c_stops_a_loop_being_measured(tmp_path):
+    frames = [to_u8(p.pixels) for p in phantom_frames([20.0] * 150, shape=(240, 280), thickness_px=120, seed=2)]
+    avi = write_avi(tmp_path / "long.avi", frames, fps=25.0)
+    view = ViewProcess(avi)
+    code, err = view.stop()
+    assert code == 0 and "stopped" in err and "Traceback" not in err
