@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
+import os
+import signal
+import time
 
 import cv2
 import numpy as np
@@ -127,9 +131,44 @@ def test_bad_input_is_one_error_line(still, tmp_path, args, needle):
     assert needle in error_line(res)
 
 
-def test_ctrl_c_stops_a_loop_being_measured(tmp_path):
-    frames = [to_u8(p.pixels) for p in phantom_frames([20.0] * 150, shape=(240, 280), thickness_px=120, seed=2)]
-    avi = write_avi(tmp_path / "long.avi", frames, fps=25.0)
-    view = ViewProcess(avi)
-    code, err = view.stop()
+@pytest.fixture(scope="module")
+def longer_loop(tmp_path_factory, frames):
+    """A loop long enough to be still measuring when it is stopped (the six frames, 25 times)."""
+    return write_avi(tmp_path_factory.mktemp("longer") / "longer.avi", frames * 25, fps=25.0)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_stops_a_loop_being_measured(longer_loop, sig):
+    view = ViewProcess(longer_loop)
+    children = _children(view.proc.pid)
+    assert children, "the loop's worker processes"
+    code, err = view.stop(sig)
     assert code == 0 and "stopped" in err and "Traceback" not in err
+    deadline = time.monotonic() + 10  # multiprocessing's resource tracker ends once its pipe closes
+    while [p for p in children if _alive(p)] and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [p for p in children if _alive(p)], "worker processes left behind"
+
+
+def _children(pid: int, timeout_s: float = 20.0) -> list[int]:
+    """The process's children (any thread's), once the background run has started its workers."""
+    if not os.path.exists(f"/proc/{pid}/task/{pid}/children"):
+        pytest.skip("no /proc children list on this system")
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        kids = []
+        for task in os.listdir(f"/proc/{pid}/task"):
+            with contextlib.suppress(OSError):
+                kids += [int(c) for c in open(f"/proc/{pid}/task/{task}/children").read().split()]
+        if kids:
+            return kids
+        time.sleep(0.05)
+    return []
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(")")[-1].split()[0] != "Z"
+    except OSError:
+        return False

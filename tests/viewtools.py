@@ -48,14 +48,14 @@ class ViewProcess:
         self.url = line.split(": ", 1)[1].strip()
         self.base, self.token = self.url.split("/?token=")
 
-    def stop(self) -> tuple[int, str]:
-        """Ctrl-C, as a user stops it; the exit status and stderr."""
+    def stop(self, sig: int = signal.SIGINT) -> tuple[int, str]:
+        """Ctrl-C (or ``sig``), as a user stops it; the exit status and stderr."""
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
+            self.proc.send_signal(sig)
         try:
             _, err = self.proc.communicate(timeout=20)
         except subprocess.TimeoutExpired:
             self.proc.kill()
             _, err = self.proc.communicate()
-            raise AssertionError("view did not stop on Ctrl-C within 20 s")
+            raise AssertionError(f"view did not stop on signal {sig} within 20 s")
         return self.proc.returncode, err

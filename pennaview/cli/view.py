@@ -57,7 +57,10 @@ def view(
         typer.echo("(this machine only; the token in the URL is the key; Ctrl-C stops)", err=True)
         sys.stdout.flush()
 
+    from pennaview.cli.cine import _sigterm_as_interrupt  # SIGTERM stops it as Ctrl-C does, cleaning up
+
     try:
-        serve(session, port=port, open_browser=not no_browser, on_ready=ready)
+        with _sigterm_as_interrupt():
+            serve(session, port=port, open_browser=not no_browser, on_ready=ready)
     except KeyboardInterrupt:
         typer.echo("stopped", err=True)

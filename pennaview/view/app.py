@@ -94,9 +94,25 @@ def build_app(session: ViewSession, token: str, port: int):
 
     Examples
     --------
-    >>> import uvicorn
-    >>> session = ViewSession("image.png")  # doctest: +SKIP
-    >>> uvicorn.run(build_app(session, "a-long-random-token", 8000), host="127.0.0.1", port=8000)  # doctest: +SKIP
+    >>> import asyncio, tempfile, pathlib, cv2
+    >>> from pennaview.phantom import make_phantom
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "a.png"
+    >>> _ = cv2.imwrite(str(p), (make_phantom(seed=1).pixels * 255).astype("uint8"))
+    >>> app = build_app(ViewSession(p), "s3cret", 8000)
+    >>> async def status(target, host=b"127.0.0.1:8000"):
+    ...     sent = []
+    ...     async def receive():
+    ...         return {"type": "http.request", "body": b""}
+    ...     async def send(message):
+    ...         sent.append(message)
+    ...     path, _, query = target.partition("?")
+    ...     await app({"type": "http", "method": "GET", "path": path, "query_string": query.encode(),
+    ...                "headers": [(b"host", host)]}, receive, send)
+    ...     return sent[0]["status"]
+    >>> [asyncio.run(status(t)) for t in ("/api/info", "/api/info?token=s3cret", "/assets/../app.py?token=s3cret")]
+    [403, 200, 404]
+    >>> asyncio.run(status("/api/info?token=s3cret", host=b"attacker.example"))
+    403
     """
     assets = _load_assets()
     index = assets["index.html"].replace(b"{{token}}", token.encode())

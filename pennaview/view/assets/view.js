@@ -197,7 +197,7 @@
     requestMeasure(false);
   }
   function resetSeries(gen) {
-    S.generation = gen; S.records = []; S.tracked = null; S.lastTrackedN = -1; S.done = false;
+    S.generation = gen; S.records = []; S.tracked = null; S.lastTrackedN = -1; S.done = false; S.trackedFinal = false;
     document.body.dataset.loopDone = "0";
     updatePlots();
     poll();
@@ -209,30 +209,36 @@
       while (true) {
         const r = await fetch(url("/api/series", { since: S.records.length }));
         const d = await r.json();
-        if (d.generation !== S.generation) { S.generation = d.generation; S.records = []; S.tracked = null; S.lastTrackedN = -1; continue; }
+        if (d.generation !== S.generation) { S.generation = d.generation; S.records = []; S.tracked = null; S.lastTrackedN = -1; S.trackedFinal = false; continue; }
         const before = S.records.length;
         for (const f of d.frames) S.records[f.frame] = f;
         const n = d.n_frames || S.records.length;
+        if (!S.info.n_frames) $("slider").max = String(Math.max(0, S.records.length - 1));  // a video that did not say
         setStatus(d.error ? "loop analysis stopped: " + d.error
           : d.done ? "all " + S.records.length + " frames measured" : "measuring frames in the background: " + S.records.length + " / " + n);
         S.runWarnings = d.warnings || [];
         if (S.records.length !== before) {
           if (before <= S.frame && S.frame < S.records.length && !S.dragging && !S.inFlight) showRecord(S.frame, S.playing);
-          await refreshTracked(d.done);
           updatePlots();
+          refreshTracked(false);  // not awaited: tracking a long loop takes the server seconds
         }
-        if (d.done) { S.done = true; await refreshTracked(true); updatePlots(); document.body.dataset.loopDone = "1"; break; }
+        if (d.done) { S.done = true; await refreshTracked(true); document.body.dataset.loopDone = "1"; break; }
         await new Promise((res) => setTimeout(res, 300));
       }
     } finally { S.polling = false; }
   }
-  async function refreshTracked(force) {
+  async function refreshTracked(final) {
+    // one request at a time; while frames arrive at most every 1.5 s; once done, the complete series
+    while (S.trackingInFlight) await new Promise((res) => setTimeout(res, 100));
     const now = performance.now();
-    if (!force && S.trackedAt && now - S.trackedAt < 1500) return;
-    if (S.lastTrackedN === S.records.length) return;
+    if (!final && S.trackedAt && now - S.trackedAt < 1500) return;
+    if (S.lastTrackedN === S.records.length && (!final || S.trackedFinal)) return;
+    S.trackingInFlight = true;
     S.trackedAt = now;
-    const d = await (await fetch(url("/api/tracked"))).json();
-    if (d.generation === S.generation) { S.tracked = d; S.lastTrackedN = d.n; }
+    try {
+      const d = await (await fetch(url("/api/tracked"))).json();
+      if (d.generation === S.generation) { S.tracked = d; S.lastTrackedN = d.n; S.trackedFinal = final && d.n === S.records.length; updatePlots(); }
+    } finally { S.trackingInFlight = false; }
   }
 
   // -- plots ------------------------------------------------------------------------------------
