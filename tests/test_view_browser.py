@@ -181,6 +181,7 @@ def test_loop_frames_plots_and_compare(page, loop, tmp_path):
         page.wait_for_function("window.pennaview.state.frame === 1")
         assert page.inner_text("#frame-label").startswith("frame 1 / 11")
         assert float(_value(page, "fascicle_angle_deg")) == float(rows[1]["fascicle_angle_raw_deg"])
+        page.wait_for_selector("#layer-segments[data-frame='1'] line", state="attached")  # this frame's segments
         page.keyboard.press("ArrowRight")
         page.wait_for_function("window.pennaview.state.frame === 2")
         assert float(_value(page, "pennation_angle_deg")) == float(rows[2]["pennation_angle_raw_deg"])
@@ -196,13 +197,13 @@ def test_loop_frames_plots_and_compare(page, loop, tmp_path):
         img = page.evaluate("document.getElementById('frame-img').src")
         assert "k=8" in img
 
-        # play runs and pause stops it
-        page.click("#slider")  # focus away from the plot
-        page.evaluate("window.pennaview.state.frame = 0")
+        # play runs through the frames at the recording's rate and stops at the last one
         page.click("#play")
-        page.wait_for_function("window.pennaview.state.frame >= 3")
-        page.click("#play")
+        assert page.inner_text("#play") == "Pause"
+        page.wait_for_function("window.pennaview.state.frame >= 10")
+        page.wait_for_function("!window.pennaview.state.playing && window.pennaview.state.frame === 11")
         assert page.inner_text("#play") == "Play"
+        assert float(_value(page, "fascicle_angle_deg")) == float(rows[11]["fascicle_angle_raw_deg"])
 
         # a new region: the loop is measured again with it (cine --roi)
         page.fill("#roi-text", "30,20,230,200")

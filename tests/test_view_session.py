@@ -8,6 +8,7 @@ import io
 import json
 import os
 import signal
+import sys
 import time
 
 import cv2
@@ -129,6 +130,18 @@ def test_bad_input_is_one_error_line(still, tmp_path, args, needle):
     res = runner.invoke(app, ["view", *(a.format(still=still) for a in args), "--no-browser"])
     assert res.exit_code == 2
     assert needle in error_line(res)
+
+
+def test_a_compare_csv_as_input_says_how(tmp_path):
+    c = tmp_path / "compare.csv"
+    c.write_text("frame,time_s,pennation_measured_deg,pennation_predicted_deg\n0,0,20,20\n")
+    assert "--compare" in error_line(runner.invoke(app, ["view", str(c), "--no-browser"]))
+
+
+def test_without_the_server_packages_it_says_how_to_install_them(still, monkeypatch):
+    monkeypatch.setitem(sys.modules, "uvicorn", None)  # import uvicorn now fails
+    line = error_line(runner.invoke(app, ["view", str(still), "--no-browser"]))
+    assert "pip install 'pennaview[view]'" in line
 
 
 @pytest.fixture(scope="module")

@@ -151,6 +151,14 @@ def build_app(session: ViewSession, token: str, port: int):
             return _error(exc, 404)
         return Response(data, media_type=media)
 
+    async def segments(request: Request):
+        try:
+            k = _int(request, "frame")
+            return JSONResponse({"frame": k, "segments": await run_in_threadpool(session.segments, k),
+                                 "generation": session.loop.generation if session.loop is not None else 0})
+        except (PennaviewError, ValueError, IndexError) as exc:
+            return _error(exc, 404)
+
     async def series(request: Request):
         return Response(await run_in_threadpool(session.series, _int(request, "since")), media_type="application/json")
 
@@ -185,6 +193,7 @@ def build_app(session: ViewSession, token: str, port: int):
         Route("/api/measure", measure, methods=["POST"]),
         Route("/api/frame", frame),
         Route("/api/series", series),
+        Route("/api/segments", segments),
         Route("/api/tracked", tracked),
         Route("/export/{what}", export),
     ]

@@ -29,7 +29,7 @@ from pennaview.io.sniff import Format
 from pennaview.measurement import measure
 from pennaview.measurement.result import CONTRACT_KEYS, Measurement
 from pennaview.types import Roi
-from pennaview.view.geometry import measurement_view
+from pennaview.view.geometry import measurement_view, overlay_geometry
 from pennaview.view.loop import LoopAnalysis
 
 __all__ = ["ViewOptions", "ViewSession", "read_compare_csv", "COMPARE_COLUMNS"]
@@ -116,6 +116,9 @@ def _still_kind(path: Path) -> bool:
     if path.is_dir():
         return False
     fmt = sniff_file(path)
+    if fmt is Format.TEXT and path.suffix.lower() == ".csv":
+        raise UnsupportedFormatError(f"{path} is a CSV: to look at a `pennaview compare` result, give the loop it "
+                                     f"measured as INPUT and the CSV with --compare {path}")
     if fmt in (Format.PNG, Format.JPEG, Format.BMP, Format.NIFTI):
         return True
     if fmt in (Format.TIFF, Format.DICOM):
@@ -243,6 +246,14 @@ class ViewSession:
         out = measurement_view(m)
         out["frame"] = frame
         return out
+
+    def segments(self, frame: int) -> list[list[float]]:
+        """The fascicle segments detected in ``frame`` with the current region and direction.
+
+        A loop's frames are measured without them (they are drawn only); the page asks for the
+        frame it shows.
+        """
+        return overlay_geometry(self._measure(frame, self.roi, self.rise))["segments"]
 
     def _restart_loop(self) -> None:
         old = self.loop

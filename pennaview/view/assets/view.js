@@ -191,10 +191,28 @@
   }
   function showRecord(k, playing) {
     const r = S.records[k];
-    if (r) { S.shownSeq = S.seq; show(r.m, r.warnings, "frame " + k + " as the loop analysis measured it (as `cine` does)"); return; }
+    if (r) {
+      S.shownSeq = S.seq;
+      show(r.m, r.warnings, "frame " + k + " as the loop analysis measured it (as `cine` does)");
+      if (!playing && r.m) loadSegments(k);
+      return;
+    }
     if (k === 0 && S.info.first && S.generation === S.info.generation) { show(S.info.first, S.info.first.warnings, "frame 0 (the loop's reference frame)"); return; }
     if (playing) { show(null, [], "not measured yet"); return; }
     requestMeasure(false);
+  }
+  // A loop's frames are measured without the detected segments; those of the frame shown are asked for.
+  async function loadSegments(k) {
+    if (!document.querySelector("#layers input[data-layer=segments]").checked) return;
+    const gen = S.generation;
+    try {
+      const d = await (await fetch(url("/api/segments", { frame: k }))).json();
+      if (S.frame !== k || S.generation !== gen || S.playing || !d.segments) return;
+      const se = $("layer-segments"), sw = strokeW();
+      se.textContent = "";
+      for (const s of d.segments) el("line", { x1: s[0], y1: s[1], x2: s[2], y2: s[3], class: "seg", "stroke-width": sw * 0.7 }, se);
+      se.dataset.frame = String(k);
+    } catch (e) { /* the overlay stays without them */ }
   }
   function resetSeries(gen) {
     S.generation = gen; S.records = []; S.tracked = null; S.lastTrackedN = -1; S.done = false; S.trackedFinal = false;
@@ -336,7 +354,10 @@
     svg.addEventListener("pointercancel", endDrag);
     for (const r of document.querySelectorAll("input[name=rise]")) r.addEventListener("change", (e) => { S.rise = e.target.value; requestMeasure(true); });
     for (const c of document.querySelectorAll("#layers input")) {
-      c.addEventListener("change", (e) => svg.classList.toggle("hide-" + e.target.dataset.layer, !e.target.checked));
+      c.addEventListener("change", (e) => {
+        svg.classList.toggle("hide-" + e.target.dataset.layer, !e.target.checked);
+        if (info.kind === "loop" && e.target.checked && e.target.dataset.layer === "segments" && S.records[S.frame]) loadSegments(S.frame);
+      });
     }
     $("roi-set").addEventListener("click", () => {
       const v = $("roi-text").value.split(",").map((s) => parseInt(s, 10));
