@@ -180,7 +180,7 @@ def test_the_default_measurement_skips_the_overlay_segments_and_nothing_else():
 
     with analyse_cine(Src(), roi=Roi(0, 0, 280, 240), workers=1) as run:
         results = list(run)
-    full = measure(frames[0], roi=Roi(0, 0, 280, 240), mm_per_px=0.1)
+    full = measure(frames[0], roi=Roi(0, 0, 280, 240), mm_per_px=0.1, scale_source="file")  # the source's
     assert len(full.segments_px) > 0  # a full measurement of this frame finds segments
     ref = results[0].measurement
     assert ref.segments_px.shape == (0, 4) and results[1].measurement.segments_px.shape == (0, 4)

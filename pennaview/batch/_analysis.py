@@ -60,11 +60,14 @@ def analyse_still(path: Path, params: Params, *, image: Image | None = None) -> 
     """Measure one still: the ``pennaview angle --json`` object and its one-frame summary."""
     from pennaview.io.reader import load_image
     from pennaview.measurement import measure
+    from pennaview.measurement.scale import find_scale
 
     img = image if image is not None else load_image(path)
-    scale = params.mm_per_px if params.mm_per_px is not None else img.mm_per_px
+    scale = find_scale(img, params.mm_per_px)  # given, else the file's, else the screenshot's ruler
     # No overlay is drawn in a batch: skip the fascicle segments (the JSON has none).
-    obj = measure(img.pixels, roi=params.roi, mm_per_px=scale, segments=False).to_dict()
+    obj = measure(img.pixels, roi=params.roi, mm_per_px=scale.mm_per_px, segments=False,
+                  scale_source=scale.source).to_dict()
+    obj["warnings"] += list(scale.warnings)
     return obj, summarise_frames([obj])
 
 

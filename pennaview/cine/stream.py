@@ -113,6 +113,7 @@ class _Context:
     params: Any
     measure_fn: Callable | None
     rise: str | None = None
+    scale_source: str | None = None
 
 
 class CineRun:
@@ -131,7 +132,10 @@ class CineRun:
     roi : Roi or None
         The region analysed in every frame; known once the first frame is read.
     mm_per_px : float or None
-        Scale used (the given one, else the source's); known once the first frame is read.
+        Scale used (the given one, else the source's, else the depth ruler read off the first
+        frame of a screen recording); known once the first frame is read.
+    scale_source : str or None
+        Where ``mm_per_px`` came from (``given``, ``dicom``, ``file``, ``ruler``).
     warnings : list of str
         Run-level warnings (a truncated source, a field not found).
     """
@@ -147,6 +151,7 @@ class CineRun:
         self.kind: str = str(getattr(kind, "value", kind))
         self.roi: Roi | None = None
         self.mm_per_px: float | None = None
+        self.scale_source: str | None = None
         self.warnings: list[str] = []
         self._slots: _Slots | None = None
         self._broken = False
@@ -321,18 +326,20 @@ def _results(run: CineRun, source, *, roi, mm_per_px, params, rise, measure_fn, 
                 # Reference frame: fix the region and scale, measure fully, in this process.
                 if run.roi is None:
                     run.roi = _region(run, frame, roi)
-                run.mm_per_px = _scale(mm_per_px, frame, source)
+                if tries == 0:
+                    _set_scale(run, mm_per_px, frame, source)
                 result = _measure_one(frame.index, frame.time_s, frame.image.pixels,
-                                      _Context(run.roi, run.mm_per_px, None, params, measure_fn, rise))
+                                      _Context(run.roi, run.mm_per_px, None, params, measure_fn, rise,
+                                               run.scale_source))
                 tries += 1
                 if _usable(result.measurement) or tries >= _MAX_REFERENCE_TRIES:
                     prior = result.measurement if _usable(result.measurement) else None
-                    ctx = _Context(run.roi, run.mm_per_px, prior, params, measure_fn, rise)
+                    ctx = _Context(run.roi, run.mm_per_px, prior, params, measure_fn, rise, run.scale_source)
                 yield result
                 continue
 
             frame_ctx = ctx
-            frame_mm = _scale(mm_per_px, frame, source)
+            frame_mm = _scale(mm_per_px, frame, source) or run.mm_per_px  # a ruler's holds for all
             if frame_mm != ctx.mm_per_px:
                 frame_ctx = dataclasses.replace(ctx, mm_per_px=frame_mm)
             if executor is None or run._broken:
@@ -448,6 +455,21 @@ def _region(run: CineRun, frame, roi: Roi | None) -> Roi:
         return Roi.full(pixels.shape)
 
 
+def _set_scale(run: CineRun, given: float | None, frame, source) -> None:
+    """The run's scale and its source: given, else the file's, else the first frame's ruler."""
+    from pennaview.measurement.scale import find_scale
+
+    run.mm_per_px = _scale(given, frame, source)
+    if given is not None:
+        run.scale_source = "given"
+    elif run.mm_per_px is not None:
+        run.scale_source = "dicom" if run.kind == "dicom" else "file"
+    else:
+        found = find_scale(frame.image.pixels)
+        run.mm_per_px, run.scale_source = found.mm_per_px, found.source
+        run.warnings.extend(found.warnings)
+
+
 def _scale(given: float | None, frame, source) -> float | None:
     if given is not None:
         return float(given)
@@ -551,7 +573,7 @@ def _measure_one(index: int, time_s: float, pixels: np.ndarray, ctx: _Context) -
 
         # Nothing draws a cine frame's fascicle segments; without them the prior sent with
         # every chunk stays small too.
-        extra = {"segments": False}
+        extra = {"segments": False, "scale_source": ctx.scale_source}
     if ctx.rise is not None:
         extra["rise"] = ctx.rise
     try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import typer
@@ -27,13 +28,17 @@ def angle(
     """Measure fascicle angle, pennation angle, thickness and fascicle length in one image."""
     from pennaview.io import load_image
     from pennaview.measurement import measure
+    from pennaview.measurement.scale import find_scale
 
     positive(mm_per_px, "--mm-per-px")
     given_rise = parse_rise(rise)
     img = load_image(image, frame=frame, slice_index=slice_index, slice_axis=slice_axis)
     region = parse_roi(roi)  # `measure` checks it against the image, with the error line
-    scale = mm_per_px if mm_per_px is not None else img.mm_per_px
-    result = measure(img.pixels, roi=region, mm_per_px=scale, rise=given_rise)
+    scale = find_scale(img, mm_per_px)  # given, else the file's, else the screenshot's ruler
+    result = measure(img.pixels, roi=region, mm_per_px=scale.mm_per_px, rise=given_rise,
+                     scale_source=scale.source)
+    if scale.warnings:
+        result = dataclasses.replace(result, warnings=result.warnings + scale.warnings)
 
     if overlay is not None:
         from pennaview.plot.overlay import write_overlay
@@ -59,12 +64,21 @@ def _print_human(path, shape, m, *, auto_roi: bool, overlay) -> None:
         f"deep aponeurosis   {fmt(d['deep_aponeurosis_angle_deg'], 'deg')}",
         f"thickness          {fmt(d['thickness_px'], 'px', 1)}" + _mm(d["thickness_mm"]),
         f"fascicle length    {fmt(d['fascicle_length_px'], 'px', 1)}" + _mm(d["fascicle_length_mm"]),
+        f"scale              {_scale(m.mm_per_px, d['scale_source'])}",
         f"quality            {d['quality']:.2f} (0..1)",
     ]
     lines += [f"warning: {w}" for w in d["warnings"]]
     if overlay is not None:
         lines.append(f"overlay written to {overlay}")
     typer.echo("\n".join(lines))
+
+
+def _scale(mm_per_px: float | None, source: str | None) -> str:
+    if mm_per_px is None:
+        return "none (lengths in px only)"
+    how = {"given": "given with --mm-per-px", "dicom": "from the DICOM header", "file": "from the file's header",
+           "ruler": "read off the depth ruler"}.get(source or "", source)
+    return f"{mm_per_px:.4f} mm/px ({how})"
 
 
 def _mm(value: float | None) -> str:

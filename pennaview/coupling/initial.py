@@ -39,9 +39,10 @@ __all__ = [
 ]
 
 SCALE_HINT = (
-    "give the pixel size with --mm-per-px F (millimetres per pixel; for example read it off the "
-    "scanner's depth scale: depth in mm / image height in px), or use a DICOM file whose "
-    "PixelSpacing or ultrasound-region PhysicalDeltaX/Y tags carry it"
+    "give the pixel size with --mm-per-px F (millimetres per pixel: the mm between two ticks "
+    "of the scanner's depth ruler divided by their distance in px, for example 10 mm over "
+    "126.1 px = 0.0793; not the depth over the image height, which also counts the margins), "
+    "or use a DICOM file whose PixelSpacing or ultrasound-region PhysicalDeltaX/Y tags carry it"
 )
 
 
@@ -86,8 +87,12 @@ def _round(v: float | None, nd: int) -> float | None:
     return None if v is None else round(v, nd)
 
 
-def resolve_scale(mm_per_px: float | None, found_mm_per_px: float | None = None) -> float:
+def resolve_scale(mm_per_px: float | None, found_mm_per_px: float | None = None, *,
+                  why: str | None = None) -> float:
     """The scale to use: the given one, else the one the file carries, else an error.
+
+    ``why`` (for example the reason the screenshot's ruler could not be read) goes into the
+    error's message.
 
     Raises
     ------
@@ -99,7 +104,8 @@ def resolve_scale(mm_per_px: float | None, found_mm_per_px: float | None = None)
     scale = mm_per_px if mm_per_px is not None else found_mm_per_px
     if scale is None:
         raise ScaleRequiredError(
-            "a model needs lengths in metres but the image has no scale: " + SCALE_HINT
+            "a model needs lengths in metres but the image has no scale"
+            + (f" ({why})" if why else "") + ": " + SCALE_HINT
         )
     scale = float(scale)
     if not (math.isfinite(scale) and scale > 0):

@@ -93,6 +93,7 @@ def from_image(
     """
     from pennaview.io import load_image
     from pennaview.measurement import measure
+    from pennaview.measurement.scale import find_scale
 
     kind = parse_kind(model)
     rois = _rois(roi)
@@ -103,9 +104,11 @@ def from_image(
     if n == 1 and len(rois) != 1:
         raise ModelParameterError(f"the {kind.value} model takes one region, got {len(rois)}")
     img = load_image(path, frame=frame)
-    scale = resolve_scale(mm_per_px, img.mm_per_px)
+    found = find_scale(img, mm_per_px)  # given, else the file's, else the screenshot's ruler
+    scale = resolve_scale(found.mm_per_px, why=found.ruler.reason if found.ruler is not None else None)
     # A model needs the angles and lengths only, not the overlay's fascicle segments.
-    ms = tuple(measure(img.pixels, roi=r, mm_per_px=scale, segments=False) for r in rois)
+    ms = tuple(measure(img.pixels, roi=r, mm_per_px=scale, segments=False, scale_source=found.source)
+               for r in rois)
     initial = tuple(initial_conditions(m, mm_per_px=scale) for m in ms)
     mdl = build_from_initial(kind, initial, **(model_params or {}))
     src = str(path) if frame is None else f"{path}[{frame}]"

@@ -22,6 +22,7 @@ from pennaview.detection.field import find_ultrasound_field
 from pennaview.measurement import stages as st
 from pennaview.measurement.params import MeasureParams
 from pennaview.measurement.result import Measurement, Rise
+from pennaview.measurement.scale import file_scale_source
 from pennaview.types import Image, Roi
 
 __all__ = ["measure"]
@@ -55,6 +56,7 @@ def measure(
     rise: Rise | str | None = None,
     params: MeasureParams = _DEFAULT,
     segments: bool = True,
+    scale_source: str | None = None,
 ) -> Measurement:
     """Measure fascicle angle, aponeuroses, thickness and fascicle length in one image.
 
@@ -84,6 +86,9 @@ def measure(
         ridge filter and a line Hough per call and nothing else reads them: pass False when
         no overlay is drawn (cine loops, batches); ``segments_px`` is then empty, shape (0, 4),
         and every other field is the same.
+    scale_source : str, optional
+        Where ``mm_per_px`` came from (``pennaview.measurement.scale.find_scale`` says);
+        default: ``"given"`` for a number passed here, the file's kind for an ``Image``'s own.
 
     Returns
     -------
@@ -108,8 +113,11 @@ def measure(
     >>> measure(ph.pixels, rise="left").rise_source
     'given'
     """
+    if mm_per_px is not None and scale_source is None:
+        scale_source = "given"
     if isinstance(pixels, Image):
-        mm_per_px = pixels.mm_per_px if mm_per_px is None else mm_per_px
+        if mm_per_px is None and pixels.mm_per_px is not None:
+            mm_per_px, scale_source = pixels.mm_per_px, file_scale_source(pixels)
         pixels = pixels.pixels
     if isinstance(roi, str):
         roi = Roi.parse(roi)
@@ -125,7 +133,8 @@ def measure(
     crop = arr[region.slices]
     if crop.dtype != np.float32:
         crop = crop.astype(np.float32)
-    return _measure_region(crop, region, mm_per_px, prior, given, params, segments)
+    m = _measure_region(crop, region, mm_per_px, prior, given, params, segments)
+    return m if mm_per_px is None else replace(m, scale_source=scale_source)
 
 
 def _measure_region(

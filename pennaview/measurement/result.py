@@ -30,6 +30,7 @@ CONTRACT_KEYS = (
     "fascicles_rise",
     "roi",
     "rise_source",
+    "scale_source",
     "quality",
     "warnings",
 )
@@ -82,7 +83,9 @@ class Measurement:
     from (``measurement.stages.confidence``; diagnostics, not part of the JSON).
     ``segments_px`` (shape ``(n, 4)``, ``x1, y1, x2, y2`` in screen pixels) are the detected
     fascicle segments and ``fascicle_line_px`` the representative fascicle's end points, both
-    kept for overlays.
+    kept for overlays. ``scale_source`` says where ``mm_per_px`` came from: ``"given"``,
+    ``"dicom"``, ``"file"`` (an ImageJ TIFF's or NIfTI header's), ``"ruler"`` (read off the
+    screenshot) or None without a scale.
     """
 
     roi: Roi
@@ -99,6 +102,7 @@ class Measurement:
     fascicle_line_px: tuple[float, float, float, float] | None = field(default=None, compare=False)
     rise_source: str = "detected"
     quality_features: dict = field(default_factory=dict, compare=False, repr=False)
+    scale_source: str | None = None
 
     @property
     def superficial_angle_rad(self) -> float | None:
@@ -141,6 +145,7 @@ class Measurement:
             "fascicles_rise": self.fascicles_rise.value,
             "roi": self.roi.as_list(),
             "rise_source": self.rise_source,
+            "scale_source": self.scale_source if self.mm_per_px is not None else None,
             "quality": _num(self.quality, 3),
             "warnings": list(self.warnings),
         }

@@ -1,0 +1,103 @@
+"""Which mm/px scale an image is measured with, and where it came from (``scale_source``).
+
+In order: the scale the user gave (``given``); the file's own (``dicom``: DICOM
+``PixelSpacing`` or the ultrasound region's ``PhysicalDeltaX/Y``; ``file``: an ImageJ TIFF's or a
+NIfTI header's pixel size); the depth ruler read off a screenshot (``ruler``, see
+:func:`pennaview.detection.ruler.read_ruler`); else none (``None``), with a warning saying how to
+give one.
+
+Examples
+--------
+>>> import numpy as np
+>>> from pennaview.types import Image
+>>> img = Image(np.full((300, 400), 0.2, dtype=np.float32))
+>>> find_scale(img, 0.1).source, find_scale(Image(img.pixels, mm_per_px=0.2, meta={"format": "DICOM"})).source
+('given', 'dicom')
+>>> s = find_scale(img)
+>>> s.mm_per_px, s.source, s.warnings[0][:40]
+(None, None, 'no mm scale (no depth ruler found (no e')
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pennaview.detection.ruler import RulerScale, read_ruler
+from pennaview.types import Image
+
+__all__ = ["Scale", "find_scale", "file_scale_source", "SCALE_SOURCES", "HOW_TO_SCALE"]
+
+SCALE_SOURCES = ("given", "dicom", "file", "ruler")
+
+HOW_TO_SCALE = (
+    "give --mm-per-px F, the mm between two ticks of the scanner's depth ruler divided by "
+    "their distance in px (10 mm over 126.1 px: 0.0793)"
+)
+
+
+@dataclass(frozen=True)
+class Scale:
+    """A pixel size and its origin.
+
+    Attributes
+    ----------
+    mm_per_px : float or None
+    source : {'given', 'dicom', 'file', 'ruler'} or None
+    warnings : tuple of str
+        Why there is no scale, when there is none.
+    ruler : RulerScale or None
+        The ruler reading, when one was attempted.
+    """
+
+    mm_per_px: float | None
+    source: str | None
+    warnings: tuple[str, ...] = ()
+    ruler: RulerScale | None = None
+
+
+def file_scale_source(image: Image) -> str:
+    """``"dicom"`` for a DICOM file's scale, ``"file"`` for any other file's own."""
+    return "dicom" if str(image.meta.get("format", "")).upper() == "DICOM" else "file"
+
+
+def find_scale(image: Image | np.ndarray, mm_per_px: float | None = None, *, ruler: bool = True) -> Scale:
+    """The scale to measure ``image`` with: given, else the file's, else the screenshot's ruler.
+
+    Parameters
+    ----------
+    image : Image or ndarray
+        The whole image (a ruler lies outside the ultrasound field).
+    mm_per_px : float, optional
+        A scale the user gave; wins over everything else.
+    ruler : bool
+        Try reading the depth ruler when neither a given nor a file scale exists.
+
+    Returns
+    -------
+    Scale
+        ``mm_per_px`` None (with a warning) when there is none; never a guess.
+
+    Raises
+    ------
+    ValueError
+        ``mm_per_px`` is not a positive number.
+    """
+    if mm_per_px is not None:
+        if not (math.isfinite(mm_per_px) and mm_per_px > 0):
+            raise ValueError(f"`mm_per_px` must be a positive number, got {mm_per_px!r}")
+        return Scale(float(mm_per_px), "given")
+    if isinstance(image, Image):
+        if image.mm_per_px is not None:
+            return Scale(float(image.mm_per_px), file_scale_source(image))
+        pixels = image.pixels
+    else:
+        pixels = np.asarray(image)
+    if not ruler:
+        return Scale(None, None, (f"no mm scale, lengths in px only; {HOW_TO_SCALE}",))
+    r = read_ruler(pixels)
+    if r.mm_per_px is None:
+        return Scale(None, None, (f"no mm scale ({r.reason}), lengths in px only; {HOW_TO_SCALE}",), r)
+    return Scale(r.mm_per_px, "ruler", (), r)

@@ -1,0 +1,166 @@
+"""The scale read off a screenshot's depth ruler: synthetic rulers of known spacing, the real
+screenshots against hand-counted tick positions, and where the scale came from (`scale_source`)."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from pennaview.cli import app
+from pennaview.detection.ruler import read_ruler
+from pennaview.io import load_image
+from pennaview.measurement.scale import find_scale
+from pennaview.phantom import make_phantom
+from pennaview.screenshot import LAYOUTS, make_screenshot
+from writers import error_line, to_u8, write_dicom
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def field():
+    return make_phantom(shape=(420, 500), seed=3).pixels
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
+@pytest.mark.parametrize("px_per_cm", [47.3, 90.4, 126.1])
+@pytest.mark.parametrize("labels", ["ends", "every", "none"])
+def test_synthetic_rulers_give_their_scale(field, layout, px_per_cm, labels):
+    shot = make_screenshot(field, layout, px_per_cm=px_per_cm, labels=labels)
+    r = read_ruler(shot.pixels)
+    assert r.reason is None
+    # ticks are drawn at whole pixels: the fit over all of them is well within 0.3 %
+    assert r.mm_per_px == pytest.approx(shot.mm_per_px, rel=3e-3)
+    assert r.tick_mm == (5.0 if layout == "ge" else 10.0)
+    assert r.n_ticks == (2 if layout == "ge" else 1) * int(420 / px_per_cm) + 1
+
+
+def test_uint8_and_float_screenshots_read_alike(field):
+    shot = make_screenshot(field, "philips", px_per_cm=70.0)
+    assert read_ruler(to_u8(shot.pixels)).mm_per_px == pytest.approx(read_ruler(shot.pixels).mm_per_px)
+
+
+def test_no_ruler_irregular_ticks_or_too_few_give_none_with_a_reason(field):
+    assert read_ruler(field).mm_per_px is None  # speckle alone holds no ruler
+    assert "no depth ruler" in read_ruler(field).reason
+    rng = np.random.default_rng(1)
+    img = np.full((500, 600), 0.2, np.float32)
+    img[40:460, 40:540] = field[:420, :]
+    ys = np.cumsum(rng.uniform(30, 90, 8)).astype(int) + 40  # ticks at random depths
+    for y in ys[ys < 460]:
+        img[y, 20:26] = 0.8
+    assert read_ruler(img).mm_per_px is None
+    few = np.full((500, 600), 0.2, np.float32)
+    few[40:460, 40:540] = field[:420, :]
+    for y in (50, 150, 250):  # three ticks are not enough to trust a spacing
+        few[y, 20:26] = 0.8
+    assert read_ruler(few).mm_per_px is None
+
+
+def test_a_lateral_ruler_that_disagrees_makes_the_scale_unreadable(field):
+    shot = make_screenshot(field, "telemed", px_per_cm=80.0, lateral=False)
+    img = shot.pixels.copy()
+    yb = shot.field.y + shot.field.h + 12
+    img[yb, :] = 0.66
+    for k in range(6):  # lateral ticks 1.3 times the depth ruler's spacing
+        x = shot.field.x + int(round(k * 104.0))
+        img[yb - 5:yb, x:x + 2] = 0.66
+    r = read_ruler(img)
+    assert r.mm_per_px is None and "disagree" in r.reason
+
+
+def test_a_scale_outside_b_mode_range_is_refused():
+    img = np.full((600, 300), 0.2, np.float32)
+    for y in range(20, 580, 16):  # ticks every 16 px would be 0.625 mm/px
+        img[y, 10:16] = 0.8
+    r = read_ruler(img)
+    assert r.mm_per_px is None and "not a B-mode scale" in r.reason
+
+
+# Hand measurements: tick rows read off the pixels (column through the ticks, bright rows),
+# first and last centimetre tick and the centimetres between them.
+HAND = [
+    ("us-labelled/gm-telemed/GM_T_1.png", 43.0, 673.5, 5),  # Telemed, 0-50 mm ruler
+    ("us-labelled/gm-telemed/GM_T_9.png", 43.0, 673.5, 5),
+    ("us-masks/660x556/apo_00308.png", 43.0, 507.5, 6),  # Telemed (mirrored), 0-60 mm
+    ("us-masks/660x556/apo_00467.png", 43.0, 507.5, 6),
+    ("us-labelled/gm-philips/GM_P_1.bmp", 70.5, 522.5, 4),  # Philips, "4cm"
+    ("us-labelled/gm-philips/GM_P_11.bmp", 70.5, 522.5, 5),  # Philips, "5cm"
+    ("us-masks/800x652/apo_00001.png", 129.0, 601.0, 4),  # GE, long ticks at cm
+    ("us-masks/800x652/apo_00041.png", 129.0, 601.0, 5),
+    ("us-masks/800x652/apo_00083.png", 129.0, 601.0, 6),
+]
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("rel, first, last, cm", HAND, ids=[h[0].split("/")[-1] for h in HAND])
+def test_real_screenshots_agree_with_hand_counted_ticks(labelled_dir, masks_dir, rel, first, last, cm):
+    path = labelled_dir.parent / rel
+    hand = 10.0 * cm / (last - first)
+    r = read_ruler(load_image(path).pixels)
+    assert r.mm_per_px == pytest.approx(hand, rel=3e-3), r
+    # the ruler read from its zero tick, to its end or to the last tick before (GE's last one
+    # touches the lateral ruler's corner)
+    assert r.ticks_px[0] == pytest.approx(first, abs=1) and r.ticks_px[-1] >= last - (last - first) / cm - 1
+
+
+@pytest.mark.realdata
+def test_cropped_images_without_a_ruler_give_none(labelled_dir, masks_dir):
+    for path in [*sorted((labelled_dir / "vl-ge-logiq" / "S1").glob("*.png"))[:3],
+                 *sorted((masks_dir / "512x512").glob("*.png"))[:3]]:
+        assert read_ruler(load_image(path).pixels).mm_per_px is None, path
+
+
+def test_find_scale_order(tmp_path, field):
+    shot = make_screenshot(field, "ge", px_per_cm=100.0)
+    assert find_scale(shot.pixels, 0.2).source == "given"
+    s = find_scale(shot.pixels)
+    assert s.source == "ruler" and s.mm_per_px == pytest.approx(0.1, rel=3e-3) and not s.warnings
+    dcm = write_dicom(tmp_path / "x.dcm", to_u8(shot.pixels), PixelSpacing=[0.3, 0.3])
+    assert find_scale(load_image(dcm)).source == "dicom"  # the header wins over the ruler
+    none = find_scale(field)
+    assert none.mm_per_px is None and none.source is None and "--mm-per-px" in none.warnings[0]
+
+
+@pytest.fixture(scope="module")
+def screenshot_png(tmp_path_factory):
+    ph = make_phantom(shape=(420, 500), fascicle_angle_deg=18.0, seed=5)
+    shot = make_screenshot(ph.pixels, "telemed", px_per_cm=84.0)
+    path = tmp_path_factory.mktemp("shot") / "telemed.png"
+    cv2.imwrite(str(path), to_u8(shot.pixels))
+    return path, shot
+
+
+def test_angle_reports_the_ruler_scale_in_json_and_text(screenshot_png):
+    path, shot = screenshot_png
+    obj = json.loads(runner.invoke(app, ["angle", str(path), "--json"]).stdout)
+    assert obj["scale_source"] == "ruler"
+    assert obj["thickness_mm"] == pytest.approx(obj["thickness_px"] * shot.mm_per_px, rel=3e-3)
+    given = json.loads(runner.invoke(app, ["angle", str(path), "--json", "--mm-per-px", "0.2"]).stdout)
+    assert given["scale_source"] == "given" and given["thickness_mm"] == pytest.approx(given["thickness_px"] * 0.2, rel=1e-3)
+    text = runner.invoke(app, ["angle", str(path)]).stdout
+    assert f"{shot.mm_per_px:.4f} mm/px (read off the depth ruler)" in text
+
+
+def test_angle_without_any_scale_says_so(tmp_path):
+    path = tmp_path / "crop.png"
+    cv2.imwrite(str(path), to_u8(make_phantom(seed=2).pixels))
+    obj = json.loads(runner.invoke(app, ["angle", str(path), "--json"]).stdout)
+    assert obj["scale_source"] is None and obj["thickness_mm"] is None
+    assert any("no mm scale" in w and "--mm-per-px" in w for w in obj["warnings"])
+
+
+def test_simulate_from_a_screenshot_uses_its_ruler_and_the_error_says_how_to_scale(screenshot_png, tmp_path):
+    path, shot = screenshot_png
+    res = runner.invoke(app, ["simulate", "ww-uni", "--from-image", str(path), "--json"])
+    assert res.exit_code == 0, res.stderr
+    crop = tmp_path / "crop.png"
+    cv2.imwrite(str(crop), to_u8(make_phantom(seed=2).pixels))
+    res = runner.invoke(app, ["simulate", "ww-uni", "--from-image", str(crop), "--json"])
+    assert res.exit_code == 2
+    line = error_line(res)
+    assert "no depth ruler found" in line and "ticks" in line and "image height in px" not in line
