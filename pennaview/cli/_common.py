@@ -9,7 +9,7 @@ import typer
 
 from pennaview.types import Roi
 
-__all__ = ["parse_roi", "parse_rise", "RISE_HELP", "positive", "figure_name", "echo_json", "fmt", "clock"]
+__all__ = ["parse_roi", "parse_rise", "RISE_HELP", "positive", "figure_name", "overlay_name", "video_name", "echo_json", "fmt", "clock"]
 
 
 def parse_roi(text: str | None) -> Roi | None:
@@ -44,6 +44,30 @@ def figure_name(path):
         from pennaview.plot import figure_format  # matplotlib-free, imported only when asked
 
         figure_format(path)
+    return path
+
+
+def overlay_name(path, option: str = "--overlay"):
+    """Check an overlay picture's name (PNG or JPEG) before any work."""
+    if path is not None:
+        from pennaview.plot.overlay import overlay_format
+
+        try:
+            overlay_format(path)
+        except ValueError as exc:
+            raise typer.BadParameter(str(exc), param_hint=f"'{option}'") from None
+    return path
+
+
+def video_name(path, option: str = "--overlay-video"):
+    """Check an overlay video's name (``.mp4``, ``.avi`` or a folder) before any work."""
+    if path is not None:
+        from pennaview.plot.video import video_target
+
+        try:
+            video_target(path)
+        except ValueError as exc:
+            raise typer.BadParameter(str(exc), param_hint=f"'{option}'") from None
     return path
 
 

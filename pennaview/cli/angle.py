@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import RISE_HELP, echo_json, fmt, parse_rise, parse_roi, positive
+from pennaview.cli._common import RISE_HELP, echo_json, fmt, overlay_name, parse_rise, parse_roi, positive
 
 __all__ = ["angle"]
 
@@ -23,7 +23,7 @@ def angle(
     mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; overrides the file's own scale."),
     rise: str | None = typer.Option(None, "--rise", metavar="right|left", help=RISE_HELP),
     json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON object (the documented fields)."),
-    overlay: Path | None = typer.Option(None, "--overlay", help="Write a PNG with the region, aponeuroses and fascicles drawn."),
+    overlay: Path | None = typer.Option(None, "--overlay", help="Write a picture (PNG or JPEG, after the name) with the region, aponeuroses and fascicles drawn, the values, a legend and the warnings below."),
 ) -> None:
     """Measure fascicle angle, pennation angle, thickness and fascicle length in one image."""
     from pennaview.io import load_image
@@ -31,6 +31,7 @@ def angle(
     from pennaview.measurement.scale import find_scale
 
     positive(mm_per_px, "--mm-per-px")
+    overlay_name(overlay)
     given_rise = parse_rise(rise)
     img = load_image(image, frame=frame, slice_index=slice_index, slice_axis=slice_axis)
     region = parse_roi(roi)  # `measure` checks it against the image, with the error line

@@ -19,7 +19,7 @@ from pathlib import Path
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import RISE_HELP, clock, figure_name, parse_rise, parse_roi, positive
+from pennaview.cli._common import RISE_HELP, clock, figure_name, parse_rise, parse_roi, positive, video_name
 
 __all__ = ["cine"]
 
@@ -37,6 +37,7 @@ def cine(
     parallel: str = typer.Option("processes", help="How frames are spread over cores: processes or threads."),
     track: bool = typer.Option(True, "--track/--no-track", help="Smooth the series over time (raw values are kept beside)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or summary on stderr."),
+    overlay_video: Path | None = typer.Option(None, "--overlay-video", help="Also write every frame with its lines and tracked values drawn: a video (.mp4, .avi) or a folder of PNG frames (a name without a suffix)."),
 ) -> None:
     """Measure every frame of a cine loop: one CSV row per frame.
 
@@ -55,6 +56,7 @@ def cine(
     if parallel not in {p.value for p in Parallel}:
         raise typer.BadParameter(f"must be processes or threads, got {parallel!r}", param_hint="'--parallel'")
     figure_name(plot)
+    video_name(overlay_video)
     if out is not None and out.is_dir():
         raise typer.BadParameter(f"{out} is a folder; give a file name such as results.csv", param_hint="'--out'")
 
@@ -68,11 +70,16 @@ def cine(
 
     tmpdir = tempfile.mkdtemp(prefix="pennaview-cine-") if out is None else None
     target = out if tmpdir is None else Path(tmpdir) / "results.csv"
+    progress = _Progress(enabled=not quiet and sys.stderr.isatty())
+    if overlay_video is not None:
+        from pennaview.plot.video import FrameLines
+
+        progress = FrameLines(inner=progress)  # keeps each frame's lines for the video
     try:
         with _sigterm_as_interrupt():
             done = write_cine_csv(
                 input, target, roi=region, fps_hz=fps, mm_per_px=mm_per_px, workers=workers,
-                parallel=parallel, track=track, rise=given_rise, progress=_Progress(enabled=not quiet and sys.stderr.isatty()),
+                parallel=parallel, track=track, rise=given_rise, progress=progress,
                 on_stop=stopped,
             )
         if not quiet:
@@ -82,6 +89,12 @@ def cine(
             from pennaview.plot.cine import plot_cine
 
             plot_cine(done.series, done.tracked, plot, title=str(input.name))
+        if overlay_video is not None:
+            from pennaview.plot.video import tracked_values, write_overlay_video
+
+            write_overlay_video(input, overlay_video, progress, values=tracked_values(done.tracked), fps_hz=fps)
+            if not quiet:
+                typer.echo(f"overlay video -> {overlay_video}", err=True)
         if out is None:
             _copy_to_stdout(done.path)
         elif not quiet:

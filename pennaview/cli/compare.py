@@ -10,7 +10,7 @@ import numpy as np
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import echo_json, figure_name, positive
+from pennaview.cli._common import echo_json, figure_name, positive, video_name
 
 __all__ = ["compare", "CSV_COLUMNS", "RIGHT_PART_COLUMNS"]
 
@@ -46,6 +46,7 @@ def compare(
     out: Path = typer.Option(..., "--out", help="CSV, one row per frame."),
     plot: Path | None = typer.Option(None, "--plot", help="Figure (PNG, PDF, SVG): measured vs predicted pennation, fascicle length, thickness against time."),
     json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON summary object."),
+    overlay_video: Path | None = typer.Option(None, "--overlay-video", help="Also write every frame with the measured lines and the model's predicted fascicle (dashed) drawn: a video (.mp4, .avi) or a folder of PNG frames. A bipennate model: the first region's part."),
 ) -> None:
     """Measure every frame, start MODEL from the first (or --from-frame K), predict the rest."""
     from pennaview.coupling import compare as run_compare
@@ -57,6 +58,7 @@ def compare(
     positive(fps, "--fps")
     positive(mm_per_px, "--mm-per-px")
     figure_name(plot)
+    video_name(overlay_video)
     if fit_fext and not fit:
         raise typer.BadParameter("needs --fit as well", param_hint="'--fit-fext'")
     if from_frame < 0:
@@ -79,8 +81,14 @@ def compare(
         raise typer.BadParameter("force estimation (problem 1) needs a unipennate model: a bipennate "
                                  "insertion cannot split one motion into two forces", param_hint="'--estimate-force'")
 
+    lines = None
+    if overlay_video is not None:
+        from pennaview.plot.video import FrameLines
+
+        lines = FrameLines()  # each frame's lines, for the video drawn once the model has run
     series = [measure_series(input, roi=r, fps_hz=fps, mm_per_px=mm_per_px, tracked=not raw,
-                             workers=workers) for r in (rois or [None])]
+                             workers=workers, on_frame=lines.step if lines is not None and n == 0 else None)
+              for n, r in enumerate(rois or [None])]
     pos = np.flatnonzero(series[0].frame == from_frame)
     if pos.size == 0:
         raise typer.BadParameter(f"frame {from_frame} is not in the input ({series[0].n_frames} frames)",
@@ -97,6 +105,11 @@ def compare(
         from pennaview.plot.compare import write_compare_plot
 
         write_compare_plot(plot, shown, force=force)
+    if overlay_video is not None:
+        from pennaview.plot.video import comparison_overlays, write_overlay_video
+
+        values, predicted = comparison_overlays(shown)
+        write_overlay_video(input, overlay_video, lines, values=values, predicted=predicted, fps_hz=fps)
 
     summary = shown.summary()
     summary["predicted_with"] = "fitted" if fitted is not None else "given"
@@ -111,6 +124,8 @@ def compare(
     summary["out"] = str(out)
     if plot is not None:
         summary["plot"] = str(plot)
+    if overlay_video is not None:
+        summary["overlay_video"] = str(overlay_video)
     if json_out:
         echo_json(summary)
         return
@@ -177,6 +192,8 @@ def _print_human(path, s: dict) -> None:
     lines.append(f"per-frame table    {s['out']}")
     if "plot" in s:
         lines.append(f"figure             {s['plot']}")
+    if "overlay_video" in s:
+        lines.append(f"overlay video      {s['overlay_video']}")
     typer.echo("\n".join(lines))
 
 

@@ -90,6 +90,7 @@ def measure_series(
     mm_per_px: float | None = None,
     tracked: bool = True,
     workers: int = 1,
+    on_frame=None,
 ) -> MeasuredSeries:
     """Measure every frame of a cine input (:func:`pennaview.cine.stream.analyse_cine`).
 
@@ -103,11 +104,13 @@ def measure_series(
         ``False`` keeps the single-frame values.
     workers : processes measuring frames (1: in this process; more processes are forked, which
         can hang if this process has already run OpenCV, so 1 is the safe default).
+    on_frame : called with each frame's ``FrameResult`` as it is measured (an overlay video's
+        :class:`pennaview.plot.video.FrameLines` ``step``, for example).
 
     Raises
     ------
     ScaleRequiredError
-        Neither ``mm_per_px`` nor the source gives a scale.
+        Neither ``mm_per_px`` nor the source (nor the first frame's depth ruler) gives a scale.
     TimingError, ImageReadError, UnsupportedFormatError
         From the frame reader.
     """
@@ -126,6 +129,8 @@ def measure_series(
                 # Known once the first frame is read: stop at once rather than after the loop.
                 scale = resolve_scale(mm_per_px, run.mm_per_px)
             series.append(fr)
+            if on_frame is not None:
+                on_frame(fr)
             frames.append(fr.index)
             warns.append(tuple(fr.all_warnings))
         used_roi = run.roi
