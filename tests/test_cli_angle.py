@@ -79,7 +79,8 @@ def test_human_output_and_overlay(phantom_png, tmp_path):
     assert "fascicle angle" in res.stdout and "pennation angle" in res.stdout
     pic = cv2.imread(str(out), cv2.IMREAD_COLOR)
     grey = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-    assert pic.shape[:2] == grey.shape
+    # the image, then the strip with the text below it
+    assert pic.shape[1] == grey.shape[1] and pic.shape[0] > grey.shape[0]
     # something coloured was drawn over the grey image
     assert np.count_nonzero(np.ptp(pic.astype(int), axis=2) > 60) > 500
 

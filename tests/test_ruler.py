@@ -3,6 +3,7 @@ screenshots against hand-counted tick positions, and where the scale came from (
 
 from __future__ import annotations
 
+import csv
 import json
 
 import cv2
@@ -14,7 +15,7 @@ from pennaview.cli import app
 from pennaview.detection.ruler import read_ruler
 from pennaview.io import load_image
 from pennaview.measurement.scale import find_scale
-from pennaview.phantom import make_phantom
+from pennaview.phantom import make_phantom, phantom_frames
 from pennaview.screenshot import LAYOUTS, make_screenshot
 from writers import error_line, to_u8, write_dicom
 
@@ -164,3 +165,18 @@ def test_simulate_from_a_screenshot_uses_its_ruler_and_the_error_says_how_to_sca
     assert res.exit_code == 2
     line = error_line(res)
     assert "no depth ruler found" in line and "ticks" in line and "image height in px" not in line
+
+
+def test_cine_of_screenshots_reads_the_ruler_once_and_reports_it(tmp_path):
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for k, ph in enumerate(phantom_frames([18.0, 18.5, 19.0, 19.5], shape=(300, 360), thickness_px=150, seed=1)):
+        shot = make_screenshot(ph.pixels, "ge", px_per_cm=90.0)
+        cv2.imwrite(str(folder / f"f_{k}.png"), to_u8(shot.pixels))
+    out = tmp_path / "r.csv"
+    res = runner.invoke(app, ["cine", str(folder), "--fps", "10", "--out", str(out), "--workers", "1"])
+    assert res.exit_code == 0, res.stderr
+    rows = list(csv.DictReader(open(out)))
+    assert [r["scale_source"] for r in rows] == ["ruler"] * 4
+    for r in rows:
+        assert float(r["thickness_raw_mm"]) == pytest.approx(float(r["thickness_raw_px"]) * shot.mm_per_px, rel=4e-3)

@@ -15,7 +15,7 @@ Examples
 ('given', 'dicom')
 >>> s = find_scale(img)
 >>> s.mm_per_px, s.source, s.warnings[0][:40]
-(None, None, 'no mm scale (no depth ruler found (no e')
+(None, None, 'no mm scale (no depth ruler found (no ev')
 """
 
 from __future__ import annotations
