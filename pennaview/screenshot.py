@@ -4,7 +4,9 @@ Three layouts imitate the screenshots users save: ``telemed`` (grey interface, a
 left of the field with a tick every centimetre, the depth's end labels, and a lateral ruler
 below), ``philips`` (black screen, centimetre ticks at the right edge, the zero tick longer,
 the depth written top left) and ``ge`` (black screen, long ticks at centimetres and short ones
-at half centimetres, at the left edge and below the field). ``labels`` chooses the ruler's
+at half centimetres, at the left edge and below the field) and ``logiq`` (a GE LOGIQ's own
+screen: at the right edge long ticks at centimetres with their numbers and short ones every
+2.5 mm, a centimetre ruler above the field). ``labels`` chooses the ruler's
 labels: ``"ends"`` (0 and the depth), ``"every"`` (each centimetre) or ``"none"``. The
 screenshot's true scale is ``10 / px_per_cm`` mm/px, for testing
 :func:`pennaview.detection.ruler.read_ruler`.
@@ -29,8 +31,9 @@ from pennaview.types import Roi
 
 __all__ = ["Screenshot", "make_screenshot", "LAYOUTS"]
 
-LAYOUTS = ("telemed", "philips", "ge")
-_MARGIN = {"telemed": (60, 120, 220, 40), "philips": (70, 130, 110, 90), "ge": (130, 50, 200, 50)}
+LAYOUTS = ("telemed", "philips", "ge", "logiq")
+_MARGIN = {"telemed": (60, 120, 220, 40), "philips": (70, 130, 110, 90), "ge": (130, 50, 200, 50),
+           "logiq": (60, 110, 110, 60)}
 
 
 @dataclass(frozen=True)
@@ -51,7 +54,7 @@ def make_screenshot(field: np.ndarray, layout: str = "telemed", *, px_per_cm: fl
     ----------
     field : ndarray, shape (rows, cols)
         The ultrasound image; its top row is depth 0.
-    layout : {'telemed', 'philips', 'ge'}
+    layout : {'telemed', 'philips', 'ge', 'logiq'}
     px_per_cm : float
         Ruler ticks' spacing per centimetre of depth, pixels (fractional spacings are drawn
         at the nearest pixel, as a scanner does).
@@ -99,6 +102,18 @@ def make_screenshot(field: np.ndarray, layout: str = "telemed", *, px_per_cm: fl
                 cv2.putText(img, str(k), (xr - 22, y + 4), font, 0.35, grey, 1, cv2.LINE_AA)
         if labels != "none":
             cv2.putText(img, f"{n_cm}cm", (4, top + 60), font, 0.5, grey, 1, cv2.LINE_AA)
+    elif layout == "logiq":
+        xr = img.shape[1] - 1
+        for k in range(4 * n_cm + 1):
+            y = top + int(round(k * px_per_cm / 4))
+            long = k % 4 == 0
+            cv2.rectangle(img, (xr - 9, y), (xr if long else xr - 4, y + 1), grey, -1)
+            if long and k and labels != "none":
+                cv2.putText(img, str(k // 4), (xr - 26, y + 6), font, 0.55, grey, 2, cv2.LINE_AA)
+        if lateral:
+            for k in range(int(cols / px_per_cm) + 1):
+                xt = left + int(round(k * px_per_cm))
+                cv2.rectangle(img, (xt, top - 18), (xt + 1, top - 12), grey, -1)
     else:  # ge: long ticks at centimetres, short ones halfway
         for k in range(2 * n_cm + 1):
             y = top + int(round(k * px_per_cm / 2))

@@ -28,7 +28,7 @@ def field():
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
-@pytest.mark.parametrize("px_per_cm", [47.3, 90.4, 126.1])
+@pytest.mark.parametrize("px_per_cm", [66.3, 90.4, 126.1])
 @pytest.mark.parametrize("labels", ["ends", "every", "none"])
 def test_synthetic_rulers_give_their_scale(field, layout, px_per_cm, labels):
     shot = make_screenshot(field, layout, px_per_cm=px_per_cm, labels=labels)
@@ -36,8 +36,9 @@ def test_synthetic_rulers_give_their_scale(field, layout, px_per_cm, labels):
     assert r.reason is None
     # ticks are drawn at whole pixels: the fit over all of them is well within 0.3 %
     assert r.mm_per_px == pytest.approx(shot.mm_per_px, rel=3e-3)
-    assert r.tick_mm == (5.0 if layout == "ge" else 10.0)
-    assert r.n_ticks == (2 if layout == "ge" else 1) * int(420 / px_per_cm) + 1
+    per_cm = {"ge": 2, "logiq": 4}.get(layout, 1)
+    assert r.tick_mm == 10.0 / per_cm
+    assert r.n_ticks == per_cm * int(420 / px_per_cm) + 1
 
 
 def test_uint8_and_float_screenshots_read_alike(field):
@@ -74,6 +75,14 @@ def test_a_lateral_ruler_that_disagrees_makes_the_scale_unreadable(field):
     assert r.mm_per_px is None and "disagree" in r.reason
 
 
+def test_long_ticks_in_no_known_pattern_are_unreadable():
+    img = np.full((600, 300), 0.2, np.float32)
+    for k, y in enumerate(range(40, 560, 40)):  # long ticks at positions 0, 1, 3, 6, 7: no period
+        img[y, 10:(26 if k in (0, 1, 3, 6, 7) else 16)] = 0.8
+    r = read_ruler(img)
+    assert r.mm_per_px is None and "no known pattern" in r.reason
+
+
 def test_a_scale_outside_b_mode_range_is_refused():
     img = np.full((600, 300), 0.2, np.float32)
     for y in range(20, 580, 16):  # ticks every 16 px would be 0.625 mm/px
@@ -90,10 +99,14 @@ HAND = [
     ("us-masks/660x556/apo_00308.png", 43.0, 507.5, 6),  # Telemed (mirrored), 0-60 mm
     ("us-masks/660x556/apo_00467.png", 43.0, 507.5, 6),
     ("us-labelled/gm-philips/GM_P_1.bmp", 70.5, 522.5, 4),  # Philips, "4cm"
+    ("us-labelled/gm-philips/GM_P_7.bmp", 70.5, 522.5, 4),
     ("us-labelled/gm-philips/GM_P_11.bmp", 70.5, 522.5, 5),  # Philips, "5cm"
     ("us-masks/800x652/apo_00001.png", 129.0, 601.0, 4),  # GE, long ticks at cm
     ("us-masks/800x652/apo_00041.png", 129.0, 601.0, 5),
     ("us-masks/800x652/apo_00083.png", 129.0, 601.0, 6),
+    ("us-single/example_ultrasound_image2.png", 6.0, 1235.5, 6),  # Telemed LV8, resampled
+    ("us-single/example_ultrasound_image3.png", 0.5, 1228.5, 6),
+    ("us-single/example_ultrasound_image4.png", 59.5, 521.5, 4),  # LOGIQ E9 screen, 2.5 mm ticks
 ]
 
 

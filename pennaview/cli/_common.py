@@ -49,23 +49,20 @@ def figure_name(path):
 
 def overlay_name(path, option: str = "--overlay"):
     """Check an overlay picture's name (PNG or JPEG) before any work."""
-    if path is not None:
-        from pennaview.plot.overlay import overlay_format
-
-        try:
-            overlay_format(path)
-        except ValueError as exc:
-            raise typer.BadParameter(str(exc), param_hint=f"'{option}'") from None
-    return path
+    return _checked_name(path, option, "pennaview.plot.overlay", "overlay_format")
 
 
 def video_name(path, option: str = "--overlay-video"):
     """Check an overlay video's name (``.mp4``, ``.avi`` or a folder) before any work."""
+    return _checked_name(path, option, "pennaview.plot.video", "video_target")
+
+
+def _checked_name(path, option: str, module: str, check: str):
     if path is not None:
-        from pennaview.plot.video import video_target
+        from importlib import import_module  # OpenCV only when the option is used
 
         try:
-            video_target(path)
+            getattr(import_module(module), check)(path)
         except ValueError as exc:
             raise typer.BadParameter(str(exc), param_hint=f"'{option}'") from None
     return path

@@ -2,12 +2,15 @@
 
 Screenshots saved from ultrasound scanners carry a depth ruler: short tick marks at whole
 centimetres along one side of the ultrasound field (Telemed: ticks on a thin ruler line with
-the depth's end labels; Philips: ticks at the screen's edge, the zero tick longer; GE LOGIQ:
-long ticks at centimetres and short ones at half centimetres). :func:`read_ruler` finds such a
-ticked line and turns its spacing into millimetres per pixel:
+the depth's end labels; Philips: ticks at the screen's edge, the zero tick longer; GE: long
+ticks at centimetres and short ones at half centimetres, or on the LOGIQ's own screen at every
+2.5 mm beside the centimetre labels). :func:`read_ruler` finds such a ticked line and turns its
+spacing into millimetres per pixel:
 
-- evenly spaced ticks of one length (an end tick may be longer): one interval is 10 mm;
-- long and short ticks alternating: long to long is 10 mm, the short ones mark 5 mm.
+- evenly spaced ticks of one length (one or two may be longer: an end tick): one interval is 10 mm;
+- long ticks (three or more) on every n-th position, short ones between: long to long is 10 mm,
+  the short ones divide it in n (n = 2, 4, 5 or 10);
+- long ticks in any other arrangement: unreadable.
 
 Ticks are short bright bars, 1 to 4 px thick, on a flat background (not speckle), that share
 the edge where they meet the ruler line. A ruler needs at least four ticks in an arithmetic
@@ -116,15 +119,20 @@ def read_ruler(pixels: np.ndarray) -> RulerScale:
     if depth is None:
         return RulerScale(None, reason="no depth ruler found (no evenly spaced tick marks beside the image)")
     spacing, tick_mm, ticks, position = depth
+    if tick_mm is None:
+        return RulerScale(None, spacing, None, len(ticks), ticks, position,
+                          reason="the ruler's long and short ticks follow no known pattern")
     mm = tick_mm / spacing
     if not _MM_PER_PX_RANGE[0] <= mm <= _MM_PER_PX_RANGE[1]:
         return RulerScale(None, spacing, tick_mm, len(ticks), ticks, position,
                           reason=f"ticks every {spacing:.1f} px would mean {mm:.4f} mm/px, not a B-mode scale")
     lateral = _best_ruler(_ticks(grey.T))
     lateral_px = None if lateral is None else lateral[0]
-    # the lateral ruler may tick every half centimetre where the depth ruler ticks every
-    # centimetre, or the other way round: its spacing must be 1/2, 1 or 2 times the depth's
-    if lateral_px is not None and min(abs(lateral_px / spacing - r) / r for r in (0.5, 1.0, 2.0)) > _AGREE:
+    # the lateral ruler must give the same scale, read the same way, or (its long and short
+    # ticks less distinct than the depth ruler's) tick 1/2, 1 or 2 times as often
+    lateral_mm = None if lateral is None or lateral[1] is None else lateral[1] / lateral[0]
+    same_mm = lateral_mm is not None and abs(lateral_mm / mm - 1.0) <= _AGREE
+    if lateral_px is not None and not same_mm and min(abs(lateral_px / spacing - r) / r for r in (0.5, 1.0, 2.0)) > _AGREE:
         return RulerScale(None, spacing, tick_mm, len(ticks), ticks, position, lateral_px,
                           reason=f"the depth ruler's ticks (every {spacing:.1f} px) and the lateral "
                                  f"ruler's (every {lateral_px:.1f} px) disagree")
@@ -154,10 +162,11 @@ def _ticks(grey: np.ndarray) -> list[_Tick]:
         if h > _MAX_TICK_THICK_PX or w > _MAX_TICK_LEN_PX or w < h + 1:
             continue
         # a tick lies on a flat background: speckle above and below it is not flat
-        above = grey[max(0, y - 4):max(0, y - 1), x:x + w]
-        below = grey[min(rows, y + h + 1):min(rows, y + h + 4), x:x + w]
+        above = grey[max(0, y - 5):max(0, y - 2), x:x + w]
+        below = grey[min(rows, y + h + 2):min(rows, y + h + 5), x:x + w]
         around = np.concatenate([above.ravel(), below.ravel()]).astype(float)
-        if around.size == 0 or around.std() > 8.0:
+        # (robustly: the ruler's own line may run through one end of it)
+        if around.size == 0 or (around.std() > 8.0 and np.mean(np.abs(around - np.median(around)) <= 10) < 0.7):
             continue
         bar = grey[y:y + h, x:x + w].astype(float)
         weights = bar.mean(axis=1) - around.mean()
@@ -188,7 +197,8 @@ def _best_ruler(ticks: list[_Tick]):
     if best is None:
         return None
     spacing, chosen, edge = best
-    tick_mm = 5.0 if _alternating(chosen, spacing) else 10.0
+    per_cm = _ticks_per_cm(chosen, spacing)
+    tick_mm = None if per_cm is None else 10.0 / per_cm
     return spacing, tick_mm, tuple(round(float(t.along), 2) for t in chosen), edge
 
 
@@ -230,13 +240,27 @@ def _progression(members: list[_Tick]):
     return float(slope), chosen
 
 
-def _alternating(chosen: list[_Tick], spacing: float) -> bool:
-    """Long ticks on every second position and short ones between (GE's half centimetres)."""
+def _ticks_per_cm(chosen: list[_Tick], spacing: float) -> int | None:
+    """How many tick intervals make a centimetre, from the ticks' lengths; None: no known pattern.
+
+    All ticks one length, or at most two longer ones (Philips's zero tick, or a tick that a
+    screen marker touches): one per centimetre. Three or more long ticks on every n-th position and short
+    ones between: n per centimetre (GE's half centimetres, n = 2; LOGIQ's 2.5 mm, n = 4; 5, 10).
+    """
     lengths = np.array([t.length for t in chosen])
-    if lengths.max() < 1.5 * lengths.min():
-        return False
-    long = lengths >= (lengths.max() + lengths.min()) / 2
     k = np.round((np.array([t.along for t in chosen]) - chosen[0].along) / spacing).astype(int)
-    parity = k[long] % 2
-    return long.sum() >= 2 and (~long).sum() >= 2 and np.all(parity == parity[0]) \
-        and np.all(k[~long] % 2 != parity[0])
+    if lengths.max() < 1.5 * lengths.min():
+        return 1
+    long = lengths >= (lengths.max() + lengths.min()) / 2
+    if long.sum() <= 2:
+        # an end tick drawn longer (Philips's zero), or a tick a screen marker touches; a
+        # ruler of centimetres and subdivisions shows three long ticks or more (2 cm deep)
+        return 1
+    if long.sum() >= 3:
+        for n in (2, 4, 5, 10):
+            r = k[long][0] % n
+            if np.all((k % n == r) == long):
+                return n
+    return None
+
+

@@ -256,18 +256,22 @@ def write_overlay_video(
             src = source_or_path
         rate = fps_hz or getattr(src, "frame_rate_hz", None) or _DEFAULT_FPS_HZ
         video = OverlayVideo(out, rate)
-        strip = None
+        strip = shape = None
         try:
             for frame in src:
                 m = lines.by_index.get(frame.index)
+                t = lines.times_s.get(frame.index)
+                head = f"frame {frame.index}" + ("" if t is None else f"  t = {t:.3f} s")
                 if frame.image is None:
+                    if shape is not None:  # keep the video's frame count: a black frame that says why
+                        why = frame.error or "the frame could not be read"
+                        video.write(render_message(np.zeros(shape, np.float32), [head, why], strip_rows=strip))
                     continue
                 pixels = frame.image.pixels
                 if strip is None:
+                    shape = pixels.shape
                     strip = strip_rows_for(pixels.shape[1], 5, predicted is not None)
                 pos = order.get(frame.index, frame.index)
-                t = lines.times_s.get(frame.index)
-                head = f"frame {frame.index}" + ("" if t is None else f"  t = {t:.3f} s")
                 if m is None or isinstance(m, _Failed):
                     why = list(m) if m else ["not measured"]
                     video.write(render_message(pixels, [head, *why], strip_rows=strip))
