@@ -172,6 +172,8 @@ def test_simulate_from_a_screenshot_uses_its_ruler_and_the_error_says_how_to_sca
     path, shot = screenshot_png
     res = runner.invoke(app, ["simulate", "ww-uni", "--from-image", str(path), "--json"])
     assert res.exit_code == 0, res.stderr
+    start = json.loads(res.stdout)["params"]["from_image"]
+    assert start["scale_source"] == "ruler" and start["initial"]["mm_per_px"] == pytest.approx(shot.mm_per_px, rel=3e-3)
     crop = tmp_path / "crop.png"
     cv2.imwrite(str(crop), to_u8(make_phantom(seed=2).pixels))
     res = runner.invoke(app, ["simulate", "ww-uni", "--from-image", str(crop), "--json"])

@@ -53,7 +53,8 @@ class ImageStart:
     def to_dict(self) -> dict:
         """Initial conditions for ``simulate --json`` (``initial``: one object, or a list of two)."""
         d = [ic.to_dict() for ic in self.initial]
-        return {"source": self.source, "initial": d[0] if len(d) == 1 else d}
+        scale_source = self.measurements[0].scale_source if self.measurements else None
+        return {"source": self.source, "initial": d[0] if len(d) == 1 else d, "scale_source": scale_source}
 
 
 def _rois(roi) -> list[Roi | None]:
