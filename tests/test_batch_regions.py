@@ -108,11 +108,12 @@ def test_overlays_one_per_still(tmp_path):
     res = runner.invoke(app, ["batch", str(still), str(loop), "-o", str(out), "--overlays", "-q"])
     assert res.exit_code == 0, res.stderr
     pic = cv2.imread(str(out / "s.overlay.png"), cv2.IMREAD_COLOR)
-    assert pic is not None and pic.shape == (160, 200, 3)
+    # the image, with the overlay's text strip below it
+    assert pic is not None and pic.shape[1:] == (200, 3) and pic.shape[0] > 160
     grey = cv2.imread(str(still), cv2.IMREAD_GRAYSCALE)
     # coloured lines drawn over the grey image
     assert (abs(pic[..., 2].astype(int) - pic[..., 0].astype(int)) > 60).sum() > 200
-    assert not (grey[..., None] == pic).all()
+    assert not (grey[..., None] == pic[: grey.shape[0]]).all()
     assert not (out / "l.overlay.png").exists()
     # a rerun keeps the result and the overlay; a deleted overlay is drawn again
     (out / "s.overlay.png").unlink()

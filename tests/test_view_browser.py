@@ -142,7 +142,9 @@ def test_still_drag_direction_and_export(page, still, tmp_path):
         row = next(csv.DictReader(io.StringIO(got["csv"].read_text())))
         assert float(row["fascicle_angle_deg"]) == want["fascicle_angle_deg"] and row["roi_w"] == str(w)
         png = cv2.imread(str(got["png"]))
-        assert png is not None and png.shape[:2] == cv2.imread(str(still)).shape[:2]
+        # the image, with the overlay's text strip below it
+        shape = cv2.imread(str(still)).shape
+        assert png is not None and png.shape[1] == shape[1] and png.shape[0] > shape[0]
         command = got["command"].read_text().split()
         assert command[:2] == ["pennaview", "angle"] and command[command.index("--roi") + 1] == roi
         assert _angle(still, *command[3:]) == want  # the command line reproduces the measurement

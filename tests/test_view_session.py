@@ -104,7 +104,8 @@ def test_loop_session_is_cine(tmp_path, frames):
         rows = list(csv.DictReader(io.StringIO(out.read_text())))
         assert tracked["fascicle_angle_deg"] == [float(r["fascicle_angle_deg"]) for r in rows]
         png = cv2.imdecode(np.frombuffer(s.overlay_png(3), np.uint8), cv2.IMREAD_COLOR)
-        assert png.shape[:2] == frames[0].shape
+        # the frame, with the overlay's text strip below it
+        assert png.shape[1] == frames[0].shape[1] and png.shape[0] > frames[0].shape[0]
     finally:
         s.close()
 

@@ -65,14 +65,17 @@ def analyse_still(path: Path, params: Params, *, image: Image | None = None, ove
     """
     from pennaview.io.reader import load_image
     from pennaview.measurement import measure
+    from pennaview.measurement.scale import find_scale
 
     img = image if image is not None else load_image(path)
-    scale = params.mm_per_px if params.mm_per_px is not None else img.mm_per_px
+    scale = find_scale(img, params.mm_per_px)  # given, else the file's, else the screenshot's ruler
     draw = overlay is not None and overlay_writer is not None
-    m = measure(img.pixels, roi=params.roi, mm_per_px=scale, rise=params.rise, segments=draw)
+    m = measure(img.pixels, roi=params.roi, mm_per_px=scale.mm_per_px, rise=params.rise, segments=draw,
+                scale_source=scale.source)
     if draw:
         overlay_writer(overlay, img.pixels, m)
     obj = m.to_dict()
+    obj["warnings"] += list(scale.warnings)
     return obj, summarise_frames([obj])
 
 

@@ -115,6 +115,7 @@ class _Context:
     measure_fn: Callable | None
     rise: str | None = None
     rise_source: str = "given"
+    scale_source: str | None = None
 
 
 class CineRun:
@@ -133,7 +134,10 @@ class CineRun:
     roi : Roi or None
         The region analysed in every frame; known once the first frame is read.
     mm_per_px : float or None
-        Scale used (the given one, else the source's); known once the first frame is read.
+        Scale used (the given one, else the source's, else the depth ruler read off the first
+        frame of a screen recording); known once the first frame is read.
+    scale_source : str or None
+        Where ``mm_per_px`` came from (``given``, ``dicom``, ``file``, ``ruler``).
     rise : str or None
         The fascicles' direction every frame is measured with (``"right"``/``"left"``): the
         given one, else the reference frame's (see :func:`analyse_cine`); known once the
@@ -157,6 +161,7 @@ class CineRun:
         self.mm_per_px: float | None = None
         self.rise: str | None = None
         self.rise_source: str = "loop"
+        self.scale_source: str | None = None
         self.warnings: list[str] = list(getattr(source, "warnings", ()))  # e.g. an --fps overridden
         self._slots: _Slots | None = None
         self._broken = False
@@ -349,9 +354,11 @@ def _results(run: CineRun, source, *, roi, mm_per_px, params, rise, rise_source,
                 # Reference frame: fix the region and scale, measure fully, in this process.
                 if run.roi is None:
                     run.roi = _region(run, frame, roi)
-                run.mm_per_px = _scale(mm_per_px, frame, source)
+                if tries == 0:
+                    _set_scale(run, mm_per_px, frame, source)
                 result = _measure_one(frame.index, frame.time_s, frame.image.pixels,
-                                      _Context(run.roi, run.mm_per_px, None, params, measure_fn, rise, rise_source))
+                                      _Context(run.roi, run.mm_per_px, None, params, measure_fn, rise, rise_source,
+                                               run.scale_source))
                 tries += 1
                 if _usable(result.measurement) or tries >= _MAX_REFERENCE_TRIES:
                     prior = result.measurement if _usable(result.measurement) else None
@@ -364,12 +371,13 @@ def _results(run: CineRun, source, *, roi, mm_per_px, params, rise, rise_source,
                             result = dataclasses.replace(
                                 result, measurement=dataclasses.replace(result.measurement, rise_source="loop"))
                     run.rise, run.rise_source = loop_rise, loop_source
-                    ctx = _Context(run.roi, run.mm_per_px, prior, params, measure_fn, loop_rise, loop_source)
+                    ctx = _Context(run.roi, run.mm_per_px, prior, params, measure_fn, loop_rise, loop_source,
+                                   run.scale_source)
                 yield result
                 continue
 
             frame_ctx = ctx
-            frame_mm = _scale(mm_per_px, frame, source)
+            frame_mm = _scale(mm_per_px, frame, source) or run.mm_per_px  # a ruler's holds for all
             if frame_mm != ctx.mm_per_px:
                 frame_ctx = dataclasses.replace(ctx, mm_per_px=frame_mm)
             if executor is None or run._broken:
@@ -485,6 +493,21 @@ def _region(run: CineRun, frame, roi: Roi | None) -> Roi:
         return Roi.full(pixels.shape)
 
 
+def _set_scale(run: CineRun, given: float | None, frame, source) -> None:
+    """The run's scale and its source: given, else the file's, else the first frame's ruler."""
+    from pennaview.measurement.scale import find_scale
+
+    run.mm_per_px = _scale(given, frame, source)
+    if given is not None:
+        run.scale_source = "given"
+    elif run.mm_per_px is not None:
+        run.scale_source = "dicom" if run.kind == "dicom" else "file"
+    else:
+        found = find_scale(frame.image.pixels)
+        run.mm_per_px, run.scale_source = found.mm_per_px, found.source
+        run.warnings.extend(found.warnings)
+
+
 def _scale(given: float | None, frame, source) -> float | None:
     if given is not None:
         return float(given)
@@ -588,7 +611,7 @@ def _measure_one(index: int, time_s: float, pixels: np.ndarray, ctx: _Context) -
 
         # Nothing draws a cine frame's fascicle segments; without them the prior sent with
         # every chunk stays small too.
-        extra = {"segments": False}
+        extra = {"segments": False, "scale_source": ctx.scale_source}
     if ctx.rise is not None:
         extra["rise"] = ctx.rise
         if ctx.rise_source != "given":

@@ -9,7 +9,8 @@ import typer
 
 from pennaview.types import Roi
 
-__all__ = ["parse_roi", "parse_rise", "RISE_HELP", "positive", "figure_name", "echo_json", "fmt", "sig", "clock"]
+__all__ = ["parse_roi", "parse_rise", "RISE_HELP", "positive", "figure_name", "overlay_name", "video_name", "echo_json", "fmt",
+           "sig", "clock"]
 
 
 def parse_roi(text: str | None) -> Roi | None:
@@ -44,6 +45,27 @@ def figure_name(path):
         from pennaview.plot import figure_format  # matplotlib-free, imported only when asked
 
         figure_format(path)
+    return path
+
+
+def overlay_name(path, option: str = "--overlay"):
+    """Check an overlay picture's name (PNG or JPEG) before any work."""
+    return _checked_name(path, option, "pennaview.plot.overlay", "overlay_format")
+
+
+def video_name(path, option: str = "--overlay-video"):
+    """Check an overlay video's name (``.mp4``, ``.avi`` or a folder) before any work."""
+    return _checked_name(path, option, "pennaview.plot.video", "video_target")
+
+
+def _checked_name(path, option: str, module: str, check: str):
+    if path is not None:
+        from importlib import import_module  # OpenCV only when the option is used
+
+        try:
+            getattr(import_module(module), check)(path)
+        except ValueError as exc:
+            raise typer.BadParameter(str(exc), param_hint=f"'{option}'") from None
     return path
 
 

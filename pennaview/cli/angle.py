@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
+import dataclasses
 from pathlib import Path
 
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import RISE_HELP, echo_json, fmt, parse_rise, parse_roi, positive, sig
+from pennaview.cli._common import RISE_HELP, echo_json, fmt, overlay_name, parse_rise, parse_roi, positive, sig
 
 __all__ = ["angle"]
 
@@ -23,24 +23,29 @@ def angle(
     mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; overrides the file's own scale."),
     rise: str | None = typer.Option(None, "--rise", metavar="right|left", help=RISE_HELP),
     json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON object (the documented fields)."),
-    overlay: Path | None = typer.Option(None, "--overlay", help="Write a PNG with the region, aponeuroses and fascicles drawn."),
+    overlay: Path | None = typer.Option(None, "--overlay", help="Write a picture (PNG or JPEG, after the name) with the region, aponeuroses and fascicles drawn, the values, a legend and the warnings below."),
 ) -> None:
     """Measure fascicle angle, pennation angle, thickness and fascicle length in one image."""
     from pennaview.io import load_image
     from pennaview.measurement import measure
+    from pennaview.measurement.scale import find_scale
 
     positive(mm_per_px, "--mm-per-px")
+    overlay_name(overlay)
     given_rise = parse_rise(rise)
     img = load_image(image, frame=frame, slice_index=slice_index, slice_axis=slice_axis)
     region = parse_roi(roi)  # `measure` checks it against the image, with the error line
-    scale = mm_per_px if mm_per_px is not None else img.mm_per_px
-    result = measure(img.pixels, roi=region, mm_per_px=scale, rise=given_rise)
+    scale = find_scale(img, mm_per_px)  # given, else the file's, else the screenshot's ruler
+    result = measure(img.pixels, roi=region, mm_per_px=scale.mm_per_px, rise=given_rise,
+                     scale_source=scale.source)
+    notes = tuple(scale.warnings)
     n_frames = int(img.meta.get("n_frames", 1) or 1)
     if n_frames > 1:  # say which frame was measured, in the result's own warnings
         used = 0 if frame is None else frame
-        note = (f"a {n_frames}-frame file: frame {used} was measured"
-                + (" (the first; choose one with --frame, or measure them all with `pennaview cine`)" if frame is None else ""))
-        result = replace(result, warnings=(*result.warnings, note))
+        notes += (f"a {n_frames}-frame file: frame {used} was measured"
+                  + (" (the first; choose one with --frame, or measure them all with `pennaview cine`)" if frame is None else ""),)
+    if notes:
+        result = dataclasses.replace(result, warnings=result.warnings + notes)
 
     if overlay is not None:
         from pennaview.plot.overlay import write_overlay
@@ -66,12 +71,21 @@ def _print_human(path, shape, m, *, auto_roi: bool, overlay) -> None:
         f"deep aponeurosis   {fmt(d['deep_aponeurosis_angle_deg'], 'deg')}",
         f"thickness          {fmt(d['thickness_px'], 'px')}" + _mm(d["thickness_mm"]),
         f"fascicle length    {fmt(d['fascicle_length_px'], 'px')}" + _mm(d["fascicle_length_mm"]),
+        f"scale              {_scale(m.mm_per_px, d['scale_source'])}",
         f"quality            {d['quality']:.2f} (0..1)",
     ]
     lines += [f"warning: {w}" for w in d["warnings"]]
     if overlay is not None:
         lines.append(f"overlay written to {overlay}")
     typer.echo("\n".join(lines))
+
+
+def _scale(mm_per_px: float | None, source: str | None) -> str:
+    if mm_per_px is None:
+        return "none (lengths in px only)"
+    how = {"given": "given with --mm-per-px", "dicom": "from the DICOM header", "file": "from the file's header",
+           "ruler": "read off the depth ruler"}.get(source or "", source)
+    return f"{mm_per_px:.4f} mm/px ({how})"
 
 
 def _mm(value: float | None) -> str:

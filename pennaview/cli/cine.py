@@ -17,7 +17,7 @@ from pathlib import Path
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import RISE_HELP, figure_name, parse_rise, parse_roi, positive
+from pennaview.cli._common import RISE_HELP, figure_name, parse_rise, parse_roi, positive, video_name
 from pennaview.cli._progress import ProgressLine
 
 __all__ = ["cine"]
@@ -36,6 +36,7 @@ def cine(
     parallel: str = typer.Option("processes", "--parallel", help="How frames are spread over cores: processes or threads."),
     track: bool = typer.Option(True, "--track/--no-track", help="Smooth the series over time (raw values are kept beside)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or summary on stderr."),
+    overlay_video: Path | None = typer.Option(None, "--overlay-video", help="Also write every frame with its lines and tracked values drawn: a video (.mp4, .avi) or a folder of PNG frames (a name without a suffix)."),
 ) -> None:
     """Measure every frame of a cine loop: one row per frame.
 
@@ -56,6 +57,7 @@ def cine(
     if parallel not in {p.value for p in Parallel}:
         raise typer.BadParameter(f"must be processes or threads, got {parallel!r}", param_hint="'--parallel'")
     figure_name(plot)
+    video_name(overlay_video)
     fmt = table_format(out, option="--out") if out is not None else "csv"
     params = {"input": str(input), "roi": roi, "fps": fps, "mm_per_px": mm_per_px, "rise": given_rise,
               "track": track}
@@ -77,6 +79,10 @@ def cine(
     else:
         target = out if fmt == "csv" else out.with_name(f".{out.name}.rows.csv")
     progress = ProgressLine("frames", enabled=not quiet)
+    if overlay_video is not None:
+        from pennaview.plot.video import FrameLines
+
+        progress = FrameLines(inner=progress)  # keeps each frame's lines for the video
     try:
         with _sigterm_as_interrupt():
             done = write_cine_csv(
@@ -97,6 +103,12 @@ def cine(
 
             title = str(input.name) + (f"\n{done.direction.describe()}" if done.direction is not None else "")
             plot_cine(done.series, done.tracked, plot, title=title)
+        if overlay_video is not None:
+            from pennaview.plot.video import tracked_values, write_overlay_video
+
+            write_overlay_video(input, overlay_video, progress, values=tracked_values(done.tracked), fps_hz=fps)
+            if not quiet:
+                typer.echo(f"overlay video written to {overlay_video}", err=True)
         if out is None:
             _copy_to_stdout(done.path)
         elif not quiet:

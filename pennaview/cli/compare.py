@@ -9,7 +9,7 @@ import numpy as np
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import echo_json, figure_name, positive, sig
+from pennaview.cli._common import echo_json, figure_name, positive, sig, video_name
 from pennaview.cli._progress import ProgressLine
 
 __all__ = ["compare", "CSV_COLUMNS", "RIGHT_PART_COLUMNS"]
@@ -46,6 +46,7 @@ def compare(
     out: Path = typer.Option(..., "--out", help="Per-frame table: .csv, .xlsx (sheets rows and run) or .json."),
     plot: Path | None = typer.Option(None, "--plot", help="Figure (PNG, PDF, SVG): measured vs predicted pennation, fascicle length, thickness against time."),
     json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON summary object."),
+    overlay_video: Path | None = typer.Option(None, "--overlay-video", help="Also write every frame with the measured lines and the model's predicted fascicle (dashed) drawn: a video (.mp4, .avi) or a folder of PNG frames. A bipennate model: the first region's part."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress on stderr."),
 ) -> None:
     """Measure every frame, start MODEL from the first (or --from-frame K), predict the rest."""
@@ -61,6 +62,7 @@ def compare(
     from pennaview.io.tables import table_format
 
     table_format(out, option="--out")  # a bad name fails now, not after measuring every frame
+    video_name(overlay_video)
     if fit_fext and not fit:
         raise typer.BadParameter("needs --fit as well", param_hint="'--fit-fext'")
     if from_frame < 0:
@@ -84,12 +86,19 @@ def compare(
                                  "insertion cannot split one motion into two forces", param_hint="'--estimate-force'")
 
     regions = rois or [None]
+    lines = None
+    if overlay_video is not None:
+        from pennaview.plot.video import FrameLines
+
+        lines = FrameLines()  # each frame's lines, for the video drawn once the model has run
     series = []
     for i, r in enumerate(regions):
         label = f"region {i + 1}/{len(regions)}: " if len(regions) > 1 else ""
+        progress = ProgressLine("frames", enabled=not quiet, label=label)
+        if lines is not None and i == 0:
+            lines.inner, progress = progress, lines
         series.append(measure_series(input, roi=r, fps_hz=fps, mm_per_px=mm_per_px, tracked=not raw,
-                                     workers=workers,
-                                     progress=ProgressLine("frames", enabled=not quiet, label=label)))
+                                     workers=workers, progress=progress))
     if not quiet:
         for w in series[0].run_warnings:
             typer.echo(f"warning: {w}", err=True)
@@ -108,6 +117,11 @@ def compare(
         from pennaview.plot.compare import write_compare_plot
 
         write_compare_plot(plot, shown, force=force)
+    if overlay_video is not None:
+        from pennaview.plot.video import comparison_overlays, write_overlay_video
+
+        values, predicted = comparison_overlays(shown)
+        write_overlay_video(input, overlay_video, lines, values=values, predicted=predicted, fps_hz=fps)
 
     summary = shown.summary()
     summary["predicted_with"] = "fitted" if fitted is not None else "given"
@@ -122,6 +136,8 @@ def compare(
     summary["out"] = str(out)
     if plot is not None:
         summary["plot"] = str(plot)
+    if overlay_video is not None:
+        summary["overlay_video"] = str(overlay_video)
     params = {"input": str(input), "model": kind.value, "roi": rois or None, "fps": fps, "mm_per_px": mm_per_px,
               "p": p, "fext": fext, "from_frame": from_frame, "init_frames": init_frames,
               "estimate_force": estimate_force, "fit": fit, "fit_fext": fit_fext, "raw": raw}
@@ -190,6 +206,8 @@ def _print_human(path, s: dict) -> None:
     lines.append(f"per-frame table    written to {s['out']}")
     if "plot" in s:
         lines.append(f"figure             written to {s['plot']}")
+    if "overlay_video" in s:
+        lines.append(f"overlay video      written to {s['overlay_video']}")
     typer.echo("\n".join(lines))
 
 

@@ -119,7 +119,7 @@ def measure_series(
     Raises
     ------
     ScaleRequiredError
-        Neither ``mm_per_px`` nor the source gives a scale.
+        Neither ``mm_per_px`` nor the source (nor the first frame's depth ruler) gives a scale.
     TimingError, ImageReadError, UnsupportedFormatError
         From the frame reader.
 

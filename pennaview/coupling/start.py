@@ -55,7 +55,8 @@ class ImageStart:
     def to_dict(self) -> dict:
         """Initial conditions for ``simulate --json`` (``initial``: one object, or a list of two)."""
         d = [ic.to_dict() for ic in self.initial]
-        return {"source": self.source, "initial": d[0] if len(d) == 1 else d}
+        scale_source = self.measurements[0].scale_source if self.measurements else None
+        return {"source": self.source, "initial": d[0] if len(d) == 1 else d, "scale_source": scale_source}
 
 
 def _rois(roi) -> list[Roi | None]:
@@ -110,6 +111,7 @@ def from_image(
     from pennaview.io import load_image
     from pennaview.io.convert import to_grey
     from pennaview.measurement import measure
+    from pennaview.measurement.scale import find_scale
 
     kind = parse_kind(model)
     rois = _rois(roi)
@@ -126,9 +128,11 @@ def from_image(
     else:
         img = load_image(path, frame=frame)
         src = str(path) if frame is None else f"{path}[{frame}]"
-    scale = resolve_scale(mm_per_px, img.mm_per_px)
+    found = find_scale(img, mm_per_px)  # given, else the file's, else the screenshot's ruler
+    scale = resolve_scale(found.mm_per_px, why=found.ruler.reason if found.ruler is not None else None)
     # A model needs the angles and lengths only, not the overlay's fascicle segments.
-    ms = tuple(measure(img.pixels, roi=r, mm_per_px=scale, segments=False) for r in rois)
+    ms = tuple(measure(img.pixels, roi=r, mm_per_px=scale, segments=False, scale_source=found.source)
+               for r in rois)
     initial = tuple(initial_conditions(m, mm_per_px=scale) for m in ms)
     mdl = build_from_initial(kind, initial, **(model_params or {}))
     return ImageStart(mdl, initial, ms, src)

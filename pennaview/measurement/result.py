@@ -30,6 +30,7 @@ CONTRACT_KEYS = (
     "fascicles_rise",
     "roi",
     "rise_source",
+    "scale_source",
     "quality",
     "warnings",
 )
@@ -124,6 +125,9 @@ class Measurement:
         How clearly the image's own texture leans the chosen way: ``log`` of the muscle band's
         one-sided spectral contrast in that direction over the contrast in the other, clipped to
         +-3 (negative: the image leans the other way; NaN: not measured).
+    scale_source : str or None
+        Where ``mm_per_px`` came from: ``"given"``, ``"dicom"``, ``"file"`` (an ImageJ TIFF's or
+        NIfTI header's), ``"ruler"`` (read off the screenshot) or None without a scale.
 
     Examples
     --------
@@ -150,6 +154,7 @@ class Measurement:
     rise_source: str = "detected"
     quality_features: dict = field(default_factory=dict, compare=False, repr=False)
     direction_evidence: float = field(default=math.nan, compare=False)
+    scale_source: str | None = None
 
     @property
     def superficial_angle_rad(self) -> float | None:
@@ -192,6 +197,7 @@ class Measurement:
             "fascicles_rise": self.fascicles_rise.value,
             "roi": self.roi.as_list(),
             "rise_source": self.rise_source,
+            "scale_source": self.scale_source if self.mm_per_px is not None else None,
             "quality": _num(self.quality, 3),
             "warnings": list(self.warnings),
         }
