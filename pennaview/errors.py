@@ -14,6 +14,7 @@ __all__ = [
     "MeasurementError",
     "ModelParameterError",
     "GeometricLimitError",
+    "IntegratorError",
     "TimingError",
 ]
 
@@ -48,6 +49,11 @@ class ModelParameterError(PennaviewError, ValueError):
 
 class GeometricLimitError(PennaviewError, RuntimeError):
     """A simulation reached a geometric limit (for example pennation reaching 90 degrees)."""
+
+
+class IntegratorError(PennaviewError, RuntimeError):
+    """The ODE integrator failed (step size underflow, non-finite state): nothing past that
+    point can be trusted; tighten the tolerances, shorten the run or lower the loads."""
 
 
 class TimingError(PennaviewError, ValueError):

@@ -3,7 +3,9 @@
     .venv/bin/python scripts/benchmark_models.py [--runs 50] [--sweep 1000] [--naive]
 
 1. The paper's unipennate WW case (Table 1, P = 50 N, F_ext = 10 N steps, 1 s simulated):
-   median wall time of ``simulate`` over ``--runs`` runs (target <= 5 ms).
+   median wall time of ``simulate`` over ``--runs`` runs (target <= 1 ms), and the ``thelen``
+   model's forward problem (Table 1 muscle, excitation step to 0.3, F_ext = 20 N, 1 s;
+   target <= 5 ms).
 2. A sweep of ``--sweep`` random parameter sets (pennation 5-35 deg, length, stiffness,
    damping, loads), each 1 s simulated: total wall time (target <= 5 s).
 3. With ``--naive``: the same case with ``solve_ivp`` and a root solve of (4A)-(4B) inside the
@@ -22,18 +24,18 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from pennaview.models import UnipennateWW, simulate
+from pennaview.models import Thelen2003, UnipennateWW, simulate
 from pennaview.models import geometry as g
 
 
-def paper_case(runs: int) -> tuple[list[float], list[float]]:
+def paper_case(runs: int, model=None, **kw) -> tuple[list[float], list[float]]:
     """Wall and CPU seconds of each run (CPU time shows what other processes took away)."""
-    m = UnipennateWW.table1()
-    simulate(m)  # warm-up
+    m = UnipennateWW.table1() if model is None else model
+    simulate(m, **kw)  # warm-up
     wall, cpu = [], []
     for _ in range(runs):
         t0, c0 = time.perf_counter(), time.process_time()
-        simulate(m)
+        simulate(m, **kw)
         wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
     return wall, cpu
@@ -98,7 +100,12 @@ def main() -> None:
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     print(f"paper unipennate WW, 1 s simulated: median {med * 1e3:.2f} ms wall over {a.runs} runs "
           f"(min {min(wall) * 1e3:.2f}, max {max(wall) * 1e3:.2f}; median CPU "
-          f"{statistics.median(cpu) * 1e3:.2f} ms); target <= 5 ms: {'OK' if med <= 5e-3 else 'MISSED'}")
+          f"{statistics.median(cpu) * 1e3:.2f} ms); target <= 1 ms: {'OK' if med <= 1e-3 else 'MISSED'}")
+    wall, cpu = paper_case(a.runs, Thelen2003.table1(), excitation=0.3, f_ext_n=20.0)
+    med = statistics.median(wall)
+    print(f"thelen forward, 1 s simulated: median {med * 1e3:.2f} ms wall over {a.runs} runs "
+          f"(min {min(wall) * 1e3:.2f}; median CPU {statistics.median(cpu) * 1e3:.2f} ms); "
+          f"target <= 5 ms: {'OK' if med <= 5e-3 else 'MISSED'}")
     total, total_cpu, ok, limit = sweep(a.sweep)
     print(f"sweep of {a.sweep} parameter sets, 1 s each: {total:.2f} s wall, {total_cpu:.2f} s CPU "
           f"({total / a.sweep * 1e3:.2f} ms each; {ok} ok, {limit} stopped at the geometric limit); "

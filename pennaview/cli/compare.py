@@ -30,12 +30,13 @@ RIGHT_PART_COLUMNS = tuple(
 @app.command()
 def compare(
     input: Path = typer.Argument(..., metavar="INPUT", help="Cine loop: video, multi-frame DICOM, TIFF stack or a folder of frames."),
-    model: str = typer.Option(..., "--model", help="Model: ww-uni, ww-bi (two --roi), bz-uni, bz-bi."),
+    model: str = typer.Option(..., "--model", help="Model: ww-uni, ww-bi (two --roi), bz-uni, bz-bi, thelen (OpenSim's Hill-type muscle, driven by --excitation)."),
     roi: list[str] | None = typer.Option(None, "--roi", help="Region X,Y,W,H in pixels, every frame; a bipennate model takes two (left part, right part). Default: the field found on the first frame."),
     fps: float | None = typer.Option(None, "--fps", help="Frame rate, when the source records none (frame folders)."),
     mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; required unless the source carries it (DICOM tags, ImageJ TIFF)."),
     p: float = typer.Option(50.0, "--p", help="Step internal force P at the start frame, N (paper: 50)."),
     fext: float = typer.Option(10.0, "--fext", help="Step external force F_ext at the start frame, N (paper: 10)."),
+    excitation: float | None = typer.Option(None, "--excitation", help="thelen only: step excitation (0-1) at the start frame; default 0.05."),
     from_frame: int = typer.Option(0, "--from-frame", help="Frame the model starts from (0-based)."),
     init_frames: int = typer.Option(1, "--init-frames", help="Frames from the start whose measured pennation sets alpha_p0: 1 = the start frame alone; more = the alpha_p0 with which the model, under the given loads, best follows those frames (least squares)."),
     estimate_force: bool = typer.Option(False, "--estimate-force", help="Solve problem 1 on the measured motion: P(t) per frame and the step P."),
@@ -68,6 +69,16 @@ def compare(
                                  "use one or the other", param_hint="'--init-frames'")
     kind = parse_kind(model)
     n_parts = n_parts_of(kind)
+    if kind.value == "thelen":
+        if estimate_force or fit or init_frames > 1:
+            raise typer.BadParameter("the thelen model is compared under a given excitation; "
+                                     "--estimate-force, --fit and --init-frames are for the WW and "
+                                     "BZ models", param_hint="'--model'")
+        if excitation is not None and not 0.0 <= excitation <= 1.0:
+            raise typer.BadParameter(f"must lie in [0, 1], got {excitation}", param_hint="'--excitation'")
+        p = 0.05 if excitation is None else excitation  # the coupling hands it on as the drive
+    elif excitation is not None:
+        raise typer.BadParameter("is an input of the thelen model only; use --p", param_hint="'--excitation'")
     rois = list(roi or [])
     if n_parts == 2 and len(rois) != 2:
         raise typer.BadParameter(f"the {kind.value} model needs two regions, one per part: "
@@ -161,7 +172,8 @@ def _print_human(path, s: dict) -> None:
         f"model              {s['model']} from the image: alpha_p0 = {fmt(ini['alpha_p0_deg'], '{:.2f}')} deg, "
         f"tt = {fmt(ini['tt_m'], '{:.4f}')} m, l0 = tt/sin(alpha_p0) = {fmt(ini['l0_m'], '{:.4f}')} m"
         + (f" (alpha_p0 settled on {s['initial_frames']} frames)" if s.get("initial_frames", 1) > 1 else ""),
-        f"loads              P = {s['p_n']:.3f} N, F_ext = {s['f_ext_n']:.3f} N ({s['predicted_with']})",
+        (f"loads              excitation = {s['p_n']:.3f}, F_ext = {s['f_ext_n']:.3f} N" if s["model"] == "thelen"
+         else f"loads              P = {s['p_n']:.3f} N, F_ext = {s['f_ext_n']:.3f} N ({s['predicted_with']})"),
         f"pennation          MAE {_show(s['pennation_mae_deg'])} deg, max |diff| {_show(s['pennation_max_abs_diff_deg'])} deg",
         f"thickness          up to {_show(s['thickness_max_abs_deviation_pct'], '{:.1f}')} % off the model's constant tt",
     ]

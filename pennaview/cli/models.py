@@ -140,7 +140,7 @@ def result_rows(res):
 
 @app.command()
 def simulate(
-    model: str = typer.Argument(..., metavar="MODEL", help="ww-uni, bz-uni, hill-zajac, ww-bi, bz-bi or fusiform."),
+    model: str = typer.Argument(..., metavar="MODEL", help="ww-uni, bz-uni, hill-zajac, ww-bi, bz-bi, fusiform or thelen. hill-zajac is the paper's model, equations (6)-(8) as printed (for reproducing the paper; non-physical outputs are flagged with a warning naming the equation); thelen is OpenSim's Thelen2003Muscle, the standard Hill-type muscle (driven by --excitation; --l0 is its optimal fibre length)."),
     problem: int = typer.Option(3, "--problem", help="1: find P; 2: find F_ext; 3: find x."),
     alpha0: str = typer.Option("15", "--alpha0", help="Initial pennation, deg; A,B for bipennate."),
     l0: float | None = typer.Option(None, "--l0", help="Initial length, m (default Table 1)."),
@@ -152,6 +152,8 @@ def simulate(
     x_csv: Path | None = typer.Option(None, "--x-csv", help="x(t) for problems 1, 2: CSV time_s,x_m."),
     fext_csv: Path | None = typer.Option(None, "--fext-csv", help="F_ext(t) CSV time_s,f_n (replaces --fext)."),
     p_csv: Path | None = typer.Option(None, "--p-csv", help="P(t) CSV time_s,p_n (replaces --p)."),
+    excitation: float | None = typer.Option(None, "--excitation", help="thelen: step excitation (0-1) at t = 0 (default 0.05)."),
+    excitation_csv: Path | None = typer.Option(None, "--excitation-csv", help="thelen: excitation u(t) CSV time_s,u (replaces --excitation)."),
     bz_law: str = typer.Option(_DEFAULT_BZ_LAW, "--bz-law", help="BZ reading."),
     from_image: Path | None = typer.Option(None, "--from-image", help="Start from an image's measurement."),
     roi: list[str] | None = typer.Option(None, "--roi", help="With --from-image: X,Y,W,H; twice for a bipennate model (left, right part)."),
@@ -188,10 +190,19 @@ def simulate(
         raise ModelParameterError(f"problem {problem} needs the displacement: give --x-csv FILE")
     f_sig = _read_series(fext_csv, "--fext-csv") if fext_csv else fext
     p_sig = _read_series(p_csv, "--p-csv") if p_csv else p
+    thelen = kind is ModelKind.THELEN
+    if (excitation is not None or excitation_csv is not None) and not thelen:
+        raise ModelParameterError("`--excitation` and `--excitation-csv` are inputs of the thelen model only")
+    if excitation is not None and not 0.0 <= excitation <= 1.0:
+        raise ModelParameterError(f"`--excitation` must lie in [0, 1], got {excitation}")
+    u_sig = (_read_series(excitation_csv, "--excitation-csv") if excitation_csv
+             else excitation)
     res = run_simulation(m, problem=Problem(problem), t_end_s=t_end, p_n=p_sig, f_ext_n=f_sig,
-                         x_m=x_sig, n_samples=n_samples)
+                         x_m=x_sig, excitation=u_sig, n_samples=n_samples)
     if res.message:
         typer.echo(f"warning: {res.message}", err=True)
+    for w in res.warnings:
+        typer.echo(f"warning: {w}", err=True)
     if out is not None:
         header, data = result_rows(res)
         with atomic_write(out, newline="") as f:
@@ -207,17 +218,21 @@ def simulate(
         [float(a) for a in (alpha0_arg.split(",") if isinstance(alpha0_arg, str) else [alpha0_arg])]),
         "l0_m": l0, "tt_m": tt,
         # inputs only: problem 1 finds P, problem 2 finds F_ext; CSV inputs are not numbers
-        "p_n": None if (p_csv or problem == 1) else p,
+        "p_n": None if (p_csv or problem == 1 or thelen) else p,
         "f_ext_n": None if (fext_csv or problem == 2) else fext,
         "t_end_s": t_end, "bz_law": law.value if kind in (ModelKind.BZ_UNI, ModelKind.BZ_BI) else None}
+    if thelen:
+        params["excitation"] = (None if (excitation_csv or problem == 1) else
+                                0.05 if excitation is None else excitation)
     if from_image is not None:  # image coupling (issue 6): what the model was started from
         params["from_image"] = init["from_image"]
     final = {k: _num(v) for k, v in res.final.items()}
     if json_out:
-        typer.echo(json.dumps({"params": params, "final": final, "status": res.status,
-                               "message": res.message}))
+        typer.echo(json.dumps({"params": params, "final": final, "status": res.status.value,
+                               "message": res.message, "warnings": list(res.warnings),
+                               "nfev": res.nfev}))
         return
-    typer.echo(f"{kind.value}, problem {problem}, t = {final['t_s']:g} s ({res.status})")
+    typer.echo(f"{kind.value}, problem {problem}, t = {final['t_s']:g} s ({res.status.value})")
     for k, v in final.items():
         if k != "t_s":
             typer.echo(f"  {k:<22} {v}")

@@ -24,8 +24,10 @@ from pennaview.models import ModelKind, Problem, build_model, simulate
 __all__ = ["parse_kind", "n_parts_of", "build_from_initial", "run_forward", "run_inverse",
            "STARTABLE"]
 
-#: Models that can start from an image: the pennate ones whose geometry is (alpha_p0, l0, tt).
-STARTABLE = (ModelKind.WW_UNI, ModelKind.WW_BI, ModelKind.BZ_UNI, ModelKind.BZ_BI)
+#: Models that can start from an image: the pennate ones whose geometry is (alpha_p0, l0, tt);
+#: ``thelen`` takes the image's fibre as its optimal fibre (l_opt = tt / sin(alpha_p0)).
+STARTABLE = (ModelKind.WW_UNI, ModelKind.WW_BI, ModelKind.BZ_UNI, ModelKind.BZ_BI,
+             ModelKind.THELEN)
 
 
 def parse_kind(kind: ModelKind | str) -> ModelKind:
@@ -72,9 +74,13 @@ def run_forward(model, *, t_s: np.ndarray, p_n, f_ext_n):
     """Problem 3 from rest at ``t_s[0] = 0``: the model's motion under the loads.
 
     Returns the :class:`~pennaview.models.SimulationResult`, whose series may stop early
-    (``status == "geometric_limit"``).
+    (``status == "geometric_limit"``). A ``thelen`` model is driven by an excitation, not by
+    an internal force: for it ``p_n`` is that excitation (0-1).
     """
     t = _times(t_s)
+    if model.kind is ModelKind.THELEN:
+        return simulate(model, problem=Problem.DISPLACEMENT, excitation=p_n, f_ext_n=f_ext_n,
+                        t_eval_s=t, t_end_s=float(t[-1]))
     return simulate(model, problem=Problem.DISPLACEMENT, p_n=p_n, f_ext_n=f_ext_n,
                     t_eval_s=t, t_end_s=float(t[-1]))
 

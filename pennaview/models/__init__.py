@@ -2,7 +2,7 @@
 
 Models (frozen dataclasses, SI units, ``table1()`` constructors): :class:`UnipennateWW`,
 :class:`UnipennateBZ`, :class:`HillZajac`, :class:`BipennateWW`, :class:`BipennateBZ`,
-:class:`FusiformWW`; :func:`build_model` makes any of them from a kind and the image numbers.
+:class:`FusiformWW`, and beyond the paper :class:`Thelen2003` (OpenSim's Hill-type muscle); :func:`build_model` makes any of them from a kind and the image numbers.
 :func:`simulate` runs problem 1, 2 or 3 (:class:`Problem`) and returns a
 :class:`SimulationResult`; :func:`table2` recomputes the paper's Table 2. See ``docs/models.md``.
 
@@ -21,7 +21,10 @@ from pennaview.models.curves import ThelenCurves
 from pennaview.models.hill_zajac import HillZajac, hill_zajac_outputs
 from pennaview.models.loads import Function, Sampled, Signal, Step, as_signal
 from pennaview.models.problems import simulate
+from pennaview.models.driver import Integration, MuscleModel, RunStatus, Setup, integrate
 from pennaview.models.table2 import PAPER_TABLE2, Table2Row, table2
+from pennaview.models.thelen import (Thelen2003, fibre_length_from_pennation_m, fibre_state,
+                                     static_equilibrium, x_from_fibre_length)
 from pennaview.models.ww import BipennateWW, FusiformWW, UnipennateWW, WWPart
 
 __all__ = [
@@ -33,4 +36,7 @@ __all__ = [
     "HillZajac", "hill_zajac_outputs", "ThelenCurves",
     "table2", "Table2Row", "PAPER_TABLE2",
     "build_model", "parse_alpha0", "static_force_ratio", "static_equilibrium_ww",
+    "Thelen2003", "fibre_state", "static_equilibrium", "x_from_fibre_length",
+    "fibre_length_from_pennation_m",
+    "RunStatus", "Setup", "Integration", "MuscleModel", "integrate",
 ]

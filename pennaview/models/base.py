@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pennaview.errors import GeometricLimitError, ModelParameterError
+from pennaview.errors import ModelParameterError
+from pennaview.models.driver import RunStatus
 
 __all__ = [
     "ModelKind",
@@ -17,7 +18,6 @@ __all__ = [
     "check_positive",
     "check_non_negative",
     "check_pennation",
-    "finish_solve",
     "DEG",
 ]
 
@@ -25,7 +25,7 @@ DEG = math.pi / 180.0
 
 
 class ModelKind(str, enum.Enum):
-    """The paper's six models, with the names the CLI and ``table2 --json`` use."""
+    """The paper's six models and ``thelen``, with the names the CLI and ``table2 --json`` use."""
 
     WW_UNI = "ww-uni"
     BZ_UNI = "bz-uni"
@@ -33,6 +33,7 @@ class ModelKind(str, enum.Enum):
     WW_BI = "ww-bi"
     BZ_BI = "bz-bi"
     FUSIFORM = "fusiform"
+    THELEN = "thelen"  # beyond the paper: OpenSim's Thelen2003Muscle (DESIGN.md)
 
 
 class Problem(enum.IntEnum):
@@ -93,8 +94,11 @@ class SimulationResult:
     f_ext_n : ``(n_t,)`` external force.
     extra : name -> ``(n_t,)`` array: the model's other outputs (``x1_m``, ``x2_m``, ...).
     final : name -> float or list of floats, the state at the last time, degrees for angles.
-    status : ``"ok"``, ``"geometric_limit"`` or (BZ models) ``"diverged"``.
+    status : :class:`~pennaview.models.driver.RunStatus` (a ``str`` enum: ``"ok"``,
+        ``"geometric_limit"`` or, BZ models, ``"diverged"``).
     message : empty, or why the run stopped early.
+    nfev : number of right-hand-side evaluations the integrator made.
+    warnings : outputs outside their physical range, each naming the equation responsible.
     """
 
     model: ModelKind
@@ -108,8 +112,10 @@ class SimulationResult:
     f_ext_n: np.ndarray
     extra: dict = field(default_factory=dict)
     final: dict = field(default_factory=dict)
-    status: str = "ok"
+    status: RunStatus = RunStatus.OK
     message: str = ""
+    nfev: int = 0
+    warnings: tuple[str, ...] = ()
 
     @property
     def n_parts(self) -> int:
@@ -147,62 +153,6 @@ def final_dict(res_kwargs: dict) -> dict:
     for k, v in res_kwargs.get("extra", {}).items():
         out[k] = last(v)
     return out
-
-
-def finish_solve(sol, events=()) -> tuple[np.ndarray, np.ndarray, str, str]:
-    """Times, states, status and message of a finished ``solve_ivp`` run.
-
-    Parameters
-    ----------
-    sol : the ``solve_ivp`` result (or an object with its ``t``, ``y``, ``status``,
-        ``message``, ``t_events``, ``y_events`` fields).
-    events : one ``(status, message)`` pair per event function passed to ``solve_ivp``,
-        for example ``("geometric_limit", "pennation 90 deg")``.
-
-    Returns
-    -------
-    t : ``(n_t,)`` times, with the terminal event's time appended when it lies past the
-        last output time.
-    y : ``(n_state, n_t)`` states, likewise.
-    status : ``"ok"`` or the status of the event that stopped the run.
-    message : empty, or ``"stopped at t = ... s: <message>"``.
-
-    Raises
-    ------
-    GeometricLimitError
-        When the integrator failed or produced non-finite values: nothing past that point
-        can be trusted, so no partial result is handed on.
-
-    Examples
-    --------
-    >>> from scipy.integrate import solve_ivp
-    >>> def wall(t, y):
-    ...     return 1.0 - y[0]
-    >>> wall.terminal = True
-    >>> sol = solve_ivp(lambda t, y: [1.0], (0.0, 2.0), [0.0], t_eval=[0.0, 0.5, 1.5],
-    ...                 events=wall)
-    >>> t, y, status, message = finish_solve(sol, [("geometric_limit", "the wall")])
-    >>> np.round(t, 9).tolist(), status, message
-    ([0.0, 0.5, 1.0], 'geometric_limit', 'stopped at t = 1 s: the wall')
-    """
-    if sol.status == -1:
-        raise GeometricLimitError(f"the integrator failed: {sol.message}")
-    t, y = sol.t, sol.y
-    status, message = "ok", ""
-    if sol.status == 1:
-        hits = [(k, te[0]) for k, te in enumerate(sol.t_events or []) if len(te)]
-        if hits:
-            k, te = hits[0]
-            if t.size == 0 or te > t[-1]:
-                t = np.append(t, te)
-                y = np.hstack([y, sol.y_events[k][0][:, None]])
-        else:  # a terminal stop without a recorded event: report where the run ended
-            k, te = 0, t[-1]
-        status, text = events[k]
-        message = f"stopped at t = {float(te):.6g} s: {text}"
-    if not np.all(np.isfinite(y)):
-        raise GeometricLimitError("the integration produced non-finite values")
-    return t, y, status, message
 
 
 def _deg(v):

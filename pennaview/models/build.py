@@ -24,6 +24,7 @@ from pennaview.errors import ModelParameterError
 from pennaview.models.base import DEG, ModelKind, check_pennation, check_positive, stiffness
 from pennaview.models.bz import TABLE1_BZ, BipennateBZ, BZLaw, UnipennateBZ
 from pennaview.models.hill_zajac import HillZajac
+from pennaview.models.thelen import Thelen2003
 from pennaview.models.ww import TABLE1_WW, BipennateWW, FusiformWW, UnipennateWW, WWPart
 
 __all__ = ["build_model", "parse_alpha0", "static_force_ratio", "static_equilibrium_ww"]
@@ -86,7 +87,8 @@ def build_model(kind: ModelKind | str, *, alpha0_deg=15.0, l0_m=None, tt_m=None,
 
     Parameters
     ----------
-    kind : ``ww-uni``, ``bz-uni``, ``hill-zajac``, ``ww-bi``, ``bz-bi`` or ``fusiform``.
+    kind : ``ww-uni``, ``bz-uni``, ``hill-zajac``, ``ww-bi``, ``bz-bi``, ``fusiform`` or
+        ``thelen`` (its ``l0_m`` is the optimal fibre length, default Table 1's belly 0.1524 m).
     alpha0_deg : initial pennation in degrees; ``(A, B)`` or ``"A,B"`` for a bipennate model.
         Ignored (must be 0 or absent) for ``fusiform``.
     l0_m : initial length; default Table 1's. For a bipennate model one value (both parts) or
@@ -125,6 +127,10 @@ def _build(kind, *, alpha0_deg, l0_m, tt_m, bz_law):
     if kind is ModelKind.WW_UNI:
         return UnipennateWW.table1(alpha_p0_deg=angles[0],
                                    l0_m=_length(angles[0], l0_m, tt_m, TABLE1_WW["l0_m"]))
+    if kind is ModelKind.THELEN:
+        # the image's fibre is taken at its optimal length: l_opt = tt / sin(alpha_opt)
+        return Thelen2003.table1(alpha_opt_deg=angles[0],
+                                 l_opt_m=_length(angles[0], l0_m, tt_m, 0.1524))
     if kind is ModelKind.HILL_ZAJAC:
         return HillZajac.table1(alpha_p0_deg=angles[0],
                                 l0_m=_length(angles[0], l0_m, tt_m, TABLE1_WW["l0_m"]))

@@ -28,7 +28,7 @@ Examples
 --------
 >>> from pennaview.models import UnipennateBZ, simulate
 >>> r = simulate(UnipennateBZ.table1())
->>> r.status
+>>> r.status.value
 'ok'
 """
 
@@ -39,12 +39,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
-
-from pennaview.errors import GeometricLimitError, ModelParameterError
+from pennaview.errors import ModelParameterError
 from pennaview.models import geometry
 from pennaview.models.base import (DEG, ModelKind, Problem, check_non_negative, check_pennation,
-                                   check_positive, finish_solve, stiffness)
+                                   check_positive, stiffness)
+from pennaview.models.driver import Event, Loads, RunStatus, Setup
 from pennaview.models.loads import as_signal, per_part_signals
 
 __all__ = ["BZLaw", "UnipennateBZ", "BipennateBZ", "TABLE1_BZ"]
@@ -191,10 +190,10 @@ class UnipennateBZ:
         """Problem-3 right-hand side at ``(t, y)``."""
         return self.make_rhs(p_n, f_ext_n)(t, np.asarray(y, dtype=float))
 
-    def _run(self, problem, *, p_n, f_ext_n, x_m, t_eval, rtol, atol, method):
-        if problem != Problem.DISPLACEMENT:
-            raise ModelParameterError(
-                "the BZ models are implemented for problem 3 only (the paper's use of them)")
+    def setup(self, problem, loads: Loads) -> Setup:
+        """The driver's :class:`~pennaview.models.driver.Setup` (problem 3 only)."""
+        _problem3_only(problem)
+        p_n, f_ext_n = loads.p_n, loads.f_ext_n
         l0, tt, a0 = self.l0_m, self.tt_m, self.alpha_p0_rad
         xlim = geometry.limit_x0_m(l0, a0)
 
@@ -208,26 +207,28 @@ class UnipennateBZ:
         def runaway(t, y):
             return l0 - max(abs(y[0]), abs(y[1]))
 
-        limit.terminal = True
-        runaway.terminal = True
-        sol = _solve(self.make_rhs(p_n, f_ext_n), t_eval, np.zeros(4), method=method,
-                     events=[limit, runaway], rtol=rtol, atol=atol, what="unipennate BZ",
-                     describe=lambda y: f"pennation {_deg_of(y[0], l0, a0):.1f} deg")
-        t, y, status, message = finish_solve(sol, [
-            ("geometric_limit", "the pennation reached 89.4 deg (cos(alpha) = 0.01; the fibre "
-                                "shortening x_w approaches l0 - tt, the 90 deg limit)"),
-            ("diverged", "a displacement exceeded l0: the solution diverges"
-             + (" (eq. 5's printed tendon sign makes the rest state a saddle)"
-                if self.printed_tendon_sign else ""))])
-        xw, xz = y[0], y[1]
-        al = geometry.pennation_from_x0_rad(xw, l0_m=l0, alpha_p0_rad=a0)
-        c = np.cos(al)
-        fe = as_signal(f_ext_n, name="f_ext_n").sample(t)
-        return dict(t_s=t, x_m=xw * c, x0_m=xw[None, :], alpha_rad=al[None, :],
-                    stiffness_n_per_m=stiffness(fe, xw, c)[None, :],
-                    p_n=as_signal(p_n, name="p_n").sample(t)[None, :], f_ext_n=fe,
-                    extra={"x1_m": xw * c, "x_w_m": xw, "x_z_m": xz},
-                    status=status, message=message)
+        def outputs(t, y):
+            xw, xz = y[0], y[1]
+            al = geometry.pennation_from_x0_rad(xw, l0_m=l0, alpha_p0_rad=a0)
+            c = np.cos(al)
+            fe = as_signal(f_ext_n, name="f_ext_n").sample(t)
+            return dict(t_s=t, x_m=xw * c, x0_m=xw[None, :], alpha_rad=al[None, :],
+                        stiffness_n_per_m=stiffness(fe, xw, c)[None, :],
+                        p_n=as_signal(p_n, name="p_n").sample(t)[None, :], f_ext_n=fe,
+                        extra={"x1_m": xw * c, "x_w_m": xw, "x_z_m": xz})
+
+        return Setup(
+            state_names=self.state_names, y0=np.zeros(4), rhs=self.make_rhs(p_n, f_ext_n),
+            outputs=outputs,
+            events=(Event(limit, RunStatus.GEOMETRIC_LIMIT,
+                          "the pennation reached 89.4 deg (cos(alpha) = 0.01; the fibre shortening "
+                          "x_w approaches l0 - tt, the 90 deg limit)"),
+                    Event(runaway, RunStatus.DIVERGED,
+                          "a displacement exceeded l0: the solution diverges"
+                          + (" (eq. 5's printed tendon sign makes the rest state a saddle)"
+                             if self.printed_tendon_sign else ""))),
+            runaway=lambda y: f"pennation {_deg_of(y[0], l0, a0):.1f} deg",
+            runaway_text=_RUNAWAY.format(what="unipennate BZ"))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -356,11 +357,10 @@ class BipennateBZ:
         """Problem-3 right-hand side at ``(t, y)``."""
         return self.make_rhs(p_n, f_ext_n)(t, np.asarray(y, dtype=float))
 
-    def _run(self, problem, *, p_n, f_ext_n, x_m, t_eval, rtol, atol, method):
-        if problem != Problem.DISPLACEMENT:
-            raise ModelParameterError(
-                "the BZ models are implemented for problem 3 only (the paper's use of them)")
-        p2, p3, fe, geo = self._pieces(p_n, f_ext_n)
+    def setup(self, problem, loads: Loads) -> Setup:
+        """The driver's :class:`~pennaview.models.driver.Setup` (problem 3 only)."""
+        _problem3_only(problem)
+        p2, p3, fe, geo = self._pieces(loads.p_n, loads.f_ext_n)
         parts = ((self.l0_left_m, self.tt_left_m, self.alpha_rad),
                  (self.l0_right_m, self.tt_right_m, self.beta_rad))
 
@@ -375,73 +375,45 @@ class BipennateBZ:
                     return -1.0
                 return _geom(y[k], l0, tt)[1]
 
-            ev.terminal = True
             return ev
 
         def runaway(t, y):
             return min(parts[0][0], parts[1][0]) - max(abs(y[0]), abs(y[1]), abs(y[2]))
 
-        runaway.terminal = True
+        def outputs(t, y):
+            x2, x3, xz = y[0], y[1], y[2]
+            al = geometry.pennation_from_x0_rad(x2, l0_m=self.l0_left_m, alpha_p0_rad=self.alpha_rad)
+            be = geometry.pennation_from_x0_rad(x3, l0_m=self.l0_right_m, alpha_p0_rad=self.beta_rad)
+            f12 = np.array([self._forces(tk, y[:, k], p2.value, p3.value, fe.value, geo)[3:5]
+                            for k, tk in enumerate(t)]).T
+            f = fe.sample(t)
+            return dict(t_s=t, x_m=xz, x0_m=np.array([x2, x3]), alpha_rad=np.array([al, be]),
+                        stiffness_n_per_m=np.array([stiffness(f, x2, np.cos(al)),
+                                                    stiffness(f, x3, np.cos(be))]),
+                        p_n=np.array([p2.sample(t), p3.sample(t)]), f_ext_n=f,
+                        extra={"x_z_m": xz, "x2_m": x2, "x3_m": x3,
+                               "x1_m": x2 * np.cos(al), "F1_n": f12[0], "F2_n": f12[1],
+                               "constraint_residual_m": x2 * np.cos(al) - x3 * np.cos(be)})
+
         msg = ("a part's projected shortening x cos(alpha) stopped growing (near-90 deg "
                "pennation): the constraint x1 = x2 cos(alpha) = x3 cos(beta) breaks down")
-        sol = _solve(self.make_rhs(p_n, f_ext_n), t_eval, np.zeros(6), method=method,
-                     events=[make_event(0), make_event(1), runaway], rtol=rtol, atol=atol,
-                     what="bipennate BZ",
-                     describe=lambda y: "pennation " + " / ".join(
-                         f"{_deg_of(y[k], l0, a0):.1f}" for k, (l0, _, a0) in enumerate(parts))
-                     + " deg")
-        t, y, status, message = finish_solve(sol, [
-            ("geometric_limit", msg), ("geometric_limit", msg),
-            ("diverged", "a displacement exceeded l0: the solution diverges")])
-        x2, x3, xz = y[0], y[1], y[2]
-        al = geometry.pennation_from_x0_rad(x2, l0_m=self.l0_left_m, alpha_p0_rad=self.alpha_rad)
-        be = geometry.pennation_from_x0_rad(x3, l0_m=self.l0_right_m, alpha_p0_rad=self.beta_rad)
-        f12 = np.array([self._forces(tk, y[:, k], p2.value, p3.value, fe.value, geo)[3:5]
-                        for k, tk in enumerate(t)]).T
-        fe = fe.sample(t)
-        return dict(t_s=t, x_m=xz, x0_m=np.array([x2, x3]), alpha_rad=np.array([al, be]),
-                    stiffness_n_per_m=np.array([stiffness(fe, x2, np.cos(al)),
-                                                stiffness(fe, x3, np.cos(be))]),
-                    p_n=np.array([p2.sample(t), p3.sample(t)]), f_ext_n=fe,
-                    extra={"x_z_m": xz, "x2_m": x2, "x3_m": x3,
-                           "x1_m": x2 * np.cos(al), "F1_n": f12[0], "F2_n": f12[1],
-                           "constraint_residual_m": x2 * np.cos(al) - x3 * np.cos(be)},
-                    status=status, message=message)
+        return Setup(
+            state_names=self.state_names, y0=np.zeros(6), rhs=self.make_rhs(loads.p_n, loads.f_ext_n),
+            outputs=outputs,
+            events=(Event(make_event(0), RunStatus.GEOMETRIC_LIMIT, msg),
+                    Event(make_event(1), RunStatus.GEOMETRIC_LIMIT, msg),
+                    Event(runaway, RunStatus.DIVERGED,
+                          "a displacement exceeded l0: the solution diverges")),
+            runaway=lambda y: "pennation " + " / ".join(
+                f"{_deg_of(y[k], l0, a0):.1f}" for k, (l0, _, a0) in enumerate(parts)) + " deg",
+            runaway_text=_RUNAWAY.format(what="bipennate BZ"))
 
 
-class _Runaway(Exception):
-    """Raised inside a guarded right-hand side when the state stops being finite."""
+def _problem3_only(problem) -> None:
+    if problem != Problem.DISPLACEMENT:
+        raise ModelParameterError(
+            "the BZ models are implemented for problem 3 only (the paper's use of them)")
 
 
-def _guarded(rhs, max_calls: int = 200_000):
-    """Wrap ``rhs`` so a numerical blow-up ends the run instead of stalling the solver.
-
-    With the cubic damping ``c xdot^3`` a failing implicit step can drive the trial state to
-    inf and LSODA then retries forever; here a non-finite state or too many calls raise.
-    """
-    calls = [0]
-    last = [0.0, None]
-
-    def f(t, y):
-        calls[0] += 1
-        if not (np.all(np.isfinite(y)) and calls[0] < max_calls):
-            raise _Runaway(*last)
-        last[0], last[1] = t, np.array(y)
-        return rhs(t, y)
-
-    return f
-
-
-def _solve(rhs, t_eval, y0, *, method, events, rtol, atol, what, describe):
-    """``solve_ivp`` with the guard; a runaway becomes a :class:`GeometricLimitError`."""
-    try:
-        with np.errstate(all="ignore"):
-            return solve_ivp(_guarded(rhs), (t_eval[0], t_eval[-1]), y0, method=method,
-                             t_eval=t_eval, events=events, rtol=rtol, atol=atol)
-    except _Runaway as exc:
-        t, y = exc.args
-        where = "" if y is None else f", {describe(y)}"
-        raise GeometricLimitError(
-            f"the {what} solution ran away near t = {float(t):.6g} s{where}: the integrator "
-            "cannot follow it (the tendon force S / cos(alpha) grows without bound as the "
-            "pennation approaches 90 deg); lower the loads") from None
+_RUNAWAY = ("the integrator cannot follow the {what} solution (the tendon force S / cos(alpha) "
+            "grows without bound as the pennation approaches 90 deg); lower the loads")

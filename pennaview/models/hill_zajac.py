@@ -41,16 +41,17 @@ Examples
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from pennaview.errors import ModelParameterError
 from pennaview.models.base import ModelKind, Problem, check_non_negative, check_positive
 from pennaview.models.curves import ThelenCurves
+from pennaview.models.driver import Loads, Setup
 from pennaview.models.ww import TABLE1_WW, UnipennateWW
 
-__all__ = ["HillZajac", "hill_zajac_outputs"]
+__all__ = ["HillZajac", "hill_zajac_outputs", "hill_zajac_warnings"]
 
 _VOLUME_M3 = 0.0002907        # Table 1
 _DENSITY_KG_PER_M3 = 1060.0   # skeletal muscle density (Mendez & Keys 1960)
@@ -99,19 +100,62 @@ class HillZajac:
         """Driven by ``UnipennateWW.table1``; other constants as documented in the module."""
         return cls(ww=UnipennateWW.table1(alpha_p0_deg=alpha_p0_deg, l0_m=l0_m))
 
-    def _run(self, problem, *, p_n, f_ext_n, x_m, t_eval, rtol, atol, method):
+    def setup(self, problem, loads: Loads) -> Setup:
+        """The driving WW model's problem-3 :class:`~pennaview.models.driver.Setup`, its
+        outputs extended by eq. (6)-(8) and the warnings on non-physical values."""
         if problem != Problem.DISPLACEMENT:
             raise ModelParameterError(
                 "the Hill-Zajac model is driven by the WW solution of problem 3 only")
-        kw = self.ww._run3(p_n, f_ext_n, t_eval, rtol, atol, method, keep_state=True)
-        y = kw.pop("_y")
-        rhs = self.ww.make_rhs(p_n, f_ext_n)
-        xdd = np.array([rhs(tk, y[:, k])[3] for k, tk in enumerate(kw["t_s"])])
-        out = hill_zajac_outputs(self, x0_m=kw["x0_m"][0], xdot_m_per_s=y[3],
-                                 xddot_m_per_s2=xdd, alpha_rad=kw["alpha_rad"][0],
-                                 f_ext_n=kw["f_ext_n"])
-        kw["extra"].update(out)
-        return kw
+        ww = self.ww.setup(Problem.DISPLACEMENT, loads)
+        rhs = self.ww.make_rhs(loads.p_n, loads.f_ext_n)
+
+        def outputs(t, y):
+            kw = ww.outputs(t, y)
+            xdd = np.array([rhs(tk, y[:, k])[3] for k, tk in enumerate(t)])
+            out = hill_zajac_outputs(self, x0_m=kw["x0_m"][0], xdot_m_per_s=y[3],
+                                     xddot_m_per_s2=xdd, alpha_rad=kw["alpha_rad"][0],
+                                     f_ext_n=kw["f_ext_n"])
+            kw["extra"].update(out)
+            kw["warnings"] = hill_zajac_warnings(t, out)
+            return kw
+
+        return replace(ww, outputs=outputs)
+
+
+def hill_zajac_warnings(t_s, out: dict) -> tuple[str, ...]:
+    """Warnings for eq. (6)-(8) outputs outside their physical range, naming the equation.
+
+    ``out`` holds ``F_m_n``, ``F_CE_n`` and ``Act`` (as :func:`hill_zajac_outputs` returns);
+    activation must lie in [0, 1] and the forces must not be negative (a muscle only pulls).
+
+    Examples
+    --------
+    >>> hill_zajac_warnings(np.array([0.0, 1.0]), {"F_m_n": np.array([1.0, 2.0]),
+    ...     "F_CE_n": np.array([-3.0, 2.0]), "Act": np.array([0.5, 1.2])})[0][:40]
+    'eq. (7): the contractile element force F'
+    """
+    t = np.asarray(t_s, dtype=float)
+    found = []
+
+    def worst(values, bad, pick):
+        k = int(np.flatnonzero(bad)[np.argmax(pick(values[bad]))])
+        return f"{values[k]:.4g} at t = {t[k]:.4g} s; {int(bad.sum())} of {t.size} samples"
+
+    f_m, f_ce, act = (np.asarray(out[k], dtype=float) for k in ("F_m_n", "F_CE_n", "Act"))
+    if np.any(f_m < 0):
+        found.append("eq. (6): the muscle force F_m = (M xddot + F_ext) / cos(alpha_p) is "
+                     f"negative (the muscle would push): {worst(f_m, f_m < 0, np.negative)}")
+    if np.any(f_ce < 0):
+        found.append("eq. (7): the contractile element force F_CE = F_m + K_PE x0 + L xdot0 is "
+                     f"negative: {worst(f_ce, f_ce < 0, np.negative)}")
+    low, high = act < 0, act > 1
+    if np.any(low | high):
+        found.append("eq. (8): the activation Act = F_CE / (F_max (f_L f_V - f_PE)) is outside "
+                     f"[0, 1]: {worst(act, low | high, lambda v: np.abs(v - 0.5))}")
+    if np.any(np.isnan(act)):
+        found.append("eq. (8): no activation where f_L f_V <= f_PE (the passive force exceeds the "
+                     f"active capacity): {int(np.isnan(act).sum())} of {t.size} samples")
+    return tuple(found)
 
 
 def hill_zajac_outputs(model: HillZajac, *, x0_m, xdot_m_per_s, xddot_m_per_s2, alpha_rad,

@@ -17,6 +17,7 @@ import numpy as np
 
 from pennaview.errors import ModelParameterError
 from pennaview.models.base import Problem, SimulationResult, final_dict
+from pennaview.models.driver import Loads, MuscleModel, integrate
 
 __all__ = ["simulate"]
 
@@ -29,6 +30,7 @@ def simulate(
     p_n=50.0,
     f_ext_n=10.0,
     x_m=None,
+    excitation=None,
     n_samples: int = 201,
     t_eval_s=None,
     rtol: float = 1e-7,
@@ -48,6 +50,8 @@ def simulate(
         also a pair ``(P1, P2)`` of those.
     f_ext_n : external force, same forms (the paper's step of 10 N).
     x_m : prescribed insertion displacement (problems 1 and 2), same forms.
+    excitation : the ``thelen`` model's neural excitation in [0, 1] (problems 2 and 3; it
+        takes the place of ``p_n``), same forms; default a step to 0.05.
     n_samples : number of equally spaced output times (ignored with ``t_eval_s``).
     t_eval_s : explicit output times, increasing, starting at 0.
     rtol, atol : integrator tolerances (relative; absolute in m and m/s). With the defaults the
@@ -59,7 +63,15 @@ def simulate(
     -------
     SimulationResult
         ``status == "geometric_limit"`` with a ``message`` when a terminal event (pennation
-        reaching 90 deg) stopped the run early.
+        reaching 90 deg) stopped the run early; ``nfev`` the right-hand-side evaluations;
+        ``warnings`` the outputs outside their physical range.
+
+    Raises
+    ------
+    ModelParameterError
+        Bad options or inputs, or a problem the model does not have.
+    IntegratorError
+        The integrator failed (distinct from reaching a geometric limit, which is a result).
     """
     try:
         problem = Problem(int(problem))
@@ -75,13 +87,16 @@ def simulate(
         t_eval = np.asarray(t_eval_s, dtype=float).ravel()
         if t_eval.size < 2 or np.any(np.diff(t_eval) <= 0) or not np.all(np.isfinite(t_eval)):
             raise ModelParameterError("`t_eval_s` must be at least 2 finite, increasing times")
-    run = getattr(model, "_run", None)
-    if run is None:
+    if not isinstance(model, MuscleModel):
         raise ModelParameterError(f"`model` must be a pennaview model, got {type(model).__name__}")
-    kw = run(problem, p_n=p_n, f_ext_n=f_ext_n, x_m=x_m, t_eval=t_eval, rtol=rtol, atol=atol,
-             method=method)
+    setup = model.setup(problem, Loads(p_n=p_n, f_ext_n=f_ext_n, x_m=x_m, excitation=excitation,
+                                       t_eval=t_eval))
+    run = integrate(setup, t_eval, rtol=rtol, atol=atol, method=method)
+    kw = setup.outputs(run.t, run.y)
     for name in ("t_s", "x_m", "f_ext_n"):
         kw[name] = np.asarray(kw[name], dtype=float)
     for name in ("x0_m", "alpha_rad", "stiffness_n_per_m", "p_n"):
         kw[name] = np.atleast_2d(np.asarray(kw[name], dtype=float))
-    return SimulationResult(model=model.kind, problem=problem, final=final_dict(kw), **kw)
+    kw["warnings"] = tuple(kw.get("warnings", ()))
+    return SimulationResult(model=model.kind, problem=problem, final=final_dict(kw),
+                            status=run.status, message=run.message, nfev=run.nfev, **kw)

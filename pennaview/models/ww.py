@@ -21,18 +21,18 @@ Examples
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
-from scipy.integrate import odeint, solve_ivp
-
 from pennaview.errors import GeometricLimitError, ModelParameterError
 from pennaview.models import geometry
-from pennaview.models.base import (DEG, ModelKind, Problem, check_pennation, check_positive,
-                                   finish_solve, stiffness)
+from pennaview.models.base import DEG, ModelKind, Problem, check_pennation, check_positive, stiffness
+from pennaview.models.driver import Event, FastPath, Loads, RunStatus, Setup
 from pennaview.models.loads import Signal, Step, as_signal, per_part_signals
 
-__all__ = ["WWPart", "UnipennateWW", "BipennateWW", "FusiformWW", "TABLE1_WW"]
+__all__ = ["WWPart", "UnipennateWW", "BipennateWW", "FusiformWW", "TABLE1_WW", "fragment_forces"]
 
 #: Table 1 (Triceps brachii long head; refs [22, 25] of the paper): masses kg, K N/m, L N s/m.
 TABLE1_WW = {
@@ -119,87 +119,98 @@ class _WWBase:
         return min(geometry.limit_x_m(p.l0_m, p.alpha_p0_rad) for p in self.parts)
 
     # ---- problem 3 ------------------------------------------------------------------------
-    def make_rhs(self, p_n, f_ext_n, *, _reuse_output: bool = False):
+    def make_rhs(self, p_n, f_ext_n):
         """Right-hand side ``f(t, y)`` of problem 3 for the given loads (numbers = steps)."""
         ps = per_part_signals(p_n, self.n_parts)
         fe = as_signal(f_ext_n, name="f_ext_n")
         n = self.n_parts
-        if n == 1 and _is_step0(ps[0]) and _is_step0(fe):
-            return self._rhs_uni_steps(ps[0].amplitude, fe.amplitude, _reuse_output)
         m_ins = self.m_ins_kg
-        geo = [(p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m) for p in self.parts]
-        par = [(p.m1_kg, p.m2_kg, p.K0_n_per_m, p.K1_n_per_m, p.K2_n_per_m,
-                p.L0_ns_per_m, p.L1_ns_per_m, p.L2_ns_per_m) for p in self.parts]
+        parts = self.parts
+        geo = [(p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m) for p in parts]
         sqrt = math.sqrt
-        out = np.empty(2 + 4 * n)
         pv = [s.value for s in ps]
         fv = fe.value
 
         def rhs(t, y):
+            out = np.empty(2 + 4 * n)
             x = y[0]
             v = y[1 + 2 * n]
             acc_sum = 0.0
             for i in range(n):
                 l0, l0c, tt = geo[i]
-                m1, m2, k0, k1, k2, c0, c1, c2 = par[i]
-                x1 = y[1 + i]
-                x2 = y[1 + n + i]
-                x1d = y[2 + 2 * n + i]
-                x2d = y[2 + 3 * n + i]
+                x1d, x2d = y[2 + 2 * n + i], y[2 + 3 * n + i]
                 d = l0c - x
                 ll = sqrt(d * d + tt * tt)
                 c = d / ll
-                x0 = l0 - ll
-                x0d = v * c
-                s0 = c0 * (x0d - x1d) + k0 * (x0 - x1)  # upper passive fragment force
-                s1 = c1 * (x1d - x2d) + k1 * (x1 - x2)  # active fragment (without P)
+                s0, s1, s2 = fragment_forces(parts[i], l0 - ll, v * c, y[1 + i], y[1 + n + i],
+                                             x1d, x2d)
                 acc_sum += s0 * c
                 P = pv[i](t)
                 out[1 + i] = x1d
                 out[1 + n + i] = x2d
-                out[2 + 2 * n + i] = (P + s0 - s1) / m1
-                out[2 + 3 * n + i] = (-P + s1 - c2 * x2d - k2 * x2) / m2
+                out[2 + 2 * n + i] = (P + s0 - s1) / parts[i].m1_kg
+                out[2 + 3 * n + i] = (-P + s1 - s2) / parts[i].m2_kg
             out[0] = v
             out[1 + 2 * n] = (-fv(t) - acc_sum) / m_ins
-            return out.copy()
+            return out
 
         return rhs
 
-    def _rhs_uni_steps(self, P, F, reuse):
-        """Unipennate rhs with step loads: the benchmark's hot path, straight-line code."""
+    def _fast_uni_steps(self, P, F):
+        """Problem 3 of one part under step loads for ``odeint``: the benchmark's hot path.
+
+        :func:`fragment_forces` and :meth:`make_rhs` inlined on Python floats, the result packed
+        into one reused buffer (``odeint`` copies it at once); tests hold it equal to
+        :meth:`make_rhs`.
+        """
         (p,) = self.parts
-        m0, m1, m2 = self.m_ins_kg, p.m1_kg, p.m2_kg
+        im0, im1, im2 = 1.0 / self.m_ins_kg, 1.0 / p.m1_kg, 1.0 / p.m2_kg
         k0, k1, k2 = p.K0_n_per_m, p.K1_n_per_m, p.K2_n_per_m
         c0, c1, c2 = p.L0_ns_per_m, p.L1_ns_per_m, p.L2_ns_per_m
         l0, l0c, tt2 = p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m ** 2
         sqrt = math.sqrt
         out = np.empty(6)
+        pack = struct.Struct("6d").pack_into  # one call fills the buffer: cheaper than 6 setitems
 
         def rhs(t, y):
-            x, x1, x2, v, v1, v2 = y
+            x, x1, x2, v, v1, v2 = y.tolist()
             d = l0c - x
             ll = sqrt(d * d + tt2)
             c = d / ll
             s0 = c0 * (v * c - v1) + k0 * (l0 - ll - x1)
             s1 = c1 * (v1 - v2) + k1 * (x1 - x2)
-            out[0] = v
-            out[1] = v1
-            out[2] = v2
-            out[3] = (-F - s0 * c) / m0
-            out[4] = (P + s0 - s1) / m1
-            out[5] = (-P + s1 - c2 * v2 - k2 * x2) / m2
-            return out if reuse else out.copy()
+            pack(out, 0, v, v1, v2, (-F - s0 * c) * im0, (P + s0 - s1) * im1,
+                 (s1 - P - c2 * v2 - k2 * x2) * im2)
+            return out
 
-        return rhs
+        base = self._jac_base().tolist()
 
-    def make_jac(self):
-        """Analytic Jacobian of :meth:`make_rhs` (loads do not depend on the state)."""
+        def jac(t, y):
+            x, x1, _, v, v1, _ = y.tolist()
+            d = l0c - x
+            ll = sqrt(d * d + tt2)
+            c = d / ll
+            dc = -tt2 / (ll * ll * ll)  # d cos(alpha) / dx
+            s0 = c0 * (v * c - v1) + k0 * (l0 - ll - x1)
+            ds0_dx = c0 * v * dc + k0 * c
+            J = [r[:] for r in base]
+            J[3][0] = -(dc * s0 + c * ds0_dx) * im0
+            J[3][1] = c * k0 * im0
+            J[3][3] = -c * c0 * c * im0
+            J[3][4] = c * c0 * im0
+            J[4][0] = ds0_dx * im1
+            J[4][3] = c0 * c * im1
+            return J
+
+        return rhs, jac
+
+    def _jac_base(self) -> np.ndarray:
+        """The state-independent part of the problem-3 Jacobian (the fragments' constants)."""
         n = self.n_parts
-        m_ins = self.m_ins_kg
         N = 2 + 4 * n
         base = np.zeros((N, N))
-        base[0, 1 + 2 * n] = 1.0
         iv = 1 + 2 * n
+        base[0, iv] = 1.0
         for i, p in enumerate(self.parts):
             i1, i2 = 1 + i, 1 + n + i
             j1, j2 = iv + 1 + i, iv + 1 + n + i
@@ -216,6 +227,14 @@ class _WWBase:
             base[j2, i2] = -(k1 + k2) / m2
             base[j2, j1] = c1 / m2
             base[j2, j2] = -(c1 + c2) / m2
+        return base
+
+    def make_jac(self):
+        """Analytic Jacobian of :meth:`make_rhs` (loads do not depend on the state)."""
+        n = self.n_parts
+        m_ins = self.m_ins_kg
+        iv = 1 + 2 * n
+        base = self._jac_base()
         geo = [(p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m, p.m1_kg, p.K0_n_per_m,
                 p.L0_ns_per_m) for p in self.parts]
 
@@ -232,8 +251,7 @@ class _WWBase:
                 ll = math.sqrt(d * d + tt * tt)
                 c = d / ll
                 dc = -tt * tt / ll**3  # d cos(alpha) / dx
-                x0 = l0 - ll
-                s0 = c0 * (v * c - x1d) + k0 * (x0 - x1)
+                s0 = c0 * (v * c - x1d) + k0 * (l0 - ll - x1)
                 ds0_dx = c0 * v * dc + k0 * c
                 ax += dc * s0 + c * ds0_dx
                 av += c * c0 * c
@@ -251,7 +269,7 @@ class _WWBase:
         """Problem-3 right-hand side at ``(t, y)``; ``y`` as in :attr:`state_names`."""
         return self.make_rhs(p_n, f_ext_n)(t, np.asarray(y, dtype=float))
 
-    # ---- running --------------------------------------------------------------------------
+    # ---- the driver's protocol ------------------------------------------------------------
     def _geometry_series(self, x):
         """Per part ``(x0, alpha, cos alpha)`` arrays of shape ``(n_parts, n_t)``."""
         x0s, als, cs = [], [], []
@@ -264,62 +282,62 @@ class _WWBase:
             cs.append(geometry.x0_rate(x, 1.0, **g))
         return np.array(x0s), np.array(als), np.array(cs)
 
-    def _run(self, problem, *, p_n, f_ext_n, x_m, t_eval, rtol, atol, method):
+    def _deformations(self, y, offset=1, stride=None):
+        """``extra`` entries ``x1*_m``, ``x2*_m`` from the state rows."""
+        n = self.n_parts
+        suf = [""] if n == 1 else ["_left", "_right"]
+        extra = {}
+        for i in range(n):
+            if stride is None:
+                extra[f"x1{suf[i]}_m"] = y[offset + i]
+                extra[f"x2{suf[i]}_m"] = y[offset + n + i]
+            else:
+                extra[f"x1{suf[i]}_m"] = y[stride * i]
+                extra[f"x2{suf[i]}_m"] = y[stride * i + 1]
+        return extra
+
+    def setup(self, problem, loads: Loads) -> Setup:
+        """The driver's :class:`~pennaview.models.driver.Setup` of problem 1, 2 or 3."""
         if problem == Problem.DISPLACEMENT:
-            return self._run3(p_n, f_ext_n, t_eval, rtol, atol, method)
+            return self._setup3(loads.p_n, loads.f_ext_n)
         if problem == Problem.EXTERNAL_FORCE:
-            return self._run2(p_n, x_m, t_eval, rtol, atol, method)
+            return self._setup2(loads.p_n, loads.x_m, loads.t_eval)
         if problem == Problem.INTERNAL_FORCE:
             if self.n_parts != 1:
                 raise ModelParameterError(
                     "problem 1 is underdetermined for a bipennate model: one equation of motion "
                     "for the insertion cannot give two internal forces P1, P2; use problem 2 or 3")
-            return self._run1(f_ext_n, x_m, t_eval, rtol, atol, method)
+            return self._setup1(loads.f_ext_n, loads.x_m, loads.t_eval)
         raise ModelParameterError(f"`problem` must be 1, 2 or 3, got {problem!r}")
 
-    def _run3(self, p_n, f_ext_n, t_eval, rtol, atol, method, keep_state=False):
+    def _setup3(self, p_n, f_ext_n) -> Setup:
         n = self.n_parts
-        rhs = self.make_rhs(p_n, f_ext_n)
-        jac = self.make_jac()
-        xlim = self.limit_x_m()
-        sol = None
-        if method == "LSODA":
-            # odeint copies the returned array at once, so the rhs may reuse its buffer
-            fast = self.make_rhs(p_n, f_ext_n, _reuse_output=True)
-            # Fast path: the Fortran LSODA driver (no Python work per step besides rhs/jac);
-            # the geometric limit is checked on the output and, if crossed, the run is redone
-            # below with a terminal event to find where it stops.
-            sol = _odeint(fast, jac, self.initial_state(), t_eval, rtol, atol)
-            if sol is not None and np.any(sol.y[0] >= xlim):
-                sol = None
-        if sol is None:
-            def limit(t, y):
-                return xlim - y[0]
-
-            limit.terminal = True
-            limit.direction = -1
-            kw = {"jac": jac} if method in ("LSODA", "BDF", "Radau") else {}
-            sol = solve_ivp(rhs, (t_eval[0], t_eval[-1]), self.initial_state(), method=method,
-                            t_eval=t_eval, events=limit, rtol=rtol, atol=atol, **kw)
-        t, y, status, message = finish_solve(sol, [(
-            "geometric_limit", "the insertion displacement reached l0*cos(alpha_p0): "
-            "pennation 90 deg, fibre length = thickness")])
-        x = y[0]
-        x0, al, c = self._geometry_series(x)
         ps = per_part_signals(p_n, n)
-        fe = as_signal(f_ext_n, name="f_ext_n").sample(t)
-        extra = {}
-        suf = [""] if n == 1 else ["_left", "_right"]
-        for i in range(n):
-            extra[f"x1{suf[i]}_m"] = y[1 + i]
-            extra[f"x2{suf[i]}_m"] = y[1 + n + i]
-        out = dict(t_s=t, x_m=x, x0_m=x0, alpha_rad=al,
-                   stiffness_n_per_m=stiffness(fe, x0, c),
-                   p_n=np.array([s.sample(t) for s in ps]), f_ext_n=fe, extra=extra,
-                   status=status, message=message)
-        if keep_state:
-            out["_y"] = y
-        return out
+        fe = as_signal(f_ext_n, name="f_ext_n")
+        xlim = self.limit_x_m()
+        fast = None
+        if n == 1 and _is_step0(ps[0]) and _is_step0(fe):
+            # odeint on the output grid, no Python per step besides rhs and jac; a run whose
+            # output crosses the geometric limit is redone with the terminal event
+            f_rhs, f_jac = self._fast_uni_steps(ps[0].amplitude, fe.amplitude)
+            fast = FastPath(f_rhs, f_jac, lambda y: bool(y[0].max() < xlim))
+
+        def limit(t, y):
+            return xlim - y[0]
+
+        def outputs(t, y):
+            x = y[0]
+            x0, al, c = self._geometry_series(x)
+            f = fe.sample(t)
+            return dict(t_s=t, x_m=x, x0_m=x0, alpha_rad=al, stiffness_n_per_m=stiffness(f, x0, c),
+                        p_n=np.array([s.sample(t) for s in ps]), f_ext_n=f,
+                        extra=self._deformations(y))
+
+        return Setup(state_names=self.state_names, y0=self.initial_state(),
+                     rhs=self.make_rhs(list(ps), fe), jac=self.make_jac(),
+                     outputs=outputs, fast=fast, events=(Event(
+                         limit, RunStatus.GEOMETRIC_LIMIT, "the insertion displacement reached "
+                         "l0*cos(alpha_p0): pennation 90 deg, fibre length = thickness", -1.0),))
 
     def _check_x_input(self, xs: Signal, t_eval):
         xv = xs.sample(t_eval)
@@ -331,7 +349,7 @@ class _WWBase:
                 f"`x_m` reaches the geometric limit l0*cos(alpha_p0) = {self.limit_x_m():.6g} m "
                 f"(pennation 90 deg) at t = {t_eval[k]:.6g} s")
 
-    def _run2(self, p_n, x_m, t_eval, rtol, atol, method):
+    def _setup2(self, p_n, x_m, t_eval) -> Setup:
         if x_m is None:
             raise ModelParameterError("problem 2 needs the displacement `x_m` (a signal)")
         n = self.n_parts
@@ -349,36 +367,30 @@ class _WWBase:
                 x1, x2, x1d, x2d = y[4 * i:4 * i + 4]
                 d = l0c - x
                 ll = math.hypot(d, tt)
-                c = d / ll
-                s0 = p.L0_ns_per_m * (v * c - x1d) + p.K0_n_per_m * (l0 - ll - x1)
-                s1 = p.L1_ns_per_m * (x1d - x2d) + p.K1_n_per_m * (x1 - x2)
+                s0, s1, s2 = fragment_forces(p, l0 - ll, v * d / ll, x1, x2, x1d, x2d)
                 P = ps[i].value(t)
-                out[4 * i:4 * i + 4] = (x1d, x2d, (P + s0 - s1) / p.m1_kg,
-                                        (-P + s1 - p.L2_ns_per_m * x2d - p.K2_n_per_m * x2) / p.m2_kg)
+                out[4 * i:4 * i + 4] = (x1d, x2d, (P + s0 - s1) / p.m1_kg, (-P + s1 - s2) / p.m2_kg)
             return out
 
-        sol = solve_ivp(rhs, (t_eval[0], t_eval[-1]), np.zeros(4 * n), method=method,
-                        t_eval=t_eval, rtol=rtol, atol=atol)
-        t, y, status, message = finish_solve(sol)
-        x = xs.sample(t)
-        v = xs.derivative_array(t, 1)
-        acc = xs.derivative_array(t, 2)
-        x0, al, c = self._geometry_series(x)
-        force = self.m_ins_kg * acc
-        extra = {}
-        suf = [""] if n == 1 else ["_left", "_right"]
-        for i, p in enumerate(parts):
-            x1, x1d = y[4 * i], y[4 * i + 2]
-            s0 = p.L0_ns_per_m * (v * c[i] - x1d) + p.K0_n_per_m * (x0[i] - x1)
-            force = force + s0 * c[i]
-            extra[f"x1{suf[i]}_m"] = x1
-            extra[f"x2{suf[i]}_m"] = y[4 * i + 1]
-        fe = -force
-        return dict(t_s=t, x_m=x, x0_m=x0, alpha_rad=al, stiffness_n_per_m=stiffness(fe, x0, c),
-                    p_n=np.array([s.sample(t) for s in ps]), f_ext_n=fe, extra=extra,
-                    status=status, message=message)
+        def outputs(t, y):
+            x = xs.sample(t)
+            v = xs.derivative_array(t, 1)
+            x0, al, c = self._geometry_series(x)
+            force = self.m_ins_kg * xs.derivative_array(t, 2)
+            for i, p in enumerate(parts):
+                s0 = fragment_forces(p, x0[i], v * c[i], y[4 * i], y[4 * i + 1], y[4 * i + 2],
+                                     y[4 * i + 3])[0]
+                force = force + s0 * c[i]
+            fe = -force
+            return dict(t_s=t, x_m=x, x0_m=x0, alpha_rad=al, stiffness_n_per_m=stiffness(fe, x0, c),
+                        p_n=np.array([s.sample(t) for s in ps]), f_ext_n=fe,
+                        extra=self._deformations(y, stride=4))
 
-    def _run1(self, f_ext_n, x_m, t_eval, rtol, atol, method):
+        names = tuple(f"{q}{s}" for s in ([""] if n == 1 else ["_left", "_right"])
+                      for q in ("x1", "x2", "x1dot", "x2dot"))
+        return Setup(state_names=names, y0=np.zeros(4 * n), rhs=rhs, outputs=outputs)
+
+    def _setup1(self, f_ext_n, x_m, t_eval) -> Setup:
         if x_m is None:
             raise ModelParameterError("problem 1 needs the displacement `x_m` (a signal)")
         xs = as_signal(x_m, name="x_m")
@@ -387,12 +399,12 @@ class _WWBase:
         p = self.parts[0]
         m0 = self.m_ins_kg
         m1, m2 = p.m1_kg, p.m2_kg
-        k0, k1, k2 = p.K0_n_per_m, p.K1_n_per_m, p.K2_n_per_m
-        c0, c1, c2 = p.L0_ns_per_m, p.L1_ns_per_m, p.L2_ns_per_m
+        k0, c0 = p.K0_n_per_m, p.L0_ns_per_m
         l0, l0c, tt = p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m
 
         def kin(x, v, acc, f, ll, x1, q):
-            # Eq. 3 line 1 solved for x1dot; q = m1 x1dot + m2 x2dot (momentum of the part).
+            # Eq. 3 line 1, i.e. s0 cos(alpha) = -(F_ext + m0 xddot), solved for x1dot with
+            # s0 = fragment_forces' upper force; q = m1 x1dot + m2 x2dot (the part's momentum).
             # Arithmetic only, so one code serves the scalar rhs and the vectorised outputs.
             c = (l0c - x) / ll
             x0, x0d = l0 - ll, v * c
@@ -409,51 +421,51 @@ class _WWBase:
         def rhs(t, y):
             x1, x2, q = y
             _, x0, x0d, _, x1d, x2d = kin_at(t, x1, q)
-            qd = -c0 * (x1d - x0d) - k0 * (x1 - x0) - c2 * x2d - k2 * x2
-            return np.array([x1d, x2d, qd])
+            s0, _, s2 = fragment_forces(p, x0, x0d, x1, x2, x1d, x2d)
+            return np.array([x1d, x2d, s0 - s2])  # qdot: lines 2 + 3 of eq. 3
+
+        def outputs(t, y):
+            x1, x2, q = y
+            x, v, acc = xs.sample(t), xs.derivative_array(t, 1), xs.derivative_array(t, 2)
+            ll = geometry.fibre_length_m(x, l0_m=l0, alpha_p0_rad=p.alpha_p0_rad)
+            c, x0, x0d, g, x1d, x2d = kin(x, v, acc, fe.sample(t), ll, x1, q)
+            # P from eq. 3 line 2 needs x1ddot: the time derivative of kin's x1dot
+            s = tt / ll
+            alpha_dot = tt * v / ll**2
+            x0dd = acc * c - v * s * alpha_dot
+            gd = ((fe.derivative_array(t, 1) + m0 * xs.derivative_array(t, 3)) / (c0 * c)
+                  + g * s * alpha_dot / c)
+            x1dd = x0dd + k0 * (x0d - x1d) / c0 + gd
+            s0, s1, _ = fragment_forces(p, x0, x0d, x1, x2, x1d, x2d)
+            P = m1 * x1dd - s0 + s1
+            x0, al, cs = self._geometry_series(x)
+            f = fe.sample(t)
+            return dict(t_s=t, x_m=x, x0_m=x0, alpha_rad=al, stiffness_n_per_m=stiffness(f, x0, cs),
+                        p_n=P[None, :], f_ext_n=f, extra={"x1_m": x1, "x2_m": x2})
 
         t0 = float(t_eval[0])
         x1d0 = kin_at(t0, 0.0, 0.0)[4]
-        sol = solve_ivp(rhs, (t0, float(t_eval[-1])), np.array([0.0, 0.0, m1 * x1d0]),
-                        method=method, t_eval=t_eval, rtol=rtol, atol=atol)
-        t, y, status, message = finish_solve(sol)
-        x1, x2, q = y
-        x, v, acc = xs.sample(t), xs.derivative_array(t, 1), xs.derivative_array(t, 2)
-        ll = geometry.fibre_length_m(x, l0_m=l0, alpha_p0_rad=p.alpha_p0_rad)
-        c, x0, x0d, g, x1d, x2d = kin(x, v, acc, fe.sample(t), ll, x1, q)
-        # P from eq. 3 line 2 needs x1ddot: the time derivative of kin's x1dot
-        s = tt / ll
-        alpha_dot = tt * v / ll**2
-        x0dd = acc * c - v * s * alpha_dot
-        gd = ((fe.derivative_array(t, 1) + m0 * xs.derivative_array(t, 3)) / (c0 * c)
-              + g * s * alpha_dot / c)
-        x1dd = x0dd + k0 * (x0d - x1d) / c0 + gd
-        P = m1 * x1dd + c0 * (x1d - x0d) + k0 * (x1 - x0) + c1 * (x1d - x2d) + k1 * (x1 - x2)
-        x0, al, cs = self._geometry_series(x)
-        f = fe.sample(t)
-        return dict(t_s=t, x_m=x, x0_m=x0, alpha_rad=al, stiffness_n_per_m=stiffness(f, x0, cs),
-                    p_n=P[None, :], f_ext_n=f,
-                    extra={"x1_m": x1, "x2_m": x2}, status=status, message=message)
+        return Setup(state_names=("x1_m", "x2_m", "q_kg_m_per_s"),
+                     y0=np.array([0.0, 0.0, m1 * x1d0]), rhs=rhs, outputs=outputs)
 
 
-class _OdeSolution:
-    """The few ``solve_ivp`` result fields the runners read."""
+def fragment_forces(part: WWPart, x0, x0d, x1, x2, x1d, x2d):
+    """Forces of one WW part's three fragments (Fig. 2, eq. 3), scalars or arrays.
 
-    def __init__(self, t, y):
-        self.t, self.y, self.status, self.message, self.t_events = t, y, 0, "", None
+    Returns ``(s0, s1, s2)``: upper passive ``L0 (x0dot - x1dot) + K0 (x0 - x1)``, active
+    without ``P`` ``L1 (x1dot - x2dot) + K1 (x1 - x2)``, lower passive ``L2 x2dot + K2 x2``.
+    The masses obey ``m1 x1ddot = P + s0 - s1``, ``m2 x2ddot = -P + s1 - s2``, and the
+    insertion ``m0 xddot = -F_ext - s0 cos(alpha_p)``.
 
-
-def _odeint(rhs, jac, y0, t_eval, rtol, atol):
-    """``odeint`` (LSODA) on the output grid; ``None`` when it did not succeed."""
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        y, info = odeint(rhs, y0, t_eval, Dfun=jac, tfirst=True, rtol=rtol, atol=atol,
-                         full_output=True, mxstep=50000)
-    if info["message"] != "Integration successful." or not np.all(np.isfinite(y)):
-        return None
-    return _OdeSolution(np.asarray(t_eval, dtype=float), y.T.copy())
+    Examples
+    --------
+    >>> fragment_forces(WWPart.table1(), 0.01, 0.0, 0.0, 0.0, 0.0, 0.0)
+    (50.0, 0.0, 0.0)
+    """
+    s0 = part.L0_ns_per_m * (x0d - x1d) + part.K0_n_per_m * (x0 - x1)
+    s1 = part.L1_ns_per_m * (x1d - x2d) + part.K1_n_per_m * (x1 - x2)
+    s2 = part.L2_ns_per_m * x2d + part.K2_n_per_m * x2
+    return s0, s1, s2
 
 
 def _is_step0(sig) -> bool:
@@ -498,7 +510,7 @@ class UnipennateWW(_WWBase):
         """Constant thickness ``l0 sin(alpha_p0)``."""
         return float(geometry.thickness_m(self.l0_m, self.alpha_p0_rad))
 
-    @property
+    @cached_property
     def parts(self) -> tuple[WWPart, ...]:
         return (WWPart(alpha_p0_rad=self.alpha_p0_rad, l0_m=self.l0_m, m1_kg=self.m1_kg,
                        m2_kg=self.m2_kg, K0_n_per_m=self.K0_n_per_m, K1_n_per_m=self.K1_n_per_m,

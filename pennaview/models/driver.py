@@ -1,0 +1,239 @@
+"""One driver for every model: the model protocol, the integrator, events, failure handling.
+
+A model declares, per problem, a :class:`Setup`: its state names, initial state, right-hand side
+``rhs(t, y)`` in ``solve_ivp``'s contract (optionally its Jacobian, and a fast variant that may
+reuse its output buffer), terminal :class:`Event` s, and ``outputs(t, y)``, which turns the
+integrated states into the fields of a :class:`~pennaview.models.base.SimulationResult`.
+:func:`integrate` owns everything else: the integrator (LSODA through ``odeint`` on the output
+grid when the model offers a fast path, ``solve_ivp`` with the events otherwise), the finish
+(the terminal event's time appended), and the failures, written once here:
+
+- an event that stops the run is a result, with its :class:`RunStatus` and a message;
+- a state that stops being finite inside the right-hand side, when the model gives a
+  ``runaway`` description, is the model's physical blow-up: :class:`GeometricLimitError`;
+- an integrator that fails, or hands back non-finite values, is :class:`IntegratorError`.
+
+Examples
+--------
+>>> import numpy as np
+>>> def wall(t, y):
+...     return 1.0 - y[0]
+>>> s = Setup(state_names=("x_m",), y0=np.zeros(1), rhs=lambda t, y: np.ones(1),
+...           outputs=dict, events=(Event(wall, RunStatus.GEOMETRIC_LIMIT, "the wall"),))
+>>> run = integrate(s, np.array([0.0, 0.5, 1.5]))
+>>> np.round(run.t, 9).tolist(), run.status.value, run.message
+([0.0, 0.5, 1.0], 'geometric_limit', 'stopped at t = 1 s: the wall')
+"""
+
+from __future__ import annotations
+
+import enum
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from scipy.integrate import odeint, solve_ivp
+
+from pennaview.errors import GeometricLimitError, IntegratorError
+
+__all__ = ["RunStatus", "Event", "FastPath", "Setup", "Integration", "Loads", "MuscleModel",
+           "integrate"]
+
+
+class RunStatus(str, enum.Enum):
+    """How a run ended (a ``str`` enum: ``RunStatus.OK == "ok"``)."""
+
+    OK = "ok"
+    GEOMETRIC_LIMIT = "geometric_limit"
+    DIVERGED = "diverged"
+
+
+@dataclass(frozen=True)
+class Event:
+    """A terminal event: the run stops where ``fn(t, y)`` crosses zero (``direction`` as in
+    ``solve_ivp``), with ``status`` and ``message``."""
+
+    fn: Callable[[float, np.ndarray], float]
+    status: RunStatus
+    message: str
+    direction: float = 0.0
+
+
+@dataclass(frozen=True)
+class FastPath:
+    """The same right-hand side for ``odeint`` (it may return a list or reuse a buffer), its
+    Jacobian, and ``inside(y)``: whether the ``(n_state, n_t)`` output stays clear of every
+    event (if not, the run is redone with the events)."""
+
+    rhs: Callable
+    jac: Callable | None
+    inside: Callable[[np.ndarray], bool]
+
+
+@dataclass(frozen=True)
+class Setup:
+    """One problem of one model, ready for :func:`integrate`.
+
+    Attributes
+    ----------
+    state_names : names of the integrated states, in the order of ``y``.
+    y0 : initial state.
+    rhs : ``rhs(t, y) -> dy/dt`` (``solve_ivp`` contract: a fresh array each call).
+    outputs : ``outputs(t, y) -> dict`` of :class:`~pennaview.models.base.SimulationResult`
+        fields (``t_s``, ``x_m``, ``x0_m``, ``alpha_rad``, ``stiffness_n_per_m``, ``p_n``,
+        ``f_ext_n``, ``extra``, optionally ``warnings``).
+    jac : optional Jacobian ``jac(t, y)`` of ``rhs``.
+    events : terminal events.
+    fast : optional :class:`FastPath`.
+    runaway : optional ``runaway(y) -> str`` describing a state for the message of the
+        :class:`GeometricLimitError` raised when the state stops being finite inside ``rhs``
+        (a model whose solution can blow up physically); without it that is an
+        :class:`IntegratorError`.
+    runaway_text : the rest of that message (why, and what to do).
+    """
+
+    state_names: tuple[str, ...]
+    y0: np.ndarray
+    rhs: Callable
+    outputs: Callable[[np.ndarray, np.ndarray], dict]
+    jac: Callable | None = None
+    events: tuple[Event, ...] = ()
+    fast: FastPath | None = None
+    runaway: Callable[[np.ndarray], str] | None = None
+    runaway_text: str = ""
+
+
+@dataclass(frozen=True)
+class Integration:
+    """What :func:`integrate` returns: output times and states (the terminal event's time
+    appended when it lies past the last output time), status, message, and the number of
+    right-hand-side evaluations."""
+
+    t: np.ndarray
+    y: np.ndarray
+    status: RunStatus
+    message: str
+    nfev: int
+
+
+@dataclass(frozen=True)
+class Loads:
+    """The inputs of a run, as :func:`~pennaview.models.simulate` received them (signals or
+    numbers; ``None`` where not given) and the output times."""
+
+    p_n: object
+    f_ext_n: object
+    x_m: object
+    excitation: object
+    t_eval: np.ndarray
+
+
+@runtime_checkable
+class MuscleModel(Protocol):
+    """What :func:`~pennaview.models.simulate` needs of a model."""
+
+    kind: object
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """States of problem 3."""
+
+    def setup(self, problem, loads: Loads) -> Setup:
+        """The :class:`Setup` of ``problem`` (raise ``ModelParameterError`` if it has none)."""
+
+
+class _Runaway(Exception):
+    """Raised inside a guarded right-hand side when the state stops being finite."""
+
+
+def _guarded(rhs, max_calls: int = 200_000):
+    # A failing implicit step can drive a trial state to inf and LSODA then retries forever:
+    # a non-finite state or too many calls end the run instead.
+    calls = [0]
+    last = [0.0, None]
+
+    def f(t, y):
+        calls[0] += 1
+        if not (np.all(np.isfinite(y)) and calls[0] < max_calls):
+            raise _Runaway(*last)
+        last[0], last[1] = t, np.array(y)
+        return rhs(t, y)
+
+    return f
+
+
+def _odeint(fast: FastPath, y0, t_eval, rtol, atol):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        y, info = odeint(fast.rhs, y0, t_eval, Dfun=fast.jac, tfirst=True, rtol=rtol, atol=atol,
+                         full_output=True, mxstep=50000)
+    if info["message"] != "Integration successful.":
+        return None
+    y = y.T
+    if not (np.all(np.isfinite(y)) and fast.inside(y)):
+        return None
+    return Integration(np.asarray(t_eval, dtype=float), np.ascontiguousarray(y), RunStatus.OK,
+                       "", int(info["nfe"][-1]))
+
+
+def integrate(setup: Setup, t_eval: np.ndarray, *, rtol: float = 1e-7, atol: float = 1e-10,
+              method: str = "LSODA") -> Integration:
+    """Integrate ``setup`` from ``t_eval[0]`` to ``t_eval[-1]`` with output at ``t_eval``.
+
+    Raises
+    ------
+    IntegratorError
+        The integrator failed or produced non-finite values.
+    GeometricLimitError
+        The state stopped being finite inside a right-hand side that declares a ``runaway``.
+    """
+    t_eval = np.asarray(t_eval, dtype=float)
+    y0 = np.asarray(setup.y0, dtype=float)
+    if y0.size == 0:  # an algebraic problem (nothing to integrate): outputs on the grid
+        return Integration(t_eval, np.zeros((0, t_eval.size)), RunStatus.OK, "", 0)
+    if setup.fast is not None and method == "LSODA" and not setup.runaway:
+        run = _odeint(setup.fast, y0, t_eval, rtol, atol)
+        if run is not None:
+            return run
+    evs = []
+    for ev in setup.events:
+        def fn(t, y, _f=ev.fn):
+            return _f(t, y)
+
+        fn.terminal = True
+        fn.direction = ev.direction
+        evs.append(fn)
+    rhs = _guarded(setup.rhs) if setup.runaway else setup.rhs
+    kw = {"jac": setup.jac} if setup.jac is not None and method in ("LSODA", "BDF", "Radau") else {}
+    try:
+        with np.errstate(all="ignore"):
+            sol = solve_ivp(rhs, (t_eval[0], t_eval[-1]), y0, method=method, t_eval=t_eval,
+                            events=evs or None, rtol=rtol, atol=atol, **kw)
+    except _Runaway as exc:
+        t, y = exc.args
+        where = "" if y is None else f", {setup.runaway(y)}"
+        raise GeometricLimitError(
+            f"the solution ran away near t = {float(t):.6g} s{where}: {setup.runaway_text}"
+        ) from None
+    if sol.status == -1:
+        raise IntegratorError(f"the integrator failed: {sol.message}; tighten the tolerances, "
+                              "shorten the run or lower the loads")
+    t, y = sol.t, sol.y
+    status, message = RunStatus.OK, ""
+    if sol.status == 1:
+        hits = [(k, te[0]) for k, te in enumerate(sol.t_events or []) if len(te)]
+        if hits:
+            k, te = hits[0]
+            if t.size == 0 or te > t[-1]:
+                t = np.append(t, te)
+                y = np.hstack([y, sol.y_events[k][0][:, None]])
+        else:  # a terminal stop without a recorded event: report where the run ended
+            k, te = 0, t[-1]
+        status = setup.events[k].status
+        message = f"stopped at t = {float(te):.6g} s: {setup.events[k].message}"
+    if not np.all(np.isfinite(y)):
+        raise IntegratorError("the integration produced non-finite values; tighten the "
+                              "tolerances, shorten the run or lower the loads")
+    return Integration(t, y, status, message, int(sol.nfev))

@@ -1,0 +1,85 @@
+"""The one model driver: protocol, typed results, failure handling; the paper model's warnings."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pennaview.errors import GeometricLimitError, IntegratorError
+from pennaview.models import (BipennateBZ, BipennateWW, FusiformWW, HillZajac, MuscleModel,
+                              RunStatus, Setup, Thelen2003, UnipennateBZ, UnipennateWW, integrate,
+                              simulate)
+from pennaview.models.hill_zajac import hill_zajac_warnings
+
+MODELS = [UnipennateWW.table1(), UnipennateBZ.table1(), HillZajac.table1(), BipennateWW.table1(),
+          BipennateBZ.table1(beta_deg=20.0), FusiformWW.table1(), Thelen2003.table1()]
+
+
+@pytest.mark.parametrize("model", MODELS, ids=lambda m: m.kind.value)
+def test_every_model_follows_the_protocol_and_returns_a_typed_result(model):
+    assert isinstance(model, MuscleModel)
+    r = simulate(model, n_samples=21)
+    assert isinstance(r.status, RunStatus) and r.status is RunStatus.OK and r.message == ""
+    assert r.nfev > 10 and r.t_s.size == 21
+    assert len(model.state_names) >= 2
+
+
+def test_fast_path_is_the_general_right_hand_side():
+    # the benchmark's inlined rhs and Jacobian against the ones built on fragment_forces
+    m = UnipennateWW.table1()
+    fast, fast_jac = m._fast_uni_steps(50.0, 10.0)
+    rhs, jac = m.make_rhs(50.0, 10.0), m.make_jac()
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        y = rng.normal(0.0, 0.01, 6)
+        t = float(rng.uniform(0.0, 1.0))
+        np.testing.assert_allclose(np.array(fast(t, y)), rhs(t, y), rtol=1e-13, atol=1e-9)
+        np.testing.assert_allclose(np.array(fast_jac(t, y)), jac(t, y), rtol=1e-13, atol=1e-9)
+
+
+def test_fast_and_event_paths_agree():
+    m = UnipennateWW.table1()
+    fast = simulate(m)
+    slow = simulate(m, f_ext_n=lambda t: 10.0)  # a callable load takes solve_ivp with the event
+    np.testing.assert_allclose(fast.x_m, slow.x_m, rtol=2e-6, atol=1e-9)
+
+
+def test_integrator_failure_is_its_own_error():
+    # a right-hand side that turns NaN half way: the step size collapses, no geometry involved
+    s = Setup(state_names=("y",), y0=np.ones(1), outputs=dict,
+              rhs=lambda t, y: np.array([np.nan]) if t > 0.5 else -y)
+    with pytest.raises(IntegratorError, match="integrat") as exc:
+        integrate(s, np.linspace(0.0, 1.0, 5), method="RK45")
+    assert not isinstance(exc.value, GeometricLimitError)
+
+
+def test_runaway_declared_by_the_model_is_a_geometric_limit():
+    def rhs(t, y):
+        return np.array([np.inf]) if t > 0.5 else y * 0 + 1.0
+
+    s = Setup(state_names=("y",), y0=np.zeros(1), rhs=rhs, outputs=dict,
+              runaway=lambda y: f"at y = {y[0]:.2f}", runaway_text="it leaves the geometry")
+    with pytest.raises(GeometricLimitError, match="ran away .* at y = .*it leaves the geometry"):
+        integrate(s, np.linspace(0.0, 1.0, 5), method="RK45")
+
+
+def test_paper_hill_zajac_warns_on_non_physical_outputs_naming_the_equation():
+    r = simulate(HillZajac.table1())
+    text = "\n".join(r.warnings)
+    # at t = 0 the load acts on the insertion before the muscle: Act -0.25, F_CE -141 N
+    assert r.extra["Act"][0] < 0 and r.extra["F_CE_n"][0] < 0
+    assert "eq. (8)" in text and "outside [0, 1]" in text and "-0.247" in text
+    assert "eq. (7)" in text and "F_CE" in text and "-141.6" in text
+    assert "eq. (6)" in text
+    # the outputs themselves are the paper's, unchanged
+    assert round(r.final["F_m_n"], 2) == 10.45
+
+
+def test_hill_zajac_warnings_only_for_what_is_out_of_range():
+    t = np.linspace(0.0, 1.0, 5)
+    ok = {"F_m_n": np.full(5, 10.0), "F_CE_n": np.full(5, 40.0), "Act": np.full(5, 0.1)}
+    assert hill_zajac_warnings(t, ok) == ()
+    high = dict(ok, Act=np.array([0.1, 0.1, 1.3, 0.1, np.nan]))
+    w = hill_zajac_warnings(t, high)
+    assert len(w) == 2 and w[0].startswith("eq. (8)") and "1.3 at t = 0.5 s" in w[0]
+    assert "f_L f_V <= f_PE" in w[1]
