@@ -17,7 +17,7 @@ import numpy as np
 
 from pennaview.errors import ModelParameterError
 from pennaview.models.base import Problem, SimulationResult, final_dict
-from pennaview.models.driver import Loads, MuscleModel, integrate
+from pennaview.models.driver import Loads, integrate
 
 __all__ = ["simulate"]
 
@@ -41,7 +41,8 @@ def simulate(
 
     Parameters
     ----------
-    model : any model of :mod:`pennaview.models` (``UnipennateWW``, ``BipennateWW``, ...).
+    model : any model of :mod:`pennaview.models` (``UnipennateWW``, ``BipennateWW``, ...,
+        ``Thelen2003``): a :class:`~pennaview.models.driver.MuscleModel`.
     problem : 1 (find ``P`` from ``x``, ``F_ext``), 2 (find ``F_ext`` from ``x``, ``P``) or
         3 (find ``x`` from ``F_ext``, ``P``; the paper's case and the default).
     t_end_s : end time, s.
@@ -87,7 +88,9 @@ def simulate(
         t_eval = np.asarray(t_eval_s, dtype=float).ravel()
         if t_eval.size < 2 or np.any(np.diff(t_eval) <= 0) or not np.all(np.isfinite(t_eval)):
             raise ModelParameterError("`t_eval_s` must be at least 2 finite, increasing times")
-    if not isinstance(model, MuscleModel):
+    # the protocol's two members, checked directly (isinstance on a Protocol costs more than
+    # the 1 s run of the paper's case is allowed to)
+    if not (hasattr(model, "setup") and hasattr(model, "kind")):
         raise ModelParameterError(f"`model` must be a pennaview model, got {type(model).__name__}")
     setup = model.setup(problem, Loads(p_n=p_n, f_ext_n=f_ext_n, x_m=x_m, excitation=excitation,
                                        t_eval=t_eval))

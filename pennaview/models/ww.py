@@ -97,7 +97,7 @@ class _WWBase:
     def n_parts(self) -> int:
         return len(self.parts)
 
-    @property
+    @cached_property
     def state_names(self) -> tuple[str, ...]:
         n = self.n_parts
         suf = [""] if n == 1 else ["_left", "_right"]
@@ -183,7 +183,7 @@ class _WWBase:
                  (s1 - P - c2 * v2 - k2 * x2) * im2)
             return out
 
-        base = self._jac_base().tolist()
+        base = self._jac_base()
 
         def jac(t, y):
             x, x1, _, v, v1, _ = y.tolist()
@@ -193,13 +193,13 @@ class _WWBase:
             dc = -tt2 / (ll * ll * ll)  # d cos(alpha) / dx
             s0 = c0 * (v * c - v1) + k0 * (l0 - ll - x1)
             ds0_dx = c0 * v * dc + k0 * c
-            J = [r[:] for r in base]
-            J[3][0] = -(dc * s0 + c * ds0_dx) * im0
-            J[3][1] = c * k0 * im0
-            J[3][3] = -c * c0 * c * im0
-            J[3][4] = c * c0 * im0
-            J[4][0] = ds0_dx * im1
-            J[4][3] = c0 * c * im1
+            J = base.copy()
+            J[3, 0] = -(dc * s0 + c * ds0_dx) * im0
+            J[3, 1] = c * k0 * im0
+            J[3, 3] = -c * c0 * c * im0
+            J[3, 4] = c * c0 * im0
+            J[4, 0] = ds0_dx * im1
+            J[4, 3] = c0 * c * im1
             return J
 
         return rhs, jac
@@ -271,15 +271,18 @@ class _WWBase:
 
     # ---- the driver's protocol ------------------------------------------------------------
     def _geometry_series(self, x):
-        """Per part ``(x0, alpha, cos alpha)`` arrays of shape ``(n_parts, n_t)``."""
+        """Per part ``(x0, alpha, cos alpha)`` arrays of shape ``(n_parts, n_t)``: the closed
+        form of :mod:`.geometry` with its fibre length computed once per part."""
         x0s, als, cs = [], [], []
         for p in self.parts:
-            g = dict(l0_m=p.l0_m, alpha_p0_rad=p.alpha_p0_rad)
-            x0s.append(geometry.x0_from_x(x, **g))
-            als.append(geometry.pennation_rad(x, **g))
+            d = geometry.limit_x_m(p.l0_m, p.alpha_p0_rad) - x
+            tt = p.tt_m
+            ll = np.hypot(d, tt)
+            x0s.append(p.l0_m - ll)
+            als.append(np.arctan2(tt, d))
             # cos(alpha_p) = dx0/dx (4C): exactly 0 at the 90 deg limit, where np.cos of the
             # angle would leave a 6e-17 residue
-            cs.append(geometry.x0_rate(x, 1.0, **g))
+            cs.append(d / ll)
         return np.array(x0s), np.array(als), np.array(cs)
 
     def _deformations(self, y, offset=1, stride=None):
