@@ -155,5 +155,7 @@ def test_thelen_from_image_numbers_and_bad_input():
         simulate(m, problem=2)
     with pytest.raises(ModelParameterError, match="excitation"):
         simulate(m, excitation="high")
+    with pytest.raises(ModelParameterError, match=r"\[0, 1\]"):
+        simulate(m, excitation=lambda t: 1.5 * t)
     with pytest.raises(GeometricLimitError, match="no static equilibrium"):
         static_equilibrium(m, activation=1.0, l_mt_m=m.l_slack_m * 0.5)

@@ -191,7 +191,12 @@ class Thelen2003:
         u = loads.excitation
         if u is None:
             u = DEFAULT_EXCITATION
-        return as_signal(u, name="excitation")
+        sig = as_signal(u, name="excitation")
+        vals = sig.sample(loads.t_eval)
+        if not (np.all(np.isfinite(vals)) and vals.min() >= 0.0 and vals.max() <= 1.0):
+            raise ModelParameterError("`excitation` must lie in [0, 1] on the time grid "
+                                      f"(it spans {vals.min():.4g} to {vals.max():.4g})")
+        return sig
 
     def _setup_forward(self, loads: Loads, *, prescribed: bool) -> Setup:
         fibre, dadt = self._core()
@@ -210,8 +215,8 @@ class Thelen2003:
             l0 = static_equilibrium(self, activation=a0, l_mt_m=lmt0 - xv(0.0))["fibre_length_m"]
 
             def rhs(t, y):
-                a, lm = y
-                return np.array([dadt(a, uv(t)), fibre(a, lm, lmt0 - xv(t))[0] * vscale])
+                a, lm = y.tolist()
+                return [dadt(a, uv(t)), fibre(a, lm, lmt0 - xv(t))[0] * vscale]
 
             y0, names = np.array([a0, l0]), self.state_names[:2]
         elif m == 0.0:
@@ -223,9 +228,9 @@ class Thelen2003:
             strain = _make_tendon_strain(self)
 
             def rhs(t, y):
-                a, lm = y
+                a, lm = y.tolist()
                 lmt = ls * (1.0 + strain(fv(t) / fmax)) + math.sqrt(max(lm * lm - h2, 0.0))
-                return np.array([dadt(a, uv(t)), fibre(a, lm, lmt)[0] * vscale])
+                return [dadt(a, uv(t)), fibre(a, lm, lmt)[0] * vscale]
 
             y0, names = np.array([a0, l0]), self.state_names[:2]
         else:
@@ -233,9 +238,9 @@ class Thelen2003:
             l0 = static_equilibrium(self, activation=a0, l_mt_m=lmt0)["fibre_length_m"]
 
             def rhs(t, y):
-                a, lm, x, v = y
+                a, lm, x, v = y.tolist()
                 dlce_n, _, fse = fibre(a, lm, lmt0 - x)[:3]
-                return np.array([dadt(a, uv(t)), dlce_n * vscale, v, (fmax * fse - fv(t)) / m])
+                return [dadt(a, uv(t)), dlce_n * vscale, v, (fmax * fse - fv(t)) / m]
 
             y0, names = np.array([a0, l0, 0.0, 0.0]), self.state_names
 
@@ -248,7 +253,7 @@ class Thelen2003:
                 x = xs.sample(t)
                 lmt = lmt0 - x
             elif m == 0.0:
-                lmt = ls * (1.0 + np.array([strain(f / fmax) for f in fs.sample(t)])) + np.sqrt(
+                lmt = ls * (1.0 + np.array([strain(f / fmax) for f in fs.sample(t).tolist()])) + np.sqrt(
                     np.clip(lm * lm - self.height_m ** 2, 0.0, None))
                 x = lmt0 - lmt
             else:
@@ -263,7 +268,7 @@ class Thelen2003:
 
         deg = math.degrees(self.max_pennation_rad)
         return Setup(
-            state_names=names, y0=y0, rhs=rhs, outputs=outputs,
+            state_names=names, y0=y0, rhs=lambda t, y: np.array(rhs(t, y)), outputs=outputs,
             fast=FastPath(rhs, None, lambda y: bool(y[1].min() > l_min)),
             events=(Event(limit, RunStatus.GEOMETRIC_LIMIT,
                           f"the pennation reached {deg:.2f} deg (maximum_pennation_angle: the "
@@ -272,7 +277,8 @@ class Thelen2003:
     def _series(self, t, a, lm, lmt, u, l0):
         """Outputs along a trajectory (the scalar core on every sample)."""
         fibre, _ = self._core()
-        vals = np.array([fibre(ak, lk, mk) for ak, lk, mk in zip(a, lm, lmt)]).reshape(-1, 8)
+        cols = (np.broadcast_to(np.asarray(v, dtype=float), np.shape(t)).tolist() for v in (a, lm, lmt))
+        vals = np.array([fibre(ak, lk, mk) for ak, lk, mk in zip(*cols)]).reshape(-1, 8)
         dlce_n, cos_a, fse, fal, fpe, afalfv, lt, _ = vals.T
         ac = np.clip(a, self.a_min, 1.0)
         fm = self.F_max_n * (afalfv + fpe)
