@@ -403,10 +403,6 @@ def fibre_state(model: Thelen2003, *, activation, fibre_length_m, musculotendon_
             "norm_fibre_velocity": r[:, 0], "pennation_rad": np.arccos(np.clip(r[:, 1], -1, 1))}
 
 
-def _cos_of(h, lm):
-    return math.sqrt(1.0 - (h / lm) ** 2) if lm > h else 0.0
-
-
 def _make_tendon_strain(m: Thelen2003):
     """``strain(f)``: the inverse of the tendon curve at normalised force ``f`` (0 if slack)."""
     e0 = m.FmaxTendonStrain
@@ -423,11 +419,6 @@ def _make_tendon_strain(m: Thelen2003):
         return e_toe / 3.0 * log1p(f * c)
 
     return strain
-
-
-def _tendon_strain(m: Thelen2003, fse: float) -> float:
-    """Inverse of the tendon curve (strain at normalised force ``fse``)."""
-    return _make_tendon_strain(m)(fse)
 
 
 def static_equilibrium(model: Thelen2003, *, activation: float, l_mt_m: float) -> dict:
@@ -479,10 +470,10 @@ def x_from_fibre_length(model: Thelen2003, t_s, fibre_length_m, f_ext_n, *, pass
     fe = as_signal(f_ext_n, name="f_ext_n").sample(t)
     cos_a = np.sqrt(np.clip(1.0 - (model.height_m / lm) ** 2, 0.0, None))
     xdd = np.zeros_like(t)
+    strain = _make_tendon_strain(model)
     for _ in range(max(int(passes), 1)):
         ft = fe + model.m_kg * xdd
-        lt = model.l_slack_m * (1.0 + np.array([_tendon_strain(model, f / model.F_max_n)
-                                                for f in ft]))
+        lt = model.l_slack_m * (1.0 + np.array([strain(f / model.F_max_n) for f in ft.tolist()]))
         x = model.lmt0_m - lt - lm * cos_a
         sig = Sampled.from_arrays(t, x)
         xdd = sig.derivative_array(t, 2)
@@ -500,11 +491,12 @@ def inverse_series(model: Thelen2003, t, xs, fs):
     dft = fs.derivative_array(t, 1) + model.m_kg * xddd
     lmt = model.lmt0_m - x
     fse = ft / model.F_max_n
-    lt = model.l_slack_m * (1.0 + np.array([_tendon_strain(model, f) for f in fse]))
-    # d l_T / dt from the tendon curve's slope at that force
+    strain = _make_tendon_strain(model)
+    lt = model.l_slack_m * (1.0 + np.array([strain(f) for f in fse.tolist()]))
+    # d l_T / dt from the tendon curve's slope at that force (central difference)
     eps = 1e-7
-    slope = np.array([(_tendon_strain(model, f + eps) - _tendon_strain(model, max(f - eps, 0.0)))
-                      / (f + eps - max(f - eps, 0.0)) for f in fse])
+    slope = np.array([(strain(f + eps) - strain(max(f - eps, 0.0))) / (f + eps - max(f - eps, 0.0))
+                      for f in fse.tolist()])
     dlt = model.l_slack_m * slope * dft / model.F_max_n
     w = lmt - lt                       # fibre length along the tendon, l cos(alpha)
     h = model.height_m
@@ -514,7 +506,7 @@ def inverse_series(model: Thelen2003, t, xs, fs):
         raise GeometricLimitError("`x_m` takes the fibre past maximum_pennation_angle")
     vn = dlm / (model.v_max_lopt_per_s * model.l_opt_m)
     act = np.array([_activation_for(model, fibre, lk, mk, vk)
-                    for lk, mk, vk in zip(lm, lmt, vn)])
+                    for lk, mk, vk in zip(lm.tolist(), lmt.tolist(), vn.tolist())])
     warns = []
     bad = ~np.isfinite(act)
     if np.any(bad):
