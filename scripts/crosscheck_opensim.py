@@ -95,6 +95,7 @@ def opensim_defaults(osim) -> dict:
 def run_opensim(out_path: Path) -> dict:
     import opensim as osim
 
+    osim.Logger.removeFileSink()  # no opensim.log in the working directory
     osim.Logger.setLevelString("warn")  # no per-integration report
     m = Thelen2003.table1()
     ref = {"opensim_version": osim.GetVersion(), "opensim_defaults": opensim_defaults(osim),
