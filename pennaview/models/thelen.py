@@ -93,7 +93,7 @@ class Thelen2003:
     max_pennation_rad : the pennation at which a run stops.
     m_kg : insertion mass; 0 (the default) is a massless insertion, the load carried by the
         tendon at once (an isotonic load); Table 1's 0.021 kg makes the tendon and the mass a
-        stiff oscillator the integrator must follow (slower).
+        stiff oscillator the integrator must follow (ten times the evaluations).
     l_mt0_m : musculotendon length at ``x = 0``; default ``l_slack + l_opt cos(alpha_opt)``
         (tendon just slack, fibre at its optimal length).
     a0 : activation at ``t = 0``; default ``a_min``.

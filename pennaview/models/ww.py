@@ -170,10 +170,12 @@ class _WWBase:
         l0, l0c, tt2 = p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m ** 2
         sqrt = math.sqrt
         out = np.empty(6)
-        pack = struct.Struct("6d").pack_into  # one call fills the buffer: cheaper than 6 setitems
+        six = struct.Struct("6d")
+        # one call reads the state and one fills the buffer: cheaper than numpy item access
+        pack, unpack = six.pack_into, six.unpack_from
 
         def rhs(t, y):
-            x, x1, x2, v, v1, v2 = y.tolist()
+            x, x1, x2, v, v1, v2 = unpack(y)
             d = l0c - x
             ll = sqrt(d * d + tt2)
             c = d / ll
@@ -186,7 +188,7 @@ class _WWBase:
         base = self._jac_base()
 
         def jac(t, y):
-            x, x1, _, v, v1, _ = y.tolist()
+            x, x1, _, v, v1, _ = unpack(y)
             d = l0c - x
             ll = sqrt(d * d + tt2)
             c = d / ll
