@@ -37,6 +37,7 @@ _PUBLIC = {
     "BipennateBZ": "pennaview.models",
     "FusiformWW": "pennaview.models",
     "HillZajac": "pennaview.models",
+    "Thelen2003": "pennaview.models",
     "analyse_cine": "pennaview.cine.stream",
     "write_cine_csv": "pennaview.cine.run",
 }
