@@ -47,6 +47,7 @@ _PUBLIC = {
     "BipennateBZ": "pennaview.models",
     "FusiformWW": "pennaview.models",
     "HillZajac": "pennaview.models",
+    "Thelen2003": "pennaview.models",
     "analyse_cine": "pennaview.cine.stream",
     "write_cine_csv": "pennaview.cine.run",
     "array_frames": "pennaview.io.frames",

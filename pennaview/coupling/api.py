@@ -14,7 +14,7 @@ Examples
 16.92
 >>> ph = make_phantom(fascicle_angle_deg=18.0, thickness_px=200.0, seed=3)
 >>> r = simulate("ww-uni", image=ph.pixels, roi="0,0,560,480", mm_per_px=0.1)
->>> r.status, r.final["alpha_deg"] > 18      # a 20 mm thick muscle pennates more than Table 1's
+>>> r.status.value, r.final["alpha_deg"] > 18      # a 20 mm thick muscle pennates more than Table 1's
 ('ok', True)
 """
 
