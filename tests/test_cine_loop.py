@@ -184,3 +184,19 @@ def test_real_images_steepened_frame_by_frame_keep_their_direction_and_follow(la
         a0 = np.nanmedian(np.arctan(np.tan(raw) / s))
         errors.append(np.nanmean(np.abs(trk - np.degrees(np.arctan(s * np.tan(a0))))))
     assert np.mean(errors) <= 1.5, errors
+
+
+def test_compare_measures_a_loop_with_the_same_one_direction(tmp_path):
+    # pennaview compare's series (coupling.measure_series) decides the direction as cine does
+    import cv2
+
+    from pennaview.coupling import measure_series
+
+    head = next(phantom_frames([20.0], shape=(240, 280), thickness_px=120, seed=5, rise=Rise.LEFT)).pixels
+    rest = [p.pixels for p in phantom_frames([20.0 + 0.2 * k for k in range(11)], shape=(240, 280),
+                                             thickness_px=120, seed=6)]
+    for k, img in enumerate([head, *rest]):
+        cv2.imwrite(str(tmp_path / f"frame_{k:02d}.png"), np.clip(img * 255 + 0.5, 0, 255).astype(np.uint8))
+    s = measure_series(tmp_path, fps_hz=30.0, mm_per_px=0.1, tracked=False)
+    truth = 20.0 + 0.2 * np.arange(11)
+    assert np.nanmax(np.abs(np.degrees(s.pennation_rad[1:]) - truth)) < 1.0

@@ -132,37 +132,55 @@ def measure_series(
     >>> series.n_frames, float(series.time_s[-1]), round(float(series.thickness_m[0]), 3)
     (6, 0.5, 0.02)
     """
-    from pennaview.cine.series import CineSeries, track_series
+    from pennaview.cine.direction import loop_direction
+    from pennaview.cine.series import CineSeries, too_sparse, track_series
     from pennaview.cine.stream import analyse_cine
 
     if isinstance(roi, str):
         roi = Roi.parse(roi)
     if mm_per_px is not None:
         resolve_scale(mm_per_px)  # validates it
-    series, frames, warns = CineSeries(), [], []
-    scale = None
-    with analyse_cine(path, roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers) as run:
-        if progress is not None:
-            progress.start(run.n_frames)
-        for fr in run:
-            if scale is None:
-                # Known once the first frame is read: stop at once rather than after the loop.
-                scale = resolve_scale(mm_per_px, run.mm_per_px)
-            series.append(fr)
-            frames.append(fr.index)
-            warns.append(tuple(fr.all_warnings))
+    def one_pass(rise=None, rise_source="given", revised=False):
+        series, frames, warns = CineSeries(), [], []
+        scale = None
+        with analyse_cine(path, roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers, rise=rise,
+                          rise_source=rise_source) as run:
             if progress is not None:
-                progress.step(fr)
-        if progress is not None:
-            progress.done()
-        used_roi = run.roi
-        run_warnings = list(run.warnings)
+                progress.start(run.n_frames)
+            for fr in run:
+                if scale is None:
+                    # Known once the first frame is read: stop at once rather than after the loop.
+                    scale = resolve_scale(mm_per_px, run.mm_per_px)
+                series.append(fr)
+                frames.append(fr.index)
+                warns.append(tuple(fr.all_warnings))
+                if progress is not None:
+                    progress.step(fr)
+            if progress is not None:
+                progress.done()
+            direction = None if run.rise is None else loop_direction(
+                series.direction_evidence, rise=run.rise, source=run.rise_source,
+                frame_index=series.frame_index, revised=revised)
+            return series, frames, warns, scale, run.roi, list(run.warnings), direction
+
+    # one direction for the loop, decided as `pennaview cine` decides it (a second pass when most
+    # frames lean against the first frame's), so both measure the same frames alike
+    series, frames, warns, scale, used_roi, run_warnings, direction = one_pass()
+    if direction is not None and direction.flip and isinstance(path, (str, os.PathLike)):
+        series, frames, warns, scale, used_roi, run_warnings, direction = one_pass(direction.other, "loop", True)
+    if direction is not None:
+        run_warnings += list(direction.warnings)
     if run_warnings and warns:
         warns[-1] = warns[-1] + tuple(run_warnings)
     if scale is None:
         raise MeasurementError(f"{path}: no frames to measure")
     m_per_px = scale * 1e-3
-    if tracked and len(series) >= 3:
+    sparse = too_sparse(series) if tracked else None
+    if sparse is not None:
+        run_warnings.append(sparse)
+        if warns:
+            warns[-1] = warns[-1] + (sparse,)
+    if tracked and len(series) >= 3 and sparse is None:
         # the same smoothing as `pennaview cine`, so both report the same tracked values
         tr = track_series(series)
         pen_a = np.radians(tr.pennation_angle_deg)
