@@ -130,10 +130,10 @@ def test_still_drag_direction_and_export(page, still, tmp_path):
 
         # exports: what is shown, and the command that reproduces it
         got = {}
-        for link in ("json", "csv", "png", "command"):
+        for link in ("json", "csv", "xlsx", "png", "command"):
             with page.expect_download() as dl:
                 page.click(f"#export-{link}")
-            target = tmp_path / f"export-{link}"
+            target = tmp_path / (f"export-{link}" + (".xlsx" if link == "xlsx" else ""))
             dl.value.save_as(target)
             got[link] = target
         exported = json.loads(got["json"].read_text())
@@ -141,6 +141,13 @@ def test_still_drag_direction_and_export(page, still, tmp_path):
         assert exported["measurement"]["fascicle_angle_deg"] == want["fascicle_angle_deg"]
         row = next(csv.DictReader(io.StringIO(got["csv"].read_text())))
         assert float(row["fascicle_angle_deg"]) == want["fascicle_angle_deg"] and row["roi_w"] == str(w)
+        import openpyxl
+
+        book = openpyxl.load_workbook(got["xlsx"])
+        head, first = list(book["rows"].iter_rows(values_only=True))[:2]
+        assert dict(zip(head, first))["fascicle_angle_deg"] == want["fascicle_angle_deg"]
+        run = dict(book["run"].iter_rows(values_only=True))
+        assert run["params.command"] == got["command"].read_text().strip()
         png = cv2.imread(str(got["png"]))
         # the image, with the overlay's text strip below it
         shape = cv2.imread(str(still)).shape

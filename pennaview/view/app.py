@@ -177,6 +177,10 @@ def build_app(session: ViewSession, token: str, port: int):
                 return _download(await run_in_threadpool(session.export_json), "application/json", f"{stem}-view.json")
             if what == "result.csv":
                 return _download(await run_in_threadpool(session.export_csv), "text/csv", f"{stem}-view.csv")
+            if what == "result.xlsx":
+                return _download(await run_in_threadpool(session.export_xlsx),
+                                 "application/vnd.openxmlformats-officedocument.spreadsheetml.sheet",
+                                 f"{stem}-view.xlsx")
             if what == "overlay.png":
                 k = _int(request, "frame")
                 return _download(await run_in_threadpool(session.overlay_png, k), "image/png", f"{stem}-overlay-{k}.png")

@@ -365,6 +365,21 @@ class ViewSession:
         w.writerow([cells[c] for c in _STILL_CSV])
         return buf.getvalue().encode()
 
+    def export_xlsx(self) -> bytes:
+        """The CSV export as an Excel workbook (sheet ``rows``; sheet ``run``: the settings and the
+        command), as ``cine --out x.xlsx`` writes it."""
+        import tempfile
+
+        from pennaview.io.tables import convert_csv
+
+        params = {"input": str(self.path), "kind": self.kind, "command": self.command(),
+                  "roi": None if self.roi is None else self.roi.as_text(), "rise": self.rise,
+                  "mm_per_px": self.mm_per_px}
+        with tempfile.TemporaryDirectory(prefix="pennaview-view-") as d:
+            rows = Path(d) / "rows.csv"
+            rows.write_bytes(self.export_csv())
+            return convert_csv(rows, Path(d) / "result.xlsx", params=params).read_bytes()
+
     def export_json(self) -> bytes:
         """What is shown as one JSON object: the settings, the command, and the measurement(s)."""
         out = {"input": str(self.path), "kind": self.kind, "command": self.command(),

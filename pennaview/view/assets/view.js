@@ -322,6 +322,7 @@
   function updateExportLinks() {
     $("export-json").href = url("/export/result.json");
     $("export-csv").href = url("/export/result.csv");
+    $("export-xlsx").href = url("/export/result.xlsx");
     $("export-png").href = url("/export/overlay.png", { frame: S.frame });
     $("export-command").href = url("/export/command.txt");
   }
