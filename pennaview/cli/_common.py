@@ -19,7 +19,7 @@ def parse_roi(text: str | None) -> Roi | None:
 
 
 RISE_HELP = ("Which way the fascicles rise on screen, right or left, when you know it (the probe's "
-             "orientation); default: detected from the image.")
+             "orientation); default: detected from the image (for a loop, once for all its frames).")
 
 
 def parse_rise(text: str | None) -> str | None:

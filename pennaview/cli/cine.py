@@ -45,6 +45,11 @@ def cine(
     fascicle_angle_sd_deg, tracked (1 when the row holds tracked values), warning. Rows are
     streamed to a CSV as frames finish; an interrupted run keeps every finished frame (in
     the --out file, whatever its format). Progress goes to stderr (--quiet: none).
+
+    Every frame is measured with one fascicle direction: --rise, else the first frame's,
+    checked against all frames' own evidence (measured again the other way when most frames
+    lean against it); rise_source says loop or given. A single-frame jump faster than a muscle
+    moves is refused (the tracked value stays, the raw one is in *_raw_*, with a warning).
     """
     from pennaview.cine.run import write_cine_csv
     from pennaview.cine.stream import Parallel
