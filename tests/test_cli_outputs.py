@@ -146,7 +146,9 @@ def test_compare_xlsx_json_and_progress(tmp_path, stack):
     out = tmp_path / "c.xlsx"
     res = _ok("compare", stack, "--model", "ww-uni", "--out", out)
     assert f"written to {out}" in res.stdout
-    assert [ln.split(" (")[0] for ln in res.stderr.splitlines() if " frames (" in ln] == [f"{k}/6 frames" for k in range(1, 7)]
+    progress = [ln.split(" (")[0] for ln in res.stderr.splitlines() if " frames (" in ln and ln[:1].isdigit()]
+    assert progress == [f"{k}/6 frames" for k in range(1, 7)]
+    assert "fascicles rise to the right in every frame, decided from all frames" in res.stderr
     rows, run = _sheet(out)
     assert rows[0][:3] == ["frame", "time_s", "pennation_measured_deg"] and len(rows) == 7
     assert all(isinstance(r[2], float) for r in rows[1:])

@@ -35,7 +35,7 @@ def cine(
     workers: int = typer.Option(2, "--workers", min=1, help="Processes (or threads) measuring frames."),
     parallel: str = typer.Option("processes", "--parallel", help="How frames are spread over cores: processes or threads."),
     track: bool = typer.Option(True, "--track/--no-track", help="Smooth the series over time (raw values are kept beside)."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or summary on stderr."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or summary on stderr (warnings still are)."),
     overlay_video: Path | None = typer.Option(None, "--overlay-video", help="Also write every frame with its lines and tracked values drawn: a video (.mp4, .avi) or a folder of PNG frames (a name without a suffix)."),
 ) -> None:
     """Measure every frame of a cine loop: one row per frame.
@@ -95,11 +95,10 @@ def cine(
                 parallel=parallel, track=track, rise=given_rise, progress=progress,
                 on_stop=stopped,
             )
-        if not quiet:
-            if done.direction is not None:
-                typer.echo(done.direction.describe(), err=True)
-            for w in done.warnings:
-                typer.echo(f"warning: {w}", err=True)
+        if not quiet and done.direction is not None:
+            typer.echo(done.direction.describe(), err=True)
+        for w in done.warnings:  # warnings always reach stderr; --quiet silences progress only
+            typer.echo(f"warning: {w}", err=True)
         if out is not None:
             _finish_table(done.path, out, fmt, params, rows=done.rows, complete=True,
                           warnings=done.warnings)

@@ -9,7 +9,7 @@ import numpy as np
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import echo_json, figure_name, positive, sig, video_name
+from pennaview.cli._common import RISE_HELP, echo_json, figure_name, parse_rise, positive, sig, video_name
 from pennaview.cli._progress import ProgressLine
 
 __all__ = ["compare", "CSV_COLUMNS", "RIGHT_PART_COLUMNS"]
@@ -34,6 +34,7 @@ def compare(
     roi: list[str] | None = typer.Option(None, "--roi", help="Region X,Y,W,H in pixels, every frame; a bipennate model takes two (left part, right part). Default: the field found on the first frame."),
     fps: float | None = typer.Option(None, "--fps", help="Frame rate, when the source records none (frame folders)."),
     mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; required unless the source carries it (DICOM tags, ImageJ TIFF)."),
+    rise: str | None = typer.Option(None, "--rise", metavar="right|left", help=RISE_HELP),
     p: float = typer.Option(50.0, "--p", help="Step internal force P at the start frame, N (paper: 50)."),
     fext: float = typer.Option(10.0, "--fext", help="Step external force F_ext at the start frame, N (paper: 10)."),
     excitation: float | None = typer.Option(None, "--excitation", help="thelen only: step excitation (0-1) at the start frame; default 0.05."),
@@ -64,6 +65,7 @@ def compare(
 
     table_format(out, option="--out")  # a bad name fails now, not after measuring every frame
     video_name(overlay_video)
+    given_rise = parse_rise(rise)
     if fit_fext and not fit:
         raise typer.BadParameter("needs --fit as well", param_hint="'--fit-fext'")
     if from_frame < 0:
@@ -109,8 +111,10 @@ def compare(
         if lines is not None and i == 0:
             lines.inner, progress = progress, lines
         series.append(measure_series(input, roi=r, fps_hz=fps, mm_per_px=mm_per_px, tracked=not raw,
-                                     workers=workers, progress=progress))
+                                     workers=workers, progress=progress, rise=given_rise))
     if not quiet:
+        if series[0].direction is not None:
+            typer.echo(series[0].direction.describe(), err=True)
         for w in series[0].run_warnings:
             typer.echo(f"warning: {w}", err=True)
     pos = np.flatnonzero(series[0].frame == from_frame)

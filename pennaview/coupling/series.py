@@ -39,6 +39,8 @@ class MeasuredSeries:
     tracked : whether the values are the temporally smoothed (tracked) ones.
     run_warnings : the run's own warnings (an ``--fps`` the source's timing overrides, a
         truncated source), also appended to the last frame's.
+    direction : :class:`pennaview.cine.direction.LoopDirection` or None
+        The one fascicle direction the frames were measured with, and how it was decided.
     """
 
     frame: np.ndarray
@@ -51,6 +53,7 @@ class MeasuredSeries:
     roi: Roi | None = None
     tracked: bool = False
     run_warnings: tuple[str, ...] = ()
+    direction: object = None
 
     @property
     def n_frames(self) -> int:
@@ -94,6 +97,7 @@ def measure_series(
     tracked: bool = True,
     workers: int = 1,
     progress=None,
+    rise: str | None = None,
 ) -> MeasuredSeries:
     """Measure every frame of a cine input (:func:`pennaview.cine.stream.analyse_cine`).
 
@@ -108,6 +112,9 @@ def measure_series(
         ``False`` keeps the single-frame values.
     workers : processes measuring frames (1: in this process; more processes are forked, which
         can hang if this process has already run OpenCV, so 1 is the safe default).
+    rise : {'right', 'left'}, optional
+        The fascicles' direction when known (``--rise``); default: one direction for the loop,
+        decided as ``pennaview cine`` decides it.
     progress : :class:`pennaview.cine.CineProgress`, optional
         Told when the frames start (with their number), after each frame and when they end.
 
@@ -140,7 +147,7 @@ def measure_series(
         roi = Roi.parse(roi)
     if mm_per_px is not None:
         resolve_scale(mm_per_px)  # validates it
-    def one_pass(rise=None, rise_source="given", revised=False):
+    def one_pass(rise=rise, rise_source="given", revised=False):
         series, frames, warns = CineSeries(), [], []
         scale = None
         with analyse_cine(path, roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers, rise=rise,
@@ -169,7 +176,7 @@ def measure_series(
     if direction is not None and direction.flip and isinstance(path, (str, os.PathLike)):
         series, frames, warns, scale, used_roi, run_warnings, direction = one_pass(direction.other, "loop", True)
     if direction is not None:
-        run_warnings += list(direction.warnings)
+        run_warnings = [*run_warnings, *direction.warnings]
     if run_warnings and warns:
         warns[-1] = warns[-1] + tuple(run_warnings)
     if scale is None:
@@ -190,4 +197,4 @@ def measure_series(
         pen_a = v["fascicle_angle_rad"] - v["deep_angle_rad"]
         th_a, fl_a = v["thickness_px"] * m_per_px, v["fascicle_length_px"] * m_per_px
     return MeasuredSeries(np.asarray(frames, dtype=int), series.times_s, pen_a, th_a, fl_a,
-                          tuple(warns), float(scale), used_roi, bool(tracked), tuple(run_warnings))
+                          tuple(warns), float(scale), used_roi, bool(tracked), tuple(run_warnings), direction)

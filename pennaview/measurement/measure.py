@@ -22,7 +22,7 @@ from pennaview.detection.field import find_ultrasound_field
 from pennaview.measurement import stages as st
 from pennaview.measurement.params import MeasureParams
 from pennaview.measurement.result import Measurement, Rise
-from pennaview.measurement.scale import file_scale_source
+from pennaview.measurement.scale import find_scale
 from pennaview.types import Image, Roi
 
 __all__ = ["measure"]
@@ -66,7 +66,8 @@ def measure(
     pixels : ndarray, shape (rows, cols), or Image
         Grey levels, float 0..1 (as ``pennaview.io.convert.to_grey`` gives), or an
         :class:`~pennaview.types.Image` (``pennaview.load_image``), whose scale is used when
-        ``mm_per_px`` is not given.
+        ``mm_per_px`` is not given: the file's own, else the screenshot's depth ruler
+        (:func:`pennaview.measurement.scale.find_scale`; ``scale_source`` says which).
     roi : Roi or str, optional
         Region to analyse, a :class:`~pennaview.types.Roi` or ``"x,y,w,h"``; default: the
         ultrasound field found automatically (``detection.field.find_ultrasound_field``: the
@@ -121,8 +122,10 @@ def measure(
     if mm_per_px is not None and scale_source is None:
         scale_source = "given"
     if isinstance(pixels, Image):
-        if mm_per_px is None and pixels.mm_per_px is not None:
-            mm_per_px, scale_source = pixels.mm_per_px, file_scale_source(pixels)
+        if mm_per_px is None:
+            # as `pennaview angle` finds it: the file's own scale, else the screenshot's ruler
+            found = find_scale(pixels)
+            mm_per_px, scale_source = found.mm_per_px, found.source
         pixels = pixels.pixels
     if isinstance(roi, str):
         roi = Roi.parse(roi)

@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 from pennaview.cine.series import CineSeries, TrackedSeries, track_series
+from pennaview.cine.direction import loop_direction
 from pennaview.cine.stream import FrameResult, analyse_cine
 from pennaview.cine.table import CineCsvWriter, frame_row
 from pennaview.measurement.result import Measurement
@@ -104,11 +105,25 @@ class LoopAnalysis:
                     if self._stop.is_set():
                         break
                     self._add(fr)
-                self.warnings = list(run.warnings)
+                self.warnings = list(run.warnings) + self._direction_warnings(run)
         except Exception as exc:  # shown on the page; the frames done stay
             self.error = " ".join(str(exc).split()) or type(exc).__name__
         finally:
             self.done = True
+
+    def _direction_warnings(self, run) -> list[str]:
+        """What the frames' own direction evidence says against the loop's one direction (as
+        ``cine`` weighs it; ``cine`` then measures the loop again, here the page says so)."""
+        if run.rise is None or self._stop.is_set():
+            return []
+        with self._lock:
+            d = loop_direction(self._series.direction_evidence, rise=run.rise, source=run.rise_source,
+                               frame_index=self._series.frame_index)
+        if d.flip:
+            return [f"most frames ({d.frames_against} of {d.frames_measured}) look as if their fascicles rise to "
+                    f"the {d.other}, against the first frame: choose the direction '{d.other}' "
+                    f"(pennaview cine measures such a loop again that way)"]
+        return list(d.warnings)
 
     def _add(self, fr: FrameResult) -> None:
         record = json.dumps(frame_record(fr), allow_nan=False, separators=(",", ":")).encode()

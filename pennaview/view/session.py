@@ -28,6 +28,7 @@ from pennaview.io.reader import load_image, sniff_file
 from pennaview.io.sniff import Format
 from pennaview.measurement import measure
 from pennaview.measurement.result import CONTRACT_KEYS, Measurement
+from pennaview.measurement.scale import find_scale
 from pennaview.types import Roi
 from pennaview.view.geometry import measurement_view, overlay_geometry
 from pennaview.view.loop import LoopAnalysis
@@ -167,7 +168,9 @@ class ViewSession:
             self.shape = image.shape
             self.n_frames = 1
             self.frame_rate_hz = None
-            self.mm_per_px = options.mm_per_px if options.mm_per_px is not None else image.mm_per_px
+            # the scale as `angle` finds it: given, else the file's, else the screenshot's ruler
+            found = find_scale(image, options.mm_per_px)
+            self.mm_per_px, self.scale_source = found.mm_per_px, found.source
             self.source_kind = "still"
             self.reader = None
         else:
@@ -181,9 +184,17 @@ class ViewSession:
                 self.n_frames = src.n_frames
                 self.frame_rate_hz = src.frame_rate_hz
                 self.source_kind = src.kind.value
-                self.mm_per_px = options.mm_per_px if options.mm_per_px is not None else src.mm_per_px
+                own = options.mm_per_px if options.mm_per_px is not None else src.mm_per_px
             first = self.reader.pixels(0)
             self.shape = first.shape
+            # as `cine` finds it: given, else the source's, else the ruler off the first frame
+            if options.mm_per_px is not None:
+                self.mm_per_px, self.scale_source = float(options.mm_per_px), "given"
+            elif own is not None:
+                self.mm_per_px, self.scale_source = float(own), ("dicom" if self.source_kind == "dicom" else "file")
+            else:
+                found = find_scale(first)
+                self.mm_per_px, self.scale_source = found.mm_per_px, found.source
         if self.roi is not None:
             self.roi.validate(self.shape)
         # The first frame at once: its overlay is ready before the page asks.
@@ -205,7 +216,8 @@ class ViewSession:
     def _measure(self, frame: int, roi: Roi | None, rise: str | None) -> Measurement:
         if roi is None and self.kind == "loop" and frame != 0:
             roi = self.loop_roi
-        return measure(self.pixels(frame), roi=roi, mm_per_px=self.mm_per_px, rise=rise)
+        return measure(self.pixels(frame), roi=roi, mm_per_px=self.mm_per_px, rise=rise,
+                       scale_source=self.scale_source)
 
     def measure(self, *, frame: int = 0, roi: Roi | str | list | None = None, rise: str | None = None,
                 apply: bool = False) -> dict:
