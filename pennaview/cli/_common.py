@@ -9,7 +9,7 @@ import typer
 
 from pennaview.types import Roi
 
-__all__ = ["parse_roi", "parse_rise", "RISE_HELP", "positive", "figure_name", "overlay_name", "video_name", "echo_json", "fmt",
+__all__ = ["parse_roi", "parse_rise", "RISE_HELP", "positive", "figure_name", "overlay_name", "video_name", "writable", "echo_json", "fmt",
            "sig", "clock"]
 
 
@@ -39,12 +39,34 @@ def positive(value: float | None, name: str) -> float | None:
     return value
 
 
-def figure_name(path):
+def writable(path, option: str):
+    """Check, before any work, that ``path`` can be written: no part of its folder is a file.
+
+    Missing folders are created when the file is written; a folder that is a file would only
+    fail at the end of a long run.
+    """
+    if path is not None:
+        from pathlib import Path
+
+        for parent in Path(path).absolute().parents:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise typer.BadParameter(f"cannot write {path}: {parent} is a file, not a folder",
+                                             param_hint=f"'{option}'")
+                break
+    return path
+
+
+def figure_name(path, option: str = "--plot"):
     """Check a ``--plot`` name's format before any work (a bad one fails now, not after a run)."""
     if path is not None:
         from pennaview.plot import figure_format  # matplotlib-free, imported only when asked
 
-        figure_format(path)
+        try:
+            figure_format(path)
+        except ValueError as exc:
+            raise typer.BadParameter(str(exc), param_hint=f"'{option}'") from None
+        writable(path, option)
     return path
 
 
@@ -66,6 +88,7 @@ def _checked_name(path, option: str, module: str, check: str):
             getattr(import_module(module), check)(path)
         except ValueError as exc:
             raise typer.BadParameter(str(exc), param_hint=f"'{option}'") from None
+        writable(path, option)
     return path
 
 

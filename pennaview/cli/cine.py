@@ -17,7 +17,7 @@ from pathlib import Path
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import RISE_HELP, figure_name, parse_rise, parse_roi, positive, video_name
+from pennaview.cli._common import RISE_HELP, figure_name, parse_rise, parse_roi, positive, video_name, writable
 from pennaview.cli._progress import ProgressLine
 
 __all__ = ["cine"]
@@ -64,6 +64,7 @@ def cine(
     figure_name(plot)
     video_name(overlay_video)
     fmt = table_format(out, option="--out") if out is not None else "csv"
+    writable(out, "--out")
     params = {"input": str(input), "roi": roi, "fps": fps, "mm_per_px": mm_per_px, "rise": given_rise,
               "track": track}
 

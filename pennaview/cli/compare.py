@@ -9,7 +9,7 @@ import numpy as np
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import RISE_HELP, echo_json, figure_name, parse_rise, positive, sig, video_name
+from pennaview.cli._common import RISE_HELP, echo_json, figure_name, parse_rise, positive, sig, video_name, writable
 from pennaview.cli._progress import ProgressLine
 
 __all__ = ["compare", "CSV_COLUMNS", "RIGHT_PART_COLUMNS"]
@@ -64,6 +64,7 @@ def compare(
     from pennaview.io.tables import table_format
 
     table_format(out, option="--out")  # a bad name fails now, not after measuring every frame
+    writable(out, "--out")
     video_name(overlay_video)
     given_rise = parse_rise(rise)
     if fit_fext and not fit:

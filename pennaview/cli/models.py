@@ -12,7 +12,7 @@ import numpy as np
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import figure_name, sig
+from pennaview.cli._common import figure_name, sig, writable
 from pennaview.errors import ModelParameterError
 
 __all__ = ["table2", "simulate", "initial_from_image", "result_rows"]
@@ -146,7 +146,7 @@ def simulate(
     alpha0: str = typer.Option("15", "--alpha0", help="Initial pennation, deg; A,B for bipennate."),
     l0: float | None = typer.Option(None, "--l0", help="Initial length, m (default Table 1)."),
     tt: float | None = typer.Option(None, "--tt", help="Thickness, m: sets l0 = tt/sin(alpha0)."),
-    p: float = typer.Option(50.0, "--p", help="Internal force step, N."),
+    p: float | None = typer.Option(None, "--p", help="Internal force step, N (default 50; not for thelen, driven by --excitation)."),
     fext: float = typer.Option(10.0, "--fext", help="External force step, N."),
     t_end: float = typer.Option(1.0, "--t-end", help="End time, s."),
     n_samples: int = typer.Option(201, "--n-samples", help="Output samples."),
@@ -179,7 +179,17 @@ def simulate(
 
     if out is not None:
         table_format(out, option="--out")  # a bad name fails now, not after the run
+        writable(out, "--out")
     law = _bz_law(bz_law)
+    if from_image is None:
+        given = [o for o, v in (("--roi", roi), ("--frame", frame), ("--mm-per-px", mm_per_px)) if v]
+        if given:
+            raise ModelParameterError(f"`{given[0]}` belongs to --from-image IMAGE; give that too, or leave it out")
+    if kind is ModelKind.THELEN and (p is not None or p_csv is not None):
+        raise ModelParameterError("`--p` and `--p-csv` are loads of the paper's models; thelen is driven by "
+                                  "--excitation or --excitation-csv")
+    if p is None:
+        p = 50.0
     alpha0_arg: str | float = alpha0
     if from_image is not None:
         init = initial_from_image(from_image, roi=list(roi or []) or None, mm_per_px=mm_per_px,

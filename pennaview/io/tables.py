@@ -111,10 +111,10 @@ def typed_cell(value, column: str = ""):
     if hasattr(value, "item") and not isinstance(value, str):  # NumPy scalars
         return typed_cell(value.item(), column)
     text = str(value)
+    if text == "":  # an empty cell: nothing measured, or no text (a null, also in text columns)
+        return None
     if column in TEXT_COLUMNS:
         return text
-    if text == "":
-        return None
     try:
         return int(text)
     except ValueError:

@@ -36,7 +36,7 @@ def figure_format(path: str | os.PathLike) -> str:
     p = Path(path)
     fmt = p.suffix.lower().lstrip(".") or "png"
     if fmt not in _FORMATS:
-        raise ValueError(f"`plot` {p}: unsupported figure format {fmt!r}; use .png, .pdf or .svg")
+        raise ValueError(f"{p}: unsupported figure format {fmt!r}; use " + ", ".join(f".{f}" for f in sorted(_FORMATS)))
     return fmt
 
 

@@ -135,8 +135,13 @@ def build_app(session: ViewSession, token: str, port: int):
     async def measure(request: Request):
         try:
             body = json.loads(await request.body() or b"{}")
+            if not isinstance(body, dict):
+                raise ValueError("the request body must be a JSON object {frame, roi, rise, apply}")
             rise = body.get("rise")
-            out = await run_in_threadpool(session.measure, frame=int(body.get("frame", 0)), roi=body.get("roi"),
+            frame = body.get("frame", 0)
+            if isinstance(frame, bool) or not isinstance(frame, int):
+                raise ValueError(f"`frame` must be a whole number, got {frame!r}")
+            out = await run_in_threadpool(session.measure, frame=frame, roi=body.get("roi"),
                                           rise=None if rise in (None, "auto") else rise, apply=bool(body.get("apply")))
             out["command"] = session.command()
             out["generation"] = session.loop.generation if session.loop is not None else 0
