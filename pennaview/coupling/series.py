@@ -197,4 +197,5 @@ def measure_series(
         pen_a = v["fascicle_angle_rad"] - v["deep_angle_rad"]
         th_a, fl_a = v["thickness_px"] * m_per_px, v["fascicle_length_px"] * m_per_px
     return MeasuredSeries(np.asarray(frames, dtype=int), series.times_s, pen_a, th_a, fl_a,
-                          tuple(warns), float(scale), used_roi, bool(tracked), tuple(run_warnings), direction)
+                          tuple(warns), float(scale), used_roi, bool(tracked and len(series) >= 3 and sparse is None),
+                          tuple(run_warnings), direction)
