@@ -130,10 +130,12 @@ def test_truncated_video_ends_with_a_warning(tmp_path, loop):
     data = avi.read_bytes()
     cut.write_bytes(data[: int(len(data) * 0.6)])
     out = tmp_path / "res.csv"
-    _run([cut, "--out", out, "--quiet"])
+    res = _run([cut, "--out", out, "--quiet"])
     rows = _rows(out)
     assert 5 < len(rows) < 24
     assert "ended after" in rows[-1]["warning"] and rows[-1]["fascicle_angle_deg"] == ""
+    # a warning line too, even with --quiet (which silences progress only)
+    assert any(ln.startswith("warning: ") and "ended after" in ln for ln in res.stderr.splitlines())
     assert all(r["fascicle_angle_deg"] for r in rows[:-1])
 
 

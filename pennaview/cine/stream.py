@@ -396,6 +396,9 @@ def _results(run: CineRun, source, *, roi, mm_per_px, params, rise, rise_source,
             chunk = []
         while pending:
             yield from _collect(pending.popleft(), run)
+        truncated = getattr(source, "truncated", None)  # a video shorter than its header says
+        if truncated and truncated not in run.warnings:
+            run.warnings.append(truncated)
     finally:
         for fut, _ in pending:
             fut.cancel()

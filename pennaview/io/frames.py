@@ -145,6 +145,8 @@ class FrameSource:
     ) -> None:
         self.path = path
         self.warnings = tuple(warnings)
+        # set when a video ends before the frames its header announces (the run warns of it)
+        self.truncated: str | None = None
         self.kind = kind
         self.n_frames = n_frames
         self.frame_rate_hz = frame_rate_hz
@@ -240,13 +242,9 @@ class FrameSource:
                     yield Frame(i, t, None, str(exc))
                 i += 1
             if self.n_frames is not None and i < self.n_frames:
-                yield Frame(
-                    i,
-                    self._time(i),
-                    None,
-                    f"{self.path}: the video ended after {i} of the {self.n_frames} frames "
-                    "its header announces (truncated file?)",
-                )
+                self.truncated = (f"{self.path}: the video ended after {i} of the {self.n_frames} frames "
+                                  "its header announces (truncated file?)")
+                yield Frame(i, self._time(i), None, self.truncated)
         finally:
             cap.release()
 
