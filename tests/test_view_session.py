@@ -110,6 +110,25 @@ def test_loop_session_is_cine(tmp_path, frames):
         s.close()
 
 
+def test_a_loop_whose_first_frame_misleads_is_measured_again_as_cine_does(tmp_path, frames):
+    # frame 0 mirrored: the background analysis measures the loop again the other way (a new
+    # generation for the page), and its CSV is `cine`'s
+    loop = [np.ascontiguousarray(frames[0][:, ::-1])] + list(frames[1:]) + list(frames[1:])
+    avi = write_avi(tmp_path / "flip.avi", loop, fps=25.0)
+    s = ViewSession(avi, ViewOptions(workers=1))
+    try:
+        assert s.loop.wait(60)
+        assert s.loop.generation == s.info()["generation"] + 1
+        out = tmp_path / "cine.csv"
+        res = runner.invoke(app, ["cine", str(avi), "--workers", "1", "--out", str(out), "-q"])
+        assert res.exit_code == 0
+        assert s.export_csv().decode() == out.read_text()
+        rows = list(csv.DictReader(io.StringIO(out.read_text())))
+        assert {r["fascicles_rise"] for r in rows} == {"right"} and {r["rise_source"] for r in rows} == {"loop"}
+    finally:
+        s.close()
+
+
 def test_compare_csv(tmp_path):
     good = tmp_path / "c.csv"
     good.write_text("frame,time_s,pennation_measured_deg,pennation_predicted_deg,warning\n0,0,20,20,\n1,0.04,21,20.5,\n")

@@ -16,6 +16,7 @@ import copy
 import csv
 import io
 import json
+import os
 import tempfile
 import threading
 import time
@@ -98,32 +99,40 @@ class LoopAnalysis:
 
     def _run(self) -> None:
         try:
-            with analyse_cine(self.path, roi=self.roi, fps_hz=self.fps_hz, mm_per_px=self.mm_per_px,
-                              workers=self.workers, rise=self.rise) as run:
-                self.n_frames = run.n_frames
-                for fr in run:
-                    if self._stop.is_set():
-                        break
-                    self._add(fr)
-                self.warnings = list(run.warnings) + self._direction_warnings(run)
+            flip = self._pass(self.rise, "given", revised=False)
+            if flip is not None:
+                # most frames lean against the first frame's direction: measured again the other
+                # way, as `pennaview cine` does; the page sees a new generation and starts over
+                with self._lock:
+                    self._records, self._rows, self._series = [], [], CineSeries()
+                    self._recent.clear()
+                    self._tracked = None
+                    self.generation += 1
+                self._pass(flip, "loop", revised=True)
         except Exception as exc:  # shown on the page; the frames done stay
             self.error = " ".join(str(exc).split()) or type(exc).__name__
         finally:
             self.done = True
 
-    def _direction_warnings(self, run) -> list[str]:
-        """What the frames' own direction evidence says against the loop's one direction (as
-        ``cine`` weighs it; ``cine`` then measures the loop again, here the page says so)."""
-        if run.rise is None or self._stop.is_set():
-            return []
-        with self._lock:
-            d = loop_direction(self._series.direction_evidence, rise=run.rise, source=run.rise_source,
-                               frame_index=self._series.frame_index)
-        if d.flip:
-            return [f"most frames ({d.frames_against} of {d.frames_measured}) look as if their fascicles rise to "
-                    f"the {d.other}, against the first frame: choose the direction '{d.other}' "
-                    f"(pennaview cine measures such a loop again that way)"]
-        return list(d.warnings)
+    def _pass(self, rise: str | None, rise_source: str, *, revised: bool) -> str | None:
+        """One pass over the loop; the other direction when it should be measured again that way."""
+        with analyse_cine(self.path, roi=self.roi, fps_hz=self.fps_hz, mm_per_px=self.mm_per_px,
+                          workers=self.workers, rise=rise, rise_source=rise_source) as run:
+            self.n_frames = run.n_frames
+            for fr in run:
+                if self._stop.is_set():
+                    return None
+                self._add(fr)
+            if run.rise is None:
+                self.warnings = list(run.warnings)
+                return None
+            with self._lock:
+                d = loop_direction(self._series.direction_evidence, rise=run.rise, source=run.rise_source,
+                                   frame_index=self._series.frame_index, revised=revised)
+            if d.flip and isinstance(self.path, (str, os.PathLike)):
+                return d.other
+            self.warnings = list(run.warnings) + list(d.warnings)
+            return None
 
     def _add(self, fr: FrameResult) -> None:
         record = json.dumps(frame_record(fr), allow_nan=False, separators=(",", ":")).encode()

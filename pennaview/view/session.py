@@ -271,6 +271,8 @@ class ViewSession:
         old = self.loop
         if old is not None:
             old.stop()
+            # a loop measured again the other way moved on a generation of its own
+            self._generation = max(self._generation, old.generation)
         self._generation += 1
         o = self.options
         self.loop = LoopAnalysis(self.path, roi=self.roi, rise=self.rise, fps_hz=o.fps_hz, mm_per_px=o.mm_per_px,
