@@ -144,7 +144,8 @@ def compare(
     Returns
     -------
     Comparison
-        Measured against predicted per frame; ``.summary()`` gives the ``compare --json`` object.
+        Measured against predicted per frame; ``.summary()`` gives the comparison's part of the
+        ``compare --json`` object (the command adds the run's settings: scale, loads used, tracking).
 
     Examples
     --------
