@@ -129,7 +129,7 @@ def test_inverse_warns_where_no_activation_can_do_it():
 def test_excitation_to_geometric_limit_is_a_terminal_event():
     m = Thelen2003.table1()
     r = simulate(m, excitation=1.0, f_ext_n=1.0)
-    assert r.status == "geometric_limit" and "maximum_pennation_angle" in r.message
+    assert r.status == "geometric_limit" and "maximum pennation angle" in r.message
     assert r.final["alpha_deg"] == pytest.approx(math.degrees(m.max_pennation_rad), abs=0.01)
     assert r.t_s[-1] < 1.0
 

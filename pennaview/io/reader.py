@@ -180,7 +180,7 @@ def load_image(
     if fmt is Format.VIDEO:
         raise UnsupportedFormatError(
             f"{p} is a video, not a still image; read its frames with "
-            "`pennaview cine` (pennaview.io.open_frames). Stills: " + SUPPORTED_STILLS
+            "`pennaview cine` (in Python: pennaview.analyse_cine). Stills: " + SUPPORTED_STILLS
         )
     if fmt is Format.UNKNOWN:
         raise UnsupportedFormatError(

@@ -271,7 +271,7 @@ class Thelen2003:
             state_names=names, y0=y0, rhs=lambda t, y: np.array(rhs(t, y)), outputs=outputs,
             fast=FastPath(rhs, None, lambda y: bool(y[1].min() > l_min)),
             events=(Event(limit, RunStatus.GEOMETRIC_LIMIT,
-                          f"the pennation reached {deg:.2f} deg (maximum_pennation_angle: the "
+                          f"the pennation reached {deg:.2f} deg, OpenSim's maximum pennation angle (the "
                           "fibre is as short as the fixed width allows)", -1.0),))
 
     def _series(self, t, a, lm, lmt, u, l0):
