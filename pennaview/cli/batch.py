@@ -59,7 +59,7 @@ def batch(
     overlays: bool = typer.Option(
         False, "--overlays", help="Also draw each still's overlay picture, DIR/<name>.overlay.png."
     ),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress and no closing line."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress, and no closing line unless some inputs failed."),
 ) -> None:
     """Analyse many inputs: DIR/<name>.json per still, DIR/<name>.csv per loop, DIR/summary.csv.
 
@@ -100,6 +100,11 @@ def batch(
             regions=rows,
             overlay_writer=writer,
         )
+    except KeyboardInterrupt:
+        line.done()
+        typer.echo(f"interrupted: the finished results are kept in {out_dir}; run the same command again "
+                   "to go on where it stopped", err=True)
+        raise typer.Exit(130) from None
     finally:
         line.done()
     n = len(report.results)
