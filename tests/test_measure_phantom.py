@@ -132,7 +132,7 @@ def test_lateral_blur_of_short_fragments_is_compensated():
     alike, as a scanner images them) look flatter than they are. The antisymmetric spectrum
     keeps the speckle's symmetric lobe from pulling the peak (the plain estimate was 0.78 deg
     flat before it); the mean over the spoke's whole lobe is still pulled flat by the blur
-    (-0.71 deg), and measuring the blur from the speckle and dividing it out removes that without
+    (-0.77 deg), and measuring the blur from the speckle and dividing it out removes that without
     a bias of its own."""
     errs = {True: [], False: []}
     for angle in (10.0, 15.0, 20.0, 25.0):
@@ -144,9 +144,9 @@ def test_lateral_blur_of_short_fragments_is_compensated():
                 m = measure(ph.pixels, roi=ph.truth.roi, params=MeasureParams(fas_compensate_psf=on))
                 errs[on].append(math.degrees(m.fascicle_angle_rad - ph.truth.fascicle_angle_rad))
     plain, compensated = np.array(errs[False]), np.array(errs[True])
-    assert -1.0 < plain.mean() < -0.3  # the blur flattens the lobe (reached -0.71 deg)
-    assert abs(compensated.mean()) < 0.25  # and is removed (reached +0.07 deg)
-    assert np.abs(compensated).mean() < np.abs(plain).mean() - 0.2  # reached 0.37 against 0.73 deg
+    assert -1.0 < plain.mean() < -0.3  # the blur flattens the lobe (reached -0.77 deg)
+    assert abs(compensated.mean()) < 0.25  # and is removed (reached +0.05 deg)
+    assert np.abs(compensated).mean() < np.abs(plain).mean() - 0.2  # reached 0.28 against 0.77 deg
 
 
 def test_psf_phantom_of_long_fascicles_stays_exact():

@@ -81,7 +81,7 @@ def test_unsupported_suffix_is_the_cine_error_and_writes_nothing(writers, which,
     path = tmp_path / "fig.xyz"
     with pytest.raises(ValueError) as exc:
         writers[which](path)
-    assert str(exc.value) == f"`plot` {path}: unsupported figure format 'xyz'; use .png, .pdf or .svg"
+    assert str(exc.value) == f"{path}: unsupported figure format 'xyz'; use .jpeg, .jpg, .pdf, .png, .svg"
     with pytest.raises(ValueError) as same:
         figure_format(path)
     assert str(exc.value) == str(same.value)
@@ -125,7 +125,8 @@ def test_cli_simulate_plot_svg_and_bad_suffix(tmp_path):
     bad = CliRunner().invoke(app, ["simulate", "ww-uni", "--plot", str(tmp_path / "sim.xyz"), "--n-samples", "21"])
     assert bad.exit_code == 2
     lines = bad.stderr.strip().splitlines()
-    assert lines == [f"error: `plot` {tmp_path / 'sim.xyz'}: unsupported figure format 'xyz'; use .png, .pdf or .svg"]
+    assert lines == [f"error: Invalid value for '--plot': {tmp_path / 'sim.xyz'}: unsupported figure format 'xyz'; "
+                     "use .jpeg, .jpg, .pdf, .png, .svg"]
 
 
 @pytest.mark.parametrize("command", [["simulate", "ww-uni", "--n-samples", "21"], ["compare", "LOOP", "--model", "ww-uni"]])

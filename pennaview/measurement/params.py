@@ -105,9 +105,11 @@ class MeasureParams:
     # whose one-sided power stays above this share of the peak's. Fascicles across a muscle
     # differ by several degrees (curvature, regional architecture), so their spoke is a broad or
     # double lobe; a peak alone jumps between its humps as the image changes slightly (seen on
-    # real images steepened frame by frame), the lobe's mean does not. 0.5: the lobe at half its
-    # height (its full width at half maximum), the usual width of a peak.
-    fas_lobe_frac: float = 0.5
+    # real images steepened frame by frame), the lobe's mean does not. 0.6: the lobe's upper part,
+    # so that humps joined by a shallow dip merge but separate structures do not: at half height
+    # (0.5) a wide field of view merged the muscle's fascicles with other tissue, and stretching
+    # the image (which parts them) moved the angle (us-single, stretched x2: 2.3 deg against 1.2).
+    fas_lobe_frac: float = 0.6
     fas_compensate_psf: bool = True
     fas_psf_search_deg: float = 10.0
     # local contrast normalisation before the spectra and the evidence: equalises depth
