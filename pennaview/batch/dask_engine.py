@@ -17,7 +17,16 @@ __all__ = ["DaskUnavailableError", "run_dask"]
 
 
 class DaskUnavailableError(PennaviewError, ImportError):
-    """``--scheduler`` was given but ``dask[distributed]`` is not installed."""
+    """``--scheduler`` was given but ``dask[distributed]`` is not installed.
+
+    Examples
+    --------
+    It is both a :class:`~pennaview.errors.PennaviewError` and an :class:`ImportError`:
+
+    >>> from pennaview.errors import PennaviewError
+    >>> issubclass(DaskUnavailableError, PennaviewError), issubclass(DaskUnavailableError, ImportError)
+    (True, True)
+    """
 
 
 def run_dask(jobs: Sequence[Job], scheduler: str, emit: Callable[[int, JobResult], None]) -> None:

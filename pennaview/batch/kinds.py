@@ -8,7 +8,13 @@ __all__ = ["Status", "InputKind", "Engine"]
 
 
 class Status(str, enum.Enum):
-    """A summary row's ``status``."""
+    """A summary row's ``status``.
+
+    Examples
+    --------
+    >>> Status("ok") is Status.OK, Status.ERROR.value, Status.SKIPPED == "skipped"
+    (True, 'error', True)
+    """
 
     OK = "ok"
     SKIPPED = "skipped"  # an up-to-date result from an earlier run was kept
@@ -16,14 +22,26 @@ class Status(str, enum.Enum):
 
 
 class InputKind(str, enum.Enum):
-    """What an input turned out to be."""
+    """What an input turned out to be.
+
+    Examples
+    --------
+    >>> InputKind("cine") is InputKind.CINE, [k.value for k in InputKind]
+    (True, ['still', 'cine'])
+    """
 
     STILL = "still"  # one image: DIR/<name>.json
     CINE = "cine"  # a loop: DIR/<name>.csv
 
 
 class Engine(str, enum.Enum):
-    """What runs the jobs; :func:`pennaview.batch.run_job` is the same for both."""
+    """What runs the jobs; :func:`pennaview.batch.run_job` is the same for both.
+
+    Examples
+    --------
+    >>> Engine("dask") is Engine.DASK, Engine.LOCAL.value
+    (True, 'local')
+    """
 
     LOCAL = "local"  # a process pool on this machine (concurrent.futures), nothing to start
     DASK = "dask"  # a Dask distributed cluster reached through its scheduler's address

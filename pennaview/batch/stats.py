@@ -53,6 +53,15 @@ class FrameSummary:
     fascicles_rise : str
         The fascicles' direction (:func:`rise_text`): ``right``, ``left``, both with counts
         when the frames disagree, or ``""`` when no frame says.
+
+    Examples
+    --------
+    >>> s = FrameSummary(frames=3, unmeasured_frames=1, warnings="dark (2 frames)", fascicles_rise="right")
+    >>> back = FrameSummary.from_dict(s.to_dict())  # stats keys a record lacks come back as None
+    >>> back.frames, back.warnings, back.stats == dict.fromkeys(STAT_COLUMNS)
+    (3, 'dark (2 frames)', True)
+    >>> s.to_dict()["frames"], s.to_dict()["fascicles_rise"]
+    (3, 'right')
     """
 
     frames: int

@@ -48,6 +48,15 @@ class LoopDirectionParams:
         (three: one or two frames are the measurement's own slips, warned per frame).
     min_run_share : float
         ... and when it is at least this share of the measured frames (0..1).
+
+    Examples
+    --------
+    >>> LoopDirectionParams()
+    LoopDirectionParams(min_run_frames=3, min_run_share=0.05)
+    >>> d = loop_direction([1.0] * 10 + [-1.0] * 4 + [1.0] * 6, rise="right", source="loop",
+    ...                    params=LoopDirectionParams(min_run_frames=5))
+    >>> d.runs_against
+    ()
     """
 
     min_run_frames: int = 3
@@ -80,6 +89,16 @@ class LoopDirection:
         The frames' evidence is decisively against ``rise``: measure again the other way.
     revised : bool
         The loop was measured again after the first pass's direction was overturned.
+
+    Examples
+    --------
+    >>> d = loop_direction([1.0] * 10 + [-1.0] * 4 + [1.0] * 6, rise="right", source="loop")
+    >>> d.rise, d.other, d.frames_agree, d.frames_against, d.runs_against, d.flip
+    ('right', 'left', 16, 4, ((10, 13),), False)
+    >>> d.describe()
+    'fascicles rise to the right in every frame, decided from all frames (16 of 20 measured frames lean that way)'
+    >>> len(d.warnings)
+    1
     """
 
     rise: str

@@ -35,6 +35,22 @@ class CineProgress(Protocol):
     ``start`` once the input is open, with the frames it announces (``None``: unknown);
     ``step`` after each frame's row is written; ``done`` once, when the frames end (before
     the series is tracked) or the run stops.
+
+    Examples
+    --------
+    Any object with these three methods will do:
+
+    >>> import tempfile, pathlib
+    >>> import numpy as np
+    >>> from pennaview.phantom import make_phantom
+    >>> class Dots:
+    ...     def start(self, n_frames): print("start", end=" ")
+    ...     def step(self, result): print(".", end="")
+    ...     def done(self): print(" done")
+    >>> loop = np.stack([make_phantom(shape=(240, 280), thickness_px=120, seed=1).pixels] * 2)
+    >>> _ = write_cine_csv(loop, pathlib.Path(tempfile.mkdtemp()) / "loop.csv", fps_hz=30.0, workers=1,
+    ...                    progress=Dots())
+    start .. done
     """
 
     def start(self, n_frames: int | None) -> None: ...
@@ -63,6 +79,17 @@ class CineCsv:
     direction : LoopDirection or None
         The one direction every frame was measured with and how it was decided; ``None`` when
         no frame could be measured.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> import numpy as np
+    >>> from pennaview.phantom import make_phantom
+    >>> loop = np.stack([make_phantom(shape=(240, 280), thickness_px=120, fascicle_angle_deg=a, seed=1).pixels
+    ...                  for a in (18.0, 19.0, 20.0)])
+    >>> done = write_cine_csv(loop, pathlib.Path(tempfile.mkdtemp()) / "loop.csv", fps_hz=30.0, workers=1)
+    >>> done.path.name, done.rows, len(done.series), done.tracked is not None, done.direction.rise, done.warnings
+    ('loop.csv', 3, 3, True, 'right', ())
     """
 
     path: Path

@@ -54,6 +54,15 @@ class TrackLimits:
         contraction changes pennation by 20 deg in 0.3 s, so frames 0.1 s or more apart (a loop
         below 10 Hz, or frames sampled from a recording) can differ by anything a muscle does,
         and smoothing them would only blur real changes (:func:`too_sparse`).
+
+    Examples
+    --------
+    >>> TrackLimits().angle_deg_per_s, TrackLimits().max_interval_s
+    (300.0, 0.1)
+    >>> TrackLimits(max_interval_s=0)
+    Traceback (most recent call last):
+    ...
+    ValueError: `max_interval_s` must be a positive number, got 0
     """
 
     angle_deg_per_s: float = 300.0
@@ -137,6 +146,37 @@ class TrackedSeries:
     string per frame (empty when none): the single-frame values that were refused as jumps no
     muscle makes (:class:`TrackLimits`); the raw value stays in the CSV's ``*_raw_*`` column.
     ``refused`` maps each quantity of :data:`SMOOTHED` to its boolean per-frame mask of them.
+
+    Attributes
+    ----------
+    fascicle_angle_deg, pennation_angle_deg : ndarray, shape (n,)
+        Degrees; pennation is the tracked fascicle angle minus the tracked deep-aponeurosis angle.
+    superficial_aponeurosis_angle_deg, deep_aponeurosis_angle_deg : ndarray, shape (n,)
+        Degrees, analysis frame, counter-clockwise positive.
+    thickness_px, fascicle_length_px : ndarray, shape (n,)
+        Pixels.
+    thickness_mm, fascicle_length_mm : ndarray, shape (n,)
+        Millimetres (the pixel values times each frame's scale; NaN without one).
+    fascicle_angle_sd_deg : ndarray, shape (n,)
+        Posterior standard deviation of the tracked fascicle angle, degrees.
+    warnings : tuple of str, length n
+    refused : dict of str to ndarray of bool, shape (n,)
+
+    Examples
+    --------
+    >>> from pennaview.phantom import make_phantom
+    >>> from pennaview.cine.stream import analyse_cine
+    >>> loop = np.stack([make_phantom(shape=(240, 280), thickness_px=120, fascicle_angle_deg=a, seed=1).pixels
+    ...                  for a in (18.0, 20.0, 22.0)])
+    >>> s = CineSeries()
+    >>> with analyse_cine(loop, fps_hz=30.0, workers=1) as run:
+    ...     for fr in run:
+    ...         s.append(fr)
+    >>> tracked = track_series(s)
+    >>> tracked.fascicle_angle_deg.shape, bool(np.all(np.abs(tracked.fascicle_angle_deg - 20.0) < 3.0))
+    ((3,), True)
+    >>> "pennation_angle_deg" in tracked.as_dict(), tracked.warnings
+    (True, ('', '', ''))
     """
 
     fascicle_angle_deg: np.ndarray

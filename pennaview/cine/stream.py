@@ -69,7 +69,13 @@ _MAX_REFERENCE_TRIES = 10
 
 
 class Parallel(str, enum.Enum):
-    """How frames are spread over cores."""
+    """How frames are spread over cores.
+
+    Examples
+    --------
+    >>> Parallel("threads") is Parallel.THREADS, Parallel.PROCESSES.value
+    (True, 'processes')
+    """
 
     PROCESSES = "processes"
     THREADS = "threads"
@@ -91,6 +97,14 @@ class FrameResult:
     warnings : tuple of str
         Frame-level problems (unreadable, measurement failed); the measurement's own warnings
         are in ``measurement.warnings``. :attr:`all_warnings` joins both.
+
+    Examples
+    --------
+    A frame that could not be read:
+
+    >>> fr = FrameResult(3, 0.1, None, ("frame 3: unreadable",))
+    >>> fr.measurement is None, fr.all_warnings
+    (True, ('frame 3: unreadable',))
     """
 
     index: int
@@ -146,6 +160,18 @@ class CineRun:
         ``"given"`` or ``"loop"``.
     warnings : list of str
         Run-level warnings (a truncated source, a field not found).
+
+    Examples
+    --------
+    >>> from pennaview.phantom import make_phantom
+    >>> loop = np.stack([make_phantom(shape=(240, 280), thickness_px=120, fascicle_angle_deg=a, seed=1).pixels
+    ...                  for a in (18.0, 20.0)])  # (frames, rows, cols)
+    >>> with analyse_cine(loop, fps_hz=10.0, workers=1) as run:
+    ...     results = list(run)
+    ...     print(run.rise, run.rise_source, run.roi is not None)
+    right loop True
+    >>> [(fr.index, fr.time_s, round(float(np.degrees(fr.measurement.fascicle_angle_rad)))) for fr in results]
+    [(0, 0.0, 18), (1, 0.1, 20)]
     """
 
     def __init__(self, gen_factory, source, *, owns_source: bool, executor: Executor | None,

@@ -70,6 +70,15 @@ class TrackParams:
         than ``refuse_k`` robust standard deviations from the track **and** further than the
         quantity can move in one frame interval (``max_rate`` of :func:`smooth_series`). Four
         standard deviations: a Gaussian measurement error reaches it once in 16,000 frames.
+
+    Examples
+    --------
+    >>> TrackParams().huber_k, TrackParams().smoothness is None
+    (2.0, True)
+    >>> TrackParams(iterations=0)
+    Traceback (most recent call last):
+    ...
+    ValueError: `iterations` must be at least 1, got 0
     """
 
     smoothness: float | None = None
@@ -109,6 +118,12 @@ class Track:
     refused : ndarray of bool, shape (n,)
         Frames whose value was refused as a jump no muscle makes (see ``TrackParams.refuse_k``);
         they do not pull the track (weight 0).
+
+    Examples
+    --------
+    >>> tr = smooth_series(np.arange(10) / 30.0, np.full(10, 5.0), params=TrackParams(smoothness=0.01))
+    >>> tr.value.shape, float(tr.value[3]), tr.smoothness, bool(tr.refused.any())
+    ((10,), 5.0, 0.01, False)
     """
 
     value: np.ndarray

@@ -111,6 +111,16 @@ class Comparison:
     simulation : the :class:`~pennaview.models.SimulationResult` behind the prediction.
     dense : ``(time_s (m,), alpha_rad (n_parts, m), fibre_length_m (n_parts, m))``: the model
         sampled densely between the frames, for drawing.
+
+    Examples
+    --------
+    >>> t = np.arange(6) / 50.0
+    >>> s = MeasuredSeries.from_arrays(time_s=t, pennation_deg=15.0 + 0 * t, thickness_mm=20.0 + 0 * t)
+    >>> c = compare(s, model="ww-uni", p_n=50.0, f_ext_n=10.0)
+    >>> c.model.value, c.from_frame, c.status == "ok", len(c.parts), c.frame.tolist()
+    ('ww-uni', 0, True, 1, [0, 1, 2, 3, 4, 5])
+    >>> round(c.initial[0].alpha_p0_deg, 2), bool(c.pennation_mae_deg > 0), c.summary()["frames"]
+    (15.0, True, 6)
     """
 
     model: ModelKind

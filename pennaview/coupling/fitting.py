@@ -53,6 +53,17 @@ class FitResult:
     n_frames : residuals used.
     success, message, nfev : from :func:`scipy.optimize.least_squares`.
     comparison : the :class:`Comparison` with the fitted loads.
+
+    Examples
+    --------
+    >>> from pennaview.coupling.series import MeasuredSeries
+    >>> t = np.arange(6) / 50.0
+    >>> s = MeasuredSeries.from_arrays(time_s=t, pennation_deg=15.0 + 0 * t, thickness_mm=20.0 + 0 * t)
+    >>> f = fit(s, p_n=50.0, f_ext_n=10.0)
+    >>> f.success, f.fitted_f_ext, f.n_frames, f.f_ext_n, bool(f.residual_rms_deg < f.initial_residual_rms_deg)
+    (True, False, 5, 10.0, True)
+    >>> sorted(f.to_dict())[:3], f.comparison.frame.size
+    (['f_ext_n', 'f_ext_sd_n', 'fitted_f_ext'], 6)
     """
 
     p_n: float

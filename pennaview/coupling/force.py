@@ -63,6 +63,14 @@ class ForceEstimate:
     f_ext_n : external force assumed (a step at the start frame).
     thickness_deviation_frac : ``(measured thickness - tt) / tt``.
     status, message : outcome of problem 1.
+
+    Examples
+    --------
+    >>> t = np.arange(6) / 50.0
+    >>> s = MeasuredSeries.from_arrays(time_s=t, pennation_deg=15.0 + 0 * t, thickness_mm=20.0 + 0 * t)
+    >>> est = estimate_force(s, f_ext_n=10.0)
+    >>> est.status == "ok", est.p_n.shape, est.from_frame, est.f_ext_n, est.thickness_max_abs_deviation_pct
+    (True, (6,), 0, 10.0, 0.0)
     """
 
     initial: InitialConditions

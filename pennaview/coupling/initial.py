@@ -58,6 +58,12 @@ class InitialConditions:
     fascicle_length_measured_m : the measured fascicle length, or None when it was not measured.
     fascicle_length_diff_m : ``measured - l0``, or None.
     mm_per_px : the scale used.
+
+    Examples
+    --------
+    >>> ic = InitialConditions(math.radians(20.0), 0.02, 0.02 / math.sin(math.radians(20.0)), None, None, 0.1)
+    >>> round(ic.alpha_p0_deg, 3), ic.to_dict()["l0_m"], ic.to_dict()["fascicle_length_measured_m"]
+    (20.0, 0.0584761, None)
     """
 
     alpha_p0_rad: float

@@ -41,6 +41,14 @@ class MeasuredSeries:
         truncated source), also appended to the last frame's.
     direction : :class:`pennaview.cine.direction.LoopDirection` or None
         The one fascicle direction the frames were measured with, and how it was decided.
+
+    Examples
+    --------
+    >>> s = MeasuredSeries.from_arrays(time_s=[0.0, 0.02], pennation_deg=[15.0, None], thickness_mm=[20.0, 20.0])
+    >>> s.n_frames, s.tracked, s.roi, [round(float(v), 4) for v in s.pennation_rad]
+    (2, False, None, [0.2618, nan])
+    >>> round(float(s.fascicle_length_m[0]), 4)  # thickness / sin(pennation) when not given
+    0.0773
     """
 
     frame: np.ndarray

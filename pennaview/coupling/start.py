@@ -45,6 +45,17 @@ class ImageStart:
     measurements : the measurement of each region (without fascicle segments: ``segments_px``
         is empty).
     source : the image path (and frame).
+
+    Examples
+    --------
+    >>> from pennaview.phantom import make_phantom
+    >>> st = from_image(make_phantom(shape=(240, 280), thickness_px=120, fascicle_angle_deg=18.0, seed=3).pixels,
+    ...                 mm_per_px=0.1)
+    >>> len(st.initial), len(st.measurements), len(st.measurements[0].segments_px)
+    (1, 1, 0)
+    >>> d = st.to_dict()
+    >>> d["source"], d["scale_source"], round(d["initial"]["tt_m"], 3)
+    ('array', 'given', 0.012)
     """
 
     model: object

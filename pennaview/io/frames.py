@@ -46,6 +46,14 @@ FRAME_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".dcm", ".di
 
 
 class FrameSourceKind(enum.Enum):
+    """What kind of cine input a :class:`FrameSource` reads.
+
+    Examples
+    --------
+    >>> FrameSourceKind("tiff-stack") is FrameSourceKind.TIFF_STACK, [k.value for k in FrameSourceKind]
+    (True, ['video', 'dicom', 'tiff-stack', 'folder'])
+    """
+
     VIDEO = "video"
     DICOM = "dicom"
     TIFF_STACK = "tiff-stack"
@@ -53,7 +61,20 @@ class FrameSourceKind(enum.Enum):
 
 
 class TimingSource(enum.Enum):
-    """Where the frame times come from."""
+    """Where the frame times come from.
+
+    Examples
+    --------
+    A folder of frames has no timestamps, so a given ``fps_hz`` sets the times:
+
+    >>> import tempfile, pathlib, cv2
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> for k in range(2):
+    ...     _ = cv2.imwrite(str(d / f"f{k}.png"), np.zeros((8, 8), np.uint8))
+    >>> with open_frames(d, fps_hz=20) as src:
+    ...     print(src.timing is TimingSource.FPS, src.frame_rate_hz)
+    True 20.0
+    """
 
     SOURCE = "source"  # the file's own timestamps or frame rate
     FPS = "fps"  # the caller's ``fps_hz``
@@ -74,6 +95,14 @@ class Frame:
     error : str or None
         Why the frame could not be read, or (with ``image`` None, as the last frame of a
         video) a warning that the stream ended early.
+
+    Examples
+    --------
+    >>> f = Frame(0, 0.0, Image(np.zeros((8, 8), np.float32)))
+    >>> f.image.shape, f.error
+    ((8, 8), None)
+    >>> Frame(1, 0.04, None, "frame 1: unreadable").image is None
+    True
     """
 
     index: int
@@ -125,6 +154,20 @@ class FrameSource:
     timing : TimingSource
     warnings : tuple of str
         What the caller should be told about the source (a given ``fps_hz`` it overrides).
+
+    Examples
+    --------
+    A folder of PNG frames (:func:`open_frames` opens every kind):
+
+    >>> import tempfile, pathlib, cv2
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> for k in range(3):
+    ...     _ = cv2.imwrite(str(d / f"f{k}.png"), np.full((8, 8), 40 * k, np.uint8))
+    >>> with open_frames(d, fps_hz=20) as src:
+    ...     print(src.kind.value, src.n_frames, [f.name for f in src.files])
+    ...     print([(f.index, f.time_s, f.image.shape) for f in src])
+    folder 3 ['f0.png', 'f1.png', 'f2.png']
+    [(0, 0.0, (8, 8)), (1, 0.05, (8, 8)), (2, 0.1, (8, 8))]
     """
 
     def __init__(

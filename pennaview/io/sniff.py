@@ -17,7 +17,15 @@ HEAD_BYTES = 4096
 
 
 class Format(enum.Enum):
-    """What a file holds, as far as its leading bytes tell."""
+    """What a file holds, as far as its leading bytes tell.
+
+    Examples
+    --------
+    >>> sniff_bytes(b"%PDF-1.7" + bytes(24)), sniff_bytes(b"hello world")
+    (<Format.PDF: 'PDF'>, <Format.TEXT: 'text'>)
+    >>> Format("DICOM") is Format.DICOM, Format.UNKNOWN.value
+    (True, 'unrecognised binary data')
+    """
 
     PNG = "PNG"
     JPEG = "JPEG"

@@ -24,7 +24,7 @@ Examples
 ...                 params={"fps": 30}, summary={"frames": 2})
 >>> obj = json.loads((d / "t.json").read_text())
 >>> obj["rows"][0], obj["rows"][1]["angle_deg"], obj["params"]
-({'frame': 0, 'angle_deg': 12.5, 'warning': ''}, None, {'fps': 30})
+({'frame': 0, 'angle_deg': 12.5, 'warning': None}, None, {'fps': 30})
 >>> table_format(d / "t.txt", option="--out")
 Traceback (most recent call last):
 ...

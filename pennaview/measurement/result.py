@@ -37,7 +37,13 @@ CONTRACT_KEYS = (
 
 
 class Rise(str, enum.Enum):
-    """Which way the fascicles rise on screen: ``right`` (lower-left to upper-right) or ``left``."""
+    """Which way the fascicles rise on screen: ``right`` (lower-left to upper-right) or ``left``.
+
+    Examples
+    --------
+    >>> Rise("left") is Rise.LEFT, Rise.RIGHT == "right", Rise.RIGHT.value
+    (True, True, 'right')
+    """
 
     RIGHT = "right"
     LEFT = "left"

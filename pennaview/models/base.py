@@ -25,7 +25,13 @@ DEG = math.pi / 180.0
 
 
 class ModelKind(str, enum.Enum):
-    """The paper's six models and ``thelen``, with the names the CLI and ``table2 --json`` use."""
+    """The paper's six models and ``thelen``, with the names the CLI and ``table2 --json`` use.
+
+    Examples
+    --------
+    >>> ModelKind("ww-bi") is ModelKind.WW_BI, ModelKind.THELEN == "thelen", len(ModelKind)
+    (True, True, 7)
+    """
 
     WW_UNI = "ww-uni"
     BZ_UNI = "bz-uni"
@@ -41,6 +47,11 @@ class Problem(enum.IntEnum):
 
     1: given ``x(t)`` and ``F_ext(t)`` find ``P(t)``; 2: given ``x(t)`` and ``P(t)`` find
     ``F_ext(t)``; 3: given ``F_ext(t)`` and ``P(t)`` find ``x(t)`` (the paper's simulations).
+
+    Examples
+    --------
+    >>> Problem(3) is Problem.DISPLACEMENT, int(Problem.INTERNAL_FORCE), Problem.EXTERNAL_FORCE.name
+    (True, 1, 'EXTERNAL_FORCE')
     """
 
     INTERNAL_FORCE = 1

@@ -64,7 +64,17 @@ TABLE1_BZ = {
 
 
 class BZLaw(str, enum.Enum):
-    """Readings of ``K_j = k_j x_j**2``, ``C_j = c_j xdot_j**2`` used by ``table1()``."""
+    """Readings of ``K_j = k_j x_j**2``, ``C_j = c_j xdot_j**2`` used by ``table1()``.
+
+    Examples
+    --------
+    >>> from pennaview.models import simulate
+    >>> BZLaw("cubic") is BZLaw.CUBIC, BZLaw.LINEAR_PLUS_CUBIC.value
+    (True, 'linear+cubic')
+    >>> r = simulate(UnipennateBZ.table1(law=BZLaw.LINEAR))  # problem 3, Table 1 loads, 1 s
+    >>> r.status == "ok", round(r.final["alpha_deg"], 2)
+    (True, 16.07)
+    """
 
     LINEAR_PLUS_CUBIC = "linear+cubic"  # default: Table 1 K, C corrected by k d^2, c ddot^2
     CUBIC = "cubic"                      # K = k d^2, C = c ddot^2 only

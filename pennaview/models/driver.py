@@ -43,7 +43,13 @@ __all__ = ["RunStatus", "Event", "FastPath", "Setup", "Integration", "Loads", "M
 
 
 class RunStatus(str, enum.Enum):
-    """How a run ended (a ``str`` enum: ``RunStatus.OK == "ok"``)."""
+    """How a run ended (a ``str`` enum: ``RunStatus.OK == "ok"``).
+
+    Examples
+    --------
+    >>> RunStatus.OK == "ok", RunStatus("geometric_limit") is RunStatus.GEOMETRIC_LIMIT
+    (True, True)
+    """
 
     OK = "ok"
     GEOMETRIC_LIMIT = "geometric_limit"
@@ -92,6 +98,15 @@ class Setup:
         (a model whose solution can blow up physically); without it that is an
         :class:`IntegratorError`.
     runaway_text : the rest of that message (why, and what to do).
+
+    Examples
+    --------
+    A toy problem, ``dx/dt = -x`` from ``x = 1``:
+
+    >>> s = Setup(("x_m",), np.array([1.0]), lambda t, y: -y, outputs=lambda t, y: {"t_s": t, "x_m": y[0]})
+    >>> run = integrate(s, np.linspace(0.0, 1.0, 11))
+    >>> run.status, round(float(run.y[0, -1]), 5)  # exp(-1)
+    (<RunStatus.OK: 'ok'>, 0.36788)
     """
 
     state_names: tuple[str, ...]
@@ -109,7 +124,32 @@ class Setup:
 class Integration:
     """What :func:`integrate` returns: output times and states (the terminal event's time
     appended when it lies past the last output time), status, message, and the number of
-    right-hand-side evaluations."""
+    right-hand-side evaluations.
+
+    Attributes
+    ----------
+    t : ndarray, shape (m,)
+        Output times, s.
+    y : ndarray, shape (n_state, m)
+        States at those times, in the order of ``Setup.state_names``.
+    status : RunStatus
+    message : str
+        Why the run stopped early (``""`` when it did not).
+    nfev : int
+        Right-hand-side evaluations.
+
+    Examples
+    --------
+    A run stopped by a terminal event: its time is appended to the output times.
+
+    >>> stop = Event(lambda t, y: y[0] - 0.5, RunStatus.GEOMETRIC_LIMIT, "x fell to 0.5")
+    >>> s = Setup(("x_m",), np.array([1.0]), lambda t, y: -y, outputs=lambda t, y: {}, events=(stop,))
+    >>> run = integrate(s, np.linspace(0.0, 1.0, 11))
+    >>> run.status == "geometric_limit", run.t.size, run.y.shape, round(float(run.t[-1]), 4)  # ln 2
+    (True, 8, (1, 8), 0.6931)
+    >>> run.message
+    'stopped at t = 0.693147 s: x fell to 0.5'
+    """
 
     t: np.ndarray
     y: np.ndarray
@@ -132,7 +172,18 @@ class Loads:
 
 @runtime_checkable
 class MuscleModel(Protocol):
-    """What :func:`~pennaview.models.simulate` needs of a model."""
+    """What :func:`~pennaview.models.simulate` needs of a model.
+
+    Examples
+    --------
+    Every model of :mod:`pennaview.models` satisfies it (checked at run time):
+
+    >>> from pennaview.models import UnipennateWW, Thelen2003
+    >>> isinstance(UnipennateWW.table1(), MuscleModel), Thelen2003.table1().state_names[:2]
+    (True, ('activation', 'fibre_length_m'))
+    >>> isinstance(object(), MuscleModel)
+    False
+    """
 
     kind: object
 
@@ -182,12 +233,36 @@ def integrate(setup: Setup, t_eval: np.ndarray, *, rtol: float = 1e-7, atol: flo
               method: str = "LSODA") -> Integration:
     """Integrate ``setup`` from ``t_eval[0]`` to ``t_eval[-1]`` with output at ``t_eval``.
 
+    Parameters
+    ----------
+    setup : Setup
+    t_eval : array_like, shape (n,)
+        Output times, s, increasing.
+    rtol, atol : float
+        Relative and absolute tolerances of the integrator.
+    method : str
+        A :func:`scipy.integrate.solve_ivp` method; with ``"LSODA"`` a :class:`FastPath` is
+        tried first (``odeint``).
+
+    Returns
+    -------
+    Integration
+        ``y`` has shape ``(len(setup.state_names), m)``; ``m`` is ``n``, or fewer plus one
+        when a terminal event stopped the run.
+
     Raises
     ------
     IntegratorError
         The integrator failed or produced non-finite values.
     GeometricLimitError
         The state stopped being finite inside a right-hand side that declares a ``runaway``.
+
+    Examples
+    --------
+    >>> s = Setup(("x_m",), np.array([1.0]), lambda t, y: -y, outputs=lambda t, y: {})
+    >>> run = integrate(s, np.linspace(0.0, 2.0, 5))
+    >>> run.t.tolist(), [round(float(v), 4) for v in run.y[0]]
+    ([0.0, 0.5, 1.0, 1.5, 2.0], [1.0, 0.6065, 0.3679, 0.2231, 0.1353])
     """
     t_eval = np.asarray(t_eval, dtype=float)
     y0 = np.asarray(setup.y0, dtype=float)

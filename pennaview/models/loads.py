@@ -106,6 +106,14 @@ class Function(Signal):
     f : callable, ``f(t) -> float``.
     derivatives : optional tuple of callables for the 1st, 2nd, 3rd derivative.
     h_s : finite-difference step used when a derivative callable is missing.
+
+    Examples
+    --------
+    >>> f = Function(math.sin)
+    >>> round(f.value(0.5), 6), round(f.derivative(0.0), 6)  # the derivative by central differences
+    (0.479426, 1.0)
+    >>> Function(math.sin, derivatives=(math.cos,)).derivative(0.0)
+    1.0
     """
 
     f: Callable[[float], float]
@@ -138,6 +146,16 @@ class Sampled(Signal):
     values : ``(n,)`` finite values.
 
     Outside the sampled span the end values (and zero derivatives) hold.
+
+    Examples
+    --------
+    >>> s = Sampled([0.0, 0.5, 1.0], [0.0, 10.0, 10.0])
+    >>> s.value(0.5), s.sample(np.array([0.0, 0.25])).tolist(), s.value(2.0), s.derivative(2.0)
+    (10.0, [0.0, 5.0], 10.0, 0.0)
+    >>> Sampled([0.0, 0.0], [1.0, 2.0])
+    Traceback (most recent call last):
+    ...
+    pennaview.errors.ModelParameterError: sampled series: times must be strictly increasing
     """
 
     t_s: np.ndarray

@@ -97,6 +97,14 @@ class Thelen2003:
     l_mt0_m : musculotendon length at ``x = 0``; default ``l_slack + l_opt cos(alpha_opt)``
         (tendon just slack, fibre at its optimal length).
     a0 : activation at ``t = 0``; default ``a_min``.
+
+    Examples
+    --------
+    >>> m = Thelen2003.table1()
+    >>> m.F_max_n, m.l_opt_m, round(math.degrees(m.alpha_opt_rad), 3), round(m.lmt0_m, 6), m.kind.value
+    (572.1, 0.1524, 15.0, 0.337707, 'thelen')
+    >>> Thelen2003(F_max_n=500.0, l_opt_m=0.1, l_slack_m=0.2, alpha_opt_rad=0.2, m_kg=0.021).m_kg
+    0.021
     """
 
     F_max_n: float
@@ -388,6 +396,23 @@ def fibre_state(model: Thelen2003, *, activation, fibre_length_m, musculotendon_
     length ``l_MT``, returns ``active_fl``, ``passive_fl``, ``tendon`` (normalised tendon
     force), ``norm_fibre_velocity`` (what the force equilibrium gives), ``pennation_rad``.
 
+    Parameters
+    ----------
+    model : Thelen2003
+    activation : float or array_like
+        Activation, 0..1 (dimensionless).
+    fibre_length_m : float or array_like
+        Fibre length, m.
+    musculotendon_length_m : float or array_like
+        Musculotendon length, m. The three broadcast against each other.
+
+    Returns
+    -------
+    dict of str to ndarray, shape (n,)
+        The five quantities above, one value per broadcast state (``n`` = their size);
+        forces normalised by ``F_max_n``, velocities in optimal lengths per second,
+        ``pennation_rad`` in radians.
+
     Examples
     --------
     >>> m = Thelen2003.table1()
@@ -425,13 +450,33 @@ def static_equilibrium(model: Thelen2003, *, activation: float, l_mt_m: float) -
     """Fibre length and forces in static equilibrium (fibre velocity 0) at ``l_mt_m``.
 
     Solves ``F_T(l_MT - l cos(alpha)) = F_max (a f_L(l) + f_PE(l)) cos(alpha)`` for ``l``
-    (OpenSim's ``computeInitialFiberEquilibrium`` at zero lengthening speed). Returns
-    ``fibre_length_m``, ``tendon_force_n``, ``alpha_deg``, ``tendon_length_m``.
+    (OpenSim's ``computeInitialFiberEquilibrium`` at zero lengthening speed).
+
+    Parameters
+    ----------
+    model : Thelen2003
+    activation : float
+        Activation, clipped to ``a_min..1``.
+    l_mt_m : float
+        Musculotendon length, m.
+
+    Returns
+    -------
+    dict of str to float
+        ``fibre_length_m`` (m), ``tendon_force_n`` (N), ``alpha_deg`` (the pennation, degrees)
+        and ``tendon_length_m`` (m).
 
     Raises
     ------
     GeometricLimitError
         No equilibrium before the maximum pennation (``l_mt_m`` too short for the fibre).
+
+    Examples
+    --------
+    >>> m = Thelen2003.table1()
+    >>> eq = static_equilibrium(m, activation=1.0, l_mt_m=m.lmt0_m)
+    >>> {k: round(v, 4) for k, v in eq.items()}
+    {'fibre_length_m': 0.1452, 'tendon_force_n': 547.8983, 'alpha_deg': 15.7588, 'tendon_length_m': 0.1979}
     """
     fibre, _ = _make_core(model)
     a = min(max(float(activation), model.a_min), 1.0)
@@ -454,7 +499,25 @@ def static_equilibrium(model: Thelen2003, *, activation: float, l_mt_m: float) -
 
 def fibre_length_from_pennation_m(model: Thelen2003, alpha_rad):
     """Fibre length at pennation ``alpha_rad`` (fixed width: ``l = l_opt sin(alpha_opt) /
-    sin(alpha)``), array in, array out."""
+    sin(alpha)``), array in, array out.
+
+    Parameters
+    ----------
+    model : Thelen2003
+    alpha_rad : float or array_like
+        Pennation angle, radians, in (0, pi/2).
+
+    Returns
+    -------
+    ndarray
+        Fibre length, m, the shape of ``alpha_rad``.
+
+    Examples
+    --------
+    >>> m = Thelen2003.table1()
+    >>> [round(float(v), 5) for v in fibre_length_from_pennation_m(m, np.radians([15.0, 20.0]))]  # l_opt at alpha_opt
+    [0.1524, 0.11533]
+    """
     return model.height_m / np.sin(np.asarray(alpha_rad, dtype=float))
 
 
@@ -463,7 +526,32 @@ def x_from_fibre_length(model: Thelen2003, t_s, fibre_length_m, f_ext_n, *, pass
 
     The tendon carries ``F_T = F_ext + m xddot``; its length follows from the tendon curve, and
     ``x = l_MT0 - l_T - l cos(alpha)``. ``xddot`` is taken from the previous pass (the first
-    uses ``F_T = F_ext``). Returns a :class:`~pennaview.models.loads.Sampled` for problem 1.
+    uses ``F_T = F_ext``).
+
+    Parameters
+    ----------
+    model : Thelen2003
+    t_s : array_like, shape (n,)
+        Sample times, s, strictly increasing.
+    fibre_length_m : array_like, shape (n,)
+        Fibre length at those times, m.
+    f_ext_n : float, callable, (t_s, values) pair or Signal
+        External force, N (anything :func:`~pennaview.models.loads.as_signal` takes).
+    passes : int
+        Passes of the ``xddot`` correction (at least 1).
+
+    Returns
+    -------
+    Sampled
+        ``x(t)``, m, the :class:`~pennaview.models.loads.Sampled` input of problem 1.
+
+    Examples
+    --------
+    >>> m = Thelen2003.table1()
+    >>> t = np.linspace(0.0, 0.2, 11)
+    >>> x = x_from_fibre_length(m, t, fibre_length_from_pennation_m(m, np.radians(15.0 + 10.0 * t)), 0.0)
+    >>> type(x).__name__, bool(abs(x.value(0.0)) < 1e-9), round(x.value(0.2), 5)  # x in m
+    ('Sampled', True, 0.01819)
     """
     t = np.asarray(t_s, dtype=float)
     lm = np.asarray(fibre_length_m, dtype=float)

@@ -54,6 +54,12 @@ class WWPart:
     m1_kg, m2_kg : masses between the fragments.
     K0_n_per_m, K1_n_per_m, K2_n_per_m : stiffness of upper passive, active, lower passive.
     L0_ns_per_m, L1_ns_per_m, L2_ns_per_m : their damping.
+
+    Examples
+    --------
+    >>> p = WWPart.table1(alpha_p0_deg=15.0)
+    >>> round(math.degrees(p.alpha_p0_rad), 3), p.l0_m, round(p.tt_m, 6)  # tt = l0 sin(alpha_p0)
+    (15.0, 0.3429, 0.088749)
     """
 
     alpha_p0_rad: float
