@@ -141,7 +141,7 @@ def compare(
 
     summary = shown.summary()
     summary["predicted_with"] = "fitted" if fitted is not None else "given"
-    summary["tracked"] = not raw
+    summary["tracked"] = all(s.tracked for s in series)  # frames too far apart are not tracked
     summary["mm_per_px"] = series[0].mm_per_px
     if force is not None:
         summary["estimated_step_force_n"] = _r(force.step_force_n)
