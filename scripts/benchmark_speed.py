@@ -3,8 +3,9 @@
 Usage: ``.venv/bin/python scripts/benchmark_speed.py [--repeat N] [--threads K]``
 
 Times a given region (``roi`` passed, so the automatic field finder is not timed) of 512x512
-(the target: at least 100 frames/s, i.e. at most 10 ms) and regions of
-the real images' sizes (514x458 up to 1665x921), single images and cine-style with ``prior``.
+(the measurement issue's target: at most 12 ms) and regions of
+the real images' sizes (514x458 up to 1665x921), single images, cine-style with ``prior``, and
+without the overlay-only fascicle segments (``segments=False``, as cine and batch measure).
 The inputs are phantoms (the timing does not depend on the content much); the real labelled
 images are timed too when ``../shared/data/us-labelled`` is present.
 """
@@ -51,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"OpenCV threads: {cv2.getNumThreads()}; {args.repeat} runs each; load average {load:.1f} "
           f"on {os.cpu_count()} cores (other work inflates wall times; CPU ms is this process only)")
     print(f"{'region (cols x rows)':<22} {'median ms':>10} {'min ms':>8} {'CPU ms':>8} {'prior: median':>14} "
-          f"{'CPU ms':>8} {'frames/s (median)':>18}")
+          f"{'CPU ms':>8} {'frames/s (median)':>18} {'no segments: median':>20}")
     for rows, cols in SIZES:
         thick = 0.5 * rows
         ph = make_phantom(shape=(rows, cols), thickness_px=thick, seed=1)
@@ -59,7 +60,10 @@ def main(argv: list[str] | None = None) -> int:
         first = measure(ph.pixels, roi=roi)
         med, low, cpu = _time(lambda: measure(ph.pixels, roi=roi), args.repeat)
         cmed, _, ccpu = _time(lambda: measure(ph.pixels, roi=roi, prior=first), args.repeat)
-        print(f"{f'{cols} x {rows}':<22} {med:10.2f} {low:8.2f} {cpu:8.2f} {cmed:14.2f} {ccpu:8.2f} {1e3 / med:18.0f}")
+        # as cine, batch and model starts measure: without the overlay-only fascicle segments
+        smed, _, _ = _time(lambda: measure(ph.pixels, roi=roi, segments=False), args.repeat)
+        print(f"{f'{cols} x {rows}':<22} {med:10.2f} {low:8.2f} {cpu:8.2f} {cmed:14.2f} {ccpu:8.2f} {1e3 / med:18.0f}"
+              f" {smed:20.2f}")
     if (DATA / "labels.csv").is_file():
         import csv
 
