@@ -129,6 +129,24 @@ def test_a_loop_whose_first_frame_misleads_is_measured_again_as_cine_does(tmp_pa
         s.close()
 
 
+def test_a_comparison_of_another_loop_is_refused(tmp_path, frames, still):
+    from pennaview.errors import UnsupportedFormatError
+
+    avi = write_avi(tmp_path / "loop.avi", frames, fps=25.0)
+    rows = "".join(f"{k},{k / 25:.4f},20,20,\n" for k in range(len(frames) + 4))
+    longer = tmp_path / "longer.csv"
+    longer.write_text("frame,time_s,pennation_measured_deg,pennation_predicted_deg,warning\n" + rows)
+    with pytest.raises(UnsupportedFormatError, match="another loop's comparison"):
+        ViewSession(avi, ViewOptions(workers=1, compare=longer))
+    slower = tmp_path / "slower.csv"  # the same frames at 10 Hz
+    slower.write_text("frame,time_s,pennation_measured_deg,pennation_predicted_deg,warning\n"
+                      + "".join(f"{k},{k / 10:.4f},20,20,\n" for k in range(len(frames))))
+    with pytest.raises(UnsupportedFormatError, match="frame 1 is at 0.1 s"):
+        ViewSession(avi, ViewOptions(workers=1, compare=slower))
+    with pytest.raises(UnsupportedFormatError, match="belongs to a loop"):
+        ViewSession(still, ViewOptions(compare=slower))
+
+
 def test_compare_csv(tmp_path):
     good = tmp_path / "c.csv"
     good.write_text("frame,time_s,pennation_measured_deg,pennation_predicted_deg,warning\n0,0,20,20,\n1,0.04,21,20.5,\n")

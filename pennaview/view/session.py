@@ -70,6 +70,21 @@ class ViewOptions:
     compare: Path | None = None
 
 
+def _check_compare_fits(compare: dict, path, kind: str, n_frames: int | None, frame_rate_hz: float | None) -> None:
+    """A ``--compare`` table must be this loop's: its frames inside the loop, at the loop's times."""
+    if kind != "loop":
+        raise UnsupportedFormatError(f"--compare {path}: a comparison belongs to a loop, not a still image")
+    frames = compare["frame"]
+    if n_frames is not None and frames and max(frames) >= n_frames:
+        raise UnsupportedFormatError(f"--compare {path} has frames up to {max(frames)}, but the loop has "
+                                     f"{n_frames}: it is another loop's comparison")
+    if frame_rate_hz:
+        for k, t in zip(frames, compare["time_s"]):
+            if t is not None and abs(t - k / frame_rate_hz) > 1.0 / frame_rate_hz:
+                raise UnsupportedFormatError(f"--compare {path}: frame {k} is at {t:g} s there, but at "
+                                             f"{k / frame_rate_hz:g} s in the loop: it is another loop's comparison")
+
+
 def read_compare_csv(path: Path) -> dict:
     """The measured and predicted pennation of a ``pennaview compare`` CSV, by frame.
 
@@ -197,6 +212,8 @@ class ViewSession:
                 self.mm_per_px, self.scale_source = found.mm_per_px, found.source
         if self.roi is not None:
             self.roi.validate(self.shape)
+        if self.compare is not None:
+            _check_compare_fits(self.compare, options.compare, self.kind, self.n_frames, self.frame_rate_hz)
         # The first frame at once: its overlay is ready before the page asks.
         self.first = self._measure(0, self.roi, self.rise)
         # A loop's region is fixed on its first frame, as `cine` fixes it.
