@@ -29,12 +29,13 @@ Examples
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LoopDirection", "LoopDirectionParams", "loop_direction"]
+__all__ = ["LoopDirection", "LoopDirectionParams", "loop_direction", "run_direction", "can_read_again"]
 
 
 @dataclass(frozen=True)
@@ -199,3 +200,33 @@ def loop_direction(
     if flip:
         runs = []  # the loop is measured again the other way; these runs are then its own
     return LoopDirection(rise, source, m, agree, against, total, tuple(runs), flip, revised)
+
+
+def run_direction(run, series, *, revised: bool = False) -> LoopDirection | None:
+    """:func:`loop_direction` of a finished pass: a run's direction (``CineRun.rise`` and
+    ``rise_source``) weighed against the evidence of its frames (a ``CineSeries``); ``None``
+    when no frame could set the direction.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> series = SimpleNamespace(direction_evidence=[-1.0, -0.5, 0.2], frame_index=[0, 1, 2])
+    >>> run_direction(SimpleNamespace(rise="left", rise_source="loop"), series).flip
+    True
+    """
+    if run.rise is None:
+        return None
+    return loop_direction(series.direction_evidence, rise=run.rise, source=run.rise_source,
+                          frame_index=series.frame_index, revised=revised)
+
+
+def can_read_again(source) -> bool:
+    """Whether a loop's frames can be read a second time, to measure them again the other way
+    (a path, or frames held in a sequence; not an open stream).
+
+    Examples
+    --------
+    >>> can_read_again("loop.avi"), can_read_again(iter([]))
+    (True, False)
+    """
+    return isinstance(source, (str, os.PathLike, Sequence))

@@ -15,12 +15,12 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
-from pennaview.cine.direction import LoopDirection, loop_direction
+from pennaview.cine.direction import LoopDirection, can_read_again, run_direction
 from pennaview.cine.series import CineSeries, TrackedSeries, too_sparse, track_series
 from pennaview.cine.stream import FrameResult, Parallel, analyse_cine
 from pennaview.cine.table import CineCsvWriter
@@ -176,7 +176,7 @@ def write_cine_csv(
     verdict = first.direction
     if first.error is not None:
         return _stopped(first, on_stop)
-    if verdict is not None and verdict.flip and _reopenable(source_or_path):
+    if verdict is not None and verdict.flip and can_read_again(source_or_path):
         # most frames lean against the reference frame's direction: measure the loop again the
         # other way; until that pass is complete, `out` holds the first pass's rows
         kept = first.writer.abandon()
@@ -219,16 +219,8 @@ def _one_pass(source, out, kw: dict, rise: str | None, rise_source: str, progres
         finally:
             if counting:
                 progress.done()
-        direction = None
-        if run.rise is not None:
-            direction = loop_direction(series.direction_evidence, rise=run.rise, source=run.rise_source,
-                                       frame_index=series.frame_index, revised=revised)
+        direction = run_direction(run, series, revised=revised)
         return _Pass(writer, series, list(run.warnings), direction)
-
-
-def _reopenable(source) -> bool:
-    """Whether the frames can be read a second time (a path, or frames held in a sequence)."""
-    return isinstance(source, (str, os.PathLike, Sequence))
 
 
 def _stopped(done: _Pass, on_stop):

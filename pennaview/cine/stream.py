@@ -524,17 +524,12 @@ def _region(run: CineRun, frame, roi: Roi | None) -> Roi:
 
 def _set_scale(run: CineRun, given: float | None, frame, source) -> None:
     """The run's scale and its source: given, else the file's, else the first frame's ruler."""
-    from pennaview.measurement.scale import find_scale
+    from pennaview.measurement.scale import loop_scale
 
-    run.mm_per_px = _scale(given, frame, source)
-    if given is not None:
-        run.scale_source = "given"
-    elif run.mm_per_px is not None:
-        run.scale_source = "dicom" if run.kind == "dicom" else "file"
-    else:
-        found = find_scale(frame.image.pixels)
-        run.mm_per_px, run.scale_source = found.mm_per_px, found.source
-        run.warnings.extend(found.warnings)
+    found = loop_scale(frame.image.pixels, given, own_mm_per_px=_scale(None, frame, source),
+                       dicom=run.kind == "dicom")
+    run.mm_per_px, run.scale_source = found.mm_per_px, found.source
+    run.warnings.extend(found.warnings)
 
 
 def _scale(given: float | None, frame, source) -> float | None:

@@ -147,7 +147,7 @@ def measure_series(
     >>> series.n_frames, float(series.time_s[-1]), round(float(series.thickness_m[0]), 3)
     (6, 0.5, 0.02)
     """
-    from pennaview.cine.direction import loop_direction
+    from pennaview.cine.direction import can_read_again, run_direction
     from pennaview.cine.series import CineSeries, too_sparse, track_series
     from pennaview.cine.stream import analyse_cine
 
@@ -173,15 +173,12 @@ def measure_series(
                     progress.step(fr)
             if progress is not None:
                 progress.done()
-            direction = None if run.rise is None else loop_direction(
-                series.direction_evidence, rise=run.rise, source=run.rise_source,
-                frame_index=series.frame_index, revised=revised)
-            return series, frames, warns, scale, run.roi, list(run.warnings), direction
+            return series, frames, warns, scale, run.roi, list(run.warnings), run_direction(run, series, revised=revised)
 
     # one direction for the loop, decided as `pennaview cine` decides it (a second pass when most
     # frames lean against the first frame's), so both measure the same frames alike
     series, frames, warns, scale, used_roi, run_warnings, direction = one_pass()
-    if direction is not None and direction.flip and isinstance(path, (str, os.PathLike)):
+    if direction is not None and direction.flip and can_read_again(path):
         series, frames, warns, scale, used_roi, run_warnings, direction = one_pass(direction.other, "loop", True)
     if direction is not None:
         run_warnings = [*run_warnings, *direction.warnings]

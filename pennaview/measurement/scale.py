@@ -29,7 +29,7 @@ import numpy as np
 from pennaview.detection.ruler import RulerScale, read_ruler
 from pennaview.types import Image
 
-__all__ = ["Scale", "find_scale", "file_scale_source", "SCALE_SOURCES", "HOW_TO_SCALE"]
+__all__ = ["Scale", "find_scale", "loop_scale", "file_scale_source", "SCALE_SOURCES", "HOW_TO_SCALE"]
 
 SCALE_SOURCES = ("given", "dicom", "file", "ruler")
 
@@ -107,3 +107,22 @@ def find_scale(image: Image | np.ndarray, mm_per_px: float | None = None, *, rul
     if r.mm_per_px is None:
         return Scale(None, None, (f"no mm scale ({r.reason}), lengths in px only; {HOW_TO_SCALE}",), r)
     return Scale(r.mm_per_px, "ruler", (), r)
+
+
+def loop_scale(first_frame: np.ndarray, mm_per_px: float | None = None, *, own_mm_per_px: float | None = None,
+               dicom: bool = False) -> Scale:
+    """The scale of a cine loop, in :func:`find_scale`'s order: given, else the source's own
+    (``own_mm_per_px``; ``dicom`` says whether it came from DICOM tags), else the depth ruler
+    read off the loop's first frame (once: the screen layout does not change within a loop).
+
+    Examples
+    --------
+    >>> frame = np.full((300, 400), 0.2, dtype=np.float32)
+    >>> loop_scale(frame, 0.1).source, loop_scale(frame, own_mm_per_px=0.2, dicom=True).source
+    ('given', 'dicom')
+    >>> loop_scale(frame).mm_per_px is None
+    True
+    """
+    if mm_per_px is None and own_mm_per_px is not None:
+        return Scale(float(own_mm_per_px), "dicom" if dicom else "file")
+    return find_scale(first_frame, mm_per_px)

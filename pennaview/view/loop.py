@@ -16,14 +16,13 @@ import copy
 import csv
 import io
 import json
-import os
 import tempfile
 import threading
 import time
 from pathlib import Path
 
 from pennaview.cine.series import CineSeries, TrackedSeries, track_series
-from pennaview.cine.direction import loop_direction
+from pennaview.cine.direction import can_read_again, run_direction
 from pennaview.cine.stream import FrameResult, analyse_cine
 from pennaview.cine.table import CineCsvWriter, frame_row
 from pennaview.measurement.result import Measurement
@@ -123,15 +122,11 @@ class LoopAnalysis:
                 if self._stop.is_set():
                     return None
                 self._add(fr)
-            if run.rise is None:
-                self.warnings = list(run.warnings)
-                return None
             with self._lock:
-                d = loop_direction(self._series.direction_evidence, rise=run.rise, source=run.rise_source,
-                                   frame_index=self._series.frame_index, revised=revised)
-            if d.flip and isinstance(self.path, (str, os.PathLike)):
+                d = run_direction(run, self._series, revised=revised)
+            if d is not None and d.flip and can_read_again(self.path):
                 return d.other
-            self.warnings = list(run.warnings) + list(d.warnings)
+            self.warnings = list(run.warnings) + (list(d.warnings) if d is not None else [])
             return None
 
     def _add(self, fr: FrameResult) -> None:

@@ -28,7 +28,7 @@ from pennaview.io.reader import load_image, sniff_file
 from pennaview.io.sniff import Format
 from pennaview.measurement import measure
 from pennaview.measurement.result import CONTRACT_KEYS, Measurement
-from pennaview.measurement.scale import find_scale
+from pennaview.measurement.scale import find_scale, loop_scale
 from pennaview.types import Roi
 from pennaview.view.geometry import measurement_view, overlay_geometry
 from pennaview.view.loop import LoopAnalysis
@@ -199,17 +199,11 @@ class ViewSession:
                 self.n_frames = src.n_frames
                 self.frame_rate_hz = src.frame_rate_hz
                 self.source_kind = src.kind.value
-                own = options.mm_per_px if options.mm_per_px is not None else src.mm_per_px
+                own = src.mm_per_px
             first = self.reader.pixels(0)
             self.shape = first.shape
-            # as `cine` finds it: given, else the source's, else the ruler off the first frame
-            if options.mm_per_px is not None:
-                self.mm_per_px, self.scale_source = float(options.mm_per_px), "given"
-            elif own is not None:
-                self.mm_per_px, self.scale_source = float(own), ("dicom" if self.source_kind == "dicom" else "file")
-            else:
-                found = find_scale(first)
-                self.mm_per_px, self.scale_source = found.mm_per_px, found.source
+            found = loop_scale(first, options.mm_per_px, own_mm_per_px=own, dicom=self.source_kind == "dicom")
+            self.mm_per_px, self.scale_source = found.mm_per_px, found.source
         if self.roi is not None:
             self.roi.validate(self.shape)
         if self.compare is not None:
