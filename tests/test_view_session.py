@@ -201,6 +201,29 @@ def test_ctrl_c_stops_a_loop_being_measured(longer_loop, sig):
     assert not [p for p in children if _alive(p)], "worker processes left behind"
 
 
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_as_the_url_is_printed_stops_cleanly(still, sig):
+    """The moment a user can first press Ctrl-C: before uvicorn has its own handlers."""
+    pytest.importorskip("uvicorn")
+    from pennaview.view.server import serve
+
+    session = ViewSession(still, ViewOptions())
+    closed, close = [], session.close
+    session.close = lambda: (closed.append(True), close())
+    after_signal = []
+
+    def ready(url):
+        os.kill(os.getpid(), sig)
+        after_signal.append(url)  # reached only if the signal did not raise here
+
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    with pytest.raises(KeyboardInterrupt):
+        serve(session, open_browser=False, on_ready=ready)
+    assert after_signal and after_signal[0].startswith("http://127.0.0.1:")
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+    assert closed
+
+
 def _children(pid: int, timeout_s: float = 20.0) -> list[int]:
     """The process's children (any thread's), once the background run has started its workers."""
     if not os.path.exists(f"/proc/{pid}/task/{pid}/children"):

@@ -7,11 +7,13 @@ stops the server, then the session (the background analysis and its workers) in 
 
 from __future__ import annotations
 
+import contextlib
 import secrets
+import signal
 import socket
 import threading
 import webbrowser
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 from pennaview.view.session import ViewSession
 
@@ -59,7 +61,8 @@ def serve(session: ViewSession, *, port: int = 0, open_browser: bool = True,
     Raises
     ------
     KeyboardInterrupt
-        After a clean stop on Ctrl-C (uvicorn re-raises the signal it caught).
+        After a clean stop on Ctrl-C or SIGTERM, whenever it came (even before the
+        server was listening).
     """
     import uvicorn
 
@@ -73,11 +76,39 @@ def serve(session: ViewSession, *, port: int = 0, open_browser: bool = True,
         config = uvicorn.Config(build_app(session, token, actual), log_level="warning", lifespan="off",
                                 access_log=False, timeout_graceful_shutdown=2, server_header=False)
         server = uvicorn.Server(config)
-        if on_ready is not None:
-            on_ready(url)
-        if open_browser:
-            threading.Thread(target=webbrowser.open, args=(url,), daemon=True).start()
-        server.run(sockets=[sock])
+        with _signals_stop(server) as caught:
+            if on_ready is not None:
+                on_ready(url)
+            if open_browser:
+                threading.Thread(target=webbrowser.open, args=(url,), daemon=True).start()
+            server.run(sockets=[sock])
+        if caught:
+            raise KeyboardInterrupt
     finally:
         sock.close()
         session.close()
+
+
+@contextlib.contextmanager
+def _signals_stop(server) -> Iterator[list[int]]:
+    """Ctrl-C or SIGTERM asks ``server`` to stop, at any moment, and is listed in the yielded list.
+
+    uvicorn catches both only once its event loop runs; a signal a moment earlier (just after the
+    URL is printed) would raise inside asyncio's set-up and print a traceback. Here it only sets
+    ``should_exit``, which uvicorn reads before serving.
+    """
+    caught: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield caught
+        return
+
+    def stop(signum, frame):
+        caught.append(signum)
+        server.should_exit = True
+
+    old = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield caught
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
