@@ -153,3 +153,23 @@ def test_psf_phantom_of_long_fascicles_stays_exact():
     ph = make_phantom(fascicle_angle_deg=18.0, seed=3, noise=0.6, psf_px=(3.0, 1.0))
     m = measure(ph.pixels, roi=ph.truth.roi)
     assert abs(math.degrees(m.fascicle_angle_rad - ph.truth.fascicle_angle_rad)) < 0.4
+
+
+@pytest.mark.parametrize("angle", [12.0, 25.0])
+def test_a_region_starting_at_the_skin_keeps_the_skin_out_of_the_muscle(angle):
+    """A region drawn from the top of the field puts the skin line on its top edge; the layer of
+    fat below it with faint texture leaning the fascicles' way (a quarter of the muscle's) must not
+    pass for muscle: the superficial line stays on the aponeurosis."""
+    errors = []
+    for seed in range(10):
+        ph = make_phantom(seed=seed, fascicle_angle_deg=angle, noise=0.5)
+        px, t = ph.pixels.copy(), ph.truth
+        rows, cols = px.shape
+        skin = int(round(0.03 * rows))  # the phantom's skin line
+        a0, a1 = skin + 4, int(t.superficial_y_px) - 30  # above the superficial band
+        mid = int(0.5 * (t.superficial_y_px + t.deep_y_px)) - (a1 - a0) // 2
+        texture = px[mid:mid + a1 - a0]
+        px[a0:a1] = 0.15 + 0.3 * (texture - texture.mean())
+        m = measure(px, roi=f"40,{skin - 1},{cols - 80},{int(t.deep_y_px) + 60 - skin + 1}", segments=False)
+        errors.append(m.thickness_px - t.thickness_px)
+    assert np.max(np.abs(errors)) < 0.05 * t.thickness_px, np.round(errors, 1)

@@ -25,12 +25,12 @@ pytestmark = pytest.mark.realdata
 
 GROUPS = ("512x512", "660x556", "800x652")
 # group: (fascicle-angle MAE deg, median absolute error deg, wrong directions, thickness MAE px)
-# reached: 1.92 / 1.42 / 0 / 4.8; 2.80 / 1.37 / 1 / 12.4; 2.56 / 1.97 / 1 / 27.8.
+# reached: 1.69 / 1.29 / 0 / 5.2; 2.37 / 0.80 / 1 / 8.3; 2.12 / 1.64 / 1 / 28.9.
 # The issue's targets are MAE 1.5 and median 1.0 deg over the set, thickness MAE 5 px: not met.
 BOUNDS = {
-    "512x512": (2.15, 1.6, 1, 5.5),
-    "660x556": (3.1, 1.6, 2, 13.7),
-    "800x652": (2.85, 2.2, 2, 30.5),
+    "512x512": (1.9, 1.45, 1, 5.7),
+    "660x556": (2.6, 1.0, 2, 9.2),
+    "800x652": (2.35, 1.85, 2, 31.8),
 }
 
 
@@ -83,8 +83,8 @@ def test_masks_thickness(masks, group):
 
 def test_gross_errors_mostly_carry_a_warning_and_good_results_rarely(masks):
     """A confident wrong number is the worst output: the calibrated quality warns on most gross
-    errors (angle > 5 deg off, wrong direction, thickness > 15 % off). Reached on us-masks: 39 of
-    56 gross errors warned (70 %), 62 of 359 good results (17 %); the issue's target over both
+    errors (angle > 5 deg off, wrong direction, thickness > 15 % off). Reached on us-masks: 37 of
+    50 gross errors warned (74 %), 66 of 365 good results (18 %); the issue's target over both
     real sets, 90 % and 10 %, is not met."""
     gross = good = gross_warned = good_warned = 0
     for lab, m in masks:
@@ -105,7 +105,7 @@ def test_gross_errors_mostly_carry_a_warning_and_good_results_rarely(masks):
         else:
             good, good_warned = good + 1, good_warned + warned
     assert gross + good >= 400  # of 416 images, nearly all judged
-    assert gross_warned >= 0.62 * gross
+    assert gross_warned >= 0.68 * gross
     assert good_warned <= 0.2 * good
 
 

@@ -341,7 +341,9 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
     through the region qualify. Of those, the pair enclosing the most sign-consistent fascicle
     evidence at ``+-theta0`` wins (rows without it cost a share;
     :func:`detection.muscle.choose_pair`); with ``sign`` only that direction is weighed. A far
-    more prominent band just beyond a chosen line replaces it (:func:`_outer_aponeuroses`).
+    more prominent band just beyond a chosen line replaces it (:func:`_outer_aponeuroses`). A
+    band on the region's top edge (the skin, when the region starts at the probe) is a superficial
+    candidate only when no pair is found without it.
     The two lines are then refined (sub-pixel per-strip peaks, a robust line fit) and
     moved to the bands' muscle-side edges, where observers draw them.
     """
@@ -353,16 +355,26 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
         return Pair(None, None, reason="no band in the region stands out from the muscle's texture "
                                        "(a region inside the muscle)")
     evidence = _fascicle_evidence(w, bands, theta0, p)
-    chosen: BandPair | None = choose_pair(
-        bright, evidence, deep_bands=steps,
-        min_thickness_px=p.min_thickness_frac * rows,
-        margin_px=p.pair_margin_work_px,
-        tau=p.pair_tau, band_weight=p.pair_band_weight, upper_rel_score=p.pair_upper_rel_score,
-        sign=sign,
-    )
+
+    def best(upper: list[Band]) -> BandPair | None:
+        found = choose_pair(
+            upper, evidence, deep_bands=steps,
+            min_thickness_px=p.min_thickness_frac * rows,
+            margin_px=p.pair_margin_work_px,
+            tau=p.pair_tau, band_weight=p.pair_band_weight, upper_rel_score=p.pair_upper_rel_score,
+            sign=sign,
+        )
+        return None if found is None else _outer_aponeuroses(found, upper, steps, evidence, p)
+
+    # a band centred within the ridge filter's reach of the region's top is cut by the border:
+    # nothing shows it has tissue above it, and a region drawn from the top of the field puts the
+    # skin under the probe there; it bounds the muscle only when no pair is found without it
+    inside = [b for b in bright if b.y_centre >= p.apo_sigma_y_work_px]
+    chosen = best(inside) if inside and len(inside) < len(bright) else None
+    if chosen is None:
+        chosen = best(bright)
     if chosen is None:
         return Pair(None, None, reason="no pair of long bright bands with fascicles between them")
-    chosen = _outer_aponeuroses(chosen, bright, steps, evidence, p)
     sup = refine_band(chosen.superficial, bands.ridge, bands.x_strips, search_px=p.apo_search_work_px,
                       intensity=bands.intensity, centroid_half_px=p.apo_centroid_half_work_px)
     deep = refine_band(chosen.deep, bands.step, bands.x_strips, search_px=p.deep_step_search_work_px)
