@@ -122,7 +122,14 @@ class _WWBase:
 
     def limit_x_m(self) -> float:
         """Insertion displacement at which the first part reaches 90 deg pennation."""
-        return min(geometry.limit_x_m(p.l0_m, p.alpha_p0_rad) for p in self.parts)
+        return min(l0c for _, l0c, _ in self._geo)
+
+    @cached_property
+    def _geo(self) -> tuple[tuple[float, float, float], ...]:
+        """Per part ``(l0, l0 cos(alpha_p0), tt)``, the constants of the closed-form geometry:
+        computed once per model, since every run's right-hand sides and outputs read them."""
+        return tuple((p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m)
+                     for p in self.parts)
 
     # ---- problem 3 ------------------------------------------------------------------------
     def make_rhs(self, p_n, f_ext_n):
@@ -132,7 +139,7 @@ class _WWBase:
         n = self.n_parts
         m_ins = self.m_ins_kg
         parts = self.parts
-        geo = [(p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m) for p in parts]
+        geo = self._geo
         sqrt = math.sqrt
         pv = [s.value for s in ps]
         fv = fe.value
@@ -165,20 +172,24 @@ class _WWBase:
     def _fast_uni_steps(self, P, F):
         """Problem 3 of one part under step loads for ``odeint``: the benchmark's hot path.
 
-        :func:`fragment_forces` and :meth:`make_rhs` inlined on Python floats, the result packed
-        into one reused buffer (``odeint`` copies it at once); tests hold it equal to
-        :meth:`make_rhs`.
+        :func:`fragment_forces` and :meth:`make_rhs` inlined on Python floats. The right-hand
+        side packs its result into one reused buffer and the Jacobian writes its six
+        state-dependent entries into one reused matrix: ``odeint`` copies both at once. Tests
+        hold them equal to :meth:`make_rhs` and :meth:`make_jac`.
         """
         (p,) = self.parts
+        ((l0, l0c, tt),) = self._geo
+        tt2 = tt ** 2
         im0, im1, im2 = 1.0 / self.m_ins_kg, 1.0 / p.m1_kg, 1.0 / p.m2_kg
         k0, k1, k2 = p.K0_n_per_m, p.K1_n_per_m, p.K2_n_per_m
         c0, c1, c2 = p.L0_ns_per_m, p.L1_ns_per_m, p.L2_ns_per_m
-        l0, l0c, tt2 = p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m ** 2
+        minus_f = -F
         sqrt = math.sqrt
         out = np.empty(6)
         six = struct.Struct("6d")
-        # one call reads the state and one fills the buffer: cheaper than numpy item access
-        pack, unpack = six.pack_into, six.unpack_from
+        # one call reads the state and one fills the buffer: cheaper than numpy item access;
+        # packing into a memoryview of the buffer spares numpy's buffer export at every call
+        pack, unpack, out_buf = six.pack_into, six.unpack_from, memoryview(out)
 
         def rhs(t, y):
             x, x1, x2, v, v1, v2 = unpack(y)
@@ -187,11 +198,11 @@ class _WWBase:
             c = d / ll
             s0 = c0 * (v * c - v1) + k0 * (l0 - ll - x1)
             s1 = c1 * (v1 - v2) + k1 * (x1 - x2)
-            pack(out, 0, v, v1, v2, (-F - s0 * c) * im0, (P + s0 - s1) * im1,
+            pack(out_buf, 0, v, v1, v2, (minus_f - s0 * c) * im0, (P + s0 - s1) * im1,
                  (s1 - P - c2 * v2 - k2 * x2) * im2)
             return out
 
-        base = self._jac_base()
+        J = self._jac_base.copy()  # the other 30 entries are constant
 
         def jac(t, y):
             x, x1, _, v, v1, _ = unpack(y)
@@ -201,7 +212,6 @@ class _WWBase:
             dc = -tt2 / (ll * ll * ll)  # d cos(alpha) / dx
             s0 = c0 * (v * c - v1) + k0 * (l0 - ll - x1)
             ds0_dx = c0 * v * dc + k0 * c
-            J = base.copy()
             J[3, 0] = -(dc * s0 + c * ds0_dx) * im0
             J[3, 1] = c * k0 * im0
             J[3, 3] = -c * c0 * c * im0
@@ -212,8 +222,10 @@ class _WWBase:
 
         return rhs, jac
 
+    @cached_property
     def _jac_base(self) -> np.ndarray:
-        """The state-independent part of the problem-3 Jacobian (the fragments' constants)."""
+        """The state-independent part of the problem-3 Jacobian (the fragments' constants),
+        read-only: built once per model, copied by each Jacobian that fills in the rest."""
         n = self.n_parts
         N = 2 + 4 * n
         base = np.zeros((N, N))
@@ -235,6 +247,7 @@ class _WWBase:
             base[j2, i2] = -(k1 + k2) / m2
             base[j2, j1] = c1 / m2
             base[j2, j2] = -(c1 + c2) / m2
+        base.setflags(write=False)
         return base
 
     def make_jac(self):
@@ -242,9 +255,9 @@ class _WWBase:
         n = self.n_parts
         m_ins = self.m_ins_kg
         iv = 1 + 2 * n
-        base = self._jac_base()
-        geo = [(p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m, p.m1_kg, p.K0_n_per_m,
-                p.L0_ns_per_m) for p in self.parts]
+        base = self._jac_base
+        geo = [(l0, l0c, tt, p.m1_kg, p.K0_n_per_m, p.L0_ns_per_m)
+               for (l0, l0c, tt), p in zip(self._geo, self.parts)]
 
         def jac(t, y):
             J = base.copy()
@@ -282,11 +295,10 @@ class _WWBase:
         """Per part ``(x0, alpha, cos alpha)`` arrays of shape ``(n_parts, n_t)``: the closed
         form of :mod:`.geometry` with its fibre length computed once per part."""
         x0s, als, cs = [], [], []
-        for p in self.parts:
-            d = geometry.limit_x_m(p.l0_m, p.alpha_p0_rad) - x
-            tt = p.tt_m
+        for l0, l0c, tt in self._geo:
+            d = l0c - x
             ll = np.hypot(d, tt)
-            x0s.append(p.l0_m - ll)
+            x0s.append(l0 - ll)
             als.append(np.arctan2(tt, d))
             # cos(alpha_p) = dx0/dx (4C): exactly 0 at the 90 deg limit, where np.cos of the
             # angle would leave a 6e-17 residue
@@ -368,7 +380,7 @@ class _WWBase:
         self._check_x_input(xs, t_eval)
         ps = per_part_signals(p_n, n)
         parts = self.parts
-        geo = [(p.l0_m, geometry.limit_x_m(p.l0_m, p.alpha_p0_rad), p.tt_m) for p in parts]
+        geo = self._geo
 
         def rhs(t, y):
             x, v = xs.value(t), xs.derivative(t, 1)
