@@ -34,6 +34,9 @@ from pennaview.models.loads import Signal, Step, as_signal, per_part_signals
 
 __all__ = ["WWPart", "UnipennateWW", "BipennateWW", "FusiformWW", "TABLE1_WW", "fragment_forces"]
 
+#: The unipennate problem-3 state (six floats) for the fast path's single-call read and write.
+_STATE6 = struct.Struct("6d")
+
 #: Table 1 (Triceps brachii long head; refs [22, 25] of the paper): masses kg, K N/m, L N s/m.
 TABLE1_WW = {
     "l0_m": 0.3429,  # musculotendon length; docs/design.md: the l0 that reproduces Table 2
@@ -186,10 +189,9 @@ class _WWBase:
         minus_f = -F
         sqrt = math.sqrt
         out = np.empty(6)
-        six = struct.Struct("6d")
         # one call reads the state and one fills the buffer: cheaper than numpy item access;
         # packing into a memoryview of the buffer spares numpy's buffer export at every call
-        pack, unpack, out_buf = six.pack_into, six.unpack_from, memoryview(out)
+        pack, unpack, out_buf = _STATE6.pack_into, _STATE6.unpack_from, memoryview(out)
 
         def rhs(t, y):
             x, x1, x2, v, v1, v2 = unpack(y)
