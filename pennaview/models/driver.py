@@ -70,8 +70,9 @@ class Event:
 @dataclass(frozen=True)
 class FastPath:
     """The same right-hand side for ``odeint`` (it may return a list or reuse a buffer), its
-    Jacobian, and ``inside(y)``: whether the ``(n_state, n_t)`` output stays clear of every
-    event (if not, the run is redone with the events)."""
+    Jacobian (it too may reuse one: ``odeint`` copies what both return at once), and
+    ``inside(y)``: whether the ``(n_state, n_t)`` output stays clear of every event (if not,
+    the run is redone with the events)."""
 
     rhs: Callable
     jac: Callable | None
