@@ -156,3 +156,19 @@ def test_public_api_from_the_package():
     # importing the package alone loads none of the numerics (the command line starts fast)
     code = "import sys, pennaview; print(int(any(m in sys.modules for m in ('numpy', 'cv2', 'scipy'))))"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "0"
+
+
+def test_a_file_is_measured_as_its_loaded_image(tmp_path, phantom):
+    """The library takes an image file as it takes an Image (docs/design.md, "The library")."""
+    import cv2
+
+    from pennaview.errors import ImageReadError
+    from pennaview.io import load_image
+
+    path = tmp_path / "still.png"
+    cv2.imwrite(str(path), np.clip(phantom.pixels * 255.0, 0, 255).astype(np.uint8))
+    want = measure(load_image(path), mm_per_px=0.1).to_dict()
+    assert measure(path, mm_per_px=0.1).to_dict() == want
+    assert measure(str(path), mm_per_px=0.1).to_dict() == want
+    with pytest.raises(ImageReadError, match="no such file"):
+        measure(tmp_path / "missing.png")

@@ -13,6 +13,7 @@ doubtful result is checked against the direction the image alone would give.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import replace
 
 import numpy as np
@@ -48,7 +49,7 @@ def _as_rise(rise) -> Rise | None:
 
 
 def measure(
-    pixels: np.ndarray | Image,
+    pixels: np.ndarray | Image | str | os.PathLike,
     *,
     roi: Roi | str | None = None,
     mm_per_px: float | None = None,
@@ -63,9 +64,10 @@ def measure(
 
     Parameters
     ----------
-    pixels : ndarray, shape (rows, cols), or Image
-        Grey levels, float 0..1 (as ``pennaview.io.convert.to_grey`` gives), or an
-        :class:`~pennaview.types.Image` (``pennaview.load_image``), whose scale is used when
+    pixels : ndarray, shape (rows, cols), Image, or path
+        Grey levels, float 0..1 (as ``pennaview.io.convert.to_grey`` gives), an
+        :class:`~pennaview.types.Image` (``pennaview.load_image``), or an image file, read
+        with ``pennaview.load_image`` (its first frame); an ``Image``'s scale is used when
         ``mm_per_px`` is not given: the file's own, else the screenshot's depth ruler
         (:func:`pennaview.measurement.scale.find_scale`; ``scale_source`` says which).
     roi : Roi or str, optional
@@ -103,6 +105,8 @@ def measure(
 
     Raises
     ------
+    ImageReadError
+        ``pixels`` names a file that is missing or not an image pennaview reads.
     RoiError
         ``roi`` is empty, outside the image or smaller than 8x8 pixels.
     ValueError
@@ -121,6 +125,10 @@ def measure(
     """
     if mm_per_px is not None and scale_source is None:
         scale_source = "given"
+    if isinstance(pixels, (str, os.PathLike)):
+        from pennaview.io import load_image
+
+        pixels = load_image(pixels)
     if isinstance(pixels, Image):
         if mm_per_px is None:
             # as `pennaview angle` finds it: the file's own scale, else the screenshot's ruler
