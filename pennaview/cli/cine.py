@@ -103,6 +103,9 @@ def cine(
         if out is not None:
             _finish_table(done.path, out, fmt, params, rows=done.rows, complete=True,
                           warnings=done.warnings)
+            if not quiet:  # said now: a figure or video that fails later must not hide it
+                typer.echo(f"{done.rows} frames ({done.frames_without_fascicle_angle} without a fascicle angle) "
+                           f"written to {out}", err=True)
         if plot is not None:
             from pennaview.plot.cine import plot_cine
 
@@ -116,9 +119,6 @@ def cine(
                 typer.echo(f"overlay video written to {overlay_video}", err=True)
         if out is None:
             _copy_to_stdout(done.path)
-        elif not quiet:
-            typer.echo(f"{done.rows} frames ({done.frames_without_fascicle_angle} without a fascicle angle) "
-                       f"written to {out}", err=True)
         if plot is not None and not quiet:
             typer.echo(f"figure written to {plot}", err=True)
     finally:

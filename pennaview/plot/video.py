@@ -168,6 +168,7 @@ class OverlayVideo:
             shutil.rmtree(self._work, ignore_errors=True)
             self._work.mkdir(parents=True)
         else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)  # as every other output's folder
             self._work = self.path.with_name(f".{self.path.stem}.work{self.path.suffix}")
 
     def write(self, bgr: np.ndarray) -> None:
