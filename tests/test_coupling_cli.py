@@ -128,6 +128,17 @@ def test_bad_options_exit_2_with_one_line(stack, tmp_path, args, needle):
     assert len(res.stderr.strip().splitlines()) == 1
 
 
+def test_a_start_frame_past_the_end_fails_before_any_frame_is_measured(stack, tmp_path, monkeypatch):
+    import pennaview.coupling
+
+    def must_not_run(*a, **k):
+        raise AssertionError("measured the loop before checking --from-frame")
+
+    monkeypatch.setattr(pennaview.coupling, "measure_series", must_not_run)
+    res = _invoke("compare", stack, "--model", "ww-uni", "--from-frame", "99", "--out", tmp_path / "x.csv")
+    assert res.exit_code == 2 and "--from-frame" in res.stderr and "frames)" in res.stderr
+
+
 def test_bipennate_compare_with_two_regions(tmp_path):
     """Two parts stacked in each frame (fascicles rising right above, left below)."""
     top = phantom_frames(np.linspace(15.0, 18.0, 5), shape=(300, 400), thickness_px=150.0, seed=4)

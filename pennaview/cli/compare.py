@@ -99,6 +99,12 @@ def compare(
         raise typer.BadParameter("force estimation (problem 1) needs a unipennate model: a bipennate "
                                  "insertion cannot split one motion into two forces", param_hint="'--estimate-force'")
 
+    from pennaview.io.frames import open_frames
+
+    with open_frames(input, fps_hz=fps) as src:  # a start frame past the end fails now, not after a run
+        if src.n_frames is not None and from_frame >= src.n_frames:
+            raise typer.BadParameter(f"frame {from_frame} is not in the input ({src.n_frames} frames)",
+                                     param_hint="'--from-frame'")
     regions = rois or [None]
     lines = None
     if overlay_video is not None:
