@@ -106,6 +106,14 @@ def test_cli_bad_usage_is_one_error_line(tmp_path, args, expect):
     assert expect in error_line(res)
 
 
+def test_an_out_dir_that_is_a_file_is_named_as_such(tmp_path):
+    x = write_png(tmp_path / "x.png", seed=1)
+    notes = tmp_path / "notes.txt"
+    notes.write_text("not a folder")
+    assert "notes.txt is a file" in error_line(runner.invoke(app, ["batch", str(x), "--out-dir", str(notes)]))
+    assert "is a file" in error_line(runner.invoke(app, ["batch", str(x), "--out-dir", str(notes / "sub")]))
+
+
 def test_cli_reports_an_unreachable_scheduler(tmp_path):
     x = write_png(tmp_path / "x.png", seed=1)
     dask = pytest.importorskip("dask")

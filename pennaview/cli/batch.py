@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import clock, parse_roi, positive
+from pennaview.cli._common import clock, parse_roi, positive, writable
 from pennaview.cli._progress import ProgressLine
 
 __all__ = ["batch"]
@@ -73,6 +73,9 @@ def batch(
 
     positive(fps, "--fps")
     positive(mm_per_px, "--mm-per-px")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise typer.BadParameter(f"{out_dir} is a file; give a folder (it is made if missing)", param_hint="'--out-dir'")
+    writable(out_dir / "summary.csv", "--out-dir")
     params = Params(roi=parse_roi(roi), fps_hz=fps, mm_per_px=mm_per_px)
     rows = read_regions(regions) if regions is not None else []
     if not inputs and not rows:
