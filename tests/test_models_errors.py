@@ -219,3 +219,22 @@ def test_sampled_arrays_match_the_scalar_calls():
     assert step.derivative_array(probe, 1).tolist() == [0.0] * probe.size
     f = as_signal(lambda t: t**2)
     np.testing.assert_allclose(f.derivative_array([0.25, 0.5], 1), [0.5, 1.0], rtol=1e-6)
+
+
+@pytest.mark.parametrize("model", [UnipennateWW.table1(), UnipennateBZ.table1(), HillZajac.table1(),
+                                   BipennateWW.table1(), BipennateBZ.table1()])
+def test_the_papers_cases_stay_within_the_fibres_range(model):
+    assert not [w for w in simulate(model).warnings if "fibre length" in w]
+
+
+@pytest.mark.parametrize("model, kw, parts", [
+    (UnipennateWW.table1(), dict(f_ext_n=1e9), [""]),  # stretched far past any muscle (x -> -1e6 m)
+    # the Table 1 loads on a muscle of an image's size (tt 16.6 mm, alpha 18 deg): shortened to half
+    (UnipennateWW.table1(alpha_p0_deg=18.16, l0_m=0.01664 / math.sin(math.radians(18.16))), {}, [""]),
+    (BipennateWW.table1(), dict(p_n=(50.0, 500.0)), [" of part 1", " of part 2"]),
+    (UnipennateBZ.table1(), dict(p_n=-5e4), [""]),  # pulled apart to 1.6 times its length
+])
+def test_loads_that_take_a_fibre_out_of_its_range_are_warned(model, kw, parts):
+    got = [w for w in simulate(model, **kw).warnings if w.startswith("fibre length")]
+    assert [w.split("tt / sin(alpha_p))")[1].split(" reaches")[0] for w in got] == parts
+    assert all("0.5-1.6" in w for w in got)

@@ -16,10 +16,17 @@ import math
 import numpy as np
 
 from pennaview.errors import ModelParameterError
-from pennaview.models.base import Problem, SimulationResult, final_dict
+from pennaview.models.base import ModelKind, Problem, SimulationResult, final_dict
 from pennaview.models.driver import Loads, integrate
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "fibre_range_warnings", "FIBRE_RANGE"]
+
+#: Fibre lengths, as multiples of the length at the start, over which muscle fibres develop active
+#: force: a human sarcomere (actin 1.27 um, myosin 1.6 um, optimum about 2.7 um) overlaps its
+#: filaments between about 0.5 and 1.6 of its optimum (Gordon, Huxley and Julian 1966; Walker and
+#: Schrodt 1974). A model driven beyond that by its loads is outside any muscle's range, which the
+#: paper models' linear fragments do not know.
+FIBRE_RANGE = (0.5, 1.6)
 
 
 def simulate(
@@ -109,5 +116,54 @@ def simulate(
     for name in ("x0_m", "alpha_rad", "stiffness_n_per_m", "p_n"):
         kw[name] = np.atleast_2d(np.asarray(kw[name], dtype=float))
     kw["warnings"] = tuple(kw.get("warnings", ()))
+    if model.kind is not ModelKind.THELEN:
+        # the paper models' fragments are linear at any length; thelen's fibres carry their own
+        # force-length relation, whose force falls off outside it
+        kw["warnings"] += fibre_range_warnings(kw["t_s"], kw["alpha_rad"])
     return SimulationResult(model=model.kind, problem=problem, final=final_dict(kw),
                             status=run.status, message=run.message, nfev=run.nfev, **kw)
+
+
+def fibre_range_warnings(t_s, alpha_rad) -> tuple[str, ...]:
+    """A warning per part whose fibre length leaves :data:`FIBRE_RANGE` of its starting length.
+
+    At fixed thickness (eq. 4A) the fibre length is ``tt / sin(alpha_p)``, so its ratio to the
+    start is ``sin(alpha_p(0)) / sin(alpha_p)``; a part starting within 0.06 deg of the
+    horizontal (a fusiform muscle) has no pennation to read it from and is not judged.
+
+    Parameters
+    ----------
+    t_s : ndarray, shape (n_t,)
+    alpha_rad : ndarray, shape (n_parts, n_t)
+        Pennation of each part.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 1.0, 5)
+    >>> fibre_range_warnings(t, np.radians([[15.0, 18.0, 25.0, 40.0, 60.0]]))[0][:48]
+    'fibre length (eq. 4A: tt / sin(alpha_p)) reaches'
+    >>> fibre_range_warnings(t, np.radians([[15.0, 16.0, 17.0, 18.0, 19.0]]))
+    ()
+    >>> fibre_range_warnings(t, np.radians([[30.0, 25.0, 20.0, 17.0, 15.0]]))[0][40:60]
+    ' reaches 1.71 times '
+    """
+    t = np.asarray(t_s, dtype=float)
+    a = np.atleast_2d(np.asarray(alpha_rad, dtype=float))
+    lo, hi = FIBRE_RANGE
+    found = []
+    for i, part in enumerate(a):
+        if part.size == 0 or not abs(part[0]) > 1e-3:
+            continue
+        s = np.abs(np.sin(part))
+        s0 = abs(math.sin(part[0]))
+        if s0 <= hi * s.min() and s0 >= lo * s.max():  # the run's common case, cheaply
+            continue
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = s0 / s
+        bad = ~np.isfinite(ratio) | (ratio < lo) | (ratio > hi)
+        k = int(np.flatnonzero(bad)[0])
+        which = f" of part {i + 1}" if a.shape[0] > 1 else ""
+        found.append(f"fibre length (eq. 4A: tt / sin(alpha_p)){which} reaches {ratio[k]:.3g} times its "
+                     f"length at the start at t = {t[k]:.4g} s: outside the {lo}-{hi} range over which "
+                     "muscle fibres develop force (the loads are likely too large for this muscle)")
+    return tuple(found)
