@@ -106,6 +106,8 @@ def cine(
             if not quiet:  # said now: a figure or video that fails later must not hide it
                 typer.echo(f"{done.rows} frames ({done.frames_without_fascicle_angle} without a fascicle angle) "
                            f"written to {out}", err=True)
+        else:
+            _copy_to_stdout(done.path)  # the rows first: a figure or video that fails must not lose them
         if plot is not None:
             from pennaview.plot.cine import plot_cine
 
@@ -114,11 +116,14 @@ def cine(
         if overlay_video is not None:
             from pennaview.plot.video import tracked_values, write_overlay_video
 
-            write_overlay_video(input, overlay_video, progress, values=tracked_values(done.tracked), fps_hz=fps)
+            try:
+                write_overlay_video(input, overlay_video, progress, values=tracked_values(done.tracked), fps_hz=fps)
+            except KeyboardInterrupt:
+                kept = f"the table is complete in {out}" if out is not None else "the rows were printed"
+                typer.echo(f"interrupted while drawing the overlay video (not written); {kept}", err=True)
+                raise
             if not quiet:
                 typer.echo(f"overlay video written to {overlay_video}", err=True)
-        if out is None:
-            _copy_to_stdout(done.path)
         if plot is not None and not quiet:
             typer.echo(f"figure written to {plot}", err=True)
     finally:
