@@ -115,6 +115,13 @@ def test_expand_folders_patterns_and_literal_names(tmp_path):
     assert expand_inputs([str(d / "**" / "*.avi")]) == [a]
 
 
+def test_expanded_inputs_come_in_natural_order(tmp_path):
+    """As a folder of frames is read: frame_2 before frame_10, in folders and in patterns."""
+    files = [_touch(tmp_path / "d" / f"frame_{k}.png") for k in (1, 2, 10)]
+    assert expand_inputs([tmp_path / "d"]) == files
+    assert expand_inputs([str(tmp_path / "d" / "frame_*.png")]) == files
+
+
 def test_expand_frame_folders(tmp_path):
     f1 = tmp_path / "loop1"
     _touch(f1 / "f1.png")

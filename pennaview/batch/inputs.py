@@ -12,6 +12,8 @@ import os
 from collections.abc import Iterable
 from pathlib import Path
 
+from pennaview.io.frames import natural_key
+
 __all__ = ["expand_inputs", "INPUT_SUFFIXES", "VIDEO_SUFFIXES"]
 
 #: Suffixes of video containers: always cine inputs.
@@ -102,7 +104,7 @@ def expand_inputs(
                 add(p)
                 continue
             raise ValueError(f"`INPUTS`: no such file or folder: {text!r}")
-        matches = sorted(glob.glob(text, recursive=True))
+        matches = sorted(glob.glob(text, recursive=True), key=natural_key)  # frame_2 before frame_10
         if not matches:
             if keep_missing:
                 add(p)
@@ -123,8 +125,8 @@ def _expand_existing(p: Path, frame_folders: bool) -> list[Path]:
         return [p]
     found = []
     for root, dirs, files in os.walk(p):
-        dirs[:] = sorted(d for d in dirs if not d.startswith("."))
-        for f in sorted(files):
+        dirs[:] = sorted((d for d in dirs if not d.startswith(".")), key=natural_key)
+        for f in sorted(files, key=natural_key):
             if not f.startswith(".") and _known_suffix(f):
                 found.append(Path(root) / f)
     return found
