@@ -64,7 +64,7 @@ class Roi:
         if self.x < 0 or self.y < 0 or self.x + self.w > cols or self.y + self.h > rows:
             raise RoiError(
                 f"`roi` {self.as_text()} lies outside the {cols}x{rows} image; "
-                f"keep x+w <= {cols} and y+h <= {rows}"
+                f"keep x, y >= 0, x+w <= {cols} and y+h <= {rows}"
             )
         if self.w < min_size_px or self.h < min_size_px:
             raise RoiError(
