@@ -170,6 +170,13 @@ def test_bad_input_is_one_error_line(still, tmp_path, args, needle):
     assert needle in error_line(res)
 
 
+def test_a_text_file_as_input_names_both_kinds_of_input(tmp_path):
+    notes = tmp_path / "notes.txt"
+    notes.write_text("not an image\n")
+    line = error_line(runner.invoke(app, ["view", str(notes), "--no-browser"]))
+    assert "not an image or a loop" in line and "PNG" in line and "video" in line
+
+
 def test_a_compare_csv_as_input_says_how(tmp_path):
     c = tmp_path / "compare.csv"
     c.write_text("frame,time_s,pennation_measured_deg,pennation_predicted_deg\n0,0,20,20\n")

@@ -135,6 +135,10 @@ def _still_kind(path: Path) -> bool:
     if fmt is Format.TEXT and path.suffix.lower() == ".csv":
         raise UnsupportedFormatError(f"{path} is a CSV: to look at a `pennaview compare` result, give the loop it "
                                      f"measured as INPUT and the CSV with --compare {path}")
+    if fmt is Format.TEXT:
+        raise UnsupportedFormatError(f"{path} holds text, not an image or a loop; give a still (PNG, JPEG, BMP, "
+                                     "TIFF, DICOM, NIfTI) or a loop (video, multi-frame DICOM, TIFF stack, folder "
+                                     "of frames)")
     if fmt in (Format.PNG, Format.JPEG, Format.BMP, Format.NIFTI):
         return True
     if fmt in (Format.TIFF, Format.DICOM):
