@@ -59,7 +59,7 @@ def test_model_built_from_mapping_has_the_measured_geometry(alpha_deg, tt_mm):
 
 def test_scale_is_required_and_the_message_says_how_to_give_it():
     m = _measurement(mm_per_px=None)
-    with pytest.raises(ScaleRequiredError, match="--mm-per-px"):
+    with pytest.raises(ScaleRequiredError, match="`mm_per_px`"):
         initial_conditions(m)
     with pytest.raises(ScaleRequiredError, match="PixelSpacing"):
         initial_conditions(m, mm_per_px=None)
@@ -110,7 +110,7 @@ def test_from_image_measures_without_the_overlay_segments(tmp_path):
 
 def test_from_image_without_scale_fails_before_measuring(tmp_path):
     p = _write(tmp_path / "still.png", make_phantom(seed=1).pixels)
-    with pytest.raises(ScaleRequiredError, match="--mm-per-px"):
+    with pytest.raises(ScaleRequiredError, match="`mm_per_px`"):
         from_image(p, model="ww-uni")
 
 

@@ -102,7 +102,7 @@ def test_dicom_cine_rate_and_user_fps(tmp_path: Path):
     with open_frames(p, fps_hz=10) as src:  # the file's own timing wins
         assert [f.time_s for f in src] == pytest.approx([k * 0.02 for k in range(6)])
     bare = write_dicom_frames(tmp_path / "bare.dcm", _frames())
-    with pytest.raises(TimingError, match=r"records no frame times; give --fps"):
+    with pytest.raises(TimingError, match=r"records no frame times; give `fps_hz`"):
         open_frames(bare)
     with open_frames(bare, fps_hz=20) as src:
         assert src.timing is TimingSource.FPS
@@ -130,7 +130,7 @@ def test_tiff_stack_streams_pages(tmp_path: Path):
     with tifffile.TiffWriter(p) as tw:
         for f in _frames():
             tw.write(f, photometric="minisblack")
-    with pytest.raises(TimingError, match=r"TIFF stack records no frame times; give --fps"):
+    with pytest.raises(TimingError, match=r"TIFF stack records no frame times; give `fps_hz`"):
         open_frames(p)
     with open_frames(p, fps_hz=30) as src:
         assert src.kind is FrameSourceKind.TIFF_STACK
@@ -154,7 +154,7 @@ def test_folder_natural_order_broken_frame_and_other_files(tmp_path: Path):
     (tmp_path / "frame_3.png").write_bytes(b"\x89PNG\r\n\x1a\n broken")
     (tmp_path / "notes.txt").write_text("not a frame")
     (tmp_path / ".hidden.png").write_bytes(b"junk")
-    with pytest.raises(TimingError, match=r"folder of frames records no frame times; give --fps"):
+    with pytest.raises(TimingError, match=r"folder of frames records no frame times; give `fps_hz`"):
         open_frames(tmp_path)
     with open_frames(tmp_path, fps_hz=100) as src:
         assert src.kind is FrameSourceKind.FOLDER

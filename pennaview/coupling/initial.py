@@ -39,7 +39,7 @@ __all__ = [
 ]
 
 SCALE_HINT = (
-    "give the pixel size with --mm-per-px F (millimetres per pixel: the mm between two ticks "
+    "give the pixel size as `mm_per_px` (millimetres per pixel: the mm between two ticks "
     "of the scanner's depth ruler divided by their distance in px, for example 10 mm over "
     "126.1 px = 0.0793; not the depth over the image height, which also counts the margins), "
     "or use a DICOM file whose PixelSpacing or ultrasound-region PhysicalDeltaX/Y tags carry it"

@@ -394,7 +394,7 @@ def open_frames(path: str | os.PathLike, *, fps_hz: float | None = None) -> Fram
 
 
 def _need_fps(p: Path, what: str) -> TimingError:
-    return TimingError(f"{p}: {what} records no frame times; give --fps (the frame rate in Hz)")
+    return TimingError(f"{p}: {what} records no frame times; give `fps_hz` (the frame rate in Hz)")
 
 
 def _fps_ignored(what: str, own_hz: float | None, fps_hz: float | None) -> tuple[str, ...]:
