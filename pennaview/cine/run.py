@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
+from pennaview.cine.flow import FlowParams
 from pennaview.cine.direction import LoopDirection, can_read_again, run_direction
 from pennaview.cine.series import CineSeries, TrackedSeries, too_sparse, track_series
 from pennaview.cine.stream import FrameResult, Parallel, analyse_cine
@@ -120,6 +121,7 @@ def write_cine_csv(
     rise: str | None = None,
     progress: CineProgress | None = None,
     on_stop: Callable[[Path | None, int, BaseException], None] | None = None,
+    flow: FlowParams | None = FlowParams(),
 ) -> CineCsv:
     """Measure every frame of a loop into the ``pennaview cine`` CSV at ``out``.
 
@@ -132,7 +134,7 @@ def write_cine_csv(
     out : str or Path
         The CSV (columns in :mod:`pennaview.cine.table`). Rows are streamed to ``out.part``;
         ``out`` is replaced in one step when the table is complete.
-    roi, fps_hz, mm_per_px, workers, parallel, params, measure_fn, rise
+    roi, fps_hz, mm_per_px, workers, parallel, params, measure_fn, rise, flow
         Passed to :func:`~pennaview.cine.stream.analyse_cine` (``roi`` in pixels, ``fps_hz``
         in frames per second, ``mm_per_px`` in millimetres per pixel).
     track : bool
@@ -171,7 +173,7 @@ def write_cine_csv(
     (3, 0, 4)
     """
     kw = dict(roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers, parallel=parallel,
-              params=params, measure_fn=measure_fn)
+              params=params, measure_fn=measure_fn, flow=flow)
     first = _one_pass(source_or_path, out, kw, rise, "given", progress)
     verdict = first.direction
     if first.error is not None:

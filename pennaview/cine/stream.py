@@ -58,6 +58,7 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
+from pennaview.cine.flow import FlowParams, FrameMotion, WorkingImage, frame_motion, working_image
 from pennaview.errors import PennaviewError, RoiError
 from pennaview.measurement.result import Measurement
 from pennaview.types import Image, Roi
@@ -97,6 +98,9 @@ class FrameResult:
     warnings : tuple of str
         Frame-level problems (unreadable, measurement failed); the measurement's own warnings
         are in ``measurement.warnings``. :attr:`all_warnings` joins both.
+    motion : FrameMotion or None
+        The image motion from the previous frame to this one (:mod:`pennaview.cine.flow`);
+        ``None`` for the first frame, after a frame that could not be read, or without flow.
 
     Examples
     --------
@@ -111,6 +115,7 @@ class FrameResult:
     time_s: float | None
     measurement: Measurement | None
     warnings: tuple[str, ...] = ()
+    motion: FrameMotion | None = dataclasses.field(default=None, compare=False)
 
     @property
     def all_warnings(self) -> tuple[str, ...]:
@@ -130,6 +135,7 @@ class _Context:
     rise: str | None = None
     rise_source: str = "given"
     scale_source: str | None = None
+    flow: FlowParams | None = None
 
 
 class CineRun:
@@ -238,6 +244,7 @@ def analyse_cine(
     measure_fn: Callable | None = None,
     rise: str | None = None,
     rise_source: str = "given",
+    flow: FlowParams | None = FlowParams(),
 ) -> CineRun:
     """Analyse every frame of a cine loop, streaming results in frame order.
 
@@ -278,6 +285,9 @@ def analyse_cine(
         other way when most frames lean against it.
     rise_source : {'given', 'loop'}
         How a given ``rise`` was decided: by the user, or for this loop by an earlier pass.
+    flow : FlowParams or None
+        How the image motion between consecutive frames is measured (each frame's
+        :attr:`FrameResult.motion`, used by the tracking); ``None`` measures none.
 
     Returns
     -------
@@ -347,7 +357,7 @@ def analyse_cine(
     def factory(run: CineRun):
         return _results(run, source, roi=roi, mm_per_px=mm_per_px, params=params,
                         rise=None if rise is None else str(rise), rise_source=rise_source, measure_fn=measure_fn, executor=executor, parallel=parallel,
-                        chunk_frames=chunk_frames, max_in_flight=max_in_flight)
+                        chunk_frames=chunk_frames, max_in_flight=max_in_flight, flow=flow)
 
     # Frames in flight at most: the queued chunks plus the one being filled.
     n_slots = (max_in_flight + 1) * chunk_frames if executor is not None else 0
@@ -359,12 +369,16 @@ def analyse_cine(
 
 
 def _results(run: CineRun, source, *, roi, mm_per_px, params, rise, rise_source, measure_fn, executor,
-             parallel, chunk_frames, max_in_flight) -> Iterator[FrameResult]:
+             parallel, chunk_frames, max_in_flight, flow=None) -> Iterator[FrameResult]:
     frames = _guarded(iter(source), run)
     ctx: _Context | None = None
     tries = 0
     pending: collections.deque[tuple[Future, list]] = collections.deque()
     chunk: list = []
+    # The working image of the last frame measured here, or of the last frame of the last chunk
+    # sent: the flow of a chunk's first frame needs the frame before it (in another chunk).
+    prev: WorkingImage | None = None
+    chunk_prev: WorkingImage | None = None
     try:
         for frame in frames:
             if frame.image is None or frame.error is not None:
@@ -382,9 +396,10 @@ def _results(run: CineRun, source, *, roi, mm_per_px, params, rise, rise_source,
                     run.roi = _region(run, frame, roi)
                 if tries == 0:
                     _set_scale(run, mm_per_px, frame, source)
-                result = _measure_one(frame.index, frame.time_s, frame.image.pixels,
-                                      _Context(run.roi, run.mm_per_px, None, params, measure_fn, rise, rise_source,
-                                               run.scale_source))
+                result, prev = _measure_moving(
+                    frame.index, frame.time_s, frame.image.pixels,
+                    _Context(run.roi, run.mm_per_px, None, params, measure_fn, rise, rise_source,
+                             run.scale_source, flow), prev)
                 tries += 1
                 if _usable(result.measurement) or tries >= _MAX_REFERENCE_TRIES:
                     prior = result.measurement if _usable(result.measurement) else None
@@ -398,7 +413,7 @@ def _results(run: CineRun, source, *, roi, mm_per_px, params, rise, rise_source,
                                 result, measurement=dataclasses.replace(result.measurement, rise_source="loop"))
                     run.rise, run.rise_source = loop_rise, loop_source
                     ctx = _Context(run.roi, run.mm_per_px, prior, params, measure_fn, loop_rise, loop_source,
-                                   run.scale_source)
+                                   run.scale_source, flow)
                 yield result
                 continue
 
@@ -407,18 +422,23 @@ def _results(run: CineRun, source, *, roi, mm_per_px, params, rise, rise_source,
             if frame_mm != ctx.mm_per_px:
                 frame_ctx = dataclasses.replace(ctx, mm_per_px=frame_mm)
             if executor is None or run._broken:
-                yield _measure_one(frame.index, frame.time_s, frame.image.pixels, frame_ctx)
+                result, prev = _measure_moving(frame.index, frame.time_s, frame.image.pixels, frame_ctx, prev)
+                yield result
                 continue
+            if not chunk:
+                chunk_prev = prev
             chunk.append((frame.index, _time(frame.time_s), _pack(run, frame.image.pixels, ctx.roi, parallel),
                           frame_ctx))
             if len(chunk) >= chunk_frames:
-                pending.append(_submit(executor, chunk, run))
+                pending.append(_submit(executor, chunk, run, chunk_prev))
                 chunk = []
+                # the next chunk's first frame moves from this one (its region, once, here)
+                prev = _working(frame.index, frame.image.pixels, ctx)
                 # Yield whatever is finished at the head; block only when the queue is full.
                 while pending and (len(pending) >= max_in_flight or pending[0][0].done()):
                     yield from _collect(pending.popleft(), run)
         if chunk:
-            pending.append(_submit(executor, chunk, run))
+            pending.append(_submit(executor, chunk, run, chunk_prev))
             chunk = []
         while pending:
             yield from _collect(pending.popleft(), run)
@@ -446,20 +466,22 @@ def _guarded(frames, run: CineRun):
         yield frame
 
 
-def _submit(executor: Executor, chunk: list, run: CineRun) -> tuple[Future | _Done, list]:
-    """Send the measurable frames of a chunk; failed-read placeholders stay here, in place."""
+def _submit(executor: Executor, chunk: list, run: CineRun,
+            prev: WorkingImage | None = None) -> tuple[Future | _Done, list]:
+    """Send the measurable frames of a chunk (with the working image of the frame before its
+    first, for the flow); failed-read placeholders stay here, in place."""
     work = [item for item in chunk if not isinstance(item, FrameResult)]
     if not work:
         return _Done(), chunk
     if run._broken:
         # The pool is gone: measure here (regions rebuilt from their tokens), keeping the order.
-        return _Done(_measure_chunk(work)), chunk
+        return _Done(_measure_chunk(work, prev)), chunk
     try:
-        return executor.submit(_measure_chunk, work), chunk
+        return executor.submit(_measure_chunk, work, prev), chunk
     except BrokenExecutor:
         run._broken = True
         run.warnings.append("a worker process stopped; the rest was measured in one process")
-        return _Done(_measure_chunk(work)), chunk
+        return _Done(_measure_chunk(work, prev)), chunk
 
 
 class _Done:
@@ -624,8 +646,47 @@ def _attached(name: str, slot: int, shape: tuple[int, int]) -> np.ndarray:
     return np.ndarray(shape, np.float32, buffer=shm.buf, offset=slot * nbytes)
 
 
-def _measure_chunk(work: list) -> list[FrameResult]:
-    return [_measure_one(index, time_s, _unpack(packed, ctx.roi), ctx) for index, time_s, packed, ctx in work]
+def _measure_chunk(work: list, prev: WorkingImage | None = None) -> list[FrameResult]:
+    out = []
+    for index, time_s, packed, ctx in work:
+        result, prev = _measure_moving(index, time_s, _unpack(packed, ctx.roi), ctx, prev)
+        out.append(result)
+    return out
+
+
+def _working(index: int, pixels: np.ndarray, ctx: _Context) -> WorkingImage | None:
+    """A frame's region as the flow sees it, or ``None`` (no flow, or it could not be made)."""
+    if ctx.flow is None:
+        return None
+    try:
+        return working_image(pixels, ctx.roi, index=index, params=ctx.flow)
+    except Exception:  # noqa: BLE001 - the flow is a help; a frame is measured without it
+        return None
+
+
+def _measure_moving(index: int, time_s: float, pixels: np.ndarray, ctx: _Context,
+                    prev: WorkingImage | None) -> tuple[FrameResult, WorkingImage | None]:
+    """Measure a frame and the image motion to it from ``prev`` (the frame before, if it is).
+
+    The band whose motion is fitted lies between this frame's own aponeuroses (else the loop's
+    reference frame's): the frame pair is tens of milliseconds apart, so either bounds the
+    same muscle. Returns the result and this frame's working image (the next frame's ``prev``).
+    """
+    result = _measure_one(index, time_s, pixels, ctx)
+    cur = _working(index, pixels, ctx)
+    if cur is None or prev is None or prev.index != index - 1:
+        return result, cur
+    m = result.measurement
+    if m is None or m.superficial is None or m.deep is None:
+        m = ctx.prior
+    try:
+        motion = frame_motion(prev, cur, ctx.roi, superficial=getattr(m, "superficial", None),
+                              deep=getattr(m, "deep", None), params=ctx.flow)
+    except Exception:  # noqa: BLE001 - the flow is a help; a frame is measured without it
+        motion = None
+    if motion is not None:
+        result = dataclasses.replace(result, motion=motion)
+    return result, cur
 
 
 def _measure_one(index: int, time_s: float, pixels: np.ndarray, ctx: _Context) -> FrameResult:

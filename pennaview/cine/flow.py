@@ -1,0 +1,421 @@
+"""The image motion between consecutive frames, as a deformation of the muscle band.
+
+UltraTimTrack (Van der Zee et al.) follows fascicles by combining a per-frame Hough estimate with
+the optical flow between frames: the flow knows how the tissue moved from one frame to the next
+(precise, but it drifts and fails on decorrelated speckle), the per-frame estimate where the
+fascicles are (noisy, but it never drifts). This module gives the first half; the smoother
+(:func:`pennaview.cine.tracking.smooth_series`, ``increments``) combines the two.
+
+How the motion of a frame pair is measured (:func:`frame_motion`):
+
+1. Both frames' regions at the measurement's working resolution (the same ``to_working`` the
+   measurement uses), as 8-bit images.
+2. Dense optical flow from the earlier to the later frame, OpenCV's DIS (Kroeger et al. 2016) at
+   its ``ULTRAFAST`` preset. Measured on real labelled images steepened frame by frame (the
+   benchmark's loops, 23 frame pairs each, 11 images): the fitted horizontal strain was off by
+   0.0015 (of 0.05 per frame) with ``ULTRAFAST`` in 0.47 ms a pair, by 0.0002 with ``MEDIUM`` in
+   4-8 ms, Farneback 0.0009 in 20 ms; the speed budget takes only the first, and the smoother
+   absorbs a small, steady bias of the increments (see :mod:`pennaview.cine.tracking`).
+3. A robust affine fit ``u(x) = c + G x`` of the flow over the muscle band (between the two
+   aponeurosis lines, their own bright bands and the region's border left out), reweighted once
+   so that flow vectors far off the fit (a vessel, a shadow, a patch that lost its match) do not
+   pull it. ``F = I + G`` is the deformation gradient: a material line along ``d`` turns to
+   ``F d``.
+4. How far the fit explains the change: the correlation, over the band, of the later frame
+   with the earlier one warped by the fitted map. Speckle that decorrelated (probe lifted,
+   out-of-plane motion, a frame of noise) gives a low correlation, and its motion is not used.
+
+:func:`line_angle_change`, :func:`thickness_ratio` and :func:`length_ratio` turn ``F`` into the
+predicted change of each tracked quantity between the two frames.
+
+Examples
+--------
+A texture compressed horizontally by 5 % between two frames (a contraction steepens the
+fascicles):
+
+>>> import cv2
+>>> rng = np.random.default_rng(0)
+>>> tex = cv2.GaussianBlur(rng.random((240, 280)).astype(np.float32), (0, 0), 1.5)
+>>> warp = np.array([[0.95, 0.0, 0.05 * 140], [0.0, 1.0, 0.0]])
+>>> later = cv2.warpAffine(tex, warp, (280, 240), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+>>> mo = frame_motion(working_image(tex, Roi(0, 0, 280, 240)), working_image(later, Roi(0, 0, 280, 240)),
+...                   Roi(0, 0, 280, 240))
+>>> round(float(mo.gradient[0][0]), 2), round(float(mo.gradient[1][1]), 2), bool(mo.correlation > 0.9)
+(0.95, 1.0, True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pennaview.types import Roi
+
+__all__ = ["FlowParams", "FrameMotion", "WorkingImage", "working_image", "frame_motion",
+           "analysis_gradient", "line_angle_change", "thickness_ratio", "length_ratio"]
+
+
+@dataclass(frozen=True)
+class FlowParams:
+    """Options of :func:`frame_motion`; every constant with its reason.
+
+    Attributes
+    ----------
+    work_size_px : int
+        Longer side of the working image the flow is computed on: the measurement's own
+        (``MeasureParams.work_size_px``), so the flow sees the texture the Hough estimate sees
+        and costs no more than a fraction of it (DIS at 256 px: about 0.5 ms a pair).
+    border_work_px : float
+        Flow within this distance of the region's border is not fitted: tissue entering the
+        region has no match in the earlier frame, and DIS patches (8 px at ``ULTRAFAST``) that
+        reach over the border see only part of their content. Two patches. Measured on the
+        steepened real loops: the fitted strain's bias fell from 7 % to 3 % of the change by
+        leaving out 16 px.
+    band_margin : float
+        Share of the muscle's thickness left out next to each aponeurosis line: the fit is of the
+        muscle (the fascicles' deformation), and the aponeuroses' own bright bands slide against
+        it. A tenth of the thickness is about the width of an aponeurosis band.
+    min_pixels : int
+        Fewest band pixels (working resolution) to fit six affine parameters robustly: a
+        10 x 20 px patch, several speckle cells each way.
+    huber_k : float
+        Flow residuals beyond this many robust standard deviations are downweighted in the
+        second pass of the fit (Huber; the usual 95 %-efficiency constant is 1.345, 2 keeps
+        more of a good field).
+    min_correlation : float
+        A pair whose warped-earlier-to-later correlation is below this is not used: fully
+        developed speckle of the same tissue stays correlated well above 0.5 between frames
+        tens of milliseconds apart, and once half of its variance is new the pattern the flow
+        followed is no longer the tissue's.
+
+    Examples
+    --------
+    >>> FlowParams().work_size_px, FlowParams().min_correlation
+    (256, 0.5)
+    >>> FlowParams(min_correlation=1.5)
+    Traceback (most recent call last):
+    ...
+    ValueError: `min_correlation` must lie in 0..1, got 1.5
+    """
+
+    work_size_px: int = 256
+    border_work_px: float = 16.0
+    band_margin: float = 0.1
+    min_pixels: int = 200
+    huber_k: float = 2.0
+    min_correlation: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.work_size_px, int) and self.work_size_px >= 16):
+            raise ValueError(f"`work_size_px` must be an integer of at least 16, got {self.work_size_px!r}")
+        for name in ("border_work_px", "band_margin", "huber_k"):
+            v = getattr(self, name)
+            if not (v >= 0 and math.isfinite(v)):
+                raise ValueError(f"`{name}` must be a non-negative number, got {v!r}")
+        if not 0.0 <= self.min_correlation <= 1.0:
+            raise ValueError(f"`min_correlation` must lie in 0..1, got {self.min_correlation!r}")
+        if self.min_pixels < 6:
+            raise ValueError(f"`min_pixels` must be at least 6, got {self.min_pixels!r}")
+
+
+@dataclass(frozen=True)
+class WorkingImage:
+    """One frame's region at working resolution, 8-bit, with its scale (what a pair needs).
+
+    Attributes
+    ----------
+    pixels : ndarray, shape (rows', cols'), uint8
+    scale_x, scale_y : float
+        Working pixels per image pixel.
+    index : int
+        The frame's number (a pair is used only for consecutive frames).
+    """
+
+    pixels: np.ndarray
+    scale_x: float
+    scale_y: float
+    index: int = -1
+
+
+@dataclass(frozen=True)
+class FrameMotion:
+    """The fitted deformation of the muscle band from the previous frame to this one.
+
+    Attributes
+    ----------
+    gradient : tuple of tuple of float, shape (2, 2)
+        ``F = I + grad u`` in screen coordinates (x right, y down, image pixels): a material
+        line along ``d`` in the previous frame lies along ``F d`` in this one.
+    shift_px : tuple of float
+        The fitted displacement (x, y) of the band's centre, image pixels.
+    correlation : float
+        Correlation over the band of this frame with the previous one warped by the fitted
+        map, -1..1: how far the map explains the change (low: decorrelated speckle).
+    pixels : int
+        Band pixels (working resolution) the fit used.
+    usable : bool
+        ``correlation`` reaches ``FlowParams.min_correlation`` (the motion may be used).
+
+    Examples
+    --------
+    >>> mo = FrameMotion(((1.0, 0.0), (0.0, 1.0)), (0.0, 0.0), 0.97, 5000, True)
+    >>> np.asarray(mo.gradient).shape, mo.usable
+    ((2, 2), True)
+    """
+
+    gradient: tuple[tuple[float, float], tuple[float, float]]
+    shift_px: tuple[float, float]
+    correlation: float
+    pixels: int
+    usable: bool
+
+
+def working_image(pixels: np.ndarray, roi: Roi, *, index: int = -1,
+                  params: FlowParams = FlowParams()) -> WorkingImage:
+    """A frame's region at working resolution, as the 8-bit image the flow needs.
+
+    Parameters
+    ----------
+    pixels : ndarray, shape (rows, cols)
+        The whole frame, grey values 0..1 (only ``roi`` is read).
+    roi : Roi
+    index : int
+        The frame's number.
+    params : FlowParams
+
+    Returns
+    -------
+    WorkingImage
+
+    Examples
+    --------
+    >>> w = working_image(np.full((300, 400), 0.5, np.float32), Roi(0, 0, 400, 300))
+    >>> w.pixels.shape, w.pixels.dtype.name, int(w.pixels[0, 0]), round(w.scale_x, 2)
+    ((192, 256), 'uint8', 128, 0.64)
+    """
+    import cv2
+
+    from pennaview.detection.ridge import to_working
+
+    work, sx, sy = to_working(np.asarray(pixels, dtype=np.float32)[roi.slices], size_px=params.work_size_px)
+    # the speckle's own contrast, not the display's: stretch the region's 0.5..99.5 % range to
+    # 8 bits (a dim region would otherwise lose most of its grey levels to the quantisation)
+    lo, hi = np.percentile(work[::2, ::2], (0.5, 99.5))
+    if not hi - lo > 1e-6:  # a flat region: no texture to stretch
+        lo, hi = 0.0, 1.0
+    span = float(hi - lo)
+    u8 = cv2.convertScaleAbs(work, alpha=255.0 / span, beta=-255.0 * float(lo) / span)
+    return WorkingImage(u8, float(sx), float(sy), int(index))
+
+
+def frame_motion(prev: WorkingImage, cur: WorkingImage, roi: Roi, *, superficial=None, deep=None,
+                 params: FlowParams = FlowParams()) -> FrameMotion | None:
+    """The affine deformation of the muscle band from ``prev`` to ``cur`` (see the module docstring).
+
+    Parameters
+    ----------
+    prev, cur : WorkingImage
+        The two frames' regions (:func:`working_image`), same shape.
+    roi : Roi
+        The region both were taken from (image pixels).
+    superficial, deep : LineFit, optional
+        The aponeurosis lines (screen coordinates, image pixels) bounding the band: this
+        frame's own, or the loop's reference. Without them the whole region is fitted.
+    params : FlowParams
+
+    Returns
+    -------
+    FrameMotion or None
+        ``None`` when the two images differ in shape or the band is too small to fit.
+
+    Examples
+    --------
+    Two identical frames: no motion.
+
+    >>> rng = np.random.default_rng(1)
+    >>> img = rng.random((200, 200)).astype(np.float32)
+    >>> w = working_image(img, Roi(0, 0, 200, 200))
+    >>> mo = frame_motion(w, w, Roi(0, 0, 200, 200))
+    >>> np.allclose(mo.gradient, np.eye(2), atol=1e-3), mo.usable
+    (True, True)
+    """
+    import cv2
+
+    a, b = prev.pixels, cur.pixels
+    if a.shape != b.shape:
+        return None
+    flow = _dis().calc(a, b, None)  # (rows', cols', 2): where each earlier pixel went
+    rows, cols = a.shape
+    mask = _band(rows, cols, cur, roi, superficial, deep, params)
+    ys, xs = np.nonzero(mask)
+    if ys.size < params.min_pixels:
+        return None
+    # centred coordinates: the fit's constant is then the band centre's displacement
+    xm, ym = float(xs.mean()), float(ys.mean())
+    x, y = xs - xm, ys - ym
+    u = flow[ys, xs, 0].astype(np.float64)
+    v = flow[ys, xs, 1].astype(np.float64)
+    w = np.ones(xs.size)
+    for _ in range(2):
+        cu, cv_ = _affine_fit(x, y, u, v, w)
+        ru = u - (cu[0] + cu[1] * x + cu[2] * y)
+        rv = v - (cv_[0] + cv_[1] * x + cv_[2] * y)
+        r = np.hypot(ru, rv)
+        sd = 1.4826 * float(np.median(r))
+        if not sd > 0 or params.huber_k == 0:
+            break
+        w = np.minimum(1.0, params.huber_k * sd / np.maximum(r, 1e-12))
+
+    # the earlier frame warped onto the later one by the fitted map, compared over the band
+    to_later = np.array([[1 + cu[1], cu[2], cu[0] - cu[1] * xm - cu[2] * ym],
+                         [cv_[1], 1 + cv_[2], cv_[0] - cv_[1] * xm - cv_[2] * ym]])
+    warped = cv2.warpAffine(a, to_later, (cols, rows), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    corr = _correlation(warped[ys, xs], b[ys, xs])
+
+    # back to image pixels: u_img = u_work / sx, x_img = x_work / sx (and y with sy)
+    sx, sy = cur.scale_x, cur.scale_y
+    g = ((1.0 + cu[1], cu[2] * sy / sx), (cv_[1] * sx / sy, 1.0 + cv_[2]))
+    shift = (float(cu[0] / sx), float(cv_[0] / sy))
+    grad = tuple(tuple(float(e) for e in row) for row in g)
+    return FrameMotion(grad, shift, corr, int(ys.size), bool(corr >= params.min_correlation))
+
+
+_DIS = None
+
+
+def _dis():
+    """One DIS instance per process (creating one costs more than a frame pair's flow)."""
+    global _DIS
+    if _DIS is None:
+        import cv2
+
+        _DIS = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST)
+    return _DIS
+
+
+def _band(rows: int, cols: int, cur: WorkingImage, roi: Roi, superficial, deep, params: FlowParams) -> np.ndarray:
+    """The working pixels of the muscle band, away from the region's border."""
+    m = int(math.ceil(params.border_work_px))
+    mask = np.zeros((rows, cols), dtype=bool)
+    if rows <= 2 * m or cols <= 2 * m:
+        return mask
+    mask[m:rows - m, m:cols - m] = True
+    if superficial is None or deep is None:
+        return mask
+    xw = np.arange(cols, dtype=float)
+    x_img = roi.x + (xw + 0.5) / cur.scale_x - 0.5
+    top = (np.asarray(superficial.y_at(x_img)) - roi.y + 0.5) * cur.scale_y - 0.5
+    bottom = (np.asarray(deep.y_at(x_img)) - roi.y + 0.5) * cur.scale_y - 0.5
+    gap = bottom - top
+    top, bottom = top + params.band_margin * gap, bottom - params.band_margin * gap
+    yw = np.arange(rows, dtype=float)[:, None]
+    return mask & (yw >= top[None, :]) & (yw <= bottom[None, :])
+
+
+def _affine_fit(x, y, u, v, w):
+    """Weighted least squares of ``u`` and ``v`` on ``(1, x, y)``: two 3-vectors."""
+    a = np.stack([np.ones_like(x), x, y])
+    aw = a * w
+    m = aw @ a.T
+    try:
+        return np.linalg.solve(m, aw @ u), np.linalg.solve(m, aw @ v)
+    except np.linalg.LinAlgError:
+        z = np.zeros(3)
+        return z, z.copy()
+
+
+def _correlation(p: np.ndarray, q: np.ndarray) -> float:
+    p = p.astype(np.float64) - p.mean()
+    q = q.astype(np.float64) - q.mean()
+    den = math.sqrt(float(p @ p) * float(q @ q))
+    return float(p @ q / den) if den > 0 else 0.0
+
+
+# --------------------------------------------------------------------------------------------
+# the deformation turned into each tracked quantity's change (analysis frame, radians)
+
+
+def analysis_gradient(gradient, rise: str) -> np.ndarray:
+    """``F`` in the analysis frame: mirrored left-right when the fascicles rise to the left.
+
+    Parameters
+    ----------
+    gradient : array_like, shape (2, 2)
+        Screen ``F`` (:attr:`FrameMotion.gradient`).
+    rise : {'right', 'left'}
+
+    Returns
+    -------
+    ndarray, shape (2, 2)
+
+    Examples
+    --------
+    >>> analysis_gradient([[1.0, 0.1], [0.2, 1.0]], "left").tolist()
+    [[1.0, -0.1], [-0.2, 1.0]]
+    """
+    f = np.array(gradient, dtype=float)
+    if rise == "left":
+        f[0, 1], f[1, 0] = -f[0, 1], -f[1, 0]  # M F M with M = diag(-1, 1)
+    return f
+
+
+def _direction(angle_rad: float) -> np.ndarray:
+    # counter-clockwise positive on a screen whose y points down
+    return np.array([math.cos(angle_rad), -math.sin(angle_rad)])
+
+
+def _angle(d: np.ndarray) -> float:
+    return math.atan2(-float(d[1]), float(d[0]))
+
+
+def line_angle_change(f: np.ndarray, angle_rad: float) -> float:
+    """How much a line at ``angle_rad`` turns under ``F`` (analysis frame), radians.
+
+    Examples
+    --------
+    A horizontal compression of 1 / 1.1 steepens a 20-degree line to atan(1.1 tan 20 deg):
+
+    >>> f = np.array([[1 / 1.1, 0.0], [0.0, 1.0]])
+    >>> round(math.degrees(line_angle_change(f, math.radians(20.0))), 3)
+    1.82
+    """
+    d = f @ _direction(angle_rad)
+    turn = _angle(d) - angle_rad
+    return (turn + math.pi / 2) % math.pi - math.pi / 2  # a line, not a vector: within +-90 deg
+
+
+def length_ratio(f: np.ndarray, angle_rad: float) -> float:
+    """How a material line at ``angle_rad`` stretches under ``F`` (the fascicle length's ratio).
+
+    Examples
+    --------
+    >>> round(length_ratio(np.array([[0.9, 0.0], [0.0, 1.0]]), 0.0), 3)
+    0.9
+    """
+    return float(np.linalg.norm(f @ _direction(angle_rad)))
+
+
+def thickness_ratio(f: np.ndarray, superficial_rad: float, deep_rad: float) -> float:
+    """How the vertical distance between the two aponeurosis lines changes under ``F``.
+
+    Two near-parallel lines along ``t`` a perpendicular distance ``h`` apart are ``h det F / |F t|``
+    apart afterwards (area is scaled by ``det F``, length along the lines by ``|F t|``); the
+    vertical thickness is the perpendicular distance over the cosine of the lines' angle.
+
+    Examples
+    --------
+    A vertical stretch of 1.2 thickens a muscle with horizontal aponeuroses by 1.2:
+
+    >>> round(thickness_ratio(np.array([[1.0, 0.0], [0.0, 1.2]]), 0.0, 0.0), 3)
+    1.2
+    """
+    theta = 0.5 * (superficial_rad + deep_rad)
+    t = _direction(theta)
+    ft = f @ t
+    theta2 = _angle(ft)
+    den = float(np.linalg.norm(ft)) * math.cos(theta2)
+    if not den > 0:
+        return math.nan
+    return float(np.linalg.det(f)) * math.cos(theta) / den
