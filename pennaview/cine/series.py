@@ -8,6 +8,15 @@ are smoothed each on its own; the tracked pennation angle is the tracked fascicl
 the tracked deep-aponeurosis angle, so the tracked values keep the identity
 ``pennation = fascicle - deep`` of the raw ones. Millimetre values are the pixel values times
 each frame's scale.
+
+Image motion: each frame's :attr:`FrameResult.motion` (the muscle band's deformation gradient
+``F`` from the frame before, :mod:`pennaview.cine.flow`) predicts every quantity's change
+between the two frames: a fascicle or aponeurosis line at ``alpha`` turns to the angle of
+``F d(alpha)``, the fascicle length stretches by ``|F d|``, the thickness by
+:func:`pennaview.cine.flow.thickness_ratio`. These increments go to the smoother
+(:func:`pennaview.cine.tracking.smooth_series`, ``increments``), which keeps them only where they
+explain the measurements better than the smoothing alone; a pair whose speckle decorrelated
+(``FrameMotion.usable`` false) gives none.
 """
 
 from __future__ import annotations
@@ -17,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pennaview.cine.flow import analysis_gradient, length_ratio, line_angle_change, thickness_ratio
 from pennaview.cine.stream import FrameResult
 from pennaview.cine.tracking import TrackParams, smooth_series
 
@@ -95,6 +105,8 @@ class CineSeries:
         self._q: list[float] = []
         self._mm: list[float] = []
         self._v: dict[str, list[float]] = {k: [] for k in SMOOTHED}
+        self._g: list[tuple[float, float, float, float]] = []  # usable motion's F, row by row
+        self._rise: str | None = None
 
     def __len__(self) -> int:
         return len(self._t)
@@ -110,6 +122,14 @@ class CineSeries:
         for k in SMOOTHED:
             v = getattr(m, k, None) if m is not None else None
             self._v[k].append(math.nan if v is None else float(v))
+        mo = getattr(result, "motion", None)
+        if mo is not None and mo.usable:
+            (a, b), (c, d) = mo.gradient
+            self._g.append((float(a), float(b), float(c), float(d)))
+        else:
+            self._g.append((math.nan,) * 4)
+        if self._rise is None and m is not None:
+            self._rise = getattr(m.fascicles_rise, "value", str(m.fascicles_rise))
 
     @property
     def frame_index(self) -> np.ndarray:
@@ -135,6 +155,15 @@ class CineSeries:
     @property
     def values(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(v, dtype=float) for k, v in self._v.items()}
+
+    @property
+    def motion(self) -> np.ndarray:
+        """Each frame's usable deformation gradient from the frame before, in the analysis frame
+        (mirrored when the fascicles rise to the left), shape (n, 2, 2); NaN where none."""
+        g = np.asarray(self._g, dtype=float).reshape(-1, 2, 2)
+        if self._rise == "left":
+            g = np.stack([analysis_gradient(f, "left") for f in g]) if len(g) else g
+        return g
 
 
 @dataclass(frozen=True)
@@ -246,13 +275,16 @@ def track_series(series: CineSeries, *, params: TrackParams = TrackParams(),
     sd = np.full(len(t), np.nan)
     notes: list[list[str]] = [[] for _ in range(len(t))]
     refused: dict[str, np.ndarray] = {}
+    motion = series.motion if len(t) else np.empty((0, 2, 2))
+    has_motion = bool(np.isfinite(motion[:, 0, 0]).any()) if len(motion) else False
     for k in SMOOTHED:
         if k in _ANGLES:
             rate = math.radians(limits.angle_deg_per_s)
         else:
             typical = np.nanmedian(vals[k]) if np.isfinite(vals[k]).any() else math.nan
             rate = limits.length_per_s * typical if typical > 0 else None
-        tr = smooth_series(t, vals[k], quality=q, max_rate=rate, params=params)
+        inc = _increments(k, motion, vals) if has_motion else None
+        tr = smooth_series(t, vals[k], quality=q, max_rate=rate, params=params, increments=inc)
         refused[k] = tr.refused
         for i in np.flatnonzero(tr.refused):
             notes[i].append(_refused_words(k, vals[k][i], tr.value[i]))
@@ -275,6 +307,55 @@ def track_series(series: CineSeries, *, params: TrackParams = TrackParams(),
         warnings=tuple("; ".join(n) for n in notes),
         refused=refused,
     )
+
+
+def _increments(k: str, motion: np.ndarray, raw: dict[str, np.ndarray]):
+    """The flow's predicted change of quantity ``k`` at each frame, as a function of the track.
+
+    Frame ``i``'s increment is the change from frame ``i-1``, evaluated at the track's value of
+    frame ``i-1`` (for the thickness, at the aponeuroses' raw angles nearest in time: the
+    thickness' ratio depends on them only through their cosine).
+    """
+    n = len(motion)
+
+    def shifted(v: np.ndarray) -> np.ndarray:
+        # each frame's previous value, bridging frames without one by the last known value
+        v = np.asarray(v, dtype=float)
+        idx = np.where(np.isfinite(v), np.arange(n), -1)
+        last = np.maximum.accumulate(idx)
+        prev = np.full(n, np.nan)
+        prev[1:] = np.where(last[:-1] >= 0, v[np.maximum(last[:-1], 0)], np.nan)
+        return prev
+
+    if k in _ANGLES:
+        def inc(track: np.ndarray) -> np.ndarray:
+            a = shifted(track)
+            out = np.full(n, np.nan)
+            for i in np.flatnonzero(np.isfinite(a) & np.isfinite(motion[:, 0, 0])):
+                out[i] = line_angle_change(motion[i], a[i])
+            return out
+        return inc
+
+    if k == "fascicle_length_px":
+        fascicle = shifted(raw["fascicle_angle_rad"])
+
+        def ratio(i: int) -> float:
+            return length_ratio(motion[i], fascicle[i]) if math.isfinite(fascicle[i]) else math.nan
+    else:
+        sup, deep = shifted(raw["superficial_angle_rad"]), shifted(raw["deep_angle_rad"])
+
+        def ratio(i: int) -> float:
+            if not (math.isfinite(sup[i]) and math.isfinite(deep[i])):
+                return math.nan
+            return thickness_ratio(motion[i], sup[i], deep[i])
+
+    def inc_length(track: np.ndarray) -> np.ndarray:
+        v = shifted(track)
+        out = np.full(n, np.nan)
+        for i in np.flatnonzero(np.isfinite(v) & np.isfinite(motion[:, 0, 0])):
+            out[i] = v[i] * (ratio(i) - 1.0)
+        return out
+    return inc_length
 
 
 def _refused_words(k: str, raw: float, tracked: float) -> str:

@@ -34,6 +34,7 @@ True
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -118,6 +119,10 @@ class Track:
     refused : ndarray of bool, shape (n,)
         Frames whose value was refused as a jump no muscle makes (see ``TrackParams.refuse_k``);
         they do not pull the track (weight 0).
+    flow_steps : int
+        Steps between measured frames taken from the image motion (``increments`` of
+        :func:`smooth_series`); 0 when none were given or the track without them explained the
+        measurements better.
 
     Examples
     --------
@@ -132,6 +137,7 @@ class Track:
     smoothness: float
     noise_sd: float
     refused: np.ndarray | None = None
+    flow_steps: int = 0
 
     def __post_init__(self) -> None:
         if self.refused is None:
@@ -145,6 +151,7 @@ def smooth_series(
     quality: np.ndarray | None = None,
     max_rate: float | None = None,
     params: TrackParams = TrackParams(),
+    increments=None,
 ) -> Track:
     """Robustly smooth one per-frame series forward and backward (Kalman + RTS).
 
@@ -161,10 +168,28 @@ def smooth_series(
         track than that rate allows in one frame interval (and than ``refuse_k`` standard
         deviations) is refused. ``None``: nothing is refused.
     params : TrackParams
+    increments : array_like, shape (n,), or callable, optional
+        The image motion's prediction of each frame's change from the frame before,
+        ``values[k] - values[k-1]`` (NaN: none, e.g. decorrelated speckle), or a function that
+        returns them from the track's values (shape (n,), NaN at missing frames), for a change
+        that depends on the value (an angle's turn under a deformation). See "Image motion"
+        below.
 
     Returns
     -------
     Track
+
+    Notes
+    -----
+    Image motion. The measurements are explained as ``path + offset + noise``: ``path`` the sum of
+    the flow's increments (a step the flow does not know, or one that is implausible, is the
+    track's own step without flow), ``offset`` the flow's accumulated error, smoothed as the
+    quantity itself is (constant velocity, smoothness by maximum likelihood, robust weights,
+    refusal). Where the flow is exact the offset is constant and the track follows the flow's
+    shape, anchored by every measurement; where it drifts the offset follows the drift. The
+    flow is kept only when its explanation of the measurements is more likely than the
+    smoothing without it (same weights, same free parameters), so a useless flow costs nothing
+    and a per-frame measurement is never overridden by it.
 
     Examples
     --------
@@ -211,16 +236,63 @@ def smooth_series(
     # Start from weights against a running median, so that wild frames do not steer the
     # choice of smoothness (a Gaussian likelihood would follow them).
     k = min(7, m if m % 2 else m - 1)
-    w = _huber(zz - _running_median(zz, k), qq, params.huber_k)
+    w0 = _huber(zz - _running_median(zz, k), qq, params.huber_k)
 
+    fit = _fit(tt, zz, qq, w0, dt, floor, max_rate, params)
+    used = 0
+    if increments is not None:
+        inc = increments(_at_all(have, fit.mean, n)) if callable(increments) else increments
+        inc = np.asarray(inc, dtype=float).ravel()
+        if inc.shape != z.shape:
+            raise ValueError(f"`increments` has {inc.size} values for {z.size} frames")
+        path, used = _flow_path(have, inc, fit.mean, tt, math.sqrt(fit.sigma2), max_rate, params)
+        if used:
+            # the same measurements, explained as the flow's path plus a slowly varying offset
+            # (the flow's drift); kept only when that explains them better (higher likelihood
+            # with the same weights and as many free parameters)
+            moved = _fit(tt, zz - path, qq, w0, dt, floor, max_rate, params)
+            if moved.nll0 < fit.nll0:
+                fit = dataclasses.replace(moved, mean=moved.mean + path)
+            else:
+                used = 0
+
+    value, post_sd, weight, out_refused = nan.copy(), nan.copy(), nan.copy(), np.zeros(n, dtype=bool)
+    value[have] = fit.mean
+    post_sd[have] = np.sqrt(np.maximum(fit.post_var, 0.0))
+    weight[have] = fit.w
+    out_refused[have] = fit.refused
+    return Track(value, post_sd, weight, float(fit.lam), float(math.sqrt(fit.sigma2)), out_refused,
+                 flow_steps=int(used))
+
+
+@dataclass(frozen=True)
+class _Fit:
+    mean: np.ndarray
+    post_var: np.ndarray
+    w: np.ndarray
+    lam: float
+    sigma2: float
+    refused: np.ndarray
+    nll0: float  # negative log likelihood of the first pass (weights ``w0``), for model choice
+
+
+def _fit(tt, zz, qq, w0, dt, floor, max_rate, params: TrackParams) -> _Fit:
+    """The robust smoother on the measured frames: reweighting, smoothness, refusal."""
+    m = zz.size
+    w = w0
     lam = params.smoothness
     sigma2 = None
+    nll0 = math.nan
     for it in range(params.iterations):
         unit_var = 1.0 / (qq * np.maximum(w, 1e-6))
         if params.smoothness is None and it < 2:
-            lam, sigma2 = _max_likelihood(tt, zz, unit_var, dt, params)
+            lam, sigma2, nll = _max_likelihood(tt, zz, unit_var, dt, params)
+            if it == 0:
+                nll0 = nll
         elif sigma2 is None:
             sigma2 = _scale_at(tt, zz, unit_var, lam / dt**3)
+        if it == 0 and not math.isfinite(nll0):
+            nll0 = _nll(tt, zz, unit_var, lam / dt**3)
         sigma2 = max(sigma2, floor)
         mean, post_var = _rts(tt, zz, sigma2 * unit_var, lam * sigma2 / dt**3)
         if it == params.iterations - 1:
@@ -235,13 +307,45 @@ def smooth_series(
             w = np.where(refused, 1e-9, w)
             mean, post_var = _rts(tt, zz, sigma2 / (qq * w), lam * sigma2 / dt**3)
             w = np.where(refused, 0.0, w)
+    return _Fit(mean, post_var, w, float(lam), float(sigma2), refused, float(nll0))
 
-    value, post_sd, weight, out_refused = nan.copy(), nan.copy(), nan.copy(), np.zeros(n, dtype=bool)
-    value[have] = mean
-    post_sd[have] = np.sqrt(np.maximum(post_var, 0.0))
-    weight[have] = w
-    out_refused[have] = refused
-    return Track(value, post_sd, weight, float(lam), float(math.sqrt(sigma2)), out_refused)
+
+def _at_all(have: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    out = np.full(n, np.nan)
+    out[have] = values
+    return out
+
+
+def _flow_path(have, inc, mean, tt, noise_sd, max_rate, params: TrackParams) -> tuple[np.ndarray, int]:
+    """The flow's path through the measured frames, and how many of its steps are the flow's.
+
+    A step between two consecutive measured frames is the sum of the flow's increments over
+    the frames between them when every one is known; otherwise, or when it is implausible, the
+    step of the track without flow takes its place (a gap in the flow is bridged by the
+    per-frame measurements, never by guessing). Implausible: faster than ``max_rate`` allows
+    between the two frames (no muscle does that), or further from the track's own step than
+    ``refuse_k`` robust standard deviations of such differences (a flow field that lost the
+    tissue: speckle that decorrelated only in part, a patch that jumped to another match).
+    """
+    idx = np.flatnonzero(have)
+    csum = np.concatenate([[0.0], np.cumsum(np.where(np.isfinite(inc), inc, 0.0))])
+    bad = np.concatenate([[0], np.cumsum(~np.isfinite(inc))])
+    # over frames idx[j-1]+1 .. idx[j]: the flow's sum, and whether any increment is missing
+    flow_step = csum[idx[1:] + 1] - csum[idx[:-1] + 1]
+    known = (bad[idx[1:] + 1] - bad[idx[:-1] + 1]) == 0
+    track_step = np.diff(mean)
+    ok = known.copy()
+    if max_rate is not None:
+        ok &= np.abs(flow_step) <= max_rate * np.diff(tt)
+    if ok.sum() >= 3:
+        diff = flow_step[ok] - track_step[ok]
+        sd = _MAD_TO_SD * float(np.median(np.abs(diff - np.median(diff))))
+        # differences within the track's own noise are always accepted (a perfect flow and a
+        # perfect track agree to within the measurement noise, and MAD would then be ~0)
+        ok &= np.abs(flow_step - track_step) <= params.refuse_k * max(sd, noise_sd / 10.0)
+    used = int(ok.sum())
+    step = np.where(ok, flow_step, track_step)
+    return np.concatenate([[0.0], np.cumsum(step)]), used
 
 
 def _jumps(t, resid, noise_sd, max_rate: float, k: float) -> np.ndarray:
@@ -267,25 +371,28 @@ def _huber(resid: np.ndarray, quality: np.ndarray, k: float) -> np.ndarray:
     return np.where(u <= k, 1.0, k / np.maximum(u, 1e-12))
 
 
-def _max_likelihood(t, z, unit_var, dt, params: TrackParams) -> tuple[float, float]:
+def _max_likelihood(t, z, unit_var, dt, params: TrackParams) -> tuple[float, float, float]:
     """``lambda`` maximising the marginal likelihood, with the noise scale concentrated out.
 
     With measurement variances ``sigma2 * unit_var`` and process noise ``lambda * sigma2 / dt**3``,
     the best ``sigma2`` for a given ``lambda`` is the mean squared standardised innovation, so
-    only ``lambda`` is searched (bounded, on a log scale).
+    only ``lambda`` is searched (bounded, on a log scale). Returns ``lambda``, ``sigma2`` and
+    the negative log likelihood there (up to a constant).
     """
 
     # The noise scale of every point tried, so the winner's need not be filtered again.
     scale: dict[float, float] = {}
+    value: dict[float, float] = {}
 
     def nll(log_lam: float) -> float:
         logdet, ss, n, _ = _forward(t, z, unit_var, math.exp(log_lam) / dt**3)
         scale[log_lam] = ss / n
-        return 0.5 * (logdet + n * math.log(max(ss / n, 1e-300)))
+        value[log_lam] = 0.5 * (logdet + n * math.log(max(ss / n, 1e-300)))
+        return value[log_lam]
 
     lo, hi = math.log(params.smoothness_min), math.log(params.smoothness_max)
     log_lam = _minimise_1d(nll, lo, hi, tol=0.2)
-    return float(math.exp(log_lam)), scale[log_lam]
+    return float(math.exp(log_lam)), scale[log_lam], value[log_lam]
 
 
 def _minimise_1d(f, lo: float, hi: float, *, tol: float, grid: int = 9) -> float:
@@ -318,6 +425,12 @@ def _running_median(z: np.ndarray, k: int) -> np.ndarray:
     h = k // 2
     padded = np.pad(z, h, mode="edge")
     return np.median(np.lib.stride_tricks.sliding_window_view(padded, k), axis=1)
+
+
+def _nll(t, z, unit_var, q_unit) -> float:
+    """The concentrated negative log likelihood at ``q_unit`` (as :func:`_max_likelihood`)."""
+    logdet, ss, n, _ = _forward(t, z, unit_var, q_unit)
+    return 0.5 * (logdet + n * math.log(max(ss / n, 1e-300)))
 
 
 def _scale_at(t, z, unit_var, q_unit) -> float:
