@@ -47,6 +47,7 @@ fascicles):
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -153,6 +154,10 @@ class FrameMotion:
     correlation : float
         Correlation over the band of this frame with the previous one warped by the fitted
         map, -1..1: how far the map explains the change (low: decorrelated speckle).
+    gradient_sd : float
+        Standard error of the entries of ``F`` from the flow's scatter about the fit, with
+        one independent flow vector per DIS patch (8 x 8 working pixels): how precisely the
+        band's deformation is known (dimensionless, like ``F``).
     pixels : int
         Band pixels (working resolution) the fit used.
     usable : bool
@@ -160,7 +165,7 @@ class FrameMotion:
 
     Examples
     --------
-    >>> mo = FrameMotion(((1.0, 0.0), (0.0, 1.0)), (0.0, 0.0), 0.97, 5000, True)
+    >>> mo = FrameMotion(((1.0, 0.0), (0.0, 1.0)), (0.0, 0.0), 0.97, 5000, True, 0.002)
     >>> np.asarray(mo.gradient).shape, mo.usable
     ((2, 2), True)
     """
@@ -170,6 +175,7 @@ class FrameMotion:
     correlation: float
     pixels: int
     usable: bool
+    gradient_sd: float = math.nan
 
 
 def working_image(pixels: np.ndarray, roi: Roi, *, index: int = -1,
@@ -200,9 +206,10 @@ def working_image(pixels: np.ndarray, roi: Roi, *, index: int = -1,
     from pennaview.detection.ridge import to_working
 
     work, sx, sy = to_working(np.asarray(pixels, dtype=np.float32)[roi.slices], size_px=params.work_size_px)
-    # the speckle's own contrast, not the display's: stretch the region's 0.5..99.5 % range to
-    # 8 bits (a dim region would otherwise lose most of its grey levels to the quantisation)
-    lo, hi = np.percentile(work[::2, ::2], (0.5, 99.5))
+    # the speckle's own contrast, not the display's: stretch the region's mean +- 3 sd to 8 bits
+    # (a dim region would otherwise lose most of its grey levels to the quantisation)
+    mean, sd = cv2.meanStdDev(work)
+    lo, hi = float(mean[0, 0]) - 3.0 * float(sd[0, 0]), float(mean[0, 0]) + 3.0 * float(sd[0, 0])
     if not hi - lo > 1e-6:  # a flat region: no texture to stretch
         lo, hi = 0.0, 1.0
     span = float(hi - lo)
@@ -249,14 +256,18 @@ def frame_motion(prev: WorkingImage, cur: WorkingImage, roi: Roi, *, superficial
     flow = _dis().calc(a, b, None)  # (rows', cols', 2): where each earlier pixel went
     rows, cols = a.shape
     mask = _band(rows, cols, cur, roi, superficial, deep, params)
+    # every second pixel each way: DIS averages 8 px patches, so neighbouring vectors carry
+    # nearly the same information, and a quarter of them fits as well at a quarter of the cost
+    mask[1::2, :] = False
+    mask[:, 1::2] = False
     ys, xs = np.nonzero(mask)
     if ys.size < params.min_pixels:
         return None
     # centred coordinates: the fit's constant is then the band centre's displacement
     xm, ym = float(xs.mean()), float(ys.mean())
     x, y = xs - xm, ys - ym
-    u = flow[ys, xs, 0].astype(np.float64)
-    v = flow[ys, xs, 1].astype(np.float64)
+    uv = flow[ys, xs].astype(np.float64)
+    u, v = uv[:, 0], uv[:, 1]
     w = np.ones(xs.size)
     for _ in range(2):
         cu, cv_ = _affine_fit(x, y, u, v, w)
@@ -274,25 +285,34 @@ def frame_motion(prev: WorkingImage, cur: WorkingImage, roi: Roi, *, superficial
     warped = cv2.warpAffine(a, to_later, (cols, rows), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     corr = _correlation(warped[ys, xs], b[ys, xs])
 
+    # standard errors of the gradient: one independent vector per DIS patch (8 x 8 working px;
+    # each vector fitted stands for 2 x 2 of them)
+    n_eff = max(1.0, ys.size * 4.0 / 64.0)
+    su = 1.4826 * float(np.median(np.abs(ru)))
+    sv = 1.4826 * float(np.median(np.abs(rv)))
+    vx, vy = max(float((x * x).mean()), 1e-12), max(float((y * y).mean()), 1e-12)
+    grad_sd = math.sqrt(0.25 * (su * su + sv * sv) * (1.0 / vx + 1.0 / vy) / n_eff)
+
     # back to image pixels: u_img = u_work / sx, x_img = x_work / sx (and y with sy)
     sx, sy = cur.scale_x, cur.scale_y
     g = ((1.0 + cu[1], cu[2] * sy / sx), (cv_[1] * sx / sy, 1.0 + cv_[2]))
     shift = (float(cu[0] / sx), float(cv_[0] / sy))
     grad = tuple(tuple(float(e) for e in row) for row in g)
-    return FrameMotion(grad, shift, corr, int(ys.size), bool(corr >= params.min_correlation))
+    return FrameMotion(grad, shift, corr, int(ys.size), bool(corr >= params.min_correlation), grad_sd)
 
 
-_DIS = None
+_LOCAL = threading.local()
 
 
 def _dis():
-    """One DIS instance per process (creating one costs more than a frame pair's flow)."""
-    global _DIS
-    if _DIS is None:
+    """One DIS instance per thread (creating one costs more than a frame pair's flow; one
+    instance used by two threads at once crashes)."""
+    dis = getattr(_LOCAL, "dis", None)
+    if dis is None:
         import cv2
 
-        _DIS = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST)
-    return _DIS
+        dis = _LOCAL.dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST)
+    return dis
 
 
 def _band(rows: int, cols: int, cur: WorkingImage, roi: Roi, superficial, deep, params: FlowParams) -> np.ndarray:
@@ -315,22 +335,29 @@ def _band(rows: int, cols: int, cur: WorkingImage, roi: Roi, superficial, deep, 
 
 
 def _affine_fit(x, y, u, v, w):
-    """Weighted least squares of ``u`` and ``v`` on ``(1, x, y)``: two 3-vectors."""
-    a = np.stack([np.ones_like(x), x, y])
-    aw = a * w
-    m = aw @ a.T
+    """Weighted least squares of ``u`` and ``v`` on ``(1, x, y)``: two 3-vectors.
+
+    The normal equations from plain sums: a matrix product here would go to the BLAS, whose
+    threads spin for a long time on a busy machine (measured: 30 ms instead of 0.1 ms).
+    """
+    wx, wy = w * x, w * y
+    m = np.array([[w.sum(), wx.sum(), wy.sum()],
+                  [wx.sum(), (wx * x).sum(), (wx * y).sum()],
+                  [wy.sum(), (wy * x).sum(), (wy * y).sum()]])
     try:
-        return np.linalg.solve(m, aw @ u), np.linalg.solve(m, aw @ v)
+        return (np.linalg.solve(m, [(w * u).sum(), (wx * u).sum(), (wy * u).sum()]),
+                np.linalg.solve(m, [(w * v).sum(), (wx * v).sum(), (wy * v).sum()]))
     except np.linalg.LinAlgError:
         z = np.zeros(3)
         return z, z.copy()
 
 
 def _correlation(p: np.ndarray, q: np.ndarray) -> float:
+    # plain sums, not a dot product (see _affine_fit)
     p = p.astype(np.float64) - p.mean()
     q = q.astype(np.float64) - q.mean()
-    den = math.sqrt(float(p @ p) * float(q @ q))
-    return float(p @ q / den) if den > 0 else 0.0
+    den = math.sqrt(float((p * p).sum()) * float((q * q).sum()))
+    return float((p * q).sum() / den) if den > 0 else 0.0
 
 
 # --------------------------------------------------------------------------------------------

@@ -106,6 +106,7 @@ class CineSeries:
         self._mm: list[float] = []
         self._v: dict[str, list[float]] = {k: [] for k in SMOOTHED}
         self._g: list[tuple[float, float, float, float]] = []  # usable motion's F, row by row
+        self._gsd: list[float] = []  # and its standard error
         self._rise: str | None = None
 
     def __len__(self) -> int:
@@ -126,8 +127,10 @@ class CineSeries:
         if mo is not None and mo.usable:
             (a, b), (c, d) = mo.gradient
             self._g.append((float(a), float(b), float(c), float(d)))
+            self._gsd.append(float(getattr(mo, "gradient_sd", 0.0)))
         else:
             self._g.append((math.nan,) * 4)
+            self._gsd.append(math.nan)
         if self._rise is None and m is not None:
             self._rise = getattr(m.fascicles_rise, "value", str(m.fascicles_rise))
 
@@ -164,6 +167,11 @@ class CineSeries:
         if self._rise == "left":
             g = np.stack([analysis_gradient(f, "left") for f in g]) if len(g) else g
         return g
+
+    @property
+    def motion_sd(self) -> np.ndarray:
+        """The standard error of each frame's :attr:`motion` entries, shape (n,); NaN where none."""
+        return np.asarray(self._gsd, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -283,7 +291,7 @@ def track_series(series: CineSeries, *, params: TrackParams = TrackParams(),
         else:
             typical = np.nanmedian(vals[k]) if np.isfinite(vals[k]).any() else math.nan
             rate = limits.length_per_s * typical if typical > 0 else None
-        inc = _increments(k, motion, vals) if has_motion else None
+        inc = _increments(k, motion, series.motion_sd, vals) if has_motion else None
         tr = smooth_series(t, vals[k], quality=q, max_rate=rate, params=params, increments=inc)
         refused[k] = tr.refused
         for i in np.flatnonzero(tr.refused):
@@ -309,14 +317,17 @@ def track_series(series: CineSeries, *, params: TrackParams = TrackParams(),
     )
 
 
-def _increments(k: str, motion: np.ndarray, raw: dict[str, np.ndarray]):
-    """The flow's predicted change of quantity ``k`` at each frame, as a function of the track.
+def _increments(k: str, motion: np.ndarray, motion_sd: np.ndarray, raw: dict[str, np.ndarray]):
+    """The flow's predicted change of quantity ``k`` at each frame and its standard error,
+    shape (2, n), as a function of the track.
 
     Frame ``i``'s increment is the change from frame ``i-1``, evaluated at the track's value of
     frame ``i-1`` (for the thickness, at the aponeuroses' raw angles nearest in time: the
-    thickness' ratio depends on them only through their cosine).
+    thickness' ratio depends on them only through their cosine). An entry of ``F`` off by ``e``
+    turns a line by at most about ``e`` radians and changes a length by about ``e`` of it.
     """
     n = len(motion)
+    gsd = np.where(np.isfinite(motion_sd), motion_sd, 0.0)
 
     def shifted(v: np.ndarray) -> np.ndarray:
         # each frame's previous value, bridging frames without one by the last known value
@@ -333,7 +344,7 @@ def _increments(k: str, motion: np.ndarray, raw: dict[str, np.ndarray]):
             out = np.full(n, np.nan)
             for i in np.flatnonzero(np.isfinite(a) & np.isfinite(motion[:, 0, 0])):
                 out[i] = line_angle_change(motion[i], a[i])
-            return out
+            return np.stack([out, gsd])
         return inc
 
     if k == "fascicle_length_px":
@@ -354,7 +365,7 @@ def _increments(k: str, motion: np.ndarray, raw: dict[str, np.ndarray]):
         out = np.full(n, np.nan)
         for i in np.flatnonzero(np.isfinite(v) & np.isfinite(motion[:, 0, 0])):
             out[i] = v[i] * (ratio(i) - 1.0)
-        return out
+        return np.stack([out, np.abs(v) * gsd])
     return inc_length
 
 

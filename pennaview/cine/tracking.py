@@ -34,7 +34,6 @@ True
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -66,6 +65,9 @@ class TrackParams:
         Reweighting passes (1 = plain weighted smoother, no outlier handling).
     smoothness_min, smoothness_max : float
         Search bounds of the maximum-likelihood ``lambda``.
+    flow_relative_error, flow_window_s, flow_agreement : float
+        How the image motion is trusted and checked (``increments`` of :func:`smooth_series`;
+        reasons beside their definitions).
     refuse_k : float
         A frame is *refused* (weight 0, its value kept as the raw one only) when it lies more
         than ``refuse_k`` robust standard deviations from the track **and** further than the
@@ -88,6 +90,18 @@ class TrackParams:
     smoothness_min: float = 1e-9
     smoothness_max: float = 1e3
     refuse_k: float = 4.0
+    # Image motion (``increments`` of smooth_series). A flow step is trusted to its own
+    # standard error plus a tenth of its size: DIS at its fastest preset fitted strains 3-7 %
+    # low on the steepened real loops (pennaview.cine.flow), and a muscle band deforms not quite
+    # affinely from aponeurosis to aponeurosis.
+    flow_relative_error: float = 0.1
+    # The flow and the track without it are compared over windows this long: several frames
+    # at any rate a loop is tracked at (10 Hz and up), so the per-frame noise averages out,
+    # yet shorter than a contraction's fastest phase (20 deg in 0.3 s).
+    flow_window_s: float = 0.1
+    # ... and the flow is used when it misses at most half of the change the track sees
+    # (median over the windows): a flow that sees the tissue move sees most of it.
+    flow_agreement: float = 0.5
 
     def __post_init__(self) -> None:
         if self.smoothness is not None and not (self.smoothness > 0 and math.isfinite(self.smoothness)):
@@ -98,6 +112,10 @@ class TrackParams:
             raise ValueError(f"`iterations` must be at least 1, got {self.iterations!r}")
         if not self.refuse_k > 0:
             raise ValueError(f"`refuse_k` must be positive, got {self.refuse_k!r}")
+        for name in ("flow_relative_error", "flow_window_s", "flow_agreement"):
+            v = getattr(self, name)
+            if not (v >= 0 and math.isfinite(v)):
+                raise ValueError(f"`{name}` must be a non-negative number, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -182,14 +200,15 @@ def smooth_series(
     Notes
     -----
     Image motion. The measurements are explained as ``path + offset + noise``: ``path`` the sum of
-    the flow's increments (a step the flow does not know, or one that is implausible, is the
-    track's own step without flow), ``offset`` the flow's accumulated error, smoothed as the
-    quantity itself is (constant velocity, smoothness by maximum likelihood, robust weights,
-    refusal). Where the flow is exact the offset is constant and the track follows the flow's
-    shape, anchored by every measurement; where it drifts the offset follows the drift. The
-    flow is kept only when its explanation of the measurements is more likely than the
-    smoothing without it (same weights, same free parameters), so a useless flow costs nothing
-    and a per-frame measurement is never overridden by it.
+    the flow's increments (a step the flow does not know, or one faster than ``max_rate``, is
+    the track's own step without flow), ``offset`` the flow's accumulated error, a random walk
+    whose steps are as large as the flow's errors (``TrackParams.flow_relative_error`` and the
+    increments' own standard errors), smoothed robustly. Where the flow is right the track has
+    the flow's shape, anchored by every measurement, and a run of frames that locked onto another
+    structure is outvoted instead of followed; the offset cannot drift further than the flow's
+    errors allow. The flow is used only when its path changes as the track without it does
+    (``flow_agreement`` over windows of ``flow_window_s``); otherwise the track without it is
+    returned, so a flow that misses the motion costs nothing.
 
     Examples
     --------
@@ -242,19 +261,14 @@ def smooth_series(
     used = 0
     if increments is not None:
         inc = increments(_at_all(have, fit.mean, n)) if callable(increments) else increments
-        inc = np.asarray(inc, dtype=float).ravel()
-        if inc.shape != z.shape:
-            raise ValueError(f"`increments` has {inc.size} values for {z.size} frames")
-        path, used = _flow_path(have, inc, fit.mean, tt, math.sqrt(fit.sigma2), max_rate, params)
-        if used:
-            # the same measurements, explained as the flow's path plus a slowly varying offset
-            # (the flow's drift); kept only when that explains them better (higher likelihood
-            # with the same weights and as many free parameters)
-            moved = _fit(tt, zz - path, qq, w0, dt, floor, max_rate, params)
-            if moved.nll0 < fit.nll0:
-                fit = dataclasses.replace(moved, mean=moved.mean + path)
-            else:
-                used = 0
+        inc = np.asarray(inc, dtype=float)
+        inc_sd = inc[1] if inc.ndim == 2 else np.zeros(inc.shape)
+        inc = inc[0] if inc.ndim == 2 else inc
+        if inc.shape != z.shape or inc_sd.shape != z.shape:
+            raise ValueError(f"`increments` must have shape ({z.size},) or (2, {z.size}), got {np.shape(inc)}")
+        moved = _flow_fit(have, inc, inc_sd, tt, zz, qq, fit, floor, max_rate, params)
+        if moved is not None:
+            fit, used = moved
 
     value, post_sd, weight, out_refused = nan.copy(), nan.copy(), nan.copy(), np.zeros(n, dtype=bool)
     value[have] = fit.mean
@@ -316,36 +330,128 @@ def _at_all(have: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def _flow_path(have, inc, mean, tt, noise_sd, max_rate, params: TrackParams) -> tuple[np.ndarray, int]:
-    """The flow's path through the measured frames, and how many of its steps are the flow's.
+def _flow_fit(have, inc, inc_sd, tt, zz, qq, plain: _Fit, floor, max_rate, params: TrackParams):
+    """The track that follows the flow's path, anchored by the measurements; ``None`` when the
+    flow does not see the motion the measurements see (then the track without it stands).
 
-    A step between two consecutive measured frames is the sum of the flow's increments over
-    the frames between them when every one is known; otherwise, or when it is implausible, the
-    step of the track without flow takes its place (a gap in the flow is bridged by the
-    per-frame measurements, never by guessing). Implausible: faster than ``max_rate`` allows
-    between the two frames (no muscle does that), or further from the track's own step than
-    ``refuse_k`` robust standard deviations of such differences (a flow field that lost the
-    tissue: speckle that decorrelated only in part, a patch that jumped to another match).
+    Model: ``z = path + offset + noise``. ``path`` sums the flow's steps between consecutive
+    measured frames (a step with an increment missing, or faster than ``max_rate`` allows, is
+    the plain track's step instead); ``offset`` is the flow's accumulated error, a random walk
+    whose step has the flow step's own standard error plus ``flow_relative_error`` of its
+    size, and may move as fast as the quantity itself where the flow had no step. The offset is
+    smoothed by a robust local-level Kalman/RTS smoother (Huber weights, refusal as in the track
+    without flow).
     """
+    m = zz.size
+    if m < 3:
+        return None
     idx = np.flatnonzero(have)
     csum = np.concatenate([[0.0], np.cumsum(np.where(np.isfinite(inc), inc, 0.0))])
+    vsum = np.concatenate([[0.0], np.cumsum(np.where(np.isfinite(inc_sd), inc_sd, 0.0) ** 2)])
     bad = np.concatenate([[0], np.cumsum(~np.isfinite(inc))])
-    # over frames idx[j-1]+1 .. idx[j]: the flow's sum, and whether any increment is missing
-    flow_step = csum[idx[1:] + 1] - csum[idx[:-1] + 1]
-    known = (bad[idx[1:] + 1] - bad[idx[:-1] + 1]) == 0
-    track_step = np.diff(mean)
-    ok = known.copy()
+    a, b = idx[:-1] + 1, idx[1:] + 1  # the increments of frames idx[j-1]+1 .. idx[j]
+    flow_step = csum[b] - csum[a]
+    flow_var = vsum[b] - vsum[a]
+    ok = (bad[b] - bad[a]) == 0
+    gaps = np.diff(tt)
     if max_rate is not None:
-        ok &= np.abs(flow_step) <= max_rate * np.diff(tt)
-    if ok.sum() >= 3:
-        diff = flow_step[ok] - track_step[ok]
-        sd = _MAD_TO_SD * float(np.median(np.abs(diff - np.median(diff))))
-        # differences within the track's own noise are always accepted (a perfect flow and a
-        # perfect track agree to within the measurement noise, and MAD would then be ~0)
-        ok &= np.abs(flow_step - track_step) <= params.refuse_k * max(sd, noise_sd / 10.0)
-    used = int(ok.sum())
+        ok &= np.abs(flow_step) <= max_rate * gaps
+    track_step = np.diff(plain.mean)
+    if not _flow_sees_motion(flow_step, ok, plain, gaps, params):
+        return None
     step = np.where(ok, flow_step, track_step)
-    return np.concatenate([[0.0], np.cumsum(step)]), used
+    path = np.concatenate([[0.0], np.cumsum(step)])
+    y = zz - path
+
+    # how far the offset may move at each step: the flow's error, or freely where it had none
+    free = (max_rate * gaps) ** 2 if max_rate is not None else np.full(m - 1, float(np.var(zz)) + floor)
+    err = params.flow_relative_error * np.abs(flow_step) + np.sqrt(np.maximum(flow_var, 0.0))
+    q = np.where(ok, np.maximum(err * err, floor), free)
+
+    sigma2 = max(plain.sigma2, floor)
+    w = _huber(y - _level_median(y, q, sigma2), qq, params.huber_k)
+    for it in range(params.iterations):
+        mean, post_var = _level_rts(y, sigma2 / (qq * np.maximum(w, 1e-6)), q)
+        resid = y - mean
+        if it == params.iterations - 1:
+            break
+        w = _huber(resid, qq, params.huber_k)
+        sd = _MAD_TO_SD * float(np.median(np.abs(resid * np.sqrt(qq))))
+        sigma2 = max(sd * sd, floor)
+    refused = np.zeros(m, dtype=bool)
+    if max_rate is not None:
+        refused = _jumps(tt, resid, math.sqrt(sigma2), max_rate, params.refuse_k)
+        if refused.any():
+            w = np.where(refused, 1e-9, w)
+            mean, post_var = _level_rts(y, sigma2 / (qq * w), q)
+            w = np.where(refused, 0.0, w)
+    fit = _Fit(mean + path, post_var, w, plain.lam, sigma2, refused, math.nan)
+    return fit, int(ok.sum())
+
+
+def _flow_sees_motion(flow_step, ok, plain: _Fit, gaps, params: TrackParams) -> bool:
+    """Whether the flow's path changes as the track without it does, over windows of
+    ``flow_window_s``: the median disagreement at most ``flow_agreement`` of the median change
+    (or within the track's own uncertainty, for a loop that barely moves).
+
+    A flow that follows a texture that does not move with the fascicles (or nothing at all)
+    fails it; a flow that is right most of the time passes it even where the per-frame
+    measurements lock onto another structure for a few frames (what it is there to correct).
+    """
+    dt = float(np.median(gaps[gaps > 0])) if np.any(gaps > 0) else 1.0
+    width = max(2, int(round(params.flow_window_s / dt)))
+    n_steps = flow_step.size
+    if n_steps < width:
+        return False
+    c_flow = np.concatenate([[0.0], np.cumsum(np.where(ok, flow_step, 0.0))])
+    c_bad = np.concatenate([[0], np.cumsum(~ok)])
+    start = np.arange(n_steps - width + 1)
+    end = start + width
+    whole = (c_bad[end] - c_bad[start]) == 0
+    if whole.sum() < 3:
+        return False
+    d_flow = (c_flow[end] - c_flow[start])[whole]
+    d_track = (plain.mean[end] - plain.mean[start])[whole]
+    disagree = float(np.median(np.abs(d_flow - d_track)))
+    moved = float(np.median(np.abs(d_track)))
+    sd = np.sqrt(np.maximum(plain.post_var, 0.0))
+    unsure = float(np.median(np.hypot(sd[end], sd[start])[whole]))
+    return disagree <= max(params.flow_agreement * moved, 2.0 * unsure)
+
+
+def _level_median(y, q, sigma2) -> np.ndarray:
+    """A robust start for the offset: the median of ``y`` over the frames around each one
+    within which the offset's random walk moves less than the measurement noise."""
+    cq = np.concatenate([[0.0], np.cumsum(q)])
+    lo = np.searchsorted(cq, cq - sigma2, side="left")
+    hi = np.searchsorted(cq, cq + sigma2, side="right")
+    return np.array([np.median(y[i:j]) for i, j in zip(lo, np.maximum(hi, lo + 1))])
+
+
+def _level_rts(y, var, q):
+    """Local-level (random-walk) Kalman filter and RTS smoother; step ``k`` has variance ``q[k-1]``.
+
+    The first state is diffuse (its measurement's variance); returns mean and variance.
+    """
+    n = y.size
+    yl, vl, ql = y.tolist(), var.tolist(), q.tolist()
+    fa, fp = [0.0] * n, [0.0] * n
+    a, p = yl[0], vl[0]
+    fa[0], fp[0] = a, p
+    for i in range(1, n):
+        p = p + ql[i - 1]
+        k = p / (p + vl[i])
+        a = a + k * (yl[i] - a)
+        p = (1.0 - k) * p
+        fa[i], fp[i] = a, p
+    mean, pvar = [0.0] * n, [0.0] * n
+    mean[-1], pvar[-1] = fa[-1], fp[-1]
+    for i in range(n - 2, -1, -1):
+        pred = fp[i] + ql[i]
+        g = fp[i] / pred if pred > 0 else 0.0
+        mean[i] = fa[i] + g * (mean[i + 1] - fa[i])
+        pvar[i] = fp[i] + g * g * (pvar[i + 1] - pred)
+    return np.asarray(mean), np.asarray(pvar)
 
 
 def _jumps(t, resid, noise_sd, max_rate: float, k: float) -> np.ndarray:
