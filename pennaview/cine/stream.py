@@ -23,7 +23,15 @@ How a loop is analysed (:func:`analyse_cine`):
    of ``chunk_frames``; at most ``max_in_flight`` chunks are queued, so memory does not grow with
    the loop, and results come back in frame order. Only the region of each frame travels to a
    worker (the measurement reads nothing outside it), through a ring of shared-memory slots.
-4. **Never stop for one frame.** A frame that cannot be read or measured yields a
+4. **Image motion.** With ``flow`` (the default), each frame also gets the deformation of the
+   muscle band from the frame before (:attr:`FrameResult.motion`, :mod:`pennaview.cine.flow`),
+   computed in the worker that measures it: a worker keeps the working image of each frame it
+   measured for the next one, and each chunk carries the working image of the frame before its
+   first (made here once per chunk, so only a small 8-bit image travels). The band is the
+   frame's own aponeuroses' (the reference frame's when its own are missing). The tracking
+   uses it (:mod:`pennaview.cine.series`); measured cost about 2-4 ms a frame of one core
+   (DIS flow 0.5-1.5 ms, the working image 0.5-1.5 ms, the fit and its check the rest).
+5. **Never stop for one frame.** A frame that cannot be read or measured yields a
    :class:`FrameResult` with ``measurement=None`` and a warning; a source that ends early adds a
    run warning (:attr:`CineRun.warnings`). If a worker process dies, the frames it held get a
    warning and the rest of the loop is measured in this process.
