@@ -137,3 +137,42 @@ def test_increments_that_miss_the_motion_cost_nothing():
     plain = smooth_series(t, z)
     blind = smooth_series(t, z, increments=np.zeros(t.size))
     assert np.mean(np.abs(blind.value - truth)) <= np.mean(np.abs(plain.value - truth)) + 1e-3
+
+
+def _steepening(n=48, fps=30.0, sd=0.004, seed=6):
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / fps
+    s = 1.0 + 1.2 * np.arange(n) / (n - 1)
+    truth = np.arctan(s * math.tan(math.radians(15.0)))
+    return t, truth, truth + rng.normal(0.0, sd, n)
+
+
+@pytest.mark.parametrize("seen, slack_deg, max_deg", [(0.95, 0.02, 0.5), (0.85, 0.15, 1.0)])
+def test_a_flow_that_underestimates_the_motion_costs_little(seen, slack_deg, max_deg):
+    # DIS missed up to 4 % of the strain on the real sets (pennaview.cine.flow): a flow that sees
+    # 95 % of every step is as good as none; even one that sees 85 % stays within a fraction of
+    # a degree (the offset takes up the difference within the flow's error allowance)
+    t, truth, z = _steepening()
+    inc = np.concatenate([[np.nan], seen * np.diff(truth)])
+    plain = smooth_series(t, z)
+    moved = smooth_series(t, z, increments=inc)
+    assert moved.flow_steps == t.size - 1
+    assert np.mean(np.abs(moved.value - truth)) <= np.mean(np.abs(plain.value - truth)) + math.radians(slack_deg)
+    assert np.max(np.abs(moved.value - truth)) < math.radians(max_deg)
+
+
+def test_frames_locked_onto_another_structure_are_outvoted_by_the_flow():
+    # six early frames read a structure 45 deg steeper (the per-frame estimate's wrong mode):
+    # without flow the track ramps down from them; with it they are refused
+    t, truth, z = _steepening()
+    wrong = np.array([0, 1, 2, 3, 6, 7])
+    z = z.copy()
+    z[wrong] += math.radians(45.0)
+    inc = np.concatenate([[np.nan], np.diff(truth)])
+    rate = math.radians(300.0)
+    plain = smooth_series(t, z, max_rate=rate)
+    moved = smooth_series(t, z, max_rate=rate, increments=inc)
+    right = np.setdiff1d(np.arange(t.size), wrong)
+    assert np.max(np.abs(moved.value - truth)) < math.radians(1.0)
+    assert np.mean(np.abs(moved.value[right] - truth[right])) < np.mean(np.abs(plain.value[right] - truth[right]))
+    assert moved.refused[wrong].all()

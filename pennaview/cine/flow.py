@@ -11,11 +11,15 @@ How the motion of a frame pair is measured (:func:`frame_motion`):
 1. Both frames' regions at the measurement's working resolution (the same ``to_working`` the
    measurement uses), as 8-bit images.
 2. Dense optical flow from the earlier to the later frame, OpenCV's DIS (Kroeger et al. 2016) at
-   its ``ULTRAFAST`` preset. Measured on real labelled images steepened frame by frame (the
+   its ``ULTRAFAST`` preset, refined down to half the working resolution
+   (``FlowParams.finest_scale``). Measured on real labelled images steepened frame by frame (the
    benchmark's loops, 23 frame pairs each, 11 images): the fitted horizontal strain was off by
    0.0015 (of 0.05 per frame) with ``ULTRAFAST`` in 0.47 ms a pair, by 0.0002 with ``MEDIUM`` in
-   4-8 ms, Farneback 0.0009 in 20 ms; the speed budget takes only the first, and the smoother
-   absorbs a small, steady bias of the increments (see :mod:`pennaview.cine.tracking`).
+   4-8 ms, Farneback 0.0009 in 20 ms. ``ULTRAFAST`` stops at a quarter of the working
+   resolution, where the fine speckle of a high-frequency probe is no longer resolved: on the
+   gm-philips images it saw 25 % less strain than there was (other sets 4-6 %); refined to half
+   the resolution 4 % (other sets under 1 %), for about 0.6 ms more a pair; to full resolution
+   2 % for 2.5 ms more.
 3. A robust affine fit ``u(x) = c + G x`` of the flow over the muscle band (between the two
    aponeurosis lines, their own bright bands and the region's border left out), reweighted once
    so that flow vectors far off the fit (a vessel, a shadow, a patch that lost its match) do not
@@ -85,6 +89,10 @@ class FlowParams:
         Flow residuals beyond this many robust standard deviations are downweighted in the
         second pass of the fit (Huber; the usual 95 %-efficiency constant is 1.345, 2 keeps
         more of a good field).
+    finest_scale : int
+        The finest pyramid level DIS refines to (0 = the working image, 1 = half of it): half,
+        where speckle cells of a few working pixels are still resolved (``ULTRAFAST``'s own 2,
+        a quarter, loses them; measured above).
     min_correlation : float
         A pair whose warped-earlier-to-later correlation is below this is not used: fully
         developed speckle of the same tissue stays correlated well above 0.5 between frames
@@ -106,6 +114,7 @@ class FlowParams:
     band_margin: float = 0.1
     min_pixels: int = 200
     huber_k: float = 2.0
+    finest_scale: int = 1
     min_correlation: float = 0.5
 
     def __post_init__(self) -> None:
@@ -117,6 +126,8 @@ class FlowParams:
                 raise ValueError(f"`{name}` must be a non-negative number, got {v!r}")
         if not 0.0 <= self.min_correlation <= 1.0:
             raise ValueError(f"`min_correlation` must lie in 0..1, got {self.min_correlation!r}")
+        if not (isinstance(self.finest_scale, int) and 0 <= self.finest_scale <= 4):
+            raise ValueError(f"`finest_scale` must be an integer 0..4, got {self.finest_scale!r}")
         if self.min_pixels < 6:
             raise ValueError(f"`min_pixels` must be at least 6, got {self.min_pixels!r}")
 
@@ -253,7 +264,7 @@ def frame_motion(prev: WorkingImage, cur: WorkingImage, roi: Roi, *, superficial
     a, b = prev.pixels, cur.pixels
     if a.shape != b.shape:
         return None
-    flow = _dis().calc(a, b, None)  # (rows', cols', 2): where each earlier pixel went
+    flow = _dis(params.finest_scale).calc(a, b, None)  # (rows', cols', 2): where each earlier pixel went
     rows, cols = a.shape
     mask = _band(rows, cols, cur, roi, superficial, deep, params)
     # every second pixel each way: DIS averages 8 px patches, so neighbouring vectors carry
@@ -304,14 +315,16 @@ def frame_motion(prev: WorkingImage, cur: WorkingImage, roi: Roi, *, superficial
 _LOCAL = threading.local()
 
 
-def _dis():
+def _dis(finest_scale: int):
     """One DIS instance per thread (creating one costs more than a frame pair's flow; one
     instance used by two threads at once crashes)."""
     dis = getattr(_LOCAL, "dis", None)
-    if dis is None:
+    if dis is None or getattr(_LOCAL, "finest_scale", None) != finest_scale:
         import cv2
 
-        dis = _LOCAL.dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST)
+        dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST)
+        dis.setFinestScale(finest_scale)
+        _LOCAL.dis, _LOCAL.finest_scale = dis, finest_scale
     return dis
 
 

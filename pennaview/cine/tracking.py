@@ -357,10 +357,8 @@ def _flow_fit(have, inc, inc_sd, tt, zz, qq, plain: _Fit, floor, max_rate, param
     if max_rate is not None:
         ok &= np.abs(flow_step) <= max_rate * gaps
     track_step = np.diff(plain.mean)
-    gain = _flow_gain(flow_step, ok, plain, gaps, params)
-    if gain is None:
+    if not _flow_sees_motion(flow_step, ok, plain, gaps, params):
         return None
-    flow_step = gain * flow_step
     step = np.where(ok, flow_step, track_step)
     path = np.concatenate([[0.0], np.cumsum(step)])
     y = zz - path
@@ -391,49 +389,37 @@ def _flow_fit(have, inc, inc_sd, tt, zz, qq, plain: _Fit, floor, max_rate, param
     return fit, int(ok.sum())
 
 
-def _flow_gain(flow_step, ok, plain: _Fit, gaps, params: TrackParams) -> float | None:
-    """How the flow's path scales to the track's, or ``None`` when the flow does not see the
-    motion the track without it sees.
-
-    Both are compared over windows of ``flow_window_s``. The gain is the median ratio of the
-    track's change to the flow's over the windows where the flow sees a change (beyond the
-    track's own uncertainty), within ``1 - flow_agreement`` and its inverse (1 with fewer than
-    three such windows): DIS at its fastest preset averages over 8-pixel patches and so
-    underestimates the strain of fine speckle by a share that depends on the texture, the
-    same all through a loop. The flow is used when the scaled path's median disagreement
-    with the track over the windows is at most ``flow_agreement`` of the track's median change
-    (or within the track's own uncertainty, for a loop that barely moves).
+def _flow_sees_motion(flow_step, ok, plain: _Fit, gaps, params: TrackParams) -> bool:
+    """Whether the flow's path changes as the track without it does, over windows of
+    ``flow_window_s``: the median disagreement at most ``flow_agreement`` of the track's median
+    change (or within the track's own uncertainty, for a loop that barely moves).
 
     A flow that follows a texture that does not move with the fascicles (or nothing at all)
-    fails the check; a flow that is right most of the time passes it even where the per-frame
+    fails it; a flow that is right most of the time passes it even where the per-frame
     measurements lock onto another structure for a few frames (what it is there to correct).
+    The flow's path is not rescaled to the track's: where the two differ steadily, the
+    per-frame estimate's own bias (which changes with the angle) is as likely the cause as the
+    flow's, and the flow's is bounded (``flow_relative_error``).
     """
     dt = float(np.median(gaps[gaps > 0])) if np.any(gaps > 0) else 1.0
     width = max(2, int(round(params.flow_window_s / dt)))
     n_steps = flow_step.size
     if n_steps < width:
-        return None
+        return False
     c_flow = np.concatenate([[0.0], np.cumsum(np.where(ok, flow_step, 0.0))])
     c_bad = np.concatenate([[0], np.cumsum(~ok)])
     start = np.arange(n_steps - width + 1)
     end = start + width
     whole = (c_bad[end] - c_bad[start]) == 0
     if whole.sum() < 3:
-        return None
+        return False
     d_flow = (c_flow[end] - c_flow[start])[whole]
     d_track = (plain.mean[end] - plain.mean[start])[whole]
     sd = np.sqrt(np.maximum(plain.post_var, 0.0))
-    unsure = np.hypot(sd[end], sd[start])[whole]
-    seen = np.abs(d_flow) > 2.0 * unsure
-    gain = 1.0
-    if seen.sum() >= 3:
-        low = max(1.0 - params.flow_agreement, 1e-3)
-        gain = float(np.clip(np.median(d_track[seen] / d_flow[seen]), low, 1.0 / low))
-    disagree = float(np.median(np.abs(gain * d_flow - d_track)))
+    unsure = float(np.median(np.hypot(sd[end], sd[start])[whole]))
+    disagree = float(np.median(np.abs(d_flow - d_track)))
     moved = float(np.median(np.abs(d_track)))
-    if disagree <= max(params.flow_agreement * moved, 2.0 * float(np.median(unsure))):
-        return gain
-    return None
+    return disagree <= max(params.flow_agreement * moved, 2.0 * unsure)
 
 
 def _level_median(y, q, sigma2) -> np.ndarray:
