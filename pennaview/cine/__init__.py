@@ -3,6 +3,8 @@
 - :func:`analyse_cine` (:mod:`pennaview.cine.stream`): frames in, :class:`FrameResult` out, in
   order, on several cores, in bounded memory;
 - :func:`loop_direction` (:mod:`pennaview.cine.direction`): one fascicle direction per loop;
+- :func:`frame_motion` (:mod:`pennaview.cine.flow`): the muscle band's deformation between
+  consecutive frames (optical flow), which the tracking follows where it sees the motion;
 - :func:`smooth_series` (:mod:`pennaview.cine.tracking`): robust forward-backward smoothing that
   refuses jumps no muscle makes;
 - :class:`CineSeries`, :func:`track_series` (:mod:`pennaview.cine.series`): the tracked values;
@@ -11,6 +13,7 @@
 """
 
 from pennaview.cine.direction import LoopDirection, LoopDirectionParams, loop_direction
+from pennaview.cine.flow import FlowParams, FrameMotion, frame_motion
 from pennaview.cine.run import CineCsv, CineProgress, write_cine_csv
 from pennaview.cine.series import CineSeries, TrackedSeries, TrackLimits, track_series
 from pennaview.cine.stream import CineRun, FrameResult, Parallel, analyse_cine
@@ -23,6 +26,9 @@ __all__ = [
     "FrameResult",
     "Parallel",
     "loop_direction",
+    "FlowParams",
+    "FrameMotion",
+    "frame_motion",
     "LoopDirection",
     "LoopDirectionParams",
     "smooth_series",

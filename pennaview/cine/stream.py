@@ -29,8 +29,9 @@ How a loop is analysed (:func:`analyse_cine`):
    measured for the next one, and each chunk carries the working image of the frame before its
    first (made here once per chunk, so only a small 8-bit image travels). The band is the
    frame's own aponeuroses' (the reference frame's when its own are missing). The tracking
-   uses it (:mod:`pennaview.cine.series`); measured cost about 2-4 ms a frame of one core
-   (DIS flow 0.5-1.5 ms, the working image 0.5-1.5 ms, the fit and its check the rest).
+   uses it (:mod:`pennaview.cine.series`); measured cost about 3-4 ms a frame of one core at
+   a real recording's size (DIS flow 1-2 ms, the working image 0.5-1.5 ms, the fit and its
+   check the rest).
 5. **Never stop for one frame.** A frame that cannot be read or measured yields a
    :class:`FrameResult` with ``measurement=None`` and a warning; a source that ends early adds a
    run warning (:attr:`CineRun.warnings`). If a worker process dies, the frames it held get a

@@ -91,9 +91,9 @@ class TrackParams:
     smoothness_max: float = 1e3
     refuse_k: float = 4.0
     # Image motion (``increments`` of smooth_series). A flow step is trusted to its own
-    # standard error plus a tenth of its size: DIS at its fastest preset fitted strains 3-7 %
-    # low on the steepened real loops (pennaview.cine.flow), and a muscle band deforms not quite
-    # affinely from aponeurosis to aponeurosis.
+    # standard error plus a tenth of its size: the flow fitted strains up to 4 % low on the
+    # steepened real loops (pennaview.cine.flow), and a muscle band deforms not quite affinely
+    # from aponeurosis to aponeurosis.
     flow_relative_error: float = 0.1
     # The flow and the track without it are compared over windows this long: several frames
     # at any rate a loop is tracked at (10 Hz and up), so the per-frame noise averages out,
