@@ -12,7 +12,7 @@ How the motion of a frame pair is measured (:func:`frame_motion`):
    measurement uses), as 8-bit images.
 2. Dense optical flow from the earlier to the later frame, OpenCV's DIS (Kroeger et al. 2016) at
    its ``ULTRAFAST`` preset, refined down to half the working resolution
-   (``FlowParams.finest_scale``). Measured on real labelled images steepened frame by frame (the
+   (``FlowParams.finest_scale``), its 8 px patches 6 px apart. Measured on real labelled images steepened frame by frame (the
    benchmark's loops, 23 frame pairs each, 11 images): the fitted horizontal strain was off by
    0.0015 (of 0.05 per frame) with ``ULTRAFAST`` in 0.47 ms a pair, by 0.0002 with ``MEDIUM`` in
    4-8 ms, Farneback 0.0009 in 20 ms. ``ULTRAFAST`` stops at a quarter of the working

@@ -287,7 +287,6 @@ class _Fit:
     lam: float
     sigma2: float
     refused: np.ndarray
-    nll0: float  # negative log likelihood of the first pass (weights ``w0``), for model choice
 
 
 def _fit(tt, zz, qq, w0, dt, floor, max_rate, params: TrackParams) -> _Fit:
@@ -296,17 +295,12 @@ def _fit(tt, zz, qq, w0, dt, floor, max_rate, params: TrackParams) -> _Fit:
     w = w0
     lam = params.smoothness
     sigma2 = None
-    nll0 = math.nan
     for it in range(params.iterations):
         unit_var = 1.0 / (qq * np.maximum(w, 1e-6))
         if params.smoothness is None and it < 2:
-            lam, sigma2, nll = _max_likelihood(tt, zz, unit_var, dt, params)
-            if it == 0:
-                nll0 = nll
+            lam, sigma2 = _max_likelihood(tt, zz, unit_var, dt, params)
         elif sigma2 is None:
             sigma2 = _scale_at(tt, zz, unit_var, lam / dt**3)
-        if it == 0 and not math.isfinite(nll0):
-            nll0 = _nll(tt, zz, unit_var, lam / dt**3)
         sigma2 = max(sigma2, floor)
         mean, post_var = _rts(tt, zz, sigma2 * unit_var, lam * sigma2 / dt**3)
         if it == params.iterations - 1:
@@ -321,7 +315,7 @@ def _fit(tt, zz, qq, w0, dt, floor, max_rate, params: TrackParams) -> _Fit:
             w = np.where(refused, 1e-9, w)
             mean, post_var = _rts(tt, zz, sigma2 / (qq * w), lam * sigma2 / dt**3)
             w = np.where(refused, 0.0, w)
-    return _Fit(mean, post_var, w, float(lam), float(sigma2), refused, float(nll0))
+    return _Fit(mean, post_var, w, float(lam), float(sigma2), refused)
 
 
 def _at_all(have: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
@@ -385,7 +379,7 @@ def _flow_fit(have, inc, inc_sd, tt, zz, qq, plain: _Fit, floor, max_rate, param
             w = np.where(refused, 1e-9, w)
             mean, post_var = _level_rts(y, sigma2 / (qq * w), q)
             w = np.where(refused, 0.0, w)
-    fit = _Fit(mean + path, post_var, w, plain.lam, sigma2, refused, math.nan)
+    fit = _Fit(mean + path, post_var, w, plain.lam, sigma2, refused)
     return fit, int(ok.sum())
 
 
@@ -480,28 +474,25 @@ def _huber(resid: np.ndarray, quality: np.ndarray, k: float) -> np.ndarray:
     return np.where(u <= k, 1.0, k / np.maximum(u, 1e-12))
 
 
-def _max_likelihood(t, z, unit_var, dt, params: TrackParams) -> tuple[float, float, float]:
+def _max_likelihood(t, z, unit_var, dt, params: TrackParams) -> tuple[float, float]:
     """``lambda`` maximising the marginal likelihood, with the noise scale concentrated out.
 
     With measurement variances ``sigma2 * unit_var`` and process noise ``lambda * sigma2 / dt**3``,
     the best ``sigma2`` for a given ``lambda`` is the mean squared standardised innovation, so
-    only ``lambda`` is searched (bounded, on a log scale). Returns ``lambda``, ``sigma2`` and
-    the negative log likelihood there (up to a constant).
+    only ``lambda`` is searched (bounded, on a log scale).
     """
 
     # The noise scale of every point tried, so the winner's need not be filtered again.
     scale: dict[float, float] = {}
-    value: dict[float, float] = {}
 
     def nll(log_lam: float) -> float:
         logdet, ss, n, _ = _forward(t, z, unit_var, math.exp(log_lam) / dt**3)
         scale[log_lam] = ss / n
-        value[log_lam] = 0.5 * (logdet + n * math.log(max(ss / n, 1e-300)))
-        return value[log_lam]
+        return 0.5 * (logdet + n * math.log(max(ss / n, 1e-300)))
 
     lo, hi = math.log(params.smoothness_min), math.log(params.smoothness_max)
     log_lam = _minimise_1d(nll, lo, hi, tol=0.2)
-    return float(math.exp(log_lam)), scale[log_lam], value[log_lam]
+    return float(math.exp(log_lam)), scale[log_lam]
 
 
 def _minimise_1d(f, lo: float, hi: float, *, tol: float, grid: int = 9) -> float:
@@ -534,12 +525,6 @@ def _running_median(z: np.ndarray, k: int) -> np.ndarray:
     h = k // 2
     padded = np.pad(z, h, mode="edge")
     return np.median(np.lib.stride_tricks.sliding_window_view(padded, k), axis=1)
-
-
-def _nll(t, z, unit_var, q_unit) -> float:
-    """The concentrated negative log likelihood at ``q_unit`` (as :func:`_max_likelihood`)."""
-    logdet, ss, n, _ = _forward(t, z, unit_var, q_unit)
-    return 0.5 * (logdet + n * math.log(max(ss / n, 1e-300)))
 
 
 def _scale_at(t, z, unit_var, q_unit) -> float:
