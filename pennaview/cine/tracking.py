@@ -100,7 +100,9 @@ class TrackParams:
     # yet shorter than a contraction's fastest phase (20 deg in 0.3 s).
     flow_window_s: float = 0.1
     # ... and the flow is used when it misses at most half of the change the track sees
-    # (median over the windows): a flow that sees the tissue move sees most of it.
+    # (median over the windows): a flow that sees the tissue move sees most of it; where the
+    # windows cannot tell, when its track's residuals are at most 1 / flow_agreement of those
+    # without it.
     flow_agreement: float = 0.5
 
     def __post_init__(self) -> None:
@@ -332,7 +334,7 @@ def _flow_fit(have, inc, inc_sd, tt, zz, qq, plain: _Fit, floor, max_rate, param
     measured frames (a step with an increment missing, or faster than ``max_rate`` allows, is
     the plain track's step instead); ``offset`` is the flow's accumulated error, a random walk
     whose step has the flow step's own standard error plus ``flow_relative_error`` of its
-    size, and may move as fast as the quantity itself where the flow had no step. The offset is
+    size (and the plain track's step uncertainty where the path took the plain step). The offset is
     smoothed by a robust local-level Kalman/RTS smoother (Huber weights, refusal as in the track
     without flow).
     """
@@ -351,16 +353,19 @@ def _flow_fit(have, inc, inc_sd, tt, zz, qq, plain: _Fit, floor, max_rate, param
     if max_rate is not None:
         ok &= np.abs(flow_step) <= max_rate * gaps
     track_step = np.diff(plain.mean)
-    if not _flow_sees_motion(flow_step, ok, plain, gaps, params):
+    seen = _flow_sees_motion(flow_step, ok, plain, gaps, params)
+    if seen is None:
         return None
     step = np.where(ok, flow_step, track_step)
     path = np.concatenate([[0.0], np.cumsum(step)])
     y = zz - path
 
-    # how far the offset may move at each step: the flow's error, or freely where it had none
-    free = (max_rate * gaps) ** 2 if max_rate is not None else np.full(m - 1, float(np.var(zz)) + floor)
+    # how far the offset may move at each step: the flow's error; where the path took the track's
+    # own step, that step's uncertainty (so there the track without flow stands, with its own
+    # robustness: a frame isolated between two steps without flow is not followed freely)
     err = params.flow_relative_error * np.abs(flow_step) + np.sqrt(np.maximum(flow_var, 0.0))
-    q = np.where(ok, np.maximum(err * err, floor), free)
+    track_var = np.maximum(plain.post_var[:-1], 0.0) + np.maximum(plain.post_var[1:], 0.0)
+    q = np.maximum(np.where(ok, err * err, track_var), floor)
 
     sigma2 = max(plain.sigma2, floor)
     w = _huber(y - _level_median(y, q, sigma2), qq, params.huber_k)
@@ -380,13 +385,20 @@ def _flow_fit(have, inc, inc_sd, tt, zz, qq, plain: _Fit, floor, max_rate, param
             mean, post_var = _level_rts(y, sigma2 / (qq * w), q)
             w = np.where(refused, 0.0, w)
     fit = _Fit(mean + path, post_var, w, plain.lam, sigma2, refused)
+    if seen == "unresolved" and not (_robust_scale(zz - fit.mean, refused)
+                                     <= _robust_scale(zz - plain.mean, plain.refused) / params.flow_agreement):
+        # the windows could not tell; the frames can: with the flow, most of them must lie about
+        # as close to the track as without it (a flow blind to a slow change leaves them a trend)
+        return None
     return fit, int(ok.sum())
 
 
-def _flow_sees_motion(flow_step, ok, plain: _Fit, gaps, params: TrackParams) -> bool:
+def _flow_sees_motion(flow_step, ok, plain: _Fit, gaps, params: TrackParams) -> str | None:
     """Whether the flow's path changes as the track without it does, over windows of
-    ``flow_window_s``: the median disagreement at most ``flow_agreement`` of the track's median
-    change (or within the track's own uncertainty, for a loop that barely moves).
+    ``flow_window_s``: ``"seen"`` when the median disagreement is at most ``flow_agreement`` of
+    the track's median change, ``"unresolved"`` when it is not but lies within the track's own
+    uncertainty (twice its standard deviation: a loop that moves little between windows, or a
+    track made uncertain by frames that locked onto another structure), else ``None``.
 
     A flow that follows a texture that does not move with the fascicles (or nothing at all)
     fails it; a flow that is right most of the time passes it even where the per-frame
@@ -399,21 +411,30 @@ def _flow_sees_motion(flow_step, ok, plain: _Fit, gaps, params: TrackParams) -> 
     width = max(2, int(round(params.flow_window_s / dt)))
     n_steps = flow_step.size
     if n_steps < width:
-        return False
+        return None
     c_flow = np.concatenate([[0.0], np.cumsum(np.where(ok, flow_step, 0.0))])
     c_bad = np.concatenate([[0], np.cumsum(~ok)])
     start = np.arange(n_steps - width + 1)
     end = start + width
     whole = (c_bad[end] - c_bad[start]) == 0
     if whole.sum() < 3:
-        return False
+        return None
     d_flow = (c_flow[end] - c_flow[start])[whole]
     d_track = (plain.mean[end] - plain.mean[start])[whole]
     sd = np.sqrt(np.maximum(plain.post_var, 0.0))
     unsure = float(np.median(np.hypot(sd[end], sd[start])[whole]))
     disagree = float(np.median(np.abs(d_flow - d_track)))
-    moved = float(np.median(np.abs(d_track)))
-    return disagree <= max(params.flow_agreement * moved, 2.0 * unsure)
+    if disagree <= params.flow_agreement * float(np.median(np.abs(d_track))):
+        return "seen"
+    if disagree <= 2.0 * unsure:
+        return "unresolved"
+    return None
+
+
+def _robust_scale(resid: np.ndarray, refused: np.ndarray) -> float:
+    """Robust (MAD) standard deviation of the residuals of the frames not refused."""
+    keep = ~refused
+    return _MAD_TO_SD * float(np.median(np.abs(resid[keep]))) if keep.any() else math.inf
 
 
 def _level_median(y, q, sigma2) -> np.ndarray:
