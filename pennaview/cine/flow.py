@@ -51,7 +51,6 @@ fascicles):
 from __future__ import annotations
 
 import math
-import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -311,22 +310,17 @@ def frame_motion(prev: WorkingImage, cur: WorkingImage, roi: Roi, *, superficial
     return FrameMotion(grad, shift, corr, int(ys.size), bool(corr >= params.min_correlation), grad_sd)
 
 
-_LOCAL = threading.local()
-
-
 def _dis(finest_scale: int):
-    """One DIS instance per thread (creating one costs more than a frame pair's flow; one
-    instance used by two threads at once crashes)."""
-    dis = getattr(_LOCAL, "dis", None)
-    if dis is None or getattr(_LOCAL, "finest_scale", None) != finest_scale:
-        import cv2
+    """A new DIS instance for each pair: an instance kept from pair to pair gave results that
+    depended on what it had computed before (a loop measured in the view's thread and by the
+    command line differed in the test suite), and a new one costs about 0.1 ms."""
+    import cv2
 
-        dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST)
-        dis.setFinestScale(finest_scale)
-        # patches 6 px apart instead of 4: as accurate on the steepened real loops (strain bias
-        # 2.4 % against 3.7 % on gm-philips, under 1 % elsewhere) at two thirds of the time
-        dis.setPatchStride(6)
-        _LOCAL.dis, _LOCAL.finest_scale = dis, finest_scale
+    dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST)
+    dis.setFinestScale(finest_scale)
+    # patches 6 px apart instead of 4: as accurate on the steepened real loops (strain bias
+    # 2.4 % against 3.7 % on gm-philips, under 1 % elsewhere) at two thirds of the time
+    dis.setPatchStride(6)
     return dis
 
 
