@@ -65,6 +65,9 @@ class TrackParams:
         Reweighting passes (1 = plain weighted smoother, no outlier handling).
     smoothness_min, smoothness_max : float
         Search bounds of the maximum-likelihood ``lambda``.
+    flow_relative_error, flow_window_s, flow_agreement : float
+        How the image motion is trusted and checked (``increments`` of :func:`smooth_series`;
+        reasons beside their definitions).
     refuse_k : float
         A frame is *refused* (weight 0, its value kept as the raw one only) when it lies more
         than ``refuse_k`` robust standard deviations from the track **and** further than the
@@ -87,6 +90,20 @@ class TrackParams:
     smoothness_min: float = 1e-9
     smoothness_max: float = 1e3
     refuse_k: float = 4.0
+    # Image motion (``increments`` of smooth_series). A flow step is trusted to its own
+    # standard error plus a tenth of its size: the flow fitted strains up to 4 % low on the
+    # steepened real loops (pennaview.cine.flow), and a muscle band deforms not quite affinely
+    # from aponeurosis to aponeurosis.
+    flow_relative_error: float = 0.1
+    # The flow and the track without it are compared over windows this long: several frames
+    # at any rate a loop is tracked at (10 Hz and up), so the per-frame noise averages out,
+    # yet shorter than a contraction's fastest phase (20 deg in 0.3 s).
+    flow_window_s: float = 0.1
+    # ... and the flow is used when it misses at most half of the change the track sees
+    # (median over the windows): a flow that sees the tissue move sees most of it; where the
+    # windows cannot tell, when its track's residuals are at most 1 / flow_agreement of those
+    # without it.
+    flow_agreement: float = 0.5
 
     def __post_init__(self) -> None:
         if self.smoothness is not None and not (self.smoothness > 0 and math.isfinite(self.smoothness)):
@@ -97,6 +114,10 @@ class TrackParams:
             raise ValueError(f"`iterations` must be at least 1, got {self.iterations!r}")
         if not self.refuse_k > 0:
             raise ValueError(f"`refuse_k` must be positive, got {self.refuse_k!r}")
+        for name in ("flow_relative_error", "flow_window_s", "flow_agreement"):
+            v = getattr(self, name)
+            if not (v >= 0 and math.isfinite(v)):
+                raise ValueError(f"`{name}` must be a non-negative number, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -118,6 +139,10 @@ class Track:
     refused : ndarray of bool, shape (n,)
         Frames whose value was refused as a jump no muscle makes (see ``TrackParams.refuse_k``);
         they do not pull the track (weight 0).
+    flow_steps : int
+        Steps between measured frames taken from the image motion (``increments`` of
+        :func:`smooth_series`); 0 when none were given or the track without them explained the
+        measurements better.
 
     Examples
     --------
@@ -132,6 +157,7 @@ class Track:
     smoothness: float
     noise_sd: float
     refused: np.ndarray | None = None
+    flow_steps: int = 0
 
     def __post_init__(self) -> None:
         if self.refused is None:
@@ -145,6 +171,7 @@ def smooth_series(
     quality: np.ndarray | None = None,
     max_rate: float | None = None,
     params: TrackParams = TrackParams(),
+    increments=None,
 ) -> Track:
     """Robustly smooth one per-frame series forward and backward (Kalman + RTS).
 
@@ -161,10 +188,29 @@ def smooth_series(
         track than that rate allows in one frame interval (and than ``refuse_k`` standard
         deviations) is refused. ``None``: nothing is refused.
     params : TrackParams
+    increments : array_like, shape (n,), or callable, optional
+        The image motion's prediction of each frame's change from the frame before,
+        ``values[k] - values[k-1]`` (NaN: none, e.g. decorrelated speckle), or a function that
+        returns them from the track's values (shape (n,), NaN at missing frames), for a change
+        that depends on the value (an angle's turn under a deformation). See "Image motion"
+        below.
 
     Returns
     -------
     Track
+
+    Notes
+    -----
+    Image motion. The measurements are explained as ``path + offset + noise``: ``path`` the sum of
+    the flow's increments (a step the flow does not know, or one faster than ``max_rate``, is
+    the track's own step without flow), ``offset`` the flow's accumulated error, a random walk
+    whose steps are as large as the flow's errors (``TrackParams.flow_relative_error`` and the
+    increments' own standard errors), smoothed robustly. Where the flow is right the track has
+    the flow's shape, anchored by every measurement, and a run of frames that locked onto another
+    structure is outvoted instead of followed; the offset cannot drift further than the flow's
+    errors allow. The flow is used only when its path changes as the track without it does
+    (``flow_agreement`` over windows of ``flow_window_s``); otherwise the track without it is
+    returned, so a flow that misses the motion costs nothing.
 
     Examples
     --------
@@ -211,8 +257,44 @@ def smooth_series(
     # Start from weights against a running median, so that wild frames do not steer the
     # choice of smoothness (a Gaussian likelihood would follow them).
     k = min(7, m if m % 2 else m - 1)
-    w = _huber(zz - _running_median(zz, k), qq, params.huber_k)
+    w0 = _huber(zz - _running_median(zz, k), qq, params.huber_k)
 
+    fit = _fit(tt, zz, qq, w0, dt, floor, max_rate, params)
+    used = 0
+    if increments is not None:
+        inc = increments(_at_all(have, fit.mean, n)) if callable(increments) else increments
+        inc = np.asarray(inc, dtype=float)
+        inc_sd = inc[1] if inc.ndim == 2 else np.zeros(inc.shape)
+        inc = inc[0] if inc.ndim == 2 else inc
+        if inc.shape != z.shape or inc_sd.shape != z.shape:
+            raise ValueError(f"`increments` must have shape ({z.size},) or (2, {z.size}), got {np.shape(inc)}")
+        moved = _flow_fit(have, inc, inc_sd, tt, zz, qq, fit, floor, max_rate, params)
+        if moved is not None:
+            fit, used = moved
+
+    value, post_sd, weight, out_refused = nan.copy(), nan.copy(), nan.copy(), np.zeros(n, dtype=bool)
+    value[have] = fit.mean
+    post_sd[have] = np.sqrt(np.maximum(fit.post_var, 0.0))
+    weight[have] = fit.w
+    out_refused[have] = fit.refused
+    return Track(value, post_sd, weight, float(fit.lam), float(math.sqrt(fit.sigma2)), out_refused,
+                 flow_steps=int(used))
+
+
+@dataclass(frozen=True)
+class _Fit:
+    mean: np.ndarray
+    post_var: np.ndarray
+    w: np.ndarray
+    lam: float
+    sigma2: float
+    refused: np.ndarray
+
+
+def _fit(tt, zz, qq, w0, dt, floor, max_rate, params: TrackParams) -> _Fit:
+    """The robust smoother on the measured frames: reweighting, smoothness, refusal."""
+    m = zz.size
+    w = w0
     lam = params.smoothness
     sigma2 = None
     for it in range(params.iterations):
@@ -235,13 +317,159 @@ def smooth_series(
             w = np.where(refused, 1e-9, w)
             mean, post_var = _rts(tt, zz, sigma2 / (qq * w), lam * sigma2 / dt**3)
             w = np.where(refused, 0.0, w)
+    return _Fit(mean, post_var, w, float(lam), float(sigma2), refused)
 
-    value, post_sd, weight, out_refused = nan.copy(), nan.copy(), nan.copy(), np.zeros(n, dtype=bool)
-    value[have] = mean
-    post_sd[have] = np.sqrt(np.maximum(post_var, 0.0))
-    weight[have] = w
-    out_refused[have] = refused
-    return Track(value, post_sd, weight, float(lam), float(math.sqrt(sigma2)), out_refused)
+
+def _at_all(have: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    out = np.full(n, np.nan)
+    out[have] = values
+    return out
+
+
+def _flow_fit(have, inc, inc_sd, tt, zz, qq, plain: _Fit, floor, max_rate, params: TrackParams):
+    """The track that follows the flow's path, anchored by the measurements; ``None`` when the
+    flow does not see the motion the measurements see (then the track without it stands).
+
+    Model: ``z = path + offset + noise``. ``path`` sums the flow's steps between consecutive
+    measured frames (a step with an increment missing, or faster than ``max_rate`` allows, is
+    the plain track's step instead); ``offset`` is the flow's accumulated error, a random walk
+    whose step has the flow step's own standard error plus ``flow_relative_error`` of its
+    size (and the plain track's step uncertainty where the path took the plain step). The offset is
+    smoothed by a robust local-level Kalman/RTS smoother (Huber weights, refusal as in the track
+    without flow).
+    """
+    m = zz.size
+    if m < 3:
+        return None
+    idx = np.flatnonzero(have)
+    csum = np.concatenate([[0.0], np.cumsum(np.where(np.isfinite(inc), inc, 0.0))])
+    vsum = np.concatenate([[0.0], np.cumsum(np.where(np.isfinite(inc_sd), inc_sd, 0.0) ** 2)])
+    bad = np.concatenate([[0], np.cumsum(~np.isfinite(inc))])
+    a, b = idx[:-1] + 1, idx[1:] + 1  # the increments of frames idx[j-1]+1 .. idx[j]
+    flow_step = csum[b] - csum[a]
+    flow_var = vsum[b] - vsum[a]
+    ok = (bad[b] - bad[a]) == 0
+    gaps = np.diff(tt)
+    if max_rate is not None:
+        ok &= np.abs(flow_step) <= max_rate * gaps
+    track_step = np.diff(plain.mean)
+    seen = _flow_sees_motion(flow_step, ok, plain, gaps, params)
+    if seen is None:
+        return None
+    step = np.where(ok, flow_step, track_step)
+    path = np.concatenate([[0.0], np.cumsum(step)])
+    y = zz - path
+
+    # how far the offset may move at each step: the flow's error; where the path took the track's
+    # own step, that step's uncertainty (so there the track without flow stands, with its own
+    # robustness: a frame isolated between two steps without flow is not followed freely)
+    err = params.flow_relative_error * np.abs(flow_step) + np.sqrt(np.maximum(flow_var, 0.0))
+    track_var = np.maximum(plain.post_var[:-1], 0.0) + np.maximum(plain.post_var[1:], 0.0)
+    q = np.maximum(np.where(ok, err * err, track_var), floor)
+
+    sigma2 = max(plain.sigma2, floor)
+    w = _huber(y - _level_median(y, q, sigma2), qq, params.huber_k)
+    for it in range(params.iterations):
+        mean, post_var = _level_rts(y, sigma2 / (qq * np.maximum(w, 1e-6)), q)
+        resid = y - mean
+        if it == params.iterations - 1:
+            break
+        w = _huber(resid, qq, params.huber_k)
+        sd = _MAD_TO_SD * float(np.median(np.abs(resid * np.sqrt(qq))))
+        sigma2 = max(sd * sd, floor)
+    refused = np.zeros(m, dtype=bool)
+    if max_rate is not None:
+        refused = _jumps(tt, resid, math.sqrt(sigma2), max_rate, params.refuse_k)
+        if refused.any():
+            w = np.where(refused, 1e-9, w)
+            mean, post_var = _level_rts(y, sigma2 / (qq * w), q)
+            w = np.where(refused, 0.0, w)
+    fit = _Fit(mean + path, post_var, w, plain.lam, sigma2, refused)
+    if seen == "unresolved" and not (_robust_scale(zz - fit.mean, refused)
+                                     <= _robust_scale(zz - plain.mean, plain.refused) / params.flow_agreement):
+        # the windows could not tell; the frames can: with the flow, most of them must lie about
+        # as close to the track as without it (a flow blind to a slow change leaves them a trend)
+        return None
+    return fit, int(ok.sum())
+
+
+def _flow_sees_motion(flow_step, ok, plain: _Fit, gaps, params: TrackParams) -> str | None:
+    """Whether the flow's path changes as the track without it does, over windows of
+    ``flow_window_s``: ``"seen"`` when the median disagreement is at most ``flow_agreement`` of
+    the track's median change, ``"unresolved"`` when it is not but lies within the track's own
+    uncertainty (twice its standard deviation: a loop that moves little between windows, or a
+    track made uncertain by frames that locked onto another structure), else ``None``.
+
+    A flow that follows a texture that does not move with the fascicles (or nothing at all)
+    fails it; a flow that is right most of the time passes it even where the per-frame
+    measurements lock onto another structure for a few frames (what it is there to correct).
+    The flow's path is not rescaled to the track's: where the two differ steadily, the
+    per-frame estimate's own bias (which changes with the angle) is as likely the cause as the
+    flow's, and the flow's is bounded (``flow_relative_error``).
+    """
+    dt = float(np.median(gaps[gaps > 0])) if np.any(gaps > 0) else 1.0
+    width = max(2, int(round(params.flow_window_s / dt)))
+    n_steps = flow_step.size
+    if n_steps < width:
+        return None
+    c_flow = np.concatenate([[0.0], np.cumsum(np.where(ok, flow_step, 0.0))])
+    c_bad = np.concatenate([[0], np.cumsum(~ok)])
+    start = np.arange(n_steps - width + 1)
+    end = start + width
+    whole = (c_bad[end] - c_bad[start]) == 0
+    if whole.sum() < 3:
+        return None
+    d_flow = (c_flow[end] - c_flow[start])[whole]
+    d_track = (plain.mean[end] - plain.mean[start])[whole]
+    sd = np.sqrt(np.maximum(plain.post_var, 0.0))
+    unsure = float(np.median(np.hypot(sd[end], sd[start])[whole]))
+    disagree = float(np.median(np.abs(d_flow - d_track)))
+    if disagree <= params.flow_agreement * float(np.median(np.abs(d_track))):
+        return "seen"
+    if disagree <= 2.0 * unsure:
+        return "unresolved"
+    return None
+
+
+def _robust_scale(resid: np.ndarray, refused: np.ndarray) -> float:
+    """Robust (MAD) standard deviation of the residuals of the frames not refused."""
+    keep = ~refused
+    return _MAD_TO_SD * float(np.median(np.abs(resid[keep]))) if keep.any() else math.inf
+
+
+def _level_median(y, q, sigma2) -> np.ndarray:
+    """A robust start for the offset: the median of ``y`` over the frames around each one
+    within which the offset's random walk moves less than the measurement noise."""
+    cq = np.concatenate([[0.0], np.cumsum(q)])
+    lo = np.searchsorted(cq, cq - sigma2, side="left")
+    hi = np.searchsorted(cq, cq + sigma2, side="right")
+    return np.array([np.median(y[i:j]) for i, j in zip(lo, np.maximum(hi, lo + 1))])
+
+
+def _level_rts(y, var, q):
+    """Local-level (random-walk) Kalman filter and RTS smoother; step ``k`` has variance ``q[k-1]``.
+
+    The first state is diffuse (its measurement's variance); returns mean and variance.
+    """
+    n = y.size
+    yl, vl, ql = y.tolist(), var.tolist(), q.tolist()
+    fa, fp = [0.0] * n, [0.0] * n
+    a, p = yl[0], vl[0]
+    fa[0], fp[0] = a, p
+    for i in range(1, n):
+        p = p + ql[i - 1]
+        k = p / (p + vl[i])
+        a = a + k * (yl[i] - a)
+        p = (1.0 - k) * p
+        fa[i], fp[i] = a, p
+    mean, pvar = [0.0] * n, [0.0] * n
+    mean[-1], pvar[-1] = fa[-1], fp[-1]
+    for i in range(n - 2, -1, -1):
+        pred = fp[i] + ql[i]
+        g = fp[i] / pred if pred > 0 else 0.0
+        mean[i] = fa[i] + g * (mean[i + 1] - fa[i])
+        pvar[i] = fp[i] + g * g * (pvar[i + 1] - pred)
+    return np.asarray(mean), np.asarray(pvar)
 
 
 def _jumps(t, resid, noise_sd, max_rate: float, k: float) -> np.ndarray:
