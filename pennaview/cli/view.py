@@ -46,21 +46,23 @@ def view(
     given_rise = parse_rise(rise)
     if compare_csv is not None and not compare_csv.is_file():
         raise typer.BadParameter(f"{compare_csv} is not a file", param_hint="'--compare'")
-    session = ViewSession(input, ViewOptions(roi=region, rise=given_rise, mm_per_px=mm_per_px, fps_hz=fps,
-                                             workers=workers, compare=compare_csv))
-    if compare_csv is not None and session.kind != "loop":
-        session.close()
-        raise typer.BadParameter("goes with a loop, the one the comparison measured", param_hint="'--compare'")
+    from pennaview.cli.cine import _sigterm_as_interrupt  # SIGTERM stops it as Ctrl-C does, cleaning up
 
     def ready(url: str) -> None:
         typer.echo(f"pennaview view: {url}")
         typer.echo("(this machine only; the token in the URL is the key; Ctrl-C stops)", err=True)
         sys.stdout.flush()
 
-    from pennaview.cli.cine import _sigterm_as_interrupt  # SIGTERM stops it as Ctrl-C does, cleaning up
-
+    session = None
     try:
         with _sigterm_as_interrupt():
-            serve(session, port=port, open_browser=not no_browser, on_ready=ready)
+            session = ViewSession(input, ViewOptions(roi=region, rise=given_rise, mm_per_px=mm_per_px,
+                                                     fps_hz=fps, workers=workers, compare=compare_csv))
+            if compare_csv is not None and session.kind != "loop":
+                raise typer.BadParameter("goes with a loop, the one the comparison measured", param_hint="'--compare'")
+            serve(session, port=port, open_browser=not no_browser, on_ready=ready)  # closes the session
     except KeyboardInterrupt:
         typer.echo("stopped", err=True)
+    finally:
+        if session is not None:
+            session.close()  # a signal or an error before the server took it: its workers too
