@@ -44,9 +44,13 @@ class BandPair:
 
 
 def _column_cumsum(v: np.ndarray) -> np.ndarray:
-    # float32 is precise enough over a few hundred rows, and much cheaper than a float64 sum
+    # float32 is precise enough over a few hundred rows, and much cheaper than a float64 sum;
+    # row by row, since numpy's accumulate down the columns of a C-ordered array is more than
+    # twice as slow (the same sums, in the same order)
+    v = np.asarray(v, dtype=np.float32)
     out = np.zeros((v.shape[0] + 1, v.shape[1]), np.float32)
-    np.cumsum(v, axis=0, dtype=np.float32, out=out[1:])
+    for i in range(v.shape[0]):
+        np.add(out[i], v[i], out=out[i + 1])
     return out
 
 
