@@ -176,3 +176,23 @@ def test_frames_locked_onto_another_structure_are_outvoted_by_the_flow():
     assert np.max(np.abs(moved.value - truth)) < math.radians(1.0)
     assert np.mean(np.abs(moved.value[right] - truth[right])) < np.mean(np.abs(plain.value[right] - truth[right]))
     assert moved.refused[wrong].all()
+
+
+def test_the_motion_is_mirrored_by_the_loops_direction_not_by_a_blank_first_frame():
+    # a blank first frame is measured before the reference, without a direction (Rise.RIGHT by
+    # default); the loop's frames rise to the left: their motion must be mirrored
+    from pennaview.cine.flow import FrameMotion
+    from pennaview.cine.series import CineSeries
+    from pennaview.cine.stream import FrameResult
+    from pennaview.measurement.result import Measurement
+
+    roi = Roi(0, 0, 10, 10)
+    blank = Measurement(roi, Rise.RIGHT, None, None, None, None, None, 0.0)
+    left = Measurement(roi, Rise.LEFT, 0.3, None, None, None, None, 0.9)
+    mo = FrameMotion(((1.0, 0.02), (0.03, 1.0)), (0.0, 0.0), 0.9, 1000, True, 0.001)
+    s = CineSeries()
+    s.append(FrameResult(0, 0.0, blank))
+    s.append(FrameResult(1, 1 / 30, left, motion=mo))
+    s.append(FrameResult(2, 2 / 30, None, motion=mo))  # not measured: the loop's direction
+    assert s.motion[1].tolist() == analysis_gradient(mo.gradient, "left").tolist()
+    assert s.motion[2].tolist() == analysis_gradient(mo.gradient, "left").tolist()

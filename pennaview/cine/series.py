@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pennaview.cine.flow import analysis_gradient, length_ratio, line_angle_change, thickness_ratio
+from pennaview.cine.flow import length_ratio, line_angle_change, thickness_ratio
 from pennaview.cine.stream import FrameResult
 from pennaview.cine.tracking import TrackParams, smooth_series
 
@@ -107,6 +107,9 @@ class CineSeries:
         self._v: dict[str, list[float]] = {k: [] for k in SMOOTHED}
         self._g: list[tuple[float, float, float, float]] = []  # usable motion's F, row by row
         self._gsd: list[float] = []  # and its standard error
+        # each frame's direction (None: no fascicle angle measured) and the latest one measured:
+        # frames before the loop's reference are measured alone (a blank one says "right")
+        self._r: list[str | None] = []
         self._rise: str | None = None
 
     def __len__(self) -> int:
@@ -131,8 +134,10 @@ class CineSeries:
         else:
             self._g.append((math.nan,) * 4)
             self._gsd.append(math.nan)
-        if self._rise is None and m is not None:
-            self._rise = getattr(m.fascicles_rise, "value", str(m.fascicles_rise))
+        r = None
+        if m is not None and m.fascicle_angle_rad is not None:
+            r = self._rise = getattr(m.fascicles_rise, "value", str(m.fascicles_rise))
+        self._r.append(r)
 
     @property
     def frame_index(self) -> np.ndarray:
@@ -164,8 +169,10 @@ class CineSeries:
         """Each frame's usable deformation gradient from the frame before, in the analysis frame
         (mirrored when the fascicles rise to the left), shape (n, 2, 2); NaN where none."""
         g = np.asarray(self._g, dtype=float).reshape(-1, 2, 2)
-        if self._rise == "left":
-            g = np.stack([analysis_gradient(f, "left") for f in g]) if len(g) else g
+        # a frame's own direction where it has a fascicle angle, else the loop's (the latest)
+        left = np.array([(r or self._rise) == "left" for r in self._r], dtype=bool)
+        g[left, 0, 1] *= -1.0  # analysis_gradient(F, "left"): M F M with M = diag(-1, 1)
+        g[left, 1, 0] *= -1.0
         return g
 
     @property
