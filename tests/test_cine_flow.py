@@ -196,3 +196,19 @@ def test_the_motion_is_mirrored_by_the_loops_direction_not_by_a_blank_first_fram
     s.append(FrameResult(2, 2 / 30, None, motion=mo))  # not measured: the loop's direction
     assert s.motion[1].tolist() == analysis_gradient(mo.gradient, "left").tolist()
     assert s.motion[2].tolist() == analysis_gradient(mo.gradient, "left").tolist()
+
+
+def test_a_long_still_loop_with_exact_flow_is_smoothed_in_linear_time():
+    # repeated frames (a still probe, a screen recording's duplicated frames) give flow steps of
+    # exactly zero with no error: the offset's robust start must not take the median of the whole
+    # loop at every frame (40,000 frames took 25 s a quantity)
+    import time
+
+    from pennaview.cine.tracking import _level_median
+
+    n = 40_000
+    y = np.random.default_rng(0).normal(0.0, 0.01, n)
+    t0 = time.perf_counter()
+    start = _level_median(y, np.full(n - 1, 1e-12), 1e-4)
+    assert time.perf_counter() - t0 < 5.0
+    assert start.shape == (n,) and np.all(np.abs(start) < 0.01)

@@ -437,13 +437,32 @@ def _robust_scale(resid: np.ndarray, refused: np.ndarray) -> float:
     return _MAD_TO_SD * float(np.median(np.abs(resid[keep]))) if keep.any() else math.inf
 
 
+# The offset's robust start looks at most this many frames each side: its median is robust
+# long before, and an unbounded window (a still loop, whose flow steps are exactly zero) made
+# the start quadratic in the loop's length.
+_LEVEL_MEDIAN_HALF = 50
+
+
 def _level_median(y, q, sigma2) -> np.ndarray:
     """A robust start for the offset: the median of ``y`` over the frames around each one
-    within which the offset's random walk moves less than the measurement noise."""
+    within which the offset's random walk moves less than the measurement noise (at most
+    ``_LEVEL_MEDIAN_HALF`` frames each side)."""
+    n, h = y.size, _LEVEL_MEDIAN_HALF
     cq = np.concatenate([[0.0], np.cumsum(q)])
-    lo = np.searchsorted(cq, cq - sigma2, side="left")
-    hi = np.searchsorted(cq, cq + sigma2, side="right")
-    return np.array([np.median(y[i:j]) for i, j in zip(lo, np.maximum(hi, lo + 1))])
+    at = np.arange(n)
+    lo = np.maximum(np.searchsorted(cq, cq - sigma2, side="left"), at - h)
+    hi = np.minimum(np.maximum(np.searchsorted(cq, cq + sigma2, side="right"), lo + 1), at + h + 1)
+    # every frame's window of 2h+1, the frames outside its own span blanked (NaN), in blocks
+    padded = np.concatenate([np.full(h, np.nan), np.asarray(y, dtype=float), np.full(h, np.nan)])
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * h + 1)
+    out = np.empty(n)
+    for s in range(0, n, 2048):
+        e = min(n, s + 2048)
+        win = windows[s:e].copy()
+        pos = at[s:e, None] - h + np.arange(2 * h + 1)[None, :]
+        win[(pos < lo[s:e, None]) | (pos >= hi[s:e, None])] = np.nan
+        out[s:e] = np.nanmedian(win, axis=1)
+    return out
 
 
 def _level_rts(y, var, q):
