@@ -212,3 +212,14 @@ def test_a_long_still_loop_with_exact_flow_is_smoothed_in_linear_time():
     start = _level_median(y, np.full(n - 1, 1e-12), 1e-4)
     assert time.perf_counter() - t0 < 5.0
     assert start.shape == (n,) and np.all(np.abs(start) < 0.01)
+
+
+def test_a_flow_agreement_of_zero_is_accepted_and_does_not_divide_by_it():
+    # TrackParams takes any non-negative flow_agreement; 0 must not crash the windows' check
+    from pennaview.cine.tracking import TrackParams
+
+    rng = np.random.default_rng(5)
+    t = np.arange(120) / 60.0
+    z = 0.3 + rng.normal(0.0, 0.02, t.size)
+    tr = smooth_series(t, z, increments=np.zeros(t.size), params=TrackParams(flow_agreement=0.0))
+    assert np.isfinite(tr.value).all()

@@ -385,8 +385,8 @@ def _flow_fit(have, inc, inc_sd, tt, zz, qq, plain: _Fit, floor, max_rate, param
             mean, post_var = _level_rts(y, sigma2 / (qq * w), q)
             w = np.where(refused, 0.0, w)
     fit = _Fit(mean + path, post_var, w, plain.lam, sigma2, refused)
-    if seen == "unresolved" and not (_robust_scale(zz - fit.mean, refused)
-                                     <= _robust_scale(zz - plain.mean, plain.refused) / params.flow_agreement):
+    if seen == "unresolved" and not (params.flow_agreement * _robust_scale(zz - fit.mean, refused)
+                                     <= _robust_scale(zz - plain.mean, plain.refused)):
         # the windows could not tell; the frames can: with the flow, most of them must lie about
         # as close to the track as without it (a flow blind to a slow change leaves them a trend)
         return None
