@@ -223,3 +223,10 @@ def test_a_flow_agreement_of_zero_is_accepted_and_does_not_divide_by_it():
     z = 0.3 + rng.normal(0.0, 0.02, t.size)
     tr = smooth_series(t, z, increments=np.zeros(t.size), params=TrackParams(flow_agreement=0.0))
     assert np.isfinite(tr.value).all()
+
+
+@pytest.mark.parametrize("shape", [(3, 30), (2, 29), (29,), (1, 30)])
+def test_increments_of_the_wrong_shape_are_refused(shape):
+    t = np.arange(30) / 30.0
+    with pytest.raises(ValueError, match=r"`increments` must have shape \(30,\) or \(2, 30\), got \(" + ", ".join(map(str, shape))):
+        smooth_series(t, np.linspace(0.0, 1.0, 30), increments=np.zeros(shape))

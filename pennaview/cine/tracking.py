@@ -264,10 +264,10 @@ def smooth_series(
     if increments is not None:
         inc = increments(_at_all(have, fit.mean, n)) if callable(increments) else increments
         inc = np.asarray(inc, dtype=float)
+        if inc.shape not in (z.shape, (2,) + z.shape):
+            raise ValueError(f"`increments` must have shape ({z.size},) or (2, {z.size}), got {inc.shape}")
         inc_sd = inc[1] if inc.ndim == 2 else np.zeros(inc.shape)
         inc = inc[0] if inc.ndim == 2 else inc
-        if inc.shape != z.shape or inc_sd.shape != z.shape:
-            raise ValueError(f"`increments` must have shape ({z.size},) or (2, {z.size}), got {np.shape(inc)}")
         moved = _flow_fit(have, inc, inc_sd, tt, zz, qq, fit, floor, max_rate, params)
         if moved is not None:
             fit, used = moved
