@@ -176,3 +176,57 @@ def test_frames_locked_onto_another_structure_are_outvoted_by_the_flow():
     assert np.max(np.abs(moved.value - truth)) < math.radians(1.0)
     assert np.mean(np.abs(moved.value[right] - truth[right])) < np.mean(np.abs(plain.value[right] - truth[right]))
     assert moved.refused[wrong].all()
+
+
+def test_the_motion_is_mirrored_by_the_loops_direction_not_by_a_blank_first_frame():
+    # a blank first frame is measured before the reference, without a direction (Rise.RIGHT by
+    # default); the loop's frames rise to the left: their motion must be mirrored
+    from pennaview.cine.flow import FrameMotion
+    from pennaview.cine.series import CineSeries
+    from pennaview.cine.stream import FrameResult
+    from pennaview.measurement.result import Measurement
+
+    roi = Roi(0, 0, 10, 10)
+    blank = Measurement(roi, Rise.RIGHT, None, None, None, None, None, 0.0)
+    left = Measurement(roi, Rise.LEFT, 0.3, None, None, None, None, 0.9)
+    mo = FrameMotion(((1.0, 0.02), (0.03, 1.0)), (0.0, 0.0), 0.9, 1000, True, 0.001)
+    s = CineSeries()
+    s.append(FrameResult(0, 0.0, blank))
+    s.append(FrameResult(1, 1 / 30, left, motion=mo))
+    s.append(FrameResult(2, 2 / 30, None, motion=mo))  # not measured: the loop's direction
+    assert s.motion[1].tolist() == analysis_gradient(mo.gradient, "left").tolist()
+    assert s.motion[2].tolist() == analysis_gradient(mo.gradient, "left").tolist()
+
+
+def test_a_long_still_loop_with_exact_flow_is_smoothed_in_linear_time():
+    # repeated frames (a still probe, a screen recording's duplicated frames) give flow steps of
+    # exactly zero with no error: the offset's robust start must not take the median of the whole
+    # loop at every frame (40,000 frames took 25 s a quantity)
+    import time
+
+    from pennaview.cine.tracking import _level_median
+
+    n = 40_000
+    y = np.random.default_rng(0).normal(0.0, 0.01, n)
+    t0 = time.perf_counter()
+    start = _level_median(y, np.full(n - 1, 1e-12), 1e-4)
+    assert time.perf_counter() - t0 < 5.0
+    assert start.shape == (n,) and np.all(np.abs(start) < 0.01)
+
+
+def test_a_flow_agreement_of_zero_is_accepted_and_does_not_divide_by_it():
+    # TrackParams takes any non-negative flow_agreement; 0 must not crash the windows' check
+    from pennaview.cine.tracking import TrackParams
+
+    rng = np.random.default_rng(5)
+    t = np.arange(120) / 60.0
+    z = 0.3 + rng.normal(0.0, 0.02, t.size)
+    tr = smooth_series(t, z, increments=np.zeros(t.size), params=TrackParams(flow_agreement=0.0))
+    assert np.isfinite(tr.value).all()
+
+
+@pytest.mark.parametrize("shape", [(3, 30), (2, 29), (29,), (1, 30)])
+def test_increments_of_the_wrong_shape_are_refused(shape):
+    t = np.arange(30) / 30.0
+    with pytest.raises(ValueError, match=r"`increments` must have shape \(30,\) or \(2, 30\), got \(" + ", ".join(map(str, shape))):
+        smooth_series(t, np.linspace(0.0, 1.0, 30), increments=np.zeros(shape))
