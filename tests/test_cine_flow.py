@@ -198,20 +198,21 @@ def test_the_motion_is_mirrored_by_the_loops_direction_not_by_a_blank_first_fram
     assert s.motion[2].tolist() == analysis_gradient(mo.gradient, "left").tolist()
 
 
-def test_a_long_still_loop_with_exact_flow_is_smoothed_in_linear_time():
+def test_a_long_still_loop_with_exact_flow_looks_only_at_nearby_frames():
     # repeated frames (a still probe, a screen recording's duplicated frames) give flow steps of
     # exactly zero with no error: the offset's robust start must not take the median of the whole
-    # loop at every frame (40,000 frames took 25 s a quantity)
-    import time
+    # loop at every frame (that made it quadratic: 40,000 frames took 25 s a quantity)
+    from pennaview.cine.tracking import _LEVEL_MEDIAN_HALF, _level_median
 
-    from pennaview.cine.tracking import _level_median
-
-    n = 40_000
+    n = 2_000
     y = np.random.default_rng(0).normal(0.0, 0.01, n)
-    t0 = time.perf_counter()
-    start = _level_median(y, np.full(n - 1, 1e-12), 1e-4)
-    assert time.perf_counter() - t0 < 5.0
+    q = np.full(n - 1, 1e-12)
+    start = _level_median(y, q, 1e-4)
     assert start.shape == (n,) and np.all(np.abs(start) < 0.01)
+    far = y.copy()
+    far[1000 + _LEVEL_MEDIAN_HALF + 1:] += 5.0  # frames beyond the window moved far away
+    moved = _level_median(far, q, 1e-4)
+    assert moved[1000] == start[1000] and moved[0] == start[0]
 
 
 def test_a_flow_agreement_of_zero_is_accepted_and_does_not_divide_by_it():
