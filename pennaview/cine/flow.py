@@ -373,27 +373,32 @@ def _correlation(p: np.ndarray, q: np.ndarray) -> float:
 # the deformation turned into each tracked quantity's change (analysis frame, radians)
 
 
-def analysis_gradient(gradient, rise: str) -> np.ndarray:
+def analysis_gradient(gradient, rise) -> np.ndarray:
     """``F`` in the analysis frame: mirrored left-right when the fascicles rise to the left.
 
     Parameters
     ----------
-    gradient : array_like, shape (2, 2)
-        Screen ``F`` (:attr:`FrameMotion.gradient`).
-    rise : {'right', 'left'}
+    gradient : array_like, shape (2, 2) or (n, 2, 2)
+        Screen ``F`` (:attr:`FrameMotion.gradient`), or one per frame.
+    rise : {'right', 'left'}, or array_like of them, shape (n,)
+        The direction, or each frame's.
 
     Returns
     -------
-    ndarray, shape (2, 2)
+    ndarray, shape of ``gradient``
 
     Examples
     --------
     >>> analysis_gradient([[1.0, 0.1], [0.2, 1.0]], "left").tolist()
     [[1.0, -0.1], [-0.2, 1.0]]
+    >>> analysis_gradient([[[1.0, 0.1], [0.2, 1.0]]] * 2, ["right", "left"])[:, 0, 1].tolist()
+    [0.1, -0.1]
     """
     f = np.array(gradient, dtype=float)
-    if rise == "left":
-        f[0, 1], f[1, 0] = -f[0, 1], -f[1, 0]  # M F M with M = diag(-1, 1)
+    left = np.asarray(rise) == "left"
+    # M F M with M = diag(-1, 1)
+    f[..., 0, 1] = np.where(left, -f[..., 0, 1], f[..., 0, 1])
+    f[..., 1, 0] = np.where(left, -f[..., 1, 0], f[..., 1, 0])
     return f
 
 

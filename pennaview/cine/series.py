@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pennaview.cine.flow import length_ratio, line_angle_change, thickness_ratio
+from pennaview.cine.flow import analysis_gradient, length_ratio, line_angle_change, thickness_ratio
 from pennaview.cine.stream import FrameResult
 from pennaview.cine.tracking import TrackParams, smooth_series
 
@@ -170,10 +170,7 @@ class CineSeries:
         (mirrored when the fascicles rise to the left), shape (n, 2, 2); NaN where none."""
         g = np.asarray(self._g, dtype=float).reshape(-1, 2, 2)
         # a frame's own direction where it has a fascicle angle, else the loop's (the latest)
-        left = np.array([(r or self._rise) == "left" for r in self._r], dtype=bool)
-        g[left, 0, 1] *= -1.0  # analysis_gradient(F, "left"): M F M with M = diag(-1, 1)
-        g[left, 1, 0] *= -1.0
-        return g
+        return analysis_gradient(g, [r or self._rise or "right" for r in self._r])
 
     @property
     def motion_sd(self) -> np.ndarray:
