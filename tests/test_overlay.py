@@ -166,3 +166,39 @@ def test_compare_overlay_video_draws_the_predicted_fascicle(loop_avi, tmp_path):
     magenta = (last[..., 0] > 200) & (last[..., 1] < 140) & (last[..., 2] > 200)
     assert magenta.sum() > 30
     assert str(folder) in res.stdout
+
+
+def test_overlay_video_runs_at_the_loop_s_own_rate_when_fps_disagrees(loop_avi, tmp_path):
+    """The video's own timing wins over --fps (as for the rows): the overlay video plays at 20 Hz."""
+    avi, frames = loop_avi
+    video = tmp_path / "ov.mp4"
+    res = runner.invoke(app, ["cine", str(avi), "--fps", "100", "--out", str(tmp_path / "r.csv"),
+                              "--overlay-video", str(video), "--workers", "1", "--quiet"])
+    assert res.exit_code == 0, res.stderr
+    assert "--fps 100 Hz ignored" in res.stderr
+    cap = cv2.VideoCapture(str(video))
+    assert cap.get(cv2.CAP_PROP_FPS) == pytest.approx(20.0, rel=1e-3)
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == len(frames)
+    cap.release()
+    cmp = tmp_path / "cmp.mp4"
+    res = runner.invoke(app, ["compare", str(avi), "--model", "ww-uni", "--mm-per-px", "0.1", "--fps", "100",
+                              "--out", str(tmp_path / "c.csv"), "--overlay-video", str(cmp), "--quiet"])
+    assert res.exit_code == 0, res.stderr
+    cap = cv2.VideoCapture(str(cmp))
+    assert cap.get(cv2.CAP_PROP_FPS) == pytest.approx(20.0, rel=1e-3)
+    cap.release()
+
+
+def test_frames_without_own_timing_take_the_given_rate(tmp_path):
+    """A folder of frames records no timing: --fps is the overlay video's rate."""
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for k, ph in enumerate(phantom_frames([18.0, 18.5, 19.0], shape=(200, 240), thickness_px=100, seed=3)):
+        cv2.imwrite(str(folder / f"f_{k}.png"), to_u8(ph.pixels))
+    video = tmp_path / "ov.avi"
+    res = runner.invoke(app, ["cine", str(folder), "--fps", "12", "--out", str(tmp_path / "r.csv"),
+                              "--overlay-video", str(video), "--workers", "1", "--quiet"])
+    assert res.exit_code == 0, res.stderr
+    cap = cv2.VideoCapture(str(video))
+    assert cap.get(cv2.CAP_PROP_FPS) == pytest.approx(12.0, rel=1e-3)
+    cap.release()

@@ -238,7 +238,9 @@ def write_overlay_video(
     predicted : callable, optional
         ``predicted(position)`` -> :class:`Predicted`: a model's fascicle drawn beside the measured one.
     fps_hz : float, optional
-        Frame rate of the video; default: the source's, else 25.
+        Frame rate for a source that records no timing of its own (a folder of frames, as
+        ``--fps``); a file's own timing wins, as it does for the measured rows. For frames
+        passed as an iterable: the video's rate. Default: the source's, else 25.
 
     Returns
     -------
@@ -253,9 +255,11 @@ def write_overlay_video(
     with contextlib.ExitStack() as stack:
         if isinstance(source_or_path, (str, os.PathLike)):
             src = stack.enter_context(open_frames(source_or_path, fps_hz=fps_hz or _DEFAULT_FPS_HZ))
+            # the source's own timing wins over a given rate, as for the measured rows
+            rate = getattr(src, "frame_rate_hz", None) or fps_hz or _DEFAULT_FPS_HZ
         else:
             src = source_or_path
-        rate = fps_hz or getattr(src, "frame_rate_hz", None) or _DEFAULT_FPS_HZ
+            rate = fps_hz or getattr(src, "frame_rate_hz", None) or _DEFAULT_FPS_HZ
         video = OverlayVideo(out, rate)
         strip = shape = None
         try:
