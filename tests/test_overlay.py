@@ -202,3 +202,32 @@ def test_frames_without_own_timing_take_the_given_rate(tmp_path):
     cap = cv2.VideoCapture(str(video))
     assert cap.get(cv2.CAP_PROP_FPS) == pytest.approx(12.0, rel=1e-3)
     cap.release()
+
+
+def test_cine_overlay_video_labels_each_frame_with_its_tracked_values(loop_avi, tmp_path, monkeypatch):
+    """The strip of frame k shows the tracked values of row k (not the single-frame ones)."""
+    import pennaview.plot.video as video_mod
+
+    shown = []
+    real = video_mod.render_overlay
+
+    def spy(pixels, m, *, values=None, **kw):
+        shown.append(values)
+        return real(pixels, m, values=values, **kw)
+
+    monkeypatch.setattr(video_mod, "render_overlay", spy)
+    avi, frames = loop_avi
+    out = tmp_path / "r.csv"
+    res = runner.invoke(app, ["cine", str(avi), "--out", str(out), "--overlay-video", str(tmp_path / "png"),
+                              "--workers", "1", "--mm-per-px", "0.1", "--quiet"])
+    assert res.exit_code == 0, res.stderr
+    rows = list(csv.DictReader(open(out)))
+    assert len(shown) == len(rows) == len(frames)
+    for k, (v, row) in enumerate(zip(shown, rows)):
+        assert v is not None and v.heading.startswith(f"frame {k}") and "tracked:" in v.heading
+        for name in ("fascicle_angle_deg", "pennation_angle_deg", "thickness_mm", "fascicle_length_mm"):
+            assert getattr(v, name) == pytest.approx(float(row[name]), abs=1e-3), (k, name)
+    # the raw values differ from the tracked ones somewhere, so the check above tells them apart
+    assert any(abs(float(r["fascicle_angle_raw_deg"]) - float(r["fascicle_angle_deg"])) > 1e-2 for r in rows)
+    text = " | ".join(t for t, _ in strip_lines(measure(to_u8(frames[0]) / 255.0), values=shown[0]))
+    assert "tracked:" in text and f"fascicle {float(rows[0]['fascicle_angle_deg']):.1f} deg" in text
