@@ -198,3 +198,28 @@ def test_cine_of_screenshots_reads_the_ruler_once_and_reports_it(tmp_path):
     assert [r["scale_source"] for r in rows] == ["ruler"] * 4
     for r in rows:
         assert float(r["thickness_raw_mm"]) == pytest.approx(float(r["thickness_raw_px"]) * shot.mm_per_px, rel=4e-3)
+
+
+def test_an_unreadable_ruler_gives_null_and_a_warning_in_every_output(field, tmp_path):
+    """A ruler that is there but cannot be read: no scale, never a guess, and the output says why."""
+    shot = make_screenshot(field, "telemed", px_per_cm=80.0, lateral=False)
+    img = shot.pixels.copy()
+    yb = shot.field.y + shot.field.h + 12
+    img[yb, :] = 0.66
+    for k in range(6):  # a lateral ruler ticking 1.3 times the depth ruler's spacing
+        x = shot.field.x + int(round(k * 104.0))
+        img[yb - 5:yb, x:x + 2] = 0.66
+    path = tmp_path / "disagree.png"
+    cv2.imwrite(str(path), to_u8(img))
+    s = find_scale(load_image(path))
+    assert s.mm_per_px is None and s.source is None and len(s.warnings) == 1 and "disagree" in s.warnings[0]
+    res = runner.invoke(app, ["angle", str(path), "--json"])
+    assert res.exit_code == 0, res.stderr
+    obj = json.loads(res.stdout)
+    assert obj["scale_source"] is None and obj["thickness_mm"] is None and obj["thickness_px"] is not None
+    (w,) = [w for w in obj["warnings"] if w.startswith("no mm scale")]
+    assert "disagree" in w and "--mm-per-px" in w
+    text = runner.invoke(app, ["angle", str(path)]).stdout
+    assert "none (lengths in px only)" in text and "warning: no mm scale" in text
+    line = error_line(runner.invoke(app, ["simulate", "ww-uni", "--from-image", str(path)]))
+    assert "disagree" in line and "`--mm-per-px`" in line
