@@ -35,3 +35,30 @@ def test_no_reference_to_the_shared_design_file():
     needle = "../shared/" + "DESIGN.md"
     assert not [str(f.relative_to(REPO)) for f in files if needle in f.read_text(encoding="utf-8")]
     assert (REPO / "docs" / "design.md").is_file()
+
+
+def test_every_option_the_readme_shows_exists():
+    """Each `pennaview CMD ... --option` line of the README names options CMD really has
+    (the README once named an `angle --no-psf-compensation` that only a script had)."""
+    from typer.testing import CliRunner
+
+    from pennaview.cli import app
+
+    runner = CliRunner()
+    helps: dict[str, str] = {}
+    missing, seen = [], set()
+    for line in (REPO / "README.md").read_text(encoding="utf-8").splitlines():
+        m = re.match(r"^\s{4}(?:\$ )?pennaview ([a-z0-9]+)\b(.*)$", line)
+        if not m:
+            continue
+        cmd, rest = m.group(1), m.group(2).split("#")[0]
+        if cmd not in helps:
+            res = runner.invoke(app, [cmd, "-h"], terminal_width=200)
+            assert res.exit_code == 0, (cmd, res.stdout)
+            helps[cmd] = res.stdout
+        for opt in re.findall(r"(?<![\w-])--?[a-z][a-z0-9-]*", rest):
+            seen.add((cmd, opt))
+            if opt not in helps[cmd]:
+                missing.append(f"{cmd} {opt}")
+    assert not missing
+    assert {"angle", "cine", "compare", "simulate", "batch"} <= set(helps) and len(seen) > 40
