@@ -62,3 +62,26 @@ def test_every_option_the_readme_shows_exists():
                 missing.append(f"{cmd} {opt}")
     assert not missing
     assert {"angle", "cine", "compare", "simulate", "batch"} <= set(helps) and len(seen) > 40
+
+
+def test_the_package_api_has_numpydoc_docstrings():
+    """Every public function of `pennaview` documents Parameters, Returns and Examples; every
+    class its Attributes or Parameters (an enum or the tunables' dataclass: Examples)."""
+    import inspect
+
+    import pennaview as pv
+
+    def sections(doc: str) -> set[str]:
+        return set(re.findall(r"^(\w+(?: \w+)?)\n-{3,}$", doc, flags=re.M))
+
+    lacking = []
+    for name in pv.__all__:
+        obj = getattr(pv, name)
+        doc = inspect.getdoc(obj) or ""
+        if inspect.isfunction(obj):
+            want = {"Returns", "Examples"} | ({"Parameters"} if inspect.signature(obj).parameters else set())
+            if not want <= sections(doc):
+                lacking.append(f"{name}: {sorted(want - sections(doc))}")
+        elif inspect.isclass(obj) and not sections(doc) & {"Attributes", "Parameters", "Examples"}:
+            lacking.append(f"{name}: no Attributes/Parameters")
+    assert not lacking
