@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import os
 import signal
 import subprocess
@@ -241,3 +242,23 @@ def test_roi_and_scale_reach_every_input_and_are_recorded(tmp_path):
     assert res.exit_code == 1
     (row,) = summary(tmp_path / "o2")
     assert row["status"] == "error" and "outside" in row["error"]
+
+
+def test_summary_carries_each_input_s_warnings(tmp_path):
+    """The summary's `warnings` column: a still's own warnings, a loop's frames' (counted when repeated)."""
+    good = write_png(tmp_path / "good.png", seed=1)
+    blank = tmp_path / "blank.png"
+    cv2.imwrite(str(blank), np.full(SHAPE, 60, np.uint8))
+    frames = [to_u8(ph.pixels) for ph in phantom_frames([18.0, 19.0, 20.0], shape=SHAPE, thickness_px=80.0, seed=2)]
+    frames.insert(1, np.full(SHAPE, 60, np.uint8))  # one blank frame in the loop
+    loop = writers.write_avi(tmp_path / "loop.avi", frames, 25.0, grey=True)
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["batch", str(good), str(blank), str(loop), "-o", str(out), "-q", "-w", "1"])
+    assert res.exit_code == 0, (res.stderr, res.exception)
+    rows = {Path(r["input"]).name: r for r in summary(out)}
+    assert rows["good.png"]["warnings"] == ""
+    still = json.loads((out / rows["blank.png"]["result"]).read_text())
+    assert still["warnings"] and rows["blank.png"]["warnings"] == "; ".join(still["warnings"])
+    assert "blank" in rows["blank.png"]["warnings"]
+    assert rows["loop.avi"]["status"] == "ok" and rows["loop.avi"]["unmeasured_frames"] == "1"
+    assert "blank" in rows["loop.avi"]["warnings"]
