@@ -136,7 +136,7 @@ def test_simulate_from_image_says_what_it_started_from(tmp_path):
     cv2.imwrite(str(p), to_u8(make_phantom(fascicle_angle_deg=18.0, thickness_px=200.0, seed=3).pixels))
     res = _ok("simulate", "ww-uni", "--from-image", p, "--mm-per-px", "0.1", "--plot", tmp_path / "f.png")
     first = res.stdout.splitlines()[0]
-    assert first.startswith(f"started from {p} at 0.1 mm/px: alpha_p0 = ")
+    assert first.startswith(f"started from {p} at 0.1 mm/px (given with --mm-per-px): alpha_p0 = ")
     tt_mm = float(re.search(r"tt = ([\d.]+) mm", first).group(1))
     assert tt_mm == pytest.approx(20.0, rel=0.03)  # 200 px at 0.1 mm/px
     assert f"figure written to {tmp_path / 'f.png'}" in res.stdout

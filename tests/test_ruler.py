@@ -223,3 +223,25 @@ def test_an_unreadable_ruler_gives_null_and_a_warning_in_every_output(field, tmp
     assert "none (lengths in px only)" in text and "warning: no mm scale" in text
     line = error_line(runner.invoke(app, ["simulate", "ww-uni", "--from-image", str(path)]))
     assert "disagree" in line and "`--mm-per-px`" in line
+
+
+def test_simulate_and_compare_say_where_the_scale_came_from(screenshot_png, tmp_path):
+    path, shot = screenshot_png
+    first = runner.invoke(app, ["simulate", "ww-uni", "--from-image", str(path)]).stdout.splitlines()[0]
+    assert first.startswith(f"started from {path} at ") and "mm/px (read off the depth ruler):" in first
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for k, ph in enumerate(phantom_frames([18.0, 18.5, 19.0, 19.5], shape=(300, 360), thickness_px=150, seed=1)):
+        cv2.imwrite(str(folder / f"f_{k}.png"), to_u8(make_screenshot(ph.pixels, "ge", px_per_cm=90.0).pixels))
+    res = runner.invoke(app, ["compare", str(folder), "--model", "ww-uni", "--fps", "10", "--out", str(tmp_path / "c.csv"),
+                              "--quiet"])
+    assert res.exit_code == 0, res.stderr
+    line = next(ln for ln in res.stdout.splitlines() if ln.startswith("scale"))
+    assert line.split()[1] == f"{10.0 / 90.0:.4f}" and "(read off the depth ruler)" in line
+    res = runner.invoke(app, ["compare", str(folder), "--model", "ww-uni", "--fps", "10", "--mm-per-px", "0.2",
+                              "--out", str(tmp_path / "c.json"), "--quiet", "--json"])
+    obj = json.loads(res.stdout)
+    assert (obj["mm_per_px"], obj["scale_source"]) == (0.2, "given")
+    assert json.loads((tmp_path / "c.json").read_text())["summary"]["scale_source"] == "given"
+    for cmd in (["compare", "-h"], ["simulate", "-h"]):
+        assert "depth ruler" in runner.invoke(app, cmd, terminal_width=200).stdout

@@ -10,7 +10,7 @@ import typer
 from pennaview.types import Roi
 
 __all__ = ["parse_roi", "parse_rise", "RISE_HELP", "positive", "figure_name", "overlay_name", "video_name", "writable", "echo_json", "fmt",
-           "sig", "clock"]
+           "sig", "clock", "scale_words"]
 
 
 def parse_roi(text: str | None) -> Roi | None:
@@ -121,6 +121,18 @@ def sig(value, digits: int = 4) -> str:
 def fmt(value: float | None, unit: str, digits: int = 4) -> str:
     """``12.34 deg`` (``digits`` significant digits) or ``n/a``."""
     return "n/a" if value is None else f"{sig(value, digits)} {unit}"
+
+
+def scale_words(source: str | None) -> str:
+    """Where a scale came from (``scale_source``), in words for the human output.
+
+    Examples
+    --------
+    >>> scale_words("ruler"), scale_words("given"), scale_words(None)
+    ('read off the depth ruler', 'given with --mm-per-px', 'no scale')
+    """
+    return {"given": "given with --mm-per-px", "dicom": "from the DICOM header", "file": "from the file's header",
+            "ruler": "read off the depth ruler", None: "no scale"}.get(source, str(source))
 
 
 def clock(seconds: float) -> str:

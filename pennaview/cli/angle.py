@@ -8,7 +8,8 @@ from pathlib import Path
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import RISE_HELP, echo_json, fmt, overlay_name, parse_rise, parse_roi, positive, sig
+from pennaview.cli._common import (RISE_HELP, echo_json, fmt, overlay_name, parse_rise, parse_roi, positive,
+                                   scale_words, sig)
 
 __all__ = ["angle"]
 
@@ -83,9 +84,7 @@ def _print_human(path, shape, m, *, auto_roi: bool, overlay) -> None:
 def _scale(mm_per_px: float | None, source: str | None) -> str:
     if mm_per_px is None:
         return "none (lengths in px only)"
-    how = {"given": "given with --mm-per-px", "dicom": "from the DICOM header", "file": "from the file's header",
-           "ruler": "read off the depth ruler"}.get(source or "", source)
-    return f"{mm_per_px:.4f} mm/px ({how})"
+    return f"{mm_per_px:.4f} mm/px ({scale_words(source)})"
 
 
 def _mm(value: float | None) -> str:

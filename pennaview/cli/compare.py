@@ -9,7 +9,8 @@ import numpy as np
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import RISE_HELP, echo_json, figure_name, parse_rise, positive, sig, video_name, writable
+from pennaview.cli._common import (RISE_HELP, echo_json, figure_name, parse_rise, positive, scale_words, sig, video_name,
+                                   writable)
 from pennaview.cli._progress import ProgressLine
 
 __all__ = ["compare", "CSV_COLUMNS", "RIGHT_PART_COLUMNS"]
@@ -33,7 +34,7 @@ def compare(
     model: str = typer.Option(..., "--model", help="Model: ww-uni, ww-bi (two --roi), bz-uni, bz-bi, thelen (OpenSim's Hill-type muscle, driven by --excitation)."),
     roi: list[str] | None = typer.Option(None, "--roi", help="Region X,Y,W,H in pixels, every frame; a bipennate model takes two (left part, right part). Default: the field found on the first frame."),
     fps: float | None = typer.Option(None, "--fps", help="Frame rate, when the source records none (frame folders)."),
-    mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; required unless the source carries it (DICOM tags, ImageJ TIFF)."),
+    mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; default: the source's own (DICOM tags, ImageJ TIFF), else the first frame's depth ruler."),
     rise: str | None = typer.Option(None, "--rise", metavar="right|left", help=RISE_HELP),
     p: float = typer.Option(50.0, "--p", help="Step internal force P at the start frame, N (paper: 50)."),
     fext: float = typer.Option(10.0, "--fext", help="Step external force F_ext at the start frame, N (paper: 10)."),
@@ -149,6 +150,7 @@ def compare(
     summary["predicted_with"] = "fitted" if fitted is not None else "given"
     summary["tracked"] = all(s.tracked for s in series)  # frames too far apart are not tracked
     summary["mm_per_px"] = series[0].mm_per_px
+    summary["scale_source"] = series[0].scale_source
     if force is not None:
         summary["estimated_step_force_n"] = _r(force.step_force_n)
         summary["force_status"] = force.status
@@ -216,6 +218,7 @@ def _print_human(path, s: dict) -> None:
          else f"loads              P = {sig(s['p_n'])} N, F_ext = {sig(s['f_ext_n'])} N ({s['predicted_with']})"),
         f"pennation          MAE {_show(s['pennation_mae_deg'])} deg, max |diff| {_show(s['pennation_max_abs_diff_deg'])} deg",
         f"thickness          up to {_show(s['thickness_max_abs_deviation_pct'])} % off the model's constant tt",
+        f"scale              {s['mm_per_px']:.4f} mm/px ({scale_words(s.get('scale_source'))})",
     ]
     if "estimated_step_force_n" in s:
         lines.append(f"estimated step P   {_show(s['estimated_step_force_n'])} N (problem 1, median over frames)")

@@ -12,7 +12,7 @@ import numpy as np
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import figure_name, sig, writable
+from pennaview.cli._common import figure_name, scale_words, sig, writable
 from pennaview.errors import ModelParameterError
 
 __all__ = ["table2", "simulate", "initial_from_image", "result_rows"]
@@ -159,7 +159,7 @@ def simulate(
     from_image: Path | None = typer.Option(None, "--from-image", help="Start from an image's measurement."),
     roi: list[str] | None = typer.Option(None, "--roi", help="With --from-image: X,Y,W,H; twice for a bipennate model (left, right part)."),
     frame: int | None = typer.Option(None, "--frame", help="With --from-image: frame of a multi-frame file (0-based)."),
-    mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="With --from-image: scale."),
+    mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="With --from-image: pixel size in mm; default: the image's own (DICOM, ImageJ TIFF, NIfTI), else its depth ruler."),
     out: Path | None = typer.Option(None, "--out", help="Trajectory table: .csv, .xlsx (sheets rows and run) or .json."),
     plot: Path | None = typer.Option(None, "--plot", help="Figure (PNG, PDF, SVG) of the time series."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
@@ -264,4 +264,5 @@ def _start_line(st: dict) -> str:
         parts.append(f"alpha_p0 = {sig(ic['alpha_p0_deg'])} deg, tt = {sig(ic['tt_m'] * 1e3)} mm, "
                      f"l0 = tt/sin(alpha_p0) = {sig(ic['l0_m'] * 1e3)} mm (measured fascicle "
                      f"{sig(None if ic['fascicle_length_measured_m'] is None else ic['fascicle_length_measured_m'] * 1e3)} mm)")
-    return (f"started from {st['source']} at {sig(ics[0]['mm_per_px'])} mm/px: " + "; ".join(parts))
+    return (f"started from {st['source']} at {sig(ics[0]['mm_per_px'])} mm/px ({scale_words(st.get('scale_source'))}): "
+            + "; ".join(parts))

@@ -41,6 +41,8 @@ class MeasuredSeries:
         truncated source), also appended to the last frame's.
     direction : :class:`pennaview.cine.direction.LoopDirection` or None
         The one fascicle direction the frames were measured with, and how it was decided.
+    scale_source : {'given', 'dicom', 'file', 'ruler'} or None
+        Where ``mm_per_px`` came from (as ``pennaview.measurement.scale.find_scale`` says).
 
     Examples
     --------
@@ -62,6 +64,7 @@ class MeasuredSeries:
     tracked: bool = False
     run_warnings: tuple[str, ...] = ()
     direction: object = None
+    scale_source: str | None = None
 
     @property
     def n_frames(self) -> int:
@@ -157,7 +160,7 @@ def measure_series(
         resolve_scale(mm_per_px)  # validates it
     def one_pass(rise=rise, rise_source="given", revised=False):
         series, frames, warns = CineSeries(), [], []
-        scale = None
+        scale = source = None
         with analyse_cine(path, roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers, rise=rise,
                           rise_source=rise_source) as run:
             if progress is not None:
@@ -166,6 +169,7 @@ def measure_series(
                 if scale is None:
                     # Known once the first frame is read: stop at once rather than after the loop.
                     scale = resolve_scale(mm_per_px, run.mm_per_px)
+                    source = "given" if mm_per_px is not None else run.scale_source
                 series.append(fr)
                 frames.append(fr.index)
                 warns.append(tuple(fr.all_warnings))
@@ -173,7 +177,8 @@ def measure_series(
                     progress.step(fr)
             if progress is not None:
                 progress.done()
-            return series, frames, warns, scale, run.roi, list(run.warnings), run_direction(run, series, revised=revised)
+            return (series, frames, warns, (scale, source), run.roi, list(run.warnings),
+                    run_direction(run, series, revised=revised))
 
     # one direction for the loop, decided as `pennaview cine` decides it (a second pass when most
     # frames lean against the first frame's), so both measure the same frames alike
@@ -184,6 +189,7 @@ def measure_series(
         run_warnings = [*run_warnings, *direction.warnings]
     if run_warnings and warns:
         warns[-1] = warns[-1] + tuple(run_warnings)
+    scale, scale_source = scale
     if scale is None:
         raise MeasurementError(f"{path}: no frames to measure")
     m_per_px = scale * 1e-3
@@ -203,4 +209,4 @@ def measure_series(
         th_a, fl_a = v["thickness_px"] * m_per_px, v["fascicle_length_px"] * m_per_px
     return MeasuredSeries(np.asarray(frames, dtype=int), series.times_s, pen_a, th_a, fl_a,
                           tuple(warns), float(scale), used_roi, bool(tracked and len(series) >= 3 and sparse is None),
-                          tuple(run_warnings), direction)
+                          tuple(run_warnings), direction, scale_source)
