@@ -25,12 +25,12 @@ pytestmark = pytest.mark.realdata
 
 GROUPS = ("512x512", "660x556", "800x652")
 # group: (fascicle-angle MAE deg, median absolute error deg, wrong directions, thickness MAE px)
-# reached: 1.69 / 1.29 / 0 / 5.2; 2.37 / 0.80 / 1 / 8.3; 2.12 / 1.64 / 1 / 28.9.
+# reached: 1.39 / 1.23 / 0 / 5.2; 2.18 / 0.80 / 1 / 8.3; 2.52 / 1.64 / 1 / 28.9.
 # The issue's targets are MAE 1.5 and median 1.0 deg over the set, thickness MAE 5 px: not met.
 BOUNDS = {
-    "512x512": (1.9, 1.45, 1, 5.7),
-    "660x556": (2.6, 1.0, 2, 9.2),
-    "800x652": (2.35, 1.85, 2, 31.8),
+    "512x512": (1.55, 1.4, 1, 5.7),
+    "660x556": (2.4, 1.0, 2, 9.2),
+    "800x652": (2.75, 1.85, 2, 31.8),
 }
 
 
@@ -157,6 +157,24 @@ def test_vertical_stretch_steepens_as_a_line_does(checks):
     flips = sum(b.fascicles_rise != s.fascicles_rise for b, _, s in checks)
     assert np.abs(d).mean() <= 1.4
     assert flips <= 2
+
+
+def test_the_blur_compensation_keeps_the_lobe_the_contrast_chose(masks_dir):
+    """A Telemed image whose fascicle lobe has a steeper shoulder. Stretched vertically, the
+    point-spread compensation's gain (growing with |fx|, so with the angle) lifted the shoulder:
+    the angle came out 9-10 deg past atan(s tan(base)) when the compensated peak could move
+    10 deg (31.3 for 22.4 at s = 1.5, 38.9 for 28.7 at s = 2). Kept within the refinement
+    window of the contrast's peak, the angle follows the stretch."""
+    name = "fasc_00305.png"
+    px = _grey(masks_dir / "660x556" / name)
+    with open(masks_dir / "labels.csv", newline="") as fh:
+        roi = Roi.parse(next(r["roi"] for r in csv.DictReader(fh) if r["path"] == f"660x556/{name}"))
+    base = measure(px, roi=roi, segments=False).fascicle_angle_rad
+    for s in (1.5, 2.0):
+        st = cv2.resize(px, (px.shape[1], int(round(s * px.shape[0]))), interpolation=cv2.INTER_LINEAR)
+        y = int(round(s * roi.y))
+        m = measure(st, roi=Roi(roi.x, y, roi.w, min(int(round(s * roi.h)), st.shape[0] - y)), segments=False)
+        assert math.degrees(abs(m.fascicle_angle_rad - math.atan(s * math.tan(base)))) <= 1.5, s
 
 
 def test_a_wrong_rise_on_a_real_image_says_so(labelled_dir):

@@ -22,8 +22,11 @@ The point-spread function also weighs the finite-width spoke of short fascicle f
 the horizontal (it damps the components of larger ``|fx|`` more). With ``compensate_psf`` the
 lateral excess blur is measured from the region's own speckle floor (the slope of log power
 against ``fx**2`` at fixed radius, away from the fascicles' spoke) and divided out before the
-peak is refined (within ``psf_search_deg`` of the contrast peak, so that amplified noise cannot
-move it elsewhere).
+peak is refined. The compensated peak stays within ``refine_half_deg`` of the contrast peak: the
+blur shifts a spoke by a degree or so (a 4 px lateral blur flattens short fragments by about
+0.8 deg), while the gain grows with ``|fx|``, i.e. with the angle, and would otherwise lift a
+steeper neighbouring lobe over the one the contrast chose (seen on real images stretched
+vertically: 28 deg measured as 39).
 """
 
 from __future__ import annotations
@@ -168,7 +171,6 @@ def spectral_orientation(
     lobe_frac: float = 0.0,
     square: bool = True,
     compensate_psf: bool = False,
-    psf_search_deg: float = 10.0,
 ) -> SpectralOrientation:
     """Dominant one-sided line orientation inside ``window`` from the antisymmetric power spectrum.
 
@@ -199,10 +201,9 @@ def spectral_orientation(
         own, cheaper for thin layers.
     compensate_psf : bool
         Divide the lateral excess blur of the point-spread function, measured from the region's
-        speckle, out of the spectrum before the angle is placed (see the module notes); the
+        speckle, out of the spectrum before the angle is placed, within ``refine_half_deg`` of the
+        plain peak (see the module notes); the
         direction, ``sharpness`` and ``direction_margin`` stay those of the plain spectrum.
-    psf_search_deg : float
-        With ``compensate_psf``, how far (degrees) the peak may move from the plain spectrum's.
     lobe_frac : float
         0..1: the angle is the mean of the one-sided power over the peak's whole lobe, the
         contiguous same-signed angles whose contrast stays above ``lobe_frac`` of the peak's
@@ -280,7 +281,7 @@ def spectral_orientation(
     if compensate_psf:
         slope = float(np.clip(lateral_blur_slope(p_sym, a_deg, fx2, shell, exclude_deg=theta), 0.0, _PSF_MAX_SLOPE))
         p_anti = p_anti * np.exp(slope * fx2)
-        near = in_range & (np.sign(centres) == sgn) & (np.abs(centres - theta) <= psf_search_deg)
+        near = in_range & (np.sign(centres) == sgn) & (np.abs(centres - theta) <= refine_half_deg)
         comp = _profile(p_anti, b, counts, sigma_bins)
         theta = float(centres[int(np.flatnonzero(near)[np.argmax(comp[near])])])
     # the peak's lobe: the contiguous same-signed angles whose contrast stays above lobe_frac of

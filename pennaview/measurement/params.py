@@ -111,7 +111,6 @@ class MeasureParams:
     # the image (which parts them) moved the angle (us-single, stretched x2: 2.3 deg against 1.2).
     fas_lobe_frac: float = 0.6
     fas_compensate_psf: bool = True
-    fas_psf_search_deg: float = 10.0
     # local contrast normalisation before the spectra and the evidence: equalises depth
     # attenuation and keeps a few bright septa from outweighing a muscle's texture
     contrast_sigma_work_px: float = 8.0

@@ -509,7 +509,7 @@ def fascicle_direction(
     """
     sl = _bbox(window > _WINDOW_EDGE)
     est = spectral_orientation(w.contrast[sl], window[sl], sign=None, **_spec_kw(p),
-                               compensate_psf=p.fas_compensate_psf, psf_search_deg=p.fas_psf_search_deg)
+                               compensate_psf=p.fas_compensate_psf)
     found = 1 if est.angle_rad > 0 else -1
     if given is not None:
         if not math.isfinite(est.angle_rad):
@@ -546,7 +546,7 @@ def fascicle_orientation(w: Working, window: np.ndarray, direction: Direction, p
     if est is None or not math.isfinite(est.angle_rad) or (est.angle_rad > 0) != (direction.sign > 0):
         sl = _bbox(window > _WINDOW_EDGE)
         est = spectral_orientation(w.contrast[sl], window[sl], sign=direction.sign, **_spec_kw(p),
-                                   compensate_psf=p.fas_compensate_psf, psf_search_deg=p.fas_psf_search_deg)
+                                   compensate_psf=p.fas_compensate_psf)
     return Orientation(est)
 
 
