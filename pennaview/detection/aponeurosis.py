@@ -75,7 +75,7 @@ def _line_samples(rows: int, dx: tuple[float, ...], max_angle_rad: float, angle_
     w1 = np.where(valid, frac, 0.0).astype(np.float32)
     w0 = np.where(valid, 1.0 - frac, 0.0).astype(np.float32)
     covered = valid.sum(axis=2) >= min_coverage * n
-    return angles, idx, w0, w1, covered
+    return angles, idx, idx + n, w0, w1, covered
 
 
 def band_candidates(
@@ -112,10 +112,10 @@ def band_candidates(
     """
     rows, n = profiles.shape
     dx = tuple(float(v) for v in np.asarray(x_centres, dtype=float) - x_centre)
-    angles, idx, w0, w1, covered = _line_samples(rows, dx, float(max_angle_rad), float(angle_step_rad),
-                                                 float(min_coverage))
+    angles, idx, idx_below, w0, w1, covered = _line_samples(rows, dx, float(max_angle_rad), float(angle_step_rad),
+                                                            float(min_coverage))
     flat = np.ascontiguousarray(profiles, dtype=np.float32).ravel()
-    vals = flat[idx] * w0 + flat[idx + n] * w1
+    vals = flat[idx] * w0 + flat[idx_below] * w1
     k = int(np.clip(round(quantile * (n - 1)), 0, n - 1))
     # the k-th smallest value (a low quantile) of each line's profile samples (a full sort of
     # the few strips is cheaper than np.partition here)
@@ -123,16 +123,17 @@ def band_candidates(
     score = np.where(covered, score, 0.0)
     best = score.max(axis=0)
     best_a = angles[score.argmax(axis=0)]
+    # only positive local maxima of the score profile are candidates, strongest first
+    peak = best > 0
+    peak[1:] &= best[1:] >= best[:-1]
+    peak[:-1] &= best[:-1] >= best[1:]
     order = np.argsort(-best)
     picked: list[int] = []
-    for i in order:
-        if best[i] <= 0 or len(picked) >= n_candidates:
+    for i in order[peak[order]].tolist():
+        if len(picked) >= n_candidates:
             break
-        if all(abs(int(i) - j) >= min_separation_px for j in picked):
-            # keep only local maxima of the score profile
-            lo, hi = max(0, i - 1), min(rows, i + 2)
-            if best[i] >= best[lo:hi].max():
-                picked.append(int(i))
+        if all(abs(i - j) >= min_separation_px for j in picked):
+            picked.append(i)
     picked.sort()
     # the typical straight line through the region (its texture): what a band must stand out from
     typical = float(np.median(best[best > 0])) if (best > 0).any() else 0.0
