@@ -14,6 +14,23 @@ __all__ = ["atomic_write", "atomic_write_bytes"]
 def atomic_write(path: str | os.PathLike, mode: str = "w", **kwargs):
     """Open a temporary file beside ``path``; on success it replaces ``path`` in one step.
 
+    The folder is created when missing. On an exception inside the ``with`` block the
+    temporary file is removed and ``path`` is left as it was.
+
+    Parameters
+    ----------
+    path : path-like
+        The file to write.
+    mode : str
+        Mode of :func:`open`: ``"w"`` (text) or ``"wb"`` (bytes).
+    **kwargs
+        Passed to :func:`os.fdopen` (``encoding``, ``newline``, ...).
+
+    Yields
+    ------
+    file object
+        The open temporary file; flushed and synced before it replaces ``path``.
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -51,6 +68,20 @@ _UMASK = _read_umask()
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically."""
+    """Write ``data`` to ``path`` atomically (see :func:`atomic_write`).
+
+    Parameters
+    ----------
+    path : path-like
+    data : bytes
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "sub" / "out.bin"
+    >>> atomic_write_bytes(p, b"GIF89a")
+    >>> p.read_bytes()
+    b'GIF89a'
+    """
     with atomic_write(path, "wb") as f:
         f.write(data)

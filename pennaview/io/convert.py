@@ -33,6 +33,11 @@ def to_grey(arr: np.ndarray, *, channel_order: str = "rgb", source: str = "image
     -------
     ndarray, shape (rows, cols), float32
 
+    Raises
+    ------
+    ImageReadError
+        Not a 2-D image (after dropping the channels), or empty.
+
     Examples
     --------
     >>> to_grey(np.array([[0, 255]], dtype=np.uint8)).tolist()
@@ -63,6 +68,14 @@ def short_reason(exc: BaseException) -> str:
     """The first line of an exception's message (at most 200 characters), else its type name.
 
     Decoder libraries raise long, multi-line messages; error lines name the file and add this.
+
+    Parameters
+    ----------
+    exc : BaseException
+
+    Returns
+    -------
+    str
 
     Examples
     --------

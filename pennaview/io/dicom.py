@@ -46,7 +46,26 @@ def _quiet():
 
 
 def read_header(path: str | os.PathLike, *, source: str) -> Dataset:
-    """Read everything but the pixel data; check the declared size against the limit."""
+    """Read everything but the pixel data; check the declared size against the limit.
+
+    Parameters
+    ----------
+    path : path-like
+        A DICOM file, with or without the preamble.
+    source : str
+        Name used in error messages.
+
+    Returns
+    -------
+    pydicom.dataset.Dataset
+        The header, without ``PixelData``.
+
+    Raises
+    ------
+    ImageReadError
+        Undecodable, no image in it (no ``Rows``/``Columns``), or too large
+        (:func:`~pennaview.io.raster.check_size`).
+    """
     try:
         with _quiet():
             ds = pydicom.dcmread(path, force=True, stop_before_pixels=True)
@@ -66,6 +85,25 @@ def read_header(path: str | os.PathLike, *, source: str) -> Dataset:
 
 
 def frame_count(ds: Dataset) -> int:
+    """Number of frames the header declares (``NumberOfFrames``; 1 when missing or unreadable).
+
+    Parameters
+    ----------
+    ds : pydicom.dataset.Dataset
+
+    Returns
+    -------
+    int
+        At least 1.
+
+    Examples
+    --------
+    >>> from pydicom.dataset import Dataset
+    >>> ds = Dataset(); frame_count(ds)
+    1
+    >>> ds.NumberOfFrames = 12; frame_count(ds)
+    12
+    """
     try:
         return max(1, int(ds.get("NumberOfFrames", 1) or 1))
     except (TypeError, ValueError):
@@ -77,6 +115,27 @@ def read_frame(path: str | os.PathLike, header: Dataset, index: int, *, source: 
 
     Reads only that frame from the file when pydicom can (files with a file meta header);
     otherwise parses the whole data set and decodes just that frame.
+
+    Parameters
+    ----------
+    path : path-like
+    header : pydicom.dataset.Dataset
+        From :func:`read_header` (its ``PhotometricInterpretation`` and palette are used).
+    index : int
+        Frame, 0-based.
+    source : str
+        Name used in error messages.
+
+    Returns
+    -------
+    ndarray, shape (rows, cols), float32
+        Bright is echo (MONOCHROME1 is inverted).
+
+    Raises
+    ------
+    ImageReadError
+        No pixel data, a compression this installation cannot decode, truncated or corrupt
+        (an ``index`` out of range fails the same way).
     """
     try:
         with _quiet():
@@ -97,6 +156,23 @@ def iter_frames(path: str | os.PathLike, header: Dataset, *, source: str) -> Ite
     With a file meta header, pydicom reads each frame from the file as it is needed
     (``pydicom.pixels.iter_pixels`` on the path), so memory stays at one frame. A file
     without one is parsed whole first (pixel data in memory once), then decoded per frame.
+
+    Parameters
+    ----------
+    path : path-like
+    header : pydicom.dataset.Dataset
+        From :func:`read_header`; at most :func:`frame_count` frames are yielded.
+    source : str
+        Name used in error messages.
+
+    Yields
+    ------
+    ndarray, shape (rows, cols), float32
+
+    Raises
+    ------
+    ImageReadError
+        No pixel data, an undecodable compression, or a frame that cannot be decoded.
     """
     n = frame_count(header)
     try:
@@ -185,8 +261,20 @@ def _to_grey(arr: np.ndarray, header: Dataset, *, source: str) -> np.ndarray:
 
 
 def dicom_scale(ds: Dataset) -> tuple[float, float] | None:
-    """``(x, y)`` mm per pixel from ``PixelSpacing`` (or its functional group), else from the
-    first ultrasound region's ``PhysicalDeltaX/Y`` when in centimetres; None when unknown.
+    """``(x, y)`` mm per pixel from the header; None when unknown.
+
+    From ``PixelSpacing`` (or the shared functional group's), else from the first ultrasound
+    region's ``PhysicalDeltaX/Y`` when given in centimetres.
+
+    Parameters
+    ----------
+    ds : pydicom.dataset.Dataset
+
+    Returns
+    -------
+    tuple of float or None
+        ``(x, y)`` pixel size in mm, both positive (``PixelSpacing`` is stored ``(row, col)``:
+        ``(y, x)``).
 
     Examples
     --------
@@ -230,7 +318,27 @@ def _pixel_spacing(ds: Dataset) -> tuple[float, float] | None:
 
 
 def dicom_region(ds: Dataset) -> tuple[int, int, int, int] | None:
-    """The first ultrasound region's pixel rectangle ``(x, y, w, h)``, if recorded."""
+    """The first ultrasound region's pixel rectangle ``(x, y, w, h)``, if recorded.
+
+    Parameters
+    ----------
+    ds : pydicom.dataset.Dataset
+
+    Returns
+    -------
+    tuple of int or None
+        From ``RegionLocationMinX0/Y0`` and ``MaxX1/Y1`` (inclusive); None when missing or
+        empty.
+
+    Examples
+    --------
+    >>> from pydicom.dataset import Dataset
+    >>> r = Dataset(); r.RegionLocationMinX0, r.RegionLocationMinY0 = 10, 20
+    >>> r.RegionLocationMaxX1, r.RegionLocationMaxY1 = 109, 219
+    >>> ds = Dataset(); ds.SequenceOfUltrasoundRegions = [r]
+    >>> dicom_region(ds)
+    (10, 20, 100, 200)
+    """
     try:
         region = ds.SequenceOfUltrasoundRegions[0]
         x0, y0 = int(region.RegionLocationMinX0), int(region.RegionLocationMinY0)
@@ -243,9 +351,21 @@ def dicom_region(ds: Dataset) -> tuple[int, int, int, int] | None:
 
 
 def dicom_frame_times_s(ds: Dataset, n_frames: int) -> list[float] | None:
-    """Per-frame times in seconds from ``FrameTimeVector`` (increments, ms; first is 0) or
-    ``FrameTime`` (ms), else from ``CineRate`` / ``RecommendedDisplayFrameRate``; None when the
-    file records no timing.
+    """Per-frame times in seconds from the header; None when the file records no timing.
+
+    From ``FrameTimeVector`` (increments, ms; first is 0) when it has one value per frame,
+    else evenly spaced at :func:`dicom_frame_rate_hz`.
+
+    Parameters
+    ----------
+    ds : pydicom.dataset.Dataset
+    n_frames : int
+        Number of frames of the file.
+
+    Returns
+    -------
+    list of float or None
+        ``n_frames`` times, seconds, the first 0.
 
     Examples
     --------
@@ -267,8 +387,27 @@ def dicom_frame_times_s(ds: Dataset, n_frames: int) -> list[float] | None:
 
 
 def dicom_frame_rate_hz(ds: Dataset) -> float | None:
-    """Nominal frame rate from ``FrameTime`` (ms), ``CineRate`` or
-    ``RecommendedDisplayFrameRate`` (frames per second)."""
+    """Nominal frame rate from the header, frames per second; None when unknown.
+
+    Tried in order: ``FrameTime`` (ms), ``CineRate``, ``RecommendedDisplayFrameRate``, the
+    mean increment of ``FrameTimeVector``.
+
+    Parameters
+    ----------
+    ds : pydicom.dataset.Dataset
+
+    Returns
+    -------
+    float or None
+        Hz.
+
+    Examples
+    --------
+    >>> from pydicom.dataset import Dataset
+    >>> ds = Dataset(); ds.FrameTime = 40
+    >>> dicom_frame_rate_hz(ds), dicom_frame_rate_hz(Dataset())
+    (25.0, None)
+    """
     try:
         ft_ms = float(ds.FrameTime)
         if ft_ms > 0 and np.isfinite(ft_ms):

@@ -48,6 +48,17 @@ FRAME_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".dcm", ".di
 class FrameSourceKind(enum.Enum):
     """What kind of cine input a :class:`FrameSource` reads.
 
+    Attributes
+    ----------
+    VIDEO
+        A video file (MP4, AVI, ...) read through OpenCV.
+    DICOM
+        A multi-frame DICOM file.
+    TIFF_STACK
+        A multi-page TIFF.
+    FOLDER
+        A folder of still frames (:data:`FRAME_SUFFIXES`), in :func:`natural_key` order.
+
     Examples
     --------
     >>> FrameSourceKind("tiff-stack") is FrameSourceKind.TIFF_STACK, [k.value for k in FrameSourceKind]
@@ -62,6 +73,13 @@ class FrameSourceKind(enum.Enum):
 
 class TimingSource(enum.Enum):
     """Where the frame times come from.
+
+    Attributes
+    ----------
+    SOURCE
+        The file's own timestamps or frame rate.
+    FPS
+        The caller's ``fps_hz`` (the source records no timing).
 
     Examples
     --------
@@ -151,9 +169,13 @@ class FrameSource:
         Nominal rate (the source's own, else ``fps_hz``).
     mm_per_px : float or None
         Scale when the source records it (DICOM spacing tags; a folder's first frame).
+    mm_per_px_xy : tuple of float or None
+        ``(x, y)`` pixel size when the source gives both.
     timing : TimingSource
     warnings : tuple of str
         What the caller should be told about the source (a given ``fps_hz`` it overrides).
+    truncated : str or None
+        Set once a video has ended before the frames its header announces: the warning.
 
     Examples
     --------
@@ -579,6 +601,11 @@ def array_frames(stack, *, fps_hz: float | None = None, mm_per_px: float | None 
     Returns
     -------
     list of Frame
+
+    Raises
+    ------
+    ValueError
+        ``fps_hz`` not positive, or an array that is not 3-D.
 
     Examples
     --------

@@ -36,13 +36,36 @@ def read_nifti_slice(
     upwards (``rows`` = second axis reversed), the usual radiological display of a
     RAS-ordered volume.
 
+    Parameters
+    ----------
+    path : path-like
+    gzipped : bool
+        The file is gzip-compressed (as its bytes say, whatever its name).
+    slice_index : int or None
+        Slice along ``slice_axis`` of a 3-D or 4-D volume; None: the middle one.
+    slice_axis : {0, 1, 2}
+        Voxel axis the slice is taken across.
+    frame : int or None
+        Volume of a 4-D file (0-based; None: 0).
+    source : str
+        Name used in error messages.
+
     Returns
     -------
     pixels : ndarray, shape (rows, cols), float32 in 0..1
+        The slice, its own minimum to maximum stretched to 0..1 (NaN and infinities as 0).
     mm_per_px_xy : (x, y) or None
-        From the header's voxel sizes, when its spatial unit is known.
+        From the header's voxel sizes, when its spatial unit is known (unknown is taken
+        as mm).
     meta : dict
         ``shape``, ``slice_index``, ``slice_axis``, ``n_slices``.
+
+    Raises
+    ------
+    ImageReadError
+        Unopenable, truncated, corrupt, empty or too large (:func:`check_size`).
+    ValueError
+        ``slice_axis``, ``slice_index`` or ``frame`` out of range for this volume.
     """
     opener = gzip.open if gzipped else open
     try:

@@ -23,6 +23,18 @@ __all__ = ["declared_size", "check_size", "decode_raster"]
 def declared_size(data: bytes, fmt: Format) -> tuple[int, int] | None:
     """``(width, height)`` as the file's header declares it, or None when it cannot be read.
 
+    Parameters
+    ----------
+    data : bytes
+        The file's bytes (at least its header).
+    fmt : Format
+        PNG, JPEG or BMP; any other format gives None.
+
+    Returns
+    -------
+    tuple of int or None
+        ``(width, height)`` in pixels.
+
     Examples
     --------
     >>> import cv2, numpy as np
@@ -74,7 +86,28 @@ def _jpeg_size(data: bytes) -> tuple[int, int] | None:
 
 
 def check_size(width: int, height: int, *, source: str) -> None:
-    """Refuse an image whose declared size is zero or beyond :data:`MAX_PIXELS` per frame."""
+    """Refuse an image whose declared size is zero or beyond :data:`MAX_PIXELS` per frame.
+
+    Parameters
+    ----------
+    width, height : int
+        Declared size, pixels.
+    source : str
+        Name used in error messages.
+
+    Raises
+    ------
+    ImageReadError
+        An empty image, or one above the limit (a corrupt file or a decompression bomb).
+
+    Examples
+    --------
+    >>> check_size(640, 480, source="a.png")
+    >>> check_size(0, 480, source="a.png")
+    Traceback (most recent call last):
+    ...
+    pennaview.errors.ImageReadError: a.png: the header declares an empty 0x480 image
+    """
     if width <= 0 or height <= 0:
         raise ImageReadError(f"{source}: the header declares an empty {width}x{height} image")
     if width * height > MAX_PIXELS:
@@ -87,7 +120,36 @@ def check_size(width: int, height: int, *, source: str) -> None:
 
 
 def decode_raster(data: bytes, fmt: Format, *, source: str) -> np.ndarray:
-    """Decode PNG, JPEG or BMP bytes to grey float32 in 0..1, shape (rows, cols)."""
+    """Decode PNG, JPEG or BMP bytes to grey float32 in 0..1.
+
+    The declared size is checked before decoding, and what the C decoders print about damage
+    becomes the error's reason instead of stray lines on stderr.
+
+    Parameters
+    ----------
+    data : bytes
+        The whole file.
+    fmt : Format
+        ``Format.PNG``, ``Format.JPEG`` or ``Format.BMP``.
+    source : str
+        Name used in error messages.
+
+    Returns
+    -------
+    ndarray, shape (rows, cols), float32
+
+    Raises
+    ------
+    ImageReadError
+        Unreadable header, too large, truncated or corrupt.
+
+    Examples
+    --------
+    >>> ok, buf = cv2.imencode(".bmp", np.full((3, 5), 255, np.uint8))
+    >>> a = decode_raster(buf.tobytes(), Format.BMP, source="x.bmp")
+    >>> a.shape, float(a.max())
+    ((3, 5), 1.0)
+    """
     size = declared_size(data, fmt)
     if size is None:
         raise ImageReadError(

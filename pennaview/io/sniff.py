@@ -19,6 +19,19 @@ HEAD_BYTES = 4096
 class Format(enum.Enum):
     """What a file holds, as far as its leading bytes tell.
 
+    Attributes
+    ----------
+    PNG, JPEG, BMP, TIFF, DICOM, NIFTI
+        Stills :func:`pennaview.io.load_image` reads.
+    VIDEO
+        MP4/MOV, AVI, Matroska/WebM or MPEG: read as cine loops, not as stills.
+    GIF, WEBP, JPEG2000, HEIF, PDF, ZIP, GZIP, TEXT
+        Recognised but not read; named in the error message.
+    UNKNOWN
+        Binary data of no known kind.
+
+    Each member's ``value`` is its name as messages write it.
+
     Examples
     --------
     >>> sniff_bytes(b"%PDF-1.7" + bytes(24)), sniff_bytes(b"hello world")

@@ -95,6 +95,17 @@ def typed_cell(value, column: str = ""):
     Text that reads as a number becomes one (CSV rows are often formatted already), except in
     :data:`TEXT_COLUMNS`.
 
+    Parameters
+    ----------
+    value : object
+        A number (NumPy scalars too), text, ``None`` or a bool.
+    column : str
+        The cell's column; in :data:`TEXT_COLUMNS` text stays text.
+
+    Returns
+    -------
+    int, float, bool, str or None
+
     Examples
     --------
     >>> typed_cell("3"), typed_cell("2.50"), typed_cell(""), typed_cell(float("nan")), typed_cell("7", "warning")
@@ -169,6 +180,11 @@ def write_table(
     Path
         ``path``.
 
+    Raises
+    ------
+    UnsupportedFormatError, IsADirectoryError
+        As :func:`table_format`.
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -210,6 +226,25 @@ def convert_csv(
     """Rewrite a finished CSV table as ``path`` (any format of :func:`table_format`).
 
     Rows are read one at a time, so the CSV may be long; the CSV itself is left in place.
+
+    Parameters
+    ----------
+    csv_path : path-like
+        The CSV, its first line the header.
+    path : path-like
+        The table to write, ``.csv``, ``.xlsx`` or ``.json``.
+    params, summary, option
+        As in :func:`write_table`.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    UnsupportedFormatError, IsADirectoryError
+        As :func:`table_format`.
 
     Examples
     --------

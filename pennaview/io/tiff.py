@@ -22,7 +22,37 @@ __all__ = ["open_tiff", "page_count", "read_page", "tiff_frame_interval_s", "tif
 
 
 def open_tiff(path: str | os.PathLike, *, source: str) -> tifffile.TiffFile:
-    """Open a TIFF file (headers only) or raise :class:`ImageReadError`."""
+    """Open a TIFF file (headers only) or raise :class:`ImageReadError`.
+
+    Pages are not cached: reading a long stack keeps one page in memory. Close the file
+    when done (or use it in a ``with`` block).
+
+    Parameters
+    ----------
+    path : path-like
+    source : str
+        Name used in error messages.
+
+    Returns
+    -------
+    tifffile.TiffFile
+
+    Raises
+    ------
+    ImageReadError
+        Not decodable as TIFF.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "stack.tif"
+    >>> tifffile.imwrite(p, np.zeros((3, 4, 5), np.uint8), imagej=True, resolution=(10, 10),
+    ...                  metadata={"unit": "mm", "finterval": 0.04})
+    >>> with open_tiff(p, source="stack.tif") as tif:
+    ...     (page_count(tif, source="stack.tif"), read_page(tif, 2, source="stack.tif").shape,
+    ...      tiff_scale(tif), tiff_frame_interval_s(tif))
+    (3, (4, 5), (0.1, 0.1), 0.04)
+    """
     try:
         tif = tifffile.TiffFile(path)
     except Exception as exc:  # tifffile raises many kinds; none may escape as a traceback
@@ -35,6 +65,25 @@ def open_tiff(path: str | os.PathLike, *, source: str) -> tifffile.TiffFile:
 
 
 def page_count(tif: tifffile.TiffFile, *, source: str) -> int:
+    """Number of pages (frames) of an open TIFF file.
+
+    Parameters
+    ----------
+    tif : tifffile.TiffFile
+        From :func:`open_tiff`.
+    source : str
+        Name used in error messages.
+
+    Returns
+    -------
+    int
+        At least 1.
+
+    Raises
+    ------
+    ImageReadError
+        The page index cannot be read, or there are no pages.
+    """
     try:
         n = len(tif.pages)
     except Exception as exc:
@@ -50,7 +99,30 @@ def page_count(tif: tifffile.TiffFile, *, source: str) -> int:
 
 
 def read_page(tif: tifffile.TiffFile, index: int, *, source: str) -> np.ndarray:
-    """Decode page ``index`` to grey float32 in 0..1, shape (rows, cols)."""
+    """Decode page ``index`` to grey float32 in 0..1.
+
+    Palette pages go through their colour map, MINISWHITE is inverted, and a volumetric page
+    gives its first plane.
+
+    Parameters
+    ----------
+    tif : tifffile.TiffFile
+        From :func:`open_tiff`.
+    index : int
+        Page, 0-based.
+    source : str
+        Name used in error messages.
+
+    Returns
+    -------
+    ndarray, shape (rows, cols), float32
+
+    Raises
+    ------
+    ImageReadError
+        The page cannot be read or decoded (an ``index`` out of range too), or is too large
+        (:func:`~pennaview.io.raster.check_size`).
+    """
     try:
         page = tif.pages[index]
         if isinstance(page, tifffile.TiffFrame):
@@ -87,7 +159,17 @@ def read_page(tif: tifffile.TiffFile, index: int, *, source: str) -> np.ndarray:
 
 
 def tiff_frame_interval_s(tif: tifffile.TiffFile) -> float | None:
-    """The frame interval an ImageJ stack records (``finterval`` or ``fps``), if any."""
+    """The frame interval an ImageJ stack records (``finterval`` or ``fps``), if any.
+
+    Parameters
+    ----------
+    tif : tifffile.TiffFile
+
+    Returns
+    -------
+    float or None
+        Seconds between frames; None without ImageJ metadata or a positive value.
+    """
     try:
         meta = tif.imagej_metadata or {}
     except Exception:
@@ -110,6 +192,16 @@ def tiff_scale(tif: tifffile.TiffFile) -> tuple[float, float] | None:
 
     Plain TIFF resolution tags are not trusted: screenshots carry 72 or 96 dpi, which says
     nothing about the anatomy.
+
+    Parameters
+    ----------
+    tif : tifffile.TiffFile
+
+    Returns
+    -------
+    tuple of float or None
+        ``(x, y)`` pixel size in mm from the first page's resolution tags; None unless the
+        ImageJ ``unit`` is mm, cm or micron.
     """
     try:
         meta = tif.imagej_metadata or {}
