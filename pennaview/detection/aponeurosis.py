@@ -22,11 +22,31 @@ __all__ = ["Band", "strip_profiles", "band_candidates", "refine_band", "inner_ed
 class Band:
     """A near-horizontal band in working pixels: ``y = y_centre + slope * (x - x_centre)``.
 
-    ``curve`` holds quadratic coefficients (highest power first) in ``x - x_centre``;
-    ``strength`` is the band's ridge score; ``residual_px`` the robust spread of the per-strip
-    peaks about the line; ``support`` the fraction of strips that found the band;
-    ``prominence`` its score over the median best-line score across the region's rows (how far
-    it stands out from the texture around it).
+    Attributes
+    ----------
+    y_centre : float
+        The line's ``y`` at ``x_centre`` (y down).
+    slope : float
+        ``dy/dx`` on screen (y down: a line rising to the right has a negative slope).
+    strength : float
+        The band's ridge score.
+    x_centre : float
+        Where ``y_centre`` is taken (the region's horizontal centre).
+    curve : tuple of float
+        Quadratic coefficients (highest power first) in ``x - x_centre``, for drawing; empty
+        before :func:`refine_band`.
+    residual_px : float
+        Robust spread of the per-strip peaks about the line.
+    support : float
+        Fraction of strips that found the band, 0..1.
+    prominence : float
+        Its score over the median best-line score across the region's rows (how far it stands
+        out from the texture around it).
+
+    Examples
+    --------
+    >>> float(Band(y_centre=40.0, slope=0.1, strength=1.0, x_centre=50.0).y_at(60.0))
+    41.0
     """
 
     y_centre: float
@@ -39,11 +59,29 @@ class Band:
     prominence: float = 0.0
 
     def y_at(self, x: np.ndarray | float) -> np.ndarray | float:
+        """The straight line's ``y`` at ``x`` (working pixels).
+
+        Parameters
+        ----------
+        x : float or ndarray
+
+        Returns
+        -------
+        float or ndarray
+            Shaped like ``x``.
+        """
         return self.y_centre + self.slope * (np.asarray(x, dtype=float) - self.x_centre)
 
 
 def strip_profiles(ridge: np.ndarray, *, n_strips: int) -> tuple[np.ndarray, np.ndarray]:
     """Mean of ``ridge`` over ``n_strips`` vertical strips.
+
+    Parameters
+    ----------
+    ridge : ndarray, shape (rows, cols)
+        A per-pixel ridge response (or the smoothed image, for intensity profiles).
+    n_strips : int
+        Number of strips, clipped to ``2..cols``; strips are as equal in width as pixels allow.
 
     Returns
     -------
@@ -98,10 +136,21 @@ def band_candidates(
     x_centres : ndarray, shape (strips,)
     x_centre : float
         Where ``y_centre`` of each band is taken (the region's horizontal centre).
+    max_angle_rad, angle_step_rad : float
+        Band angles tried: ``-max .. +max`` in steps of ``angle_step_rad``.
+    n_candidates : int
+        At most this many bands.
+    min_separation_px : float
+        Smallest distance between two candidates' ``y_centre``.
+    quantile : float
+        A line's score is this quantile of the profile values it crosses, 0..1.
+    min_coverage : float
+        Share of the strips a line must cross inside the region to be scored.
 
     Returns
     -------
-    list of Band, top to bottom.
+    list of Band
+        Top to bottom, with ``strength`` and ``prominence`` set.
 
     Examples
     --------
@@ -159,7 +208,28 @@ def refine_band(
     is moved to the centroid of the band's intensity above the straight line joining the
     window's ends: the ridge filter's peak is pushed away from the brighter side of a band on
     an uneven background, the background-corrected centroid is not.
-    Returns the band unchanged when fewer than half the strips find a peak.
+
+    Parameters
+    ----------
+    band : Band
+        A candidate of :func:`band_candidates`.
+    profiles : ndarray, shape (rows, strips)
+        The ridge profiles it was found in.
+    x_centres : ndarray, shape (strips,)
+    search_px : float
+        Half-height of the window searched about the band in each strip.
+    huber_px : float
+        Huber threshold of the line fit (:func:`huber_line`).
+    intensity : ndarray, shape (rows, strips), optional
+        Strip profiles of the smoothed image, for the centroid correction.
+    centroid_half_px : int
+        Half-height of the centroid's window; 0 turns the correction off.
+
+    Returns
+    -------
+    Band
+        The fitted line with ``curve``, ``residual_px`` and ``support``; ``band`` unchanged
+        when fewer than half the strips (or 3) find a peak.
     """
     rows, n = profiles.shape
     r = max(2, int(np.ceil(search_px)))
@@ -245,6 +315,20 @@ def inner_edge(
         +1: the muscle lies below the band (the superficial aponeurosis); -1: above (deep).
     reach_px : float
         How far the edge is looked for.
+    peak_px : float
+        Half-height about the line within which the band's level is taken.
+    level : float
+        Where between the muscle's and the band's level the edge lies, 0..1.
+    fit_slope : bool
+        Refit the slope to the edge points (needs at least half the strips).
+    huber_px : float
+        Huber threshold of that fit.
+
+    Returns
+    -------
+    Band
+        The moved line (``curve`` moved alike); ``band`` unchanged when fewer than a third of
+        the strips (or 3) find the edge.
 
     Examples
     --------
@@ -317,8 +401,24 @@ def huber_line(x, y, slope, icpt, *, huber_px, weights=None, iterations=5):
     """Robust line ``y = slope * x + icpt``: iteratively reweighted least squares, Huber weights.
 
     Starts from ``(slope, icpt)``; residuals beyond ``huber_px`` count as ``huber_px / |r|``,
-    so an outlying strip cannot pull the aponeurosis. ``weights`` (shape of ``x``) scale each
-    point's vote.
+    so an outlying strip cannot pull the aponeurosis.
+
+    Parameters
+    ----------
+    x, y : ndarray, shape (n,)
+        The points.
+    slope, icpt : float
+        Starting line.
+    huber_px : float
+        Residual beyond which a point's weight falls off.
+    weights : ndarray, shape (n,), optional
+        Each point's vote (default: equal).
+    iterations : int
+        Reweighting passes; stops early when the fit is degenerate (then the last line stays).
+
+    Returns
+    -------
+    slope, icpt : float
 
     Examples
     --------

@@ -20,7 +20,17 @@ __all__ = ["hessian", "oriented_ridge", "line_integral", "fascicle_segments"]
 def hessian(work: np.ndarray, *, sigma_px: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Second derivatives ``(dxx, dyy, dxy)`` of the Gaussian-smoothed image (image axes, y down).
 
-    Scaled by ``sigma**2`` (scale-normalised). Shapes as ``work``.
+    Parameters
+    ----------
+    work : ndarray, shape (rows, cols), float32
+        The image at working scale.
+    sigma_px : float
+        Smoothing, pixels.
+
+    Returns
+    -------
+    dxx, dyy, dxy : ndarray, shape (rows, cols), float32
+        Scaled by ``sigma_px**2`` (scale-normalised).
     """
     g = cv2.GaussianBlur(work, (0, 0), sigmaX=sigma_px, sigmaY=sigma_px)
     s2 = np.float32(sigma_px * sigma_px)
@@ -34,6 +44,18 @@ def oriented_ridge(dxx: np.ndarray, dyy: np.ndarray, dxy: np.ndarray, angle_rad:
     """Bright-ridge response to lines at screen ``angle_rad`` (counter-clockwise positive).
 
     ``max(0, -d2/dn2 - |d2/dt2| / 2)`` with ``n`` across and ``t`` along the line.
+
+    Parameters
+    ----------
+    dxx, dyy, dxy : ndarray, shape (rows, cols)
+        From :func:`hessian`.
+    angle_rad : float
+        Line angle on screen against the horizontal, counter-clockwise positive.
+
+    Returns
+    -------
+    ndarray, shape (rows, cols)
+        Non-negative.
 
     Examples
     --------
@@ -54,7 +76,19 @@ def line_integral(values: np.ndarray, angle_rad: float, *, length_px: int) -> np
     """Mean of ``values`` along ``length_px``-long line pieces at screen ``angle_rad``.
 
     The image is sheared so that lines at the angle become rows, box-filtered along the rows and
-    sheared back: a long straight structure adds up, short speckle averages away. Same shape.
+    sheared back: a long straight structure adds up, short speckle averages away.
+
+    Parameters
+    ----------
+    values : ndarray, shape (rows, cols)
+    angle_rad : float
+        Line angle on screen, counter-clockwise positive.
+    length_px : int
+        Length of the pieces, measured along x.
+
+    Returns
+    -------
+    ndarray, shape (rows, cols), float32
 
     Examples
     --------
@@ -85,8 +119,23 @@ def fascicle_segments(
 ) -> np.ndarray:
     """Line segments of the ridges along ``angle_rad`` (for overlays), working pixels.
 
-    ``response`` is :func:`oriented_ridge` at that angle. Returns shape ``(n, 4)``:
-    ``x1, y1, x2, y2``, longest first.
+    The strongest tenth of the response inside ``mask`` is traced by a probabilistic Hough
+    transform; segments more than 6 degrees off ``angle_rad`` are dropped.
+
+    Parameters
+    ----------
+    response : ndarray, shape (rows, cols)
+        :func:`oriented_ridge` at ``angle_rad``.
+    mask : ndarray of bool, shape (rows, cols)
+        Where to look (the muscle between the aponeuroses).
+    angle_rad : float
+        The fascicle angle on screen; NaN gives no segments.
+    max_segments : int
+
+    Returns
+    -------
+    ndarray, shape (n, 4)
+        ``x1, y1, x2, y2`` per segment, longest first; ``n`` may be 0.
     """
     sel = mask & (response > 0)
     if not math.isfinite(angle_rad) or sel.sum() < 10:

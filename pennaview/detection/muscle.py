@@ -34,7 +34,19 @@ __all__ = ["BandPair", "choose_pair"]
 
 @dataclass(frozen=True)
 class BandPair:
-    """The chosen aponeuroses, the fascicles' sign (+1 rising right) and the pair's score."""
+    """The chosen aponeuroses, the fascicles' sign and the pair's score.
+
+    Attributes
+    ----------
+    superficial, deep : Band
+        The upper and the lower aponeurosis line.
+    sign : {+1, -1}
+        +1: the fascicles rise to the right on screen; -1: to the left.
+    score : float
+        The pair's score (see :func:`choose_pair`).
+    runner_up_score : float
+        Score of the best other pair (the score less 1 when there is none), for the quality.
+    """
 
     superficial: Band
     deep: Band
@@ -105,6 +117,11 @@ def choose_pair(
         line) wins when it scores at least this share of the best, repeatedly upwards: of two
         stacked muscles with similar evidence the superficial one is the one imaged (a few rows
         more or less of the lower muscle in the region must not swap them); 1 turns this off.
+
+    Returns
+    -------
+    BandPair or None
+        None when there are too few candidates or no pair is ``min_thickness_px`` apart.
     """
     deep = bands if deep_bands is None else deep_bands
     if len(bands) < 1 or len(deep) < 1 or (deep_bands is None and len(bands) < 2):

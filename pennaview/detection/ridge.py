@@ -93,6 +93,16 @@ def local_contrast(work: np.ndarray, *, sigma_px: float) -> np.ndarray:
     Equalises contrast across layers, so that a few very bright structures (fat septa, the
     aponeuroses) cannot outweigh the fascicle texture of a whole muscle in a spectrum.
 
+    Parameters
+    ----------
+    work : ndarray, shape (rows, cols), float32
+    sigma_px : float
+        Size of the neighbourhood (:func:`box_gaussian`), pixels.
+
+    Returns
+    -------
+    ndarray, shape (rows, cols), float32
+
     Examples
     --------
     >>> img = np.random.default_rng(0).random((64, 64)).astype(np.float32)
