@@ -20,41 +20,111 @@ __all__ = [
 
 
 class PennaviewError(Exception):
-    """Base class of every exception pennaview raises on purpose."""
+    """Base class of every exception pennaview raises on purpose.
+
+    Parameters
+    ----------
+    message : str
+        What was wrong and how to fix it; the CLI prints it as one line ``error: message``.
+
+    Examples
+    --------
+    >>> try:
+    ...     raise RoiError("`roi` 0,0,0,0 is empty")
+    ... except ValueError as exc:  # each subclass is also a built-in exception
+    ...     isinstance(exc, PennaviewError), str(exc)
+    (True, '`roi` 0,0,0,0 is empty')
+    """
 
 
 class ImageReadError(PennaviewError, OSError):
-    """A file could not be read as an image (missing, empty, truncated or corrupt)."""
+    """A file could not be read as an image (missing, empty, truncated or corrupt).
+
+    Parameters
+    ----------
+    message : str
+        The file and what is wrong with it.
+    """
 
 
 class UnsupportedFormatError(PennaviewError, ValueError):
-    """The file is of a kind pennaview does not read."""
+    """The file is of a kind pennaview does not read.
+
+    Parameters
+    ----------
+    message : str
+        The file, the kind found and the kinds that are read.
+    """
 
 
 class RoiError(PennaviewError, ValueError):
-    """A region of interest is malformed, empty or outside the image."""
+    """A region of interest is malformed, empty or outside the image.
+
+    Parameters
+    ----------
+    message : str
+        The region as given and the limits it must keep.
+    """
 
 
 class ScaleRequiredError(PennaviewError, ValueError):
-    """A physical scale (mm per pixel) is needed but none was given or found."""
+    """A physical scale (mm per pixel) is needed but none was given or found.
+
+    Parameters
+    ----------
+    message : str
+        What needs the scale and how to give one.
+    """
 
 
 class MeasurementError(PennaviewError, RuntimeError):
-    """The image holds too little evidence to measure the requested quantity."""
+    """The image holds too little evidence to measure the requested quantity.
+
+    Parameters
+    ----------
+    message : str
+        The quantity and why it could not be measured.
+    """
 
 
 class ModelParameterError(PennaviewError, ValueError):
-    """A model parameter is outside its physical range."""
+    """A model parameter is outside its physical range.
+
+    Parameters
+    ----------
+    message : str
+        The parameter, its value and the range it must lie in.
+    """
 
 
 class GeometricLimitError(PennaviewError, RuntimeError):
-    """A simulation reached a geometric limit (for example pennation reaching 90 degrees)."""
+    """A simulation reached a geometric limit (for example pennation reaching 90 degrees).
+
+    Parameters
+    ----------
+    message : str
+        The limit reached, and when where known.
+    """
 
 
 class IntegratorError(PennaviewError, RuntimeError):
-    """The ODE integrator failed (step size underflow, non-finite state): nothing past that
-    point can be trusted; tighten the tolerances, shorten the run or lower the loads."""
+    """The ODE integrator failed (step size underflow, non-finite state).
+
+    Nothing past that point can be trusted; tighten the tolerances, shorten the run or lower
+    the loads.
+
+    Parameters
+    ----------
+    message : str
+        The integrator's reason and what to change.
+    """
 
 
 class TimingError(PennaviewError, ValueError):
-    """A cine input has no frame times and no frame rate was given."""
+    """A cine input has no frame times and no frame rate was given.
+
+    Parameters
+    ----------
+    message : str
+        The input and how to give its frame rate (``fps_hz``).
+    """

@@ -48,6 +48,26 @@ class PhantomTruth:
     Angles in radians in the analysis frame; lengths in pixels; thickness is vertical at the
     region's horizontal centre; the aponeurosis lines are the bright bands' muscle-side (inner)
     edges, where a careful observer draws them.
+
+    Attributes
+    ----------
+    fascicle_angle_rad : float
+        Fascicle angle against the horizontal (positive).
+    superficial_angle_rad, deep_angle_rad : float
+        Aponeurosis angles, counter-clockwise positive.
+    pennation_angle_rad : float
+        ``fascicle_angle_rad - deep_angle_rad``.
+    thickness_px : float
+        Vertical distance between the aponeurosis lines at the horizontal centre.
+    fascicle_length_px : float
+        The representative fascicle's length between the aponeurosis lines (NaN when it
+        does not meet both).
+    rise : Rise
+        Direction of the fascicles on screen.
+    roi : Roi
+        The whole image.
+    superficial_y_px, deep_y_px : float
+        The aponeurosis lines' ``y`` at the horizontal centre.
     """
 
     fascicle_angle_rad: float
@@ -64,7 +84,14 @@ class PhantomTruth:
 
 @dataclass(frozen=True)
 class Phantom:
-    """A synthetic image (``pixels``: float32 0..1, shape (rows, cols)) and its ``truth``."""
+    """A synthetic image and its known architecture.
+
+    Attributes
+    ----------
+    pixels : ndarray, shape (rows, cols), float32
+        The B-mode image, 0..1.
+    truth : PhantomTruth
+    """
 
     pixels: np.ndarray
     truth: PhantomTruth
@@ -297,6 +324,13 @@ def make_phantom(
     -------
     Phantom
 
+    Raises
+    ------
+    ValueError
+        ``shape`` smaller than 64x64, ``fascicle_angle_deg`` outside 0.5..85, a deep
+        aponeurosis outside the image, ``noise`` outside 0..1, or a malformed ``psf_px`` or
+        ``fascicle_length_px``.
+
     Examples
     --------
     >>> ph = make_phantom(fascicle_angle_deg=30.0, rise=Rise.LEFT, deep_angle_deg=-3.0)
@@ -345,6 +379,21 @@ def phantom_frames(
         Fascicle angle of every frame.
     thickness_px : float or sequence of float
         Thickness, fixed or per frame (same length as the angles).
+    shape, superficial_angle_deg, deep_angle_deg, rise, noise, seed, blur_px
+        As in :func:`make_phantom`.
+    decorrelation : float
+        Share of each frame's speckle renewed from the previous frame's, 0..1.
+
+    Yields
+    ------
+    Phantom
+        One per angle, in order.
+
+    Raises
+    ------
+    ValueError
+        ``thickness_px`` of another length than the angles, ``decorrelation`` outside 0..1, or
+        a frame :func:`make_phantom` would refuse; raised when the first frame is asked for.
 
     Examples
     --------
@@ -386,8 +435,9 @@ def phantom_frames(
 
 def sweep_angles(frame_rate_hz: float, sweep_s: float, *, low_deg: float = 12.0, high_deg: float = 50.0,
                  hold_s: float = 0.3) -> np.ndarray:
-    """A contraction's fascicle-angle trajectory: hold, ``low -> high -> low`` as one raised-cosine
-    cycle lasting ``sweep_s``, hold.
+    """A contraction's fascicle-angle trajectory: hold, one raised-cosine cycle, hold.
+
+    The cycle goes ``low -> high -> low`` in ``sweep_s``.
 
     Parameters
     ----------
@@ -406,6 +456,11 @@ def sweep_angles(frame_rate_hz: float, sweep_s: float, *, low_deg: float = 12.0,
     ndarray, shape (n,)
         Degrees, one per frame; the peak is at frame ``round(hold_s * fps) + n_sweep // 2``.
 
+    Raises
+    ------
+    ValueError
+        ``frame_rate_hz`` or ``sweep_s`` not positive, or ``hold_s`` negative.
+
     Examples
     --------
     >>> a = sweep_angles(30.0, 1.14)  # 12 -> 50 deg in 0.57 s: 20 deg in 0.3 s on average
@@ -422,9 +477,10 @@ def sweep_angles(frame_rate_hz: float, sweep_s: float, *, low_deg: float = 12.0,
 
 def stretched_loop(pixels: np.ndarray, roi: Roi, n_frames: int, *, stretch_max: float = 2.2,
                    ) -> tuple[list[np.ndarray], Roi, np.ndarray]:
-    """A cine loop made from one real image whose fascicles steepen frame by frame, as they do in
-    a contraction: frame ``k`` is the image with its aspect ratio changed by ``s_k`` (from 1 to
-    ``stretch_max``), so that a line at ``alpha`` turns to ``atan(s_k tan alpha)``.
+    """A cine loop made from one real image whose fascicles steepen frame by frame.
+
+    As in a contraction: frame ``k`` is the image with its aspect ratio changed by ``s_k`` (from
+    1 to ``stretch_max``), so that a line at ``alpha`` turns to ``atan(s_k tan alpha)``.
 
     The aspect is changed by compressing the image horizontally by ``1 / s_k`` about the region's
     centre (the same as stretching it vertically by ``s_k`` and rescaling by ``1 / s_k``), so every
@@ -448,6 +504,11 @@ def stretched_loop(pixels: np.ndarray, roi: Roi, n_frames: int, *, stretch_max: 
         The region to analyse in every frame.
     stretch : ndarray, shape (n_frames,)
         ``s_k`` of every frame.
+
+    Raises
+    ------
+    ValueError
+        ``n_frames`` below 2 or ``stretch_max`` not above 1.
 
     Examples
     --------
@@ -479,6 +540,18 @@ def lag_frames(values: np.ndarray, truth: np.ndarray, *, reach: int = 4) -> floa
 
     The shift that lays ``values`` best over ``truth`` (least mean squared difference over
     integer shifts up to ``reach`` frames, refined by a parabola through the best three).
+
+    Parameters
+    ----------
+    values, truth : ndarray, shape (n,)
+        The tracked series and the truth, one value per frame (NaN in ``values`` is skipped).
+    reach : int
+        Largest shift tried, frames.
+
+    Returns
+    -------
+    float
+        The lag, frames (positive: ``values`` late).
 
     Examples
     --------

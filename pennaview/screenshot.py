@@ -38,7 +38,19 @@ _MARGIN = {"telemed": (60, 120, 220, 40), "philips": (70, 130, 110, 90), "ge": (
 
 @dataclass(frozen=True)
 class Screenshot:
-    """A synthetic screenshot (``pixels`` float32 0..1), its true scale and where the field is."""
+    """A synthetic screenshot, its true scale and where the field is.
+
+    Attributes
+    ----------
+    pixels : ndarray, shape (rows, cols), float32
+        The screen, grey 0..1.
+    mm_per_px : float
+        True scale, ``10 / px_per_cm``.
+    field : Roi
+        Where the ultrasound image lies on the screen.
+    layout : str
+        One of :data:`LAYOUTS`.
+    """
 
     pixels: np.ndarray
     mm_per_px: float
@@ -65,6 +77,11 @@ def make_screenshot(field: np.ndarray, layout: str = "telemed", *, px_per_cm: fl
     Returns
     -------
     Screenshot
+
+    Raises
+    ------
+    ValueError
+        An unknown ``layout`` or ``labels``.
     """
     if layout not in LAYOUTS:
         raise ValueError(f"`layout` must be one of {', '.join(LAYOUTS)}, got {layout!r}")

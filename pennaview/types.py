@@ -41,7 +41,28 @@ class Roi:
 
     @classmethod
     def parse(cls, text: str) -> "Roi":
-        """Parse ``"X,Y,W,H"`` (integers, pixels)."""
+        """Parse ``"X,Y,W,H"`` (integers, pixels).
+
+        Parameters
+        ----------
+        text : str
+            Four comma-separated integers; spaces around them are allowed.
+
+        Returns
+        -------
+        Roi
+            Not yet checked against an image (see :meth:`validate`).
+
+        Raises
+        ------
+        RoiError
+            Not four integers.
+
+        Examples
+        --------
+        >>> Roi.parse(" 1, 2, 30, 40")
+        Roi(x=1, y=2, w=30, h=40)
+        """
         parts = [p.strip() for p in str(text).split(",")]
         if len(parts) != 4:
             raise RoiError(f"`roi` must be X,Y,W,H (four integers), got {text!r}")
@@ -53,11 +74,53 @@ class Roi:
 
     @classmethod
     def full(cls, shape: tuple[int, ...]) -> "Roi":
-        """The whole image of array shape ``(rows, cols)``."""
+        """The whole image of array shape ``(rows, cols)``.
+
+        Parameters
+        ----------
+        shape : tuple of int
+            Array shape ``(rows, cols, ...)``; further axes are ignored.
+
+        Returns
+        -------
+        Roi
+
+        Examples
+        --------
+        >>> Roi.full((48, 64))
+        Roi(x=0, y=0, w=64, h=48)
+        """
         return cls(0, 0, int(shape[1]), int(shape[0]))
 
     def validate(self, shape: tuple[int, ...], *, min_size_px: int = 8) -> "Roi":
-        """Check the region against an image of array shape ``(rows, cols)``; return it."""
+        """Check the region against an image of array shape ``(rows, cols)``; return it.
+
+        Parameters
+        ----------
+        shape : tuple of int
+            Array shape ``(rows, cols, ...)`` of the image.
+        min_size_px : int
+            Smallest width and height accepted, pixels.
+
+        Returns
+        -------
+        Roi
+            ``self``, unchanged.
+
+        Raises
+        ------
+        RoiError
+            Empty, partly outside the image or smaller than ``min_size_px``.
+
+        Examples
+        --------
+        >>> Roi(0, 0, 50, 40).validate((40, 50))
+        Roi(x=0, y=0, w=50, h=40)
+        >>> Roi(10, 0, 50, 40).validate((40, 50))  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        pennaview.errors.RoiError: `roi` 10,0,50,40 lies outside the 50x40 image; keep ...
+        """
         rows, cols = int(shape[0]), int(shape[1])
         if self.w <= 0 or self.h <= 0:
             raise RoiError(f"`roi` {self.as_text()} is empty: width and height must be positive")
@@ -79,13 +142,40 @@ class Roi:
         return slice(self.y, self.y + self.h), slice(self.x, self.x + self.w)
 
     def as_list(self) -> list[int]:
+        """The region as ``[x, y, w, h]`` (the JSON ``roi`` field).
+
+        Returns
+        -------
+        list of int
+        """
         return [self.x, self.y, self.w, self.h]
 
     def as_text(self) -> str:
+        """The region as ``"X,Y,W,H"``, the form :meth:`parse` and ``--roi`` take.
+
+        Returns
+        -------
+        str
+        """
         return ",".join(str(v) for v in self.as_list())
 
     def iou(self, other: "Roi") -> float:
-        """Intersection over union with another region."""
+        """Intersection over union with another region.
+
+        Parameters
+        ----------
+        other : Roi
+
+        Returns
+        -------
+        float
+            Overlap area over the union's area, 0..1 (0 when both are empty).
+
+        Examples
+        --------
+        >>> Roi(0, 0, 10, 10).iou(Roi(5, 0, 10, 10))
+        0.3333333333333333
+        """
         ix = max(0, min(self.x + self.w, other.x + other.w) - max(self.x, other.x))
         iy = max(0, min(self.y + self.h, other.y + other.h) - max(self.y, other.y))
         inter = ix * iy
@@ -125,4 +215,5 @@ class Image:
 
     @property
     def shape(self) -> tuple[int, int]:
+        """``(rows, cols)`` of :attr:`pixels`."""
         return self.pixels.shape  # type: ignore[return-value]
