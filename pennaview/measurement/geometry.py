@@ -19,6 +19,23 @@ def line_fit(
     The angle is in the analysis frame: counter-clockwise positive on screen, mirrored
     left-right when the fascicles rise to the left.
 
+    Parameters
+    ----------
+    x_centre_px, y_centre_px : float
+        A point of the line, full-image screen pixels.
+    slope : float
+        Screen slope ``dy/dx`` (y down).
+    rise : Rise
+        The fascicles' direction, which sets the analysis frame.
+    curve : tuple of float
+        Polynomial coefficients in ``x - x_centre_px`` kept for drawing.
+    score : float
+        The band's line score.
+
+    Returns
+    -------
+    LineFit
+
     Examples
     --------
     >>> round(math.degrees(line_fit(x_centre_px=0, y_centre_px=0, slope=-1.0, rise=Rise.RIGHT).angle_rad), 6)
@@ -39,7 +56,26 @@ def line_fit(
 
 
 def thickness_px(superficial: LineFit, deep: LineFit, x_px: float) -> float:
-    """Vertical distance between the two lines at screen ``x_px``."""
+    """Vertical distance between the two lines at screen ``x_px``.
+
+    Parameters
+    ----------
+    superficial, deep : LineFit
+    x_px : float
+        Screen x, pixels (the region's horizontal centre, by ``docs/design.md``).
+
+    Returns
+    -------
+    float
+        Pixels; negative when ``deep`` lies above ``superficial`` there.
+
+    Examples
+    --------
+    >>> s = line_fit(x_centre_px=0, y_centre_px=10, slope=0.0, rise=Rise.RIGHT)
+    >>> d = line_fit(x_centre_px=0, y_centre_px=90, slope=0.5, rise=Rise.RIGHT)
+    >>> thickness_px(s, d, 20.0)
+    90.0
+    """
     return float(deep.y_at(x_px) - superficial.y_at(x_px))
 
 
@@ -51,9 +87,21 @@ def representative_fascicle(
     The line at the fascicle angle through the point midway between the aponeuroses at
     ``x_px``, cut by both aponeurosis lines (extrapolated as needed).
 
+    Parameters
+    ----------
+    superficial, deep : LineFit
+        The aponeurosis lines, full-image screen pixels.
+    fascicle_angle_rad : float
+        Fascicle angle, analysis frame (positive).
+    rise : Rise
+        The fascicles' direction on screen.
+    x_px : float
+        Screen x of the midpoint, pixels.
+
     Returns
     -------
-    (length_px, (x_sup, y_sup, x_deep, y_deep)) or None when a line is parallel to the fascicle.
+    (length_px, (x_sup, y_sup, x_deep, y_deep)) or None
+        Length and end points in screen pixels; None when a line is parallel to the fascicle.
 
     Examples
     --------

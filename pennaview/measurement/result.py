@@ -39,6 +39,15 @@ CONTRACT_KEYS = (
 class Rise(str, enum.Enum):
     """Which way the fascicles rise on screen: ``right`` (lower-left to upper-right) or ``left``.
 
+    A ``str`` enum: a member equals its value, as the JSON and CSV write it.
+
+    Attributes
+    ----------
+    RIGHT
+        ``"right"``: the analysis frame is the screen frame.
+    LEFT
+        ``"left"``: the analysis frame is the screen mirrored left-right.
+
     Examples
     --------
     >>> Rise("left") is Rise.LEFT, Rise.RIGHT == "right", Rise.RIGHT.value
@@ -82,7 +91,18 @@ class LineFit:
     score: float = 0.0
 
     def y_at(self, x: np.ndarray | float) -> np.ndarray | float:
-        """Screen ``y`` of the straight line at screen ``x``."""
+        """Screen ``y`` of the straight line at screen ``x``.
+
+        Parameters
+        ----------
+        x : float or ndarray
+            Screen x, pixels.
+
+        Returns
+        -------
+        float or ndarray
+            Shaped like ``x``.
+        """
         return self.y_centre_px + self.slope * (np.asarray(x, dtype=float) - self.x_centre_px)
 
 
@@ -164,10 +184,12 @@ class Measurement:
 
     @property
     def superficial_angle_rad(self) -> float | None:
+        """The superficial aponeurosis' angle, analysis frame (None when not found)."""
         return None if self.superficial is None else self.superficial.angle_rad
 
     @property
     def deep_angle_rad(self) -> float | None:
+        """The deep aponeurosis' angle, analysis frame (None when not found)."""
         return None if self.deep is None else self.deep.angle_rad
 
     @property
@@ -179,18 +201,28 @@ class Measurement:
 
     @property
     def thickness_mm(self) -> float | None:
+        """``thickness_px * mm_per_px``; None without either."""
         if self.thickness_px is None or self.mm_per_px is None:
             return None
         return self.thickness_px * self.mm_per_px
 
     @property
     def fascicle_length_mm(self) -> float | None:
+        """``fascicle_length_px * mm_per_px``; None without either."""
         if self.fascicle_length_px is None or self.mm_per_px is None:
             return None
         return self.fascicle_length_px * self.mm_per_px
 
     def to_dict(self) -> dict:
-        """The ``pennaview angle --json`` object (``docs/design.md``), degrees and plain types."""
+        """The ``pennaview angle --json`` object (``docs/design.md``), degrees and plain types.
+
+        Returns
+        -------
+        dict
+            The keys of :data:`CONTRACT_KEYS`, in that order: angles in degrees (4 decimals),
+            lengths in px (3 decimals) and mm (4), ``roi`` as ``[x, y, w, h]``, ``None`` for
+            what was not measured (and ``scale_source`` None without a scale).
+        """
         return {
             "fascicle_angle_deg": _deg(self.fascicle_angle_rad),
             "pennation_angle_deg": _deg(self.pennation_angle_rad),

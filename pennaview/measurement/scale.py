@@ -60,7 +60,23 @@ class Scale:
 
 
 def file_scale_source(image: Image) -> str:
-    """``"dicom"`` for a DICOM file's scale, ``"file"`` for any other file's own."""
+    """``"dicom"`` for a DICOM file's scale, ``"file"`` for any other file's own.
+
+    Parameters
+    ----------
+    image : Image
+        Loaded from a file that gave ``mm_per_px`` (its ``meta["format"]`` is read).
+
+    Returns
+    -------
+    {'dicom', 'file'}
+
+    Examples
+    --------
+    >>> px = np.zeros((8, 8), np.float32)
+    >>> file_scale_source(Image(px, 0.1, meta={"format": "DICOM"})), file_scale_source(Image(px, 0.1))
+    ('dicom', 'file')
+    """
     return "dicom" if str(image.meta.get("format", "")).upper() == "DICOM" else "file"
 
 
@@ -111,9 +127,30 @@ def find_scale(image: Image | np.ndarray, mm_per_px: float | None = None, *, rul
 
 def loop_scale(first_frame: np.ndarray, mm_per_px: float | None = None, *, own_mm_per_px: float | None = None,
                dicom: bool = False) -> Scale:
-    """The scale of a cine loop, in :func:`find_scale`'s order: given, else the source's own
-    (``own_mm_per_px``; ``dicom`` says whether it came from DICOM tags), else the depth ruler
-    read off the loop's first frame (once: the screen layout does not change within a loop).
+    """The scale of a cine loop, in :func:`find_scale`'s order.
+
+    Given, else the source's own, else the depth ruler read off the loop's first frame (once:
+    the screen layout does not change within a loop).
+
+    Parameters
+    ----------
+    first_frame : ndarray, shape (rows, cols)
+        The loop's first frame, whole (a ruler lies outside the field).
+    mm_per_px : float, optional
+        A scale the user gave.
+    own_mm_per_px : float, optional
+        The source's own scale (DICOM tags, an ImageJ stack, a frame file).
+    dicom : bool
+        ``own_mm_per_px`` came from DICOM tags (``source`` ``"dicom"``, else ``"file"``).
+
+    Returns
+    -------
+    Scale
+
+    Raises
+    ------
+    ValueError
+        ``mm_per_px`` is not a positive number.
 
     Examples
     --------
