@@ -114,10 +114,17 @@ class LoopDirection:
 
     @property
     def other(self) -> str:
+        """The direction not used: ``"left"`` for ``"right"`` and back."""
         return "left" if self.rise == "right" else "right"
 
     def describe(self) -> str:
-        """One line for the run's summary."""
+        """One line for the run's summary.
+
+        Returns
+        -------
+        str
+            The direction, how it was decided, and how many measured frames agree.
+        """
         how = "given (--rise)" if self.source == "given" else (
             "decided from all frames, after a second pass" if self.revised else "decided from all frames")
         return (f"fascicles rise to the {self.rise} in every frame, {how} "
@@ -163,6 +170,11 @@ def loop_direction(
     -------
     LoopDirection
 
+    Raises
+    ------
+    ValueError
+        An unknown ``rise`` or ``source``, or ``frame_index`` of another length.
+
     Examples
     --------
     >>> d = loop_direction([-1.0, -0.8, 0.2, -1.1], rise="left", source="loop")
@@ -203,9 +215,21 @@ def loop_direction(
 
 
 def run_direction(run, series, *, revised: bool = False) -> LoopDirection | None:
-    """:func:`loop_direction` of a finished pass: a run's direction (``CineRun.rise`` and
-    ``rise_source``) weighed against the evidence of its frames (a ``CineSeries``); ``None``
-    when no frame could set the direction.
+    """:func:`loop_direction` of a finished pass: a run's direction against its frames' evidence.
+
+    Parameters
+    ----------
+    run : CineRun
+        The pass (its ``rise`` and ``rise_source`` are read).
+    series : CineSeries
+        Its frames (``direction_evidence`` and ``frame_index``).
+    revised : bool
+        This is the second pass (see :func:`loop_direction`).
+
+    Returns
+    -------
+    LoopDirection or None
+        None when no frame could set the direction (``run.rise`` is None).
 
     Examples
     --------
@@ -221,8 +245,17 @@ def run_direction(run, series, *, revised: bool = False) -> LoopDirection | None
 
 
 def can_read_again(source) -> bool:
-    """Whether a loop's frames can be read a second time, to measure them again the other way
-    (a path, or frames held in a sequence; not an open stream).
+    """Whether a loop's frames can be read a second time, to measure them again the other way.
+
+    Parameters
+    ----------
+    source : object
+        What the loop was read from.
+
+    Returns
+    -------
+    bool
+        True for a path or frames held in a sequence; False for an open stream or iterator.
 
     Examples
     --------

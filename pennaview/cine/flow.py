@@ -414,6 +414,19 @@ def _angle(d: np.ndarray) -> float:
 def line_angle_change(f: np.ndarray, angle_rad: float) -> float:
     """How much a line at ``angle_rad`` turns under ``F`` (analysis frame), radians.
 
+    Parameters
+    ----------
+    f : ndarray, shape (2, 2)
+        Deformation gradient in the analysis frame (:func:`analysis_gradient`), image axes
+        (x right, y down).
+    angle_rad : float
+        The line's angle, counter-clockwise positive.
+
+    Returns
+    -------
+    float
+        The turn, counter-clockwise positive, within +-pi/2 (a line, not a vector).
+
     Examples
     --------
     A horizontal compression of 1 / 1.1 steepens a 20-degree line to atan(1.1 tan 20 deg):
@@ -430,6 +443,18 @@ def line_angle_change(f: np.ndarray, angle_rad: float) -> float:
 def length_ratio(f: np.ndarray, angle_rad: float) -> float:
     """How a material line at ``angle_rad`` stretches under ``F`` (the fascicle length's ratio).
 
+    Parameters
+    ----------
+    f : ndarray, shape (2, 2)
+        Deformation gradient in the analysis frame, image axes.
+    angle_rad : float
+        The line's angle, counter-clockwise positive.
+
+    Returns
+    -------
+    float
+        New length over old, ``|F t|``.
+
     Examples
     --------
     >>> round(length_ratio(np.array([[0.9, 0.0], [0.0, 1.0]]), 0.0), 3)
@@ -444,6 +469,18 @@ def thickness_ratio(f: np.ndarray, superficial_rad: float, deep_rad: float) -> f
     Two near-parallel lines along ``t`` a perpendicular distance ``h`` apart are ``h det F / |F t|``
     apart afterwards (area is scaled by ``det F``, length along the lines by ``|F t|``); the
     vertical thickness is the perpendicular distance over the cosine of the lines' angle.
+
+    Parameters
+    ----------
+    f : ndarray, shape (2, 2)
+        Deformation gradient in the analysis frame, image axes.
+    superficial_rad, deep_rad : float
+        The aponeurosis angles; the lines are taken along their mean.
+
+    Returns
+    -------
+    float
+        New vertical thickness over old; NaN when the lines turn vertical.
 
     Examples
     --------

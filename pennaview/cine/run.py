@@ -33,9 +33,14 @@ __all__ = ["CineCsv", "CineProgress", "write_cine_csv"]
 class CineProgress(Protocol):
     """What :func:`write_cine_csv` reports while it runs (a progress line, for example).
 
-    ``start`` once the input is open, with the frames it announces (``None``: unknown);
-    ``step`` after each frame's row is written; ``done`` once, when the frames end (before
-    the series is tracked) or the run stops.
+    Methods
+    -------
+    start(n_frames)
+        Once, when the input is open.
+    step(result)
+        After each frame's row is written.
+    done()
+        Once, when the frames end (before the series is tracked) or the run stops.
 
     Examples
     --------
@@ -54,11 +59,28 @@ class CineProgress(Protocol):
     start .. done
     """
 
-    def start(self, n_frames: int | None) -> None: ...
+    def start(self, n_frames: int | None) -> None:
+        """The input is open.
 
-    def step(self, result: FrameResult) -> None: ...
+        Parameters
+        ----------
+        n_frames : int or None
+            The frames it announces (None: unknown).
+        """
+        ...
 
-    def done(self) -> None: ...
+    def step(self, result: FrameResult) -> None:
+        """A frame's row was written.
+
+        Parameters
+        ----------
+        result : FrameResult
+        """
+        ...
+
+    def done(self) -> None:
+        """The frames ended, or the run stopped."""
+        ...
 
 
 @dataclass(frozen=True)

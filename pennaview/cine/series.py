@@ -47,8 +47,10 @@ _WORDS = {"fascicle_angle_rad": ("fascicle angle", "fascicle_angle_raw_deg"),
 
 @dataclass(frozen=True)
 class TrackLimits:
-    """How fast a muscle's architecture can change: a frame's value further from the track than
-    these rates allow in one frame interval is refused (:func:`track_series`).
+    """How fast a muscle's architecture can change.
+
+    A frame's value further from the track than these rates allow in one frame interval is
+    refused (:func:`track_series`).
 
     Attributes
     ----------
@@ -87,8 +89,27 @@ class TrackLimits:
 
 
 class CineSeries:
-    """Accumulates the smoothed quantities, quality, time, scale and direction evidence of each
-    frame, in order.
+    """Accumulates the smoothed quantities, quality, time, scale and direction evidence per frame.
+
+    Frames are appended in order; ``len()`` is the number appended. Every attribute is a new
+    array, one entry per frame, NaN where the frame had no value.
+
+    Attributes
+    ----------
+    frame_index : ndarray of int, shape (n,)
+    direction_evidence : ndarray, shape (n,)
+        ``Measurement.direction_evidence``.
+    times_s : ndarray, shape (n,)
+        Frame times, seconds.
+    quality : ndarray, shape (n,)
+    mm_per_px : ndarray, shape (n,)
+        Each frame's scale.
+    values : dict of str to ndarray, shape (n,)
+        The raw value of each quantity of :data:`SMOOTHED` (analysis frame, radians and px).
+    motion : ndarray, shape (n, 2, 2)
+        Usable deformation gradients from the frame before, analysis frame.
+    motion_sd : ndarray, shape (n,)
+        Their standard errors.
 
     Examples
     --------
@@ -116,6 +137,14 @@ class CineSeries:
         return len(self._t)
 
     def append(self, result: FrameResult) -> None:
+        """Add the next frame's numbers.
+
+        Parameters
+        ----------
+        result : FrameResult
+            A frame without a measurement adds NaN values; its motion counts only when
+            ``usable``.
+        """
         m = result.measurement
         self._i.append(int(result.index))
         self._e.append(float(m.direction_evidence) if m is not None else math.nan)
@@ -141,6 +170,7 @@ class CineSeries:
 
     @property
     def frame_index(self) -> np.ndarray:
+        """Each frame's index in the source."""
         return np.asarray(self._i, dtype=int)
 
     @property
@@ -150,18 +180,22 @@ class CineSeries:
 
     @property
     def times_s(self) -> np.ndarray:
+        """Each frame's time, seconds (NaN: unknown)."""
         return np.asarray(self._t, dtype=float)
 
     @property
     def quality(self) -> np.ndarray:
+        """Each frame's ``Measurement.quality`` (NaN: not measured)."""
         return np.asarray(self._q, dtype=float)
 
     @property
     def mm_per_px(self) -> np.ndarray:
+        """Each frame's scale (NaN: none)."""
         return np.asarray(self._mm, dtype=float)
 
     @property
     def values(self) -> dict[str, np.ndarray]:
+        """Each quantity of :data:`SMOOTHED`, one raw value per frame (NaN: not measured)."""
         return {k: np.asarray(v, dtype=float) for k, v in self._v.items()}
 
     @property
@@ -233,12 +267,29 @@ class TrackedSeries:
     refused: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, np.ndarray]:
-        """The per-frame value arrays by CSV column (``warnings`` and ``refused`` apart)."""
+        """The per-frame value arrays by CSV column (``warnings`` and ``refused`` apart).
+
+        Returns
+        -------
+        dict of str to ndarray, shape (n,)
+            Keyed by field name, in field order.
+        """
         return {f: getattr(self, f) for f in self.__dataclass_fields__ if f not in ("warnings", "refused")}
 
 
 def too_sparse(series: CineSeries, limits: TrackLimits = TrackLimits()) -> str | None:
     """Why a run's frames are too far apart in time to be tracked, or ``None`` when they are not.
+
+    Parameters
+    ----------
+    series : CineSeries
+    limits : TrackLimits
+        ``max_interval_s`` is compared with the median positive interval.
+
+    Returns
+    -------
+    str or None
+        The warning; None also when fewer than two frames or any time unknown.
 
     Examples
     --------

@@ -81,6 +81,13 @@ _MAX_REFERENCE_TRIES = 10
 class Parallel(str, enum.Enum):
     """How frames are spread over cores.
 
+    Attributes
+    ----------
+    PROCESSES
+        Worker processes, fed the region through shared memory (the faster, the default).
+    THREADS
+        Worker threads in this process (the measurement holds the GIL much of the time).
+
     Examples
     --------
     >>> Parallel("threads") is Parallel.THREADS, Parallel.PROCESSES.value
@@ -128,6 +135,7 @@ class FrameResult:
 
     @property
     def all_warnings(self) -> tuple[str, ...]:
+        """The measurement's warnings, then the frame's own."""
         own = self.measurement.warnings if self.measurement is not None else ()
         return tuple(own) + tuple(self.warnings)
 

@@ -59,7 +59,22 @@ _FSYNC_EVERY_S = 1.0
 
 
 def part_path(path: str | os.PathLike) -> Path:
-    """Where rows are streamed while a run is going: ``OUT.part`` beside ``OUT``."""
+    """Where rows are streamed while a run is going: ``OUT.part`` beside ``OUT``.
+
+    Parameters
+    ----------
+    path : path-like
+        ``OUT``, the finished table.
+
+    Returns
+    -------
+    Path
+
+    Examples
+    --------
+    >>> part_path("runs/r.csv").as_posix()
+    'runs/r.csv.part'
+    """
     p = Path(path)
     return p.with_name(p.name + ".part")
 
@@ -83,6 +98,17 @@ def _rounded(column: str, v: float) -> str:
 
 def frame_row(result: FrameResult, *, time_decimals: int = 6) -> list[str]:
     """The CSV row of one frame, raw values in the angle fields (``tracked`` = 0).
+
+    Parameters
+    ----------
+    result : FrameResult
+    time_decimals : int
+        Decimals of ``time_s``.
+
+    Returns
+    -------
+    list of str
+        One cell per :data:`COLUMNS` entry; empty where nothing was measured.
 
     Examples
     --------
@@ -115,6 +141,25 @@ class CineCsvWriter:
     Use as a context manager: leaving the block without :meth:`finish` (an exception, an
     interrupt) calls :meth:`abandon`, which keeps every written row at ``OUT``.
 
+    Parameters
+    ----------
+    path : path-like
+        ``OUT``; its folder is created, and ``OUT.part`` is opened with the header at once.
+
+    Attributes
+    ----------
+    path : Path
+        ``OUT``.
+    part : Path
+        ``OUT.part``, the rows written so far.
+    rows : int
+        Rows written.
+
+    Raises
+    ------
+    IsADirectoryError
+        ``path`` is an existing folder.
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -141,11 +186,22 @@ class CineCsvWriter:
         self._closed = False
 
     def write(self, result: FrameResult) -> None:
-        """Append one frame's row and flush it to the operating system."""
+        """Append one frame's row and flush it to the operating system.
+
+        Parameters
+        ----------
+        result : FrameResult
+        """
         self.write_row(frame_row(result))
 
     def write_row(self, row: list[str]) -> None:
-        """Append a row made earlier by :func:`frame_row` (a run kept in memory), and flush it."""
+        """Append a row made earlier by :func:`frame_row` (a run kept in memory), and flush it.
+
+        Parameters
+        ----------
+        row : list of str
+            In :data:`COLUMNS` order.
+        """
         self._csv.writerow(row)
         self._f.flush()
         self.rows += 1
@@ -163,6 +219,16 @@ class CineCsvWriter:
             One value per written row (``None``: keep raw values, ``tracked`` = 0).
         run_warnings : sequence of str
             Run-level warnings, appended to the last row's ``warning``.
+
+        Returns
+        -------
+        Path
+            ``OUT``; ``OUT.part`` is gone.
+
+        Raises
+        ------
+        ValueError
+            ``tracked`` holds another number of values than rows were written.
         """
         self._close_part()
         tr = tracked.as_dict() if tracked is not None else None
@@ -194,8 +260,16 @@ class CineCsvWriter:
     def abandon(self, *, keep_empty: bool = True) -> Path | None:
         """Stop early: the rows written so far become ``OUT`` (raw values, ``tracked`` = 0).
 
-        With ``keep_empty=False`` and no row written, nothing is left behind and ``None`` is
-        returned (a run that failed before its first frame leaves no file).
+        Parameters
+        ----------
+        keep_empty : bool
+            With False and no row written, nothing is left behind (a run that failed before
+            its first frame leaves no file).
+
+        Returns
+        -------
+        Path or None
+            ``OUT``, or None when no file was left.
         """
         if self._closed and not self.part.exists():
             return self.path if self.path.exists() else None
