@@ -95,22 +95,34 @@ class Comparison:
 
     Attributes
     ----------
-    model : the model kind.
-    initial : one :class:`InitialConditions` per part (from frame ``from_frame``).
-    from_frame : position (0-based, in the series) of the start frame.
-    frame, time_s : ``(n,)`` frame numbers and times.
-    model_time_s : ``(n,)`` time since the start frame (NaN before it).
-    parts : one :class:`PartComparison` per part (left, right for a bipennate model).
-    p_n, f_ext_n : the step loads used.
-    warnings : per frame, a tuple of strings.
-    status, message : the simulation's outcome (``"ok"`` or ``"geometric_limit"``).
-    pennation_mae_deg, pennation_max_abs_diff_deg : over every frame from the start frame on
-        with both values (all parts together); NaN when there is none.
-    initial_frames : frames from the start whose measured pennation set ``alpha_p0`` (1: the
-        start frame alone; more: :func:`settle_start`).
-    simulation : the :class:`~pennaview.models.SimulationResult` behind the prediction.
-    dense : ``(time_s (m,), alpha_rad (n_parts, m), fibre_length_m (n_parts, m))``: the model
+    model : ModelKind
+    initial : tuple of InitialConditions
+        One per part (from frame ``from_frame``).
+    from_frame : int
+        Position (0-based, in the series) of the start frame.
+    frame, time_s : ndarray, shape (n,)
+        Frame numbers and times, seconds.
+    model_time_s : ndarray, shape (n,)
+        Time since the start frame, seconds (NaN before it).
+    parts : tuple of PartComparison
+        One per part (left, right for a bipennate model).
+    p_n, f_ext_n : float
+        The step loads used, N.
+    warnings : tuple of tuple of str
+        Per frame, its warnings.
+    status, message : str
+        The simulation's outcome (``"ok"`` or ``"geometric_limit"``) and why it stopped.
+    pennation_mae_deg, pennation_max_abs_diff_deg : float
+        Over every frame from the start frame on with both values (all parts together); NaN
+        when there is none.
+    simulation : SimulationResult
+        The run behind the prediction.
+    dense : tuple or None
+        ``(time_s (m,), alpha_rad (n_parts, m), fibre_length_m (n_parts, m))``: the model
         sampled densely between the frames, for drawing.
+    initial_frames : int
+        Frames from the start whose measured pennation set ``alpha_p0`` (1: the start frame
+        alone; more: :func:`settle_start`).
 
     Examples
     --------
@@ -142,7 +154,17 @@ class Comparison:
     initial_frames: int = 1
 
     def summary(self) -> dict:
-        """The ``compare --json`` summary fields (``docs/design.md``)."""
+        """The ``compare --json`` summary fields (``docs/design.md``).
+
+        Returns
+        -------
+        dict
+            ``model``, ``initial`` (``alpha_p0_deg``, ``l0_m``, ``tt_m``; lists of two for a
+            bipennate model), the pennation errors, ``from_frame`` (the source's frame
+            number), ``initial_frames``, ``frames``, the loads, the measured fascicle length
+            and its difference from ``l0``, ``thickness_max_abs_deviation_pct``, ``status``
+            and, when the run stopped early, ``message``. Non-finite numbers are None.
+        """
         ic = self.initial
         first = ic[0].to_dict()
         initial = {k: first[k] for k in ("alpha_p0_deg", "l0_m", "tt_m")}
@@ -185,7 +207,27 @@ def _lst(vals):
 
 
 def as_parts(series: MeasuredSeries | Sequence[MeasuredSeries], kind: ModelKind) -> tuple[MeasuredSeries, ...]:
-    """The measured series as one per model part, checked to share frames and times."""
+    """The measured series as one per model part, checked to share frames and times.
+
+    Parameters
+    ----------
+    series : MeasuredSeries or sequence of MeasuredSeries
+        One region, or two (left, right) for a bipennate model.
+    kind : ModelKind
+
+    Returns
+    -------
+    tuple of MeasuredSeries
+
+    Raises
+    ------
+    ModelParameterError
+        Another number of series than the model has parts.
+    MeasurementError
+        Fewer than 2 frames.
+    ValueError
+        Two series of different frames or times.
+    """
     parts = (series,) if isinstance(series, MeasuredSeries) else tuple(series)
     n = n_parts_of(kind)
     if len(parts) != n:
@@ -202,6 +244,11 @@ def as_parts(series: MeasuredSeries | Sequence[MeasuredSeries], kind: ModelKind)
 
 def check_loads(**loads_n) -> None:
     """Refuse a load (keyword = its name) that is not a finite force in N.
+
+    Parameters
+    ----------
+    **loads_n : float
+        Each load by its name.
 
     Raises
     ------
@@ -222,7 +269,28 @@ def check_loads(**loads_n) -> None:
 
 
 def start_conditions(parts: Sequence[MeasuredSeries], from_frame: int) -> tuple[InitialConditions, ...]:
-    """Initial conditions of each part from position ``from_frame`` of its series."""
+    """Initial conditions of each part from position ``from_frame`` of its series.
+
+    Parameters
+    ----------
+    parts : sequence of MeasuredSeries
+        From :func:`as_parts`.
+    from_frame : int
+        Position in the series, ``0 .. n - 2`` (a later frame must follow).
+
+    Returns
+    -------
+    tuple of InitialConditions
+        One per part.
+
+    Raises
+    ------
+    ValueError
+        ``from_frame`` not an integer in range.
+    MeasurementError
+        The start frame has no pennation or thickness in some part, or one outside the
+        model's range.
+    """
     n = parts[0].n_frames
     if isinstance(from_frame, bool) or not isinstance(from_frame, (int, np.integer)) or not 0 <= from_frame < n - 1:
         raise ValueError(f"`from_frame` must be an integer in [0, {n - 2}] (a later frame must "
@@ -254,6 +322,27 @@ def settle_start(kind: ModelKind, parts: Sequence[MeasuredSeries], initial: Sequ
     unknowns are each part's ``alpha_p0`` (started at the start frame's value), ``tt`` stays
     the start frame's and ``l0 = tt / sin(alpha_p0)`` follows. With ``initial_frames == 1`` the
     start frame's conditions are returned unchanged.
+
+    Parameters
+    ----------
+    kind : ModelKind
+    parts : sequence of MeasuredSeries
+        From :func:`as_parts`.
+    initial : sequence of InitialConditions
+        The start frame's (:func:`start_conditions`).
+    from_frame : int
+        Position of the start frame in the series.
+    initial_frames : int
+        Length of the window fitted.
+    p_n, f_ext_n
+        The loads, N (any form :func:`~pennaview.coupling.engine.run_forward` takes).
+    model_params : dict, optional
+        Overrides of Table 1's mechanical parameters.
+
+    Returns
+    -------
+    tuple of InitialConditions
+        One per part, ``alpha_p0`` fitted.
 
     Raises
     ------
@@ -312,11 +401,37 @@ def predict(model, initial: Sequence[InitialConditions], time_s: np.ndarray, fro
             p_n, f_ext_n, dense_samples: int = 0):
     """Run problem 3 over the frames from ``from_frame``; per-part predicted series (NaN-padded).
 
-    With ``dense_samples`` the model is also sampled that many times evenly between the frames
-    (for drawing: a step response can be faster than the frame interval).
+    Parameters
+    ----------
+    model
+        Built from ``initial`` (:func:`~pennaview.coupling.engine.build_from_initial`).
+    initial : sequence of InitialConditions
+        One per part.
+    time_s : ndarray, shape (n,)
+        The series' frame times, seconds.
+    from_frame : int
+        Position of the start frame (model time 0).
+    p_n, f_ext_n
+        The loads, N (any form :func:`~pennaview.coupling.engine.run_forward` takes).
+    dense_samples : int
+        Also sample the model that many times evenly between the frames (for drawing: a step
+        response can be faster than the frame interval); 0: not.
 
-    Returns ``(alpha (n_parts, n), length (n_parts, n), simulation, dense)`` where ``dense`` is
-    ``(time_s (m,), alpha (n_parts, m), length (n_parts, m))`` in the series' time, or None.
+    Returns
+    -------
+    alpha : ndarray, shape (n_parts, n)
+        Predicted pennation, rad; NaN before the start and after a geometric-limit stop.
+    length : ndarray, shape (n_parts, n)
+        Predicted fibre length ``l0 - x0``, m; NaN likewise.
+    simulation : SimulationResult
+    dense : tuple or None
+        ``(time_s (m,), alpha (n_parts, m), length (n_parts, m))`` in the series' time, or
+        None without ``dense_samples``.
+
+    Raises
+    ------
+    ModelParameterError, GeometricLimitError, IntegratorError
+        From the simulation.
     """
     n = time_s.size
     t_model = time_s[from_frame:] - time_s[from_frame]
@@ -353,14 +468,20 @@ def compare(
 
     Parameters
     ----------
-    series : :class:`MeasuredSeries`, or two of them (left, right part) for a bipennate model.
-    model : model kind (``ww-uni``, ``ww-bi``, ...).
-    p_n, f_ext_n : step loads switched on at the start frame, N (the paper's 50 and 10).
-    from_frame : position of the start frame in the series (0-based).
-    initial_frames : frames from the start frame whose measured pennation sets ``alpha_p0``:
-        1 (default) takes the start frame's; more fits it to those frames under the given loads
+    series : MeasuredSeries or sequence of MeasuredSeries
+        One region, or two (left, right part) for a bipennate model.
+    model : ModelKind or str
+        Model kind (``ww-uni``, ``ww-bi``, ...).
+    p_n, f_ext_n : float
+        Step loads switched on at the start frame, N (the paper's 50 and 10).
+    from_frame : int
+        Position of the start frame in the series (0-based).
+    initial_frames : int
+        Frames from the start frame whose measured pennation sets ``alpha_p0``: 1 (default)
+        takes the start frame's; more fits it to those frames under the given loads
         (:func:`settle_start`), which tempers the start frame's measurement error.
-    model_params : overrides of Table 1's mechanical parameters.
+    model_params : dict, optional
+        Overrides of Table 1's mechanical parameters.
 
     Returns
     -------
@@ -372,6 +493,8 @@ def compare(
         The start frame has no pennation or thickness.
     ModelParameterError
         Unknown model, wrong number of regions, bad loads.
+    ValueError
+        ``from_frame`` or ``initial_frames`` out of range.
 
     Examples
     --------

@@ -31,7 +31,28 @@ STARTABLE = (ModelKind.WW_UNI, ModelKind.WW_BI, ModelKind.BZ_UNI, ModelKind.BZ_B
 
 
 def parse_kind(kind: ModelKind | str) -> ModelKind:
-    """``"ww-uni"`` -> :class:`ModelKind`, refusing models that cannot start from an image."""
+    """``"ww-uni"`` -> :class:`ModelKind`, refusing models that cannot start from an image.
+
+    Parameters
+    ----------
+    kind : ModelKind or str
+        A model name (``ModelKind`` value).
+
+    Returns
+    -------
+    ModelKind
+        One of :data:`STARTABLE`.
+
+    Raises
+    ------
+    ModelParameterError
+        An unknown model, or one that cannot start from an image (fusiform, Hill-Zajac).
+
+    Examples
+    --------
+    >>> parse_kind("bz-bi").name
+    'BZ_BI'
+    """
     try:
         k = ModelKind(kind)
     except ValueError:
@@ -46,15 +67,53 @@ def parse_kind(kind: ModelKind | str) -> ModelKind:
 
 
 def n_parts_of(kind: ModelKind | str) -> int:
-    """1 for a unipennate model, 2 for a bipennate one."""
+    """1 for a unipennate model, 2 for a bipennate one.
+
+    Parameters
+    ----------
+    kind : ModelKind or str
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    ModelParameterError
+        As :func:`parse_kind`.
+
+    Examples
+    --------
+    >>> n_parts_of("ww-bi"), n_parts_of("thelen")
+    (2, 1)
+    """
     return 2 if parse_kind(kind) in (ModelKind.WW_BI, ModelKind.BZ_BI) else 1
 
 
 def build_from_initial(kind: ModelKind | str, initial: Sequence[InitialConditions], **params):
     """A model with Table 1's mechanics and the image's geometry (one initial per part).
 
-    ``params`` override Table 1 fields (for example ``K1_n_per_m=900.0``); they are handed to
-    :func:`pennaview.models.build_model`.
+    Parameters
+    ----------
+    kind : ModelKind or str
+        One of :data:`STARTABLE`.
+    initial : sequence of InitialConditions
+        One per part: one for a unipennate model, two (left, right) for a bipennate one.
+    **params
+        Table 1 fields to override (for example ``K1_n_per_m=900.0``), handed to
+        :func:`pennaview.models.build_model`.
+
+    Returns
+    -------
+    model
+        A model of :mod:`pennaview.models` with ``alpha_p0`` and ``tt`` from ``initial``
+        (``l0 = tt / sin(alpha_p0)``).
+
+    Raises
+    ------
+    ModelParameterError
+        As :func:`parse_kind`; the wrong number of initial conditions; a parameter the
+        model refuses.
     """
     k = parse_kind(kind)
     initial = tuple(initial)
@@ -73,9 +132,28 @@ def build_from_initial(kind: ModelKind | str, initial: Sequence[InitialCondition
 def run_forward(model, *, t_s: np.ndarray, p_n, f_ext_n):
     """Problem 3 from rest at ``t_s[0] = 0``: the model's motion under the loads.
 
-    Returns the :class:`~pennaview.models.SimulationResult`, whose series may stop early
-    (``status == "geometric_limit"``). A ``thelen`` model is driven by an excitation, not by
-    an internal force: for it ``p_n`` is that excitation (0-1).
+    Parameters
+    ----------
+    model
+        From :func:`build_from_initial`.
+    t_s : ndarray, shape (n,)
+        Output times, seconds, increasing from 0.
+    p_n, f_ext_n
+        Internal and external force, N, in any form :func:`pennaview.models.simulate` takes
+        (a number, ``f(t)``, a ``(t_s, values)`` pair, ...). For a ``thelen`` model ``p_n`` is
+        its excitation (0-1): it is driven by an excitation, not by an internal force.
+
+    Returns
+    -------
+    SimulationResult
+        Its series may stop early (``status == "geometric_limit"``).
+
+    Raises
+    ------
+    ModelParameterError
+        Fewer than two times, a first time other than 0, or bad loads.
+    IntegratorError
+        The integrator failed.
     """
     t = _times(t_s)
     if model.kind is ModelKind.THELEN:
@@ -86,7 +164,31 @@ def run_forward(model, *, t_s: np.ndarray, p_n, f_ext_n):
 
 
 def run_inverse(model, *, t_s: np.ndarray, x_m, f_ext_n):
-    """Problem 1: the internal force ``P(t)`` that makes the insertion follow ``x_m``."""
+    """Problem 1: the internal force ``P(t)`` that makes the insertion follow ``x_m``.
+
+    Parameters
+    ----------
+    model
+        From :func:`build_from_initial`.
+    t_s : ndarray, shape (n,)
+        Output times, seconds, increasing from 0.
+    x_m, f_ext_n
+        Insertion displacement (m, positive = shortening) and external force (N), in any
+        form :func:`pennaview.models.simulate` takes.
+
+    Returns
+    -------
+    SimulationResult
+        ``p_n`` holds the force found.
+
+    Raises
+    ------
+    ModelParameterError
+        Fewer than two times, a first time other than 0, bad inputs, or a model without
+        problem 1.
+    IntegratorError
+        The integrator failed.
+    """
     t = _times(t_s)
     return simulate(model, problem=Problem.INTERNAL_FORCE, x_m=x_m, f_ext_n=f_ext_n,
                     t_eval_s=t, t_end_s=float(t[-1]))

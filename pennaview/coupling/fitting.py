@@ -45,14 +45,24 @@ class FitResult:
 
     Attributes
     ----------
-    p_n, f_ext_n : fitted (``f_ext_n`` as given unless ``fitted_f_ext``).
-    fitted_f_ext : whether ``F_ext`` was fitted too.
-    p_sd_n, f_ext_sd_n : standard errors from the Jacobian (NaN when not available).
-    residual_rms_deg, residual_max_abs_deg : over the frames used.
-    initial_residual_rms_deg : the same with the starting loads.
-    n_frames : residuals used.
-    success, message, nfev : from :func:`scipy.optimize.least_squares`.
-    comparison : the :class:`Comparison` with the fitted loads.
+    p_n, f_ext_n : float
+        Fitted loads, N (``f_ext_n`` as given unless ``fitted_f_ext``).
+    fitted_f_ext : bool
+        Whether ``F_ext`` was fitted too.
+    p_sd_n, f_ext_sd_n : float
+        Standard errors from the Jacobian, N (NaN when not available).
+    residual_rms_deg, residual_max_abs_deg : float
+        Predicted minus measured pennation over the frames used, degrees.
+    initial_residual_rms_deg : float
+        The same with the starting loads.
+    n_frames : int
+        Residuals used.
+    success : bool
+    message : str
+    nfev : int
+        From :func:`scipy.optimize.least_squares`.
+    comparison : Comparison
+        The comparison with the fitted loads.
 
     Examples
     --------
@@ -81,7 +91,14 @@ class FitResult:
     comparison: Comparison
 
     def to_dict(self) -> dict:
-        """The ``fitted`` object of ``compare --json``."""
+        """The ``fitted`` object of ``compare --json``.
+
+        Returns
+        -------
+        dict
+            The attributes but ``message`` and ``comparison``; numbers to 4 decimals,
+            non-finite ones None.
+        """
         r = lambda v, nd=4: None if not math.isfinite(v) else round(float(v), nd)  # noqa: E731
         return {
             "p_n": r(self.p_n), "f_ext_n": r(self.f_ext_n), "fitted_f_ext": self.fitted_f_ext,
@@ -107,13 +124,18 @@ def fit(
 
     Parameters
     ----------
-    series : one measured region, or two (left, right) for a bipennate model (one ``P`` drives
+    series : MeasuredSeries or pair of MeasuredSeries
+        One measured region, or two (left, right) for a bipennate model (one ``P`` drives
         both parts, as in the paper's simulations).
-    model : model kind.
-    p_n, f_ext_n : starting values (``f_ext_n`` stays fixed unless ``fit_f_ext``), N.
-    fit_f_ext : fit ``F_ext`` too.
-    from_frame : start frame position.
-    model_params : overrides of Table 1's mechanical parameters.
+    model : ModelKind or str
+    p_n, f_ext_n : float
+        Starting values (``f_ext_n`` stays fixed unless ``fit_f_ext``), N.
+    fit_f_ext : bool
+        Fit ``F_ext`` too.
+    from_frame : int
+        Start frame position.
+    model_params : dict, optional
+        Overrides of Table 1's mechanical parameters.
 
     Returns
     -------

@@ -53,16 +53,27 @@ class ForceEstimate:
 
     Attributes
     ----------
-    initial : the start frame's initial conditions.
-    from_frame : start position in the series.
-    time_s : frame times.
-    x_m, x0_m : insertion displacement and fibre shortening derived from the measured pennation.
-    x_smoothed_m : the smoothing spline of ``x`` fed to problem 1.
-    p_n : the internal force ``P(t)``.
-    step_force_n : median of ``P`` over the frames after the start.
-    f_ext_n : external force assumed (a step at the start frame).
-    thickness_deviation_frac : ``(measured thickness - tt) / tt``.
-    status, message : outcome of problem 1.
+    initial : InitialConditions
+        The start frame's initial conditions.
+    from_frame : int
+        Start position in the series.
+    time_s : ndarray
+        Frame times, seconds.
+    x_m, x0_m : ndarray
+        Insertion displacement and fibre shortening derived from the measured pennation, m
+        (NaN before the start frame).
+    x_smoothed_m : ndarray
+        The smoothing spline of ``x`` fed to problem 1, m.
+    p_n : ndarray
+        The internal force ``P(t)``, N.
+    step_force_n : float
+        Median of ``P`` over the frames after the start, N.
+    f_ext_n : float
+        External force assumed (a step at the start frame), N.
+    thickness_deviation_frac : ndarray
+        ``(measured thickness - tt) / tt``.
+    status, message : str
+        Outcome of problem 1 (``status`` ``"ok"`` or why the run stopped early).
 
     Examples
     --------
@@ -88,13 +99,36 @@ class ForceEstimate:
 
     @property
     def thickness_max_abs_deviation_pct(self) -> float:
+        """Largest ``|thickness_deviation_frac|`` from the start frame on, percent (NaN: none)."""
         v = np.abs(self.thickness_deviation_frac[self.from_frame:])
         v = v[np.isfinite(v)]
         return float(100 * v.max()) if v.size else float("nan")
 
 
 def kinematics_from_pennation(alpha_rad, ic: InitialConditions) -> tuple[np.ndarray, np.ndarray]:
-    """``(x, x0)`` from pennation by the fixed-thickness geometry (module docstring)."""
+    """``(x, x0)`` from pennation by the fixed-thickness geometry (module docstring).
+
+    Parameters
+    ----------
+    alpha_rad : array_like, shape (n,)
+        Pennation angle of each frame.
+    ic : InitialConditions
+        The start: ``alpha_p0``, ``tt`` and ``l0``.
+
+    Returns
+    -------
+    x_m, x0_m : ndarray, shape (n,)
+        Insertion displacement and fibre shortening, m (positive = shortening); NaN where the
+        angle lies outside (0, pi/2).
+
+    Examples
+    --------
+    >>> from pennaview.coupling.initial import initial_conditions_from_values
+    >>> ic = initial_conditions_from_values(pennation_rad=math.radians(20.0), thickness_m=0.02)
+    >>> x, x0 = kinematics_from_pennation(np.radians([20.0, 25.0, 95.0]), ic)
+    >>> [round(float(v), 5) for v in x[:2]], [round(float(v), 5) for v in x0[:2]], bool(np.isnan(x[2]))
+    ([0.0, 0.01206], [0.0, 0.01115], True)
+    """
     a = np.asarray(alpha_rad, dtype=float)
     with np.errstate(invalid="ignore", divide="ignore"):
         x = ic.l0_m * math.cos(ic.alpha_p0_rad) - ic.tt_m / np.tan(a)
@@ -118,13 +152,18 @@ def estimate_force(
 
     Parameters
     ----------
-    series : one measured region (problem 1 is defined for the unipennate WW model: a bipennate
+    series : MeasuredSeries
+        One measured region (problem 1 is defined for the unipennate WW model: a bipennate
         insertion cannot split one motion into two forces).
-    model : ``ww-uni``.
-    f_ext_n : the external force, a step at the start frame, N.
-    from_frame : start frame position; its measurement gives ``alpha_p0``, ``tt`` and ``l0``.
-    model_params : overrides of Table 1's mechanical parameters.
-    smoothing : the smoothing spline's ``lam`` (seconds**3 units of
+    model : {'ww-uni'}
+    f_ext_n : float
+        The external force, a step at the start frame, N.
+    from_frame : int
+        Start frame position; its measurement gives ``alpha_p0``, ``tt`` and ``l0``.
+    model_params : dict, optional
+        Overrides of Table 1's mechanical parameters.
+    smoothing : float, optional
+        The smoothing spline's ``lam`` (seconds**3 units of
         :func:`~scipy.interpolate.make_smoothing_spline`); default chosen by cross-validation.
 
     Returns

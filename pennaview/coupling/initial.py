@@ -52,12 +52,18 @@ class InitialConditions:
 
     Attributes
     ----------
-    alpha_p0_rad : initial pennation angle (the measured pennation).
-    tt_m : constant muscle thickness (the measured thickness).
-    l0_m : initial fibre length ``tt / sin(alpha_p0)`` (what the model's geometry requires).
-    fascicle_length_measured_m : the measured fascicle length, or None when it was not measured.
-    fascicle_length_diff_m : ``measured - l0``, or None.
-    mm_per_px : the scale used.
+    alpha_p0_rad : float
+        Initial pennation angle (the measured pennation).
+    tt_m : float
+        Constant muscle thickness (the measured thickness).
+    l0_m : float
+        Initial fibre length ``tt / sin(alpha_p0)`` (what the model's geometry requires).
+    fascicle_length_measured_m : float or None
+        The measured fascicle length; None when it was not measured.
+    fascicle_length_diff_m : float or None
+        ``measured - l0``.
+    mm_per_px : float
+        The scale used (NaN when the values were given in SI units).
 
     Examples
     --------
@@ -75,10 +81,18 @@ class InitialConditions:
 
     @property
     def alpha_p0_deg(self) -> float:
+        """:attr:`alpha_p0_rad` in degrees."""
         return math.degrees(self.alpha_p0_rad)
 
     def to_dict(self) -> dict:
-        """The ``initial`` object of ``compare --json`` plus the measured fascicle length."""
+        """The ``initial`` object of ``compare --json`` plus the measured fascicle length.
+
+        Returns
+        -------
+        dict
+            ``alpha_p0_deg`` (4 decimals), ``l0_m``, ``tt_m``, ``fascicle_length_measured_m``,
+            ``fascicle_length_diff_m`` (7 decimals, None when not measured) and ``mm_per_px``.
+        """
         return {
             "alpha_p0_deg": round(self.alpha_p0_deg, 4),
             "l0_m": round(self.l0_m, 7),
@@ -97,8 +111,20 @@ def resolve_scale(mm_per_px: float | None, found_mm_per_px: float | None = None,
                   why: str | None = None) -> float:
     """The scale to use: the given one, else the one the file carries, else an error.
 
-    ``why`` (for example the reason the screenshot's ruler could not be read) goes into the
-    error's message.
+    Parameters
+    ----------
+    mm_per_px : float or None
+        The scale the user gave; wins.
+    found_mm_per_px : float or None
+        The scale the file (or its ruler) carries.
+    why : str, optional
+        Why none was found (for example the reason the screenshot's ruler could not be
+        read), for the error's message.
+
+    Returns
+    -------
+    float
+        mm per pixel.
 
     Raises
     ------
@@ -128,10 +154,31 @@ def initial_conditions_from_values(
 ) -> InitialConditions:
     """The mapping itself, from values already in SI units (see module docstring).
 
+    Parameters
+    ----------
+    pennation_rad : float
+        Measured pennation angle, in (0, pi/2).
+    thickness_m : float
+        Measured thickness, positive.
+    fascicle_length_m : float, optional
+        Measured fascicle length, kept beside the derived ``l0``.
+    mm_per_px : float
+        The scale the values were measured with, recorded only.
+
+    Returns
+    -------
+    InitialConditions
+
     Raises
     ------
     MeasurementError
         When the pennation lies outside (0, 90) degrees or the thickness is not positive.
+
+    Examples
+    --------
+    >>> ic = initial_conditions_from_values(pennation_rad=math.radians(30.0), thickness_m=0.02)
+    >>> round(ic.l0_m, 6), ic.fascicle_length_diff_m
+    (0.04, None)
     """
     if pennation_rad is None or not (math.isfinite(pennation_rad) and 0.0 < pennation_rad < math.pi / 2):
         shown = None if pennation_rad is None else round(math.degrees(pennation_rad), 3)

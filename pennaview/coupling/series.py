@@ -29,16 +29,25 @@ class MeasuredSeries:
 
     Attributes
     ----------
-    frame : ``(n,)`` int, frame numbers in the source.
-    time_s : ``(n,)`` frame times.
-    pennation_rad : ``(n,)`` pennation (fascicle against deep aponeurosis).
-    thickness_m, fascicle_length_m : ``(n,)`` metres.
-    warnings : per frame, a tuple of strings.
-    mm_per_px : scale used.
-    roi : the region measured (None when unknown).
-    tracked : whether the values are the temporally smoothed (tracked) ones.
-    run_warnings : the run's own warnings (an ``--fps`` the source's timing overrides, a
-        truncated source), also appended to the last frame's.
+    frame : ndarray of int, shape (n,)
+        Frame numbers in the source.
+    time_s : ndarray, shape (n,)
+        Frame times, seconds.
+    pennation_rad : ndarray, shape (n,)
+        Pennation (fascicle against deep aponeurosis).
+    thickness_m, fascicle_length_m : ndarray, shape (n,)
+        Metres.
+    warnings : tuple of tuple of str
+        Per frame, its warnings.
+    mm_per_px : float
+        Scale used (NaN when the series was given in mm).
+    roi : Roi or None
+        The region measured (None when unknown).
+    tracked : bool
+        Whether the values are the temporally smoothed (tracked) ones.
+    run_warnings : tuple of str
+        The run's own warnings (an ``--fps`` the source's timing overrides, a truncated
+        source), also appended to the last frame's.
     direction : :class:`pennaview.cine.direction.LoopDirection` or None
         The one fascicle direction the frames were measured with, and how it was decided.
     scale_source : {'given', 'dicom', 'file', 'ruler'} or None
@@ -68,6 +77,7 @@ class MeasuredSeries:
 
     @property
     def n_frames(self) -> int:
+        """Number of frames, ``n``."""
         return int(self.time_s.size)
 
     @classmethod
@@ -76,8 +86,29 @@ class MeasuredSeries:
                     roi: Roi | None = None, tracked: bool = False) -> "MeasuredSeries":
         """Build a series from degrees and millimetres (``None`` entries become NaN).
 
-        Without ``fascicle_length_mm`` the fixed-thickness length ``thickness / sin(pennation)``
-        is used.
+        Parameters
+        ----------
+        time_s : array_like, shape (n,)
+            Frame times, seconds, strictly increasing.
+        pennation_deg, thickness_mm : array_like, shape (n,)
+            Pennation (degrees) and thickness (mm) of each frame.
+        fascicle_length_mm : array_like, shape (n,), optional
+            Default: the fixed-thickness length ``thickness / sin(pennation)``.
+        frame : array_like of int, shape (n,), optional
+            Frame numbers (default ``0..n-1``).
+        warnings : sequence of sequence of str, optional
+            Each frame's warnings.
+        mm_per_px, roi, tracked
+            As the attributes.
+
+        Returns
+        -------
+        MeasuredSeries
+
+        Raises
+        ------
+        ValueError
+            A per-frame argument of another length than ``time_s``, or times not increasing.
         """
         t = _arr(time_s)
         n = t.size
@@ -114,15 +145,22 @@ def measure_series(
 
     Parameters
     ----------
-    path : video, multi-frame DICOM, TIFF stack or folder of frames, or a loop in memory, an
+    path : path-like or ndarray
+        Video, multi-frame DICOM, TIFF stack or folder of frames, or a loop in memory, an
         array ``(frames, rows, cols)`` (with ``fps_hz``).
-    roi : region measured in every frame (default: the field found on the first frame).
-    fps_hz : frame rate when the source records none.
-    mm_per_px : pixel size; default the source's own. One of them is required.
-    tracked : smooth each series over time (robust Kalman/RTS, :mod:`pennaview.cine.tracking`);
+    roi : Roi or str, optional
+        Region measured in every frame (default: the field found on the first frame).
+    fps_hz : float, optional
+        Frame rate when the source records none.
+    mm_per_px : float, optional
+        Pixel size; default the source's own (or the first frame's depth ruler). One of them
+        is required.
+    tracked : bool
+        Smooth each series over time (robust Kalman/RTS, :mod:`pennaview.cine.tracking`);
         ``False`` keeps the single-frame values.
-    workers : processes measuring frames (1: in this process; more processes are forked, which
-        can hang if this process has already run OpenCV, so 1 is the safe default).
+    workers : int
+        Processes measuring frames (1: in this process; more processes are forked, which can
+        hang if this process has already run OpenCV, so 1 is the safe default).
     rise : {'right', 'left'}, optional
         The fascicles' direction when known (``--rise``); default: one direction for the loop,
         decided as ``pennaview cine`` decides it.

@@ -40,11 +40,14 @@ class ImageStart:
 
     Attributes
     ----------
-    model : the model (Table 1 mechanics, the image's geometry).
-    initial : one :class:`InitialConditions` per part.
-    measurements : the measurement of each region (without fascicle segments: ``segments_px``
-        is empty).
-    source : the image path (and frame).
+    model : model
+        The model (Table 1 mechanics, the image's geometry).
+    initial : tuple of InitialConditions
+        One per part.
+    measurements : tuple of Measurement
+        The measurement of each region (without fascicle segments: ``segments_px`` is empty).
+    source : str
+        The image path (and ``[frame]``), ``"array"`` for an array.
 
     Examples
     --------
@@ -64,7 +67,14 @@ class ImageStart:
     source: str = ""
 
     def to_dict(self) -> dict:
-        """Initial conditions for ``simulate --json`` (``initial``: one object, or a list of two)."""
+        """Initial conditions for ``simulate --json``.
+
+        Returns
+        -------
+        dict
+            ``source``; ``initial``: :meth:`InitialConditions.to_dict`, one object or a list
+            of two (bipennate); ``scale_source`` of the first measurement.
+        """
         d = [ic.to_dict() for ic in self.initial]
         scale_source = self.measurements[0].scale_source if self.measurements else None
         return {"source": self.source, "initial": d[0] if len(d) == 1 else d, "scale_source": scale_source}
@@ -89,13 +99,20 @@ def from_image(
 
     Parameters
     ----------
-    path : an image file (PNG, JPEG, BMP, TIFF, DICOM, ...), an :class:`~pennaview.types.Image`
+    path : path-like, Image or ndarray
+        An image file (PNG, JPEG, BMP, TIFF, DICOM, ...), an :class:`~pennaview.types.Image`
         (``pennaview.load_image``; its scale is used) or a 2-D array of grey levels.
-    roi : region ``x,y,w,h`` (default: the ultrasound field); a bipennate model takes two.
-    frame : frame of a multi-frame file.
-    mm_per_px : pixel size; default the file's own (DICOM tags). Required one way or the other.
-    model : model kind.
-    model_params : overrides of Table 1's mechanical parameters.
+    roi : Roi or str, or a sequence of two, optional
+        Region ``x,y,w,h`` (default: the ultrasound field); a bipennate model takes two.
+    frame : int, optional
+        Frame of a multi-frame file.
+    mm_per_px : float, optional
+        Pixel size; default the file's own (DICOM tags) or the screenshot's depth ruler.
+        Required one way or the other.
+    model : ModelKind or str
+        One of :data:`~pennaview.coupling.engine.STARTABLE`.
+    model_params : dict, optional
+        Overrides of Table 1's mechanical parameters.
 
     Raises
     ------
