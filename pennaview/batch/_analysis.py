@@ -41,6 +41,22 @@ def classify(path: Path) -> tuple[InputKind, Image | None]:
 
     A folder is a folder of frames; a video is a loop; a DICOM or TIFF is a loop when it holds
     more than one frame; everything else is read as a still (and fails there if it is none).
+
+    Parameters
+    ----------
+    path : Path
+        An existing file or folder.
+
+    Returns
+    -------
+    kind : InputKind
+    image : Image or None
+        The still, loaded; None for a loop.
+
+    Raises
+    ------
+    ImageReadError, UnsupportedFormatError
+        A file that is neither a loop nor a readable still.
     """
     from pennaview.io.reader import load_image, sniff_file
     from pennaview.io.sniff import Format
@@ -60,8 +76,30 @@ def analyse_still(path: Path, params: Params, *, image: Image | None = None, ove
                   overlay_writer=None) -> tuple[dict, FrameSummary]:
     """Measure one still: the ``pennaview angle --json`` object and its one-frame summary.
 
-    With ``overlay`` and ``overlay_writer``, ``overlay_writer(overlay, pixels, measurement)``
-    draws the overlay picture too (the only case that needs the fascicle segments).
+    Parameters
+    ----------
+    path : Path
+    params : Params
+        Region, scale and direction (a given scale wins over the file's and the ruler's).
+    image : Image, optional
+        The still already loaded (:func:`classify`); else it is loaded from ``path``.
+    overlay : Path, optional
+        Where the overlay picture goes.
+    overlay_writer : callable, optional
+        ``overlay_writer(overlay, pixels, measurement)``; with ``overlay``, draws the overlay
+        picture too (the only case that needs the fascicle segments).
+
+    Returns
+    -------
+    obj : dict
+        :meth:`Measurement.to_dict`, the scale's warnings added to ``warnings``.
+    summary : FrameSummary
+        Of that one frame.
+
+    Raises
+    ------
+    ImageReadError, UnsupportedFormatError, RoiError
+        Unreadable input or a bad region.
     """
     from pennaview.io.reader import load_image
     from pennaview.measurement import measure
@@ -84,6 +122,28 @@ def analyse_cine_to_csv(path: Path, params: Params, target: Path, *, workers: in
 
     The CSV is built under a hidden temporary name beside ``target`` and moved onto it only
     when complete, so ``target`` is never a partial table (a failed run leaves it as it was).
+
+    Parameters
+    ----------
+    path : Path
+        The loop.
+    params : Params
+    target : Path
+        ``DIR/<name>.csv``.
+    workers : int
+        Processes the cine analysis may use.
+
+    Returns
+    -------
+    FrameSummary
+        Of the frames in the CSV.
+
+    Raises
+    ------
+    ValueError
+        No frame could be read.
+    TimingError, ImageReadError, UnsupportedFormatError, RoiError
+        From the cine analysis.
     """
     from pennaview.cine.run import write_cine_csv
     from pennaview.cine.table import part_path

@@ -19,6 +19,11 @@ __all__ = ["DaskUnavailableError", "run_dask"]
 class DaskUnavailableError(PennaviewError, ImportError):
     """``--scheduler`` was given but ``dask[distributed]`` is not installed.
 
+    Parameters
+    ----------
+    message : str
+        What is missing and how to install it.
+
     Examples
     --------
     It is both a :class:`~pennaview.errors.PennaviewError` and an :class:`ImportError`:
@@ -33,6 +38,14 @@ def run_dask(jobs: Sequence[Job], scheduler: str, emit: Callable[[int, JobResult
     """Submit every job to the cluster at ``scheduler``; ``emit(index, result)`` as each ends.
 
     A task whose workers keep dying (Dask retries it elsewhere first) becomes an error row.
+
+    Parameters
+    ----------
+    jobs : sequence of Job
+    scheduler : str
+        The scheduler's address (``tcp://host:8786``).
+    emit : callable
+        ``emit(index, result)``, called in this process as each job ends, in any order.
 
     Raises
     ------

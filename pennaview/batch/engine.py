@@ -74,6 +74,7 @@ class Progress:
 
     @property
     def frames_per_s(self) -> float:
+        """Frames analysed per second of the run so far (0 before any time has passed)."""
         return self.frames / self.elapsed_s if self.elapsed_s > 0 else 0.0
 
 
@@ -108,6 +109,16 @@ class BatchReport:
     elapsed_s: float
 
     def count(self, status: Status) -> int:
+        """How many inputs ended with ``status``.
+
+        Parameters
+        ----------
+        status : Status
+
+        Returns
+        -------
+        int
+        """
         return sum(r.status is status for r in self.results)
 
     @property

@@ -75,8 +75,14 @@ class Params:
             raise ValueError(f"`rise` must be right or left, got {self.rise!r}")
 
     def to_dict(self) -> dict:
-        """JSON-ready values, as recorded in the provenance (``rise`` only when given, so the
-        records of earlier versions stay up to date)."""
+        """JSON-ready values, as recorded in the provenance.
+
+        Returns
+        -------
+        dict
+            ``roi`` (``[x, y, w, h]`` or None), ``fps_hz``, ``mm_per_px``, and ``rise`` only
+            when given (so the records of earlier versions stay up to date).
+        """
         d = {
             "roi": None if self.roi is None else self.roi.as_list(),
             "fps_hz": None if self.fps_hz is None else float(self.fps_hz),
@@ -178,11 +184,24 @@ class JobResult:
 
     @classmethod
     def failed(cls, job: "Job", message: str) -> "JobResult":
-        """The error row of a job that could not run to its end (its message on one line)."""
+        """The error row of a job that could not run to its end.
+
+        Parameters
+        ----------
+        job : Job
+        message : str
+            Why; put on one line.
+
+        Returns
+        -------
+        JobResult
+            Status ``error``.
+        """
         return cls(input=job.input, name=job.name, status=Status.ERROR, error=" ".join(message.split()))
 
     @property
     def frames(self) -> int:
+        """Frames in the result (0 without a summary)."""
         return 0 if self.summary is None else self.summary.frames
 
     @property
@@ -191,7 +210,13 @@ class JobResult:
         return self.status is Status.OK
 
     def to_row(self) -> dict:
-        """The ``summary.csv`` row: contract columns, statistics, then ``warnings``."""
+        """The ``summary.csv`` row: contract columns, statistics, then ``warnings``.
+
+        Returns
+        -------
+        dict of str to str or int
+            Column -> cell; empty cells where the input has no summary.
+        """
         s = self.summary
         row = {
             "input": self.input,
@@ -253,7 +278,23 @@ def run_job(job: Job) -> JobResult:
 
 
 def one_line(exc: BaseException) -> str:
-    """An exception as one line; unexpected kinds keep their type name for the bug report."""
+    """An exception as one line; unexpected kinds keep their type name for the bug report.
+
+    Parameters
+    ----------
+    exc : BaseException
+
+    Returns
+    -------
+    str
+        The message with its whitespace collapsed; prefixed with the type's name unless the
+        exception is a :class:`~pennaview.errors.PennaviewError` or an :class:`OSError`.
+
+    Examples
+    --------
+    >>> one_line(FileNotFoundError("no such file:\\n a.png")), one_line(KeyError("x"))
+    ('no such file: a.png', "KeyError: 'x'")
+    """
     text = " ".join(str(exc).split())
     if isinstance(exc, (PennaviewError, OSError)) and text:
         return text

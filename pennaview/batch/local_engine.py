@@ -49,6 +49,15 @@ def run_local(jobs: Sequence[Job], workers: int, emit: Callable[[int, JobResult]
     waits for this process to hand it the next), and a pool that breaks names its suspects:
     the jobs then in flight. A lone suspect is the culprit; several are rerun one at a time
     in a fresh pool, and the one that crashes again alone gets the error.
+
+    Parameters
+    ----------
+    jobs : sequence of Job
+    workers : int
+        Worker processes.
+    emit : callable
+        ``emit(index, result)``, called in this process as each job ends, in any order; a
+        crashed job's result is an error row.
     """
     pending = collections.deque(range(len(jobs)))
     suspects: set[int] = set()

@@ -77,7 +77,24 @@ def safe_stem(path: str | os.PathLike) -> str:
 
 
 def path_hash(path: str | os.PathLike, chars: int = _HASH_CHARS) -> str:
-    """First ``chars`` hex digits of the sha256 of the input's resolved path."""
+    """First ``chars`` hex digits of the sha256 of the input's resolved path.
+
+    Parameters
+    ----------
+    path : path-like
+        Resolved (absolute, symbolic links followed) before hashing.
+    chars : int
+        Hex digits kept.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> len(path_hash("a/loop.avi")), path_hash("a/loop.avi") == path_hash("a/../a/loop.avi")
+    (8, True)
+    """
     resolved = os.fsencode(Path(path).resolve())
     return hashlib.sha256(resolved).hexdigest()[:chars]
 

@@ -32,7 +32,22 @@ _CHUNK = 1 << 20
 
 
 def sha256_file(path: str | os.PathLike) -> str:
-    """Hex sha256 of a file's bytes, read in 1 MiB chunks (memory stays flat for any size)."""
+    """Hex sha256 of a file's bytes, read in 1 MiB chunks (memory stays flat for any size).
+
+    Parameters
+    ----------
+    path : path-like
+
+    Returns
+    -------
+    str
+        64 hex digits.
+
+    Raises
+    ------
+    OSError
+        The file cannot be read.
+    """
     h = hashlib.sha256()
     with open(path, "rb") as f:
         for chunk in iter(lambda: f.read(_CHUNK), b""):
@@ -46,6 +61,21 @@ def sha256_input(path: str | os.PathLike) -> str:
     For a folder, the regular, non-hidden files directly inside it count, in name order,
     each as its name, its size and its bytes, so renaming, adding or editing a frame changes
     the hash.
+
+    Parameters
+    ----------
+    path : path-like
+        A file, or a folder of frames.
+
+    Returns
+    -------
+    str
+        64 hex digits; a file's equals :func:`sha256_file`.
+
+    Raises
+    ------
+    OSError
+        A file cannot be read.
 
     Examples
     --------
@@ -68,22 +98,73 @@ def sha256_input(path: str | os.PathLike) -> str:
 
 
 def still_result_path(out_dir: str | os.PathLike, name: str) -> Path:
-    """``DIR/<name>.json``."""
+    """A still's result, ``DIR/<name>.json``.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        The batch's output folder, ``DIR``.
+    name : str
+        The input's result name.
+
+    Returns
+    -------
+    Path
+
+    Examples
+    --------
+    >>> still_result_path("out", "a").as_posix(), cine_result_path("out", "a").as_posix()
+    ('out/a.json', 'out/a.csv')
+    >>> cine_record_path("out", "a").as_posix(), overlay_path("out", "a").as_posix()
+    ('out/a.provenance.json', 'out/a.overlay.png')
+    """
     return Path(out_dir) / f"{name}.json"
 
 
 def cine_result_path(out_dir: str | os.PathLike, name: str) -> Path:
-    """``DIR/<name>.csv``."""
+    """A cine input's result, ``DIR/<name>.csv``.
+
+    Parameters
+    ----------
+    out_dir : path-like
+    name : str
+
+    Returns
+    -------
+    Path
+    """
     return Path(out_dir) / f"{name}.csv"
 
 
 def overlay_path(out_dir: str | os.PathLike, name: str) -> Path:
-    """A still's overlay picture (``batch --overlays``): ``DIR/<name>.overlay.png``."""
+    """A still's overlay picture (``batch --overlays``): ``DIR/<name>.overlay.png``.
+
+    Parameters
+    ----------
+    out_dir : path-like
+    name : str
+
+    Returns
+    -------
+    Path
+    """
     return Path(out_dir) / f"{name}.overlay.png"
 
 
 def cine_record_path(out_dir: str | os.PathLike, name: str) -> Path:
-    """``DIR/<name>.provenance.json`` (names never hold a dot, so this is no result's name)."""
+    """A cine result's record, ``DIR/<name>.provenance.json``.
+
+    Result names never hold a dot, so this is no other input's result.
+
+    Parameters
+    ----------
+    out_dir : path-like
+    name : str
+
+    Returns
+    -------
+    Path
+    """
     return Path(out_dir) / f"{name}.provenance.json"
 
 

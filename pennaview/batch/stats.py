@@ -71,7 +71,13 @@ class FrameSummary:
     fascicles_rise: str = ""
 
     def to_dict(self) -> dict:
-        """JSON-ready, as recorded in a result's provenance."""
+        """JSON-ready, as recorded in a result's provenance.
+
+        Returns
+        -------
+        dict
+            The attributes by name (``stats`` copied).
+        """
         return {
             "frames": self.frames,
             "unmeasured_frames": self.unmeasured_frames,
@@ -82,7 +88,19 @@ class FrameSummary:
 
     @classmethod
     def from_dict(cls, d: Mapping) -> "FrameSummary":
-        """The inverse of :meth:`to_dict` (keys a record of an older version lacks are empty)."""
+        """The inverse of :meth:`to_dict` (keys a record of an older version lacks are empty).
+
+        Parameters
+        ----------
+        d : mapping
+            With ``frames`` and ``unmeasured_frames``; ``stats``, ``warnings`` and
+            ``fascicles_rise`` optional.
+
+        Returns
+        -------
+        FrameSummary
+            ``stats`` holds every :data:`STAT_COLUMNS` key (None where ``d`` lacks it).
+        """
         stats = {k: d.get("stats", {}).get(k) for k in STAT_COLUMNS}
         return cls(int(d["frames"]), int(d["unmeasured_frames"]), stats, str(d.get("warnings", "")),
                    str(d.get("fascicles_rise", "")))
@@ -139,6 +157,16 @@ def summarise_frames(frames: Iterable[Mapping], *, warning_key: str = "warnings"
 
 def rise_text(counts: Mapping[str, int]) -> str:
     """The direction of an input's frames: one word when they agree, counts when not.
+
+    Parameters
+    ----------
+    counts : mapping of str to int
+        Frames per direction (``"right"``, ``"left"``).
+
+    Returns
+    -------
+    str
+        Most frequent first; ``""`` when no frame counts.
 
     Examples
     --------
