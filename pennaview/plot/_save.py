@@ -28,6 +28,20 @@ def figure_format(path: str | os.PathLike) -> str:
 
     A path without a suffix is a PNG.
 
+    Parameters
+    ----------
+    path : path-like
+        Its suffix (any case) chooses the format.
+
+    Returns
+    -------
+    {'png', 'pdf', 'svg', 'jpg', 'jpeg'}
+
+    Raises
+    ------
+    ValueError
+        Any other suffix.
+
     Examples
     --------
     >>> figure_format("run.SVG"), figure_format("run")
@@ -42,6 +56,18 @@ def figure_format(path: str | os.PathLike) -> str:
 
 def encode_figure(fig, fmt: str = "png", *, dpi: int = 110) -> bytes:
     """Render the matplotlib ``Figure`` ``fig`` in format ``fmt``; return the file's bytes.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    fmt : str
+        A format of :func:`figure_format` (``jpg`` is written as JPEG).
+    dpi : int
+        Resolution of raster formats, dots per inch.
+
+    Returns
+    -------
+    bytes
 
     Examples
     --------

@@ -106,6 +106,27 @@ def _cine_figure(series: CineSeries, tracked: TrackedSeries | None, *, title: st
 
 def plot_cine(series: CineSeries, tracked: TrackedSeries | None, path: str | os.PathLike, *,
               title: str = "") -> Path:
-    """Write the figure of :func:`render_cine` to ``path`` atomically (format from the suffix,
-    see :func:`~pennaview.plot.save_figure`)."""
+    """Write the figure of :func:`render_cine` to ``path`` atomically, in the format of its suffix.
+
+    Parameters
+    ----------
+    series : CineSeries
+        Raw per-frame values and times.
+    tracked : TrackedSeries or None
+        Tracked values (``None``: raw only).
+    path : path-like
+        ``.png`` (also no suffix), ``.pdf``, ``.svg``, ``.jpg`` or ``.jpeg``
+        (:func:`~pennaview.plot.save_figure`).
+    title : str
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        An unsupported suffix (no file is written).
+    """
     return save_figure(_cine_figure(series, tracked, title=title), path, dpi=110)

@@ -28,7 +28,25 @@ _PREDICTED = "#d62728"
 
 
 def render_compare_figure(comparison, *, force=None, title: str | None = None):
-    """A matplotlib ``Figure`` with one panel per quantity (3, or 4 with ``force``)."""
+    """A matplotlib ``Figure`` with one panel per quantity (3, or 4 with ``force``).
+
+    Pennation, fascicle length and thickness, measured (dots) against predicted (lines, the
+    dense model curve when the comparison has one); a bipennate model's parts are drawn
+    solid (left) and dashed (right). A grey line marks the start frame.
+
+    Parameters
+    ----------
+    comparison : Comparison
+        From :func:`pennaview.coupling.compare`.
+    force : ForceEstimate, optional
+        Adds the panel of ``P(t)`` and its step estimate.
+    title : str, optional
+        Default: the model, start frame and loads; the pennation MAE is appended either way.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     from matplotlib.figure import Figure
 
     c = comparison
@@ -82,6 +100,21 @@ def _model_curve(c, i: int):
 
 
 def write_compare_plot(path: str | os.PathLike, comparison, *, force=None, title: str | None = None) -> None:
-    """Write :func:`render_compare_figure` to ``path`` atomically, in the format of its suffix
-    (``.png``, ``.pdf``, ``.svg``; see :func:`~pennaview.plot.save_figure`)."""
+    """Write :func:`render_compare_figure` to ``path`` atomically, in the format of its suffix.
+
+    Parameters
+    ----------
+    path : path-like
+        ``.png`` (also no suffix), ``.pdf``, ``.svg``, ``.jpg`` or ``.jpeg``
+        (:func:`~pennaview.plot.save_figure`).
+    comparison : Comparison
+    force : ForceEstimate, optional
+    title : str, optional
+        As for :func:`render_compare_figure`.
+
+    Raises
+    ------
+    ValueError
+        An unsupported suffix (no file is written).
+    """
     save_figure(render_compare_figure(comparison, force=force, title=title), path, dpi=110)

@@ -13,11 +13,29 @@ __all__ = ["plot_simulation"]
 
 
 def plot_simulation(res, path: str | Path, *, dpi: int = 110) -> Path:
-    """Write a figure of ``res`` (a ``SimulationResult``): displacements, stiffness, pennation,
-    and for the Hill-Zajac model ``F_m``, ``F_CE`` and ``Act`` (Fig. 8).
+    """Write a figure of a simulation: displacements, stiffness, pennation (and Fig. 8's panels).
 
-    The file is written atomically, in the format of the suffix of ``path`` (``.png``, ``.pdf``,
-    ``.svg``; see :func:`~pennaview.plot.save_figure`); returns ``path``.
+    For the Hill-Zajac model ``F_m``, ``F_CE`` and ``Act`` are drawn too (Fig. 8).
+
+    Parameters
+    ----------
+    res : SimulationResult
+        From :func:`pennaview.models.simulate`.
+    path : path-like
+        Written atomically in the format of its suffix: ``.png`` (also no suffix), ``.pdf``,
+        ``.svg``, ``.jpg`` or ``.jpeg`` (:func:`~pennaview.plot.save_figure`).
+    dpi : int
+        Resolution of raster formats, dots per inch.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        An unsupported suffix (no file is written).
 
     Examples
     --------

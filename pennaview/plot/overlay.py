@@ -52,7 +52,18 @@ _FONT = cv2.FONT_HERSHEY_SIMPLEX
 class OverlayValues:
     """Values shown in the strip instead of the measurement's own (a cine frame's tracked ones).
 
-    Lengths in pixels and millimetres (None or NaN when not known), angles in degrees.
+    A value left None is the measurement's own; NaN shows as ``n/a``.
+
+    Attributes
+    ----------
+    fascicle_angle_deg, pennation_angle_deg : float or None
+        Degrees.
+    thickness_px, fascicle_length_px : float or None
+        Pixels.
+    thickness_mm, fascicle_length_mm : float or None
+        Millimetres (shown instead of the pixels when finite).
+    heading : str
+        Put before the first line (``"frame 12  t = 0.400 s  tracked:"``, say).
     """
 
     fascicle_angle_deg: float | None = None
@@ -66,7 +77,15 @@ class OverlayValues:
 
 @dataclass(frozen=True)
 class Predicted:
-    """A model's predicted fascicle for the same frame: pennation (degrees) and length (mm)."""
+    """A model's predicted fascicle for the same frame.
+
+    Attributes
+    ----------
+    pennation_angle_deg : float or None
+        Against the measured deep aponeurosis, degrees; None or NaN draws no line.
+    fascicle_length_mm : float or None
+        Its length; without it (or without a scale) the line is as long as the measured one.
+    """
 
     pennation_angle_deg: float | None
     fascicle_length_mm: float | None = None
@@ -74,6 +93,20 @@ class Predicted:
 
 def overlay_format(path: str | os.PathLike) -> str:
     """The image suffix OpenCV encodes for an overlay path (``.png`` or ``.jpg``), or ValueError.
+
+    Parameters
+    ----------
+    path : path-like
+        Ending in ``.png``, ``.jpg`` or ``.jpeg`` (any case).
+
+    Returns
+    -------
+    {'.png', '.jpg'}
+
+    Raises
+    ------
+    ValueError
+        Any other ending.
 
     Examples
     --------
@@ -97,7 +130,30 @@ def _font_scale(cols: int) -> float:
 
 
 def strip_lines(m: Measurement, values: OverlayValues | None = None, predicted: Predicted | None = None) -> list[tuple[str, tuple]]:
-    """The strip's text lines, ``(text, BGR colour)``: values, then warnings."""
+    """The strip's text lines, ``(text, BGR colour)``: values, then warnings.
+
+    Parameters
+    ----------
+    m : Measurement
+    values : OverlayValues, optional
+        Shown instead of ``m``'s own (each field left None falls back to ``m``'s).
+    predicted : Predicted, optional
+        Adds the predicted pennation and length.
+
+    Returns
+    -------
+    list of (str, tuple of int)
+        The angles and quality, then the lengths and scale, then one line per warning of
+        ``m``; not yet wrapped to the image's width.
+
+    Examples
+    --------
+    >>> from pennaview.phantom import make_phantom
+    >>> from pennaview.measurement import measure
+    >>> m = measure(make_phantom(seed=1).pixels, mm_per_px=0.1)
+    >>> [text.split()[0] for text, colour in strip_lines(m)[:2]]
+    ['fascicle', 'thickness']
+    """
     d = m.to_dict()
     own = OverlayValues(d["fascicle_angle_deg"], d["pennation_angle_deg"], d["thickness_px"], d["fascicle_length_px"],
                         d["thickness_mm"], d["fascicle_length_mm"])
@@ -182,7 +238,27 @@ def render_overlay(pixels: np.ndarray, m: Measurement, *, values: OverlayValues 
 
 
 def render_message(pixels: np.ndarray, lines: list[str], *, strip_rows: int | None = None) -> np.ndarray:
-    """The image without lines and ``lines`` of text below it (a frame that was not measured)."""
+    """The image without lines and ``lines`` of text below it (a frame that was not measured).
+
+    Parameters
+    ----------
+    pixels : ndarray, shape (rows, cols)
+        Grey, 0..1.
+    lines : list of str
+        The first in the text colour, the rest in the warning colour; wrapped to the width.
+    strip_rows : int, optional
+        Height of the text strip, pixels; default: as tall as the text needs (lines that do
+        not fit are left out).
+
+    Returns
+    -------
+    ndarray, shape (rows + strip, cols, 3), uint8, BGR
+
+    Examples
+    --------
+    >>> render_message(np.zeros((40, 300), np.float32), ["frame 3", "unreadable"], strip_rows=50).shape
+    (90, 300, 3)
+    """
     img = cv2.cvtColor(np.clip(pixels * 255.0, 0, 255).astype(np.uint8), cv2.COLOR_GRAY2BGR)
     cols = img.shape[1]
     scale = _font_scale(cols)
@@ -197,7 +273,22 @@ def render_message(pixels: np.ndarray, lines: list[str], *, strip_rows: int | No
 
 
 def strip_rows_for(cols: int, n_lines: int, with_predicted: bool = False) -> int:
-    """A strip height holding ``n_lines`` text lines and the legend (for frames of one video)."""
+    """A strip height holding ``n_lines`` text lines and the legend (for frames of one video).
+
+    Parameters
+    ----------
+    cols : int
+        Image width, pixels (sets the font size and the legend's rows).
+    n_lines : int
+        Text lines to hold.
+    with_predicted : bool
+        The legend has the predicted fascicle too.
+
+    Returns
+    -------
+    int
+        Pixels.
+    """
     scale = _font_scale(cols)
     step = int(round(26 * scale)) + 6
     items = ["region", "superficial aponeurosis", "deep aponeurosis", "fascicle"]
@@ -206,7 +297,24 @@ def strip_rows_for(cols: int, n_lines: int, with_predicted: bool = False) -> int
 
 
 def encode_overlay(image_bgr: np.ndarray, suffix: str = ".png") -> bytes:
-    """The picture's bytes in the format of ``suffix`` (``.png`` or ``.jpg``)."""
+    """The picture's bytes in the format of ``suffix`` (``.png`` or ``.jpg``).
+
+    Parameters
+    ----------
+    image_bgr : ndarray, shape (rows, cols, 3), uint8
+        From :func:`render_overlay`.
+    suffix : {'.png', '.jpg'}
+        As :func:`overlay_format` gives; JPEG at quality 92.
+
+    Returns
+    -------
+    bytes
+
+    Examples
+    --------
+    >>> encode_overlay(np.zeros((4, 4, 3), np.uint8))[:4]
+    b'\\x89PNG'
+    """
     params = [cv2.IMWRITE_JPEG_QUALITY, 92] if suffix == ".jpg" else []
     ok, buf = cv2.imencode(suffix, image_bgr, params)
     if not ok:  # pragma: no cover - encoding a uint8 BGR array does not fail
@@ -217,8 +325,26 @@ def encode_overlay(image_bgr: np.ndarray, suffix: str = ".png") -> bytes:
 def write_overlay(path: str | os.PathLike, pixels: np.ndarray, m: Measurement, **kwargs) -> Path:
     """Render the overlay and write it atomically, PNG or JPEG after the name's suffix.
 
-    ``kwargs`` go to :func:`render_overlay`. A name of another format is a ValueError and no
-    file is written (:func:`overlay_format`; check it before a long run).
+    Parameters
+    ----------
+    path : path-like
+        ``.png``, ``.jpg`` or ``.jpeg``.
+    pixels : ndarray, shape (rows, cols)
+        Grey, 0..1.
+    m : Measurement
+    **kwargs
+        ``values``, ``predicted``, ``strip_rows`` of :func:`render_overlay`.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        A name of another format; no file is written (:func:`overlay_format`: check it before
+        a long run).
     """
     suffix = overlay_format(path)
     atomic_write_bytes(path, encode_overlay(render_overlay(pixels, m, **kwargs), suffix))

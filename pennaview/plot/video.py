@@ -51,8 +51,21 @@ _DEFAULT_FPS_HZ = 25.0
 
 
 def video_target(path: str | os.PathLike) -> str:
-    """``"video"`` for a ``.mp4``/``.avi`` name, ``"folder"`` for a name without a suffix or an
-    existing folder; anything else a ValueError.
+    """Whether an overlay video's name asks for a video or a folder of PNG frames.
+
+    Parameters
+    ----------
+    path : path-like
+        ``.mp4`` or ``.avi`` (any case): a video; no suffix, or an existing folder: a folder.
+
+    Returns
+    -------
+    {'video', 'folder'}
+
+    Raises
+    ------
+    ValueError
+        Any other suffix.
 
     Examples
     --------
@@ -75,8 +88,21 @@ def video_target(path: str | os.PathLike) -> str:
 class FrameLines:
     """Collects each frame's lines during a cine run (a ``CineProgress``: ``start/step/done``).
 
-    ``inner`` (another progress reporter) is told everything too, so this can sit between a
-    run and its progress line.
+    ``len()`` is the number of frames seen.
+
+    Parameters
+    ----------
+    inner : CineProgress, optional
+        Another progress reporter, told everything too, so this can sit between a run and its
+        progress line.
+
+    Attributes
+    ----------
+    by_index : dict
+        Frame index -> its :class:`Measurement` without segments or evidence features (its
+        warnings the frame's), or, for a frame without one, a tuple of its warnings.
+    times_s : dict
+        Frame index -> its time, seconds (None: unknown).
     """
 
     def __init__(self, inner=None) -> None:
@@ -85,10 +111,23 @@ class FrameLines:
         self.times_s: dict[int, float | None] = {}
 
     def start(self, n_frames: int | None) -> None:
+        """The run started; passed on to ``inner``.
+
+        Parameters
+        ----------
+        n_frames : int or None
+            The frames announced (None: unknown).
+        """
         if self.inner is not None:
             self.inner.start(n_frames)
 
     def step(self, result) -> None:
+        """Keep a frame's lines and time; passed on to ``inner``.
+
+        Parameters
+        ----------
+        result : FrameResult
+        """
         m = result.measurement
         if m is not None:
             # only the geometry and the frame's warnings; the evidence features stay behind
@@ -100,6 +139,7 @@ class FrameLines:
             self.inner.step(result)
 
     def done(self) -> None:
+        """The frames ended; passed on to ``inner``."""
         if self.inner is not None:
             self.inner.done()
 
@@ -112,7 +152,19 @@ class _Failed(tuple):
 
 
 def tracked_values(tracked) -> Callable[[int], OverlayValues | None]:
-    """Per-position values from a :class:`pennaview.cine.series.TrackedSeries` (None: the raw ones)."""
+    """Per-position values from a :class:`pennaview.cine.series.TrackedSeries`.
+
+    Parameters
+    ----------
+    tracked : TrackedSeries or None
+        None: every frame shows its raw values.
+
+    Returns
+    -------
+    callable
+        ``at(position)`` -> :class:`OverlayValues` headed ``tracked:`` (NaN values as None),
+        or None past the series' end or without ``tracked``.
+    """
     if tracked is None:
         return lambda i: None
 
@@ -127,8 +179,22 @@ def tracked_values(tracked) -> Callable[[int], OverlayValues | None]:
 
 
 def comparison_overlays(c):
-    """``(values, predicted)`` per position from a model comparison (``pennaview.coupling.compare``):
-    the measured values compared and the model's prediction for the first part."""
+    """``(values, predicted)`` per position from a model comparison, for the first part.
+
+    Parameters
+    ----------
+    c : Comparison
+        From :func:`pennaview.coupling.compare`.
+
+    Returns
+    -------
+    values : callable
+        ``values(position)`` -> :class:`OverlayValues` headed ``measured:``: the measured
+        pennation, thickness and fascicle length compared (mm); None past the last frame.
+    predicted : callable
+        ``predicted(position)`` -> :class:`Predicted`: the model's pennation and fibre length;
+        None past the last frame.
+    """
     part = c.parts[0]
 
     def fin(a, i, k=1.0):
@@ -154,6 +220,26 @@ class OverlayVideo:
 
     Written under a temporary name beside ``path`` and moved onto it by :meth:`close`; a run
     that fails leaves ``path`` as it was (:meth:`abandon`).
+
+    Parameters
+    ----------
+    path : path-like
+        ``.mp4`` or ``.avi``, or a folder name (:func:`video_target`).
+    fps_hz : float
+        The video's frame rate.
+
+    Attributes
+    ----------
+    path : Path
+    kind : {'video', 'folder'}
+    fps_hz : float
+    frames : int
+        Frames written.
+
+    Raises
+    ------
+    ValueError
+        An unsupported name.
     """
 
     def __init__(self, path: str | os.PathLike, fps_hz: float) -> None:
@@ -172,6 +258,18 @@ class OverlayVideo:
             self._work = self.path.with_name(f".{self.path.stem}.work{self.path.suffix}")
 
     def write(self, bgr: np.ndarray) -> None:
+        """Append a frame; one of another size than the first is resized to it.
+
+        Parameters
+        ----------
+        bgr : ndarray, shape (rows, cols, 3), uint8
+            An overlay (:func:`~pennaview.plot.overlay.render_overlay`).
+
+        Raises
+        ------
+        OSError
+            OpenCV cannot write this video format here.
+        """
         rows, cols = bgr.shape[:2]
         if self._size is None:
             self._size = (cols, rows)
@@ -189,7 +287,13 @@ class OverlayVideo:
         self.frames += 1
 
     def close(self) -> Path:
-        """Finish the file and move it onto ``path``."""
+        """Finish the file and move it onto ``path``.
+
+        Returns
+        -------
+        Path
+            ``path`` (a video without frames is not written).
+        """
         if self._writer is not None:
             self._writer.release()
             self._writer = None
