@@ -60,6 +60,16 @@ OPTION_WORDS = {
 def option_words(message: str) -> str:
     """A library message in the command line's words: `fps_hz` -> `--fps`.
 
+    Parameters
+    ----------
+    message : str
+        Names in backquotes are replaced by their option (:data:`OPTION_WORDS`); other
+        names stay.
+
+    Returns
+    -------
+    str
+
     Examples
     --------
     >>> option_words("`fps_hz` must be a positive number, got -1; `roi` too")

@@ -14,7 +14,28 @@ __all__ = ["parse_roi", "parse_rise", "RISE_HELP", "positive", "figure_name", "o
 
 
 def parse_roi(text: str | None) -> Roi | None:
-    """``"X,Y,W,H"`` -> :class:`Roi` (validated against the image later, by the library)."""
+    """``"X,Y,W,H"`` -> :class:`Roi` (validated against the image later, by the library).
+
+    Parameters
+    ----------
+    text : str or None
+        ``--roi`` as typed.
+
+    Returns
+    -------
+    Roi or None
+        None when not given.
+
+    Raises
+    ------
+    RoiError
+        Not four integers.
+
+    Examples
+    --------
+    >>> parse_roi("10,20,300,200"), parse_roi(None)
+    (Roi(x=10, y=20, w=300, h=200), None)
+    """
     return None if text is None else Roi.parse(text)
 
 
@@ -23,7 +44,27 @@ RISE_HELP = ("Which way the fascicles rise on screen, right or left, when you kn
 
 
 def parse_rise(text: str | None) -> str | None:
-    """``--rise``: ``right``, ``left`` or not given."""
+    """``--rise``: ``right``, ``left`` or not given.
+
+    Parameters
+    ----------
+    text : str or None
+        As typed (any case, spaces around allowed).
+
+    Returns
+    -------
+    {'right', 'left'} or None
+
+    Raises
+    ------
+    typer.BadParameter
+        Anything else.
+
+    Examples
+    --------
+    >>> parse_rise(" Left"), parse_rise(None)
+    ('left', None)
+    """
     if text is None:
         return None
     value = text.strip().lower()
@@ -33,7 +74,29 @@ def parse_rise(text: str | None) -> str | None:
 
 
 def positive(value: float | None, name: str) -> float | None:
-    """Reject a non-positive or non-finite option value, naming the option."""
+    """Reject a non-positive or non-finite option value, naming the option.
+
+    Parameters
+    ----------
+    value : float or None
+    name : str
+        The option as typed (``--fps``).
+
+    Returns
+    -------
+    float or None
+        ``value``.
+
+    Raises
+    ------
+    typer.BadParameter
+        ``value`` not a positive finite number.
+
+    Examples
+    --------
+    >>> positive(30.0, "--fps"), positive(None, "--fps")
+    (30.0, None)
+    """
     if value is not None and not (math.isfinite(value) and value > 0):
         raise typer.BadParameter(f"must be a positive number, got {value}", param_hint=f"'{name}'")
     return value
@@ -44,6 +107,22 @@ def writable(path, option: str):
 
     Missing folders are created when the file is written; a folder that is a file would only
     fail at the end of a long run.
+
+    Parameters
+    ----------
+    path : path-like or None
+    option : str
+        The option as typed, for the message.
+
+    Returns
+    -------
+    path-like or None
+        ``path``.
+
+    Raises
+    ------
+    typer.BadParameter
+        The nearest existing parent of ``path`` is a file.
     """
     if path is not None:
         from pathlib import Path
@@ -58,7 +137,25 @@ def writable(path, option: str):
 
 
 def figure_name(path, option: str = "--plot"):
-    """Check a ``--plot`` name's format before any work (a bad one fails now, not after a run)."""
+    """Check a ``--plot`` name's format before any work (a bad one fails now, not after a run).
+
+    Parameters
+    ----------
+    path : path-like or None
+    option : str
+        The option as typed.
+
+    Returns
+    -------
+    path-like or None
+        ``path``.
+
+    Raises
+    ------
+    typer.BadParameter
+        An unsupported suffix (:func:`pennaview.plot.figure_format`), or not writable
+        (:func:`writable`).
+    """
     if path is not None:
         from pennaview.plot import figure_format  # matplotlib-free, imported only when asked
 
@@ -71,12 +168,46 @@ def figure_name(path, option: str = "--plot"):
 
 
 def overlay_name(path, option: str = "--overlay"):
-    """Check an overlay picture's name (PNG or JPEG) before any work."""
+    """Check an overlay picture's name (PNG or JPEG) before any work.
+
+    Parameters
+    ----------
+    path : path-like or None
+    option : str
+        The option as typed.
+
+    Returns
+    -------
+    path-like or None
+        ``path``.
+
+    Raises
+    ------
+    typer.BadParameter
+        Another format (:func:`pennaview.plot.overlay.overlay_format`), or not writable.
+    """
     return _checked_name(path, option, "pennaview.plot.overlay", "overlay_format")
 
 
 def video_name(path, option: str = "--overlay-video"):
-    """Check an overlay video's name (``.mp4``, ``.avi`` or a folder) before any work."""
+    """Check an overlay video's name (``.mp4``, ``.avi`` or a folder) before any work.
+
+    Parameters
+    ----------
+    path : path-like or None
+    option : str
+        The option as typed.
+
+    Returns
+    -------
+    path-like or None
+        ``path``.
+
+    Raises
+    ------
+    typer.BadParameter
+        Another format (:func:`pennaview.plot.video.video_target`), or not writable.
+    """
     return _checked_name(path, option, "pennaview.plot.video", "video_target")
 
 
@@ -93,12 +224,38 @@ def _checked_name(path, option: str, module: str, check: str):
 
 
 def echo_json(obj) -> None:
-    """Print exactly one JSON object (NaN never appears: ``None`` becomes ``null``)."""
+    """Print exactly one JSON object on stdout, on one line.
+
+    Parameters
+    ----------
+    obj : dict
+        JSON-ready; missing values as ``None`` (``null``).
+
+    Raises
+    ------
+    ValueError
+        A NaN or infinity in ``obj`` (never written as JSON).
+
+    Examples
+    --------
+    >>> echo_json({"a": 1.5, "b": None})
+    {"a": 1.5, "b": null}
+    """
     typer.echo(json.dumps(obj, allow_nan=False))
 
 
 def sig(value, digits: int = 4) -> str:
     """A number for people: ``digits`` significant digits (``n/a`` when missing).
+
+    Parameters
+    ----------
+    value : float, int, sequence of them, None or other
+        A sequence gives its values joined by ``" / "``; a non-number is shown as it is.
+    digits : int
+
+    Returns
+    -------
+    str
 
     Examples
     --------
@@ -119,12 +276,37 @@ def sig(value, digits: int = 4) -> str:
 
 
 def fmt(value: float | None, unit: str, digits: int = 4) -> str:
-    """``12.34 deg`` (``digits`` significant digits) or ``n/a``."""
+    """``12.34 deg`` (``digits`` significant digits) or ``n/a``.
+
+    Parameters
+    ----------
+    value : float or None
+    unit : str
+    digits : int
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> fmt(12.3456, "deg"), fmt(None, "mm")
+    ('12.35 deg', 'n/a')
+    """
     return "n/a" if value is None else f"{sig(value, digits)} {unit}"
 
 
 def scale_words(source: str | None) -> str:
     """Where a scale came from (``scale_source``), in words for the human output.
+
+    Parameters
+    ----------
+    source : str or None
+        ``given``, ``dicom``, ``file``, ``ruler`` or None; anything else is shown as it is.
+
+    Returns
+    -------
+    str
 
     Examples
     --------
@@ -139,6 +321,14 @@ def clock(seconds: float) -> str:
     """A duration as ``m:ss`` or ``h:mm:ss`` (rounded to the second; negative as 0).
 
     A rate of 0 frames per second gives an infinite time left: ``--:--``, not a crash.
+
+    Parameters
+    ----------
+    seconds : float
+
+    Returns
+    -------
+    str
 
     Examples
     --------

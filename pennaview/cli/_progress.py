@@ -29,6 +29,8 @@ class ProgressLine:
         Whether stderr is a terminal; default: asked of ``sys.stderr``.
     label : str
         Put before every line (``"measuring "``).
+    every_s : float
+        On a terminal, the shortest time between two redraws, seconds.
 
     Examples
     --------
@@ -59,18 +61,36 @@ class ProgressLine:
         self._shown = False
 
     def start(self, total: int | None) -> None:
-        """The run begins (or a second pass over the same items); ``total`` items expected
-        (``None``: unknown)."""
+        """The run begins (or a second pass over the same items): the count starts again.
+
+        Parameters
+        ----------
+        total : int or None
+            Items expected (None or 0: unknown; then a plain line comes every 10 s).
+        """
         self.total = total if total and total > 0 else None
         self.enabled, self.n, self._tenth, self._shown = self._wanted, 0, 0, False
         self._t0 = self._last = time.monotonic()
 
     def step(self, result=None) -> None:
-        """One more item done."""
+        """One more item done.
+
+        Parameters
+        ----------
+        result : object, optional
+            The item (a cine ``FrameResult``); not used, so this serves as a ``CineProgress``.
+        """
         self.update(self.n + 1)
 
     def update(self, n: int, extra: str = "") -> None:
-        """``n`` items done so far; ``extra`` is added to the line (``"2 errors"``)."""
+        """``n`` items done so far.
+
+        Parameters
+        ----------
+        n : int
+        extra : str
+            Added to the line (``"2 errors"``).
+        """
         self.n, self.extra = n, extra
         if not self.enabled:
             return

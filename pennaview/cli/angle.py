@@ -26,7 +26,19 @@ def angle(
     json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON object (the documented fields)."),
     overlay: Path | None = typer.Option(None, "--overlay", help="Write a picture (PNG or JPEG, after the name) with the region, aponeuroses and fascicles drawn, the values, a legend and the warnings below."),
 ) -> None:
-    """Measure fascicle angle, pennation angle, thickness and fascicle length in one image."""
+    """Measure fascicle angle, pennation angle, thickness and fascicle length in one image.
+
+    \f
+    Each parameter is the argument or option beside it; its ``help=`` says what it does
+    (``pennaview angle -h``).
+
+    Parameters
+    ----------
+    image, roi, frame, slice_index, slice_axis, mm_per_px
+        ``IMAGE``, ``--roi``, ``--frame``, ``--slice``, ``--slice-axis``, ``--mm-per-px``.
+    rise, json_out, overlay
+        ``--rise``, ``--json``, ``--overlay``.
+    """
     from pennaview.io import load_image
     from pennaview.measurement import measure
     from pennaview.measurement.scale import find_scale

@@ -68,6 +68,19 @@ def batch(
     A missing or unreadable input is one error row of the summary; the others go on.
     Exit status: 0 when every input was done, 1 when some failed (see their error rows),
     2 when the batch could not start (bad option, unreadable --regions).
+
+    \f
+    Each parameter is the argument or option beside it; its ``help=`` says what it does
+    (``pennaview batch -h``).
+
+    Parameters
+    ----------
+    inputs, out_dir, workers, scheduler, roi, fps
+        ``INPUTS``, ``--out-dir``, ``--workers``, ``--scheduler``, ``--roi``, ``--fps``.
+    mm_per_px, force, frame_folders, regions, overlays
+        ``--mm-per-px``, ``--force``, ``--frame-folders``, ``--regions``, ``--overlays``.
+    quiet
+        ``--quiet``.
     """
     from pennaview.batch import Params, Status, read_regions, run_batch
 

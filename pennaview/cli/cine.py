@@ -50,6 +50,19 @@ def cine(
     checked against all frames' own evidence (measured again the other way when most frames
     lean against it); rise_source says loop or given. A single-frame jump faster than a muscle
     moves is refused (the tracked value stays, the raw one is in *_raw_*, with a warning).
+
+    \f
+    Each parameter is the argument or option beside it; its ``help=`` says what it does
+    (``pennaview cine -h``).
+
+    Parameters
+    ----------
+    input, roi, fps, mm_per_px, rise, out, plot
+        ``INPUT``, ``--roi``, ``--fps``, ``--mm-per-px``, ``--rise``, ``--out``, ``--plot``.
+    workers, parallel, track, quiet
+        ``--workers``, ``--parallel``, ``--track/--no-track``, ``--quiet``.
+    overlay_video
+        ``--overlay-video``.
     """
     from pennaview.cine.run import write_cine_csv
     from pennaview.cine.stream import Parallel

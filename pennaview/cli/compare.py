@@ -52,7 +52,23 @@ def compare(
     overlay_video: Path | None = typer.Option(None, "--overlay-video", help="Also write every frame with the measured lines and the model's predicted fascicle (dashed) drawn: a video (.mp4, .avi) or a folder of PNG frames. A bipennate model: the first region's part."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress on stderr."),
 ) -> None:
-    """Measure every frame, start MODEL from the first (or --from-frame K), predict the rest."""
+    """Measure every frame, start MODEL from the first (or --from-frame K), predict the rest.
+
+    \f
+    Each parameter is the argument or option beside it; its ``help=`` says what it does
+    (``pennaview compare -h``).
+
+    Parameters
+    ----------
+    input, model, roi, fps, mm_per_px, rise, p
+        ``INPUT``, ``--model``, ``--roi``, ``--fps``, ``--mm-per-px``, ``--rise``, ``--p``.
+    fext, excitation, from_frame, init_frames
+        ``--fext``, ``--excitation``, ``--from-frame``, ``--init-frames``.
+    estimate_force, fit, fit_fext, raw, workers, out
+        ``--estimate-force``, ``--fit``, ``--fit-fext``, ``--raw``, ``--workers``, ``--out``.
+    plot, json_out, overlay_video, quiet
+        ``--plot``, ``--json``, ``--overlay-video``, ``--quiet``.
+    """
     from pennaview.coupling import compare as run_compare
     from pennaview.coupling import estimate_force as run_force
     from pennaview.coupling import fit as run_fit

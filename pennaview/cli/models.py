@@ -24,9 +24,31 @@ _DEFAULT_BZ_LAW = "linear+cubic"
 
 def initial_from_image(image: Path, *, roi, mm_per_px: float | None, frame: int | None = None,
                        model: str = "ww-uni") -> dict:
-    """Hook for ``simulate --from-image``: return ``{"alpha0_deg": ..., "tt_m": ...}``.
+    """Hook for ``simulate --from-image``: the model's starting geometry measured in an image.
 
-    ``roi`` is one ``X,Y,W,H`` (or None), or a list of them (two for a bipennate model).
+    Parameters
+    ----------
+    image : Path
+    roi : str, list of str or None
+        One ``X,Y,W,H`` (None: the ultrasound field), or a list of them (two for a bipennate
+        model).
+    mm_per_px : float or None
+        ``--mm-per-px``; default the file's own scale or the depth ruler.
+    frame : int, optional
+        Frame of a multi-frame file.
+    model : str
+        The model's name (:func:`pennaview.coupling.from_image`).
+
+    Returns
+    -------
+    dict
+        ``alpha0_deg`` (degrees; two parts: comma-separated text), ``tt_m`` (m; two parts: a
+        tuple) and ``from_image`` (:meth:`ImageStart.to_dict`).
+
+    Raises
+    ------
+    ScaleRequiredError, MeasurementError, RoiError, ImageReadError, ModelParameterError
+        As :func:`pennaview.coupling.from_image`.
     """
     # --- image coupling (pennaview.coupling, issue 6): begin ---------------------------------
     from pennaview.coupling import from_image as _from_image
@@ -67,7 +89,17 @@ def table2(
     bz_law: str = typer.Option(_DEFAULT_BZ_LAW, "--bz-law",
                                help="BZ nonlinearity reading: linear+cubic, cubic or linear."),
 ) -> None:
-    """Recompute the paper's Table 2 (state at t = 1 s, P = 50 N, F_ext = 10 N steps)."""
+    """Recompute the paper's Table 2 (state at t = 1 s, P = 50 N, F_ext = 10 N steps).
+
+    \f
+    Each parameter is the argument or option beside it; its ``help=`` says what it does
+    (``pennaview table2 -h``).
+
+    Parameters
+    ----------
+    json_out, bz_law
+        ``--json``, ``--bz-law``.
+    """
     from pennaview.models import table2 as compute_table2
 
     rows = compute_table2(bz_law=_bz_law(bz_law))
@@ -124,7 +156,19 @@ def _read_series(path: Path, option: str):
 
 
 def result_rows(res):
-    """CSV header and rows of a simulation result (angles in degrees)."""
+    """CSV header and rows of a simulation result (angles in degrees).
+
+    Parameters
+    ----------
+    res : SimulationResult
+
+    Returns
+    -------
+    header : list of str
+        ``time_s, x_m, f_ext_n``, then per part ``x0_m, alpha_deg, stiffness_n_per_m, p_n``
+        (``x0_left_m``, ``x0_right_m``, ... for two), then the model's other per-time outputs.
+    data : ndarray, shape (n_t, len(header))
+    """
     n = res.n_parts
     suf = [""] if n == 1 else ["_left", "_right"]
     cols = [("time_s", res.t_s), ("x_m", res.x_m), ("f_ext_n", res.f_ext_n)]
@@ -164,7 +208,23 @@ def simulate(
     plot: Path | None = typer.Option(None, "--plot", help="Figure (PNG, PDF, SVG) of the time series."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
-    """Simulate one model on one dynamics problem (step loads at t = 0 unless CSVs are given)."""
+    """Simulate one model on one dynamics problem (step loads at t = 0 unless CSVs are given).
+
+    \f
+    Each parameter is the argument or option beside it; its ``help=`` says what it does
+    (``pennaview simulate -h``).
+
+    Parameters
+    ----------
+    model, problem, alpha0, l0, tt, p, fext
+        ``MODEL``, ``--problem``, ``--alpha0``, ``--l0``, ``--tt``, ``--p``, ``--fext``.
+    t_end, n_samples, x_csv, fext_csv, p_csv
+        ``--t-end``, ``--n-samples``, ``--x-csv``, ``--fext-csv``, ``--p-csv``.
+    excitation, excitation_csv, bz_law, from_image, roi
+        ``--excitation``, ``--excitation-csv``, ``--bz-law``, ``--from-image``, ``--roi``.
+    frame, mm_per_px, out, plot, json_out
+        ``--frame``, ``--mm-per-px``, ``--out``, ``--plot``, ``--json``.
+    """
     from pennaview.models import ModelKind, Problem, build_model, simulate as run_simulation
 
     try:

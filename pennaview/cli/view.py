@@ -31,6 +31,17 @@ def view(
 
     Drag or resize the region, choose the direction, step through a loop and export what is
     shown (JSON, CSV, the overlay PNG, the command line that reproduces it). Ctrl-C stops it.
+
+    \f
+    Each parameter is the argument or option beside it; its ``help=`` says what it does
+    (``pennaview view -h``).
+
+    Parameters
+    ----------
+    input, roi, mm_per_px, rise, fps, compare_csv
+        ``INPUT``, ``--roi``, ``--mm-per-px``, ``--rise``, ``--fps``, ``--compare``.
+    port, workers, no_browser
+        ``--port``, ``--workers``, ``--no-browser``.
     """
     try:
         import starlette  # noqa: F401
