@@ -63,6 +63,8 @@ def horizontal_ridges(
     sigma_x_px, sigma_y_px : float
         Blur along and across the band; a long ``sigma_x_px`` averages speckle away
         (0: no blur along, the input is already smoothed).
+    return_smoothed : bool
+        Also return the blurred image.
     scale_sigma_y_px : float, optional
         The total across-band scale (for scale normalisation) when the input was pre-blurred.
 

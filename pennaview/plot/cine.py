@@ -31,6 +31,8 @@ def render_cine(series: CineSeries, tracked: TrackedSeries | None, *, title: str
     title : str
     fmt : str
         Matplotlib format name (``png``, ``pdf``, ``svg``).
+    dpi : int
+        Resolution of raster formats, dots per inch.
 
     Returns
     -------
