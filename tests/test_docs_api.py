@@ -64,6 +64,11 @@ def test_every_option_the_readme_shows_exists():
     assert {"angle", "cine", "compare", "simulate", "batch"} <= set(helps) and len(seen) > 40
 
 
+def _sections(doc: str) -> set[str]:
+    """The numpydoc section titles of a docstring (``Parameters``, ``Returns``, ...)."""
+    return set(re.findall(r"^(\w+(?: \w+)?)\n-{3,}$", doc, flags=re.M))
+
+
 def test_the_package_api_has_numpydoc_docstrings():
     """Every public function of `pennaview` documents Parameters, Returns and Examples; every
     class its Attributes or Parameters (an enum or the tunables' dataclass: Examples)."""
@@ -71,17 +76,121 @@ def test_the_package_api_has_numpydoc_docstrings():
 
     import pennaview as pv
 
-    def sections(doc: str) -> set[str]:
-        return set(re.findall(r"^(\w+(?: \w+)?)\n-{3,}$", doc, flags=re.M))
-
     lacking = []
     for name in pv.__all__:
         obj = getattr(pv, name)
         doc = inspect.getdoc(obj) or ""
         if inspect.isfunction(obj):
             want = {"Returns", "Examples"} | ({"Parameters"} if inspect.signature(obj).parameters else set())
-            if not want <= sections(doc):
-                lacking.append(f"{name}: {sorted(want - sections(doc))}")
-        elif inspect.isclass(obj) and not sections(doc) & {"Attributes", "Parameters", "Examples"}:
+            if not want <= _sections(doc):
+                lacking.append(f"{name}: {sorted(want - _sections(doc))}")
+        elif inspect.isclass(obj) and not _sections(doc) & {"Attributes", "Parameters", "Examples"}:
             lacking.append(f"{name}: no Attributes/Parameters")
     assert not lacking
+
+
+# Modules other sessions are rewriting now; their docstrings follow once that work has landed,
+# and then this list goes (names defined there are skipped wherever they are re-exported).
+_NUMPYDOC_NOT_YET = (
+    "pennaview.models",  # the whole package
+    "pennaview.view",  # the whole package
+    "pennaview.detection.spectral",
+    "pennaview.measurement.stages",
+    "pennaview.measurement.params",
+)
+
+
+def _not_yet(module: str) -> bool:
+    return any(module == m or module.startswith(m + ".") for m in _NUMPYDOC_NOT_YET)
+
+
+def _returns_a_value(func) -> bool:
+    """Whether ``func`` gives its caller something: by its return annotation, else by its code
+    (a ``return`` with a value, or ``yield``, in its own body)."""
+    import ast
+    import inspect
+    import textwrap
+
+    func = inspect.unwrap(func)
+    annotation = inspect.signature(func).return_annotation
+    if annotation in (None, "None"):
+        return False
+    if annotation is not inspect.Signature.empty:
+        return True
+    tree = ast.parse(textwrap.dedent(inspect.getsource(func)))
+    body = tree.body[0]
+
+    def walk(node):
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda, ast.ClassDef)):
+                continue  # a nested function's returns are not this one's
+            yield child
+            yield from walk(child)
+
+    return any(isinstance(n, (ast.Yield, ast.YieldFrom))
+               or (isinstance(n, ast.Return) and n.value is not None
+                   and not (isinstance(n.value, ast.Constant) and n.value.value is None))
+               for n in walk(body))
+
+
+def _function_lacks(func, *, method: bool = False) -> list[str]:
+    import inspect
+
+    doc = inspect.getdoc(func) or ""
+    if not doc.strip():
+        return ["a docstring"]
+    have = _sections(doc)
+    missing = []
+    params = [p for p in inspect.signature(func).parameters if not (method and p in ("self", "cls"))]
+    if params and "Parameters" not in have:
+        missing.append("Parameters")
+    if _returns_a_value(func) and not have & {"Returns", "Yields"}:
+        missing.append("Returns/Yields")
+    return missing
+
+
+def test_every_submodule_api_has_numpydoc_docstrings():
+    """Every name in a submodule's ``__all__`` has a numpydoc docstring: a function its
+    Parameters (when it takes any) and Returns or Yields (unless it returns None), a class its
+    Attributes or Parameters (a protocol: its Methods), and each public method of a class a
+    docstring with the same sections (a property: a docstring)."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    import pennaview
+
+    names = [m.name for m in pkgutil.walk_packages(pennaview.__path__, "pennaview.")
+             if m.name != "pennaview.__main__" and not _not_yet(m.name)]  # __main__ runs the CLI
+    assert len(names) > 60
+    lacking, seen, checked = [], set(), 0
+    for module_name in names:
+        module = importlib.import_module(module_name)
+        for name in getattr(module, "__all__", ()):
+            obj = getattr(module, name)
+            if not (inspect.isfunction(obj) or inspect.isclass(obj)) or id(obj) in seen:
+                continue  # constants carry no docstring of their own
+            seen.add(id(obj))
+            if _not_yet(obj.__module__):
+                continue
+            where = f"{obj.__module__}.{obj.__qualname__}"
+            checked += 1
+            if inspect.isfunction(obj):
+                if missing := _function_lacks(obj):
+                    lacking.append(f"{where}: {', '.join(missing)}")
+                continue
+            want = {"Methods"} if getattr(obj, "_is_protocol", False) else {"Attributes", "Parameters"}
+            if not _sections(inspect.getdoc(obj) or "") & want:
+                lacking.append(f"{where}: {' or '.join(sorted(want))}")
+            for attr, value in vars(obj).items():
+                if attr.startswith("_"):
+                    continue
+                if isinstance(value, property):
+                    if not (inspect.getdoc(value) or "").strip():
+                        lacking.append(f"{where}.{attr}: a docstring")
+                    continue
+                func = value.__func__ if isinstance(value, (classmethod, staticmethod)) else value
+                if inspect.isfunction(func) and (missing := _function_lacks(func, method=True)):
+                    lacking.append(f"{where}.{attr}: {', '.join(missing)}")
+    assert checked > 200
+    assert not lacking, "\n".join(lacking)
