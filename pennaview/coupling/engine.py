@@ -152,6 +152,8 @@ def run_forward(model, *, t_s: np.ndarray, p_n, f_ext_n):
     ------
     ModelParameterError
         Fewer than two times, a first time other than 0, or bad loads.
+    GeometricLimitError
+        The solution ran away.
     IntegratorError
         The integrator failed.
     """
@@ -186,6 +188,8 @@ def run_inverse(model, *, t_s: np.ndarray, x_m, f_ext_n):
     ModelParameterError
         Fewer than two times, a first time other than 0, bad inputs, or a model without
         problem 1.
+    GeometricLimitError
+        The solution ran away.
     IntegratorError
         The integrator failed.
     """
