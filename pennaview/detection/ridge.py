@@ -63,6 +63,8 @@ def horizontal_ridges(
     sigma_x_px, sigma_y_px : float
         Blur along and across the band; a long ``sigma_x_px`` averages speckle away
         (0: no blur along, the input is already smoothed).
+    return_smoothed : bool
+        Also return the blurred image.
     scale_sigma_y_px : float, optional
         The total across-band scale (for scale normalisation) when the input was pre-blurred.
 
@@ -92,6 +94,16 @@ def local_contrast(work: np.ndarray, *, sigma_px: float) -> np.ndarray:
 
     Equalises contrast across layers, so that a few very bright structures (fat septa, the
     aponeuroses) cannot outweigh the fascicle texture of a whole muscle in a spectrum.
+
+    Parameters
+    ----------
+    work : ndarray, shape (rows, cols), float32
+    sigma_px : float
+        Size of the neighbourhood (:func:`box_gaussian`), pixels.
+
+    Returns
+    -------
+    ndarray, shape (rows, cols), float32
 
     Examples
     --------
