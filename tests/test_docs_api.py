@@ -32,7 +32,7 @@ def test_public_api_names_exist():
 def test_no_reference_to_the_shared_design_file():
     files = [REPO / "README.md", *REPO.glob("docs/*.md"), *REPO.glob("pennaview/**/*.py"),
              *REPO.glob("scripts/*.py"), *REPO.glob("tests/*.py")]
-    needle = "../shared/" + "DESIGN.md"
+    needle = "DESIGN" + ".md"  # the shared file, by any path: docs/design.md stands in for it
     assert not [str(f.relative_to(REPO)) for f in files if needle in f.read_text(encoding="utf-8")]
     assert (REPO / "docs" / "design.md").is_file()
 

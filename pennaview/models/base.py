@@ -39,7 +39,7 @@ class ModelKind(str, enum.Enum):
     WW_BI = "ww-bi"
     BZ_BI = "bz-bi"
     FUSIFORM = "fusiform"
-    THELEN = "thelen"  # beyond the paper: OpenSim's Thelen2003Muscle (DESIGN.md)
+    THELEN = "thelen"  # beyond the paper: OpenSim's Thelen2003Muscle (docs/design.md)
 
 
 class Problem(enum.IntEnum):
