@@ -94,9 +94,6 @@ def test_the_package_api_has_numpydoc_docstrings():
 _NUMPYDOC_NOT_YET = (
     "pennaview.models",  # the whole package
     "pennaview.view",  # the whole package
-    "pennaview.detection.spectral",
-    "pennaview.measurement.stages",
-    "pennaview.measurement.params",
 )
 
 

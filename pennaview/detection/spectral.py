@@ -45,15 +45,39 @@ __all__ = ["SpectralOrientation", "spectral_orientation", "apodised_window", "la
 
 @dataclass(frozen=True)
 class SpectralOrientation:
-    """Orientation estimate, screen frame (counter-clockwise positive), radians.
+    """A line orientation estimate (:func:`spectral_orientation`), in the pixels of its image.
 
-    ``angle_rad`` is signed: positive when the lines rise to the right (nan: no one-sided peak).
-    ``direction_margin`` (0..1) is the one-sided contrast at the peak: 0 when the angle and its
-    mirror carry the same power, 1 when all of it is on the winning side. ``runner_up_contrast``
-    is the contrast of the best other peak (either sign, more than two refinement half-widths
-    away), ``opposite_contrast`` that of the best peak of the other sign. ``sharpness`` is the
-    peak's one-sided excess over the profile's median, relative to that median. ``profile`` is
-    the smoothed per-bin mean power on ``angles_rad`` (for diagnostics).
+    Angles are in the screen frame (x right, y down on screen; counter-clockwise positive)
+    against the image horizontal, radians.
+
+    Attributes
+    ----------
+    angle_rad : float
+        The lines' signed angle: positive when they rise to the right, within the searched
+        range of ``|angle|``; NaN when no one-sided peak was found (nor one of a given sign).
+    sharpness : float
+        The peak's one-sided (antisymmetric) power over the median of the angular profile in
+        the searched range, relative to that median; 0 without a peak.
+    direction_margin : float
+        The one-sided contrast ``(P(a) - P(-a)) / (P(a) + P(-a))`` at the peak, 0..1: 0 when
+        the angle and its mirror carry the same power, 1 when all of it is on the winning side.
+    angles_rad : ndarray, shape (n_bins,)
+        Centres of the angle bins, ``-pi/2 .. pi/2``; empty when the window is all zero.
+    profile : ndarray, shape (n_bins,)
+        The smoothed per-bin mean power (frequency-weighted, both sides alike) on
+        ``angles_rad``, for diagnostics.
+    runner_up_contrast : float
+        Contrast of the best other peak of either sign more than ``2 * refine_half_deg``
+        away (how close a second orientation came); 0 when there is none.
+    opposite_contrast : float
+        Contrast of the best peak of the other sign (how close the other direction came); 0
+        when there is none.
+
+    Examples
+    --------
+    >>> est = SpectralOrientation(0.3, 2.0, 0.6, np.zeros(0), np.zeros(0))
+    >>> est.angle_rad > 0, est.opposite_contrast  # rising to the right; no rival direction
+    (True, 0.0)
     """
 
     angle_rad: float
@@ -104,10 +128,40 @@ def lateral_blur_slope(power: np.ndarray, angle_deg: np.ndarray, fx2: np.ndarray
 
     For a Gaussian point-spread function of widths ``sx`` (lateral) and ``sy`` (axial), the log
     power at fixed radius falls linearly in ``fx**2`` with this slope. Per radial ring, the
-    mean log power of each angle bin is fitted against the bin's mean ``fx**2`` with a
+    mean log power of each 6-degree angle bin is fitted against the bin's mean ``fx**2`` with a
     Theil-Sen slope (robust to structure in a few bins); bins within ``exclude_half_deg`` of
-    the lines at ``+-exclude_deg`` (their spoke and its mirror) are left out. Returns the median
-    over the rings, 0 when there is too little to fit.
+    the lines at ``+-exclude_deg`` (their spoke and its mirror) are left out.
+
+    Parameters
+    ----------
+    power : ndarray, shape (n,)
+        Power of each frequency sample (non-positive values count as ``1e-300``).
+    angle_deg : ndarray, shape (n,)
+        Each sample's angle, degrees, ``-90 .. 90``: the screen angle of the lines whose
+        spectrum passes through it (``atan2(fx, fy)``).
+    fx2 : ndarray, shape (n,)
+        Each sample's squared horizontal frequency, (cycles per pixel) squared.
+    shell : ndarray of int, shape (n,)
+        Each sample's radial ring, ``0 .. 5``.
+    exclude_deg : float
+        Angle of the lines to leave out, degrees (either sign: both are left out).
+    exclude_half_deg : float
+        Half-width of the angles left out about ``+-exclude_deg``, degrees.
+
+    Returns
+    -------
+    float
+        The median slope over the rings, in log power per (cycles per pixel) squared (``sx``,
+        ``sy`` in pixels); 0 when no ring has at least 8 bins of 3 samples or more to fit.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> ang = rng.uniform(-90, 90, 20000); r = rng.uniform(0.04, 0.35, ang.size)
+    >>> fx2 = (r * np.sin(np.radians(ang))) ** 2
+    >>> shell = np.minimum(((r - 0.04) / 0.31 * 6).astype(int), 5)
+    >>> round(lateral_blur_slope(np.exp(-100.0 * fx2), ang, fx2, shell, exclude_deg=20.0), 6)
+    100.0
     """
     nb = int(round(180.0 / _PSF_BIN_DEG))
     keep = (np.abs(angle_deg - exclude_deg) > exclude_half_deg) & (np.abs(angle_deg + exclude_deg) > exclude_half_deg)
@@ -136,7 +190,25 @@ def lateral_blur_slope(power: np.ndarray, angle_deg: np.ndarray, fx2: np.ndarray
 
 
 def apodised_window(mask: np.ndarray, *, sigma_px: float) -> np.ndarray:
-    """A smooth window from a boolean mask (its edges blurred), float32, same shape."""
+    """A smooth window from a boolean mask: the mask blurred, zeros taken beyond the image.
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (rows, cols)
+    sigma_px : float
+        Width of the blur (:func:`pennaview.detection.ridge.box_gaussian`), pixels.
+
+    Returns
+    -------
+    ndarray, shape (rows, cols), float32
+        0..1: 1 well inside the mask, falling off across its edges and the image border.
+
+    Examples
+    --------
+    >>> win = apodised_window(np.ones((32, 32), bool), sigma_px=4)
+    >>> float(win[16, 16]), bool(win[0, 0] < 0.5)
+    (1.0, True)
+    """
     # zeros beyond the image: the window fades out at the border as at the mask's own edges
     return box_gaussian(mask.astype(np.float32), sigma_px=sigma_px, border=cv2.BORDER_CONSTANT)
 
@@ -187,15 +259,24 @@ def spectral_orientation(
 
     Parameters
     ----------
-    image : ndarray, shape (rows, cols), float32
+    image : ndarray, shape (rows, cols), float
+        Angles are measured in its pixels, screen frame (y down, counter-clockwise positive).
     window : ndarray, shape (rows, cols)
-        Non-negative weights (an apodised mask of the muscle band).
+        Non-negative weights (an apodised mask of the muscle band); the image's weighted mean
+        is taken out before the transform.
     min_angle_rad, max_angle_rad : float
-        Range of |angle| searched (the fascicles' plausible range).
+        Range of ``|angle|`` searched (the fascicles' plausible range), radians; the result is
+        clipped to it.
     sign : {+1, -1} or None
         Fix the direction (+1 rising right); None decides from the spectrum.
     r_lo, r_hi : float
         Radial band of spatial frequencies used, cycles per pixel.
+    bin_deg : float
+        Width of the angle bins, degrees.
+    smooth_deg : float
+        Gaussian smoothing of the angular profiles, degrees.
+    refine_half_deg : float
+        Half-width about the peak over which the angle is refined, degrees.
     square : bool
         Pad to a square transform (isotropic angular resolution); False pads each axis on its
         own, cheaper for thin layers.
@@ -218,7 +299,14 @@ def spectral_orientation(
         sign (how close a second orientation came), ``opposite_contrast`` that of the best peak
         of the other sign (how close the other direction came); ``sharpness`` the peak's one-sided excess
         over the profile's median, relative to that median; ``profile`` the symmetric angular
-        power profile on ``angles_rad``.
+        power profile on ``angles_rad``. ``angle_rad`` is NaN (and the scores 0) when the
+        window sums to zero or no one-sided peak (of the given ``sign``) lies in the range;
+        ``opposite_contrast`` then tells how strong the other sign's peak was.
+
+    Raises
+    ------
+    ValueError
+        ``image`` is not 2-D, or ``window`` does not broadcast to its shape.
 
     Examples
     --------

@@ -13,7 +13,118 @@ class MeasureParams:
 
     One default set serves every data set (the benchmark and the real-data test use it as is).
     Sizes in ``*_work_px`` are at the reduced working resolution, whose longer side is
-    ``work_size_px``; fractions are of the region's or the muscle's height.
+    ``work_size_px``; fractions are of the region's or the muscle's height (working rows);
+    ``*_deg`` are degrees. The comments in the source give each value's reasons.
+
+    Attributes
+    ----------
+    work_size_px : int
+        The region is area-averaged (never enlarged) so its longer side is this long.
+    apo_sigma_x_work_px, apo_sigma_y_work_px : float
+        Blur along and across the bands of the horizontal-ridge filter.
+    apo_max_angle_deg, apo_angle_step_deg : float
+        Band angles tried by the line search: ``-max .. +max`` in these steps.
+    apo_strips : int
+        Vertical strips of the band profiles.
+    apo_candidates : int
+        At most this many bright-band candidates.
+    apo_min_separation_frac : float
+        Least distance between two candidates (at least 2 working pixels).
+    min_thickness_frac : float
+        Least distance between the paired lines (half of it once they are refined).
+    apo_min_prominence : float
+        A band qualifies as an aponeurosis when its line score is at least this many times the
+        region's median line score.
+    apo_outer_rel_prominence, apo_outer_opposite_frac : float
+        A band this many times as prominent as a chosen line, beyond it, replaces it, unless
+        the layer between has mean fascicle evidence below ``-apo_outer_opposite_frac`` of a
+        typical muscle row's (fascicles of the other sign: another muscle).
+    apo_search_work_px : float
+        Per-strip peak search about the superficial line when refining it.
+    apo_edge_reach_frac, apo_edge_level : float
+        The superficial line moves to its band's muscle-side edge, looked for within this
+        share of the thickness, at this level between the muscle's (0) and the band's (1)
+        brightness.
+    apo_edge_sigma_y_work_px : float
+        Blur across the bands of the image the edge is found on.
+    apo_centroid_half_work_px : int
+        Half-width of the background-corrected intensity centroid that places a band.
+    pair_tau, pair_band_weight : float
+        Choosing the pair: a row's cost as a share of a typical muscle row's evidence, and
+        the weight of the bands' strength (:func:`pennaview.detection.muscle.choose_pair`).
+    pair_upper_rel_score : float
+        A muscle above the best pair wins when it scores at least this share of the best.
+    deep_step_candidates : int
+        At most this many dark-above/bright-below step candidates for the deep aponeurosis.
+    deep_step_search_work_px : float
+        Per-strip peak search about the deep line when refining it.
+    evidence_length_work_px : int
+        Length of the line pieces the oblique fascicle evidence is integrated over.
+    pair_margin_work_px : float
+        Rows next to each line left out of the pair's evidence.
+    prior_reach_frac : float
+        A cine frame keeps the band candidates within this share of the height of the
+        previous frame's lines.
+    pre_margin_frac : float
+        Rows left out at the top and bottom of the region for the first orientation (and the
+        window when there is no pair).
+    pre_band_frac : float
+        Strong bands are at least this strong relative to the strongest.
+    layer_min_frac, layer_min_margin, layer_min_sharpness : float
+        A layer between strong bands gives the first orientation when it spans this share of
+        the rows and its spectral peak has this direction margin (0..1) and sharpness.
+    layer_rel_score : float
+        The uppermost such layer scoring at least this share of the best one's wins.
+    pre_band_halfwidth_work_px : float
+        Half-width about a strong band left out of the layers.
+    fallback_angle_deg : float
+        The evidence's angle when the region has no oblique texture at all.
+    fas_sigma_work_px : float
+        Scale of the fascicle ridge filter (the Hessian).
+    fas_margin_frac : float
+        Share of the thickness left out of the muscle band at each aponeurosis.
+    fas_min_angle_deg, fas_max_angle_deg : float
+        Range of the fascicle angle's magnitude searched, working pixels.
+    fas_r_lo, fas_r_hi : float
+        Radial band of spatial frequencies of the spectra, cycles per working pixel.
+    fas_bin_deg, fas_smooth_deg, fas_refine_half_deg : float
+        Angle bin width, smoothing of the angular profiles and half-width of the refinement
+        (:func:`pennaview.detection.spectral.spectral_orientation`).
+    window_sigma_work_px : float
+        Blur of the apodised windows' edges.
+    min_band_area_work_px : int
+        A muscle band smaller than this (working pixels) once its margins are left out is
+        taken whole, margins included.
+    fas_lobe_frac : float
+        In ``[0, 1)``: the fascicle angle is the mean over the spectral peak's lobe, the
+        contiguous angles whose one-sided power stays above this share of the peak's.
+    fas_compensate_psf : bool
+        Divide the point-spread function's lateral excess blur, measured from the speckle, out
+        of the muscle band's spectrum before placing the angle.
+    contrast_sigma_work_px : float
+        Neighbourhood of the local contrast normalisation before the spectra and the evidence.
+    min_texture : float
+        A region whose contrast-normalised image has a smaller standard deviation is blank.
+    direction_override_margin : float
+        The band's spectral contrast (0..1) from which it overrides the pair's or the previous
+        frame's direction, and contradicts a given one.
+    ambiguous_direction_ratio : float
+        Lines leaning the other way at this share of the chosen direction's contrast make a
+        detected direction uncertain (warned, quality capped below ``warn_quality``).
+    quality_weights : tuple of float
+        The quality's logistic intercept, then one weight per feature of
+        :data:`pennaview.measurement.stages.QUALITY_FEATURES` (7 values).
+    quality_typical : tuple of float
+        Each feature's value for a typical good result (6 values), from which a warning's
+        reasons are told.
+    warn_quality : float
+        Below this quality (0..1) the result carries a "likely wrong" warning.
+
+    Raises
+    ------
+    ValueError
+        ``quality_weights`` or ``quality_typical`` of the wrong length, or ``fas_lobe_frac``
+        outside ``[0, 1)``.
 
     Examples
     --------

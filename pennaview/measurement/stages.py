@@ -59,9 +59,23 @@ __all__ = [
 class Working:
     """The region resized to the working resolution, with the conversions to full-image pixels.
 
-    ``image`` and ``contrast`` have shape ``(rows, cols)``; ``scale_x``, ``scale_y`` are working
-    pixels per input pixel (they differ by rounding only); ``hessian`` is ``(dxx, dyy, dxy)`` of
-    ``contrast`` at the fascicles' scale (the evidence and the overlay's segments share it).
+    Pixel ``i`` covers ``i - 0.5 .. i + 0.5`` in both frames, so a working pixel's centre maps to
+    the centre of the full-image pixels it averages.
+
+    Attributes
+    ----------
+    image : ndarray, shape (rows, cols), float32
+        The region area-averaged to the working size (:func:`working_region`), finite.
+    contrast : ndarray, shape (rows, cols), float32
+        ``image`` after local contrast normalisation (the input of every spectrum).
+    scale_x, scale_y : float
+        Working pixels per full-image pixel (they differ by rounding only; 1 when the region
+        is no larger than the working size).
+    region : Roi
+        The region in full-image pixels.
+    hessian : tuple of 3 ndarray, shape (rows, cols)
+        ``(dxx, dyy, dxy)`` of ``contrast`` at the fascicles' scale (the evidence and the
+        overlay's segments share it).
     """
 
     image: np.ndarray
@@ -73,6 +87,7 @@ class Working:
 
     @property
     def shape(self) -> tuple[int, int]:
+        """``(rows, cols)`` of the working images."""
         return self.image.shape
 
     @property
@@ -86,37 +101,129 @@ class Working:
         return self.to_work_x(self.centre_x_px)
 
     def to_full_x(self, xw):
-        """Working-pixel ``x`` (scalar or array) in full-image pixels."""
+        """Working-pixel ``x`` in full-image pixels.
+
+        Parameters
+        ----------
+        xw : float or ndarray
+
+        Returns
+        -------
+        float or ndarray
+            Shaped like ``xw``.
+        """
         return (np.asarray(xw, dtype=float) + 0.5) / self.scale_x - 0.5 + self.region.x
 
     def to_full_y(self, yw):
-        """Working-pixel ``y`` (scalar or array) in full-image pixels."""
+        """Working-pixel ``y`` in full-image pixels.
+
+        Parameters
+        ----------
+        yw : float or ndarray
+
+        Returns
+        -------
+        float or ndarray
+            Shaped like ``yw``.
+        """
         return (np.asarray(yw, dtype=float) + 0.5) / self.scale_y - 0.5 + self.region.y
 
     def to_work_x(self, x_px: float) -> float:
-        """Full-image ``x`` in working pixels."""
+        """Full-image ``x`` in working pixels (the inverse of :meth:`to_full_x`).
+
+        Parameters
+        ----------
+        x_px : float
+
+        Returns
+        -------
+        float
+        """
         return (x_px - self.region.x + 0.5) * self.scale_x - 0.5
 
     def to_work_y(self, y_px: float) -> float:
-        """Full-image ``y`` in working pixels."""
+        """Full-image ``y`` in working pixels (the inverse of :meth:`to_full_y`).
+
+        Parameters
+        ----------
+        y_px : float
+
+        Returns
+        -------
+        float
+        """
         return (y_px - self.region.y + 0.5) * self.scale_y - 0.5
 
     def textured(self, p: MeasureParams) -> bool:
-        """Whether the region holds any texture: the contrast-normalised image has unit scale
-        where it does, and only rounding noise where the region is blank."""
+        """Whether the region holds any texture.
+
+        The contrast-normalised image has unit scale where there is texture, and only rounding
+        noise where the region is blank.
+
+        Parameters
+        ----------
+        p : MeasureParams
+            Its ``min_texture`` is the least standard deviation of ``contrast``.
+
+        Returns
+        -------
+        bool
+        """
         return float(self.contrast.std()) >= p.min_texture
 
     def angle_to_full(self, angle_rad: float) -> float:
-        """A working-pixel line angle as the same line's angle in full-image pixels."""
+        """A working-pixel line angle as the same line's angle in full-image pixels.
+
+        Parameters
+        ----------
+        angle_rad : float
+            Against the horizontal, screen frame, radians, in ``(-pi/2, pi/2)``.
+
+        Returns
+        -------
+        float
+            Radians, of the same sign.
+        """
         return math.atan(math.tan(angle_rad) * self.scale_x / self.scale_y)
 
     def angle_to_work(self, angle_rad: float) -> float:
-        """A full-image line angle as the same line's angle in working pixels."""
+        """A full-image line angle as the same line's angle in working pixels.
+
+        Parameters
+        ----------
+        angle_rad : float
+            Against the horizontal, screen frame, radians, in ``(-pi/2, pi/2)``.
+
+        Returns
+        -------
+        float
+            Radians, of the same sign.
+        """
         return math.atan(math.tan(angle_rad) * self.scale_y / self.scale_x)
 
 
 def working_region(crop: np.ndarray, region: Roi, p: MeasureParams) -> Working:
-    """Resize ``crop`` (the region's pixels, float32) to the working size; NaN/inf count as black.
+    """Resize ``crop`` to the working size, normalise its contrast and take its Hessian.
+
+    Parameters
+    ----------
+    crop : ndarray, shape (h, w), float32
+        The region's pixels; after resizing, NaN and -inf count as 0 (black), +inf as 1.
+    region : Roi
+        Where ``crop`` lies in the full image (``w`` and ``h`` its shape), for the conversions.
+    p : MeasureParams
+        ``work_size_px``, ``contrast_sigma_work_px`` and ``fas_sigma_work_px`` are used.
+
+    Returns
+    -------
+    Working
+
+    Raises
+    ------
+    ValueError
+        ``crop`` is not 2-D.
+    cv2.error
+        ``crop`` is empty.
 
     Examples
     --------
@@ -138,11 +245,24 @@ def working_region(crop: np.ndarray, region: Roi, p: MeasureParams) -> Working:
 class Bands:
     """Aponeurosis candidates and the strip profiles they came from, working pixels.
 
-    ``bright``: bright bands (either aponeurosis); ``steps``: dark-above/bright-below steps (the
-    deep aponeurosis's upper edge). Profiles have shape ``(rows, strips)``: ``ridge`` of the
-    horizontal-ridge filter, ``intensity`` of the smoothed image, ``step`` its downward
-    derivative, ``edge`` of the image blurred along the bands only; ``x_strips`` the strips'
-    centres; ``band_free`` (shape of the region) is False about the strong bands.
+    Attributes
+    ----------
+    bright : tuple of Band
+        Bright bands (either aponeurosis), top to bottom.
+    steps : tuple of Band
+        Dark-above/bright-below steps (the deep aponeurosis's upper edge), top to bottom.
+    ridge : ndarray, shape (rows, strips)
+        Strip profiles of the horizontal-ridge filter.
+    intensity : ndarray, shape (rows, strips)
+        Strip profiles of the smoothed image (the ridge filter's blur).
+    step : ndarray, shape (rows, strips)
+        The downward derivative of ``intensity``, negative values set to 0.
+    edge : ndarray, shape (rows, strips)
+        Strip profiles of the image blurred along the bands only (the edge search's).
+    x_strips : ndarray, shape (strips,)
+        The strips' centres.
+    band_free : ndarray of bool, shape (rows, cols)
+        False within ``pre_band_halfwidth_work_px`` of the strong bright bands.
     """
 
     bright: tuple[Band, ...]
@@ -155,7 +275,17 @@ class Bands:
     band_free: np.ndarray
 
     def strong(self, p: MeasureParams) -> list[Band]:
-        """The bright bands whose strength is at least ``pre_band_frac`` of the strongest."""
+        """The bright bands whose strength is at least ``pre_band_frac`` of the strongest.
+
+        Parameters
+        ----------
+        p : MeasureParams
+
+        Returns
+        -------
+        list of Band
+            Top to bottom.
+        """
         return _strong(self.bright, p)
 
 
@@ -179,6 +309,18 @@ def find_bands(w: Working, p: MeasureParams, prior: Measurement | None = None) -
 
     With a ``prior`` (the previous cine frame) only candidates near its aponeurosis lines are
     kept (when at least two are).
+
+    Parameters
+    ----------
+    w : Working
+    p : MeasureParams
+    prior : Measurement, optional
+        The previous cine frame's result: candidates within ``prior_reach_frac`` of the height
+        of its aponeurosis lines (at the region's centre) are kept.
+
+    Returns
+    -------
+    Bands
 
     Examples
     --------
@@ -259,6 +401,21 @@ def first_orientation(w: Working, bands: Bands, p: MeasureParams, sign: int | No
     gastrocnemius over soleus, vastus lateralis over intermedius; thin fat layers are not).
     Without such a layer the whole region does, and without any oblique texture
     ``fallback_angle_deg``. Its sign is not used: a deeper muscle or a fat layer can give it.
+
+    Parameters
+    ----------
+    w : Working
+    bands : Bands
+        Its strong bands bound the layers.
+    p : MeasureParams
+    sign : {+1, -1}, optional
+        Only lines of this direction are looked for (a given or the previous frame's one).
+
+    Returns
+    -------
+    float
+        Radians, working pixels, positive: within ``fas_min_angle_deg .. fas_max_angle_deg``,
+        or ``fallback_angle_deg``.
     """
     rows, cols = w.shape
     img = w.contrast
@@ -302,8 +459,23 @@ def first_orientation(w: Working, bands: Bands, p: MeasureParams, sign: int | No
 
 @dataclass(frozen=True)
 class Pair:
-    """The chosen aponeuroses (working pixels) or ``None`` with the ``reason``; ``sign`` is the
-    direction the pair's evidence favoured."""
+    """The chosen aponeuroses in working pixels, or none and why.
+
+    Attributes
+    ----------
+    superficial, deep : Band or None
+        The refined lines at the bands' muscle-side edges; both None when no pair was found.
+    sign : {+1, -1} or None
+        The direction the pair's evidence favoured (+1: rising to the right); None without a
+        pair.
+    reason : str
+        Why no pair was found; empty when one was.
+
+    Examples
+    --------
+    >>> Pair(None, None, reason="no band stands out").found
+    False
+    """
 
     superficial: Band | None
     deep: Band | None
@@ -312,6 +484,7 @@ class Pair:
 
     @property
     def found(self) -> bool:
+        """Whether both aponeuroses were found."""
         return self.superficial is not None and self.deep is not None
 
 
@@ -346,6 +519,25 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
     candidate only when no pair is found without it.
     The two lines are then refined (sub-pixel per-strip peaks, a robust line fit) and
     moved to the bands' muscle-side edges, where observers draw them.
+
+    Parameters
+    ----------
+    w : Working
+    bands : Bands
+        The candidates: bright bands for the superficial line, steps for the deep one.
+    theta0 : float
+        Magnitude of the fascicle angle the evidence is taken at, radians, working pixels
+        (:func:`first_orientation`, or the previous frame's).
+    p : MeasureParams
+    sign : {+1, -1}, optional
+        Weigh the evidence of this direction only; None weighs both.
+
+    Returns
+    -------
+    Pair
+        Without lines, and with the ``reason``, when no band stands out from the texture, no
+        pair encloses fascicles, or the refined lines come closer than half of
+        ``min_thickness_frac`` of the rows.
     """
     rows = w.shape[0]
     # an aponeurosis stands out from the muscle's own texture; a region inside the muscle has none
@@ -425,9 +617,27 @@ def _outer_aponeuroses(chosen: BandPair, bright: list[Band], steps: list[Band], 
 
 
 def muscle_window(w: Working, bands: Bands, pair: Pair, p: MeasureParams) -> tuple[np.ndarray, np.ndarray]:
-    """The muscle band between the aponeuroses (less ``fas_margin_frac`` of the thickness at each)
-    as a boolean mask and its apodised window, shape of the region; without a pair, the region
-    less its margins and strong bands."""
+    """The muscle band between the aponeuroses as a boolean mask and its apodised window.
+
+    The band is the rows between the lines less ``fas_margin_frac`` of the thickness at each
+    (taken whole when less than ``min_band_area_work_px`` would be left); without a pair, the
+    region less ``pre_margin_frac`` at top and bottom and the strong bands that stand out from
+    the texture.
+
+    Parameters
+    ----------
+    w : Working
+    bands : Bands
+    pair : Pair
+    p : MeasureParams
+
+    Returns
+    -------
+    mask : ndarray of bool, shape (rows, cols)
+    window : ndarray, shape (rows, cols), float32
+        ``mask`` apodised over ``window_sigma_work_px``
+        (:func:`pennaview.detection.spectral.apodised_window`).
+    """
     rows, cols = w.shape
     if not pair.found:
         # inside a muscle the "bands" are its own texture: cut out only those that stand out
@@ -459,11 +669,24 @@ def _bbox(sel: np.ndarray) -> tuple[slice, slice]:
 
 @dataclass(frozen=True)
 class Direction:
-    """Which way the fascicles rise (``sign`` +1: right) and how that was decided.
+    """Which way the fascicles rise and how that was decided.
 
-    ``source`` is ``"given"`` (by the user, or a previous frame that was given it),
-    ``"loop"`` (decided once for a whole cine loop) or ``"detected"``; ``estimate`` the band's free spectral estimate when it agrees with ``sign``;
-    ``contradicted`` is True when a given direction is clearly contradicted by that estimate.
+    Attributes
+    ----------
+    sign : {+1, -1}
+        +1: the fascicles rise to the right on screen; -1: to the left.
+    source : {"given", "loop", "detected"}
+        ``"given"``: by the user, or a previous frame that was given it; ``"loop"``: decided
+        once for a whole cine loop; ``"detected"``: from this image.
+    estimate : SpectralOrientation or None
+        The band's free spectral estimate (working pixels) when it agrees with ``sign``.
+    contradicted : bool
+        True when a given direction is clearly contradicted by the band's spectrum.
+
+    Examples
+    --------
+    >>> Direction(-1, "given").rise
+    <Rise.LEFT: 'left'>
     """
 
     sign: int
@@ -473,6 +696,7 @@ class Direction:
 
     @property
     def rise(self) -> Rise:
+        """The direction as a :class:`~pennaview.measurement.result.Rise`."""
         return Rise.RIGHT if self.sign > 0 else Rise.LEFT
 
 
@@ -494,9 +718,10 @@ def fascicle_direction(
     Parameters
     ----------
     w : Working
-    window : ndarray, shape of the region
+    window : ndarray, shape (rows, cols)
         The muscle band's apodised window (:func:`muscle_window`).
     pair : Pair
+        Its ``sign`` is the hint when there is no ``prior_sign``.
     p : MeasureParams
     given : Direction, optional
         A direction fixed beforehand (``source`` ``"given"``: by the user; ``"loop"``: for a cine loop).
@@ -506,6 +731,8 @@ def fascicle_direction(
     Returns
     -------
     Direction
+        With ``given``'s sign and source, else ``source`` ``"detected"``; +1 when neither the
+        spectrum nor a hint tells.
     """
     sl = _bbox(window > _WINDOW_EDGE)
     est = spectral_orientation(w.contrast[sl], window[sl], sign=None, **_spec_kw(p),
@@ -530,18 +757,40 @@ def fascicle_direction(
 
 @dataclass(frozen=True)
 class Orientation:
-    """The muscle band's spectral estimate with the chosen sign (working pixels)."""
+    """The muscle band's spectral estimate with the chosen sign.
+
+    Attributes
+    ----------
+    estimate : SpectralOrientation
+        Angles in working pixels, screen frame; ``angle_rad`` NaN when nothing was measured.
+    """
 
     estimate: SpectralOrientation
 
     @property
     def measured(self) -> bool:
+        """Whether the estimate has an angle (``angle_rad`` is finite)."""
         return math.isfinite(self.estimate.angle_rad)
 
 
 def fascicle_orientation(w: Working, window: np.ndarray, direction: Direction, p: MeasureParams) -> Orientation:
-    """The fascicle angle over the muscle band: the antisymmetric spectrum with the direction fixed
-    (the direction stage's own estimate when it has that sign)."""
+    """The fascicle angle over the muscle band: the antisymmetric spectrum with the direction fixed.
+
+    The direction stage's own estimate is reused when it has that sign.
+
+    Parameters
+    ----------
+    w : Working
+    window : ndarray, shape (rows, cols)
+        The muscle band's apodised window (:func:`muscle_window`).
+    direction : Direction
+    p : MeasureParams
+
+    Returns
+    -------
+    Orientation
+        Its angle has the sign of ``direction``, or is NaN when no such peak was found.
+    """
     est = direction.estimate
     if est is None or not math.isfinite(est.angle_rad) or (est.angle_rad > 0) != (direction.sign > 0):
         sl = _bbox(window > _WINDOW_EDGE)
@@ -555,7 +804,24 @@ def fascicle_orientation(w: Working, window: np.ndarray, direction: Direction, p
 
 @dataclass(frozen=True)
 class Derived:
-    """The results in full-image pixels (``None`` where not measurable, with ``warnings``)."""
+    """The results in full-image pixels (``None`` where not measurable, with ``warnings``).
+
+    Attributes
+    ----------
+    fascicle_angle_rad : float or None
+        The fascicle angle against the image horizontal in the analysis frame, positive.
+    superficial, deep : LineFit or None
+        The aponeurosis lines (angles in the analysis frame).
+    thickness_px : float or None
+        Vertical distance between the lines at the region's horizontal centre.
+    fascicle_length_px : float or None
+        Length of the representative fascicle: the line at the fascicle angle through the
+        point midway between the aponeuroses at the region's centre, cut by both.
+    fascicle_line_px : tuple of 4 float or None
+        That fascicle's end points, ``(x_sup, y_sup, x_deep, y_deep)``.
+    warnings : tuple of str
+        What was not measured, and why.
+    """
 
     fascicle_angle_rad: float | None
     superficial: LineFit | None
@@ -586,7 +852,22 @@ def _band_to_line(band: Band, w: Working, rise: Rise) -> LineFit:
 
 
 def derived_values(w: Working, pair: Pair, direction: Direction, orientation: Orientation) -> Derived:
-    """Fascicle angle, aponeurosis lines, thickness and fascicle length as ``docs/design.md`` defines them."""
+    """Fascicle angle, aponeurosis lines, thickness and fascicle length as ``docs/design.md`` defines them.
+
+    Parameters
+    ----------
+    w : Working
+        Converts the working-pixel results to full-image pixels.
+    pair : Pair
+    direction : Direction
+        Its ``rise`` sets the analysis frame.
+    orientation : Orientation
+
+    Returns
+    -------
+    Derived
+        Without a pair only the fascicle angle; without an angle no fascicle length.
+    """
     warnings: list[str] = []
     angle = abs(w.angle_to_full(orientation.estimate.angle_rad)) if orientation.measured else None
     if angle is None:
@@ -633,7 +914,19 @@ def _strength_words(ratio: float) -> str:
 
 @dataclass(frozen=True)
 class Confidence:
-    """``quality`` (0..1), the evidence ``features`` it was computed from, and the warnings."""
+    """How much to trust a result (:func:`confidence`).
+
+    Attributes
+    ----------
+    quality : float
+        The estimated probability, 0..1, that the result is not a gross error; 0 when no angle
+        was measured.
+    features : dict of str to float
+        The evidence features it was computed from, keyed by :data:`QUALITY_FEATURES`; empty
+        when no angle was measured.
+    warnings : tuple of str
+        A contradicted or uncertain direction, and a doubtful result with its likely reasons.
+    """
 
     quality: float
     features: dict
@@ -666,6 +959,20 @@ def confidence(orientation: Orientation, pair: Pair, bands: Bands, mask: np.ndar
     the wrong direction, or thickness more than 15 % off. Below ``warn_quality`` a warning says
     so and names the one or two features furthest below a typical good result
     (``MeasureParams.quality_typical``).
+
+    Parameters
+    ----------
+    orientation : Orientation
+    pair : Pair
+    bands : Bands
+    mask : ndarray of bool, shape (rows, cols)
+        The muscle band (:func:`muscle_window`): its area is a feature.
+    direction : Direction
+    p : MeasureParams
+
+    Returns
+    -------
+    Confidence
     """
     est = orientation.estimate
     warnings = []
@@ -722,6 +1029,17 @@ def direction_evidence(orientation: Orientation, direction: Direction) -> float:
     ``-3`` when the chosen direction has no peak at all and the spectrum decisively leans the
     other way, NaN when nothing was measured. A cine loop sums it over frames to decide its one
     direction (:mod:`pennaview.cine.direction`).
+
+    Parameters
+    ----------
+    orientation : Orientation
+    direction : Direction
+        The chosen direction; its ``contradicted`` counts when nothing was measured.
+
+    Returns
+    -------
+    float
+        In ``-3 .. 3``, or NaN.
 
     Examples
     --------
