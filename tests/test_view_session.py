@@ -253,3 +253,32 @@ def _alive(pid: int) -> bool:
             return f.read().split(")")[-1].split()[0] != "Z"
     except OSError:
         return False
+
+
+def test_a_loop_frame_is_drawn_and_exported_as_the_loop_measured_it(tmp_path, frames):
+    # frame 3 mirrored: alone its fascicles rise left; the loop measures it rising right (the
+    # loop's direction, with frame 0 as the prior), as `cine` does. The overlay PNG and the
+    # segments drawn on the paused frame are that measurement's, not the frame's alone.
+    from pennaview.plot.overlay import render_overlay
+    from pennaview.view.geometry import overlay_geometry
+
+    loop = list(frames) + list(frames)
+    loop[3] = np.ascontiguousarray(frames[3][:, ::-1])
+    avi = write_avi(tmp_path / "mirrored.avi", loop, fps=25.0)
+    s = ViewSession(avi, ViewOptions(workers=1))
+    try:
+        assert s.loop.wait(60)
+        records = json.loads(s.series(0))["frames"]
+        roi = s.loop_roi
+        prior = measure(s.pixels(0), roi=roi, segments=False)
+        alone = measure(s.pixels(3), roi=roi)
+        assert alone.fascicles_rise.value == "left" and records[3]["m"]["fascicles_rise"] == "right"
+        for k in (3, 7):
+            want = measure(s.pixels(k), roi=roi, prior=prior, rise="right", rise_source="loop")
+            assert want.to_dict()["fascicle_angle_deg"] == records[k]["m"]["fascicle_angle_deg"]
+            assert s.segments(k) == overlay_geometry(want)["segments"]
+            png = cv2.imdecode(np.frombuffer(s.overlay_png(k), np.uint8), cv2.IMREAD_COLOR)
+            np.testing.assert_array_equal(png, render_overlay(s.pixels(k), want))
+        assert s.segments(3) != overlay_geometry(alone)["segments"] and s.segments(7)
+    finally:
+        s.close()

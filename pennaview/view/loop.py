@@ -5,13 +5,14 @@ bounded-memory analysis as ``cine``: a reference frame, worker processes, result
 order) in a thread and keeps, per finished frame, only what the page and the exports need:
 its JSON record for the page (values, warnings, overlay geometry; a few hundred bytes), its
 ``cine`` CSV row, and the few numbers the tracker smooths (:class:`~pennaview.cine.series.CineSeries`).
-The last measurements are kept whole for the overlay PNG, a bounded number of them. A new
+No whole measurement is kept: the overlay PNG and the detected segments of a frame the page
+shows are measured again exactly as the run measured it (:meth:`LoopAnalysis.measure_frame`: its
+region, scale, direction and reference frame), with the segments the run does not keep. A new
 region or direction stops the run and starts another (a new ``generation``).
 """
 
 from __future__ import annotations
 
-import collections
 import copy
 import csv
 import io
@@ -19,11 +20,14 @@ import json
 import tempfile
 import threading
 import time
+from dataclasses import dataclass, replace
 from pathlib import Path
+
+import numpy as np
 
 from pennaview.cine.series import CineSeries, TrackedSeries, track_series
 from pennaview.cine.direction import can_read_again, run_direction
-from pennaview.cine.stream import FrameResult, analyse_cine
+from pennaview.cine.stream import FrameResult, _usable, analyse_cine
 from pennaview.cine.table import CineCsvWriter, frame_row
 from pennaview.measurement.result import Measurement
 from pennaview.types import Roi
@@ -31,8 +35,6 @@ from pennaview.view.geometry import measurement_view
 
 __all__ = ["LoopAnalysis", "frame_record"]
 
-# Whole measurements kept for the overlay PNG of a recent frame.
-_KEEP_MEASUREMENTS = 64
 # While frames arrive, the series is tracked again only after this many times what tracking it
 # last cost (smoothing 10,000 frames takes seconds): at most a tenth of a core goes to it.
 _TRACK_DUTY = 10.0
@@ -50,6 +52,22 @@ def frame_record(fr: FrameResult) -> dict:
     if m is not None:
         del m["warnings"]  # the frame's warnings, the measurement's among them, are below
     return {"frame": int(fr.index), "time_s": fr.time_s, "m": m, "warnings": list(fr.all_warnings)}
+
+
+@dataclass(frozen=True)
+class _HowMeasured:
+    """How a pass measures its frames (:func:`~pennaview.cine.stream.analyse_cine`): the frames up
+    to the reference frame alone, with the pass's direction; the later ones with the reference
+    frame's measurement as their prior and the loop's direction."""
+
+    roi: Roi
+    scale_source: str | None
+    reference: int
+    prior: Measurement | None
+    rise: str | None
+    rise_source: str
+    first_rise: str | None
+    first_rise_source: str
 
 
 class LoopAnalysis:
@@ -84,7 +102,7 @@ class LoopAnalysis:
         self._records: list[bytes] = []
         self._rows: list[str] = []  # CSV lines, one string each (a list of cells costs much more)
         self._series = CineSeries()
-        self._recent: collections.OrderedDict[int, Measurement] = collections.OrderedDict()
+        self._how: _HowMeasured | None = None
         self._tracked: tuple[int, TrackedSeries] | None = None
         self._tracked_next_s = 0.0
         self._track_lock = threading.Lock()
@@ -104,7 +122,7 @@ class LoopAnalysis:
                 # way, as `pennaview cine` does; the page sees a new generation and starts over
                 with self._lock:
                     self._records, self._rows, self._series = [], [], CineSeries()
-                    self._recent.clear()
+                    self._how = None
                     self._tracked = None
                     self.generation += 1
                 self._pass(flip, "loop", revised=True)
@@ -121,6 +139,13 @@ class LoopAnalysis:
             for fr in run:
                 if self._stop.is_set():
                     return None
+                if self._how is None and run.rise is not None:
+                    # the reference frame: the run's direction and prior are fixed from here on
+                    m = fr.measurement
+                    how = _HowMeasured(run.roi, run.scale_source, fr.index, m if _usable(m) else None,
+                                       run.rise, run.rise_source, rise, rise_source)
+                    with self._lock:
+                        self._how = how
                 self._add(fr)
             with self._lock:
                 d = run_direction(run, self._series, revised=revised)
@@ -135,10 +160,6 @@ class LoopAnalysis:
             self._records.append(record)
             self._rows.append(_csv_line(frame_row(fr)))
             self._series.append(fr)
-            if fr.measurement is not None:
-                self._recent[fr.index] = fr.measurement
-                while len(self._recent) > _KEEP_MEASUREMENTS:
-                    self._recent.popitem(last=False)
 
     def stop(self, timeout_s: float = 10.0) -> None:
         """Stop after the frame in hand; the worker pool and the source are released."""
@@ -160,10 +181,31 @@ class LoopAnalysis:
             part = self._records[max(0, since):]
         return b"[" + b",".join(part) + b"]"
 
-    def measurement(self, index: int) -> Measurement | None:
-        """The measurement of frame ``index`` when it is among the last kept, else ``None``."""
+    def measure_frame(self, index: int, pixels: np.ndarray) -> Measurement | None:
+        """Frame ``index`` (its ``pixels``) measured again exactly as this run measured it, with
+        the fascicle segments the run does not keep: what the page shows of that frame.
+
+        Returns ``None`` while the frame is not done, or when the run has no measurement of it.
+        """
+        from pennaview.measurement import measure
+
         with self._lock:
-            return self._recent.get(index)
+            how = self._how
+            record = self._records[index] if 0 <= index < len(self._records) else None
+        if how is None or record is None:
+            return None
+        r = json.loads(record)
+        if r["frame"] != index or r["m"] is None:
+            return None
+        later = index > how.reference
+        rise = how.rise if later else how.first_rise
+        rise_source = how.rise_source if later else how.first_rise_source
+        extra = {} if rise is None else {"rise": rise, "rise_source": rise_source}
+        m = measure(pixels, roi=how.roi, mm_per_px=r["m"]["mm_per_px"], prior=how.prior if later else None,
+                    scale_source=how.scale_source, **extra)
+        if index == how.reference and how.first_rise is None:
+            m = replace(m, rise_source="loop")  # the reference frame's direction became the loop's
+        return m
 
     def tracked(self) -> TrackedSeries | None:
         """The tracked series of the frames done so far.

@@ -274,13 +274,24 @@ class ViewSession:
         out["frame"] = frame
         return out
 
-    def segments(self, frame: int) -> list[list[float]]:
-        """The fascicle segments detected in ``frame`` with the current region and direction.
+    def shown_measurement(self, frame: int) -> Measurement:
+        """The measurement the page shows of ``frame``, with its fascicle segments.
 
-        A loop's frames are measured without them (they are drawn only); the page asks for the
-        frame it shows.
+        A still: the current one. A loop's frame the background analysis has done: measured
+        again exactly as it measured it (:meth:`~pennaview.view.loop.LoopAnalysis.measure_frame`,
+        the `cine` measurement); a frame not done yet: measured alone, with the current region
+        and direction.
         """
-        return overlay_geometry(self._measure(frame, self.roi, self.rise))["segments"]
+        if self.kind == "still" and frame == 0:
+            return self.first
+        loop = self.loop
+        m = loop.measure_frame(frame, self.pixels(frame)) if loop is not None else None
+        return m if m is not None else self._measure(frame, self.roi, self.rise)
+
+    def segments(self, frame: int) -> list[list[float]]:
+        """The fascicle segments of :meth:`shown_measurement` (a loop's frames are measured without
+        them, as `cine` measures them; the page asks for those of the frame it shows)."""
+        return overlay_geometry(self.shown_measurement(frame))["segments"]
 
     def _restart_loop(self) -> None:
         old = self.loop
@@ -432,15 +443,10 @@ class ViewSession:
         return json.dumps(out, allow_nan=False, indent=1).encode()
 
     def overlay_png(self, frame: int = 0) -> bytes:
-        """The overlay picture of ``frame`` as ``angle --overlay`` draws it."""
+        """The overlay picture of ``frame`` (:meth:`shown_measurement`) as ``angle --overlay`` draws it."""
         from pennaview.plot.overlay import render_overlay
 
-        m = self.first if frame == 0 and self.kind == "still" else None
-        if m is None and self.loop is not None:
-            m = self.loop.measurement(frame)
-        if m is None:
-            m = self._measure(frame, self.roi, self.rise)
-        ok, buf = cv2.imencode(".png", render_overlay(self.pixels(frame), m))
+        ok, buf = cv2.imencode(".png", render_overlay(self.pixels(frame), self.shown_measurement(frame)))
         if not ok:  # pragma: no cover
             raise OSError(f"could not encode the overlay of frame {frame}")
         return buf.tobytes()
