@@ -282,3 +282,32 @@ def test_a_loop_frame_is_drawn_and_exported_as_the_loop_measured_it(tmp_path, fr
         assert s.segments(3) != overlay_geometry(alone)["segments"] and s.segments(7)
     finally:
         s.close()
+
+
+def test_a_still_shows_the_scale_warning_angle_gives(still, monkeypatch):
+    # a screenshot whose depth ruler cannot be read: `angle` warns that lengths are in px only
+    import pennaview.measurement.scale as scale_mod
+    import pennaview.view.session as session_mod
+    from pennaview.measurement.scale import Scale
+
+    def unreadable(image, mm_per_px=None, **kw):
+        return Scale(None, None, ("no mm scale (the ruler's ticks could not be read), lengths in px only",))
+
+    monkeypatch.setattr(scale_mod, "find_scale", unreadable)
+    monkeypatch.setattr(session_mod, "find_scale", unreadable)
+    res = runner.invoke(app, ["angle", str(still), "--json"])
+    want = json.loads(res.stdout)["warnings"]
+    assert any("no mm scale" in w for w in want)
+    s = ViewSession(still, ViewOptions())
+    try:
+        assert s.info()["first"]["warnings"] == want
+        assert s.measure(roi="50,70,420,300")["warnings"] == _angle_warnings(still, "--roi", "50,70,420,300")
+        assert json.loads(s.export_json())["measurement"]["warnings"] == want
+    finally:
+        s.close()
+
+
+def _angle_warnings(path, *args) -> list[str]:
+    res = runner.invoke(app, ["angle", str(path), "--json", *args])
+    assert res.exit_code == 0, res.output
+    return json.loads(res.stdout)["warnings"]

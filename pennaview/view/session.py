@@ -17,7 +17,7 @@ import json
 import math
 import shlex
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -190,6 +190,7 @@ class ViewSession:
             # the scale as `angle` finds it: given, else the file's, else the screenshot's ruler
             found = find_scale(image, options.mm_per_px)
             self.mm_per_px, self.scale_source = found.mm_per_px, found.source
+            self._scale_warnings = tuple(found.warnings)  # among the measurement's, as `angle` gives them
             self.source_kind = "still"
             self.reader = None
         else:
@@ -208,6 +209,7 @@ class ViewSession:
             self.shape = first.shape
             found = loop_scale(first, options.mm_per_px, own_mm_per_px=own, dicom=self.source_kind == "dicom")
             self.mm_per_px, self.scale_source = found.mm_per_px, found.source
+            self._scale_warnings = ()  # a loop's are its run's (`cine`'s), with the background analysis
         if self.roi is not None:
             self.roi.validate(self.shape)
         if self.compare is not None:
@@ -231,8 +233,9 @@ class ViewSession:
     def _measure(self, frame: int, roi: Roi | None, rise: str | None) -> Measurement:
         if roi is None and self.kind == "loop" and frame != 0:
             roi = self.loop_roi
-        return measure(self.pixels(frame), roi=roi, mm_per_px=self.mm_per_px, rise=rise,
-                       scale_source=self.scale_source)
+        m = measure(self.pixels(frame), roi=roi, mm_per_px=self.mm_per_px, rise=rise,
+                    scale_source=self.scale_source)
+        return replace(m, warnings=m.warnings + self._scale_warnings) if self._scale_warnings else m
 
     def measure(self, *, frame: int = 0, roi: Roi | str | list | None = None, rise: str | None = None,
                 apply: bool = False) -> dict:
