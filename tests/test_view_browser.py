@@ -271,3 +271,23 @@ def test_request_without_token_is_refused(still):
     finally:
         code, err = view.stop()
     assert code == 0 and "stopped" in err
+
+
+def test_the_loops_own_warnings_are_shown(page, loop):
+    # a run-level warning (here: --fps given for a video that records its own rate), as `cine` prints it
+    res = runner.invoke(app, ["cine", str(loop), "--fps", "10", "--workers", "1", "-q"])
+    assert res.exit_code == 0
+    want = [line.removeprefix("warning: ") for line in res.stderr.splitlines() if "--fps 10 Hz ignored" in line]
+    assert want
+    view = ViewProcess(loop, "--fps", "10")
+    try:
+        page.goto(view.url)
+        page.wait_for_selector("body[data-loop-done='1']", timeout=60_000)
+        shown = page.locator("#run-warnings li").all_inner_texts()
+        assert [w for w in shown if "--fps" in w] == ["loop: " + w for w in want]
+        page.click("#next")  # they stay whatever frame is shown
+        page.wait_for_function("window.pennaview.state.frame === 1")
+        assert page.locator("#run-warnings li").all_inner_texts() == shown
+    finally:
+        code, err = view.stop()
+    assert code == 0, err

@@ -48,6 +48,15 @@
     if (!m && !(warnings || []).length) { const li = document.createElement("li"); li.textContent = "no measurement for this frame yet"; ul.appendChild(li); }
   }
 
+  // The loop's own warnings (a run's, as `cine` prints them), whatever frame is shown.
+  function renderRunWarnings(warnings) {
+    if (S.runWarnings && S.runWarnings.join("\n") === warnings.join("\n")) return;
+    S.runWarnings = warnings.slice();
+    const ul = $("run-warnings");
+    ul.textContent = "";
+    for (const w of warnings) { const li = document.createElement("li"); li.textContent = "loop: " + w; ul.appendChild(li); }
+  }
+
   // -- overlay --------------------------------------------------------------------------
   function el(tag, attrs, parent) {
     const e = document.createElementNS(SVGNS, tag);
@@ -234,7 +243,7 @@
         if (!S.info.n_frames) $("slider").max = String(Math.max(0, S.records.length - 1));  // a video that did not say
         setStatus(d.error ? "loop analysis stopped: " + d.error
           : d.done ? "all " + S.records.length + " frames measured" : "measuring frames in the background: " + S.records.length + " / " + n);
-        S.runWarnings = d.warnings || [];
+        renderRunWarnings(d.warnings || []);
         if (S.records.length !== before) {
           if (before <= S.frame && S.frame < S.records.length && !S.dragging && !S.inFlight) showRecord(S.frame, S.playing);
           updatePlots();
