@@ -153,7 +153,7 @@ def test_compare_csv(tmp_path):
     assert read_compare_csv(good)["pennation_measured_deg"] == [20.0, 21.0]
     bad = tmp_path / "b.csv"
     bad.write_text("frame,time_s,fascicle_angle_deg\n0,0,20\n")
-    with pytest.raises(ValueError, match="not a `pennaview compare` CSV"):
+    with pytest.raises(ValueError, match="not a `pennaview compare` table"):
         read_compare_csv(bad)
 
 
@@ -177,10 +177,14 @@ def test_a_text_file_as_input_names_both_kinds_of_input(tmp_path):
     assert "not an image or a loop" in line and "PNG" in line and "video" in line
 
 
-def test_a_compare_csv_as_input_says_how(tmp_path):
-    c = tmp_path / "compare.csv"
-    c.write_text("frame,time_s,pennation_measured_deg,pennation_predicted_deg\n0,0,20,20\n")
-    assert "--compare" in error_line(runner.invoke(app, ["view", str(c), "--no-browser"]))
+@pytest.mark.parametrize("ext", ["csv", "json", "xlsx"])
+def test_a_compare_result_as_input_says_how(tmp_path, ext):
+    from pennaview.io.tables import write_table
+
+    c = write_table(tmp_path / f"compare.{ext}", list(("frame", "time_s", "pennation_measured_deg", "pennation_predicted_deg")),
+                    [[0, 0, 20, 20]], params={}, summary={})
+    line = error_line(runner.invoke(app, ["view", str(c), "--no-browser"]))
+    assert f"--compare {c}" in line and "give the loop it measured as INPUT" in line
 
 
 def test_without_the_server_packages_it_says_how_to_install_them(still, monkeypatch):
@@ -311,3 +315,25 @@ def _angle_warnings(path, *args) -> list[str]:
     res = runner.invoke(app, ["angle", str(path), "--json", *args])
     assert res.exit_code == 0, res.output
     return json.loads(res.stdout)["warnings"]
+
+
+def test_a_comparison_is_read_in_any_format_compare_writes(tmp_path, frames):
+    # `compare --out` writes .csv, .xlsx or .json; `view --compare` reads each the same
+    avi = write_avi(tmp_path / "loop.avi", frames, fps=25.0)
+    got = {}
+    for ext in ("csv", "xlsx", "json"):
+        out = tmp_path / f"cmp.{ext}"
+        res = runner.invoke(app, ["compare", str(avi), "--model", "ww-uni", "--mm-per-px", "0.1", "--out", str(out), "-q"])
+        assert res.exit_code == 0, res.output
+        got[ext] = read_compare_csv(out)
+    assert got["csv"]["frame"] == list(range(len(frames)))
+    assert got["xlsx"] == got["csv"] and got["json"] == got["csv"]
+    s = ViewSession(avi, ViewOptions(workers=1, compare=tmp_path / "cmp.json"))
+    try:
+        assert s.info()["compare"] == got["csv"]
+    finally:
+        s.close()
+    bad = tmp_path / "other.json"
+    bad.write_text('{"columns": ["frame", "x"], "rows": [{"frame": 0, "x": 1}]}')
+    with pytest.raises(ValueError, match="not a `pennaview compare` table"):
+        read_compare_csv(bad)

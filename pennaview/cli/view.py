@@ -22,7 +22,7 @@ def view(
     mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; default: the input's own, if any."),
     rise: str | None = typer.Option(None, "--rise", metavar="right|left", help=RISE_HELP),
     fps: float | None = typer.Option(None, "--fps", help="Frame rate in Hz, when a loop records no frame times."),
-    compare_csv: Path | None = typer.Option(None, "--compare", help="A `pennaview compare` CSV of this loop: measured against predicted pennation beside the frames."),
+    compare_csv: Path | None = typer.Option(None, "--compare", help="A `pennaview compare` result of this loop (the .csv, .xlsx or .json it wrote): measured against predicted pennation beside the frames."),
     port: int = typer.Option(0, "--port", min=0, max=65535, help="Port on 127.0.0.1 (0: any free port)."),
     workers: int = typer.Option(2, "--workers", min=1, help="Processes measuring a loop's frames in the background."),
     no_browser: bool = typer.Option(False, "--no-browser", help="Print the URL only; do not open a browser."),

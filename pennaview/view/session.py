@@ -33,9 +33,9 @@ from pennaview.types import Roi
 from pennaview.view.geometry import measurement_view, overlay_geometry
 from pennaview.view.loop import LoopAnalysis
 
-__all__ = ["ViewOptions", "ViewSession", "read_compare_csv", "COMPARE_COLUMNS"]
+__all__ = ["ViewOptions", "ViewSession", "read_compare", "read_compare_csv", "COMPARE_COLUMNS"]
 
-#: Columns of a ``pennaview compare`` CSV the page plots (``frame`` first).
+#: Columns of a ``pennaview compare`` table the page plots (``frame`` first).
 COMPARE_COLUMNS = ("frame", "pennation_measured_deg", "pennation_predicted_deg")
 _FRAME_CACHE = 48  # encoded frames kept for replay
 _STILL_CSV = tuple(c for k in CONTRACT_KEYS if k != "warnings"
@@ -59,7 +59,7 @@ class ViewOptions:
     workers : int
         Processes measuring a loop's frames.
     compare : Path or None
-        A ``pennaview compare`` CSV of the same loop, plotted against the measured frames.
+        A ``pennaview compare`` table (.csv, .xlsx or .json) of the same loop, plotted against the measured frames.
     """
 
     roi: Roi | None = None
@@ -85,46 +85,93 @@ def _check_compare_fits(compare: dict, path, kind: str, n_frames: int | None, fr
                                              f"{k / frame_rate_hz:g} s in the loop: it is another loop's comparison")
 
 
-def read_compare_csv(path: Path) -> dict:
-    """The measured and predicted pennation of a ``pennaview compare`` CSV, by frame.
+def _compare_table(path: Path) -> tuple[list[str], list]:
+    """The columns and rows (dicts or lists) of a ``compare --out`` table: .csv, .xlsx or .json."""
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".json":
+            obj = json.loads(path.read_text(encoding="utf-8"))
+            rows = obj.get("rows") if isinstance(obj, dict) else None
+            if not isinstance(rows, list):
+                raise ValueError("no `rows` list")
+            return list(obj.get("columns") or (rows[0] if rows and isinstance(rows[0], dict) else [])), rows
+        if suffix == ".xlsx":
+            from openpyxl import load_workbook
+
+            book = load_workbook(path, read_only=True, data_only=True)
+            try:
+                cells = book["rows"].iter_rows(values_only=True)
+                head = [str(c) for c in next(cells, ()) if c is not None]
+                return head, [list(r) for r in cells]
+            finally:
+                book.close()
+        reader = csv.DictReader(io.StringIO(path.read_text(encoding="utf-8")))
+        return list(reader.fieldnames or ()), list(reader)
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same error line
+        what = {".json": "a JSON table", ".xlsx": "a workbook"}.get(suffix, "a CSV")
+        raise UnsupportedFormatError(f"--compare {path}: cannot read it as {what} ({exc})") from None
+
+
+def _number(v) -> float | None:
+    if isinstance(v, str):
+        v = v.strip()
+    if v is None or v == "":
+        return None
+    if isinstance(v, bool):
+        raise ValueError(v)
+    return float(v)
+
+
+def read_compare(path: Path) -> dict:
+    """The measured and predicted pennation of a ``pennaview compare`` table, by frame.
+
+    Parameters
+    ----------
+    path : Path
+        What ``compare --out`` wrote: ``.csv``, ``.xlsx`` (sheet ``rows``) or ``.json``.
 
     Returns
     -------
     dict
         ``frame``, ``pennation_measured_deg``, ``pennation_predicted_deg`` (lists; ``None``
-        where the cell is empty), and ``time_s`` when the CSV has it.
+        where the cell is empty), and ``time_s`` when the table has it.
 
     Raises
     ------
     UnsupportedFormatError
-        The file is not a ``compare`` CSV.
+        The file is not a ``compare`` table.
 
     Examples
     --------
     >>> import tempfile, pathlib
     >>> p = pathlib.Path(tempfile.mkdtemp()) / "c.csv"
     >>> _ = p.write_text("frame,time_s,pennation_measured_deg,pennation_predicted_deg\\n0,0,20.1,20.1\\n1,0.04,20.5,\\n")
-    >>> read_compare_csv(p)["pennation_predicted_deg"]
+    >>> read_compare(p)["pennation_predicted_deg"]
     [20.1, None]
     """
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UnsupportedFormatError(f"--compare {path}: cannot read it as a CSV ({exc})") from None
-    reader = csv.DictReader(io.StringIO(text))
-    missing = [c for c in COMPARE_COLUMNS if c not in (reader.fieldnames or ())]
+    path = Path(path)
+    columns, rows = _compare_table(path)
+    missing = [c for c in COMPARE_COLUMNS if c not in columns]
     if missing:
-        raise UnsupportedFormatError(f"--compare {path} is not a `pennaview compare` CSV (no {', '.join(missing)} column)")
+        raise UnsupportedFormatError(f"--compare {path} is not a `pennaview compare` table (no {', '.join(missing)} column)")
     out: dict[str, list] = {c: [] for c in (*COMPARE_COLUMNS, "time_s")}
-    for row in reader:
+    for row in rows:
+        if not isinstance(row, dict):
+            row = dict(zip(columns, row))
         try:
-            out["frame"].append(int(row["frame"]))
+            frame = _number(row.get("frame"))
+            if frame is None or frame != int(frame):
+                raise ValueError(frame)
+            out["frame"].append(int(frame))
             for c in COMPARE_COLUMNS[1:] + ("time_s",):
-                v = (row.get(c) or "").strip()
-                out[c].append(float(v) if v else None)
-        except ValueError:
+                out[c].append(_number(row.get(c)))
+        except (TypeError, ValueError):
             raise UnsupportedFormatError(f"--compare {path}: row {len(out['frame']) + 1} is not numbers") from None
     return out
+
+
+#: The former name of :func:`read_compare` (it reads every format ``compare`` writes).
+read_compare_csv = read_compare
 
 
 def _still_kind(path: Path) -> bool:
@@ -132,9 +179,11 @@ def _still_kind(path: Path) -> bool:
     if path.is_dir():
         return False
     fmt = sniff_file(path)
-    if fmt is Format.TEXT and path.suffix.lower() == ".csv":
-        raise UnsupportedFormatError(f"{path} is a CSV: to look at a `pennaview compare` result, give the loop it "
-                                     f"measured as INPUT and the CSV with --compare {path}")
+    table = {(Format.TEXT, ".csv"): "a CSV", (Format.TEXT, ".json"): "a JSON file",
+             (Format.ZIP, ".xlsx"): "a workbook"}.get((fmt, path.suffix.lower()))
+    if table is not None:
+        raise UnsupportedFormatError(f"{path} is {table}: to look at a `pennaview compare` result, give the loop it "
+                                     f"measured as INPUT and the result with --compare {path}")
     if fmt is Format.TEXT:
         raise UnsupportedFormatError(f"{path} holds text, not an image or a loop; give a still (PNG, JPEG, BMP, "
                                      "TIFF, DICOM, NIfTI) or a loop (video, multi-frame DICOM, TIFF stack, folder "
@@ -179,7 +228,7 @@ class ViewSession:
         self._frames: collections.OrderedDict[int, bytes] = collections.OrderedDict()
         self._generation = 0
         self.loop: LoopAnalysis | None = None
-        self.compare = read_compare_csv(options.compare) if options.compare is not None else None
+        self.compare = read_compare(options.compare) if options.compare is not None else None
         if _still_kind(self.path):
             self.kind = "still"
             image = load_image(self.path)

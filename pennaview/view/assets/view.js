@@ -280,7 +280,7 @@
       ["thickness", "thickness (" + (scaled ? "mm" : "px") + ")", scaled ? "thickness_mm" : "thickness_px"],
       ["length", "fascicle length (" + (scaled ? "mm" : "px") + ")", scaled ? "fascicle_length_mm" : "fascicle_length_px"],
     ];
-    if (S.info.compare) defs.push(["compare", "pennation (deg): measured (blue) vs model (red), compare CSV", null]);
+    if (S.info.compare) defs.push(["compare", "pennation (deg): measured (blue) vs model (red), from --compare", null]);
     for (const [id, title, key] of defs) {
       S.plots[id] = new window.PennaviewPlot(box, { id, title, xlabel, onClick: (f) => { pause(); setFrame(f); } });
       S.plots[id].key = key;
