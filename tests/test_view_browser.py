@@ -291,3 +291,30 @@ def test_the_loops_own_warnings_are_shown(page, loop):
     finally:
         code, err = view.stop()
     assert code == 0, err
+
+
+def test_the_page_works_under_its_own_policy_and_fetches_nothing_from_elsewhere(still, tmp_path):
+    # The other tests bypass the page's Content-Security-Policy (Playwright's waits evaluate
+    # strings); here it is enforced, as in a user's browser, and every request is recorded.
+    view = ViewProcess(still)
+    requests, problems = [], []
+    try:
+        with sync_api.sync_playwright() as pw:
+            ctx = pw.chromium.launch_persistent_context(str(tmp_path / "profile"), executable_path=chromium_path(),
+                                                        headless=True, args=CHROMIUM_ARGS)
+            try:
+                pg = ctx.new_page()
+                pg.on("request", lambda r: requests.append(r.url))
+                pg.on("console", lambda m: problems.append(m.text) if m.type in ("error", "warning") else None)
+                pg.on("pageerror", lambda e: problems.append(str(e)))
+                pg.goto(view.url)
+                pg.wait_for_selector("body[data-ready='1']")
+                pg.wait_for_selector("#line-fascicle", state="attached")
+                assert pg.locator("#numbers td.v").count() > 0
+            finally:
+                ctx.close()
+    finally:
+        code, err = view.stop()
+    assert code == 0, err
+    assert not problems, problems  # a policy violation is reported on the console
+    assert requests and all(u.startswith(view.base + "/") or u.startswith(("data:", "blob:")) for u in requests), requests
