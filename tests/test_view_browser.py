@@ -178,8 +178,19 @@ def test_loop_frames_plots_and_compare(page, loop, tmp_path):
     view = ViewProcess(loop, "--compare", compare)
     try:
         page.goto(view.url)
+        page.wait_for_selector("body[data-ready='1']")
+        assert page.locator("#line-deep").count() == 1  # the first frame's overlay, with the page
         page.wait_for_selector("body[data-loop-done='1']", timeout=60_000)
         assert page.locator("#plot-compare canvas").count() == 1
+        # raw and tracked, as the `cine` CSV has them
+        for plot, key in (("fascicle", "fascicle_angle"), ("pennation", "pennation_angle"),
+                          ("thickness", "thickness"), ("length", "fascicle_length")):
+            raw, tracked = page.evaluate(f"window.pennaview.state.plots.{plot}.series.map((s) => s.values)")
+            unit = "" if key.endswith("angle") else "px"
+            col = lambda kind: f"{key}_{kind}{unit}" if unit else f"{key}_{kind}deg"  # noqa: E731
+            assert raw == [float(r[col("raw_")]) if r[col("raw_")] else None for r in rows], plot
+            # the CSV's tracked values are rounded to 6 digits, the page's to 4 decimals
+            assert tracked == [pytest.approx(float(r[col("")]), abs=1e-3) if r[col("")] else None for r in rows], plot
         n = len(rows)
         warned = [int(r["frame"]) for r in rows if r["warning"]]
         assert 10 in warned
