@@ -329,3 +329,30 @@ def test_the_page_works_under_its_own_policy_and_fetches_nothing_from_elsewhere(
     assert code == 0, err
     assert not problems, problems  # a policy violation is reported on the console
     assert requests and all(u.startswith(view.base + "/") or u.startswith(("data:", "blob:")) for u in requests), requests
+
+
+def test_a_long_loops_plots_draw_each_pixel_column_once(page, loop):
+    # 10,000 frames on a plot some hundred pixels wide: redrawn as frames arrive, it must cost
+    # about what a short loop's costs (counted in drawing calls, not timed)
+    view = ViewProcess(loop)
+    try:
+        page.goto(view.url)
+        page.wait_for_selector("body[data-loop-done='1']", timeout=60_000)
+        calls, width = page.evaluate("""() => {
+            const P = window.pennaview.state.plots.fascicle, n = 10000, C = CanvasRenderingContext2D.prototype;
+            const count = {fillRect: 0, lineTo: 0, stroke: 0}, orig = {};
+            for (const k in count) { orig[k] = C[k]; C[k] = function () { count[k]++; return orig[k].apply(this, arguments); }; }
+            try {
+                const v = Array.from({length: n}, (_, i) => (i % 7 === 0 ? null : 20 + Math.sin(i / 300)));
+                const warned = Array.from({length: 2000}, (_, i) => 5 * i);
+                P.setData(n, [{values: v, style: "raw", dots: true}, {values: v, style: "tracked"}], warned);
+            } finally { for (const k in count) C[k] = orig[k]; }
+            return [count, P.canvas.getBoundingClientRect().width];
+        }""")
+        cols = int(width) + 1
+        assert calls["fillRect"] <= cols + 2, calls  # the background, then one bar a column
+        assert calls["lineTo"] <= 3 * cols, calls   # warning ticks and the tracked line's columns
+        assert calls["stroke"] <= 10, calls
+    finally:
+        code, err = view.stop()
+    assert code == 0, err

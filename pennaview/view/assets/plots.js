@@ -69,15 +69,24 @@
     for (const v of [lo + pad, (lo + hi) / 2, hi - pad]) g.fillText(v.toFixed(digits), m.l - 3, Y(v) + 3);
     g.textAlign = "left"; g.fillText(this.opts.xlabel ? this.opts.xlabel(0) : "0", m.l, h - 4);
     g.textAlign = "right"; g.fillText(this.opts.xlabel ? this.opts.xlabel(this.n - 1) : String(this.n - 1), m.l + pw, h - 4);
-    g.strokeStyle = COLORS.warn; g.lineWidth = 1;   // warning frames on the time axis
-    for (const f of this.marks) { g.beginPath(); g.moveTo(X(f), m.t + ph); g.lineTo(X(f), m.t + ph - 6); g.stroke(); }
+    g.strokeStyle = COLORS.warn; g.lineWidth = 1;   // warning frames on the time axis, one tick a pixel column
+    g.beginPath();
+    let lastTick = null;
+    for (const f of this.marks) {
+      const x = Math.round(X(f));
+      if (x === lastTick) continue;
+      lastTick = x; g.moveTo(x, m.t + ph); g.lineTo(x, m.t + ph - 6);
+    }
+    g.stroke();
     for (const s of this.series) {
       g.strokeStyle = g.fillStyle = COLORS[s.style] || "#333";
+      g.lineWidth = 1.6;
+      if (s.values.length > 2 * pw) { this.drawColumns(g, s, X, Y, pw); continue; }
       if (s.dots) {
         for (let i = 0; i < s.values.length; i++) { const v = s.values[i]; if (v !== null && isFinite(v)) g.fillRect(X(i) - 1, Y(v) - 1, 2, 2); }
         continue;
       }
-      g.lineWidth = 1.6; g.beginPath(); let pen = false;
+      g.beginPath(); let pen = false;
       for (let i = 0; i < s.values.length; i++) {
         const v = s.values[i];
         if (v === null || !isFinite(v)) { pen = false; continue; }
@@ -86,6 +95,33 @@
       g.stroke();
     }
     return c;
+  };
+
+  // More frames than pixel columns (a long loop): each column drawn once, from the lowest to the
+  // highest value of its frames (what drawing every frame would paint), so that redrawing a
+  // 10,000-frame plot as frames arrive costs about as little as a short one.
+  Plot.prototype.drawColumns = function (g, s, X, Y, pw) {
+    const cols = Math.max(1, Math.ceil(pw)), x0 = X(0);
+    const lo = new Float64Array(cols).fill(Infinity), hi = new Float64Array(cols).fill(-Infinity);
+    for (let i = 0; i < s.values.length; i++) {
+      const v = s.values[i];
+      if (v === null || !isFinite(v)) continue;
+      const c = Math.min(cols - 1, Math.max(0, Math.floor(X(i) - x0)));
+      if (v < lo[c]) lo[c] = v;
+      if (v > hi[c]) hi[c] = v;
+    }
+    if (s.dots) {
+      for (let c = 0; c < cols; c++) if (hi[c] >= lo[c]) g.fillRect(x0 + c - 0.5, Y(hi[c]) - 1, 2, Y(lo[c]) - Y(hi[c]) + 2);
+      return;
+    }
+    g.beginPath(); let pen = false;
+    for (let c = 0; c < cols; c++) {
+      if (!(hi[c] >= lo[c])) { pen = false; continue; }
+      const x = x0 + c + 0.5;
+      if (pen) g.lineTo(x, Y(lo[c])); else { g.moveTo(x, Y(lo[c])); pen = true; }
+      g.lineTo(x, Y(hi[c]));
+    }
+    g.stroke();
   };
 
   Plot.prototype.draw = function () {
