@@ -28,9 +28,17 @@ runner = CliRunner()
 
 
 @pytest.fixture(scope="module")
-def browser():
+def pw():
+    """Playwright, once for the module (a second one inside the first is refused)."""
+    chromium_path()  # skips, saying why, when there is none
+    with sync_api.sync_playwright() as p:
+        yield p
+
+
+@pytest.fixture(scope="module")
+def browser(pw):
     exe = chromium_path()
-    with sync_api.sync_playwright() as pw, tempfile.TemporaryDirectory(prefix="pennaview-chromium-") as profile:
+    with tempfile.TemporaryDirectory(prefix="pennaview-chromium-") as profile:
         ctx = pw.chromium.launch_persistent_context(profile, executable_path=exe, headless=True, args=CHROMIUM_ARGS,
                                                     viewport={"width": 1280, "height": 900}, accept_downloads=True,
                                                     bypass_csp=True)  # page.wait_for_function evaluates strings
@@ -304,26 +312,25 @@ def test_the_loops_own_warnings_are_shown(page, loop):
     assert code == 0, err
 
 
-def test_the_page_works_under_its_own_policy_and_fetches_nothing_from_elsewhere(still, tmp_path):
+def test_the_page_works_under_its_own_policy_and_fetches_nothing_from_elsewhere(pw, still, tmp_path):
     # The other tests bypass the page's Content-Security-Policy (Playwright's waits evaluate
     # strings); here it is enforced, as in a user's browser, and every request is recorded.
     view = ViewProcess(still)
     requests, problems = [], []
     try:
-        with sync_api.sync_playwright() as pw:
-            ctx = pw.chromium.launch_persistent_context(str(tmp_path / "profile"), executable_path=chromium_path(),
-                                                        headless=True, args=CHROMIUM_ARGS)
-            try:
-                pg = ctx.new_page()
-                pg.on("request", lambda r: requests.append(r.url))
-                pg.on("console", lambda m: problems.append(m.text) if m.type in ("error", "warning") else None)
-                pg.on("pageerror", lambda e: problems.append(str(e)))
-                pg.goto(view.url)
-                pg.wait_for_selector("body[data-ready='1']")
-                pg.wait_for_selector("#line-fascicle", state="attached")
-                assert pg.locator("#numbers td.v").count() > 0
-            finally:
-                ctx.close()
+        ctx = pw.chromium.launch_persistent_context(str(tmp_path / "profile"), executable_path=chromium_path(),
+                                                    headless=True, args=CHROMIUM_ARGS)
+        try:
+            pg = ctx.new_page()
+            pg.on("request", lambda r: requests.append(r.url))
+            pg.on("console", lambda m: problems.append(m.text) if m.type in ("error", "warning") else None)
+            pg.on("pageerror", lambda e: problems.append(str(e)))
+            pg.goto(view.url)
+            pg.wait_for_selector("body[data-ready='1']")
+            pg.wait_for_selector("#line-fascicle", state="attached")
+            assert pg.locator("#numbers td.v").count() > 0
+        finally:
+            ctx.close()
     finally:
         code, err = view.stop()
     assert code == 0, err
