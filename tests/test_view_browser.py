@@ -28,9 +28,17 @@ runner = CliRunner()
 
 
 @pytest.fixture(scope="module")
-def browser():
+def pw():
+    """Playwright, once for the module (a second one inside the first is refused)."""
+    chromium_path()  # skips, saying why, when there is none
+    with sync_api.sync_playwright() as p:
+        yield p
+
+
+@pytest.fixture(scope="module")
+def browser(pw):
     exe = chromium_path()
-    with sync_api.sync_playwright() as pw, tempfile.TemporaryDirectory(prefix="pennaview-chromium-") as profile:
+    with tempfile.TemporaryDirectory(prefix="pennaview-chromium-") as profile:
         ctx = pw.chromium.launch_persistent_context(profile, executable_path=exe, headless=True, args=CHROMIUM_ARGS,
                                                     viewport={"width": 1280, "height": 900}, accept_downloads=True,
                                                     bypass_csp=True)  # page.wait_for_function evaluates strings
@@ -178,8 +186,19 @@ def test_loop_frames_plots_and_compare(page, loop, tmp_path):
     view = ViewProcess(loop, "--compare", compare)
     try:
         page.goto(view.url)
+        page.wait_for_selector("body[data-ready='1']")
+        assert page.locator("#line-deep").count() == 1  # the first frame's overlay, with the page
         page.wait_for_selector("body[data-loop-done='1']", timeout=60_000)
         assert page.locator("#plot-compare canvas").count() == 1
+        # raw and tracked, as the `cine` CSV has them
+        for plot, key in (("fascicle", "fascicle_angle"), ("pennation", "pennation_angle"),
+                          ("thickness", "thickness"), ("length", "fascicle_length")):
+            raw, tracked = page.evaluate(f"window.pennaview.state.plots.{plot}.series.map((s) => s.values)")
+            unit = "" if key.endswith("angle") else "px"
+            col = lambda kind: f"{key}_{kind}{unit}" if unit else f"{key}_{kind}deg"  # noqa: E731
+            assert raw == [float(r[col("raw_")]) if r[col("raw_")] else None for r in rows], plot
+            # the CSV's tracked values are rounded to 6 digits, the page's to 4 decimals
+            assert tracked == [pytest.approx(float(r[col("")]), abs=1e-3) if r[col("")] else None for r in rows], plot
         n = len(rows)
         warned = [int(r["frame"]) for r in rows if r["warning"]]
         assert 10 in warned
@@ -271,3 +290,76 @@ def test_request_without_token_is_refused(still):
     finally:
         code, err = view.stop()
     assert code == 0 and "stopped" in err
+
+
+def test_the_loops_own_warnings_are_shown(page, loop):
+    # a run-level warning (here: --fps given for a video that records its own rate), as `cine` prints it
+    res = runner.invoke(app, ["cine", str(loop), "--fps", "10", "--workers", "1", "-q"])
+    assert res.exit_code == 0
+    want = [line.removeprefix("warning: ") for line in res.stderr.splitlines() if "--fps 10 Hz ignored" in line]
+    assert want
+    view = ViewProcess(loop, "--fps", "10")
+    try:
+        page.goto(view.url)
+        page.wait_for_selector("body[data-loop-done='1']", timeout=60_000)
+        shown = page.locator("#run-warnings li").all_inner_texts()
+        assert [w for w in shown if "--fps" in w] == ["loop: " + w for w in want]
+        page.click("#next")  # they stay whatever frame is shown
+        page.wait_for_function("window.pennaview.state.frame === 1")
+        assert page.locator("#run-warnings li").all_inner_texts() == shown
+    finally:
+        code, err = view.stop()
+    assert code == 0, err
+
+
+def test_the_page_works_under_its_own_policy_and_fetches_nothing_from_elsewhere(pw, still, tmp_path):
+    # The other tests bypass the page's Content-Security-Policy (Playwright's waits evaluate
+    # strings); here it is enforced, as in a user's browser, and every request is recorded.
+    view = ViewProcess(still)
+    requests, problems = [], []
+    try:
+        ctx = pw.chromium.launch_persistent_context(str(tmp_path / "profile"), executable_path=chromium_path(),
+                                                    headless=True, args=CHROMIUM_ARGS)
+        try:
+            pg = ctx.new_page()
+            pg.on("request", lambda r: requests.append(r.url))
+            pg.on("console", lambda m: problems.append(m.text) if m.type in ("error", "warning") else None)
+            pg.on("pageerror", lambda e: problems.append(str(e)))
+            pg.goto(view.url)
+            pg.wait_for_selector("body[data-ready='1']")
+            pg.wait_for_selector("#line-fascicle", state="attached")
+            assert pg.locator("#numbers td.v").count() > 0
+        finally:
+            ctx.close()
+    finally:
+        code, err = view.stop()
+    assert code == 0, err
+    assert not problems, problems  # a policy violation is reported on the console
+    assert requests and all(u.startswith(view.base + "/") or u.startswith(("data:", "blob:")) for u in requests), requests
+
+
+def test_a_long_loops_plots_draw_each_pixel_column_once(page, loop):
+    # 10,000 frames on a plot some hundred pixels wide: redrawn as frames arrive, it must cost
+    # about what a short loop's costs (counted in drawing calls, not timed)
+    view = ViewProcess(loop)
+    try:
+        page.goto(view.url)
+        page.wait_for_selector("body[data-loop-done='1']", timeout=60_000)
+        calls, width = page.evaluate("""() => {
+            const P = window.pennaview.state.plots.fascicle, n = 10000, C = CanvasRenderingContext2D.prototype;
+            const count = {fillRect: 0, lineTo: 0, stroke: 0}, orig = {};
+            for (const k in count) { orig[k] = C[k]; C[k] = function () { count[k]++; return orig[k].apply(this, arguments); }; }
+            try {
+                const v = Array.from({length: n}, (_, i) => (i % 7 === 0 ? null : 20 + Math.sin(i / 300)));
+                const warned = Array.from({length: 2000}, (_, i) => 5 * i);
+                P.setData(n, [{values: v, style: "raw", dots: true}, {values: v, style: "tracked"}], warned);
+            } finally { for (const k in count) C[k] = orig[k]; }
+            return [count, P.canvas.getBoundingClientRect().width];
+        }""")
+        cols = int(width) + 1
+        assert calls["fillRect"] <= cols + 2, calls  # the background, then one bar a column
+        assert calls["lineTo"] <= 3 * cols, calls   # warning ticks and the tracked line's columns
+        assert calls["stroke"] <= 10, calls
+    finally:
+        code, err = view.stop()
+    assert code == 0, err

@@ -153,7 +153,7 @@ def test_compare_csv(tmp_path):
     assert read_compare_csv(good)["pennation_measured_deg"] == [20.0, 21.0]
     bad = tmp_path / "b.csv"
     bad.write_text("frame,time_s,fascicle_angle_deg\n0,0,20\n")
-    with pytest.raises(ValueError, match="not a `pennaview compare` CSV"):
+    with pytest.raises(ValueError, match="not a `pennaview compare` table"):
         read_compare_csv(bad)
 
 
@@ -177,10 +177,14 @@ def test_a_text_file_as_input_names_both_kinds_of_input(tmp_path):
     assert "not an image or a loop" in line and "PNG" in line and "video" in line
 
 
-def test_a_compare_csv_as_input_says_how(tmp_path):
-    c = tmp_path / "compare.csv"
-    c.write_text("frame,time_s,pennation_measured_deg,pennation_predicted_deg\n0,0,20,20\n")
-    assert "--compare" in error_line(runner.invoke(app, ["view", str(c), "--no-browser"]))
+@pytest.mark.parametrize("ext", ["csv", "json", "xlsx"])
+def test_a_compare_result_as_input_says_how(tmp_path, ext):
+    from pennaview.io.tables import write_table
+
+    c = write_table(tmp_path / f"compare.{ext}", list(("frame", "time_s", "pennation_measured_deg", "pennation_predicted_deg")),
+                    [[0, 0, 20, 20]], params={}, summary={})
+    line = error_line(runner.invoke(app, ["view", str(c), "--no-browser"]))
+    assert f"--compare {c}" in line and "give the loop it measured as INPUT" in line
 
 
 def test_without_the_server_packages_it_says_how_to_install_them(still, monkeypatch):
@@ -253,3 +257,83 @@ def _alive(pid: int) -> bool:
             return f.read().split(")")[-1].split()[0] != "Z"
     except OSError:
         return False
+
+
+def test_a_loop_frame_is_drawn_and_exported_as_the_loop_measured_it(tmp_path, frames):
+    # frame 3 mirrored: alone its fascicles rise left; the loop measures it rising right (the
+    # loop's direction, with frame 0 as the prior), as `cine` does. The overlay PNG and the
+    # segments drawn on the paused frame are that measurement's, not the frame's alone.
+    from pennaview.plot.overlay import render_overlay
+    from pennaview.view.geometry import overlay_geometry
+
+    loop = list(frames) + list(frames)
+    loop[3] = np.ascontiguousarray(frames[3][:, ::-1])
+    avi = write_avi(tmp_path / "mirrored.avi", loop, fps=25.0)
+    s = ViewSession(avi, ViewOptions(workers=1))
+    try:
+        assert s.loop.wait(60)
+        records = json.loads(s.series(0))["frames"]
+        roi = s.loop_roi
+        prior = measure(s.pixels(0), roi=roi, segments=False)
+        alone = measure(s.pixels(3), roi=roi)
+        assert alone.fascicles_rise.value == "left" and records[3]["m"]["fascicles_rise"] == "right"
+        for k in (3, 7):
+            want = measure(s.pixels(k), roi=roi, prior=prior, rise="right", rise_source="loop")
+            assert want.to_dict()["fascicle_angle_deg"] == records[k]["m"]["fascicle_angle_deg"]
+            assert s.segments(k) == overlay_geometry(want)["segments"]
+            png = cv2.imdecode(np.frombuffer(s.overlay_png(k), np.uint8), cv2.IMREAD_COLOR)
+            np.testing.assert_array_equal(png, render_overlay(s.pixels(k), want))
+        assert s.segments(3) != overlay_geometry(alone)["segments"] and s.segments(7)
+    finally:
+        s.close()
+
+
+def test_a_still_shows_the_scale_warning_angle_gives(still, monkeypatch):
+    # a screenshot whose depth ruler cannot be read: `angle` warns that lengths are in px only
+    import pennaview.measurement.scale as scale_mod
+    import pennaview.view.session as session_mod
+    from pennaview.measurement.scale import Scale
+
+    def unreadable(image, mm_per_px=None, **kw):
+        return Scale(None, None, ("no mm scale (the ruler's ticks could not be read), lengths in px only",))
+
+    monkeypatch.setattr(scale_mod, "find_scale", unreadable)
+    monkeypatch.setattr(session_mod, "find_scale", unreadable)
+    res = runner.invoke(app, ["angle", str(still), "--json"])
+    want = json.loads(res.stdout)["warnings"]
+    assert any("no mm scale" in w for w in want)
+    s = ViewSession(still, ViewOptions())
+    try:
+        assert s.info()["first"]["warnings"] == want
+        assert s.measure(roi="50,70,420,300")["warnings"] == _angle_warnings(still, "--roi", "50,70,420,300")
+        assert json.loads(s.export_json())["measurement"]["warnings"] == want
+    finally:
+        s.close()
+
+
+def _angle_warnings(path, *args) -> list[str]:
+    res = runner.invoke(app, ["angle", str(path), "--json", *args])
+    assert res.exit_code == 0, res.output
+    return json.loads(res.stdout)["warnings"]
+
+
+def test_a_comparison_is_read_in_any_format_compare_writes(tmp_path, frames):
+    # `compare --out` writes .csv, .xlsx or .json; `view --compare` reads each the same
+    avi = write_avi(tmp_path / "loop.avi", frames, fps=25.0)
+    got = {}
+    for ext in ("csv", "xlsx", "json"):
+        out = tmp_path / f"cmp.{ext}"
+        res = runner.invoke(app, ["compare", str(avi), "--model", "ww-uni", "--mm-per-px", "0.1", "--out", str(out), "-q"])
+        assert res.exit_code == 0, res.output
+        got[ext] = read_compare_csv(out)
+    assert got["csv"]["frame"] == list(range(len(frames)))
+    assert got["xlsx"] == got["csv"] and got["json"] == got["csv"]
+    s = ViewSession(avi, ViewOptions(workers=1, compare=tmp_path / "cmp.json"))
+    try:
+        assert s.info()["compare"] == got["csv"]
+    finally:
+        s.close()
+    bad = tmp_path / "other.json"
+    bad.write_text('{"columns": ["frame", "x"], "rows": [{"frame": 0, "x": 1}]}')
+    with pytest.raises(ValueError, match="not a `pennaview compare` table"):
+        read_compare_csv(bad)
