@@ -93,7 +93,6 @@ def test_the_package_api_has_numpydoc_docstrings():
 # and then this list goes (names defined there are skipped wherever they are re-exported).
 _NUMPYDOC_NOT_YET = (
     "pennaview.models",  # the whole package
-    "pennaview.view",  # the whole package
 )
 
 

@@ -31,6 +31,7 @@ from pennaview.view.session import ViewSession
 
 __all__ = ["build_app", "ASSETS", "TOKEN_HEADER"]
 
+#: The request header that may carry the token instead of ``?token=`` (lower case, as ASGI gives it).
 TOKEN_HEADER = "x-pennaview-token"
 #: The page's own files, by name, with their media types.
 ASSETS = {"view.js": "text/javascript", "view.css": "text/css", "plots.js": "text/javascript"}
@@ -91,6 +92,60 @@ def _int(request: Request, name: str, default: int = 0) -> int:
 
 def build_app(session: ViewSession, token: str, port: int):
     """The ASGI application serving ``session`` on ``127.0.0.1:port`` to holders of ``token``.
+
+    Parameters
+    ----------
+    session : ViewSession
+        What the page shows; its slow calls (measuring, reading, encoding, exporting) run in
+        Starlette's thread pool.
+    token : str
+        The secret every request must carry (``?token=`` or the :data:`TOKEN_HEADER`
+        header); it is written into the page, so the page's own requests carry it.
+    port : int
+        The port the server listens on: the ``Host`` header must be ``127.0.0.1:port`` or
+        ``localhost:port``.
+
+    Returns
+    -------
+    ASGI application
+        A callable ``app(scope, receive, send)``. A request without the right token, or with
+        another ``Host``, gets a plain-text 403; a websocket is dropped; every other response
+        carries the security headers of the module's docstring.
+
+    Notes
+    -----
+    The routes (``GET`` unless said; bad input gets ``{"error": message}`` with the status
+    given):
+
+    ``/``
+        The page (``index.html`` with the token filled in).
+    ``/assets/{name}``
+        One of :data:`ASSETS`, from memory; any other name 404.
+    ``/api/info``
+        :meth:`ViewSession.info <pennaview.view.session.ViewSession.info>`.
+    ``POST /api/measure``
+        Body ``{"frame": int, "roi": "x,y,w,h" | [x, y, w, h] | null, "rise": "right" |
+        "left" | "auto" | null, "apply": bool}`` (each optional):
+        :meth:`ViewSession.measure <pennaview.view.session.ViewSession.measure>`, with
+        ``command`` (the reproducing command line) and ``generation`` (the background run's, 0
+        for a still) added; 400 for a bad body, region, direction or frame.
+    ``/api/frame?k=K``
+        Frame ``K`` as PNG (a still) or JPEG (a loop)
+        (:meth:`~pennaview.view.session.ViewSession.frame_image`); 404 when there is none (or
+        ``K`` is not an integer).
+    ``/api/series?since=N``
+        The background run's records from the ``N``-th on, with its state
+        (:meth:`~pennaview.view.session.ViewSession.series`).
+    ``/api/segments?frame=K``
+        ``{"frame", "segments", "generation"}``: the fascicle segments of the frame shown
+        (:meth:`~pennaview.view.session.ViewSession.segments`); 404 as for ``/api/frame``.
+    ``/api/tracked``
+        The tracked series so far (:meth:`~pennaview.view.session.ViewSession.tracked`).
+    ``/export/{what}``
+        A download, named after the input's stem: ``result.json``, ``result.csv``,
+        ``result.xlsx`` (``STEM-view.*``), ``overlay.png?frame=K`` (``STEM-overlay-K.png``),
+        ``command.txt`` (``STEM-command.txt``); 400 when the export fails, 404 for any other
+        ``what``.
 
     Examples
     --------

@@ -27,10 +27,24 @@ __all__ = ["FrameReader"]
 class FrameReader:
     """Random access to the frames of an open :class:`~pennaview.io.frames.FrameSource`.
 
+    The reader opens the file itself, lazily, on the first frame asked for; it outlives
+    ``source`` (which may be closed) until :meth:`close`. Thread-safe: one frame is read at
+    a time.
+
     Parameters
     ----------
     source : FrameSource
         The loop (its kind, path, files and header say how to read one frame).
+
+    Attributes
+    ----------
+    path : Path
+        The loop's file or folder.
+    kind : FrameSourceKind
+        How a frame is read: a video by seeking, a DICOM or TIFF stack page by page, a
+        folder file by file.
+    n_frames : int or None
+        Frames in the loop; ``None`` when the container does not say (some videos).
 
     Examples
     --------
@@ -59,10 +73,23 @@ class FrameReader:
     def pixels(self, index: int) -> np.ndarray:
         """Frame ``index`` as grey float32 (rows, cols) in 0..1.
 
+        A video is read on from the frame last read when ``index`` is the next one, and
+        seeks otherwise (exact for intra-coded streams, close to it for the others).
+
+        Parameters
+        ----------
+        index : int
+            0-based frame number.
+
+        Returns
+        -------
+        ndarray, shape (rows, cols), float32
+            Intensities in 0..1, row 0 at the top of the image.
+
         Raises
         ------
         IndexError
-            No such frame.
+            No such frame (negative, past ``n_frames``, or past a video's real end).
         ImageReadError
             The frame cannot be decoded.
         """
@@ -100,7 +127,7 @@ class FrameReader:
         return to_grey(bgr, channel_order="bgr", source=f"{self.path}[{index}]")
 
     def close(self) -> None:
-        """Release the video capture or TIFF file."""
+        """Release the video capture or TIFF file (a later :meth:`pixels` opens it again)."""
         with self._lock:
             if self._cap is not None:
                 self._cap.release()

@@ -33,11 +33,25 @@ def _polyline(line: LineFit | None, x0: float, x1: float) -> list[list[float]] |
 def overlay_geometry(m: Measurement, *, segments: bool = True) -> dict:
     """The overlay of ``m``: ``roi``, ``superficial``, ``deep``, ``fascicle``, ``segments``.
 
+    Screen pixels of the whole image (not of the region), x right, y down; coordinates are
+    rounded to 0.1 px.
+
     Parameters
     ----------
     m : Measurement
+        A measurement of one image (:func:`pennaview.measurement.measure`).
     segments : bool
         Include the detected fascicle segments (``x1, y1, x2, y2`` each, rounded to 0.1 px).
+
+    Returns
+    -------
+    dict
+        ``roi``: ``[x, y, w, h]`` (int); ``superficial``, ``deep``: each aponeurosis' fitted
+        curve as :data:`POLYLINE_POINTS` points ``[x, y]`` from the region's left column ``x``
+        to its right one ``x + w - 1``, or ``None`` when not found (or not finite there);
+        ``fascicle``: the representative fascicle's end points ``[x1, y1, x2, y2]`` or
+        ``None``; with ``segments``, ``segments``: a list of ``[x1, y1, x2, y2]`` (those with
+        a non-finite coordinate left out; empty when ``m`` was measured without them).
 
     Examples
     --------
@@ -64,6 +78,20 @@ def overlay_geometry(m: Measurement, *, segments: bool = True) -> dict:
 
 def measurement_view(m: Measurement, *, segments: bool = True) -> dict:
     """``m`` for the page: the ``angle --json`` fields, ``mm_per_px`` and its overlay geometry.
+
+    Parameters
+    ----------
+    m : Measurement
+        A measurement of one image.
+    segments : bool
+        Include the fascicle segments in ``geometry`` (:func:`overlay_geometry`).
+
+    Returns
+    -------
+    dict
+        :meth:`Measurement.to_dict() <pennaview.measurement.result.Measurement.to_dict>`
+        (degrees, px and mm, ``None`` where not measured), plus ``mm_per_px`` (float or
+        ``None``) and ``geometry`` (:func:`overlay_geometry`); JSON-ready.
 
     Examples
     --------

@@ -43,6 +43,20 @@ _TRACK_DUTY = 10.0
 def frame_record(fr: FrameResult) -> dict:
     """The page's record of one frame: ``frame``, ``time_s``, ``m`` (or ``None``), ``warnings``.
 
+    Parameters
+    ----------
+    fr : FrameResult
+        One frame of a :func:`~pennaview.cine.stream.analyse_cine` run.
+
+    Returns
+    -------
+    dict
+        ``frame`` (int), ``time_s`` (float or ``None``), ``m``:
+        :func:`~pennaview.view.geometry.measurement_view` of the frame's measurement without
+        its segments and its ``warnings`` key (``None`` when the frame was not measured), and
+        ``warnings``: the frame's and its measurement's warnings (``FrameResult.all_warnings``),
+        as a list.
+
     Examples
     --------
     >>> frame_record(FrameResult(4, 0.16, None, ("frame 4: unreadable",)))
@@ -87,6 +101,29 @@ class LoopAnalysis:
         Processes measuring frames.
     generation : int
         This run's number (the page discards records of an older one).
+
+    Attributes
+    ----------
+    path : Path
+    roi, rise, fps_hz, mm_per_px, workers
+        As given.
+    generation : int
+        As given, plus 1 once the loop is measured again the other way (most frames lean
+        against the first frame's direction, as ``cine`` decides it): the records so far are
+        dropped and the run starts over.
+    n_frames : int or None
+        The loop's frames, once the run has opened it (``None`` before, or when the container
+        does not say).
+    warnings : list of str
+        The run's own warnings (source, direction), set when it has finished.
+    error : str or None
+        Why the run stopped early, on one line; the frames done stay readable.
+    done : bool
+        The run has ended (finished, stopped or failed).
+
+    Notes
+    -----
+    ``len(analysis)`` is the number of frames done (records kept), in frame order from 0.
     """
 
     def __init__(self, path: Path, *, roi: Roi | None, rise: str | None, fps_hz: float | None,
@@ -111,6 +148,18 @@ class LoopAnalysis:
         self._thread = threading.Thread(target=self._run, name=f"pennaview-view-loop-{generation}", daemon=True)
 
     def start(self) -> "LoopAnalysis":
+        """Start the run in its (daemon) thread; once only.
+
+        Returns
+        -------
+        LoopAnalysis
+            ``self``, for ``LoopAnalysis(...).start()``.
+
+        Raises
+        ------
+        RuntimeError
+            Started already.
+        """
         self._thread.start()
         return self
 
@@ -162,13 +211,38 @@ class LoopAnalysis:
             self._series.append(fr)
 
     def stop(self, timeout_s: float = 10.0) -> None:
-        """Stop after the frame in hand; the worker pool and the source are released."""
+        """Stop after the frame in hand; the worker pool and the source are released.
+
+        The frames done stay readable. Safe to call more than once, or before :meth:`start`.
+
+        Parameters
+        ----------
+        timeout_s : float
+            Longest wait for the run's thread to end, seconds (it is a daemon thread: one
+            still running past that does not keep the process alive).
+        """
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(timeout_s)
 
     def wait(self, timeout_s: float | None = None) -> bool:
-        """Wait for the run to end; ``True`` when it has."""
+        """Wait for the run to end.
+
+        Parameters
+        ----------
+        timeout_s : float or None
+            Longest wait, seconds; ``None``: as long as it takes.
+
+        Returns
+        -------
+        bool
+            ``True`` when the run's thread has ended.
+
+        Raises
+        ------
+        RuntimeError
+            The run was not started (:meth:`start`).
+        """
         self._thread.join(timeout_s)
         return not self._thread.is_alive()
 
@@ -176,7 +250,19 @@ class LoopAnalysis:
         return len(self._records)
 
     def records_json(self, since: int = 0) -> bytes:
-        """The records of frames ``since`` onwards, as one JSON array."""
+        """The records of frames ``since`` onwards, as one JSON array.
+
+        Parameters
+        ----------
+        since : int
+            The first record wanted: the number the caller has already (records come in frame
+            order from frame 0, one per frame; a negative value counts as 0).
+
+        Returns
+        -------
+        bytes
+            UTF-8 JSON ``[record, ...]`` of :func:`frame_record` objects (``[]`` when none).
+        """
         with self._lock:
             part = self._records[max(0, since):]
         return b"[" + b",".join(part) + b"]"
@@ -185,7 +271,23 @@ class LoopAnalysis:
         """Frame ``index`` (its ``pixels``) measured again exactly as this run measured it, with
         the fascicle segments the run does not keep: what the page shows of that frame.
 
-        Returns ``None`` while the frame is not done, or when the run has no measurement of it.
+        The run's region, scale and reference frame are used: a frame after the reference frame
+        is measured with the reference frame's measurement as its prior and the loop's
+        direction; the others alone, with the direction the pass was given (detected when none).
+
+        Parameters
+        ----------
+        index : int
+            0-based frame number.
+        pixels : ndarray, shape (rows, cols)
+            That frame, grey float in 0..1 (:meth:`FrameReader.pixels
+            <pennaview.view.frames.FrameReader.pixels>`).
+
+        Returns
+        -------
+        Measurement or None
+            ``None`` while the frame is not done (or the reference frame is not reached yet),
+            or when the run has no measurement of it.
         """
         from pennaview.measurement import measure
 
@@ -212,6 +314,13 @@ class LoopAnalysis:
 
         While the run goes on, an earlier (shorter) tracking is returned until tracking again is
         due (:data:`_TRACK_DUTY`); once the run is done, the complete one.
+
+        Returns
+        -------
+        TrackedSeries or None
+            One value per frame tracked (:func:`~pennaview.cine.series.track_series`; possibly
+            fewer than ``len(self)`` while the run goes on); ``None`` before the first frame is
+            done.
         """
         with self._track_lock:  # one tracking at a time
             with self._lock:
@@ -231,7 +340,14 @@ class LoopAnalysis:
             return tr
 
     def csv_bytes(self) -> bytes:
-        """The ``pennaview cine`` CSV of the frames done: tracked values merged in once finished."""
+        """The ``pennaview cine`` CSV of the frames done: tracked values merged in once finished.
+
+        Returns
+        -------
+        bytes
+            UTF-8 CSV, the columns ``pennaview cine --out x.csv`` writes; while the run goes on
+            the raw values only, once it is done the tracked ones and the run's warnings too.
+        """
         done = self.done
         with self._lock:
             rows = list(self._rows)

@@ -19,11 +19,28 @@ from pennaview.view.session import ViewSession
 
 __all__ = ["HOST", "serve", "bind"]
 
+#: The only address the page is served on (the loopback).
 HOST = "127.0.0.1"
 
 
 def bind(port: int = 0) -> socket.socket:
     """A listening TCP socket on ``127.0.0.1:port`` (0: any free port).
+
+    Parameters
+    ----------
+    port : int
+        The port (``--port``); 0 lets the system choose a free one.
+
+    Returns
+    -------
+    socket.socket
+        Bound to :data:`HOST`, listening (backlog 64), not inherited by child processes; the
+        port it got is ``sock.getsockname()[1]``. The caller closes it.
+
+    Raises
+    ------
+    OSError
+        The port is taken or not allowed; the message says to choose another or 0.
 
     Examples
     --------
@@ -49,6 +66,8 @@ def serve(session: ViewSession, *, port: int = 0, open_browser: bool = True,
     Parameters
     ----------
     session : ViewSession
+        What the page shows; closed (:meth:`ViewSession.close
+        <pennaview.view.session.ViewSession.close>`) whatever the way out.
     port : int
         ``--port``; 0 picks a free port.
     open_browser : bool
@@ -63,6 +82,8 @@ def serve(session: ViewSession, *, port: int = 0, open_browser: bool = True,
     KeyboardInterrupt
         After a clean stop on Ctrl-C or SIGTERM, whenever it came (even before the
         server was listening).
+    OSError
+        ``port`` cannot be listened on (:func:`bind`).
     """
     import uvicorn
 

@@ -198,12 +198,64 @@ def _still_kind(path: Path) -> bool:
 class ViewSession:
     """One input on the page: settings, measurements and exports (thread-safe).
 
+    Opening it reads the input, finds the scale (as ``angle`` does for a still, ``cine`` for a
+    loop), measures frame 0 and, for a loop, starts the background analysis. Coordinates are
+    screen pixels of the whole frame, x right, y down; frames are numbered from 0.
+
     Parameters
     ----------
     path : Path
         A still (PNG, JPEG, BMP, TIFF, DICOM, NIfTI) or a loop (video, multi-frame DICOM,
         TIFF stack, folder of frames).
     options : ViewOptions
+        The command line's options.
+
+    Attributes
+    ----------
+    path : Path
+    options : ViewOptions
+    kind : {'still', 'loop'}
+        A single image (``angle``'s input) or a loop (``cine``'s).
+    source_kind : str
+        ``'still'``, else the loop's :class:`~pennaview.io.frames.FrameSourceKind` value
+        (``'video'``, ``'dicom'``, ``'tiff-stack'``, ``'folder'``).
+    shape : tuple of int
+        ``(rows, cols)`` of frame 0.
+    n_frames : int or None
+        1 for a still; ``None`` when a video does not say.
+    frame_rate_hz : float or None
+        A loop's nominal rate; ``None`` for a still.
+    mm_per_px : float or None
+        The scale every measurement uses; ``scale_source`` (str or None) says where it came from.
+    roi : Roi or None
+        The user's region (``--roi``, then :meth:`measure` with ``apply``); ``None``: found
+        automatically.
+    rise : {'right', 'left'} or None
+        The user's direction; ``None``: detected.
+    first : Measurement
+        Frame 0 with the current settings.
+    loop_roi : Roi
+        The region a loop's frames are measured in when the user has chosen none (frame 0's).
+    loop : LoopAnalysis or None
+        The background analysis of a loop; ``None`` for a still.
+    compare : dict or None
+        :func:`read_compare` of ``options.compare``.
+    reader : FrameReader or None
+        A loop's frames; ``None`` for a still.
+
+    Raises
+    ------
+    ImageReadError
+        The input cannot be read.
+    UnsupportedFormatError
+        The input is a table or text rather than an image or a loop, or ``options.compare`` is
+        not a ``compare`` table of this loop (or is given with a still).
+    TimingError
+        A loop without frame times and no ``options.fps_hz``.
+    RoiError
+        ``options.roi`` does not fit frame 0.
+    ValueError
+        ``options.mm_per_px`` is not a positive number.
 
     Examples
     --------
@@ -216,6 +268,13 @@ class ViewSession:
     ('still', 20)
     >>> s.command().split()[3:]  # before apply=True the region is still the automatic one
     ['--mm-per-px', '0.1']
+    >>> _ = s.measure(roi="60,80,400,300", apply=True)
+    >>> s.command().split()[3:]
+    ['--roi', '60,80,400,300', '--mm-per-px', '0.1']
+    >>> s.info()["width"], s.info()["height"], s.frame_image(0)[1]
+    (560, 480, 'image/png')
+    >>> s.export_csv().decode().splitlines()[0].split(",")[:2]
+    ['fascicle_angle_deg', 'pennation_angle_deg']
     >>> s.close()
     """
 
@@ -272,7 +331,25 @@ class ViewSession:
 
     # -- measuring ------------------------------------------------------------------------
     def pixels(self, frame: int) -> np.ndarray:
-        """Grey pixels of ``frame`` (0 for a still)."""
+        """Grey pixels of ``frame`` (0 for a still).
+
+        Parameters
+        ----------
+        frame : int
+            0-based frame number.
+
+        Returns
+        -------
+        ndarray, shape (rows, cols), float32
+            Intensities in 0..1 (a still's array itself: do not modify it).
+
+        Raises
+        ------
+        IndexError
+            No such frame.
+        ImageReadError
+            A loop's frame cannot be decoded.
+        """
         if self.kind == "still":
             if frame != 0:
                 raise IndexError(f"a still has one frame, 0; got {frame}")
@@ -293,18 +370,31 @@ class ViewSession:
         Parameters
         ----------
         frame : int
+            0-based frame number.
         roi : Roi, "x,y,w,h", [x, y, w, h] or None
-            ``None``: the current region (the user's, else the one found automatically).
+            Screen pixels of the whole frame (list values are rounded to integers). ``None``:
+            the current region (the user's, else the one found automatically; on a loop's later
+            frames, frame 0's).
         rise : {'right', 'left'} or None
             ``None``: detected.
         apply : bool
-            Make ``roi`` and ``rise`` the session's: the exports and the reproducing command use
-            them, and a loop is measured again with them.
+            Make ``roi`` and ``rise`` the session's (``rise=None``: detected from now on): the
+            exports and the reproducing command use them, and when they change a loop is
+            measured again with them (a new background run).
 
         Returns
         -------
         dict
             :func:`~pennaview.view.geometry.measurement_view` of the result, with ``frame``.
+
+        Raises
+        ------
+        RoiError
+            ``roi`` is not four numbers, or does not fit the frame.
+        ValueError
+            ``rise`` is neither ``'right'``, ``'left'`` nor ``None``.
+        IndexError
+            No such frame.
         """
         region = _as_roi(roi)
         if region is not None:
@@ -333,6 +423,22 @@ class ViewSession:
         again exactly as it measured it (:meth:`~pennaview.view.loop.LoopAnalysis.measure_frame`,
         the `cine` measurement); a frame not done yet: measured alone, with the current region
         and direction.
+
+        Parameters
+        ----------
+        frame : int
+            0-based frame number.
+
+        Returns
+        -------
+        Measurement
+
+        Raises
+        ------
+        IndexError
+            No such frame.
+        ImageReadError
+            A loop's frame cannot be decoded.
         """
         if self.kind == "still" and frame == 0:
             return self.first
@@ -342,7 +448,23 @@ class ViewSession:
 
     def segments(self, frame: int) -> list[list[float]]:
         """The fascicle segments of :meth:`shown_measurement` (a loop's frames are measured without
-        them, as `cine` measures them; the page asks for those of the frame it shows)."""
+        them, as `cine` measures them; the page asks for those of the frame it shows).
+
+        Parameters
+        ----------
+        frame : int
+            0-based frame number.
+
+        Returns
+        -------
+        list of list of float
+            ``[x1, y1, x2, y2]`` per segment, screen pixels of the whole frame rounded to 0.1 px.
+
+        Raises
+        ------
+        IndexError
+            No such frame.
+        """
         return overlay_geometry(self.shown_measurement(frame))["segments"]
 
     def _restart_loop(self) -> None:
@@ -358,7 +480,17 @@ class ViewSession:
 
     # -- what the page reads ----------------------------------------------------------------
     def info(self) -> dict:
-        """The page's start: the input, its frames, the settings and the first measurement."""
+        """The page's start: the input, its frames, the settings and the first measurement.
+
+        Returns
+        -------
+        dict
+            ``input`` (file name), ``kind``, ``source_kind``, ``width`` and ``height`` (px),
+            ``n_frames``, ``frame_rate_hz``, ``mm_per_px``, ``roi`` (``[x, y, w, h]`` or
+            ``None``: automatic), ``rise``, ``first`` (:meth:`measure`'s view of frame 0),
+            ``generation`` (the latest background run's number; 0 for a still), ``compare``
+            (:func:`read_compare` or ``None``) and ``command`` (:meth:`command`).
+        """
         first = measurement_view(self.first)
         first["frame"] = 0
         rows, cols = self.shape
@@ -380,7 +512,27 @@ class ViewSession:
         }
 
     def frame_image(self, frame: int) -> tuple[bytes, str]:
-        """Frame ``frame`` encoded for the page: ``(bytes, media type)``; PNG for a still, JPEG for a loop."""
+        """Frame ``frame`` encoded for the page: ``(bytes, media type)``; PNG for a still, JPEG for a loop.
+
+        The grey values are scaled to 8 bits; the last 48 frames encoded are kept for replay.
+
+        Parameters
+        ----------
+        frame : int
+            0-based frame number.
+
+        Returns
+        -------
+        tuple of (bytes, str)
+            The encoded frame and ``'image/png'`` or ``'image/jpeg'`` (quality 92).
+
+        Raises
+        ------
+        IndexError
+            No such frame.
+        ImageReadError
+            A loop's frame cannot be decoded.
+        """
         with self._lock:
             hit = self._frames.get(frame)
             if hit is not None:
@@ -405,7 +557,22 @@ class ViewSession:
         return "image/png" if self.kind == "still" else "image/jpeg"
 
     def series(self, since: int = 0) -> bytes:
-        """The loop's finished frames from ``since``, with the run's state, as JSON bytes."""
+        """The loop's finished frames from ``since``, with the run's state, as JSON bytes.
+
+        Parameters
+        ----------
+        since : int
+            The records the page has already (:meth:`LoopAnalysis.records_json
+            <pennaview.view.loop.LoopAnalysis.records_json>`).
+
+        Returns
+        -------
+        bytes
+            A UTF-8 JSON object: ``generation``, ``done``, ``n_frames``, ``frames_done``,
+            ``warnings``, ``error`` (the run's state), ``since``, and ``frames``: the
+            :func:`~pennaview.view.loop.frame_record` records from ``since`` on. A still:
+            ``{"generation":0,"done":true,"frames":[]}``.
+        """
         loop = self.loop
         if loop is None:
             return b'{"generation":0,"done":true,"frames":[]}'
@@ -415,7 +582,17 @@ class ViewSession:
         return body.encode() + b',"frames":' + loop.records_json(since) + b"}"
 
     def tracked(self) -> dict:
-        """The tracked (smoothed) series of the loop's finished frames, degrees and px / mm."""
+        """The tracked (smoothed) series of the loop's finished frames, degrees and px / mm.
+
+        Returns
+        -------
+        dict
+            ``fascicle_angle_deg``, ``pennation_angle_deg``, ``thickness_px``,
+            ``fascicle_length_px``, ``thickness_mm``, ``fascicle_length_mm``: one value per
+            frame tracked (4 decimals; ``None`` where not finite), ``generation`` and ``n``
+            (the frames tracked). Only ``generation`` and ``n = 0`` for a still, or before a
+            loop's first frame is done.
+        """
         loop = self.loop
         tr = loop.tracked() if loop is not None else None
         if tr is None:
@@ -428,7 +605,15 @@ class ViewSession:
 
     # -- exports --------------------------------------------------------------------------
     def command(self) -> str:
-        """The command line that reproduces what is shown (region and direction as chosen)."""
+        """The command line that reproduces what is shown (region and direction as chosen).
+
+        Returns
+        -------
+        str
+            ``pennaview angle INPUT ...`` for a still, ``pennaview cine INPUT ... --out
+            results.csv`` for a loop, with ``--roi``, ``--rise``, ``--fps`` and ``--mm-per-px``
+            when set; shell-quoted.
+        """
         args = ["pennaview", "angle" if self.kind == "still" else "cine", str(self.path)]
         if self.roi is not None:
             args += ["--roi", self.roi.as_text()]
@@ -443,7 +628,16 @@ class ViewSession:
         return " ".join(shlex.quote(a) for a in args)
 
     def export_csv(self) -> bytes:
-        """A still: one row of the ``angle`` fields; a loop: the ``pennaview cine`` CSV of the frames done."""
+        """A still: one row of the ``angle`` fields; a loop: the ``pennaview cine`` CSV of the frames done.
+
+        Returns
+        -------
+        bytes
+            UTF-8 CSV. A still's columns: the ``angle --json`` fields with ``roi`` as ``roi_x,
+            roi_y, roi_w, roi_h``, then ``mm_per_px`` and ``warning`` (the warnings joined by
+            ``"; "``); a loop's: :meth:`LoopAnalysis.csv_bytes
+            <pennaview.view.loop.LoopAnalysis.csv_bytes>`.
+        """
         if self.kind == "loop":
             return self.loop.csv_bytes()
         d = self.first.to_dict()
@@ -459,7 +653,13 @@ class ViewSession:
 
     def export_xlsx(self) -> bytes:
         """The CSV export as an Excel workbook (sheet ``rows``; sheet ``run``: the settings and the
-        command), as ``cine --out x.xlsx`` writes it."""
+        command), as ``cine --out x.xlsx`` writes it.
+
+        Returns
+        -------
+        bytes
+            The ``.xlsx`` file (:func:`~pennaview.io.tables.convert_csv` of :meth:`export_csv`).
+        """
         import tempfile
 
         from pennaview.io.tables import convert_csv
@@ -473,7 +673,18 @@ class ViewSession:
             return convert_csv(rows, Path(d) / "result.xlsx", params=params).read_bytes()
 
     def export_json(self) -> bytes:
-        """What is shown as one JSON object: the settings, the command, and the measurement(s)."""
+        """What is shown as one JSON object: the settings, the command, and the measurement(s).
+
+        Returns
+        -------
+        bytes
+            UTF-8 JSON: ``input``, ``kind``, ``command``, ``roi`` (``[x, y, w, h]`` or
+            ``None``), ``rise``, ``mm_per_px``; a still adds ``measurement`` (the ``angle
+            --json`` object); a loop adds ``frame_rate_hz``, ``n_frames``, ``done``,
+            ``warnings`` and ``frames`` (the records of the frames done, without their overlay
+            geometry, each with ``tracked``: its :meth:`tracked` values once tracked), and
+            ``compare`` when given.
+        """
         out = {"input": str(self.path), "kind": self.kind, "command": self.command(),
                "roi": None if self.roi is None else self.roi.as_list(), "rise": self.rise,
                "mm_per_px": self.mm_per_px}
@@ -495,7 +706,23 @@ class ViewSession:
         return json.dumps(out, allow_nan=False, indent=1).encode()
 
     def overlay_png(self, frame: int = 0) -> bytes:
-        """The overlay picture of ``frame`` (:meth:`shown_measurement`) as ``angle --overlay`` draws it."""
+        """The overlay picture of ``frame`` (:meth:`shown_measurement`) as ``angle --overlay`` draws it.
+
+        Parameters
+        ----------
+        frame : int
+            0-based frame number.
+
+        Returns
+        -------
+        bytes
+            A colour PNG: the frame (its width, its rows) with the values in a text strip below.
+
+        Raises
+        ------
+        IndexError
+            No such frame.
+        """
         from pennaview.plot.overlay import render_overlay
 
         ok, buf = cv2.imencode(".png", render_overlay(self.pixels(frame), self.shown_measurement(frame)))
@@ -504,7 +731,7 @@ class ViewSession:
         return buf.tobytes()
 
     def close(self) -> None:
-        """Stop the background analysis and release the input."""
+        """Stop the background analysis (its worker processes too) and release the input."""
         if self.loop is not None:
             self.loop.stop()
         if self.reader is not None:
