@@ -278,6 +278,9 @@ def test_request_without_token_is_refused(still):
             assert code == 403 and b"forbidden" in body, path
         assert status(f"/api/info?token={view.token}")[0] == 200
         assert status("/api/info", {"X-Pennaview-Token": view.token})[0] == 200
+        # a malformed query is the client's error, said as such (it was a server error)
+        code, body = status(f"/api/series?since=x&token={view.token}")
+        assert code == 400 and b"`since` must be an integer" in body
         # a page elsewhere, through a name that resolves here, is refused too
         assert status(f"/api/info?token={view.token}", {"Host": "evil.example:80"})[0] == 403
         # no request path reaches the file system

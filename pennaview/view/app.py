@@ -220,7 +220,11 @@ def build_app(session: ViewSession, token: str, port: int):
             return _error(exc, 404)
 
     async def series(request: Request):
-        return Response(await run_in_threadpool(session.series, _int(request, "since")), media_type="application/json")
+        try:
+            since = _int(request, "since")
+        except ValueError as exc:
+            return _error(exc)
+        return Response(await run_in_threadpool(session.series, since), media_type="application/json")
 
     async def tracked(request: Request):
         return JSONResponse(await run_in_threadpool(session.tracked))
