@@ -34,7 +34,7 @@ from pennaview.models.loads import Signal, Step, as_signal, per_part_signals
 
 __all__ = ["WWPart", "UnipennateWW", "BipennateWW", "FusiformWW", "TABLE1_WW", "fragment_forces"]
 
-#: The unipennate problem-3 state (six floats) for the fast path's single-call read and write.
+#: The unipennate problem-3 derivative (six floats) for the fast path's single-call write.
 _STATE6 = struct.Struct("6d")
 
 #: Table 1 (Triceps brachii long head; refs [22, 25] of the paper): masses kg, K N/m, L N s/m.
@@ -189,12 +189,13 @@ class _WWBase:
         minus_f = -F
         sqrt = math.sqrt
         out = np.empty(6)
-        # one call reads the state and one fills the buffer: cheaper than numpy item access;
-        # packing into a memoryview of the buffer spares numpy's buffer export at every call
-        pack, unpack, out_buf = _STATE6.pack_into, _STATE6.unpack_from, memoryview(out)
+        # odeint hands over a new array at every call: y.tolist() reads it as Python floats in
+        # one call (unpacking its buffer would make numpy describe a new buffer each time); one
+        # pack_into a memoryview of the buffer fills the result
+        pack, out_buf = _STATE6.pack_into, memoryview(out)
 
         def rhs(t, y):
-            x, x1, x2, v, v1, v2 = unpack(y)
+            x, x1, x2, v, v1, v2 = y.tolist()
             d = l0c - x
             ll = sqrt(d * d + tt2)
             c = d / ll
@@ -205,21 +206,22 @@ class _WWBase:
             return out
 
         J = self._jac_base.copy()  # the other 30 entries are constant
+        Jm = memoryview(J)  # item writes through a memoryview: a quarter of numpy's cost
 
         def jac(t, y):
-            x, x1, _, v, v1, _ = unpack(y)
+            x, x1, _, v, v1, _ = y.tolist()
             d = l0c - x
             ll = sqrt(d * d + tt2)
             c = d / ll
             dc = -tt2 / (ll * ll * ll)  # d cos(alpha) / dx
             s0 = c0 * (v * c - v1) + k0 * (l0 - ll - x1)
             ds0_dx = c0 * v * dc + k0 * c
-            J[3, 0] = -(dc * s0 + c * ds0_dx) * im0
-            J[3, 1] = c * k0 * im0
-            J[3, 3] = -c * c0 * c * im0
-            J[3, 4] = c * c0 * im0
-            J[4, 0] = ds0_dx * im1
-            J[4, 3] = c0 * c * im1
+            Jm[3, 0] = -(dc * s0 + c * ds0_dx) * im0
+            Jm[3, 1] = c * k0 * im0
+            Jm[3, 3] = -c * c0 * c * im0
+            Jm[3, 4] = c * c0 * im0
+            Jm[4, 0] = ds0_dx * im1
+            Jm[4, 3] = c0 * c * im1
             return J
 
         return rhs, jac
@@ -293,19 +295,20 @@ class _WWBase:
         return self.make_rhs(p_n, f_ext_n)(t, np.asarray(y, dtype=float))
 
     # ---- the driver's protocol ------------------------------------------------------------
+    @cached_property
+    def _geo_columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:attr:`_geo` as three ``(n_parts, 1)`` columns ``l0``, ``l0 cos(alpha_p0)``, ``tt``."""
+        return tuple(np.array(col)[:, None] for col in zip(*self._geo))
+
     def _geometry_series(self, x):
         """Per part ``(x0, alpha, cos alpha)`` arrays of shape ``(n_parts, n_t)``: the closed
-        form of :mod:`.geometry` with its fibre length computed once per part."""
-        x0s, als, cs = [], [], []
-        for l0, l0c, tt in self._geo:
-            d = l0c - x
-            ll = np.hypot(d, tt)
-            x0s.append(l0 - ll)
-            als.append(np.arctan2(tt, d))
-            # cos(alpha_p) = dx0/dx (4C): exactly 0 at the 90 deg limit, where np.cos of the
-            # angle would leave a 6e-17 residue
-            cs.append(d / ll)
-        return np.array(x0s), np.array(als), np.array(cs)
+        form of :mod:`.geometry` with its fibre length computed once, for all parts at once."""
+        l0, l0c, tt = self._geo_columns
+        d = l0c - x
+        ll = np.hypot(d, tt)
+        # cos(alpha_p) = dx0/dx (4C): exactly 0 at the 90 deg limit, where np.cos of the angle
+        # would leave a 6e-17 residue
+        return l0 - ll, np.arctan2(tt, d), d / ll
 
     def _deformations(self, y, offset=1, stride=None):
         """``extra`` entries ``x1*_m``, ``x2*_m`` from the state rows."""
