@@ -83,3 +83,25 @@ def test_hill_zajac_warnings_only_for_what_is_out_of_range():
     w = hill_zajac_warnings(t, high)
     assert len(w) == 2 and w[0].startswith("eq. (8)") and "1.3 at t = 0.5 s" in w[0]
     assert "f_L f_V <= f_PE" in w[1]
+
+
+def test_output_grid_is_linspace_bit_for_bit():
+    from pennaview.models.problems import _grid
+    rng = np.random.default_rng(5)
+    cases = [(1.0, 201), (1.0, 2), (0.3, 7), (2.5, 1001), (1e-3, 3)]
+    cases += [(float(rng.uniform(1e-4, 50.0)), int(rng.integers(2, 5000))) for _ in range(200)]
+    for t_end, n in cases:
+        assert np.array_equal(_grid(t_end, n), np.linspace(0.0, t_end, n)), (t_end, n)
+
+
+def test_fibre_range_check_at_the_edge_of_the_range():
+    # the cheap common-case test must not pass a run the exact ratio flags, nor flag one it passes
+    from pennaview.models.problems import FIBRE_RANGE, fibre_range_warnings
+    lo, hi = FIBRE_RANGE
+    t = np.linspace(0.0, 1.0, 3)
+    a0 = np.radians(15.0)
+    s0 = np.sin(a0)
+    for ratio in (hi * (1 - 1e-15), hi, hi * (1 + 1e-12), lo * (1 - 1e-12), lo, lo * (1 + 1e-15)):
+        a = np.array([[a0, a0, np.arcsin(s0 / ratio)]])
+        want = bool(np.any((s0 / np.abs(np.sin(a[0])) > hi) | (s0 / np.abs(np.sin(a[0])) < lo)))
+        assert bool(fibre_range_warnings(t, a)) == want, ratio

@@ -141,21 +141,27 @@ class SimulationResult:
 
 
 def stiffness(f_ext_n, x0_m, cos_alpha):
-    """``F_ext / (x0 cos(alpha_p))``; ``nan`` where ``x0 = 0`` or ``alpha_p = 90`` deg."""
-    cos_alpha = np.asarray(cos_alpha, dtype=float)
-    # Undefined where x0 = 0 (t = 0) and at the 90 deg geometric limit (cos = 0).
-    den = np.where(np.abs(cos_alpha) < 1e-9, 0.0, np.asarray(x0_m, dtype=float) * cos_alpha)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        out = np.where(den != 0.0, np.asarray(f_ext_n, dtype=float) / np.where(den != 0, den, 1.0), np.nan)
-    return out
+    """``F_ext / (x0 cos(alpha_p))``; ``nan`` where ``x0 = 0`` or ``alpha_p = 90`` deg.
+
+    Examples
+    --------
+    >>> stiffness(np.array([10.0, 10.0, 10.0]), np.array([0.0, 0.04, 0.05]), np.array([0.9, 0.5, 0.0]))
+    array([ nan, 500.,  nan])
+    """
+    c = np.asarray(cos_alpha, dtype=float)
+    den = np.asarray(x0_m, dtype=float) * c
+    with np.errstate(all="ignore"):  # the entries it could warn about are replaced below
+        out = np.asarray(f_ext_n, dtype=float) / den
+    # undefined where x0 = 0 (t = 0) and at the 90 deg geometric limit (cos = 0)
+    return np.where((den == 0.0) | (np.abs(c) < 1e-9), np.nan, out)
 
 
 def final_dict(res_kwargs: dict) -> dict:
     """The ``final`` mapping: last sample, angles in degrees, lists for two-part models."""
     def last(a):
-        a = np.asarray(a)
+        a = np.asarray(a, dtype=float)
         if a.ndim == 2:
-            v = [float(r[-1]) for r in a]
+            v = a[:, -1].tolist()
             return v[0] if len(v) == 1 else v
         return float(a[-1])
 

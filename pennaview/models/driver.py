@@ -224,7 +224,7 @@ def _odeint(fast: FastPath, y0, t_eval, rtol, atol):
     if info["message"] != "Integration successful.":
         return None
     y = y.T
-    if not (np.all(np.isfinite(y)) and fast.inside(y)):
+    if not (np.isfinite(y).all() and fast.inside(y)):
         return None
     return Integration(np.asarray(t_eval, dtype=float), np.ascontiguousarray(y), RunStatus.OK,
                        "", int(info["nfe"][-1]))

@@ -98,7 +98,7 @@ def simulate(
     if t_eval_s is None:
         if int(n_samples) < 2:
             raise ModelParameterError(f"`n_samples` must be at least 2, got {n_samples!r}")
-        t_eval = np.linspace(0.0, float(t_end_s), int(n_samples))
+        t_eval = _grid(float(t_end_s), int(n_samples))
     else:
         t_eval = np.asarray(t_eval_s, dtype=float).ravel()
         if t_eval.size < 2 or np.any(np.diff(t_eval) <= 0) or not np.all(np.isfinite(t_eval)):
@@ -122,6 +122,21 @@ def simulate(
         kw["warnings"] += fibre_range_warnings(kw["t_s"], kw["alpha_rad"])
     return SimulationResult(model=model.kind, problem=problem, final=final_dict(kw),
                             status=run.status, message=run.message, nfev=run.nfev, **kw)
+
+
+def _grid(t_end_s: float, n: int) -> np.ndarray:
+    """``np.linspace(0, t_end_s, n)`` bit for bit (numpy computes ``k * step`` and sets the last
+    time to ``t_end_s``), without linspace's general argument handling: three times the cost
+    of this, on a run of the paper's case that has little else to trim.
+
+    Examples
+    --------
+    >>> bool(np.array_equal(_grid(1.0, 201), np.linspace(0.0, 1.0, 201)))
+    True
+    """
+    t = np.arange(n, dtype=float) * (t_end_s / (n - 1))
+    t[-1] = t_end_s
+    return t
 
 
 def fibre_range_warnings(t_s, alpha_rad) -> tuple[str, ...]:
@@ -154,14 +169,19 @@ def fibre_range_warnings(t_s, alpha_rad) -> tuple[str, ...]:
     for i, part in enumerate(a):
         if part.size == 0 or not abs(part[0]) > 1e-3:
             continue
-        s = np.abs(np.sin(part))
         s0 = abs(math.sin(part[0]))
-        if s0 <= hi * s.min() and s0 >= lo * s.max():  # the run's common case, cheaply
+        a_min, a_max = float(part.min()), float(part.max())
+        # the run's common case, cheaply: sin rises over [0, 90] deg, so there the extremes of
+        # sin(alpha_p) are those of alpha_p (with a margin for the rounding of np.sin)
+        if (0.0 <= a_min and a_max <= math.pi / 2 and s0 <= hi * math.sin(a_min) * (1 - 1e-12)
+                and s0 >= lo * math.sin(a_max) * (1 + 1e-12)):
             continue
         with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = s0 / s
-        bad = ~np.isfinite(ratio) | (ratio < lo) | (ratio > hi)
-        k = int(np.flatnonzero(bad)[0])
+            ratio = s0 / np.abs(np.sin(part))
+        bad = np.flatnonzero(~np.isfinite(ratio) | (ratio < lo) | (ratio > hi))
+        if bad.size == 0:
+            continue
+        k = int(bad[0])
         which = f" of part {i + 1}" if a.shape[0] > 1 else ""
         found.append(f"fibre length (eq. 4A: tt / sin(alpha_p)){which} reaches {ratio[k]:.3g} times its "
                      f"length at the start at t = {t[k]:.4g} s: outside the {lo}-{hi} range over which "
