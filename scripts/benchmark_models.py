@@ -1,6 +1,6 @@
 """Speed of the muscle models (prints its figures; not a test).
 
-    .venv/bin/python scripts/benchmark_models.py [--runs 50] [--sweep 1000] [--naive]
+    .venv/bin/python scripts/benchmark_models.py [--runs 50] [--sweep 1000] [--naive] [--breakdown]
 
 1. The paper's unipennate WW case (Table 1, P = 50 N, F_ext = 10 N steps, 1 s simulated):
    median wall time of ``simulate`` over ``--runs`` runs (target <= 1 ms), and the ``thelen``
@@ -10,6 +10,11 @@
    damping, loads), each 1 s simulated: total wall time (target <= 5 s).
 3. With ``--naive``: the same case with ``solve_ivp`` and a root solve of (4A)-(4B) inside the
    right-hand side, for comparison.
+4. With ``--breakdown``: where the paper case's time goes, each part timed in turn within one
+   loop (so that load affects them alike): ``simulate``; ``odeint`` alone with the same
+   right-hand side and Jacobian (all ``simulate`` adds is around it); ``odeint`` replaying the
+   recorded derivatives (LSODA and scipy's C callback layer, with a trivial Python callback);
+   and the recorded right-hand-side and Jacobian calls (595 and 39) made from a Python loop.
 """
 
 from __future__ import annotations
@@ -21,11 +26,12 @@ import statistics
 import time
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import odeint, solve_ivp
 from scipy.optimize import brentq
 
-from pennaview.models import Thelen2003, UnipennateWW, simulate
+from pennaview.models import Problem, Thelen2003, UnipennateWW, simulate
 from pennaview.models import geometry as g
+from pennaview.models.driver import Loads
 
 
 def paper_case(runs: int, model=None, **kw) -> tuple[list[float], list[float]]:
@@ -89,11 +95,54 @@ def naive_case() -> tuple[float, float]:
     return time.perf_counter() - t0, float(sol.y[0, -1])
 
 
+def breakdown(runs: int) -> dict[str, tuple[float, float]]:
+    """Median wall and CPU seconds of each part of the paper case (see the module docstring)."""
+    m = UnipennateWW.table1()
+    t = np.linspace(0.0, 1.0, 201)
+    fast = m.setup(Problem.DISPLACEMENT, Loads(50.0, 10.0, None, None, t)).fast
+    kw = dict(tfirst=True, rtol=1e-7, atol=1e-10, full_output=True, mxstep=50000)
+    rec = {"rhs": ([], []), "jac": ([], [])}
+
+    def recorder(name, fn):
+        def f(t_, y):
+            out = np.array(fn(t_, y))
+            rec[name][0].append(np.array(y))
+            rec[name][1].append(out)
+            return out
+        return f
+
+    odeint(recorder("rhs", fast.rhs), np.zeros(6), t, Dfun=recorder("jac", fast.jac), **kw)
+
+    def replay():
+        r, j = iter(rec["rhs"][1]).__next__, iter(rec["jac"][1]).__next__
+        odeint(lambda t_, y: r(), np.zeros(6), t, Dfun=lambda t_, y: j(), **kw)
+
+    def callbacks():
+        for y in rec["rhs"][0]:
+            fast.rhs(0.0, y)
+        for y in rec["jac"][0]:
+            fast.jac(0.0, y)
+
+    parts = {"simulate": lambda: simulate(m),
+             "odeint alone": lambda: odeint(fast.rhs, np.zeros(6), t, Dfun=fast.jac, **kw),
+             "odeint replayed": replay, "callbacks alone": callbacks}
+    times = {k: ([], []) for k in parts}
+    for i in range(runs + 1):
+        for k, fn in parts.items():
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            if i:  # the first round warms up
+                times[k][0].append(time.perf_counter() - t0)
+                times[k][1].append(time.process_time() - c0)
+    return {k: (statistics.median(w), statistics.median(c)) for k, (w, c) in times.items()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=50)
     ap.add_argument("--sweep", type=int, default=1000)
     ap.add_argument("--naive", action="store_true")
+    ap.add_argument("--breakdown", action="store_true")
     a = ap.parse_args()
     wall, cpu = paper_case(a.runs)
     med = statistics.median(wall)
@@ -110,6 +159,10 @@ def main() -> None:
     print(f"sweep of {a.sweep} parameter sets, 1 s each: {total:.2f} s wall, {total_cpu:.2f} s CPU "
           f"({total / a.sweep * 1e3:.2f} ms each; {ok} ok, {limit} stopped at the geometric limit); "
           f"target <= 5 s: {'OK' if total <= 5.0 else 'MISSED'}")
+    if a.breakdown:
+        parts = breakdown(a.runs)
+        print("paper unipennate WW, where the time goes (medians, wall / CPU): " + "; ".join(
+            f"{k} {w * 1e3:.3f} / {c * 1e3:.3f} ms" for k, (w, c) in parts.items()))
     if a.naive:
         tn, xn = naive_case()
         print(f"naive solve_ivp with a root solve inside the rhs: {tn * 1e3:.0f} ms (x(1 s) = {xn:.5f} m)")
