@@ -89,17 +89,6 @@ def test_the_package_api_has_numpydoc_docstrings():
     assert not lacking
 
 
-# Modules other sessions are rewriting now; their docstrings follow once that work has landed,
-# and then this list goes (names defined there are skipped wherever they are re-exported).
-_NUMPYDOC_NOT_YET = (
-    "pennaview.models",  # the whole package
-)
-
-
-def _not_yet(module: str) -> bool:
-    return any(module == m or module.startswith(m + ".") for m in _NUMPYDOC_NOT_YET)
-
-
 def _returns_a_value(func) -> bool:
     """Whether ``func`` gives its caller something: by its return annotation, else by its code
     (a ``return`` with a value, or ``yield``, in its own body)."""
@@ -157,7 +146,7 @@ def test_every_submodule_api_has_numpydoc_docstrings():
     import pennaview
 
     names = [m.name for m in pkgutil.walk_packages(pennaview.__path__, "pennaview.")
-             if m.name != "pennaview.__main__" and not _not_yet(m.name)]  # __main__ runs the CLI
+             if m.name != "pennaview.__main__"]  # __main__ runs the CLI
     assert len(names) > 60
     lacking, seen, checked = [], set(), 0
     for module_name in names:
@@ -167,8 +156,6 @@ def test_every_submodule_api_has_numpydoc_docstrings():
             if not (inspect.isfunction(obj) or inspect.isclass(obj)) or id(obj) in seen:
                 continue  # constants carry no docstring of their own
             seen.add(id(obj))
-            if _not_yet(obj.__module__):
-                continue
             where = f"{obj.__module__}.{obj.__qualname__}"
             checked += 1
             if inspect.isfunction(obj):

@@ -27,6 +27,17 @@ DEG = math.pi / 180.0
 class ModelKind(str, enum.Enum):
     """The paper's six models and ``thelen``, with the names the CLI and ``table2 --json`` use.
 
+    Attributes
+    ----------
+    WW_UNI, BZ_UNI, HILL_ZAJAC : str
+        ``"ww-uni"``, ``"bz-uni"``, ``"hill-zajac"``: the unipennate models (paper 2.2-2.4).
+    WW_BI, BZ_BI : str
+        ``"ww-bi"``, ``"bz-bi"``: the bipennate models (paper 2.5, 2.6).
+    FUSIFORM : str
+        ``"fusiform"``: the unipennate WW model at zero pennation.
+    THELEN : str
+        ``"thelen"``: OpenSim's ``Thelen2003Muscle``, beyond the paper.
+
     Examples
     --------
     >>> ModelKind("ww-bi") is ModelKind.WW_BI, ModelKind.THELEN == "thelen", len(ModelKind)
@@ -48,6 +59,15 @@ class Problem(enum.IntEnum):
     1: given ``x(t)`` and ``F_ext(t)`` find ``P(t)``; 2: given ``x(t)`` and ``P(t)`` find
     ``F_ext(t)``; 3: given ``F_ext(t)`` and ``P(t)`` find ``x(t)`` (the paper's simulations).
 
+    Attributes
+    ----------
+    INTERNAL_FORCE : int
+        1: the internal force ``P(t)`` from ``x(t)`` and ``F_ext(t)``.
+    EXTERNAL_FORCE : int
+        2: the external force ``F_ext(t)`` from ``x(t)`` and ``P(t)``.
+    DISPLACEMENT : int
+        3: the insertion displacement ``x(t)`` from ``F_ext(t)`` and ``P(t)``.
+
     Examples
     --------
     >>> Problem(3) is Problem.DISPLACEMENT, int(Problem.INTERNAL_FORCE), Problem.EXTERNAL_FORCE.name
@@ -60,20 +80,77 @@ class Problem(enum.IntEnum):
 
 
 def check_positive(name: str, value: float) -> None:
-    """Raise :class:`ModelParameterError` unless ``value`` is finite and > 0."""
+    """Raise :class:`ModelParameterError` unless ``value`` is finite and > 0.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : float
+        The value to check (a real number; ``bool`` and strings fail).
+
+    Raises
+    ------
+    ModelParameterError
+        ``value`` is not a positive finite number.
+
+    Examples
+    --------
+    >>> check_positive("l0_m", 0.3429)
+    >>> check_positive("l0_m", 0.0)
+    Traceback (most recent call last):
+    ...
+    pennaview.errors.ModelParameterError: `l0_m` must be a positive finite number, got 0.0
+    """
     if not (isinstance(value, (int, float, np.floating, np.integer)) and math.isfinite(value) and value > 0):
         raise ModelParameterError(f"`{name}` must be a positive finite number, got {value!r}")
 
 
 def check_non_negative(name: str, value: float) -> None:
-    """Raise :class:`ModelParameterError` unless ``value`` is finite and >= 0."""
+    """Raise :class:`ModelParameterError` unless ``value`` is finite and >= 0.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : float
+        The value to check.
+
+    Raises
+    ------
+    ModelParameterError
+        ``value`` is negative, not finite or not a number.
+    """
     if not (isinstance(value, (int, float, np.floating, np.integer)) and math.isfinite(value)
             and value >= 0):
         raise ModelParameterError(f"`{name}` must be a finite number >= 0, got {value!r}")
 
 
 def check_pennation(name: str, alpha_rad: float, *, allow_zero: bool = False) -> None:
-    """Pennation must lie in (0, 90) degrees (``[0, 90)`` when ``allow_zero``)."""
+    """Raise :class:`ModelParameterError` unless the pennation lies in (0, 90) degrees.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    alpha_rad : float
+        The pennation angle, rad.
+    allow_zero : bool
+        Accept 0 as well, ``[0, 90)`` degrees (a fusiform muscle).
+
+    Raises
+    ------
+    ModelParameterError
+        ``alpha_rad`` is outside the range or not a finite number (the message gives degrees).
+
+    Examples
+    --------
+    >>> check_pennation("alpha_p0", 0.0, allow_zero=True)
+    >>> check_pennation("alpha_p0", math.pi / 2)
+    Traceback (most recent call last):
+    ...
+    pennaview.errors.ModelParameterError: `alpha_p0` must lie in (0, 90) degrees, got 90.0 deg
+    """
     ok = isinstance(alpha_rad, (int, float, np.floating, np.integer)) and math.isfinite(alpha_rad)
     lo_ok = ok and (alpha_rad >= 0 if allow_zero else alpha_rad > 0)
     if not (lo_ok and alpha_rad < math.pi / 2):
@@ -137,6 +214,7 @@ class SimulationResult:
 
     @property
     def n_parts(self) -> int:
+        """Number of parts: 1 (unipennate, fusiform) or 2 (bipennate), the rows of ``x0_m``."""
         return int(self.x0_m.shape[0])
 
 

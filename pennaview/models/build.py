@@ -39,10 +39,19 @@ def parse_alpha0(text: str | float | tuple, *, kind: ModelKind | str) -> tuple[f
         ``"DEG"``, ``"A,B"``, a number or a pair; a single value for a bipennate model is used
         for both parts.
     kind : ModelKind or str
+        The model the angles are for.
 
     Returns
     -------
     tuple of float
+        Degrees, one per part.
+
+    Raises
+    ------
+    ModelParameterError
+        Text that is not numbers, or the wrong count for ``kind``.
+    ValueError
+        An unknown ``kind``.
 
     Examples
     --------
@@ -115,7 +124,7 @@ def build_model(kind: ModelKind | str, *, alpha0_deg=15.0, l0_m=None, tt_m=None,
 
     Returns
     -------
-    UnipennateWW, UnipennateBZ, HillZajac, BipennateWW, BipennateBZ or FusiformWW
+    UnipennateWW, UnipennateBZ, HillZajac, BipennateWW, BipennateBZ, FusiformWW or Thelen2003
 
     Raises
     ------
@@ -203,7 +212,12 @@ def static_force_ratio(alpha_deg):
     Returns
     -------
     ndarray
-        Same shape.
+        ``cos(alpha_p)``, the shape of ``alpha_deg``.
+
+    Raises
+    ------
+    ModelParameterError
+        An angle outside [0, 90) degrees or not finite.
 
     Examples
     --------
@@ -232,7 +246,12 @@ def static_equilibrium_ww(model: UnipennateWW, *, p_n: float = 50.0, f_ext_n: fl
     Returns
     -------
     dict
-        ``x_m``, ``x0_m``, ``alpha_deg``, ``stiffness_n_per_m``.
+        ``x_m`` and ``x0_m`` (m), ``alpha_deg`` (degrees), ``stiffness_n_per_m`` (N/m).
+
+    Raises
+    ------
+    ModelParameterError
+        No equilibrium before the geometric limit for these loads.
 
     Examples
     --------

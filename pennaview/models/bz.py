@@ -66,6 +66,16 @@ TABLE1_BZ = {
 class BZLaw(str, enum.Enum):
     """Readings of ``K_j = k_j x_j**2``, ``C_j = c_j xdot_j**2`` used by ``table1()``.
 
+    Attributes
+    ----------
+    LINEAR_PLUS_CUBIC : str
+        ``"linear+cubic"`` (default): ``(K_j + k_j d**2) d``, Table 1's ``K``, ``C`` corrected
+        by footnote **'s ``k_j``, ``c_j``.
+    CUBIC : str
+        ``"cubic"``: ``k_j d**3`` and ``c_j ddot**3`` only (Table 1's ``K``, ``C`` unused).
+    LINEAR : str
+        ``"linear"``: Table 1's ``K``, ``C`` only.
+
     Examples
     --------
     >>> from pennaview.models import simulate
@@ -123,14 +133,31 @@ class UnipennateBZ:
 
     Parameters
     ----------
-    alpha_p0_rad : initial pennation, (0, 90) deg.
-    l0_m : initial fibre length (Table 1: 0.4029 m).
-    m_z_kg, m_w_kg : tendon and fibre masses.
-    K_z_n_per_m, K_w_n_per_m, C_z_ns_per_m, C_w_ns_per_m : Table 1 coefficients.
-    k_z_n_per_m3, k_w_n_per_m3, c_z_ns3_per_m3, c_w_ns3_per_m3 : cubic corrections.
-    printed_tendon_sign : use eq. (5)'s sign of the tendon force on ``m_z`` (diverges).
+    alpha_p0_rad : float
+        Initial pennation, rad, in (0, 90) deg.
+    l0_m : float
+        Initial fibre length, m (Table 1: 0.4029 m).
+    m_z_kg, m_w_kg : float
+        Tendon and fibre masses, kg.
+    K_z_n_per_m, K_w_n_per_m : float
+        Linear stiffness of the tendon and fibre elements, N/m (Table 1).
+    C_z_ns_per_m, C_w_ns_per_m : float
+        Linear damping, N s/m (Table 1).
+    k_z_n_per_m3, k_w_n_per_m3 : float
+        Cubic stiffness corrections, N/m^3 (0: none).
+    c_z_ns3_per_m3, c_w_ns3_per_m3 : float
+        Cubic damping corrections, N s^3/m^3 (0: none).
+    printed_tendon_sign : bool
+        Use eq. (5)'s sign of the tendon force on ``m_z`` (the rest state is a saddle: diverges).
 
-    State ``[x_w, x_z, xdot_w, xdot_z]``; ``x1 = x_w cos(alpha_p)`` is reported as ``x_m``.
+    State ``x_w_m, x_z_m, x_wdot_m_per_s, x_zdot_m_per_s``; ``x1 = x_w cos(alpha_p)`` is
+    reported as ``x_m``, ``x_w`` as ``x0_m``.
+
+    Raises
+    ------
+    ModelParameterError
+        A pennation outside (0, 90) deg, a length or mass that is not positive, a negative
+        coefficient, or an element whose linear and cubic coefficients are both 0.
 
     Examples
     --------
@@ -173,7 +200,31 @@ class UnipennateBZ:
     @classmethod
     def table1(cls, *, alpha_p0_deg: float = 15.0, l0_m: float = TABLE1_BZ["l0_m"],
                law: BZLaw = BZLaw.LINEAR_PLUS_CUBIC) -> "UnipennateBZ":
-        """Table 1's BZ row with the stiffness/damping reading ``law``."""
+        """Table 1's BZ row with the stiffness/damping reading ``law``.
+
+        Parameters
+        ----------
+        alpha_p0_deg : float
+            Initial pennation, degrees.
+        l0_m : float
+            Initial fibre length, m (default 0.4029).
+        law : BZLaw or str
+            Reading of the nonlinearity: Table 1's ``K``, ``C`` corrected by the footnote's
+            ``k d**2``, ``c ddot**2`` (the default), the cubic terms alone or the linear alone.
+
+        Returns
+        -------
+        UnipennateBZ
+            ``m_z, m_w = 0.021, 0.307 kg``, ``K_z, K_w = 5000, 900 N/m``,
+            ``C_z = C_w = 1000 N s/m``, ``k = 3e4 N/m^3``, ``c = 3e3 N s^3/m^3``.
+
+        Raises
+        ------
+        ModelParameterError
+            A pennation outside (0, 90) deg or a length that is not positive.
+        ValueError
+            An unknown ``law``.
+        """
         T = TABLE1_BZ
         Kz, kz, Cz, cz = _law_coeffs(law, T["K_z_n_per_m"], T["C_z_ns_per_m"])
         Kw, kw, Cw, cw = _law_coeffs(law, T["K_w_n_per_m"], T["C_w_ns_per_m"])
@@ -183,7 +234,26 @@ class UnipennateBZ:
                    c_w_ns3_per_m3=cw)
 
     def make_rhs(self, p_n, f_ext_n):
-        """Right-hand side ``f(t, y)`` of problem 3 (numbers = steps at t = 0)."""
+        """Right-hand side ``f(t, y)`` of problem 3 (eq. 5, with eq. 11's tendon sign by default).
+
+        Parameters
+        ----------
+        p_n : float, callable, (t_s, values) pair or Signal
+            Internal force ``P_w``, N (a number is a step at t = 0).
+        f_ext_n : float, callable, (t_s, values) pair or Signal
+            External force ``F_ext``, N.
+
+        Returns
+        -------
+        callable
+            ``f(t, y) -> dy/dt`` in ``solve_ivp``'s contract: ``t`` in s, ``y`` of shape (4,)
+            ordered as :attr:`state_names`, a fresh array each call.
+
+        Raises
+        ------
+        ModelParameterError
+            A load :func:`~pennaview.models.loads.as_signal` rejects.
+        """
         P = as_signal(p_n, name="p_n").value
         F = as_signal(f_ext_n, name="f_ext_n").value
         l0, tt = self.l0_m, self.tt_m
@@ -203,11 +273,56 @@ class UnipennateBZ:
         return rhs
 
     def rhs(self, t, y, p_n=50.0, f_ext_n=10.0):
-        """Problem-3 right-hand side at ``(t, y)``."""
+        """Problem-3 right-hand side at ``(t, y)``: one call of :meth:`make_rhs`'s function.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        y : array_like, shape (4,)
+            State, ordered as :attr:`state_names` (m, m/s).
+        p_n : float, callable, (t_s, values) pair or Signal
+            Internal force ``P_w``, N (a number is a step at t = 0).
+        f_ext_n : float, callable, (t_s, values) pair or Signal
+            External force ``F_ext``, N.
+
+        Returns
+        -------
+        ndarray, shape (4,)
+            ``dy/dt``.
+
+        Examples
+        --------
+        At rest only the accelerations ``P / m_w`` and ``-F_ext / m_z`` are nonzero:
+
+        >>> np.round(UnipennateBZ.table1().rhs(0.0, np.zeros(4)), 2).tolist()
+        [0.0, 0.0, 162.87, -476.19]
+        """
         return self.make_rhs(p_n, f_ext_n)(t, np.asarray(y, dtype=float))
 
     def setup(self, problem, loads: Loads) -> Setup:
-        """The driver's :class:`~pennaview.models.driver.Setup` (problem 3 only)."""
+        """The driver's :class:`~pennaview.models.driver.Setup` (problem 3 only).
+
+        The run stops with ``"geometric_limit"`` at ``cos(alpha_p) = 0.01`` (89.4 deg) and with
+        ``"diverged"`` where a displacement exceeds ``l0``; a state that stops being finite
+        raises :class:`~pennaview.errors.GeometricLimitError` from the integration.
+
+        Parameters
+        ----------
+        problem : Problem
+            Must be 3 (:attr:`~pennaview.models.base.Problem.DISPLACEMENT`).
+        loads : Loads
+            ``p_n`` and ``f_ext_n``.
+
+        Returns
+        -------
+        Setup
+
+        Raises
+        ------
+        ModelParameterError
+            Problem 1 or 2, or a bad load.
+        """
         _problem3_only(problem)
         p_n, f_ext_n = loads.p_n, loads.f_ext_n
         l0, tt, a0 = self.l0_m, self.tt_m, self.alpha_p0_rad
@@ -253,15 +368,31 @@ class BipennateBZ:
 
     Parameters
     ----------
-    alpha_rad, beta_rad : initial pennation of the left and right parts, (0, 90) deg.
-    l0_left_m, l0_right_m : their initial fibre lengths.
-    m_z_kg, m2_kg, m3_kg : tendon mass and the two fibre masses.
-    K_z_n_per_m, K2_n_per_m, K3_n_per_m, C_z_ns_per_m, C2_ns_per_m, C3_ns_per_m : Table 1.
-    k_z_n_per_m3, k2_n_per_m3, k3_n_per_m3, c_z_ns3_per_m3, c2_ns3_per_m3, c3_ns3_per_m3 :
-        cubic corrections (footnote **).
-    omega_c_per_s : Baumgarte rate holding ``x2 cos(alpha) = x3 cos(beta)``.
+    alpha_rad, beta_rad : float
+        Initial pennation of the left and right parts, rad, in (0, 90) deg.
+    l0_left_m, l0_right_m : float
+        Their initial fibre lengths, m.
+    m_z_kg, m2_kg, m3_kg : float
+        Tendon mass and the two fibre masses, kg.
+    K_z_n_per_m, K2_n_per_m, K3_n_per_m : float
+        Linear stiffness of the tendon and the two fibres, N/m (Table 1).
+    C_z_ns_per_m, C2_ns_per_m, C3_ns_per_m : float
+        Linear damping, N s/m (Table 1).
+    k_z_n_per_m3, k2_n_per_m3, k3_n_per_m3 : float
+        Cubic stiffness corrections, N/m^3 (footnote **; 0: none).
+    c_z_ns3_per_m3, c2_ns3_per_m3, c3_ns3_per_m3 : float
+        Cubic damping corrections, N s^3/m^3 (0: none).
+    omega_c_per_s : float
+        Baumgarte rate, 1/s, holding ``x2 cos(alpha) = x3 cos(beta)``.
 
-    State ``[x2, x3, x_z, xdot2, xdot3, xdot_z]``; ``x_z`` is reported as ``x_m``.
+    State ``x2_m, x3_m, x_z_m`` and their velocities; ``x_z`` is reported as ``x_m``,
+    ``x2``, ``x3`` as ``x0_m``, the eliminated ``F1``, ``F2`` as ``extra["F1_n"]``, ``["F2_n"]``.
+
+    Raises
+    ------
+    ModelParameterError
+        A pennation outside (0, 90) deg, a length, mass or rate that is not positive, a
+        negative coefficient, or an element whose linear and cubic coefficients are both 0.
 
     Examples
     --------
@@ -312,7 +443,31 @@ class BipennateBZ:
                l0_left_m: float | None = None, l0_right_m: float | None = None,
                law: BZLaw = BZLaw.LINEAR_PLUS_CUBIC) -> "BipennateBZ":
         """Table 1's bipennate BZ rows: 0.4029 m both parts, except the 15/20 case's right part
-        (0.2822 m) when ``beta_deg`` is 20 and no length is given."""
+        (0.2822 m) when ``beta_deg`` is 20 and no length is given.
+
+        Parameters
+        ----------
+        alpha_deg, beta_deg : float
+            Initial pennation of the left and right parts, degrees.
+        l0_left_m, l0_right_m : float or None
+            Initial fibre lengths, m; None: Table 1's, as above.
+        law : BZLaw or str
+            Reading of the nonlinearity: Table 1's ``K``, ``C`` corrected by the footnote's
+            ``k d**2``, ``c ddot**2`` (the default), the cubic terms alone or the linear alone.
+
+        Returns
+        -------
+        BipennateBZ
+            The unipennate BZ coefficients for the tendon and both fibres
+            (``m2 = m3 = 0.307 kg``, ``K2 = K3 = 900 N/m``, ``C2 = C3 = 1000 N s/m``).
+
+        Raises
+        ------
+        ModelParameterError
+            A pennation outside (0, 90) deg or a length that is not positive.
+        ValueError
+            An unknown ``law``.
+        """
         T = TABLE1_BZ
         l0l = T["l0_m"] if l0_left_m is None else l0_left_m
         if l0_right_m is None:
@@ -366,7 +521,27 @@ class BipennateBZ:
         return (R2 + F1) / m2, (R3 + F2) / m3, az, F1, F2, dp2, dp3
 
     def make_rhs(self, p_n, f_ext_n):
-        """Right-hand side ``f(t, y)`` of problem 3 (numbers = steps at t = 0)."""
+        """Right-hand side ``f(t, y)`` of problem 3 (eq. 11, ``F1``, ``F2`` eliminated).
+
+        Parameters
+        ----------
+        p_n : float, callable, (t_s, values) pair or Signal, or a pair of those
+            Internal forces ``P2``, ``P3``, N: one load for both parts or ``(P2, P3)``.
+        f_ext_n : float, callable, (t_s, values) pair or Signal
+            External force ``F_ext``, N.
+
+        Returns
+        -------
+        callable
+            ``f(t, y) -> dy/dt`` in ``solve_ivp``'s contract: ``t`` in s, ``y`` of shape (6,)
+            ordered as :attr:`state_names`, a fresh array each call.
+
+        Raises
+        ------
+        ModelParameterError
+            A load :func:`~pennaview.models.loads.as_signal` rejects, or a ``p_n`` list that
+            is not two loads.
+        """
         p2, p3, fe, geo = self._pieces(p_n, f_ext_n)
         P2, P3, F = p2.value, p3.value, fe.value
 
@@ -377,11 +552,55 @@ class BipennateBZ:
         return rhs
 
     def rhs(self, t, y, p_n=50.0, f_ext_n=10.0):
-        """Problem-3 right-hand side at ``(t, y)``."""
+        """Problem-3 right-hand side at ``(t, y)``: one call of :meth:`make_rhs`'s function.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        y : array_like, shape (6,)
+            State, ordered as :attr:`state_names` (m, m/s).
+        p_n : float, callable, (t_s, values) pair or Signal, or a pair of those
+            Internal forces ``P2``, ``P3``, N: one load for both parts or ``(P2, P3)``.
+        f_ext_n : float, callable, (t_s, values) pair or Signal
+            External force ``F_ext``, N.
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            ``dy/dt``.
+
+        Examples
+        --------
+        >>> np.round(BipennateBZ.table1().rhs(0.0, np.zeros(6)), 2).tolist()
+        [0.0, 0.0, 0.0, 162.87, 162.87, -476.19]
+        """
         return self.make_rhs(p_n, f_ext_n)(t, np.asarray(y, dtype=float))
 
     def setup(self, problem, loads: Loads) -> Setup:
-        """The driver's :class:`~pennaview.models.driver.Setup` (problem 3 only)."""
+        """The driver's :class:`~pennaview.models.driver.Setup` (problem 3 only).
+
+        The run stops with ``"geometric_limit"`` where a part's projected shortening
+        ``x cos(alpha)`` stops growing (before 90 deg) and with ``"diverged"`` where a
+        displacement exceeds ``l0``; a state that stops being finite raises
+        :class:`~pennaview.errors.GeometricLimitError` from the integration.
+
+        Parameters
+        ----------
+        problem : Problem
+            Must be 3 (:attr:`~pennaview.models.base.Problem.DISPLACEMENT`).
+        loads : Loads
+            ``p_n`` and ``f_ext_n``.
+
+        Returns
+        -------
+        Setup
+
+        Raises
+        ------
+        ModelParameterError
+            Problem 1 or 2, or a bad load.
+        """
         _problem3_only(problem)
         p2, p3, fe, geo = self._pieces(loads.p_n, loads.f_ext_n)
         parts = ((self.l0_left_m, self.tt_left_m, self.alpha_rad),

@@ -57,12 +57,41 @@ class ThelenCurves:
     FmaxTendonStrain: float = 0.033
 
     def active_fl(self, l_norm):
-        """Active force-length ``exp(-(l - 1)^2 / KshapeActive)`` (Thelen eq. 3)."""
+        """Active force-length ``exp(-(l - 1)^2 / KshapeActive)`` (Thelen eq. 3).
+
+        Parameters
+        ----------
+        l_norm : float or array_like
+            Fibre length over the optimal fibre length.
+
+        Returns
+        -------
+        ndarray
+            Normalised active force, 1 at ``l_norm = 1``, the shape of ``l_norm``.
+        """
         l_norm = np.asarray(l_norm, dtype=float)
         return np.exp(-((l_norm - 1.0) ** 2) / self.KshapeActive)
 
     def passive_fl(self, l_norm):
-        """Passive force-length (Thelen eq. 2), zero at or below the optimal length."""
+        """Passive force-length (Thelen eq. 2), zero at or below the optimal length.
+
+        ``(exp(KshapePassive (l - 1) / FmaxMuscleStrain) - 1) / (exp(KshapePassive) - 1)``.
+
+        Parameters
+        ----------
+        l_norm : float or array_like
+            Fibre length over the optimal fibre length.
+
+        Returns
+        -------
+        ndarray
+            Normalised passive force, 1 at ``l_norm = 1 + FmaxMuscleStrain``.
+
+        Examples
+        --------
+        >>> round(float(ThelenCurves().passive_fl(1.6)), 9)
+        1.0
+        """
         l_norm = np.asarray(l_norm, dtype=float)
         k, e0 = self.KshapePassive, self.FmaxMuscleStrain
         f = (np.exp(k * (l_norm - 1.0) / e0) - 1.0) / (math.exp(k) - 1.0)
@@ -73,6 +102,23 @@ class ThelenCurves:
 
         Shortening: ``(1 + v) / (1 - v / Af)``, zero below ``v = -1``; lengthening:
         ``(1 + v k Flen) / (1 + v k)`` with ``k = (2 + 2/Af) / (Flen - 1)``.
+
+        Parameters
+        ----------
+        v_norm : float or array_like
+            Fibre velocity over ``v_max * l_opt``, lengthening positive.
+
+        Returns
+        -------
+        ndarray
+            Force multiplier: 0 at ``v = -1`` (and below), 1 at rest, rising towards ``Flen``
+            when lengthening.
+
+        Examples
+        --------
+        >>> c = ThelenCurves()
+        >>> [round(float(c.force_velocity(v)), 4) for v in (-1.0, 0.0, 10.0)]
+        [0.0, 1.0, 1.7937]
         """
         v = np.asarray(v_norm, dtype=float)
         k = (2.0 + 2.0 / self.Af) / (self.Flen - 1.0)
@@ -83,7 +129,23 @@ class ThelenCurves:
         return np.where(v <= 0.0, np.where(v < -1.0, 0.0, short), lengthen)
 
     def tendon_strain(self, f_norm):
-        """Inverse of :meth:`tendon`: the strain at normalised tendon force ``f_norm >= 0``."""
+        """Inverse of :meth:`tendon`: the strain at normalised tendon force ``f_norm >= 0``.
+
+        Parameters
+        ----------
+        f_norm : float or array_like
+            Tendon force over the maximum isometric force; negative values count as 0.
+
+        Returns
+        -------
+        ndarray
+            Tendon strain ``(l_t - l_slack) / l_slack``, the shape of ``f_norm``.
+
+        Examples
+        --------
+        >>> round(float(ThelenCurves().tendon_strain(1.0)), 9)   # FmaxTendonStrain
+        0.033
+        """
         f = np.maximum(np.asarray(f_norm, dtype=float), 0.0)
         e0 = self.FmaxTendonStrain
         k_toe, f_toe = 3.0, 0.33
@@ -94,7 +156,24 @@ class ThelenCurves:
         return np.where(f > f_toe, e_toe + (f - f_toe) / k_lin, toe)
 
     def tendon(self, strain):
-        """Tendon force (Thelen eq. 4, OpenSim's exact toe constants), zero when slack."""
+        """Tendon force (Thelen eq. 4, OpenSim's exact toe constants), zero when slack.
+
+        Parameters
+        ----------
+        strain : float or array_like
+            Tendon strain ``(l_t - l_slack) / l_slack``.
+
+        Returns
+        -------
+        ndarray
+            Tendon force over the maximum isometric force: 0 for ``strain <= 0``,
+            exponential in the toe region, linear above it; 1 at ``FmaxTendonStrain``.
+
+        Examples
+        --------
+        >>> round(float(ThelenCurves().tendon(0.033)), 9), float(ThelenCurves().tendon(-0.01))
+        (1.0, 0.0)
+        """
         x = np.asarray(strain, dtype=float)
         e0 = self.FmaxTendonStrain
         k_toe, f_toe = 3.0, 0.33

@@ -45,6 +45,16 @@ __all__ = ["RunStatus", "Event", "FastPath", "Setup", "Integration", "Loads", "M
 class RunStatus(str, enum.Enum):
     """How a run ended (a ``str`` enum: ``RunStatus.OK == "ok"``).
 
+    Attributes
+    ----------
+    OK : str
+        ``"ok"``: the run reached the last output time.
+    GEOMETRIC_LIMIT : str
+        ``"geometric_limit"``: a terminal event stopped it at a geometric limit (pennation
+        reaching 90 deg, or the model's practical stand-in for it).
+    DIVERGED : str
+        ``"diverged"``: a terminal event found the solution running away (BZ models).
+
     Examples
     --------
     >>> RunStatus.OK == "ok", RunStatus("geometric_limit") is RunStatus.GEOMETRIC_LIMIT
@@ -58,8 +68,19 @@ class RunStatus(str, enum.Enum):
 
 @dataclass(frozen=True)
 class Event:
-    """A terminal event: the run stops where ``fn(t, y)`` crosses zero (``direction`` as in
-    ``solve_ivp``), with ``status`` and ``message``."""
+    """A terminal event: the run stops where ``fn(t, y)`` crosses zero.
+
+    Attributes
+    ----------
+    fn : callable
+        ``fn(t, y) -> float``, ``t`` in s and ``y`` the state; the run stops at its zero.
+    status : RunStatus
+        The status of a run this event stops.
+    message : str
+        Why it stopped, for :attr:`Integration.message`.
+    direction : float
+        As in ``solve_ivp``: 0 any crossing, > 0 only upward, < 0 only downward.
+    """
 
     fn: Callable[[float, np.ndarray], float]
     status: RunStatus
@@ -69,10 +90,19 @@ class Event:
 
 @dataclass(frozen=True)
 class FastPath:
-    """The same right-hand side for ``odeint`` (it may return a list or reuse a buffer), its
-    Jacobian (it too may reuse one: ``odeint`` copies what both return at once), and
-    ``inside(y)``: whether the ``(n_state, n_t)`` output stays clear of every event (if not,
-    the run is redone with the events)."""
+    """A faster variant of a :class:`Setup`'s right-hand side, for ``odeint`` on the output grid.
+
+    Attributes
+    ----------
+    rhs : callable
+        ``rhs(t, y) -> dy/dt``, the same function as ``Setup.rhs``; it may return a list or
+        reuse its output buffer (``odeint`` copies what it returns at once).
+    jac : callable or None
+        Its Jacobian ``jac(t, y)``, which may reuse its matrix likewise; None: none given.
+    inside : callable
+        ``inside(y) -> bool`` on the ``(n_state, n_t)`` output: whether it stays clear of
+        every event (if not, the run is redone with ``solve_ivp`` and the events).
+    """
 
     rhs: Callable
     jac: Callable | None
@@ -161,8 +191,23 @@ class Integration:
 
 @dataclass(frozen=True)
 class Loads:
-    """The inputs of a run, as :func:`~pennaview.models.simulate` received them (signals or
-    numbers; ``None`` where not given) and the output times."""
+    """The inputs of a run, as :func:`~pennaview.models.simulate` received them, and the
+    output times.
+
+    Attributes
+    ----------
+    p_n : object
+        Internal force, N (a number, callable, ``(t_s, values)`` pair or Signal; for a
+        bipennate model also a pair of those), or None.
+    f_ext_n : object
+        External force, N, same forms, or None.
+    x_m : object
+        Prescribed insertion displacement, m (problems 1 and 2), same forms, or None.
+    excitation : object
+        Neural excitation in [0, 1] (``thelen`` only), same forms, or None.
+    t_eval : ndarray, shape (n,)
+        Output times, s.
+    """
 
     p_n: object
     f_ext_n: object
@@ -174,6 +219,18 @@ class Loads:
 @runtime_checkable
 class MuscleModel(Protocol):
     """What :func:`~pennaview.models.simulate` needs of a model.
+
+    Attributes
+    ----------
+    kind : ModelKind
+        The model's :class:`~pennaview.models.base.ModelKind`.
+
+    Methods
+    -------
+    state_names
+        Property: the names of the problem-3 states.
+    setup(problem, loads)
+        The :class:`Setup` of one problem under the given loads.
 
     Examples
     --------
@@ -193,7 +250,24 @@ class MuscleModel(Protocol):
         """States of problem 3."""
 
     def setup(self, problem, loads: Loads) -> Setup:
-        """The :class:`Setup` of ``problem`` (raise ``ModelParameterError`` if it has none)."""
+        """The :class:`Setup` of ``problem`` under ``loads``.
+
+        Parameters
+        ----------
+        problem : Problem
+            1, 2 or 3 (:class:`~pennaview.models.base.Problem`).
+        loads : Loads
+            The run's inputs and output times.
+
+        Returns
+        -------
+        Setup
+
+        Raises
+        ------
+        ModelParameterError
+            The model does not have ``problem``, or a load it needs is missing or invalid.
+        """
 
 
 class _Runaway(Exception):

@@ -67,15 +67,25 @@ class HillZajac:
     ----------
     ww : UnipennateWW
         The WW model whose motion drives eq. (6)-(8).
-    M_kg : muscle mass.
-    K_PE_n_per_m, L_ns_per_m : parallel elastic stiffness and damping.
-    K_t_n_per_m, l_slack_m : tendon stiffness and slack length.
-    F_max_n, l_opt_m, v_max_per_s : maximal isometric force, optimal fibre length (default the
-        WW ``l0``) and maximal shortening velocity (optimal lengths per second).
+    M_kg : float
+        Muscle mass, kg.
+    K_PE_n_per_m, L_ns_per_m : float
+        Parallel elastic stiffness (N/m) and damping (N s/m), >= 0.
+    K_t_n_per_m, l_slack_m : float
+        Tendon stiffness (N/m) and slack length (m).
+    F_max_n, l_opt_m, v_max_per_s : float
+        Maximal isometric force (N), optimal fibre length (m; None: the WW ``l0``) and
+        maximal shortening velocity (optimal lengths per second).
     curves : ThelenCurves
-        The force-length and force-velocity curves.
+        The force-length, force-velocity and tendon curves (any object with their methods).
     use_force_velocity : bool
         Divide the activation by the force-velocity factor.
+
+    Raises
+    ------
+    ModelParameterError
+        ``ww`` is not a :class:`~pennaview.models.ww.UnipennateWW`, or a constant is out of
+        range (positive, or ``>= 0`` for ``K_PE_n_per_m`` and ``L_ns_per_m``).
 
     Examples
     --------
@@ -110,20 +120,71 @@ class HillZajac:
 
     @property
     def state_names(self) -> tuple[str, ...]:
+        """The driving WW model's problem-3 states (eq. 6-8 add none)."""
         return self.ww.state_names
 
     def rhs(self, t, y, p_n=50.0, f_ext_n=10.0):
-        """The driving WW model's right-hand side (eq. 6-8 are algebraic given its output)."""
+        """The driving WW model's right-hand side (eq. 6-8 are algebraic given its output).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        y : array_like, shape (6,)
+            State, ordered as :attr:`state_names` (m, m/s).
+        p_n, f_ext_n : float, callable, (t_s, values) pair or Signal
+            Internal and external forces, N (a number is a step at t = 0).
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            ``dy/dt``, as :meth:`UnipennateWW.rhs <pennaview.models.ww.UnipennateWW.rhs>`.
+        """
         return self.ww.rhs(t, y, p_n, f_ext_n)
 
     @classmethod
     def table1(cls, *, alpha_p0_deg: float = 15.0, l0_m: float = TABLE1_WW["l0_m"]) -> "HillZajac":
-        """Driven by ``UnipennateWW.table1``; other constants as documented in the module."""
+        """Driven by ``UnipennateWW.table1``; other constants as documented in the module.
+
+        Parameters
+        ----------
+        alpha_p0_deg : float
+            Initial pennation of the WW model, degrees.
+        l0_m : float
+            Initial length of the WW model, m (default 0.3429; also ``l_opt``).
+
+        Returns
+        -------
+        HillZajac
+
+        Raises
+        ------
+        ModelParameterError
+            A pennation outside (0, 90) deg or a length that is not positive.
+        """
         return cls(ww=UnipennateWW.table1(alpha_p0_deg=alpha_p0_deg, l0_m=l0_m))
 
     def setup(self, problem, loads: Loads) -> Setup:
         """The driving WW model's problem-3 :class:`~pennaview.models.driver.Setup`, its
-        outputs extended by eq. (6)-(8) and the warnings on non-physical values."""
+        outputs extended by eq. (6)-(8) and the warnings on non-physical values.
+
+        Parameters
+        ----------
+        problem : Problem
+            Must be 3 (:attr:`~pennaview.models.base.Problem.DISPLACEMENT`).
+        loads : Loads
+            ``p_n`` and ``f_ext_n`` for the WW model.
+
+        Returns
+        -------
+        Setup
+            ``extra`` also holds :func:`hill_zajac_outputs`'s series.
+
+        Raises
+        ------
+        ModelParameterError
+            Problem 1 or 2, or a bad load.
+        """
         if problem != Problem.DISPLACEMENT:
             raise ModelParameterError(
                 "the Hill-Zajac model is driven by the WW solution of problem 3 only")
@@ -148,6 +209,19 @@ def hill_zajac_warnings(t_s, out: dict) -> tuple[str, ...]:
 
     ``out`` holds ``F_m_n``, ``F_CE_n`` and ``Act`` (as :func:`hill_zajac_outputs` returns);
     activation must lie in [0, 1] and the forces must not be negative (a muscle only pulls).
+
+    Parameters
+    ----------
+    t_s : ndarray, shape (n_t,)
+        Times, s.
+    out : dict
+        ``F_m_n``, ``F_CE_n`` (N) and ``Act``, each shape ``(n_t,)``.
+
+    Returns
+    -------
+    tuple of str
+        One message per violated range (with its worst value and time, and how many samples);
+        empty when all are physical.
 
     Examples
     --------
@@ -187,14 +261,16 @@ def hill_zajac_outputs(model: HillZajac, *, x0_m, xdot_m_per_s, xddot_m_per_s2, 
     ----------
     model : HillZajac
     x0_m, xdot_m_per_s, xddot_m_per_s2, alpha_rad, f_ext_n : ndarray, shape (n_t,)
-        The fibre shortening, the insertion's velocity and acceleration, the pennation and the
-        external force over time.
+        The fibre shortening (m), the insertion's velocity (m/s) and acceleration (m/s^2), the
+        pennation (rad) and the external force (N) over time.
 
     Returns
     -------
     dict
-        ``F_m_n``, ``F_CE_n``, ``Act``, the tendon elongation (linear ``K_t`` of eq. 6 and
-        Thelen's curve), and the normalised fibre length and velocity, each shape ``(n_t,)``.
+        ``F_m_n``, ``F_CE_n`` (N), ``Act`` (``nan`` where ``f_L f_V <= f_PE``), the tendon
+        elongation, m (``tendon_elongation_m``, linear ``K_t`` of eq. 6, and
+        ``tendon_elongation_thelen_m``, Thelen's curve), and the normalised fibre length and
+        velocity ``l_norm``, ``v_norm``, each shape ``(n_t,)``.
 
     Examples
     --------

@@ -38,6 +38,11 @@ class Signal:
     """Base class: a scalar function of time with derivatives (:class:`Step`, :class:`Function`,
     :class:`Sampled`); subclasses give ``value(t)`` and ``derivative(t, n)``.
 
+    Parameters
+    ----------
+    None
+        ``Signal`` itself holds nothing; each subclass's fields define its values.
+
     Examples
     --------
     >>> as_signal(lambda t: 2.0 * t).sample([0.0, 1.0]).tolist()
@@ -45,17 +50,73 @@ class Signal:
     """
 
     def value(self, t: float) -> float:  # pragma: no cover - interface
+        """The signal's value at one time.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+
+        Returns
+        -------
+        float
+            The value, in the signal's unit (N for a force, m for a displacement).
+        """
         raise NotImplementedError
 
     def derivative(self, t: float, n: int = 1) -> float:  # pragma: no cover - interface
+        """The ``n``-th time derivative at one time.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        n : int
+            Order of the derivative: 1, 2 or 3.
+
+        Returns
+        -------
+        float
+            The derivative, the signal's unit per s**n (0 where the signal is constant: a
+            :class:`Step` away from its switch, a :class:`Sampled` outside its span).
+
+        Raises
+        ------
+        ValueError
+            ``n`` is not 1, 2 or 3 (a :class:`Function` without that derivative's callable).
+        """
         raise NotImplementedError
 
     def sample(self, t_s) -> np.ndarray:
-        """Values at the times ``t_s`` (shape ``(n,)``)."""
+        """Values at many times (the runners' output times).
+
+        Parameters
+        ----------
+        t_s : float or array_like, shape (n,)
+            Times, s.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            :meth:`value` at each time.
+        """
         return np.array([self.value(float(t)) for t in np.atleast_1d(t_s)], dtype=float)
 
     def derivative_array(self, t_s, n: int = 1) -> np.ndarray:
-        """``n``-th derivative at the times ``t_s`` (shape ``(n_t,)``)."""
+        """``n``-th derivative at many times.
+
+        Parameters
+        ----------
+        t_s : float or array_like, shape (n_t,)
+            Times, s.
+        n : int
+            Order of the derivative: 1, 2 or 3.
+
+        Returns
+        -------
+        ndarray, shape (n_t,)
+            :meth:`derivative` at each time.
+        """
         return np.array([self.derivative(float(t), n) for t in np.atleast_1d(t_s)], dtype=float)
 
 
@@ -103,9 +164,12 @@ class Function(Signal):
 
     Parameters
     ----------
-    f : callable, ``f(t) -> float``.
-    derivatives : optional tuple of callables for the 1st, 2nd, 3rd derivative.
-    h_s : finite-difference step used when a derivative callable is missing.
+    f : callable
+        ``f(t) -> float``, ``t`` in s.
+    derivatives : tuple of callable or None
+        Callables for the 1st, 2nd, 3rd derivative (missing or None: central differences).
+    h_s : float
+        Finite-difference step, s.
 
     Examples
     --------
@@ -142,10 +206,18 @@ class Sampled(Signal):
 
     Parameters
     ----------
-    t_s : ``(n,)`` strictly increasing times, s (n >= 2).
-    values : ``(n,)`` finite values.
+    t_s : array_like, shape (n,)
+        Strictly increasing times, s (``n >= 2``).
+    values : array_like, shape (n,)
+        Finite values at those times.
 
-    Outside the sampled span the end values (and zero derivatives) hold.
+    Outside the sampled span the end values (and zero derivatives) hold; derivatives above the
+    spline's degree (``n - 1`` rounded down to odd, at most 5) are zero.
+
+    Raises
+    ------
+    ModelParameterError
+        Mismatched lengths, fewer than 2 samples, non-finite entries or times not increasing.
 
     Examples
     --------
@@ -184,7 +256,24 @@ class Sampled(Signal):
 
     @classmethod
     def from_arrays(cls, t_s, values) -> "Sampled":
-        """Same as ``Sampled(t_s, values)``."""
+        """Same as ``Sampled(t_s, values)``.
+
+        Parameters
+        ----------
+        t_s : array_like, shape (n,)
+            Strictly increasing times, s (``n >= 2``).
+        values : array_like, shape (n,)
+            Finite values at those times.
+
+        Returns
+        -------
+        Sampled
+
+        Raises
+        ------
+        ModelParameterError
+            As for :class:`Sampled`.
+        """
         return cls(t_s, values)
 
     def _inside(self, t):
@@ -232,6 +321,11 @@ def as_signal(obj, *, name: str = "load") -> Signal:
     -------
     Signal
 
+    Raises
+    ------
+    ModelParameterError
+        A non-finite number, a bad ``(t_s, values)`` pair or any other type.
+
     Examples
     --------
     >>> as_signal(50.0)
@@ -258,14 +352,23 @@ def per_part_signals(p_n, n: int, *, parts: str = "one per part") -> list[Signal
 
     Parameters
     ----------
-    p_n : one load for every part (any form :func:`as_signal` takes, including a
+    p_n : object
+        One load for every part (any form :func:`as_signal` takes, including a
         ``(t_s, values)`` pair of arrays), or a list/tuple of ``n`` such loads, one per part.
-    n : number of parts.
-    parts : how the error names the expected forces, e.g. ``"P2, P3"``.
+    n : int
+        Number of parts.
+    parts : str
+        How the error names the expected forces, e.g. ``"P2, P3"``.
 
     Returns
     -------
-    list of ``n`` :class:`Signal`.
+    list of Signal
+        ``n`` signals, part by part.
+
+    Raises
+    ------
+    ModelParameterError
+        A list/tuple of the wrong length, or a load :func:`as_signal` rejects.
     """
     # A pair of arrays is one sampled load, not two per-part loads: as_signal cannot take a
     # bare array, so the reading is never ambiguous.

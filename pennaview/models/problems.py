@@ -149,8 +149,15 @@ def fibre_range_warnings(t_s, alpha_rad) -> tuple[str, ...]:
     Parameters
     ----------
     t_s : ndarray, shape (n_t,)
+        Times, s.
     alpha_rad : ndarray, shape (n_parts, n_t)
-        Pennation of each part.
+        Pennation of each part, rad.
+
+    Returns
+    -------
+    tuple of str
+        One message per offending part (its ratio and time at the first sample outside the
+        range); empty when every part stays inside.
 
     Examples
     --------

@@ -83,6 +83,19 @@ class Table2Row:
     paper: dict
 
     def as_json(self) -> dict:
+        """The row as a plain dict (``dataclasses.asdict``), the form ``table2 --json`` prints.
+
+        Returns
+        -------
+        dict
+            The fields above by name.
+
+        Examples
+        --------
+        >>> row = Table2Row("ww-uni", None, None, 15.0, 16.92, 275.1, 0.03952, 0.038, "x", "x0", {})
+        >>> row.as_json()["stiffness_n_per_m"]
+        275.1
+        """
         return asdict(self)
 
 

@@ -84,19 +84,41 @@ class Thelen2003:
 
     Parameters
     ----------
-    F_max_n, l_opt_m, l_slack_m, alpha_opt_rad : maximum isometric force, optimal fibre
-        length, tendon slack length, pennation at the optimal length.
-    v_max_lopt_per_s : maximum contraction velocity, optimal lengths per second.
-    tau_act_s, tau_deact_s, a_min : activation dynamics.
-    FmaxTendonStrain, FmaxMuscleStrain, KshapeActive, KshapePassive, Af, Flen,
-    fv_linear_extrap_threshold : curve constants, OpenSim's names.
-    max_pennation_rad : the pennation at which a run stops.
-    m_kg : insertion mass; 0 (the default) is a massless insertion, the load carried by the
+    F_max_n : float
+        Maximum isometric force, N.
+    l_opt_m, l_slack_m : float
+        Optimal fibre length and tendon slack length, m.
+    alpha_opt_rad : float
+        Pennation at the optimal fibre length, rad, in [0, 90) deg.
+    v_max_lopt_per_s : float
+        Maximum contraction velocity, optimal lengths per second.
+    tau_act_s, tau_deact_s : float
+        Activation and deactivation time constants, s.
+    a_min : float
+        Minimum activation, in (0, 1).
+    FmaxTendonStrain, FmaxMuscleStrain : float
+        Tendon and passive fibre strain at the maximum isometric force (OpenSim's names).
+    KshapeActive, KshapePassive, Af, Flen, fv_linear_extrap_threshold : float
+        Curve shape constants, OpenSim's names (``Flen > 1``; the threshold in ``(1/Flen, 1]``).
+    max_pennation_rad : float
+        The pennation at which a run stops, rad (above ``alpha_opt_rad``, below 90 deg).
+    m_kg : float
+        Insertion mass, kg; 0 (the default) is a massless insertion, the load carried by the
         tendon at once (an isotonic load); Table 1's 0.021 kg makes the tendon and the mass a
         stiff oscillator the integrator must follow (ten times the evaluations).
-    l_mt0_m : musculotendon length at ``x = 0``; default ``l_slack + l_opt cos(alpha_opt)``
+    l_mt0_m : float or None
+        Musculotendon length at ``x = 0``, m; None: ``l_slack + l_opt cos(alpha_opt)``
         (tendon just slack, fibre at its optimal length).
-    a0 : activation at ``t = 0``; default ``a_min``.
+    a0 : float or None
+        Activation at ``t = 0``, in ``[a_min, 1]``; None: ``a_min``.
+
+    States (problem 3): ``activation``, ``fibre_length_m``, and with ``m_kg > 0`` also
+    ``x_m``, ``xdot_m_per_s``; problem 2 and a massless problem 3 integrate the first two.
+
+    Raises
+    ------
+    ModelParameterError
+        A parameter out of the ranges above (or not positive and finite).
 
     Examples
     --------
@@ -154,7 +176,25 @@ class Thelen2003:
     @classmethod
     def table1(cls, *, alpha_opt_deg: float = 15.0, l_opt_m: float = 0.1524) -> "Thelen2003":
         """Table 1's muscle (see the module docstring); the tendon slack length keeps Table 1's
-        ratio to the optimal fibre length (0.1905 / 0.1524 = 1.25)."""
+        ratio to the optimal fibre length (0.1905 / 0.1524 = 1.25).
+
+        Parameters
+        ----------
+        alpha_opt_deg : float
+            Pennation at the optimal fibre length, degrees.
+        l_opt_m : float
+            Optimal fibre length, m (default Table 1's belly, 0.1524).
+
+        Returns
+        -------
+        Thelen2003
+            ``F_max = 572.1 N``, ``l_slack = 1.25 l_opt``, OpenSim's other defaults.
+
+        Raises
+        ------
+        ModelParameterError
+            A pennation outside [0, 90) deg or a length that is not positive.
+        """
         return cls(F_max_n=_F_MAX_N, l_opt_m=l_opt_m, l_slack_m=l_opt_m * _SLACK_PER_LOPT,
                    alpha_opt_rad=alpha_opt_deg * DEG)
 
@@ -178,6 +218,7 @@ class Thelen2003:
 
     @property
     def activation0(self) -> float:
+        """Activation at ``t = 0``: ``a0``, or ``a_min`` when it is None."""
         return self.a_min if self.a0 is None else self.a0
 
     # ---- the scalar core, written once ----------------------------------------------------
@@ -186,7 +227,33 @@ class Thelen2003:
         return _make_core(self)
 
     def setup(self, problem, loads: Loads) -> Setup:
-        """The driver's :class:`~pennaview.models.driver.Setup` of problem 1, 2 or 3."""
+        """The driver's :class:`~pennaview.models.driver.Setup` of problem 1, 2 or 3.
+
+        Problems 2 and 3 integrate the activation and fibre length (and, problem 3 with
+        ``m_kg > 0``, ``x`` and ``xdot``) from static equilibrium, stopping with
+        ``"geometric_limit"`` at ``max_pennation_rad``; problem 1 is algebraic (no states).
+
+        Parameters
+        ----------
+        problem : Problem
+            1, 2 or 3.
+        loads : Loads
+            ``excitation`` (default a step to 0.05) and ``f_ext_n`` (problem 3),
+            ``excitation`` and ``x_m`` (problem 2), ``x_m`` and ``f_ext_n`` (problem 1).
+
+        Returns
+        -------
+        Setup
+
+        Raises
+        ------
+        ModelParameterError
+            A missing ``x_m``, an excitation outside [0, 1] on the output times, a bad load or
+            an unknown problem.
+        GeometricLimitError
+            No static equilibrium at the start (problems 2 and 3). Problem 1's ``outputs``
+            raise it where ``x_m`` takes the fibre past the maximum pennation.
+        """
         if problem == Problem.DISPLACEMENT:
             return self._setup_forward(loads, prescribed=False)
         if problem == Problem.EXTERNAL_FORCE:

@@ -52,11 +52,18 @@ class WWPart:
 
     Parameters
     ----------
-    alpha_p0_rad : initial pennation, (0, 90) deg (0 only in a fusiform model).
-    l0_m : initial fibre (part) length.
-    m1_kg, m2_kg : masses between the fragments.
-    K0_n_per_m, K1_n_per_m, K2_n_per_m : stiffness of upper passive, active, lower passive.
-    L0_ns_per_m, L1_ns_per_m, L2_ns_per_m : their damping.
+    alpha_p0_rad : float
+        Initial pennation, rad, in (0, 90) deg (0 only in a fusiform model).
+    l0_m : float
+        Initial fibre (part) length, m.
+    m1_kg, m2_kg : float
+        Masses between the fragments, kg.
+    K0_n_per_m, K1_n_per_m, K2_n_per_m : float
+        Stiffness of the upper passive, active and lower passive fragments, N/m.
+    L0_ns_per_m, L1_ns_per_m, L2_ns_per_m : float
+        Their damping, N s/m.
+
+    A part is checked by the model that holds it (:meth:`validate`), not on construction.
 
     Examples
     --------
@@ -77,6 +84,21 @@ class WWPart:
     L2_ns_per_m: float
 
     def validate(self, prefix: str = "", *, allow_zero: bool = False) -> None:
+        """Check the part's parameters.
+
+        Parameters
+        ----------
+        prefix : str
+            Put before each parameter's name in a message (``"left."``, ``"right."``).
+        allow_zero : bool
+            Accept zero pennation (a fusiform model).
+
+        Raises
+        ------
+        ModelParameterError
+            A pennation outside (0, 90) deg or a length, mass, stiffness or damping that is
+            not positive and finite.
+        """
         check_pennation(prefix + "alpha_p0", self.alpha_p0_rad, allow_zero=allow_zero)
         for name in ("l0_m", "m1_kg", "m2_kg", "K0_n_per_m", "K1_n_per_m", "K2_n_per_m",
                      "L0_ns_per_m", "L1_ns_per_m", "L2_ns_per_m"):
@@ -89,6 +111,21 @@ class WWPart:
 
     @classmethod
     def table1(cls, *, alpha_p0_deg: float = 15.0, l0_m: float = TABLE1_WW["l0_m"]) -> "WWPart":
+        """Table 1's WW part (Triceps brachii long head) at the given pennation and length.
+
+        Parameters
+        ----------
+        alpha_p0_deg : float
+            Initial pennation, degrees.
+        l0_m : float
+            Initial fibre length, m (default 0.3429).
+
+        Returns
+        -------
+        WWPart
+            ``m1, m2 = 0.307, 0.021 kg``, ``K = 5000, 937.5, 5000 N/m``,
+            ``L = 500, 93.75, 500 N s/m``.
+        """
         m, k, c = TABLE1_WW["m_kg"], TABLE1_WW["K_n_per_m"], TABLE1_WW["L_ns_per_m"]
         return cls(alpha_p0_rad=alpha_p0_deg * DEG, l0_m=l0_m, m1_kg=m[1], m2_kg=m[2],
                    K0_n_per_m=k[0], K1_n_per_m=k[1], K2_n_per_m=k[2],
@@ -104,27 +141,49 @@ class _WWBase:
     # subclasses provide: parts (tuple of WWPart), m_ins_kg
     @property
     def n_parts(self) -> int:
+        """Number of parts: 1 or 2."""
         return len(self.parts)
 
     @cached_property
     def state_names(self) -> tuple[str, ...]:
+        """Names of the problem-3 states, in the order of ``y``: positions (m) then velocities
+        (m/s), ``x_m, x1_m, x2_m, xdot_m_per_s, ...`` (``_left``/``_right`` when bipennate)."""
         n = self.n_parts
         suf = [""] if n == 1 else ["_left", "_right"]
         pos = ["x_m"] + [f"x1{s}_m" for s in suf] + [f"x2{s}_m" for s in suf]
         return tuple(pos + [p.replace("_m", "dot_m_per_s", 1) for p in pos])
 
     def validate(self) -> None:
+        """Check the insertion mass and every part.
+
+        Raises
+        ------
+        ModelParameterError
+            A parameter out of range (named, ``left.``/``right.`` for a bipennate part).
+        """
         check_positive("m0_kg" if self.n_parts == 1 else "m_kg", self.m_ins_kg)
         for i, part in enumerate(self.parts):
             prefix = "" if self.n_parts == 1 else ("left." if i == 0 else "right.")
             part.validate(prefix, allow_zero=self._allow_zero)
 
     def initial_state(self) -> np.ndarray:
-        """At rest, undeformed: zeros of shape ``(2 + 4 n,)``."""
+        """The problem-3 initial state: at rest, undeformed.
+
+        Returns
+        -------
+        ndarray, shape (2 + 4 n,)
+            Zeros.
+        """
         return np.zeros(2 + 4 * self.n_parts)
 
     def limit_x_m(self) -> float:
-        """Insertion displacement at which the first part reaches 90 deg pennation."""
+        """Insertion displacement at which the first part reaches 90 deg pennation.
+
+        Returns
+        -------
+        float
+            The least ``l0 cos(alpha_p0)`` over the parts, m.
+        """
         return min(l0c for _, l0c, _ in self._geo)
 
     @cached_property
@@ -136,7 +195,28 @@ class _WWBase:
 
     # ---- problem 3 ------------------------------------------------------------------------
     def make_rhs(self, p_n, f_ext_n):
-        """Right-hand side ``f(t, y)`` of problem 3 for the given loads (numbers = steps)."""
+        """Right-hand side ``f(t, y)`` of problem 3 (eq. 3, or 9-10 for two parts).
+
+        Parameters
+        ----------
+        p_n : float, callable, (t_s, values) pair or Signal
+            Internal force ``P``, N (a number is a step at t = 0); for a bipennate model also a
+            ``(P1, P2)`` pair of those.
+        f_ext_n : float, callable, (t_s, values) pair or Signal
+            External force ``F_ext``, N, opposing shortening.
+
+        Returns
+        -------
+        callable
+            ``f(t, y) -> dy/dt`` in ``solve_ivp``'s contract: ``t`` in s, ``y`` of shape
+            ``(2 + 4 n,)`` ordered as :attr:`state_names`, a fresh array each call.
+
+        Raises
+        ------
+        ModelParameterError
+            A load :func:`~pennaview.models.loads.as_signal` rejects, or a ``p_n`` list of
+            the wrong length.
+        """
         ps = per_part_signals(p_n, self.n_parts)
         fe = as_signal(f_ext_n, name="f_ext_n")
         n = self.n_parts
@@ -255,7 +335,14 @@ class _WWBase:
         return base
 
     def make_jac(self):
-        """Analytic Jacobian of :meth:`make_rhs` (loads do not depend on the state)."""
+        """Analytic Jacobian of :meth:`make_rhs` (loads do not depend on the state).
+
+        Returns
+        -------
+        callable
+            ``jac(t, y) -> ndarray`` of shape ``(2 + 4 n, 2 + 4 n)``, ``d(dy/dt)/dy``, a fresh
+            array each call.
+        """
         n = self.n_parts
         m_ins = self.m_ins_kg
         iv = 1 + 2 * n
@@ -291,7 +378,34 @@ class _WWBase:
         return jac
 
     def rhs(self, t, y, p_n=50.0, f_ext_n=10.0):
-        """Problem-3 right-hand side at ``(t, y)``; ``y`` as in :attr:`state_names`."""
+        """Problem-3 right-hand side at ``(t, y)``: one call of :meth:`make_rhs`'s function.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        y : array_like, shape (2 + 4 n,)
+            State, ordered as :attr:`state_names` (m, m/s).
+        p_n : float, callable, (t_s, values) pair or Signal
+            Internal force ``P``, N (a number is a step at t = 0); for a bipennate model also a
+            ``(P1, P2)`` pair of those.
+        f_ext_n : float, callable, (t_s, values) pair or Signal
+            External force ``F_ext``, N, opposing shortening.
+
+        Returns
+        -------
+        ndarray, shape (2 + 4 n,)
+            ``dy/dt``.
+
+        Examples
+        --------
+        At rest under the steps ``P = 50 N``, ``F_ext = 10 N`` only the accelerations are
+        nonzero: ``-F_ext / m0``, ``P / m1``, ``-P / m2``:
+
+        >>> from pennaview.models import UnipennateWW
+        >>> np.round(UnipennateWW.table1().rhs(0.0, np.zeros(6)), 2).tolist()
+        [0.0, 0.0, 0.0, -476.19, 162.87, -2380.95]
+        """
         return self.make_rhs(p_n, f_ext_n)(t, np.asarray(y, dtype=float))
 
     # ---- the driver's protocol ------------------------------------------------------------
@@ -325,7 +439,33 @@ class _WWBase:
         return extra
 
     def setup(self, problem, loads: Loads) -> Setup:
-        """The driver's :class:`~pennaview.models.driver.Setup` of problem 1, 2 or 3."""
+        """The driver's :class:`~pennaview.models.driver.Setup` of problem 1, 2 or 3.
+
+        Problem 3 integrates :attr:`state_names` and stops (``"geometric_limit"``) where ``x``
+        reaches ``l0 cos(alpha_p0)``; problem 2 integrates the parts' ``x1, x2`` and their
+        velocities under the prescribed ``x(t)``; problem 1 (unipennate only) integrates
+        ``x1_m, x2_m, q_kg_m_per_s`` (``q = m1 x1dot + m2 x2dot``) and solves eq. 3 for ``P``.
+
+        Parameters
+        ----------
+        problem : Problem
+            1, 2 or 3.
+        loads : Loads
+            ``p_n`` and ``f_ext_n`` (problem 3), ``p_n`` and ``x_m`` (problem 2), ``f_ext_n``
+            and ``x_m`` (problem 1); ``x_m`` needs up to three derivatives (problem 1).
+
+        Returns
+        -------
+        Setup
+
+        Raises
+        ------
+        ModelParameterError
+            Problem 1 of a bipennate model (underdetermined), a missing ``x_m``, a bad load or
+            an unknown problem.
+        GeometricLimitError
+            The prescribed ``x_m`` reaches ``l0 cos(alpha_p0)`` on the output times.
+        """
         if problem == Problem.DISPLACEMENT:
             return self._setup3(loads.p_n, loads.f_ext_n)
         if problem == Problem.EXTERNAL_FORCE:
@@ -485,6 +625,19 @@ def fragment_forces(part: WWPart, x0, x0d, x1, x2, x1d, x2d):
     The masses obey ``m1 x1ddot = P + s0 - s1``, ``m2 x2ddot = -P + s1 - s2``, and the
     insertion ``m0 xddot = -F_ext - s0 cos(alpha_p)``.
 
+    Parameters
+    ----------
+    part : WWPart
+    x0, x0d : float or ndarray
+        Fibre shortening ``x0`` (m) and its rate (m/s).
+    x1, x2, x1d, x2d : float or ndarray
+        Displacements of ``m1``, ``m2`` (m) and their velocities (m/s).
+
+    Returns
+    -------
+    tuple of 3 float or ndarray
+        ``(s0, s1, s2)``, N.
+
     Examples
     --------
     >>> fragment_forces(WWPart.table1(), 0.01, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -506,10 +659,23 @@ class UnipennateWW(_WWBase):
 
     Parameters
     ----------
-    alpha_p0_rad : initial pennation, (0, 90) deg.
-    l0_m : initial length of the model (Table 2 is reproduced with 0.3429 m).
-    m0_kg, m1_kg, m2_kg : masses (insertion, between fragments).
-    K0_n_per_m, K1_n_per_m, K2_n_per_m, L0_ns_per_m, L1_ns_per_m, L2_ns_per_m : fragments.
+    alpha_p0_rad : float
+        Initial pennation, rad, in (0, 90) deg.
+    l0_m : float
+        Initial length of the model, m (Table 2 is reproduced with 0.3429 m).
+    m0_kg, m1_kg, m2_kg : float
+        Masses, kg: the insertion, and between the fragments.
+    K0_n_per_m, K1_n_per_m, K2_n_per_m : float
+        Stiffness of the upper passive, active and lower passive fragments, N/m.
+    L0_ns_per_m, L1_ns_per_m, L2_ns_per_m : float
+        Their damping, N s/m.
+
+    State (problem 3): ``x_m, x1_m, x2_m, xdot_m_per_s, x1dot_m_per_s, x2dot_m_per_s``.
+
+    Raises
+    ------
+    ModelParameterError
+        A pennation outside (0, 90) deg or a parameter that is not positive and finite.
 
     Examples
     --------
@@ -538,6 +704,7 @@ class UnipennateWW(_WWBase):
 
     @property
     def m_ins_kg(self) -> float:
+        """The insertion mass ``m0``, kg."""
         return self.m0_kg
 
     @property
@@ -554,7 +721,26 @@ class UnipennateWW(_WWBase):
 
     @classmethod
     def table1(cls, *, alpha_p0_deg: float = 15.0, l0_m: float = TABLE1_WW["l0_m"]) -> "UnipennateWW":
-        """Table 1 parameters (Triceps brachii long head) at the given pennation and length."""
+        """Table 1 parameters (Triceps brachii long head) at the given pennation and length.
+
+        Parameters
+        ----------
+        alpha_p0_deg : float
+            Initial pennation, degrees.
+        l0_m : float
+            Initial length, m (default 0.3429).
+
+        Returns
+        -------
+        UnipennateWW
+            ``m = 0.021, 0.307, 0.021 kg``, ``K = 5000, 937.5, 5000 N/m``,
+            ``L = 500, 93.75, 500 N s/m``.
+
+        Raises
+        ------
+        ModelParameterError
+            A pennation outside (0, 90) deg or a length that is not positive.
+        """
         m, k, c = TABLE1_WW["m_kg"], TABLE1_WW["K_n_per_m"], TABLE1_WW["L_ns_per_m"]
         return cls(alpha_p0_rad=alpha_p0_deg * DEG, l0_m=l0_m, m0_kg=m[0], m1_kg=m[1], m2_kg=m[2],
                    K0_n_per_m=k[0], K1_n_per_m=k[1], K2_n_per_m=k[2],
@@ -567,8 +753,17 @@ class FusiformWW(UnipennateWW):
 
     Parameters
     ----------
-    alpha_p0_rad : must be 0.
-    The other parameters are those of :class:`UnipennateWW`.
+    alpha_p0_rad : float
+        Must be 0 (the default).
+    l0_m, m0_kg, m1_kg, m2_kg : float
+        As for :class:`UnipennateWW`.
+    K0_n_per_m, K1_n_per_m, K2_n_per_m, L0_ns_per_m, L1_ns_per_m, L2_ns_per_m : float
+        As for :class:`UnipennateWW`.
+
+    Raises
+    ------
+    ModelParameterError
+        A nonzero ``alpha_p0_rad`` or a parameter that is not positive and finite.
 
     Examples
     --------
@@ -590,6 +785,24 @@ class FusiformWW(UnipennateWW):
 
     @classmethod
     def table1(cls, *, alpha_p0_deg: float = 0.0, l0_m: float = TABLE1_WW["l0_m"]) -> "FusiformWW":
+        """Table 1's fusiform row: the unipennate WW parameters at zero pennation.
+
+        Parameters
+        ----------
+        alpha_p0_deg : float
+            Must be 0.
+        l0_m : float
+            Initial length, m (default 0.3429).
+
+        Returns
+        -------
+        FusiformWW
+
+        Raises
+        ------
+        ModelParameterError
+            A nonzero ``alpha_p0_deg`` or a length that is not positive.
+        """
         base = UnipennateWW.table1(alpha_p0_deg=15.0, l0_m=l0_m)
         kw = {f: getattr(base, f) for f in base.__dataclass_fields__}
         kw["alpha_p0_rad"] = alpha_p0_deg * DEG
@@ -602,8 +815,18 @@ class BipennateWW(_WWBase):
 
     Parameters
     ----------
-    m_kg : insertion mass (the paper's ``m``, shared by ``m01`` and ``m02``).
-    left, right : the two :class:`WWPart` (pennation ``alpha_p1``, ``alpha_p2``).
+    m_kg : float
+        Insertion mass, kg (the paper's ``m``, shared by ``m01`` and ``m02``).
+    left, right : WWPart
+        The two parts (pennation ``alpha_p1``, ``alpha_p2``).
+
+    State (problem 3): ``x_m, x1_left_m, x1_right_m, x2_left_m, x2_right_m`` and their
+    velocities (see :attr:`state_names`).
+
+    Raises
+    ------
+    ModelParameterError
+        A parameter of either part, or ``m_kg``, out of range.
 
     Examples
     --------
@@ -624,16 +847,36 @@ class BipennateWW(_WWBase):
 
     @property
     def m_ins_kg(self) -> float:
+        """The insertion mass ``m``, kg."""
         return self.m_kg
 
     @property
     def parts(self) -> tuple[WWPart, ...]:
+        """``(left, right)``."""
         return (self.left, self.right)
 
     @classmethod
     def table1(cls, *, alpha_p01_deg: float = 15.0, alpha_p02_deg: float = 15.0,
                l0_m: float = TABLE1_WW["l0_m"]) -> "BipennateWW":
-        """Table 1: each part is the unipennate WW triceps part; ``l0_m`` applies to both."""
+        """Table 1: each part is the unipennate WW triceps part; ``l0_m`` applies to both.
+
+        Parameters
+        ----------
+        alpha_p01_deg, alpha_p02_deg : float
+            Initial pennation of the left and right parts, degrees.
+        l0_m : float
+            Initial length of both parts, m (default 0.3429).
+
+        Returns
+        -------
+        BipennateWW
+            ``m = 0.021 kg`` and two :meth:`WWPart.table1` parts.
+
+        Raises
+        ------
+        ModelParameterError
+            A pennation outside (0, 90) deg or a length that is not positive.
+        """
         return cls(m_kg=TABLE1_WW["m_kg"][0],
                    left=WWPart.table1(alpha_p0_deg=alpha_p01_deg, l0_m=l0_m),
                    right=WWPart.table1(alpha_p0_deg=alpha_p02_deg, l0_m=l0_m))
