@@ -163,7 +163,9 @@ def test_every_submodule_api_has_numpydoc_docstrings():
                     lacking.append(f"{where}: {', '.join(missing)}")
                 continue
             want = {"Methods"} if getattr(obj, "_is_protocol", False) else {"Attributes", "Parameters"}
-            if not _sections(inspect.getdoc(obj) or "") & want:
+            # a base class that holds nothing (no fields, object's constructor) has nothing to list
+            holds_nothing = obj.__init__ is object.__init__ and not getattr(obj, "__dataclass_fields__", None)
+            if not holds_nothing and not _sections(inspect.getdoc(obj) or "") & want:
                 lacking.append(f"{where}: {' or '.join(sorted(want))}")
             for attr, value in vars(obj).items():
                 if attr.startswith("_"):

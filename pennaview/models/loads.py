@@ -36,12 +36,8 @@ __all__ = ["Signal", "Step", "Function", "Sampled", "as_signal", "per_part_signa
 
 class Signal:
     """Base class: a scalar function of time with derivatives (:class:`Step`, :class:`Function`,
-    :class:`Sampled`); subclasses give ``value(t)`` and ``derivative(t, n)``.
-
-    Parameters
-    ----------
-    None
-        ``Signal`` itself holds nothing; each subclass's fields define its values.
+    :class:`Sampled`); subclasses give ``value(t)`` and ``derivative(t, n)``, and their fields
+    define the signal (``Signal`` itself holds nothing).
 
     Examples
     --------
