@@ -65,6 +65,12 @@ def test_regions_file_errors_stop_before_any_work(tmp_path):
     bad.write_text('path,roi,rise\na.png,,up\n')
     assert "rise must be right or left" in error_line(
         runner.invoke(app, ["batch", "--regions", str(bad), "-o", str(tmp_path / "o")]))
+    # a text with more fields on a line than its first line names (a README given by mistake)
+    bad.write_text("# a title\nsome text, with a comma, and another\n")
+    assert "lacks the columns path, roi" in error_line(
+        runner.invoke(app, ["batch", "--regions", str(bad), "-o", str(tmp_path / "o")]))
+    assert "not a CSV text file" in error_line(
+        runner.invoke(app, ["batch", "--regions", str(tmp_path / "a.png"), "-o", str(tmp_path / "o")]))
     assert not (tmp_path / "o").exists()
 
 

@@ -88,10 +88,14 @@ def read_regions(csv_path: str | os.PathLike) -> list[Region]:
     p = Path(csv_path)
     try:
         with open(p, newline="", encoding="utf-8-sig") as f:
-            rows = list(csv.DictReader(f))
-            header = rows[0].keys() if rows else []
+            reader = csv.DictReader(f)
+            rows = list(reader)
+            header = [name for name in (reader.fieldnames or []) if name]
     except OSError as exc:
         raise ValueError(f"`--regions`: cannot read {p}: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, csv.Error):
+        raise ValueError(f"`--regions`: {p} is not a CSV text file (a header line path,roi then one "
+                         "line per input)") from None
     if not rows:
         raise ValueError(f"`--regions`: {p} holds no rows (a header line path,roi then one line per input)")
     missing = [c for c in ("path", "roi") if c not in header]
