@@ -197,3 +197,20 @@ def test_real_vl_ge_logiq_series_end_to_end(labelled_dir, tmp_path):
     head, rows = _read(out)
     assert len(rows) == 9 and [int(r[0]) for r in rows] == list(range(9))
     assert (tmp_path / "vl.png").stat().st_size > 10_000
+
+
+def test_the_models_own_warnings_reach_the_output(stack, tmp_path):
+    """Loads far too large for the measured muscle: ``simulate`` warns that the fibre leaves its
+    working range, and ``compare`` says so too (it printed the mismatch alone)."""
+    import openpyxl
+
+    res = _invoke("compare", stack, "--model", "ww-uni", "--p", 2000, "--out", tmp_path / "w.xlsx")
+    assert res.exit_code == 0, res.output
+    assert any(line.startswith("warning: fibre length") for line in res.stdout.splitlines())
+    run = {r[0].value: r[1].value for r in openpyxl.load_workbook(tmp_path / "w.xlsx")["run"].iter_rows()}
+    assert run["summary.status"] == "geometric_limit"  # the word, not the enum's repr
+    s = json.loads(_invoke("compare", stack, "--model", "ww-uni", "--p", 2000, "--out", tmp_path / "w.csv",
+                           "--json").stdout)
+    assert any("fibre length" in w for w in s["warnings"])
+    assert "warnings" not in json.loads(_invoke("compare", stack, "--model", "ww-uni", "--out", tmp_path / "ok.csv",
+                                                "--json").stdout)

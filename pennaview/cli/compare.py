@@ -169,7 +169,7 @@ def compare(
     summary["scale_source"] = series[0].scale_source
     if force is not None:
         summary["estimated_step_force_n"] = _r(force.step_force_n)
-        summary["force_status"] = force.status
+        summary["force_status"] = getattr(force.status, "value", force.status)
     if fitted is not None:
         summary["fitted"] = fitted.to_dict()
         summary["given_loads_pennation_mae_deg"] = _r(given.pennation_mae_deg)
@@ -245,6 +245,7 @@ def _print_human(path, s: dict) -> None:
                      f"(was {_show(f['initial_residual_rms_deg'])})")
     if s.get("message"):
         lines.append(f"warning: {s['message']}")
+    lines += [f"warning: {w}" for w in s.get("warnings", ())]
     lines.append(f"per-frame table    written to {s['out']}")
     if "plot" in s:
         lines.append(f"figure             written to {s['plot']}")

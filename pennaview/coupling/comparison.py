@@ -163,7 +163,8 @@ class Comparison:
             bipennate model), the pennation errors, ``from_frame`` (the source's frame
             number), ``initial_frames``, ``frames``, the loads, the measured fascicle length
             and its difference from ``l0``, ``thickness_max_abs_deviation_pct``, ``status``
-            and, when the run stopped early, ``message``. Non-finite numbers are None.
+            and, when the run stopped early, ``message``; ``warnings``, the model's own (outputs
+            outside their physical range), when it has any. Non-finite numbers are None.
         """
         ic = self.initial
         first = ic[0].to_dict()
@@ -183,10 +184,12 @@ class Comparison:
             "fascicle_length_measured_m": _lst([c.fascicle_length_measured_m for c in ic]),
             "fascicle_length_diff_m": _lst([c.fascicle_length_diff_m for c in ic]),
             "thickness_max_abs_deviation_pct": _num(self.thickness_max_abs_deviation_pct),
-            "status": self.status,
+            "status": getattr(self.status, "value", self.status),  # the word, also where str() shows the enum
         }
         if self.message:
             out["message"] = self.message
+        if warnings := getattr(self.simulation, "warnings", ()):
+            out["warnings"] = list(warnings)
         return out
 
     @property
