@@ -187,7 +187,7 @@ def result_rows(res):
 def simulate(
     model: str = typer.Argument(..., metavar="MODEL", help="ww-uni, bz-uni, hill-zajac, ww-bi, bz-bi, fusiform or thelen. hill-zajac is the paper's model, equations (6)-(8) as printed (for reproducing the paper; non-physical outputs are flagged with a warning naming the equation); thelen is OpenSim's Thelen2003Muscle, the standard Hill-type muscle (driven by --excitation; --l0 is its optimal fibre length)."),
     problem: int = typer.Option(3, "--problem", help="1: find P; 2: find F_ext; 3: find x."),
-    alpha0: str = typer.Option("15", "--alpha0", help="Initial pennation, deg; A,B for bipennate."),
+    alpha0: str | None = typer.Option(None, "--alpha0", help="Initial pennation, deg; A,B for bipennate (default 15; fusiform 0)."),
     l0: float | None = typer.Option(None, "--l0", help="Initial length, m (default Table 1)."),
     tt: float | None = typer.Option(None, "--tt", help="Thickness, m: sets l0 = tt/sin(alpha0)."),
     p: float | None = typer.Option(None, "--p", help="Internal force step, N (default 50; not for thelen, driven by --excitation)."),
@@ -245,18 +245,25 @@ def simulate(
         given = [o for o, v in (("--roi", roi), ("--frame", frame), ("--mm-per-px", mm_per_px)) if v]
         if given:
             raise ModelParameterError(f"`{given[0]}` belongs to --from-image IMAGE; give that too, or leave it out")
+    else:
+        # the image gives alpha_p0 and tt, and l0 = tt/sin(alpha_p0) for the paper's models (thelen's
+        # --l0 is its optimal fibre length, not measured)
+        measured = [("--alpha0", alpha0), ("--tt", tt)] + ([] if kind is ModelKind.THELEN else [("--l0", l0)])
+        given = [o for o, v in measured if v is not None]
+        if given:
+            raise ModelParameterError(f"`{given[0]}` is measured from the image with --from-image; leave it out, "
+                                      "or leave out --from-image to give it yourself")
     if kind is ModelKind.THELEN and (p is not None or p_csv is not None):
         raise ModelParameterError("`--p` and `--p-csv` are loads of the paper's models; thelen is driven by "
                                   "--excitation or --excitation-csv")
     if p is None:
         p = 50.0
-    alpha0_arg: str | float = alpha0
+    # the default pennation is Table 1's for pennate models, none for the fusiform one
+    alpha0_arg: str | float = alpha0 if alpha0 is not None else (0.0 if kind is ModelKind.FUSIFORM else "15")
     if from_image is not None:
         init = initial_from_image(from_image, roi=list(roi or []) or None, mm_per_px=mm_per_px,
                                   frame=frame, model=kind.value)  # image coupling (issue 6)
         alpha0_arg, tt = init["alpha0_deg"], init.get("tt_m", tt)
-    if kind is ModelKind.FUSIFORM and alpha0 == "15":
-        alpha0_arg = 0.0  # the default --alpha0 is for pennate models
     m = build_model(kind, alpha0_deg=alpha0_arg, l0_m=l0, tt_m=tt, bz_law=law)
     if problem == 3 and x_csv is not None:
         raise ModelParameterError("`--x-csv` is an input of problems 1 and 2 only; add --problem 1 or 2")
