@@ -293,3 +293,14 @@ def test_atomic_write_gives_ordinary_permissions_and_leaves_nothing_on_failure(t
             raise RuntimeError("boom")
     assert out.read_text() == "a,b\n"
     assert [p.name for p in tmp_path.iterdir()] == ["result.csv"]
+
+
+def test_an_atomic_write_that_cannot_start_names_the_file_asked_for():
+    """A folder where no file can be made (/proc): the error names the path the user gave, not
+    the hidden temporary file beside it."""
+    from pennaview.io.atomic import atomic_write
+
+    with pytest.raises(OSError) as info:
+        with atomic_write("/proc/o.png", "wb") as f:
+            f.write(b"x")
+    assert info.value.filename == "/proc/o.png" and ".part" not in str(info.value)
