@@ -298,13 +298,19 @@ def too_sparse(series: CineSeries, limits: TrackLimits = TrackLimits()) -> str |
     ...     s.append(FrameResult(k, float(k), None))
     >>> too_sparse(s)
     'frames are 1 s apart (slower than 10 Hz): too far apart to track, the single-frame values are kept'
+    >>> at_10_hz = CineSeries()
+    >>> for k in range(30):
+    ...     at_10_hz.append(FrameResult(k, k * 0.1, None))
+    >>> too_sparse(at_10_hz) is None
+    True
     """
     t = series.times_s
     if len(t) < 2 or not np.all(np.isfinite(t)):
         return None
     gaps = np.diff(t)
     gaps = gaps[gaps > 0]
-    if not gaps.size or float(np.median(gaps)) <= limits.max_interval_s:
+    # a hair of slack: times k / rate differ by the interval plus rounding (0.3 - 0.2 > 0.1)
+    if not gaps.size or float(np.median(gaps)) <= limits.max_interval_s * (1 + 1e-9):
         return None
     return (f"frames are {float(np.median(gaps)):.3g} s apart (slower than {1 / limits.max_interval_s:.3g} Hz): "
             f"too far apart to track, the single-frame values are kept")
