@@ -7,6 +7,7 @@ turns these into one line ``error: ...`` and exit status 2.
 
 __all__ = [
     "PennaviewError",
+    "ArgumentError",
     "ImageReadError",
     "UnsupportedFormatError",
     "RoiError",
@@ -34,6 +35,26 @@ class PennaviewError(Exception):
     ... except ValueError as exc:  # each subclass is also a built-in exception
     ...     isinstance(exc, PennaviewError), str(exc)
     (True, '`roi` 0,0,0,0 is empty')
+    """
+
+
+class ArgumentError(PennaviewError, ValueError):
+    """A library function's argument is out of its range or of the wrong kind.
+
+    Parameters
+    ----------
+    message : str
+        The argument as named in Python (```mm_per_px```), what it got and what it takes; the
+        command line turns the name into its option (``--mm-per-px``).
+
+    Examples
+    --------
+    >>> import pennaview as pv, numpy as np
+    >>> try:
+    ...     pv.measure(np.zeros((64, 64), np.float32), rise="up")
+    ... except ArgumentError as exc:
+    ...     print(exc)
+    `rise` must be 'right' or 'left' (which way the fascicles rise on screen), got 'up'
     """
 
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from pennaview.errors import RoiError
+from pennaview.errors import ArgumentError, RoiError
 from pennaview.measurement import CONTRACT_KEYS, MeasureParams, Measurement, measure
 from pennaview.measurement.result import Rise
 from pennaview.phantom import make_phantom
@@ -53,12 +53,18 @@ def test_bad_roi_raises_roi_error(phantom, roi, match):
 
 
 def test_bad_pixels_and_scale_are_named(phantom):
-    with pytest.raises(ValueError, match="`pixels`"):
+    # the project's own error (also a ValueError), and a colour array says how to make it grey
+    with pytest.raises(ArgumentError, match="`pixels`.*colour image.*load_image"):
         measure(np.zeros((10, 10, 3), np.float32))
-    with pytest.raises(ValueError, match="`mm_per_px`"):
+    with pytest.raises(ArgumentError, match="`pixels`") as info:
+        measure(np.zeros((2, 10, 10), np.float32))
+    assert "colour" not in str(info.value)
+    with pytest.raises(ArgumentError, match="`mm_per_px`"):
         measure(phantom.pixels, mm_per_px=0.0)
     with pytest.raises(ValueError, match="`mm_per_px`"):
         measure(phantom.pixels, mm_per_px=float("nan"))
+    with pytest.raises(ArgumentError, match="`rise`"):
+        measure(phantom.pixels, rise="up")
 
 
 @pytest.mark.parametrize(

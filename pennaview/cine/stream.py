@@ -68,7 +68,7 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from pennaview.cine.flow import FlowParams, FrameMotion, WorkingImage, frame_motion, working_image
-from pennaview.errors import PennaviewError, RoiError
+from pennaview.errors import ArgumentError, PennaviewError, RoiError
 from pennaview.measurement.result import Measurement
 from pennaview.types import Image, Roi
 
@@ -333,13 +333,13 @@ def analyse_cine(
     if not isinstance(max_in_flight, int) or max_in_flight < 1:
         raise ValueError(f"`max_in_flight` must be a positive integer, got {max_in_flight!r}")
     if fps_hz is not None and not (np.isfinite(fps_hz) and fps_hz > 0):
-        raise ValueError(f"`fps_hz` must be a positive number of frames per second, got {fps_hz!r}")
+        raise ArgumentError(f"`fps_hz` must be a positive number of frames per second, got {fps_hz!r}")
     if mm_per_px is not None and not (np.isfinite(mm_per_px) and mm_per_px > 0):
-        raise ValueError(f"`mm_per_px` must be a positive number, got {mm_per_px!r}")
+        raise ArgumentError(f"`mm_per_px` must be a positive number, got {mm_per_px!r}")
     if isinstance(roi, str):
         roi = Roi.parse(roi)
     if rise is not None and str(rise) not in ("right", "left"):
-        raise ValueError(f"`rise` must be 'right' or 'left', got {rise!r}")
+        raise ArgumentError(f"`rise` must be 'right' or 'left', got {rise!r}")
     if rise_source not in ("given", "loop"):
         raise ValueError(f"`rise_source` must be 'given' or 'loop', got {rise_source!r}")
     parallel = Parallel(parallel)

@@ -20,6 +20,7 @@ import numpy as np
 
 from pennaview.detection.fascicle import fascicle_segments, oriented_ridge
 from pennaview.detection.field import find_ultrasound_field
+from pennaview.errors import ArgumentError
 from pennaview.measurement import stages as st
 from pennaview.measurement.params import MeasureParams
 from pennaview.measurement.result import Measurement, Rise
@@ -45,7 +46,7 @@ def _as_rise(rise) -> Rise | None:
     try:
         return Rise(str(rise).strip().lower())
     except ValueError:
-        raise ValueError(f"`rise` must be 'right' or 'left' (which way the fascicles rise on screen), got {rise!r}") from None
+        raise ArgumentError(f"`rise` must be 'right' or 'left' (which way the fascicles rise on screen), got {rise!r}") from None
 
 
 def measure(
@@ -109,9 +110,9 @@ def measure(
         ``pixels`` names a file that is missing or not an image pennaview reads.
     RoiError
         ``roi`` is empty, outside the image or smaller than 8x8 pixels.
-    ValueError
+    ArgumentError
         ``pixels`` is not a 2-D array, ``mm_per_px`` is not positive or ``rise`` is neither
-        'right' nor 'left'.
+        'right' nor 'left' (a ``ValueError`` too).
 
     Examples
     --------
@@ -141,12 +142,14 @@ def measure(
         raise TypeError(f"`roi` must be a Roi or 'x,y,w,h', got {type(roi).__name__}")
     arr = np.asarray(pixels)
     if arr.ndim != 2:
-        raise ValueError(f"`pixels` must be a 2-D grey image, got an array of shape {arr.shape}")
+        hint = (": a colour image (read it with pennaview.load_image, or convert it with pennaview.io.convert.to_grey)"
+                if arr.ndim == 3 and arr.shape[2] in (3, 4) else "")
+        raise ArgumentError(f"`pixels` must be a 2-D grey image, got an array of shape {arr.shape}{hint}")
     if mm_per_px is not None and not (math.isfinite(mm_per_px) and mm_per_px > 0):
-        raise ValueError(f"`mm_per_px` must be a positive number, got {mm_per_px!r}")
+        raise ArgumentError(f"`mm_per_px` must be a positive number, got {mm_per_px!r}")
     given = _as_rise(rise)
     if rise_source not in ("given", "loop"):
-        raise ValueError(f"`rise_source` must be 'given' or 'loop', got {rise_source!r}")
+        raise ArgumentError(f"`rise_source` must be 'given' or 'loop', got {rise_source!r}")
     region = (roi if roi is not None else _default_roi(arr)).validate(arr.shape)
     crop = arr[region.slices]
     if crop.dtype != np.float32:
