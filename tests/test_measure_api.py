@@ -178,3 +178,16 @@ def test_a_file_is_measured_as_its_loaded_image(tmp_path, phantom):
     assert measure(str(path), mm_per_px=0.1).to_dict() == want
     with pytest.raises(ImageReadError, match="no such file"):
         measure(tmp_path / "missing.png")
+
+
+@pytest.mark.realdata
+def test_a_prior_that_leads_to_no_pair_gives_way_to_the_still_measurement(labelled_dir):
+    """Two frames of a vl-ge-logiq series 50 steps apart: the first frame's aponeurosis lines,
+    as the prior, kept only bands that make no pair in the second ("aponeuroses not found"),
+    while the frame alone is measured fine. The frame is then measured as a still."""
+    first, second = (labelled_dir / "vl-ge-logiq" / "S1" / f"S1_L20_step_{k}.png" for k in ("025", "075"))
+    still = measure(second, segments=False)
+    assert still.thickness_px is not None
+    with_prior = measure(second, prior=measure(first, segments=False), segments=False)
+    assert with_prior.thickness_px == pytest.approx(still.thickness_px)
+    assert not any("aponeuroses not found" in w for w in with_prior.warnings)

@@ -182,6 +182,12 @@ def _measure_region(
     if theta0 is None:
         theta0 = st.first_orientation(w, bands, p, sign=pair_sign)
     pair = st.aponeurosis_pair(w, bands, theta0, p, sign=pair_sign)
+    if not pair.found and prior is not None:
+        # the previous frame's lines led to no pair (the muscle moved too far for them, as between
+        # frames far apart): the frame is measured as a still
+        bands = st.find_bands(w, p)
+        theta0 = st.first_orientation(w, bands, p, sign=pair_sign)
+        pair = st.aponeurosis_pair(w, bands, theta0, p, sign=pair_sign)
     mask, window = st.muscle_window(w, bands, pair, p)
     direction = st.fascicle_direction(w, window, pair, p, given=given, prior_sign=prior_sign)
     if pair_sign is not None and direction.sign != pair_sign:
