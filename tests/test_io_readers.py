@@ -323,3 +323,5 @@ def test_slice_index_on_a_non_volume(tmp_path: Path):
     cv2.imwrite(str(p), _gradient())
     with pytest.raises(ValueError, match=r"`slice_index` applies to NIfTI volumes only"):
         load_image(p, slice_index=1)
+    with pytest.raises(ValueError, match=r"`slice_axis` applies to NIfTI volumes only"):
+        load_image(p, slice_axis=1)  # it was accepted, and did nothing

@@ -20,7 +20,7 @@ def angle(
     roi: str | None = typer.Option(None, "--roi", help="Region X,Y,W,H in pixels; default: the ultrasound field, found automatically."),
     frame: int | None = typer.Option(None, "--frame", help="Frame of a multi-frame file (0-based)."),
     slice_index: int | None = typer.Option(None, "--slice", help="Slice of a NIfTI volume (0-based; default: the middle one)."),
-    slice_axis: int = typer.Option(2, "--slice-axis", help="Axis of the NIfTI volume to slice along."),
+    slice_axis: int | None = typer.Option(None, "--slice-axis", help="Axis of the NIfTI volume to slice along (default 2)."),
     mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; overrides the file's own scale."),
     rise: str | None = typer.Option(None, "--rise", metavar="right|left", help=RISE_HELP),
     json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON object (the documented fields)."),

@@ -95,7 +95,7 @@ def load_image(
     *,
     frame: int | None = None,
     slice_index: int | None = None,
-    slice_axis: int = 2,
+    slice_axis: int | None = None,
 ) -> Image:
     """Load one grey image from a still, a DICOM frame or a NIfTI slice.
 
@@ -112,8 +112,8 @@ def load_image(
         (0-based; default 0).
     slice_index : int, optional
         NIfTI only: slice along ``slice_axis`` (default: the middle slice).
-    slice_axis : {0, 1, 2}
-        NIfTI only: voxel axis the slice is taken across.
+    slice_axis : {0, 1, 2}, optional
+        NIfTI only: voxel axis the slice is taken across (default 2).
 
     Returns
     -------
@@ -143,15 +143,16 @@ def load_image(
     p = check_file(path)
     _check_index("frame", frame)
     _check_index("slice_index", slice_index)
-    if slice_axis not in (0, 1, 2):
+    if slice_axis is not None and slice_axis not in (0, 1, 2):
         raise ValueError(f"`slice_axis` must be 0, 1 or 2, got {slice_axis!r}")
     head = _read_head(p)
     fmt = sniff_bytes(head)
     source = str(p)
-    if fmt is not Format.NIFTI and slice_index is not None:
-        raise ValueError(
-            f"`slice_index` applies to NIfTI volumes only; {p} holds {fmt.value} data"
-        )
+    for name, value in (("slice_index", slice_index), ("slice_axis", slice_axis)):
+        if fmt is not Format.NIFTI and value is not None:
+            raise ValueError(f"`{name}` applies to NIfTI volumes only; {p} holds {fmt.value} data")
+    if slice_axis is None:
+        slice_axis = 2
     if fmt in (Format.PNG, Format.JPEG, Format.BMP):
         _single_frame(frame, p, fmt)
         try:
