@@ -59,6 +59,9 @@ def test_regions_file_errors_stop_before_any_work(tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("path,region\na.png,1\n")
     assert "lacks the column roi" in error_line(runner.invoke(app, ["batch", "--regions", str(bad), "-o", str(tmp_path / "o")]))
+    bad.write_text('path,roi\na.png,0,0,64,48\n')
+    assert 'quote the region: "x,y,w,h"' in error_line(
+        runner.invoke(app, ["batch", "--regions", str(bad), "-o", str(tmp_path / "o")]))
     bad.write_text('path,roi\na.png,"1,2,3"\n')
     line = error_line(runner.invoke(app, ["batch", "--regions", str(bad), "-o", str(tmp_path / "o")]))
     assert "line 2" in line and "X,Y,W,H" in line

@@ -114,7 +114,9 @@ def read_regions(csv_path: str | os.PathLike) -> list[Region]:
             try:
                 roi = Roi.parse(row["roi"])
             except ValueError as exc:
-                raise ValueError(f"{where}: {exc}") from None
+                # an unquoted region spreads its numbers over the next columns
+                hint = ' (quote the region: "x,y,w,h")' if "," not in row["roi"] and row.get(None) else ""
+                raise ValueError(f"{where}: {exc}{hint}") from None
         scale = None
         if (row.get("mm_per_px") or "").strip():
             try:
