@@ -82,6 +82,7 @@ def render_compare_figure(comparison, *, force=None, title: str | None = None):
     for ax in axes:
         ax.axvline(t0, color="0.6", lw=0.8)
         ax.grid(True, alpha=0.3)
+        ax.ticklabel_format(axis="y", useOffset=False)  # an offset made a 1 um wobble look like a change
         ax.legend(fontsize=7, loc="best")
     axes[-1].set_xlabel("time (s)")
     head = title or f"{c.model.value}: start frame {int(c.frame[c.from_frame])}, P = {c.p_n:.2f} N, F_ext = {c.f_ext_n:.2f} N"
