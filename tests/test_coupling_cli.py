@@ -176,8 +176,9 @@ def test_simulate_from_image(tmp_path):
     res = _invoke("simulate", "ww-uni", "--from-image", p)
     assert res.exit_code == 2 and "--mm-per-px" in res.stderr
     # what the image measures cannot also be given (--alpha0 was silently replaced)
-    for opt, value in (("--alpha0", "15"), ("--tt", "0.02"), ("--l0", "0.05")):
-        res = _invoke("simulate", "ww-uni", "--from-image", p, "--mm-per-px", "0.1", opt, value)
+    for model, opt, value in (("ww-uni", "--alpha0", "15"), ("ww-uni", "--tt", "0.02"), ("ww-uni", "--l0", "0.05"),
+                              ("thelen", "--l0", "0.05")):
+        res = _invoke("simulate", model, "--from-image", p, "--mm-per-px", "0.1", opt, value)
         assert res.exit_code == 2 and f"`{opt}` is measured from the image" in res.stderr, res.stderr
 
 

@@ -246,10 +246,9 @@ def simulate(
         if given:
             raise ModelParameterError(f"`{given[0]}` belongs to --from-image IMAGE; give that too, or leave it out")
     else:
-        # the image gives alpha_p0 and tt, and l0 = tt/sin(alpha_p0) for the paper's models (thelen's
-        # --l0 is its optimal fibre length, not measured)
-        measured = [("--alpha0", alpha0), ("--tt", tt)] + ([] if kind is ModelKind.THELEN else [("--l0", l0)])
-        given = [o for o, v in measured if v is not None]
+        # the image gives alpha_p0 and tt, and with them l0 = tt/sin(alpha_p0) (thelen's optimal
+        # fibre length too)
+        given = [o for o, v in (("--alpha0", alpha0), ("--tt", tt), ("--l0", l0)) if v is not None]
         if given:
             raise ModelParameterError(f"`{given[0]}` is measured from the image with --from-image; leave it out, "
                                       "or leave out --from-image to give it yourself")
