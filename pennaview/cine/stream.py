@@ -72,7 +72,7 @@ from pennaview.errors import ArgumentError, PennaviewError, RoiError
 from pennaview.measurement.result import Measurement
 from pennaview.types import Image, Roi
 
-__all__ = ["Parallel", "FrameResult", "CineRun", "analyse_cine"]
+__all__ = ["Parallel", "FrameResult", "CineRun", "analyse_cine", "usable_reference"]
 
 # A frame must yield a usable measurement among the first frames to serve as reference.
 _MAX_REFERENCE_TRIES = 10
@@ -418,8 +418,8 @@ def _results(run: CineRun, source, *, roi, mm_per_px, params, rise, rise_source,
                     _Context(run.roi, run.mm_per_px, None, params, measure_fn, rise, rise_source,
                              run.scale_source, flow), prev)
                 tries += 1
-                if _usable(result.measurement) or tries >= _MAX_REFERENCE_TRIES:
-                    prior = result.measurement if _usable(result.measurement) else None
+                if usable_reference(result.measurement) or tries >= _MAX_REFERENCE_TRIES:
+                    prior = result.measurement if usable_reference(result.measurement) else None
                     loop_rise, loop_source = rise, rise_source
                     if loop_rise is None:
                         # one direction for the loop: the reference frame's, for every frame
@@ -543,7 +543,18 @@ def _time(t) -> float | None:
     return None if t is None else float(t)
 
 
-def _usable(m: Measurement | None) -> bool:
+def usable_reference(m: Measurement | None) -> bool:
+    """Whether a frame's measurement can serve the later frames as their reference (prior).
+
+    Parameters
+    ----------
+    m : Measurement or None
+
+    Returns
+    -------
+    bool
+        It has a fascicle angle and a quality above 0.
+    """
     return m is not None and m.fascicle_angle_rad is not None and m.quality > 0
 
 

@@ -44,7 +44,8 @@ from pathlib import Path
 from pennaview.errors import UnsupportedFormatError
 from pennaview.io.atomic import atomic_write, atomic_write_bytes
 
-__all__ = ["TABLE_FORMATS", "TEXT_COLUMNS", "table_format", "write_table", "convert_csv", "typed_cell"]
+__all__ = ["TABLE_FORMATS", "TEXT_COLUMNS", "table_format", "write_table", "read_table", "convert_csv",
+           "typed_cell"]
 
 #: File-name endings -> format.
 TABLE_FORMATS = {".csv": "csv", ".xlsx": "xlsx", ".json": "json"}
@@ -259,6 +260,61 @@ def convert_csv(
         reader = csv.reader(f)
         columns = next(reader, [])
         return write_table(path, columns, reader, params=params, summary=summary, option=option)
+
+
+def read_table(path: str | os.PathLike) -> tuple[list[str], list]:
+    """The columns and rows of a table :func:`write_table` wrote, by its suffix.
+
+    Parameters
+    ----------
+    path : path-like
+        ``.json`` (its ``rows``, and ``columns`` when present), ``.xlsx`` (sheet ``rows``) or
+        anything else, read as CSV.
+
+    Returns
+    -------
+    columns : list of str
+    rows : list
+        Dicts for CSV (and JSON rows written as objects), lists of cells for the workbook.
+
+    Raises
+    ------
+    ValueError
+        The file cannot be read as the table its suffix names (OS errors included, as their
+        message).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "t.csv"
+    >>> _ = write_table(p, ["frame", "a_deg"], [[0, 1.5]])
+    >>> read_table(p)
+    (['frame', 'a_deg'], [{'frame': '0', 'a_deg': '1.5'}])
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".json":
+            obj = json.loads(path.read_text(encoding="utf-8"))
+            rows = obj.get("rows") if isinstance(obj, dict) else None
+            if not isinstance(rows, list):
+                raise ValueError("no `rows` list")
+            return list(obj.get("columns") or (rows[0] if rows and isinstance(rows[0], dict) else [])), rows
+        if suffix == ".xlsx":
+            from openpyxl import load_workbook
+
+            book = load_workbook(path, read_only=True, data_only=True)
+            try:
+                cells = book["rows"].iter_rows(values_only=True)
+                head = [str(c) for c in next(cells, ()) if c is not None]
+                return head, [list(r) for r in cells]
+            finally:
+                book.close()
+        reader = csv.DictReader(io.StringIO(path.read_text(encoding="utf-8")))
+        return list(reader.fieldnames or ()), list(reader)
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same error
+        what = {".json": "a JSON table", ".xlsx": "a workbook"}.get(suffix, "a CSV")
+        raise ValueError(f"{path}: cannot read it as {what} ({exc})") from None
 
 
 def _jsonable(v):

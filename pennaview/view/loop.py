@@ -27,7 +27,7 @@ import numpy as np
 
 from pennaview.cine.series import CineSeries, TrackedSeries, track_series
 from pennaview.cine.direction import can_read_again, run_direction
-from pennaview.cine.stream import FrameResult, _usable, analyse_cine
+from pennaview.cine.stream import FrameResult, analyse_cine, usable_reference
 from pennaview.cine.table import CineCsvWriter, frame_row
 from pennaview.measurement.result import Measurement
 from pennaview.types import Roi
@@ -191,7 +191,7 @@ class LoopAnalysis:
                 if self._how is None and run.rise is not None:
                     # the reference frame: the run's direction and prior are fixed from here on
                     m = fr.measurement
-                    how = _HowMeasured(run.roi, run.scale_source, fr.index, m if _usable(m) else None,
+                    how = _HowMeasured(run.roi, run.scale_source, fr.index, m if usable_reference(m) else None,
                                        run.rise, run.rise_source, rise, rise_source)
                     with self._lock:
                         self._how = how

@@ -25,6 +25,7 @@ import numpy as np
 
 from pennaview.errors import RoiError, UnsupportedFormatError
 from pennaview.io.reader import load_image, sniff_file
+from pennaview.io.tables import read_table
 from pennaview.io.sniff import Format
 from pennaview.measurement import measure
 from pennaview.measurement.result import CONTRACT_KEYS, Measurement
@@ -85,33 +86,6 @@ def _check_compare_fits(compare: dict, path, kind: str, n_frames: int | None, fr
                                              f"{k / frame_rate_hz:g} s in the loop: it is another loop's comparison")
 
 
-def _compare_table(path: Path) -> tuple[list[str], list]:
-    """The columns and rows (dicts or lists) of a ``compare --out`` table: .csv, .xlsx or .json."""
-    suffix = path.suffix.lower()
-    try:
-        if suffix == ".json":
-            obj = json.loads(path.read_text(encoding="utf-8"))
-            rows = obj.get("rows") if isinstance(obj, dict) else None
-            if not isinstance(rows, list):
-                raise ValueError("no `rows` list")
-            return list(obj.get("columns") or (rows[0] if rows and isinstance(rows[0], dict) else [])), rows
-        if suffix == ".xlsx":
-            from openpyxl import load_workbook
-
-            book = load_workbook(path, read_only=True, data_only=True)
-            try:
-                cells = book["rows"].iter_rows(values_only=True)
-                head = [str(c) for c in next(cells, ()) if c is not None]
-                return head, [list(r) for r in cells]
-            finally:
-                book.close()
-        reader = csv.DictReader(io.StringIO(path.read_text(encoding="utf-8")))
-        return list(reader.fieldnames or ()), list(reader)
-    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same error line
-        what = {".json": "a JSON table", ".xlsx": "a workbook"}.get(suffix, "a CSV")
-        raise UnsupportedFormatError(f"--compare {path}: cannot read it as {what} ({exc})") from None
-
-
 def _number(v) -> float | None:
     if isinstance(v, str):
         v = v.strip()
@@ -150,7 +124,10 @@ def read_compare(path: Path) -> dict:
     [20.1, None]
     """
     path = Path(path)
-    columns, rows = _compare_table(path)
+    try:
+        columns, rows = read_table(path)
+    except ValueError as exc:
+        raise UnsupportedFormatError(f"--compare {exc}") from None
     missing = [c for c in COMPARE_COLUMNS if c not in columns]
     if missing:
         raise UnsupportedFormatError(f"--compare {path} is not a `pennaview compare` table (no {', '.join(missing)} column)")
