@@ -25,12 +25,12 @@ pytestmark = pytest.mark.realdata
 
 GROUPS = ("512x512", "660x556", "800x652")
 # group: (fascicle-angle MAE deg, median absolute error deg, wrong directions, thickness MAE px)
-# reached: 1.39 / 1.23 / 0 / 5.2; 2.18 / 0.80 / 1 / 8.3; 2.52 / 1.64 / 1 / 28.9.
-# The issue's targets are MAE 1.5 and median 1.0 deg over the set, thickness MAE 5 px: not met.
+# reached: 1.57 / 1.23 / 0 / 5.2; 1.78 / 0.77 / 1 / 8.3; 2.05 / 1.64 / 1 / 28.6 (1.76 deg over the
+# set). The issue's targets are MAE 1.5 and median 1.0 deg over the set, thickness MAE 5 px: not met.
 BOUNDS = {
-    "512x512": (1.55, 1.4, 1, 5.7),
-    "660x556": (2.4, 1.0, 2, 9.2),
-    "800x652": (2.75, 1.85, 2, 31.8),
+    "512x512": (1.7, 1.4, 1, 5.7),
+    "660x556": (2.0, 1.0, 2, 9.2),
+    "800x652": (2.3, 1.85, 2, 31.5),
 }
 
 
@@ -175,6 +175,19 @@ def test_the_blur_compensation_keeps_the_lobe_the_contrast_chose(masks_dir):
         y = int(round(s * roi.y))
         m = measure(st, roi=Roi(roi.x, y, roi.w, min(int(round(s * roi.h)), st.shape[0] - y)), segments=False)
         assert math.degrees(abs(m.fascicle_angle_rad - math.atan(s * math.tan(base)))) <= 1.5, s
+
+
+def test_a_small_move_of_the_region_does_not_swap_the_fascicle_lobe(masks_dir):
+    """A muscle-only crop whose fascicle lobe (about 10 deg) and a sparse steeper texture (about
+    31 deg) have one-sided contrasts within 15 % of each other, the lobe with four to five times
+    the power. Taking the higher contrast, the angle jumped between them as the region's sides
+    moved by 3-10 px (9.6 deg here, 31.2, 29.4 and 31.8 in the others); as a tie, the fascicle
+    lobe's power wins in all four."""
+    px = _grey(masks_dir / "512x512" / "apo_00036.png")
+    angles = [math.degrees(measure(px, roi=r, segments=False).fascicle_angle_rad)
+              for r in ("14,0,485,232", "11,0,479,231", "24,0,481,243", "11,2,477,240")]
+    assert max(angles) - min(angles) <= 1.5, angles
+    assert all(5.0 <= a <= 15.0 for a in angles), angles
 
 
 def test_a_wrong_rise_on_a_real_image_says_so(labelled_dir):

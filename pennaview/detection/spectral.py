@@ -228,6 +228,32 @@ def _profile(values: np.ndarray, b: np.ndarray, counts: np.ndarray, sigma_bins: 
                             sigma_bins)
 
 
+def _pick_peak(contrast: np.ndarray, power: np.ndarray, centres: np.ndarray, side: np.ndarray,
+               tie_ratio: float) -> int:
+    """The chosen peak's bin: the best ``contrast`` among ``side``, unless a peak of its sign
+    within ``tie_ratio`` of that contrast has clearly more one-sided ``power`` (its power times
+    ``tie_ratio`` is still the larger): then the most powerful of those.
+
+    Contrasts that close are not ordered by the image: the same peak's contrast moves by a few
+    per cent when the region moves by a few pixels, while a lobe that a whole fascicle
+    population fills can carry several times the power of a sparse texture that happens to be
+    as lopsided.
+
+    Examples
+    --------
+    >>> c = np.array([0.0, 0.36, 0.0, 0.33, 0.0]); pw = np.array([0.0, 1.0, 0.0, 5.0, 0.0])
+    >>> a = np.array([-20.0, 31.0, 0.0, 11.0, 20.0]); side = c > 0
+    >>> _pick_peak(c, pw, a, side, 1.0), _pick_peak(c, pw, a, side, 0.9)
+    (1, 3)
+    """
+    i = int(np.flatnonzero(side)[np.argmax(contrast[side])])
+    if tie_ratio >= 1.0:
+        return i
+    tied = np.flatnonzero(side & (np.sign(centres) == np.sign(centres[i])) & (contrast >= tie_ratio * contrast[i]))
+    j = int(tied[np.argmax(power[tied])])
+    return j if power[j] * tie_ratio > power[i] else i
+
+
 def spectral_orientation(
     image: np.ndarray,
     window: np.ndarray,
@@ -243,6 +269,7 @@ def spectral_orientation(
     lobe_frac: float = 0.0,
     square: bool = True,
     compensate_psf: bool = False,
+    tie_ratio: float = 1.0,
 ) -> SpectralOrientation:
     """Dominant one-sided line orientation inside ``window`` from the antisymmetric power spectrum.
 
@@ -255,7 +282,8 @@ def spectral_orientation(
     towards the horizontal. The peak is placed on the contrast
     ``(P(a) - P(-a)) / (P(a) + P(-a))`` of the angular profiles (relative noise is the same at
     every angle, so a weak spoke on a quiet floor counts as much as a strong one on a loud
-    floor), then refined as the mean angle of the positive antisymmetric power about it.
+    floor; peaks of nearly equal contrast are a tie, won by a clearly larger one-sided power:
+    ``tie_ratio``), then refined as the mean angle of the positive antisymmetric power about it.
 
     Parameters
     ----------
@@ -289,6 +317,10 @@ def spectral_orientation(
         0..1: the angle is the mean of the one-sided power over the peak's whole lobe, the
         contiguous same-signed angles whose contrast stays above ``lobe_frac`` of the peak's
         (widened by ``refine_half_deg``); 0: over ``refine_half_deg`` about the peak only.
+    tie_ratio : float
+        0..1: peaks of the winning sign whose contrast is at least this share of the best are
+        a tie, which one with clearly more one-sided power wins (by more than the same
+        ratio); 1: the best contrast alone.
 
     Returns
     -------
@@ -357,7 +389,7 @@ def spectral_orientation(
         other = peaks & (np.sign(centres) == -sign) if sign is not None else peaks
         opp = float(contrast[other].max()) if other.any() else 0.0
         return SpectralOrientation(float("nan"), 0.0, 0.0, np.radians(centres), prof, opposite_contrast=opp)
-    i = int(np.flatnonzero(side)[np.argmax(contrast[side])])
+    i = _pick_peak(contrast, prof_anti, centres, side, tie_ratio)
     theta = float(centres[i])
     sgn = 1 if theta > 0 else -1
     others = peaks & (np.abs(centres - theta) > 2 * refine_half_deg)

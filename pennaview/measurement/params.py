@@ -101,6 +101,10 @@ class MeasureParams:
     fas_compensate_psf : bool
         Divide the point-spread function's lateral excess blur, measured from the speckle, out
         of the muscle band's spectrum before placing the angle.
+    fas_tie_ratio : float
+        In ``(0, 1]``: spectral peaks of the winning sign with at least this share of the best
+        contrast are a tie, won by one with more than ``1 / fas_tie_ratio`` times the best's
+        one-sided power (1: the best contrast alone).
     contrast_sigma_work_px : float
         Neighbourhood of the local contrast normalisation before the spectra and the evidence.
     min_texture : float
@@ -222,6 +226,13 @@ class MeasureParams:
     # the image (which parts them) moved the angle (us-single, stretched x2: 2.3 deg against 1.2).
     fas_lobe_frac: float = 0.6
     fas_compensate_psf: bool = True
+    # spectral peaks of one sign whose contrast is within this share of the best are a tie, won
+    # by one with clearly more one-sided power (beyond the same ratio). On the real images, moving
+    # the region's sides by up to 12 px moves the ratio of the two best peaks' contrasts by 7 %
+    # (median) and 15 % (75th percentile): closer contrasts are not ordered by the image, and
+    # taking the higher one made the angle jump between a muscle's fascicle lobe and a sparse,
+    # steeper texture (9.6 and 31.2 deg for the region moved by 3 px)
+    fas_tie_ratio: float = 0.85
     # local contrast normalisation before the spectra and the evidence: equalises depth
     # attenuation and keeps a few bright septa from outweighing a muscle's texture
     contrast_sigma_work_px: float = 8.0
@@ -253,5 +264,7 @@ class MeasureParams:
             raise ValueError(f"`quality_weights` needs {n + 1} values (the intercept, then one per quality "
                              f"feature) and `quality_typical` {n}; got {len(self.quality_weights)} and "
                              f"{len(self.quality_typical)}")
+        if not 0.0 < self.fas_tie_ratio <= 1.0:
+            raise ValueError(f"`fas_tie_ratio` must lie in (0, 1], got {self.fas_tie_ratio!r}")
         if not 0.0 <= self.fas_lobe_frac < 1.0:
             raise ValueError(f"`fas_lobe_frac` must lie in [0, 1), got {self.fas_lobe_frac!r}")

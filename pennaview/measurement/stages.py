@@ -378,7 +378,8 @@ def _near_prior(cands: list[Band], prior: Measurement, w: Working, p: MeasurePar
 def _spec_kw(p: MeasureParams) -> dict:
     return dict(min_angle_rad=math.radians(p.fas_min_angle_deg), max_angle_rad=math.radians(p.fas_max_angle_deg),
                 r_lo=p.fas_r_lo, r_hi=p.fas_r_hi, bin_deg=p.fas_bin_deg, smooth_deg=p.fas_smooth_deg,
-                refine_half_deg=p.fas_refine_half_deg, lobe_frac=p.fas_lobe_frac)
+                refine_half_deg=p.fas_refine_half_deg, lobe_frac=p.fas_lobe_frac,
+                tie_ratio=p.fas_tie_ratio)
 
 
 def _inner_mask(w: Working, away: np.ndarray, p: MeasureParams) -> np.ndarray:
