@@ -59,7 +59,8 @@ class SpectralOrientation:
         The peak's one-sided (antisymmetric) power over the median of the angular profile in
         the searched range, relative to that median; 0 without a peak.
     direction_margin : float
-        The one-sided contrast ``(P(a) - P(-a)) / (P(a) + P(-a))`` at the peak, 0..1: 0 when
+        The one-sided contrast ``(P(a) - P(-a)) / (P(a) + P(-a))`` at the winning sign's best
+        peak (the chosen one unless a tie went to another), 0..1: 0 when
         the angle and its mirror carry the same power, 1 when all of it is on the winning side.
     angles_rad : ndarray, shape (n_bins,)
         Centres of the angle bins, ``-pi/2 .. pi/2``; empty when the window is all zero.
@@ -325,7 +326,8 @@ def spectral_orientation(
     Returns
     -------
     SpectralOrientation
-        ``direction_margin`` is the contrast at the peak (0..1: 0 when the two mirror angles
+        ``direction_margin`` is the best contrast of the winning sign (0..1: 0 when the two mirror
+        angles
         carry the same power, 1 when all of it is on the winning side); ``runner_up_contrast``
         the contrast of the best other peak more than ``2 * refine_half_deg`` away, of either
         sign (how close a second orientation came), ``opposite_contrast`` that of the best peak
@@ -389,6 +391,7 @@ def spectral_orientation(
         other = peaks & (np.sign(centres) == -sign) if sign is not None else peaks
         opp = float(contrast[other].max()) if other.any() else 0.0
         return SpectralOrientation(float("nan"), 0.0, 0.0, np.radians(centres), prof, opposite_contrast=opp)
+    best = _pick_peak(contrast, prof_anti, centres, side, 1.0)
     i = _pick_peak(contrast, prof_anti, centres, side, tie_ratio)
     theta = float(centres[i])
     sgn = 1 if theta > 0 else -1
@@ -431,7 +434,7 @@ def spectral_orientation(
     return SpectralOrientation(
         angle_rad=math.radians(theta),
         sharpness=sharp,
-        direction_margin=float(np.clip(contrast[i], 0.0, 1.0)),
+        direction_margin=float(np.clip(contrast[best], 0.0, 1.0)),
         angles_rad=np.radians(centres),
         profile=prof,
         runner_up_contrast=runner,

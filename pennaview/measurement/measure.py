@@ -189,14 +189,15 @@ def _measure_region(
         theta0 = st.first_orientation(w, bands, p, sign=pair_sign)
         pair = st.aponeurosis_pair(w, bands, theta0, p, sign=pair_sign)
     mask, window = st.muscle_window(w, bands, pair, p)
-    direction = st.fascicle_direction(w, window, pair, p, given=given, prior_sign=prior_sign)
+    tracked = prior is not None
+    direction = st.fascicle_direction(w, window, pair, p, given=given, prior_sign=prior_sign, tracked=tracked)
     if pair_sign is not None and direction.sign != pair_sign:
         # the band clearly leans against the previous frame's direction: the pair was chosen for
         # the other one, so choose it again for this one
         pair = st.aponeurosis_pair(w, bands, theta0, p, sign=direction.sign)
         mask, window = st.muscle_window(w, bands, pair, p)
         direction = st.Direction(direction.sign, direction.source)
-    orientation = st.fascicle_orientation(w, window, direction, p)
+    orientation = st.fascicle_orientation(w, window, direction, p, tracked=tracked)
     derived = st.derived_values(w, pair, direction, orientation)
     conf = st.confidence(orientation, pair, bands, mask, direction, p)
     if given is not None and conf.quality < p.warn_quality and not direction.contradicted:

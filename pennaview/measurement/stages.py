@@ -378,8 +378,14 @@ def _near_prior(cands: list[Band], prior: Measurement, w: Working, p: MeasurePar
 def _spec_kw(p: MeasureParams) -> dict:
     return dict(min_angle_rad=math.radians(p.fas_min_angle_deg), max_angle_rad=math.radians(p.fas_max_angle_deg),
                 r_lo=p.fas_r_lo, r_hi=p.fas_r_hi, bin_deg=p.fas_bin_deg, smooth_deg=p.fas_smooth_deg,
-                refine_half_deg=p.fas_refine_half_deg, lobe_frac=p.fas_lobe_frac,
-                tie_ratio=p.fas_tie_ratio)
+                refine_half_deg=p.fas_refine_half_deg, lobe_frac=p.fas_lobe_frac)
+
+
+def _tie_kw(p: MeasureParams, tracked: bool) -> dict:
+    # a tracked cine frame keeps the best contrast: in loops steepened frame by frame the two
+    # lobes' powers cross as the image changes, and a tie (won by power, or by nearness to the
+    # previous frame's angle) swapped lobes mid-loop (us-masks 660x556: 1.70-2.07 deg against 1.19)
+    return dict(tie_ratio=1.0 if tracked else p.fas_tie_ratio)
 
 
 def _inner_mask(w: Working, away: np.ndarray, p: MeasureParams) -> np.ndarray:
@@ -420,7 +426,7 @@ def first_orientation(w: Working, bands: Bands, p: MeasureParams, sign: int | No
     """
     rows, cols = w.shape
     img = w.contrast
-    spec_kw = _spec_kw(p)
+    spec_kw = {**_spec_kw(p), **_tie_kw(p, False)}
     inner = _inner_mask(w, bands.band_free, p)
     xx = np.arange(cols, dtype=np.float32)[None, :]
     yy = np.arange(rows, dtype=np.float32)[:, None]
@@ -707,7 +713,7 @@ _WINDOW_EDGE = 1e-3
 
 def fascicle_direction(
     w: Working, window: np.ndarray, pair: Pair, p: MeasureParams, *, given: Direction | None = None,
-    prior_sign: int | None = None,
+    prior_sign: int | None = None, tracked: bool = False,
 ) -> Direction:
     """The fascicles' direction: ``given`` as it is, else from the muscle band's spectrum.
 
@@ -728,6 +734,9 @@ def fascicle_direction(
         A direction fixed beforehand (``source`` ``"given"``: by the user; ``"loop"``: for a cine loop).
     prior_sign : {+1, -1}, optional
         The previous cine frame's direction.
+    tracked : bool
+        A cine frame measured with the previous frame's lines: spectral peaks are not tied
+        (``MeasureParams.fas_tie_ratio``), the best contrast wins.
 
     Returns
     -------
@@ -737,7 +746,7 @@ def fascicle_direction(
     """
     sl = _bbox(window > _WINDOW_EDGE)
     est = spectral_orientation(w.contrast[sl], window[sl], sign=None, **_spec_kw(p),
-                               compensate_psf=p.fas_compensate_psf)
+                               compensate_psf=p.fas_compensate_psf, **_tie_kw(p, tracked))
     found = 1 if est.angle_rad > 0 else -1
     if given is not None:
         if not math.isfinite(est.angle_rad):
@@ -774,7 +783,8 @@ class Orientation:
         return math.isfinite(self.estimate.angle_rad)
 
 
-def fascicle_orientation(w: Working, window: np.ndarray, direction: Direction, p: MeasureParams) -> Orientation:
+def fascicle_orientation(w: Working, window: np.ndarray, direction: Direction, p: MeasureParams, *,
+                         tracked: bool = False) -> Orientation:
     """The fascicle angle over the muscle band: the antisymmetric spectrum with the direction fixed.
 
     The direction stage's own estimate is reused when it has that sign.
@@ -786,6 +796,8 @@ def fascicle_orientation(w: Working, window: np.ndarray, direction: Direction, p
         The muscle band's apodised window (:func:`muscle_window`).
     direction : Direction
     p : MeasureParams
+    tracked : bool
+        A cine frame measured with the previous frame's lines: spectral peaks are not tied.
 
     Returns
     -------
@@ -796,7 +808,7 @@ def fascicle_orientation(w: Working, window: np.ndarray, direction: Direction, p
     if est is None or not math.isfinite(est.angle_rad) or (est.angle_rad > 0) != (direction.sign > 0):
         sl = _bbox(window > _WINDOW_EDGE)
         est = spectral_orientation(w.contrast[sl], window[sl], sign=direction.sign, **_spec_kw(p),
-                                   compensate_psf=p.fas_compensate_psf)
+                                   compensate_psf=p.fas_compensate_psf, **_tie_kw(p, tracked))
     return Orientation(est)
 
 
