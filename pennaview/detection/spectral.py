@@ -60,8 +60,8 @@ class SpectralOrientation:
         the searched range, relative to that median; 0 without a peak.
     direction_margin : float
         The one-sided contrast ``(P(a) - P(-a)) / (P(a) + P(-a))`` at the winning sign's best
-        peak (the chosen one unless a tie went to another), 0..1: 0 when
-        the angle and its mirror carry the same power, 1 when all of it is on the winning side.
+        peak (the chosen one unless a tie went to another), 0..1: 0 when the angle and its
+        mirror carry the same power, 1 when all of it is on the winning side.
     angles_rad : ndarray, shape (n_bins,)
         Centres of the angle bins, ``-pi/2 .. pi/2``; empty when the window is all zero.
     profile : ndarray, shape (n_bins,)
@@ -229,11 +229,11 @@ def _profile(values: np.ndarray, b: np.ndarray, counts: np.ndarray, sigma_bins: 
                             sigma_bins)
 
 
-def _pick_peak(contrast: np.ndarray, power: np.ndarray, centres: np.ndarray, side: np.ndarray,
-               tie_ratio: float) -> int:
-    """The chosen peak's bin: the best ``contrast`` among ``side``, unless a peak of its sign
-    within ``tie_ratio`` of that contrast has clearly more one-sided ``power`` (its power times
-    ``tie_ratio`` is still the larger): then the most powerful of those.
+def _tie_winner(best: int, contrast: np.ndarray, power: np.ndarray, centres: np.ndarray, side: np.ndarray,
+                tie_ratio: float) -> int:
+    """The chosen peak's bin: ``best`` (the best ``contrast`` among ``side``), unless a peak of
+    its sign within ``tie_ratio`` of that contrast has clearly more one-sided ``power`` (its
+    power times ``tie_ratio`` is still the larger): then the most powerful of those.
 
     Contrasts that close are not ordered by the image: the same peak's contrast moves by a few
     per cent when the region moves by a few pixels, while a lobe that a whole fascicle
@@ -244,15 +244,15 @@ def _pick_peak(contrast: np.ndarray, power: np.ndarray, centres: np.ndarray, sid
     --------
     >>> c = np.array([0.0, 0.36, 0.0, 0.33, 0.0]); pw = np.array([0.0, 1.0, 0.0, 5.0, 0.0])
     >>> a = np.array([-20.0, 31.0, 0.0, 11.0, 20.0]); side = c > 0
-    >>> _pick_peak(c, pw, a, side, 1.0), _pick_peak(c, pw, a, side, 0.9)
+    >>> _tie_winner(1, c, pw, a, side, 1.0), _tie_winner(1, c, pw, a, side, 0.9)
     (1, 3)
     """
-    i = int(np.flatnonzero(side)[np.argmax(contrast[side])])
     if tie_ratio >= 1.0:
-        return i
-    tied = np.flatnonzero(side & (np.sign(centres) == np.sign(centres[i])) & (contrast >= tie_ratio * contrast[i]))
+        return best
+    tied = np.flatnonzero(side & (np.sign(centres) == np.sign(centres[best]))
+                          & (contrast >= tie_ratio * contrast[best]))
     j = int(tied[np.argmax(power[tied])])
-    return j if power[j] * tie_ratio > power[i] else i
+    return j if power[j] * tie_ratio > power[best] else best
 
 
 def spectral_orientation(
@@ -326,10 +326,9 @@ def spectral_orientation(
     Returns
     -------
     SpectralOrientation
-        ``direction_margin`` is the best contrast of the winning sign (0..1: 0 when the two mirror
-        angles
-        carry the same power, 1 when all of it is on the winning side); ``runner_up_contrast``
-        the contrast of the best other peak more than ``2 * refine_half_deg`` away, of either
+        ``direction_margin`` is the best contrast of the winning sign (0..1: 0 when the two
+        mirror angles carry the same power, 1 when all of it is on the winning side);
+        ``runner_up_contrast`` the contrast of the best other peak more than ``2 * refine_half_deg`` away, of either
         sign (how close a second orientation came), ``opposite_contrast`` that of the best peak
         of the other sign (how close the other direction came); ``sharpness`` the peak's one-sided excess
         over the profile's median, relative to that median; ``profile`` the symmetric angular
@@ -391,8 +390,8 @@ def spectral_orientation(
         other = peaks & (np.sign(centres) == -sign) if sign is not None else peaks
         opp = float(contrast[other].max()) if other.any() else 0.0
         return SpectralOrientation(float("nan"), 0.0, 0.0, np.radians(centres), prof, opposite_contrast=opp)
-    best = _pick_peak(contrast, prof_anti, centres, side, 1.0)
-    i = _pick_peak(contrast, prof_anti, centres, side, tie_ratio)
+    best = int(np.flatnonzero(side)[np.argmax(contrast[side])])
+    i = _tie_winner(best, contrast, prof_anti, centres, side, tie_ratio)
     theta = float(centres[i])
     sgn = 1 if theta > 0 else -1
     others = peaks & (np.abs(centres - theta) > 2 * refine_half_deg)

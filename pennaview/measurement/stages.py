@@ -375,17 +375,14 @@ def _near_prior(cands: list[Band], prior: Measurement, w: Working, p: MeasurePar
     return out if len(out) >= 2 else []
 
 
-def _spec_kw(p: MeasureParams) -> dict:
-    return dict(min_angle_rad=math.radians(p.fas_min_angle_deg), max_angle_rad=math.radians(p.fas_max_angle_deg),
-                r_lo=p.fas_r_lo, r_hi=p.fas_r_hi, bin_deg=p.fas_bin_deg, smooth_deg=p.fas_smooth_deg,
-                refine_half_deg=p.fas_refine_half_deg, lobe_frac=p.fas_lobe_frac)
-
-
-def _tie_kw(p: MeasureParams, tracked: bool) -> dict:
+def _spec_kw(p: MeasureParams, tracked: bool = False) -> dict:
     # a tracked cine frame keeps the best contrast: in loops steepened frame by frame the two
     # lobes' powers cross as the image changes, and a tie (won by power, or by nearness to the
     # previous frame's angle) swapped lobes mid-loop (us-masks 660x556: 1.70-2.07 deg against 1.19)
-    return dict(tie_ratio=1.0 if tracked else p.fas_tie_ratio)
+    return dict(min_angle_rad=math.radians(p.fas_min_angle_deg), max_angle_rad=math.radians(p.fas_max_angle_deg),
+                r_lo=p.fas_r_lo, r_hi=p.fas_r_hi, bin_deg=p.fas_bin_deg, smooth_deg=p.fas_smooth_deg,
+                refine_half_deg=p.fas_refine_half_deg, lobe_frac=p.fas_lobe_frac,
+                tie_ratio=1.0 if tracked else p.fas_tie_ratio)
 
 
 def _inner_mask(w: Working, away: np.ndarray, p: MeasureParams) -> np.ndarray:
@@ -426,7 +423,7 @@ def first_orientation(w: Working, bands: Bands, p: MeasureParams, sign: int | No
     """
     rows, cols = w.shape
     img = w.contrast
-    spec_kw = {**_spec_kw(p), **_tie_kw(p, False)}
+    spec_kw = _spec_kw(p)
     inner = _inner_mask(w, bands.band_free, p)
     xx = np.arange(cols, dtype=np.float32)[None, :]
     yy = np.arange(rows, dtype=np.float32)[:, None]
@@ -745,8 +742,8 @@ def fascicle_direction(
         spectrum nor a hint tells.
     """
     sl = _bbox(window > _WINDOW_EDGE)
-    est = spectral_orientation(w.contrast[sl], window[sl], sign=None, **_spec_kw(p),
-                               compensate_psf=p.fas_compensate_psf, **_tie_kw(p, tracked))
+    est = spectral_orientation(w.contrast[sl], window[sl], sign=None, **_spec_kw(p, tracked),
+                               compensate_psf=p.fas_compensate_psf)
     found = 1 if est.angle_rad > 0 else -1
     if given is not None:
         if not math.isfinite(est.angle_rad):
@@ -807,8 +804,8 @@ def fascicle_orientation(w: Working, window: np.ndarray, direction: Direction, p
     est = direction.estimate
     if est is None or not math.isfinite(est.angle_rad) or (est.angle_rad > 0) != (direction.sign > 0):
         sl = _bbox(window > _WINDOW_EDGE)
-        est = spectral_orientation(w.contrast[sl], window[sl], sign=direction.sign, **_spec_kw(p),
-                                   compensate_psf=p.fas_compensate_psf, **_tie_kw(p, tracked))
+        est = spectral_orientation(w.contrast[sl], window[sl], sign=direction.sign, **_spec_kw(p, tracked),
+                                   compensate_psf=p.fas_compensate_psf)
     return Orientation(est)
 
 
