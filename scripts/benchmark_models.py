@@ -1,6 +1,7 @@
 """Speed of the muscle models (prints its figures; not a test).
 
     .venv/bin/python scripts/benchmark_models.py [--runs 50] [--sweep 1000] [--naive] [--breakdown]
+        [--tolerances]
 
 1. The paper's unipennate WW case (Table 1, P = 50 N, F_ext = 10 N steps, 1 s simulated):
    median wall time of ``simulate`` over ``--runs`` runs (target <= 1 ms), and the ``thelen``
@@ -15,6 +16,11 @@
    right-hand side and Jacobian (all ``simulate`` adds is around it); ``odeint`` replaying the
    recorded derivatives (LSODA and scipy's C callback layer, with a trivial Python callback);
    and the recorded right-hand-side and Jacobian calls (595 and 39) made from a Python loop.
+5. With ``--tolerances``: the paper case at other integrator tolerances than ``simulate``'s
+   defaults (``rtol = 1e-7``, ``atol = 1e-10``): median wall time, right-hand-side evaluations,
+   and the largest error over the 201 output times against an ``rtol = 1e-12`` run, in the
+   pennation angle (deg) and in ``x`` (relative to its largest value): what speed costs in
+   accuracy.
 """
 
 from __future__ import annotations
@@ -137,13 +143,34 @@ def breakdown(runs: int) -> dict[str, tuple[float, float]]:
     return {k: (statistics.median(w), statistics.median(c)) for k, (w, c) in times.items()}
 
 
+#: (rtol, atol) pairs of ``--tolerances``: the defaults, then looser ones
+TOLERANCES = ((1e-7, 1e-10), (1e-6, 1e-9), (1e-5, 1e-8), (1e-4, 1e-7))
+
+
+def tolerances(runs: int) -> list[tuple[float, float, float, int, float, float]]:
+    """Per ``TOLERANCES`` pair: rtol, atol, median wall seconds, nfev, alpha error deg, x error."""
+    m = UnipennateWW.table1()
+    ref = simulate(m, rtol=1e-12, atol=1e-15)
+    out = []
+    for rtol, atol in TOLERANCES:
+        wall, _ = paper_case(runs, rtol=rtol, atol=atol)
+        r = simulate(m, rtol=rtol, atol=atol)
+        da = float(np.degrees(np.abs(r.alpha_rad - ref.alpha_rad)).max())
+        dx = float(np.abs(r.x_m - ref.x_m).max() / np.abs(ref.x_m).max())
+        out.append((rtol, atol, statistics.median(wall), r.nfev, da, dx))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=50)
     ap.add_argument("--sweep", type=int, default=1000)
     ap.add_argument("--naive", action="store_true")
     ap.add_argument("--breakdown", action="store_true")
+    ap.add_argument("--tolerances", action="store_true")
     a = ap.parse_args()
+    if a.runs < 1 or a.sweep < 0:
+        ap.error("--runs must be at least 1 and --sweep at least 0")
     wall, cpu = paper_case(a.runs)
     med = statistics.median(wall)
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
@@ -155,14 +182,21 @@ def main() -> None:
     print(f"thelen forward, 1 s simulated: median {med * 1e3:.2f} ms wall over {a.runs} runs "
           f"(min {min(wall) * 1e3:.2f}; median CPU {statistics.median(cpu) * 1e3:.2f} ms); "
           f"target <= 5 ms: {'OK' if med <= 5e-3 else 'MISSED'}")
-    total, total_cpu, ok, limit = sweep(a.sweep)
-    print(f"sweep of {a.sweep} parameter sets, 1 s each: {total:.2f} s wall, {total_cpu:.2f} s CPU "
-          f"({total / a.sweep * 1e3:.2f} ms each; {ok} ok, {limit} stopped at the geometric limit); "
-          f"target <= 5 s: {'OK' if total <= 5.0 else 'MISSED'}")
+    if a.sweep:
+        total, total_cpu, ok, limit = sweep(a.sweep)
+        print(f"sweep of {a.sweep} parameter sets, 1 s each: {total:.2f} s wall, {total_cpu:.2f} s CPU "
+              f"({total / a.sweep * 1e3:.2f} ms each; {ok} ok, {limit} stopped at the geometric limit)"
+              + (f"; target <= 5 s: {'OK' if total <= 5.0 else 'MISSED'}" if a.sweep == 1000 else ""))
     if a.breakdown:
         parts = breakdown(a.runs)
         print("paper unipennate WW, where the time goes (medians, wall / CPU): " + "; ".join(
             f"{k} {w * 1e3:.3f} / {c * 1e3:.3f} ms" for k, (w, c) in parts.items()))
+    if a.tolerances:
+        print("paper unipennate WW at other tolerances (median wall, evaluations, largest error over the "
+              "output times against rtol = 1e-12):")
+        for rtol, atol, med, nfev, da, dx in tolerances(a.runs):
+            print(f"  rtol {rtol:g}, atol {atol:g}: {med * 1e3:.2f} ms, {nfev} evaluations, "
+                  f"alpha {da:.1e} deg, x {dx:.1e} (relative)")
     if a.naive:
         tn, xn = naive_case()
         print(f"naive solve_ivp with a root solve inside the rhs: {tn * 1e3:.0f} ms (x(1 s) = {xn:.5f} m)")
