@@ -17,6 +17,7 @@ import pytest
 from pennaview.detection.spectral import spectral_orientation
 from pennaview.measurement import MeasureParams, measure
 from pennaview.measurement import stages as st
+from pennaview.measurement.geometry import line_fit
 from pennaview.measurement.result import Rise
 from pennaview.phantom import make_phantom
 from pennaview.types import Roi
@@ -108,7 +109,7 @@ def staged(phantom):
     mask, window = st.muscle_window(w, bands, pair, P)
     direction = st.fascicle_direction(w, window, pair, P)
     orientation = st.fascicle_orientation(w, window, direction, P)
-    derived = st.derived_values(w, pair, direction, orientation)
+    derived = st.derived_values(w, pair, direction, orientation, P)
     conf = st.confidence(orientation, pair, bands, mask, direction, P)
     return dict(w=w, bands=bands, theta0=theta0, pair=pair, mask=mask, direction=direction,
                 orientation=orientation, derived=derived, conf=conf)
@@ -302,3 +303,25 @@ def test_quality_weights_match_the_features():
     assert len(P.quality_typical) == len(st.QUALITY_FEATURES)
     with pytest.raises(ValueError, match="`quality_weights` needs 7 values"):
         MeasureParams(quality_weights=(1.0, 2.0))
+
+
+@pytest.mark.parametrize("fascicle_deg, superficial_deg, warned", [(8.0, 6.0, True), (6.0, 4.5, True), (20.0, 1.0, False)])
+def test_a_fascicle_nearly_parallel_to_an_aponeurosis_warns_of_its_length(fascicle_deg, superficial_deg, warned):
+    """Phantoms whose fascicles meet the superficial aponeurosis at 2, 1.5 and 19 deg: below
+    ``length_min_insertion_deg`` (3 deg) a 1 deg error moves the length by more than a third."""
+    ph = make_phantom(fascicle_angle_deg=fascicle_deg, superficial_angle_deg=superficial_deg, deep_angle_deg=-3.0,
+                      seed=2)
+    m = measure(ph.pixels, roi=ph.truth.roi)
+    assert m.fascicle_length_px is not None
+    got = [w for w in m.warnings if w.startswith("fascicle length ill-conditioned")]
+    assert bool(got) is warned, m.warnings
+    if warned:
+        assert "superficial aponeurosis at only" in got[0]
+
+
+def test_a_fascicle_flatter_than_an_aponeurosis_cannot_insert_into_it():
+    sup = line_fit(x_centre_px=0, y_centre_px=0, slope=-math.tan(math.radians(6.0)), rise=Rise.RIGHT)
+    deep = line_fit(x_centre_px=0, y_centre_px=200, slope=math.tan(math.radians(2.0)), rise=Rise.RIGHT)
+    (msg,) = st.insertion_warnings(math.radians(5.0), sup, deep, P)
+    assert "flatter than the superficial aponeurosis (-1.0 deg)" in msg
+    assert st.insertion_warnings(math.radians(5.0), sup, deep, MeasureParams(length_min_insertion_deg=-2.0)) == []

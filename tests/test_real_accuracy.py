@@ -150,3 +150,19 @@ def test_region_does_not_decide_the_muscle(region_results, name, kind):
     assert len(wrong) <= (0 if kind == "auto" else len(rows) // 100), wrong
     err = [abs(math.degrees(m.fascicle_angle_rad) - float(lab["alpha_mean"])) for lab, m in rows]
     assert np.mean(err) <= REGION_BOUNDS[name][0 if kind == "auto" else 1]
+
+
+def test_a_region_with_the_whole_screenshot_warns_of_its_fascicle_length(labelled_dir):
+    """The whole Telemed screenshot as the region (interface and all): the pair found there makes the
+    gastrocnemius's deep aponeurosis the superficial line of the soleus below, and the fascicle
+    meets it at about 1 deg; the fascicle length (11,800 px, nine times the region's width) must
+    not come without a warning."""
+    px = to_grey(cv2.imread(str(labelled_dir / "gm-telemed/GM_T_1.png"), cv2.IMREAD_UNCHANGED), channel_order="bgr")
+    m = measure(px, roi=Roi(0, 0, px.shape[1], px.shape[0]))
+    assert m.fascicle_length_px > 5 * px.shape[1]
+    assert any(w.startswith("fascicle length ill-conditioned: the fascicle meets the superficial") for w in m.warnings)
+    # in the field the detector finds there, the length is well conditioned and unwarned
+    from pennaview.detection.field import find_ultrasound_field
+
+    clean = measure(px, roi=find_ultrasound_field(px))
+    assert not [w for w in clean.warnings if w.startswith("fascicle length")]

@@ -198,7 +198,7 @@ def _measure_region(
         mask, window = st.muscle_window(w, bands, pair, p)
         direction = st.Direction(direction.sign, direction.source)
     orientation = st.fascicle_orientation(w, window, direction, p, tracked=tracked)
-    derived = st.derived_values(w, pair, direction, orientation)
+    derived = st.derived_values(w, pair, direction, orientation, p)
     conf = st.confidence(orientation, pair, bands, mask, direction, p)
     if given is not None and conf.quality < p.warn_quality and not direction.contradicted:
         # a doubtful result with a given direction: would the image alone say the other one?

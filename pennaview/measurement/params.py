@@ -123,6 +123,9 @@ class MeasureParams:
         reasons are told.
     warn_quality : float
         Below this quality (0..1) the result carries a "likely wrong" warning.
+    length_min_insertion_deg : float
+        A fascicle meeting an aponeurosis at less than this angle gets a warning that its
+        length is ill-conditioned.
 
     Raises
     ------
@@ -256,6 +259,11 @@ class MeasureParams:
     # of the gross errors and 10 % of the good results on the two sets (cross-validated, leaving
     # out one of the six groups at a time: 39 % and 12 %)
     warn_quality: float = 0.85
+    # the fascicle length is about d / sin(theta) for an insertion angle theta against an
+    # aponeurosis, so a 1 deg angle error (the observers' own spread) moves it by
+    # 1 deg / tan(theta): more than a third below 3 deg, where the length is ill-conditioned (on
+    # the real sets 21 of 600 results, 16 of them already warned for other reasons)
+    length_min_insertion_deg: float = 3.0
 
     def __post_init__(self) -> None:
         # one weight per quality feature (measurement.stages.QUALITY_FEATURES) plus the intercept

@@ -861,7 +861,56 @@ def _band_to_line(band: Band, w: Working, rise: Rise) -> LineFit:
                     curve=curve, score=band.strength)
 
 
-def derived_values(w: Working, pair: Pair, direction: Direction, orientation: Orientation) -> Derived:
+def insertion_warnings(fascicle_angle_rad: float, superficial: LineFit, deep: LineFit,
+                       p: MeasureParams) -> list[str]:
+    """Warnings for a fascicle length that rests on a near-parallel crossing with an aponeurosis.
+
+    The representative fascicle's length is about ``d / sin(theta)`` for an insertion angle
+    ``theta`` against an aponeurosis, so an angle error ``e`` moves it by ``e / tan(theta)``:
+    below ``MeasureParams.length_min_insertion_deg`` a 1 deg error (the observers' own spread)
+    moves it by more than a third. An insertion angle below zero means the fascicle is flatter
+    than the aponeurosis it should end on, which it cannot insert into from inside the muscle.
+
+    Parameters
+    ----------
+    fascicle_angle_rad : float
+        Analysis frame, positive.
+    superficial, deep : LineFit
+        Angles in the analysis frame.
+    p : MeasureParams
+
+    Returns
+    -------
+    list of str
+        One warning per aponeurosis met at too small an angle (empty when both are clear).
+
+    Examples
+    --------
+    >>> from pennaview.measurement.result import Rise
+    >>> sup = line_fit(x_centre_px=0, y_centre_px=0, slope=-math.tan(math.radians(6.2)), rise=Rise.RIGHT)
+    >>> deep = line_fit(x_centre_px=0, y_centre_px=200, slope=0.0, rise=Rise.RIGHT)
+    >>> insertion_warnings(math.radians(7.2), sup, deep, MeasureParams())[0][:60]
+    'fascicle length ill-conditioned: the fascicle meets the supe'
+    >>> insertion_warnings(math.radians(20.0), sup, deep, MeasureParams())
+    []
+    """
+    out = []
+    for name, line in (("superficial", superficial), ("deep", deep)):
+        theta = math.degrees(fascicle_angle_rad - line.angle_rad)
+        if theta >= p.length_min_insertion_deg:
+            continue
+        if theta <= 0:
+            how = (f"the fascicle is flatter than the {name} aponeurosis ({theta:.1f} deg) and cannot insert "
+                   f"into it")
+        else:
+            how = (f"the fascicle meets the {name} aponeurosis at only {theta:.1f} deg, so a 1 deg error moves "
+                   f"the length by {100 * math.radians(1.0) / math.tan(math.radians(theta)):.0f} %")
+        out.append(f"fascicle length ill-conditioned: {how} (check the aponeurosis lines on the overlay)")
+    return out
+
+
+def derived_values(w: Working, pair: Pair, direction: Direction, orientation: Orientation,
+                   p: MeasureParams) -> Derived:
     """Fascicle angle, aponeurosis lines, thickness and fascicle length as ``docs/design.md`` defines them.
 
     Parameters
@@ -872,6 +921,8 @@ def derived_values(w: Working, pair: Pair, direction: Direction, orientation: Or
     direction : Direction
         Its ``rise`` sets the analysis frame.
     orientation : Orientation
+    p : MeasureParams
+        ``length_min_insertion_deg``: :func:`insertion_warnings`.
 
     Returns
     -------
@@ -895,6 +946,7 @@ def derived_values(w: Working, pair: Pair, direction: Direction, orientation: Or
             warnings.append("fascicle length not measured: the fascicle is parallel to an aponeurosis")
         else:
             length, fline = rep
+            warnings += insertion_warnings(angle, sup, deep, p)
     return Derived(angle, sup, deep, thick, length, fline, tuple(warnings))
 
 
