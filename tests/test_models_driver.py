@@ -105,3 +105,46 @@ def test_fibre_range_check_at_the_edge_of_the_range():
         a = np.array([[a0, a0, np.arcsin(s0 / ratio)]])
         want = bool(np.any((s0 / np.abs(np.sin(a[0])) > hi) | (s0 / np.abs(np.sin(a[0])) < lo)))
         assert bool(fibre_range_warnings(t, a)) == want, ratio
+
+
+@pytest.mark.parametrize("model", [m for m in MODELS if m.kind.value != "hill-zajac"], ids=lambda m: m.kind.value)
+def test_the_papers_case_and_thelens_default_carry_no_sign_or_strain_warning(model):
+    # the start at rest (x0 = 0 up to rounding, e.g. 1e-19 m in ww-bi's right part) is not judged
+    assert simulate(model).warnings == ()
+
+
+def test_a_negative_internal_force_is_warned_for_each_part_it_is_given_to():
+    r = simulate(BipennateWW.table1(alpha_p01_deg=15, alpha_p02_deg=20), p_n=(50.0, -20.0))
+    p_warn = [w for w in r.warnings if w.startswith("internal force P")]
+    assert p_warn == ["internal force P of part 2 is negative from t = 0 s (-20 N): P is the contractile "
+                      "element's force, which only pulls (P >= 0); give a P of 0 or more"]
+    # found by problem 1 rather than given, P is the inverse's output and is not judged here
+    fwd = simulate(UnipennateWW.table1(), p_n=-5.0, n_samples=2001)
+    inv = simulate(UnipennateWW.table1(), problem=1, x_m=(fwd.t_s, fwd.x_m), f_ext_n=10.0)
+    assert not any(w.startswith("internal force P") for w in inv.warnings)
+
+
+def test_negative_stiffness_is_warned_with_when_it_first_goes_negative():
+    r = simulate(UnipennateWW.table1(), f_ext_n=1000.0)
+    (w,) = [w for w in r.warnings if w.startswith("stiffness")]
+    k = r.stiffness_n_per_m[0]
+    first = int(np.flatnonzero(k < 0)[0])
+    assert f"negative from t = {r.t_s[first]:.4g} s" in w and "-707.5 N/m at t = 1 s" in w
+    # the numbers themselves are untouched
+    assert round(r.final["stiffness_n_per_m"], 1) == -707.5 and round(r.final["x_m"], 3) == -1.425
+
+
+def test_thelen_tendon_strain_beyond_fmax_tendon_strain_is_warned():
+    from pennaview.models.problems import tendon_strain_warnings
+
+    m = Thelen2003.table1()
+    assert m.FmaxTendonStrain == 0.04
+    r = simulate(m, f_ext_n=1e5)
+    (w,) = r.warnings
+    strain = r.extra["tendon_length_m"] / m.l_slack_m - 1.0
+    assert w.startswith(f"tendon strain reaches {strain.max():.3g} (from t = 0 s): beyond FmaxTendonStrain = 0.04")
+    # at the edge: up to FmaxTendonStrain the strain is on the curve
+    t = np.array([0.0, 1.0])
+    assert tendon_strain_warnings(t, np.array([0.2, 0.2 * 1.0399]), 0.2, 0.04) == ()
+    (over,) = tendon_strain_warnings(t, np.array([0.2, 0.2 * 1.0401]), 0.2, 0.04)
+    assert over.startswith("tendon strain reaches 0.0401 (from t = 1 s)")

@@ -19,7 +19,8 @@ from pennaview.errors import ModelParameterError
 from pennaview.models.base import ModelKind, Problem, SimulationResult, final_dict
 from pennaview.models.driver import Loads, integrate
 
-__all__ = ["simulate", "fibre_range_warnings", "FIBRE_RANGE"]
+__all__ = ["simulate", "fibre_range_warnings", "sign_warnings", "tendon_strain_warnings", "FIBRE_RANGE",
+           "REST_X0_M"]
 
 #: Fibre lengths, as multiples of the length at the start, over which muscle fibres develop active
 #: force: a human sarcomere (actin 1.27 um, myosin 1.6 um, optimum about 2.7 um) overlaps its
@@ -27,6 +28,9 @@ __all__ = ["simulate", "fibre_range_warnings", "FIBRE_RANGE"]
 #: Schrodt 1974). A model driven beyond that by its loads is outside any muscle's range, which the
 #: paper models' linear fragments do not know.
 FIBRE_RANGE = (0.5, 1.6)
+#: Fibre shortenings ``|x0|`` up to this (m) are the rounding of a muscle at rest, where the
+#: stiffness ``F_ext / (x0 cos(alpha_p))`` has no sign to judge.
+REST_X0_M = 1e-12
 
 
 def simulate(
@@ -120,6 +124,13 @@ def simulate(
         # the paper models' fragments are linear at any length; thelen's fibres carry their own
         # force-length relation, whose force falls off outside it
         kw["warnings"] += fibre_range_warnings(kw["t_s"], kw["alpha_rad"])
+        # thelen's P is its fibre force (an output), and its stiffness changes sign while the
+        # fibre settles against the tendon; its loads are judged by the tendon's strain
+        kw["warnings"] += sign_warnings(kw["t_s"], kw["p_n"] if problem is not Problem.INTERNAL_FORCE else None,
+                                        kw["x0_m"], kw["stiffness_n_per_m"])
+    else:
+        kw["warnings"] += tendon_strain_warnings(kw["t_s"], kw["extra"]["tendon_length_m"],
+                                                 model.l_slack_m, model.FmaxTendonStrain)
     return SimulationResult(model=model.kind, problem=problem, final=final_dict(kw),
                             status=run.status, message=run.message, nfev=run.nfev, **kw)
 
@@ -194,3 +205,99 @@ def fibre_range_warnings(t_s, alpha_rad) -> tuple[str, ...]:
                      f"length at the start at t = {t[k]:.4g} s: outside the {lo}-{hi} range over which "
                      "muscle fibres develop force (the loads are likely too large for this muscle)")
     return tuple(found)
+
+
+def sign_warnings(t_s, p_n, x0_m, stiffness_n_per_m) -> tuple[str, ...]:
+    """A warning per part whose given internal force ``P`` or whose stiffness is negative.
+
+    ``P`` is the contractile element's force, which only pulls. The stiffness
+    ``F_ext / (x0 cos(alpha_p))`` is negative when the muscle's shortening ``x0`` and ``F_ext``
+    have opposite signs: the muscle does not hold the load (an ``F_ext`` beyond what ``P``
+    holds stretches it, a negative ``F_ext`` pushes it). Samples with ``|x0| <=``
+    :data:`REST_X0_M` (the start, at rest) are not judged.
+
+    Parameters
+    ----------
+    t_s : ndarray, shape (n_t,)
+        Times, s.
+    p_n : ndarray, shape (n_parts, n_t), or None
+        The internal force given to the run, N (None: found by the run, not judged).
+    x0_m, stiffness_n_per_m : ndarray, shape (n_parts, n_t)
+        Each part's fibre shortening (m) and stiffness (N/m).
+
+    Returns
+    -------
+    tuple of str
+        One message per offending part and quantity, at its first negative sample; empty
+        when none is negative.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 1.0, 3)
+    >>> sign_warnings(t, np.full((1, 3), 50.0), np.array([[0.0, 0.01, 0.02]]), np.array([[np.nan, 500.0, 250.0]]))
+    ()
+    >>> sign_warnings(t, np.full((1, 3), -50.0), np.array([[0.0, -0.01, -0.02]]), np.array([[np.nan, -500.0, -250.0]]))[1][:58]
+    'stiffness F_ext / (x0 cos(alpha_p)) is negative from t = 0'
+    """
+    t = np.asarray(t_s, dtype=float)
+    k = np.atleast_2d(np.asarray(stiffness_n_per_m, dtype=float))
+    x0 = np.atleast_2d(np.asarray(x0_m, dtype=float))
+    found = []
+    for i in range(k.shape[0]):
+        which = f" of part {i + 1}" if k.shape[0] > 1 else ""
+        if p_n is not None and (p := np.atleast_2d(np.asarray(p_n, dtype=float))[i]).min() < 0:
+            j = int(np.flatnonzero(p < 0)[0])
+            found.append(f"internal force P{which} is negative from t = {t[j]:.4g} s ({p[j]:.4g} N): P is "
+                         "the contractile element's force, which only pulls (P >= 0); give a P of 0 or more")
+        neg = np.flatnonzero((k[i] < 0) & (np.abs(x0[i]) > REST_X0_M))
+        if neg.size:
+            j = int(neg[0])
+            found.append(f"stiffness F_ext / (x0 cos(alpha_p)){which} is negative from t = {t[j]:.4g} s "
+                         f"({k[i, j]:.4g} N/m; {k[i, -1]:.4g} N/m at t = {t[-1]:.4g} s): the fibre "
+                         f"shortening x0 ({x0[i, j]:.3g} m) and F_ext have opposite signs, so the muscle "
+                         "does not hold the load (F_ext beyond what P holds, or negative)")
+    return tuple(found)
+
+
+def tendon_strain_warnings(t_s, tendon_length_m, l_slack_m: float, max_strain: float) -> tuple[str, ...]:
+    """A warning when the ``thelen`` tendon is stretched beyond the strain its curve is made for.
+
+    Thelen's tendon curve (Thelen 2003 eq. 4; OpenSim's ``Thelen2003Muscle::calcfse``) is an
+    exponential toe and a linear part fitted up to ``FmaxTendonStrain``, "tendon strain at
+    maximum isometric muscle force" (OpenSim's property; 0.04 in OpenSim 4.6, 0.033 in
+    Thelen's paper). OpenSim draws the curve (``printCurveToCSVFile``) over the strains 0 to
+    ``FmaxTendonStrain`` and only extends the line beyond it: a strain above it is a tendon
+    force beyond ``F_max`` that no data behind the curve describe.
+
+    Parameters
+    ----------
+    t_s : ndarray, shape (n_t,)
+        Times, s.
+    tendon_length_m : ndarray, shape (n_t,)
+        Tendon length, m.
+    l_slack_m : float
+        Tendon slack length, m.
+    max_strain : float
+        The model's ``FmaxTendonStrain``.
+
+    Returns
+    -------
+    tuple of str
+        One message (the largest strain, and when it first passed ``max_strain``), or empty.
+
+    Examples
+    --------
+    >>> tendon_strain_warnings(np.array([0.0, 1.0]), np.array([0.2, 0.205]), 0.2, 0.04)
+    ()
+    >>> tendon_strain_warnings(np.array([0.0, 1.0]), np.array([0.2, 0.3]), 0.2, 0.04)[0][:31]
+    'tendon strain reaches 0.5 (from'
+    """
+    strain = np.asarray(tendon_length_m, dtype=float) / l_slack_m - 1.0
+    over = np.flatnonzero(strain > max_strain)
+    if over.size == 0:
+        return ()
+    t = float(np.asarray(t_s, dtype=float)[over[0]])
+    return ((f"tendon strain reaches {np.nanmax(strain):.3g} (from t = {t:.4g} s): beyond FmaxTendonStrain = "
+             f"{max_strain:g}, the strain at the maximum isometric force, where Thelen's tendon curve "
+             "ends (OpenSim only extends it as a line), so the tendon and fibre values past it are "
+             "extrapolated; the loads are likely too large for this muscle"),)
