@@ -168,3 +168,85 @@ def test_default_bz_law_spelt_out_in_the_cli_matches_the_enum():
     from pennaview.models import BZLaw
 
     assert BZLaw(_DEFAULT_BZ_LAW) is BZLaw.LINEAR_PLUS_CUBIC
+
+
+def _csv(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(text)
+    return str(p)
+
+
+@pytest.mark.parametrize("option,text,needle", [
+    # a foreign header or column count is not data
+    ("--fext-csv", "a,b,c\n0,2,3\n1,3,4\n", "expected the columns time_s,f_n (or time_s,f_ext_n), got a,b,c"),
+    ("--p-csv", "time_s,x_m\n0,0.038\n1,0.0395\n", "expected the columns time_s,p_n, got time_s,x_m"),
+    ("--x-csv", "foo,bar\n0,1\n1,2\n", "expected the columns time_s,x_m, got foo,bar"),
+    ("--x-csv", "0,0.038\n1,0.0395\n", "got no header line (the first line is 0,0.038)"),
+    ("--x-csv", "time_s,x_m\n0,0.038,1\n1,0.0395\n", "line 2: expected 2 values time_s,x_m, got 3"),
+    # the actual problem, with its line
+    ("--x-csv", "time_s,x_m\n0,abc\n1,0.04\n", "line 2: 'abc' is not a number"),
+    ("--x-csv", "time_s,x_m\n0,0.038\n1,0.04\n0.5,0.039\n", "line 4: time 0.5 s does not come after"),
+    ("--x-csv", "time_s,x_m\n0,nan\n1,0.04\n", "line 2: 0,nan holds a NaN or infinite value"),
+    ("--x-csv", "time_s,x_m\n0,0.038\n", "needs at least two lines of values"),
+    # a series that misses part of the run is not extended
+    ("--x-csv", "time_s,x_m\n0,0.038\n0.5,0.039\n", "covers t = 0-0.5 s, but the run is t = 0-1 s"),
+    ("--fext-csv", "time_s,f_n\n0.2,10\n1,10\n", "covers t = 0.2-1 s, but the run is t = 0-1 s"),
+])
+def test_csv_inputs_are_checked_naming_the_option_and_the_file(tmp_path, option, text, needle):
+    p = _csv(tmp_path, "in.csv", text)
+    args = ["simulate", "ww-uni", option, p] + (["--problem", "1"] if option == "--x-csv" else [])
+    line = error_line(runner.invoke(app, args))
+    assert line.startswith(f"error: `{option}` {p}") and needle in line, line
+
+
+def test_a_binary_file_given_as_csv_is_not_a_text_file(tmp_path):
+    p = tmp_path / "img.png"
+    p.write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(range(256)))
+    line = error_line(runner.invoke(app, ["simulate", "ww-uni", "--problem", "1", "--x-csv", str(p)]))
+    assert line.startswith(f"error: `--x-csv` {p} is not a CSV text file") and "codec" not in line
+
+
+def test_csv_inputs_accept_the_documented_headers_and_the_tools_own_columns(tmp_path):
+    # --fext-csv takes the documented time_s,f_n and the f_ext_n column `simulate --out` writes
+    for head in ("f_n", "f_ext_n"):
+        p = _csv(tmp_path, f"{head}.csv", f"time_s,{head}\n0,10\n0.5,10\n1,10\n")
+        res = runner.invoke(app, ["simulate", "ww-uni", "--fext-csv", p, "--json"])
+        assert res.exit_code == 0, res.stderr
+        assert round(json.loads(res.stdout)["final"]["x0_m"], 5) == 0.038
+    p = _csv(tmp_path, "p.csv", "time_s,p_n\n-0.1,50\n2,50\n")  # beyond the run at both ends
+    assert runner.invoke(app, ["simulate", "ww-uni", "--p-csv", p]).exit_code == 0
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--p-csv", "P", "--p", "30"], "give `--p` or `--p-csv`, not both"),
+    (["--fext-csv", "F", "--fext", "3"], "give `--fext` or `--fext-csv`, not both"),
+])
+def test_a_step_and_a_series_of_the_same_load_conflict(tmp_path, args, needle):
+    files = {"P": _csv(tmp_path, "p.csv", "time_s,p_n\n0,50\n1,50\n"),
+             "F": _csv(tmp_path, "f.csv", "time_s,f_n\n0,10\n1,10\n")}
+    line = error_line(runner.invoke(app, ["simulate", "ww-uni"] + [files.get(a, a) for a in args]))
+    assert needle in line
+
+
+def test_excitation_step_and_series_conflict(tmp_path):
+    u = _csv(tmp_path, "u.csv", "time_s,u\n0,0.05\n1,0.3\n")
+    line = error_line(runner.invoke(app, ["simulate", "thelen", "--excitation-csv", u, "--excitation", "0.3"]))
+    assert "give `--excitation` or `--excitation-csv`, not both" in line
+
+
+@pytest.mark.parametrize("text", ["10,", ",10", "10,,20", ""])
+def test_alpha0_with_an_empty_part_names_the_option(text):
+    line = error_line(runner.invoke(app, ["simulate", "ww-bi", "--alpha0", text]))
+    assert line == f"error: `--alpha0` must be DEG or A,B in degrees, got {text!r}"
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["ww-uni", "--p", "-50"], "internal force P is negative from t = 0 s (-50 N)"),
+    (["ww-uni", "--fext", "1000"], "stiffness F_ext / (x0 cos(alpha_p)) is negative from t = 0.005 s"),
+    (["thelen", "--fext", "1e5"], "tendon strain reaches 4.1 (from t = 0 s): beyond FmaxTendonStrain = 0.04"),
+])
+def test_impossible_results_carry_a_warning(args, needle):
+    res = runner.invoke(app, ["simulate", *args, "--json"])
+    assert res.exit_code == 0, res.stderr
+    assert any(w.startswith(needle) for w in json.loads(res.stdout)["warnings"])
+    assert f"warning: {needle}" in res.stderr

@@ -120,12 +120,22 @@ def test_frame_folder_needs_a_scale_and_a_frame_rate(folder, tmp_path):
     (["--model", "ww-uni", "--init-frames", "0"], "--init-frames"),
     (["--model", "ww-uni", "--init-frames", "3", "--fit"], "--init-frames"),
     (["--model", "ww-uni", "--init-frames", "6"], "`--init-frames`"),
+    # thelen is compared under a given excitation: the option in conflict is named, not --model
+    (["--model", "thelen", "--fit"], "Invalid value for '--fit': is for the ww-uni, ww-bi, bz-uni and bz-bi models"),
+    (["--model", "thelen", "--estimate-force"], "Invalid value for '--estimate-force': is for the ww-uni model"),
+    (["--model", "thelen", "--init-frames", "3"], "Invalid value for '--init-frames': is for the ww-uni, ww-bi"),
 ])
 def test_bad_options_exit_2_with_one_line(stack, tmp_path, args, needle):
     res = _invoke("compare", stack, *args, "--out", tmp_path / "bad.csv", "--quiet")
     assert res.exit_code == 2, res.output
     assert res.stderr.startswith("error:") and needle in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_a_negative_internal_force_is_warned_in_the_summary(stack, tmp_path):
+    res = _invoke("compare", stack, "--model", "ww-uni", "--p", "-10", "--out", tmp_path / "n.csv", "--json", "--quiet")
+    assert res.exit_code == 0, res.output
+    assert any(w.startswith("internal force P is negative") for w in json.loads(res.stdout)["warnings"])
 
 
 def test_a_start_frame_past_the_end_fails_before_any_frame_is_measured(stack, tmp_path, monkeypatch):

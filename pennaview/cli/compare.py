@@ -96,10 +96,12 @@ def compare(
     kind = parse_kind(model)
     n_parts = n_parts_of(kind)
     if kind.value == "thelen":
-        if estimate_force or fit or init_frames > 1:
-            raise typer.BadParameter("the thelen model is compared under a given excitation; "
-                                     "--estimate-force, --fit and --init-frames are for the WW and "
-                                     "BZ models", param_hint="'--model'")
+        given = [o for o, v in (("--estimate-force", estimate_force), ("--fit", fit),
+                                ("--init-frames", init_frames > 1)) if v]
+        if given:
+            models = "ww-uni model" if given[0] == "--estimate-force" else "ww-uni, ww-bi, bz-uni and bz-bi models"
+            raise typer.BadParameter(f"is for the {models}, not thelen (compared under a given --excitation); "
+                                     "leave it out or choose one of those models", param_hint=f"'{given[0]}'")
         if excitation is not None and not 0.0 <= excitation <= 1.0:
             raise typer.BadParameter(f"must lie in [0, 1], got {excitation}", param_hint="'--excitation'")
         p = 0.05 if excitation is None else excitation  # the coupling hands it on as the drive

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 from pathlib import Path
@@ -15,7 +13,7 @@ from pennaview.cli import app
 from pennaview.cli._common import figure_name, scale_words, sig, writable
 from pennaview.errors import ModelParameterError
 
-__all__ = ["table2", "simulate", "initial_from_image", "result_rows"]
+__all__ = ["table2", "simulate", "initial_from_image", "result_rows", "SERIES_COLUMNS"]
 
 # `BZLaw.LINEAR_PLUS_CUBIC.value`, spelt out so that `pennaview --help` and the image commands
 # do not import SciPy's integrators at start-up (tests/test_cli_models.py checks they agree).
@@ -132,27 +130,18 @@ def table2(
             f"{pair(r.x_1s_m, p['x_1s_m'], 5):>22}{pair(r.x0_1s_m, p['x0_1s_m'], 5):>22}")
 
 
-def _read_series(path: Path, option: str):
-    """Two-column CSV ``time_s,value`` (a header line is allowed) -> ``Sampled``."""
+#: Each CSV input's accepted value column (after ``time_s``): the documented name first, then the
+#: column ``simulate --out`` writes for the same quantity.
+SERIES_COLUMNS = {"--x-csv": ("x_m",), "--fext-csv": ("f_n", "f_ext_n"), "--p-csv": ("p_n",),
+                  "--excitation-csv": ("u", "excitation")}
+
+
+def _read_series(path: Path, option: str, t_end: float):
+    """A ``time_s,<value>`` CSV input covering ``[0, t_end]`` -> ``Sampled``."""
+    from pennaview.io.tables import read_series_csv
     from pennaview.models import Sampled
 
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise OSError(f"`{option}`: cannot read {path}: {exc.strerror or exc}") from None
-    rows = []
-    for line in csv.reader(io.StringIO(text)):
-        if not line or not "".join(line).strip():
-            continue
-        try:
-            rows.append((float(line[0]), float(line[1])))
-        except (ValueError, IndexError):
-            if rows:
-                raise ModelParameterError(f"`{option}`: bad row {line!r} in {path}") from None
-    if len(rows) < 2:
-        raise ModelParameterError(f"`{option}`: {path} needs at least two rows time_s,value")
-    t, v = np.array(rows).T
-    return Sampled.from_arrays(t, v)
+    return Sampled.from_arrays(*read_series_csv(path, SERIES_COLUMNS[option], option=option, until_s=t_end))
 
 
 def result_rows(res):
@@ -191,14 +180,14 @@ def simulate(
     l0: float | None = typer.Option(None, "--l0", help="Initial length, m (default Table 1)."),
     tt: float | None = typer.Option(None, "--tt", help="Thickness, m: sets l0 = tt/sin(alpha0)."),
     p: float | None = typer.Option(None, "--p", help="Internal force step, N (default 50; not for thelen, driven by --excitation)."),
-    fext: float = typer.Option(10.0, "--fext", help="External force step, N."),
+    fext: float | None = typer.Option(None, "--fext", help="External force step, N (default 10)."),
     t_end: float = typer.Option(1.0, "--t-end", help="End time, s."),
     n_samples: int = typer.Option(201, "--n-samples", help="Output samples."),
-    x_csv: Path | None = typer.Option(None, "--x-csv", help="x(t) for problems 1, 2: CSV time_s,x_m."),
-    fext_csv: Path | None = typer.Option(None, "--fext-csv", help="F_ext(t) CSV time_s,f_n (replaces --fext)."),
-    p_csv: Path | None = typer.Option(None, "--p-csv", help="P(t) CSV time_s,p_n (replaces --p)."),
+    x_csv: Path | None = typer.Option(None, "--x-csv", help="x(t) for problems 1, 2: CSV with the header time_s,x_m, from t = 0 to --t-end."),
+    fext_csv: Path | None = typer.Option(None, "--fext-csv", help="F_ext(t) CSV with the header time_s,f_n (or time_s,f_ext_n), from t = 0 to --t-end (instead of --fext)."),
+    p_csv: Path | None = typer.Option(None, "--p-csv", help="P(t) CSV with the header time_s,p_n, from t = 0 to --t-end (instead of --p)."),
     excitation: float | None = typer.Option(None, "--excitation", help="thelen: step excitation (0-1) at t = 0 (default 0.05)."),
-    excitation_csv: Path | None = typer.Option(None, "--excitation-csv", help="thelen: excitation u(t) CSV time_s,u (replaces --excitation)."),
+    excitation_csv: Path | None = typer.Option(None, "--excitation-csv", help="thelen: excitation u(t) CSV with the header time_s,u (or time_s,excitation), from t = 0 to --t-end (instead of --excitation)."),
     bz_law: str = typer.Option(_DEFAULT_BZ_LAW, "--bz-law", help="BZ reading."),
     from_image: Path | None = typer.Option(None, "--from-image", help="Start from an image's measurement."),
     roi: list[str] | None = typer.Option(None, "--roi", help="With --from-image: X,Y,W,H; twice for a bipennate model (left, right part)."),
@@ -252,6 +241,12 @@ def simulate(
         if given:
             raise ModelParameterError(f"`{given[0]}` is measured from the image with --from-image; leave it out, "
                                       "or leave out --from-image to give it yourself")
+    for (step, a), (series, b) in ((("--p", p), ("--p-csv", p_csv)), (("--fext", fext), ("--fext-csv", fext_csv)),
+                                    (("--excitation", excitation), ("--excitation-csv", excitation_csv))):
+        if a is not None and b is not None:
+            raise ModelParameterError(f"give `{step}` or `{series}`, not both (a step or a series)")
+    if fext is None:
+        fext = 10.0
     if kind is ModelKind.THELEN and (p is not None or p_csv is not None):
         raise ModelParameterError("`--p` and `--p-csv` are loads of the paper's models; thelen is driven by "
                                   "--excitation or --excitation-csv")
@@ -266,17 +261,17 @@ def simulate(
     m = build_model(kind, alpha0_deg=alpha0_arg, l0_m=l0, tt_m=tt, bz_law=law)
     if problem == 3 and x_csv is not None:
         raise ModelParameterError("`--x-csv` is an input of problems 1 and 2 only; add --problem 1 or 2")
-    x_sig = _read_series(x_csv, "--x-csv") if x_csv else None
+    x_sig = _read_series(x_csv, "--x-csv", t_end) if x_csv else None
     if problem in (1, 2) and x_sig is None:
         raise ModelParameterError(f"problem {problem} needs the displacement: give --x-csv FILE")
-    f_sig = _read_series(fext_csv, "--fext-csv") if fext_csv else fext
-    p_sig = _read_series(p_csv, "--p-csv") if p_csv else p
+    f_sig = _read_series(fext_csv, "--fext-csv", t_end) if fext_csv else fext
+    p_sig = _read_series(p_csv, "--p-csv", t_end) if p_csv else p
     thelen = kind is ModelKind.THELEN
     if (excitation is not None or excitation_csv is not None) and not thelen:
         raise ModelParameterError("`--excitation` and `--excitation-csv` are inputs of the thelen model only")
     if excitation is not None and not 0.0 <= excitation <= 1.0:
         raise ModelParameterError(f"`--excitation` must lie in [0, 1], got {excitation}")
-    u_sig = (_read_series(excitation_csv, "--excitation-csv") if excitation_csv
+    u_sig = (_read_series(excitation_csv, "--excitation-csv", t_end) if excitation_csv
              else excitation)
     res = run_simulation(m, problem=Problem(problem), t_end_s=t_end, p_n=p_sig, f_ext_n=f_sig,
                          x_m=x_sig, excitation=u_sig, n_samples=n_samples)

@@ -41,11 +41,11 @@ import os
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
-from pennaview.errors import UnsupportedFormatError
+from pennaview.errors import ArgumentError, UnsupportedFormatError
 from pennaview.io.atomic import atomic_write, atomic_write_bytes
 
 __all__ = ["TABLE_FORMATS", "TEXT_COLUMNS", "table_format", "write_table", "read_table", "convert_csv",
-           "typed_cell"]
+           "typed_cell", "read_series_csv"]
 
 #: File-name endings -> format.
 TABLE_FORMATS = {".csv": "csv", ".xlsx": "xlsx", ".json": "json"}
@@ -315,6 +315,110 @@ def read_table(path: str | os.PathLike) -> tuple[list[str], list]:
     except Exception as exc:  # noqa: BLE001 - any unreadable file is the same error
         what = {".json": "a JSON table", ".xlsx": "a workbook"}.get(suffix, "a CSV")
         raise ValueError(f"{path}: cannot read it as {what} ({exc})") from None
+
+
+def read_series_csv(path: str | os.PathLike, values: Sequence[str], *, option: str,
+                    until_s: float | None = None):
+    """A two-column input series ``time_s,<value>`` (``simulate --x-csv`` and the like), checked.
+
+    Parameters
+    ----------
+    path : path-like
+        A CSV text file: the header line ``time_s,<value>``, then one line ``t,v`` per sample.
+    values : sequence of str
+        The accepted names of the value column (``("f_n", "f_ext_n")``); the first is the
+        documented one.
+    option : str
+        The option as the user typed it (``--fext-csv``), for the messages.
+    until_s : float, optional
+        The run's end: the series must then cover ``[0, until_s]``, since no value outside
+        it is measured.
+
+    Returns
+    -------
+    t_s, v : ndarray, shape (n,)
+        Strictly increasing, finite times (s) and finite values, ``n >= 2``.
+
+    Raises
+    ------
+    OSError
+        The file cannot be read.
+    UnsupportedFormatError
+        Not a text file.
+    ArgumentError
+        A header other than ``time_s,<value>``, a line without two numbers, a non-finite
+        value, times that do not increase, fewer than two samples, or a span that misses
+        part of ``[0, until_s]``; each message names the option, the file and the line.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "x.csv"
+    >>> _ = p.write_text("time_s,x_m\\n0,0.038\\n1,0.040\\n")
+    >>> [a.tolist() for a in read_series_csv(p, ["x_m"], option="--x-csv", until_s=1.0)]
+    [[0.0, 1.0], [0.038, 0.04]]
+    >>> _ = p.write_text("a,b,c\\n1,2,3\\n")
+    >>> read_series_csv(p, ["f_n", "f_ext_n"], option="--fext-csv")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    pennaview.errors.ArgumentError: `--fext-csv` .../x.csv: expected the columns time_s,f_n (or time_s,f_ext_n), got a,b,c
+    """
+    import numpy as np
+
+    where = f"`{option}` {os.fspath(path)}"
+    want = f"time_s,{values[0]}" + "".join(f" (or time_s,{v})" for v in values[1:])
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            lines = [(n, row) for n, row in enumerate(csv.reader(f), start=1)
+                     if "".join(row).strip()]
+    except OSError as exc:
+        raise OSError(f"{where}: cannot read it ({exc.strerror or exc})") from None
+    except (UnicodeDecodeError, csv.Error):
+        raise UnsupportedFormatError(f"{where} is not a CSV text file (expected the header line {want}, "
+                                     "then one line of values per time)") from None
+    if not lines:
+        raise ArgumentError(f"{where} is empty (expected the header line {want}, then one line per time)")
+    head = [c.strip() for c in lines[0][1]]
+    if len(head) != 2 or head[0] != "time_s" or head[1] not in values:
+        got = ",".join(head)
+        if all(_is_number(c) for c in head):
+            got = f"no header line (the first line is {got})"
+        raise ArgumentError(f"{where}: expected the columns {want}, got {got}")
+    rows = []
+    for n, row in lines[1:]:
+        if len(row) != 2:
+            raise ArgumentError(f"{where} line {n}: expected 2 values {head[0]},{head[1]}, got "
+                                f"{len(row)}: {','.join(row)}")
+        try:
+            t, v = (float(c) for c in row)
+        except ValueError:
+            bad = next(c for c in row if not _is_number(c))
+            raise ArgumentError(f"{where} line {n}: {bad.strip()!r} is not a number") from None
+        if not (math.isfinite(t) and math.isfinite(v)):
+            raise ArgumentError(f"{where} line {n}: {','.join(row)} holds a NaN or infinite value")
+        if rows and t <= rows[-1][0]:
+            raise ArgumentError(f"{where} line {n}: time {t:g} s does not come after the previous "
+                                f"line's {rows[-1][0]:g} s (times must increase)")
+        rows.append((t, v))
+    if len(rows) < 2:
+        raise ArgumentError(f"{where}: needs at least two lines of values after the header {want}, "
+                            f"got {len(rows)}")
+    t_s, v = np.array(rows, dtype=float).T
+    if until_s is not None:
+        tol = 1e-9 * max(1.0, abs(until_s))
+        if t_s[0] > tol or t_s[-1] < until_s - tol:
+            raise ArgumentError(f"{where} covers t = {t_s[0]:g}-{t_s[-1]:g} s, but the run is "
+                                f"t = 0-{until_s:g} s (--t-end): give values from t = 0 to the end, "
+                                "or a shorter --t-end (nothing outside the series is made up)")
+    return t_s, v
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _jsonable(v):

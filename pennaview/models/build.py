@@ -49,7 +49,7 @@ def parse_alpha0(text: str | float | tuple, *, kind: ModelKind | str) -> tuple[f
     Raises
     ------
     ModelParameterError
-        Text that is not numbers, or the wrong count for ``kind``.
+        Text that is not numbers (an empty part too: ``"10,"``), or the wrong count for ``kind``.
     ValueError
         An unknown ``kind``.
 
@@ -61,7 +61,7 @@ def parse_alpha0(text: str | float | tuple, *, kind: ModelKind | str) -> tuple[f
     kind = ModelKind(kind)
     if isinstance(text, str):
         try:
-            vals = tuple(float(p) for p in text.split(",") if p.strip() != "")
+            vals = tuple(float(p) for p in text.split(","))  # an empty part ("10,") is no number
         except ValueError:
             raise ModelParameterError(f"`alpha0` must be DEG or A,B in degrees, got {text!r}") from None
     elif isinstance(text, (tuple, list)):
