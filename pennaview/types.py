@@ -92,7 +92,7 @@ class Roi:
         """
         return cls(0, 0, int(shape[1]), int(shape[0]))
 
-    def validate(self, shape: tuple[int, ...], *, min_size_px: int = 8) -> "Roi":
+    def validate(self, shape: tuple[int, ...], *, min_size_px: int = 8, automatic: bool = False) -> "Roi":
         """Check the region against an image of array shape ``(rows, cols)``; return it.
 
         Parameters
@@ -101,6 +101,9 @@ class Roi:
             Array shape ``(rows, cols, ...)`` of the image.
         min_size_px : int
             Smallest width and height accepted, pixels.
+        automatic : bool
+            The region was found automatically, not given: a message names the image (or the
+            field found in it), not ``roi``.
 
         Returns
         -------
@@ -120,20 +123,28 @@ class Roi:
         Traceback (most recent call last):
         ...
         pennaview.errors.RoiError: `roi` 10,0,50,40 lies outside the 50x40 image; keep ...
+        >>> Roi(0, 0, 5, 5).validate((5, 5), automatic=True)
+        Traceback (most recent call last):
+        ...
+        pennaview.errors.RoiError: the image is 5x5 px, too small to measure (at least 8x8 px)
         """
         rows, cols = int(shape[0]), int(shape[1])
+        name = f"`roi` {self.as_text()}"
+        if automatic:
+            name = ("the image" if self == Roi.full(shape) else
+                    f"the ultrasound field found automatically ({self.as_text()})")
         if self.w <= 0 or self.h <= 0:
-            raise RoiError(f"`roi` {self.as_text()} is empty: width and height must be positive")
+            raise RoiError(f"{name} is empty: width and height must be positive")
         if self.x < 0 or self.y < 0 or self.x + self.w > cols or self.y + self.h > rows:
             raise RoiError(
-                f"`roi` {self.as_text()} lies outside the {cols}x{rows} image; "
+                f"{name} lies outside the {cols}x{rows} image; "
                 f"keep x, y >= 0, x+w <= {cols} and y+h <= {rows}"
             )
         if self.w < min_size_px or self.h < min_size_px:
-            raise RoiError(
-                f"`roi` {self.as_text()} is too small to measure; use at least "
-                f"{min_size_px}x{min_size_px} px"
-            )
+            if automatic:
+                raise RoiError(f"{name} is {self.w}x{self.h} px, too small to measure "
+                               f"(at least {min_size_px}x{min_size_px} px)")
+            raise RoiError(f"{name} is too small to measure; use at least {min_size_px}x{min_size_px} px")
         return self
 
     @property

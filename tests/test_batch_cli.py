@@ -262,3 +262,14 @@ def test_summary_carries_each_input_s_warnings(tmp_path):
     assert "blank" in rows["blank.png"]["warnings"]
     assert rows["loop.avi"]["status"] == "ok" and rows["loop.avi"]["unmeasured_frames"] == "1"
     assert "blank" in rows["loop.avi"]["warnings"]
+
+
+def test_a_folder_of_frames_without_fps_names_the_option_as_typed(tmp_path):
+    frames = tmp_path / "frames"
+    for k in range(3):
+        write_png(frames / f"frame_{k}.png", seed=k)
+    res = runner.invoke(app, ["batch", str(frames), "--frame-folders", "--out-dir", str(tmp_path / "out"), "-q"])
+    assert res.exit_code == 1, (res.stdout, res.stderr)
+    errors = [ln for ln in res.stderr.splitlines() if ln.startswith("error: ")]
+    assert len(errors) == 1 and errors[0].endswith("records no frame times; give `--fps` (the frame rate in Hz)")
+    assert "fps_hz" not in res.stderr

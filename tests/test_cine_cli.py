@@ -213,3 +213,49 @@ def test_rise_is_given_to_every_frame(tmp_path, loop, rise):
     assert {r["rise_source"] for r in rows} == {"given" if rise else "loop"}
     assert {r["fascicles_rise"] for r in rows} == {rise or "right"}
     assert all(("check --rise" in r["warning"]) == (rise == "left") for r in rows)
+
+
+def test_a_truncated_video_leaks_no_decoder_log(tmp_path, loop):
+    """FFmpeg's own lines (``[mjpeg @ 0x...] ...``) go to the process's stderr, past Python:
+    run the command as a user does, without the variable that silences them."""
+    import os
+    import subprocess
+
+    frames, _ = loop
+    data = write_avi(tmp_path / "full.avi", frames * 2).read_bytes()
+    for k, share in enumerate((0.3, 0.45, 0.6, 0.75)):  # cuts inside a frame's JPEG data
+        cut = tmp_path / f"cut{k}.avi"
+        cut.write_bytes(data[: int(len(data) * share)])
+        env = {key: v for key, v in os.environ.items() if key != "OPENCV_FFMPEG_LOGLEVEL"}
+        res = subprocess.run([sys.executable, "-m", "pennaview", "cine", str(cut), "--out", str(tmp_path / f"r{k}.csv"),
+                              "--quiet", "--workers", "1"], capture_output=True, text=True, env=env, timeout=120)
+        assert res.returncode == 0, res.stderr
+        lines = res.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("warning: ") and "ended after" in lines[0], res.stderr
+
+
+@pytest.mark.parametrize("n_frames", [3, 12])  # fewer, and more, than the frames tried as the reference
+def test_a_loop_where_no_frame_is_measured_decides_no_direction(tmp_path, n_frames):
+    blank = tmp_path / "blank"
+    blank.mkdir()
+    for k in range(n_frames):
+        cv2.imwrite(str(blank / f"frame_{k}.png"), np.full(SHAPE, 90, np.uint8))
+    out = tmp_path / "res.csv"
+    res = _run([blank, "--fps", "30", "--out", out, "--workers", "1"])
+    assert "no fascicle direction could be decided (no frame was measured)" in res.stderr.splitlines()
+    assert "fascicles rise to the" not in res.stderr
+    rows = _rows(out)
+    assert len(rows) == n_frames and all(r["fascicle_angle_deg"] == "" for r in rows)
+    assert {(r["fascicles_rise"], r["rise_source"]) for r in rows} == {("", "")}
+    given = _rows(_run([blank, "--fps", "30", "--rise", "left", "--workers", "1", "--quiet"]).stdout)
+    assert {(r["fascicles_rise"], r["rise_source"]) for r in given} == {("left", "given")}
+
+
+def test_a_single_frame_dicom_is_not_a_loop(tmp_path, loop):
+    frames, _ = loop
+    one = write_dicom(tmp_path / "one.dcm", frames[0])
+    res = runner.invoke(app, ["cine", str(one)])
+    assert res.exit_code == 2, (res.stdout, res.stderr)
+    lines = res.stderr.strip().splitlines()
+    assert lines == [f"error: {one} is a single DICOM image, not a cine loop; measure it with `pennaview angle`, "
+                     "or give a video, a multi-frame DICOM, a TIFF stack or a folder of frames"]

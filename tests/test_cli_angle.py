@@ -74,6 +74,7 @@ def test_without_scale_mm_are_null_and_roi_is_reported(phantom_png):
 def test_human_output_and_overlay(phantom_png, tmp_path):
     path, _ = phantom_png
     out = tmp_path / "sub" / "overlay.png"
+    out.parent.mkdir()  # an output's folder must exist (a missing one is an error, test_cli_outputs)
     res = runner.invoke(app, ["angle", str(path), "--overlay", str(out)])
     assert res.exit_code == 0, res.stderr
     assert "fascicle angle" in res.stdout and "pennation angle" in res.stdout
@@ -142,3 +143,12 @@ def test_console_script_bad_option_is_one_line():
     )
     assert proc.returncode == 2
     assert proc.stderr.strip().startswith("error: ") and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_an_image_too_small_is_named_not_a_roi_nobody_gave(tmp_path):
+    tiny = tmp_path / "tiny.png"
+    cv2.imwrite(str(tiny), np.full((5, 5), 128, np.uint8))
+    line = error_line(runner.invoke(app, ["angle", str(tiny)]))
+    assert line == "error: the image is 5x5 px, too small to measure (at least 8x8 px)"
+    given = error_line(runner.invoke(app, ["angle", str(tiny), "--roi", "0,0,5,5"]))
+    assert given == "error: `--roi` 0,0,5,5 is too small to measure; use at least 8x8 px"

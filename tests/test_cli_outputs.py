@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import re
 
 import cv2
@@ -225,3 +226,56 @@ def test_compare_warns_of_an_fps_the_source_overrides(tmp_path, stack):
     with open(tmp_path / "c.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert float(rows[1]["time_s"]) == pytest.approx(0.1) and "--fps 25 Hz ignored" in rows[-1]["warning"]
+
+
+# -- output paths: one check for every output option, before any work ------------------------
+
+@pytest.fixture(scope="module")
+def still(tmp_path_factory):
+    path = tmp_path_factory.mktemp("still") / "still.png"
+    cv2.imwrite(str(path), to_u8(make_phantom(shape=(240, 280), thickness_px=120, seed=1).pixels))
+    return path
+
+
+def _outputs(still, avi):
+    """(command before the output option, option) for every output option a user names."""
+    return [
+        (["angle", still, "--json"], "--overlay", "o.png"),
+        (["cine", avi, "--quiet", "--workers", "1"], "--out", "r.csv"),
+        (["cine", avi, "--quiet", "--workers", "1"], "--plot", "f.png"),
+        (["simulate", "ww-uni"], "--out", "s.csv"),
+        (["simulate", "ww-uni"], "--plot", "s.png"),
+        (["compare", avi, "--model", "ww-uni", "--mm-per-px", "0.1", "--out", "c.csv", "--quiet"], "--plot", "c.png"),
+    ]
+
+
+def test_an_output_that_is_a_folder_fails_before_the_run(tmp_path, still, avi):
+    for cmd, option, name in _outputs(still, avi):
+        (tmp_path / name).mkdir()
+        res = runner.invoke(app, [str(a) for a in cmd] + [option, str(tmp_path / name)])
+        line = error_line(res)
+        assert line == f"error: `{option}` {tmp_path / name} is a folder; give a file name", line
+        assert res.stdout == "" and ".part" not in line  # nothing measured, nothing printed
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux's /proc, where no file can be made")
+def test_an_unwritable_output_names_the_option_and_the_path(still, avi):
+    for cmd, option, name in _outputs(still, avi):
+        line = error_line(runner.invoke(app, [str(a) for a in cmd] + [option, f"/proc/{name}"]))
+        assert line == f"error: `{option}` /proc/{name}: cannot write there (No such file or directory)", line
+
+
+def test_a_missing_folder_is_an_error_and_is_not_made(tmp_path, still, avi):
+    for cmd, option, name in _outputs(still, avi):
+        target = tmp_path / "typo" / "sub" / name
+        line = error_line(runner.invoke(app, [str(a) for a in cmd] + [option, str(target)]))
+        assert line == f"error: `{option}` {target}: the folder {target.parent} does not exist (make it first)"
+        assert not (tmp_path / "typo").exists()
+
+
+def test_batch_makes_its_out_dir_but_not_its_parents(tmp_path, still):
+    line = error_line(runner.invoke(app, ["batch", str(still), "--out-dir", str(tmp_path / "a" / "b"), "-q"]))
+    assert line == f"error: `--out-dir` {tmp_path / 'a' / 'b'}: the folder {tmp_path / 'a'} does not exist (make it first)"
+    assert not (tmp_path / "a").exists()
+    _ok("batch", still, "--out-dir", tmp_path / "out", "-q")
+    assert (tmp_path / "out" / "summary.csv").is_file()

@@ -107,7 +107,8 @@ def loop_avi(tmp_path_factory):
 
 def test_cine_overlay_video_has_every_frame_with_its_lines(loop_avi, tmp_path):
     avi, frames = loop_avi
-    out, video = tmp_path / "res.csv", tmp_path / "new" / "ov.mp4"  # a folder that does not exist yet
+    out, video = tmp_path / "res.csv", tmp_path / "new" / "ov.mp4"
+    video.parent.mkdir()  # an output's folder must exist (a missing one is an error before the run)
     res = runner.invoke(app, ["cine", str(avi), "--out", str(out), "--overlay-video", str(video),
                               "--workers", "1", "--mm-per-px", "0.1"])
     assert res.exit_code == 0, res.stderr

@@ -35,7 +35,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LoopDirection", "LoopDirectionParams", "loop_direction", "run_direction", "can_read_again"]
+__all__ = ["LoopDirection", "LoopDirectionParams", "loop_direction", "run_direction", "can_read_again",
+           "UNDECIDED"]
+
+#: What a run says when no frame was measured: no direction was decided from the loop, and its
+#: rows leave ``fascicles_rise`` and ``rise_source`` empty.
+UNDECIDED = "no fascicle direction could be decided (no frame was measured)"
 
 
 @dataclass(frozen=True)
@@ -113,6 +118,17 @@ class LoopDirection:
     revised: bool = False
 
     @property
+    def decided(self) -> bool:
+        """Given, or decided from at least one measured frame (not the loop's placeholder).
+
+        Examples
+        --------
+        >>> loop_direction([float("nan")] * 3, rise="right", source="loop").decided
+        False
+        """
+        return self.source == "given" or self.frames_measured > 0
+
+    @property
     def other(self) -> str:
         """The direction not used: ``"left"`` for ``"right"`` and back."""
         return "left" if self.rise == "right" else "right"
@@ -123,8 +139,11 @@ class LoopDirection:
         Returns
         -------
         str
-            The direction, how it was decided, and how many measured frames agree.
+            The direction, how it was decided, and how many measured frames agree;
+            :data:`UNDECIDED` when no frame was measured.
         """
+        if not self.decided:
+            return UNDECIDED
         how = "given (--rise)" if self.source == "given" else (
             "decided from all frames, after a second pass" if self.revised else "decided from all frames")
         return (f"fascicles rise to the {self.rise} in every frame, {how} "

@@ -101,7 +101,8 @@ class CineCsv:
         Run-level warnings (also appended to the last row's ``warning``).
     direction : LoopDirection or None
         The one direction every frame was measured with and how it was decided; ``None`` when
-        no frame could be measured.
+        no frame could set it. When none was decided (``None``, or not ``decided``: no frame
+        was measured), the rows' ``fascicles_rise`` and ``rise_source`` are empty.
 
     Examples
     --------
@@ -268,7 +269,7 @@ def _finished(done: _Pass, track: bool, on_stop) -> CineCsv:
         warnings.append(sparse)
     try:
         tracked = track_series(done.series) if track and len(done.series) and sparse is None else None
-        path = done.writer.finish(tracked, run_warnings=tuple(warnings))
+        path = done.writer.finish(tracked, run_warnings=tuple(warnings), rise_undecided=d is None or not d.decided)
     except BaseException as exc:
         done.error = exc
         _stopped(done, on_stop)

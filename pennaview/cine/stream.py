@@ -388,6 +388,8 @@ def analyse_cine(
 def _results(run: CineRun, source, *, roi, mm_per_px, params, rise, rise_source, measure_fn, executor,
              parallel, chunk_frames, max_in_flight, flow=None) -> Iterator[FrameResult]:
     frames = _guarded(iter(source), run)
+    if rise is not None:  # known from the start, even when no frame can be the reference
+        run.rise, run.rise_source = rise, rise_source
     ctx: _Context | None = None
     tries = 0
     pending: collections.deque[tuple[Future, list]] = collections.deque()
@@ -565,7 +567,7 @@ def _region(run: CineRun, frame, roi: Roi | None) -> Roi:
     from pennaview.detection.field import find_ultrasound_field
 
     try:
-        return find_ultrasound_field(pixels).validate(pixels.shape)
+        return find_ultrasound_field(pixels).validate(pixels.shape, automatic=True)
     except (PennaviewError, ValueError) as exc:
         run.warnings.append(f"the ultrasound field was not found on frame {frame.index} ({exc}); "
                             "the whole frame is analysed")

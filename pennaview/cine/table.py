@@ -177,7 +177,10 @@ class CineCsvWriter:
             raise IsADirectoryError(f"`out` {self.path} is a folder; give a file name such as results.csv")
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.part = part_path(self.path)
-        self._f = open(self.part, "w", newline="", encoding="utf-8")
+        try:
+            self._f = open(self.part, "w", newline="", encoding="utf-8")
+        except OSError as exc:  # the error names the file asked for, not the part file beside it
+            raise OSError(exc.errno, exc.strerror, str(self.path)) from None
         self._csv = csv.writer(self._f, lineterminator="\n")
         self._csv.writerow(COLUMNS)
         self._f.flush()
@@ -210,7 +213,8 @@ class CineCsvWriter:
             os.fsync(self._f.fileno())
             self._synced = now
 
-    def finish(self, tracked: TrackedSeries | None, *, run_warnings: tuple[str, ...] | list[str] = ()) -> Path:
+    def finish(self, tracked: TrackedSeries | None, *, run_warnings: tuple[str, ...] | list[str] = (),
+               rise_undecided: bool = False) -> Path:
         """Merge the tracked values into the rows and replace ``OUT`` atomically.
 
         Parameters
@@ -219,6 +223,9 @@ class CineCsvWriter:
             One value per written row (``None``: keep raw values, ``tracked`` = 0).
         run_warnings : sequence of str
             Run-level warnings, appended to the last row's ``warning``.
+        rise_undecided : bool
+            No direction was decided for the loop (no frame was measured): ``fascicles_rise``
+            and ``rise_source`` are left empty in every row.
 
         Returns
         -------
@@ -244,6 +251,8 @@ class CineCsvWriter:
             out.writerow(next(reader))
             prev = None
             for i, row in enumerate(reader):
+                if rise_undecided:
+                    row[col["fascicles_rise"]] = row[col["rise_source"]] = ""
                 if tr is not None:
                     _merge(row, i, tr, col, tracked.warnings)
                 if prev is not None:

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import tempfile
+from pathlib import Path
 
 import typer
 
@@ -102,17 +105,21 @@ def positive(value: float | None, name: str) -> float | None:
     return value
 
 
-def writable(path, option: str):
-    """Check, before any work, that ``path`` can be written: no part of its folder is a file.
+def writable(path, option: str, *, folder: bool = False):
+    """Check, before any work, that an output named by the user can be written there.
 
-    Missing folders are created when the file is written; a folder that is a file would only
-    fail at the end of a long run.
+    One rule for every output option: the folder the output goes into must exist (a mistyped
+    path makes no new folders) and take a new file; a file's name must not be an existing
+    folder. With ``folder=True`` (``batch --out-dir DIR``, an ``--overlay-video`` folder of
+    frames) ``DIR`` itself is made if missing, but not its parents.
 
     Parameters
     ----------
     path : path-like or None
     option : str
         The option as typed, for the message.
+    folder : bool
+        ``path`` names a folder to write into, not a file.
 
     Returns
     -------
@@ -121,18 +128,45 @@ def writable(path, option: str):
 
     Raises
     ------
-    typer.BadParameter
-        The nearest existing parent of ``path`` is a file.
-    """
-    if path is not None:
-        from pathlib import Path
+    OSError
+        One line naming the option and ``path``: a folder where a file is wanted (or the other
+        way round), a missing folder, a file in the way, or a folder that takes no new file
+        (read-only, ``/proc``, no permission).
 
-        for parent in Path(path).absolute().parents:
-            if parent.exists():
-                if not parent.is_dir():
-                    raise typer.BadParameter(f"cannot write {path}: {parent} is a file, not a folder",
-                                             param_hint=f"'{option}'")
-                break
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> writable(d / "o.png", "--overlay") == d / "o.png"
+    True
+    >>> writable(d, "--out")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    OSError: `--out` ... is a folder; give a file name
+    """
+    if path is None:
+        return path
+    p = Path(path)
+    where = f"`{option}` {path}"
+    if p.is_dir() and not folder:
+        raise OSError(f"{where} is a folder; give a file name")
+    if p.exists() and not p.is_dir():
+        if folder:
+            raise OSError(f"{where} is a file; give a folder (it is made if missing)")
+        into = p.parent
+    else:
+        into = p if p.is_dir() else p.parent
+    if not into.is_dir():
+        nearest = next((q for q in (into, *into.parents) if q.exists()), into)
+        if nearest.exists() and not nearest.is_dir():
+            raise OSError(f"{where}: {nearest} is a file, not a folder")
+        raise OSError(f"{where}: the folder {into} does not exist (make it first)")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".pennaview-", suffix=".probe", dir=into)
+    except OSError as exc:
+        raise OSError(f"{where}: cannot write there ({exc.strerror or exc})") from None
+    os.close(fd)
+    os.unlink(probe)
     return path
 
 
@@ -153,8 +187,9 @@ def figure_name(path, option: str = "--plot"):
     Raises
     ------
     typer.BadParameter
-        An unsupported suffix (:func:`pennaview.plot.figure_format`), or not writable
-        (:func:`writable`).
+        An unsupported suffix (:func:`pennaview.plot.figure_format`).
+    OSError
+        Not writable there (:func:`writable`).
     """
     if path is not None:
         from pennaview.plot import figure_format  # matplotlib-free, imported only when asked
@@ -184,7 +219,9 @@ def overlay_name(path, option: str = "--overlay"):
     Raises
     ------
     typer.BadParameter
-        Another format (:func:`pennaview.plot.overlay.overlay_format`), or not writable.
+        Another format (:func:`pennaview.plot.overlay.overlay_format`).
+    OSError
+        Not writable there (:func:`writable`).
     """
     return _checked_name(path, option, "pennaview.plot.overlay", "overlay_format")
 
@@ -206,7 +243,9 @@ def video_name(path, option: str = "--overlay-video"):
     Raises
     ------
     typer.BadParameter
-        Another format (:func:`pennaview.plot.video.video_target`), or not writable.
+        Another format (:func:`pennaview.plot.video.video_target`).
+    OSError
+        Not writable there (:func:`writable`; a folder of frames is made, not its parents).
     """
     return _checked_name(path, option, "pennaview.plot.video", "video_target")
 
@@ -216,10 +255,10 @@ def _checked_name(path, option: str, module: str, check: str):
         from importlib import import_module  # OpenCV only when the option is used
 
         try:
-            getattr(import_module(module), check)(path)
+            kind = getattr(import_module(module), check)(path)
         except ValueError as exc:
             raise typer.BadParameter(str(exc), param_hint=f"'{option}'") from None
-        writable(path, option)
+        writable(path, option, folder=kind == "folder")  # a video's folder of PNG frames
     return path
 
 

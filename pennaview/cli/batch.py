@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from pennaview.cli import app
+from pennaview.cli import app, option_words
 from pennaview.cli._common import clock, parse_roi, positive, writable
 from pennaview.cli._progress import ProgressLine
 
@@ -86,9 +86,7 @@ def batch(
 
     positive(fps, "--fps")
     positive(mm_per_px, "--mm-per-px")
-    if out_dir.exists() and not out_dir.is_dir():
-        raise typer.BadParameter(f"{out_dir} is a file; give a folder (it is made if missing)", param_hint="'--out-dir'")
-    writable(out_dir / "summary.csv", "--out-dir")
+    writable(out_dir, "--out-dir", folder=True)
     params = Params(roi=parse_roi(roi), fps_hz=fps, mm_per_px=mm_per_px)
     rows = read_regions(regions) if regions is not None else []
     if not inputs and not rows:
@@ -129,7 +127,7 @@ def batch(
         for r in report.results:
             if r.status is Status.ERROR:
                 text = r.error if r.input in r.error else f"{r.input}: {r.error}"
-                typer.echo(f"error: {text}", err=True)
+                typer.echo(f"error: {option_words(text)}", err=True)  # `fps_hz` -> `--fps`
     if not quiet or errors:
         fps_done = report.frames / report.elapsed_s if report.elapsed_s > 0 else 0.0
         typer.echo(

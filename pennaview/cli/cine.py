@@ -48,7 +48,8 @@ def cine(
 
     Every frame is measured with one fascicle direction: --rise, else the first frame's,
     checked against all frames' own evidence (measured again the other way when most frames
-    lean against it); rise_source says loop or given. A single-frame jump faster than a muscle
+    lean against it); rise_source says loop or given (both empty when no frame was measured,
+    so no direction was decided). A single-frame jump faster than a muscle
     moves is refused (the tracked value stays, the raw one is in *_raw_*, with a warning).
 
     \f
@@ -64,6 +65,7 @@ def cine(
     overlay_video
         ``--overlay-video``.
     """
+    from pennaview.cine.direction import UNDECIDED
     from pennaview.cine.run import write_cine_csv
     from pennaview.cine.stream import Parallel
     from pennaview.io.tables import table_format
@@ -76,8 +78,8 @@ def cine(
         raise typer.BadParameter(f"must be processes or threads, got {parallel!r}", param_hint="'--parallel'")
     figure_name(plot)
     video_name(overlay_video)
-    fmt = table_format(out, option="--out") if out is not None else "csv"
     writable(out, "--out")
+    fmt = table_format(out, option="--out") if out is not None else "csv"
     params = {"input": str(input), "roi": roi, "fps": fps, "mm_per_px": mm_per_px, "rise": given_rise,
               "track": track}
 
@@ -109,8 +111,9 @@ def cine(
                 parallel=parallel, track=track, rise=given_rise, progress=progress,
                 on_stop=stopped,
             )
-        if not quiet and done.direction is not None:
-            typer.echo(done.direction.describe(), err=True)
+        direction = done.direction.describe() if done.direction is not None else UNDECIDED
+        if not quiet:
+            typer.echo(direction, err=True)
         for w in done.warnings:  # warnings always reach stderr; --quiet silences progress only
             typer.echo(f"warning: {w}", err=True)
         if out is not None:
@@ -124,7 +127,7 @@ def cine(
         if plot is not None:
             from pennaview.plot.cine import plot_cine
 
-            title = str(input.name) + (f"\n{done.direction.describe()}" if done.direction is not None else "")
+            title = f"{input.name}\n{direction}"
             plot_cine(done.series, done.tracked, plot, title=title)
         if overlay_video is not None:
             from pennaview.plot.video import tracked_values, write_overlay_video

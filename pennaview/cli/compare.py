@@ -80,8 +80,8 @@ def compare(
     figure_name(plot)
     from pennaview.io.tables import table_format
 
-    table_format(out, option="--out")  # a bad name fails now, not after measuring every frame
     writable(out, "--out")
+    table_format(out, option="--out")  # a bad name fails now, not after measuring every frame
     video_name(overlay_video)
     given_rise = parse_rise(rise)
     if fit_fext and not fit:

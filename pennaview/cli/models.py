@@ -238,8 +238,8 @@ def simulate(
     from pennaview.io.tables import table_format, write_table
 
     if out is not None:
-        table_format(out, option="--out")  # a bad name fails now, not after the run
         writable(out, "--out")
+        table_format(out, option="--out")  # a bad name fails now, not after the run
     law = _bz_law(bz_law)
     if from_image is None:
         given = [o for o, v in (("--roi", roi), ("--frame", frame), ("--mm-per-px", mm_per_px)) if v]

@@ -53,7 +53,10 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", **kwargs):
             os.fsync(f.fileno())
         # mkstemp creates 0600 files; give the result the permissions a plain open() would
         os.chmod(tmp, 0o666 & ~_UMASK)
-        os.replace(tmp, path)
+        try:
+            os.replace(tmp, path)
+        except OSError as exc:  # named as the file asked for (a folder in the way, ...)
+            raise OSError(exc.errno, exc.strerror, str(path)) from None
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)

@@ -30,6 +30,12 @@ from pennaview.io.reader import check_file, load_image, sniff_file
 from pennaview.io.sniff import Format
 from pennaview.types import Image
 
+# FFmpeg's own log lines (``[mjpeg @ 0x...] dqt: invalid len 67`` on a truncated video) would reach
+# stderr beside the reader's own warning. OpenCV reads this variable once, when its FFmpeg backend
+# opens the process's first video, so it is set here, before any capture; a value the user set
+# (to debug a codec) is kept. -8 is FFmpeg's AV_LOG_QUIET.
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+
 __all__ = [
     "array_frames",
     "FrameSourceKind",
@@ -367,7 +373,7 @@ def open_frames(path: str | os.PathLike, *, fps_hz: float | None = None) -> Fram
     Raises
     ------
     ImageReadError, UnsupportedFormatError
-        Unreadable input or not a cine source.
+        Unreadable input or not a cine source (a single image, a one-frame DICOM among them).
     TimingError
         Neither the source nor ``fps_hz`` gives the frame times.
     ValueError
@@ -404,14 +410,18 @@ def open_frames(path: str | os.PathLike, *, fps_hz: float | None = None) -> Fram
     if fmt is Format.TIFF:
         return _open_tiff(p, fps_hz)
     if fmt in (Format.PNG, Format.JPEG, Format.BMP, Format.NIFTI):
-        raise UnsupportedFormatError(
-            f"{p} is a single {fmt.value} image, not a cine loop; measure it with "
-            "`pennaview angle`, or give a video, a multi-frame DICOM, a TIFF stack or a folder "
-            "of frames"
-        )
+        raise _single_image(p, fmt)
     raise UnsupportedFormatError(
         f"{p} holds {fmt.value} data, not a cine loop; give a video (MP4, AVI), a multi-frame "
         "DICOM, a multi-page TIFF or a folder of frames"
+    )
+
+
+def _single_image(p: Path, fmt: Format) -> UnsupportedFormatError:
+    return UnsupportedFormatError(
+        f"{p} is a single {fmt.value} image, not a cine loop; measure it with "
+        "`pennaview angle`, or give a video, a multi-frame DICOM, a TIFF stack or a folder "
+        "of frames"
     )
 
 
@@ -481,18 +491,20 @@ def _open_video(p: Path, fps_hz: float | None) -> FrameSource:
 def _open_dicom(p: Path, fps_hz: float | None) -> FrameSource:
     header = _dicom.read_header(p, source=str(p))
     n = _dicom.frame_count(header)
+    if n == 1:  # a still, as a PNG is (`pennaview angle` measures it)
+        raise _single_image(p, Format.DICOM)
     times = _dicom.dicom_frame_times_s(header, n)
     rate = _dicom.dicom_frame_rate_hz(header)
     timing = TimingSource.SOURCE
     warns: tuple[str, ...] = ()
-    if times is not None and n > 1:
+    if times is not None:
         span = times[-1] - times[0]
         warns = _fps_ignored("the DICOM", rate or ((n - 1) / span if span > 0 else None), fps_hz)
-    if times is None:
-        if fps_hz is None and n > 1:
+    else:
+        if fps_hz is None:
             raise _need_fps(p, "this DICOM (no FrameTime, FrameTimeVector or CineRate)")
-        timing = TimingSource.FPS if fps_hz else TimingSource.SOURCE
-        times = [round(i / fps_hz, 9) for i in range(n)] if fps_hz else [0.0]
+        timing = TimingSource.FPS
+        times = [round(i / fps_hz, 9) for i in range(n)]
         rate = fps_hz
     scale = _dicom.dicom_scale(header)
     return FrameSource(

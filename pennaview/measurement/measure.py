@@ -33,11 +33,10 @@ _DEFAULT = MeasureParams()
 
 
 def _default_roi(pixels: np.ndarray) -> Roi:
-    if min(pixels.shape) < 2:
-        # no field to find (the finder refuses such arrays): the whole image, so that
-        # ``Roi.validate`` reports it as empty or too small like any other region
-        return Roi.full(pixels.shape)
-    return find_ultrasound_field(pixels)
+    # no field to find in a sliver (the finder refuses such arrays): the whole image, which
+    # ``Roi.validate`` reports as too small, naming the image (no region was given)
+    found = Roi.full(pixels.shape) if min(pixels.shape) < 2 else find_ultrasound_field(pixels)
+    return found.validate(pixels.shape, automatic=True)
 
 
 def _as_rise(rise) -> Rise | None:
@@ -150,7 +149,7 @@ def measure(
     given = _as_rise(rise)
     if rise_source not in ("given", "loop"):
         raise ArgumentError(f"`rise_source` must be 'given' or 'loop', got {rise_source!r}")
-    region = (roi if roi is not None else _default_roi(arr)).validate(arr.shape)
+    region = roi.validate(arr.shape) if roi is not None else _default_roi(arr)
     crop = arr[region.slices]
     if crop.dtype != np.float32:
         crop = crop.astype(np.float32)
