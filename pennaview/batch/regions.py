@@ -21,7 +21,6 @@ Examples
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 from collections.abc import Iterable, Mapping
@@ -29,6 +28,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from pennaview.batch.jobs import Params
+from pennaview.io.tables import read_csv_lines
 from pennaview.types import Roi
 
 __all__ = ["Region", "read_regions", "params_for"]
@@ -86,16 +86,15 @@ def read_regions(csv_path: str | os.PathLike) -> list[Region]:
     ('sub/a.png', 0.08)
     """
     p = Path(csv_path)
-    try:
-        with open(p, newline="", encoding="utf-8-sig") as f:
-            reader = csv.DictReader(f)
-            rows = list(reader)
-            header = [name for name in (reader.fieldnames or []) if name]
-    except OSError as exc:
-        raise ValueError(f"`--regions`: cannot read {p}: {exc.strerror or exc}") from None
-    except (UnicodeDecodeError, csv.Error):
-        raise ValueError(f"`--regions`: {p} is not a CSV text file (a header line path,roi then one "
-                         "line per input)") from None
+    lines = read_csv_lines(p, where=f"`--regions` {p}", expect="a header line path,roi then one line per input")
+    names = [c.strip() for c in lines[0][1]] if lines else []
+    header = [name for name in names if name]
+    rows = []
+    for line, cells in lines[1:]:
+        row = dict(zip(names, cells))
+        if len(cells) > len(names):
+            row[None] = cells[len(names):]  # as csv.DictReader keeps the cells beyond the header
+        rows.append((line, row))
     if not rows:
         raise ValueError(f"`--regions`: {p} holds no rows (a header line path,roi then one line per input)")
     missing = [c for c in ("path", "roi") if c not in header]
@@ -103,7 +102,7 @@ def read_regions(csv_path: str | os.PathLike) -> list[Region]:
         raise ValueError(f"`--regions`: {p} lacks the column{'s' * (len(missing) > 1)} {', '.join(missing)} "
                          f"(it has {', '.join(header)})")
     out = []
-    for line, row in enumerate(rows, start=2):
+    for line, row in rows:
         where = f"`--regions` {p.name} line {line}"
         text = (row.get("path") or "").strip()
         if not text:

@@ -45,7 +45,7 @@ from pennaview.errors import ArgumentError, UnsupportedFormatError
 from pennaview.io.atomic import atomic_write, atomic_write_bytes
 
 __all__ = ["TABLE_FORMATS", "TEXT_COLUMNS", "table_format", "write_table", "read_table", "convert_csv",
-           "typed_cell", "read_series_csv"]
+           "typed_cell", "read_csv_lines", "read_series_csv"]
 
 #: File-name endings -> format.
 TABLE_FORMATS = {".csv": "csv", ".xlsx": "xlsx", ".json": "json"}
@@ -317,6 +317,46 @@ def read_table(path: str | os.PathLike) -> tuple[list[str], list]:
         raise ValueError(f"{path}: cannot read it as {what} ({exc})") from None
 
 
+def read_csv_lines(path: str | os.PathLike, *, where: str, expect: str) -> list[tuple[int, list[str]]]:
+    """The non-blank lines of a CSV text file, with their line numbers (1-based).
+
+    Parameters
+    ----------
+    path : path-like
+    where : str
+        How the messages name the file (the option and the path, as the user typed them).
+    expect : str
+        What the file should hold, for the message when it is not CSV text.
+
+    Returns
+    -------
+    list of (int, list of str)
+        Each non-blank line's number and cells, header included.
+
+    Raises
+    ------
+    OSError
+        The file cannot be read: ``"<where>: cannot read it (...)"``.
+    UnsupportedFormatError
+        It is not CSV text (a binary file, say): ``"<where> is not a CSV text file (expected ...)"``.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "r.csv"
+    >>> _ = p.write_text('path,roi\\n\\na.png,"0,0,8,8"\\n')
+    >>> read_csv_lines(p, where="`--regions` r.csv", expect="a header line path,roi")
+    [(1, ['path', 'roi']), (3, ['a.png', '0,0,8,8'])]
+    """
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            return [(n, row) for n, row in enumerate(csv.reader(f), start=1) if "".join(row).strip()]
+    except OSError as exc:
+        raise OSError(f"{where}: cannot read it ({exc.strerror or exc})") from None
+    except (UnicodeDecodeError, csv.Error):
+        raise UnsupportedFormatError(f"{where} is not a CSV text file (expected {expect})") from None
+
+
 def read_series_csv(path: str | os.PathLike, values: Sequence[str], *, option: str,
                     until_s: float | None = None):
     """A two-column input series ``time_s,<value>`` (``simulate --x-csv`` and the like), checked.
@@ -367,15 +407,7 @@ def read_series_csv(path: str | os.PathLike, values: Sequence[str], *, option: s
 
     where = f"`{option}` {os.fspath(path)}"
     want = f"time_s,{values[0]}" + "".join(f" (or time_s,{v})" for v in values[1:])
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as f:
-            lines = [(n, row) for n, row in enumerate(csv.reader(f), start=1)
-                     if "".join(row).strip()]
-    except OSError as exc:
-        raise OSError(f"{where}: cannot read it ({exc.strerror or exc})") from None
-    except (UnicodeDecodeError, csv.Error):
-        raise UnsupportedFormatError(f"{where} is not a CSV text file (expected the header line {want}, "
-                                     "then one line of values per time)") from None
+    lines = read_csv_lines(path, where=where, expect=f"the header line {want}, then one line of values per time")
     if not lines:
         raise ArgumentError(f"{where} is empty (expected the header line {want}, then one line per time)")
     head = [c.strip() for c in lines[0][1]]
