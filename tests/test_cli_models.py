@@ -250,3 +250,26 @@ def test_impossible_results_carry_a_warning(args, needle):
     assert res.exit_code == 0, res.stderr
     assert any(w.startswith(needle) for w in json.loads(res.stdout)["warnings"])
     assert f"warning: {needle}" in res.stderr
+
+
+@pytest.mark.parametrize("problem, extra, option", [
+    ("1", ["--p", "30"], "--p"),
+    ("1", ["--excitation", "0.2"], "--excitation"),
+    ("2", ["--fext", "5"], "--fext"),
+])
+def test_an_input_that_the_problem_finds_is_refused(tmp_path, problem, extra, option):
+    """Problem 1 finds P (thelen: the excitation) and problem 2 finds F_ext from the motion: a value
+    given for it would be dropped without a word."""
+    xcsv = tmp_path / "x.csv"
+    xcsv.write_text("time_s,x_m\n0,0\n1,0.04\n")
+    model = "thelen" if option == "--excitation" else "ww-uni"
+    res = runner.invoke(app, ["simulate", model, "--problem", problem, "--x-csv", str(xcsv), *extra])
+    assert res.exit_code == 2
+    assert error_line(res).startswith(f"error: `{option}` is what problem {problem} finds")
+
+
+def test_compare_refuses_p_for_thelen(tmp_path):
+    res = runner.invoke(app, ["compare", str(tmp_path / "none.avi"), "--model", "thelen", "--p", "30",
+                              "--out", str(tmp_path / "c.csv")])
+    assert res.exit_code == 2
+    assert "--p" in error_line(res) and "thelen is driven by --excitation" in error_line(res)

@@ -36,7 +36,7 @@ def compare(
     fps: float | None = typer.Option(None, "--fps", help="Frame rate, when the source records none (frame folders)."),
     mm_per_px: float | None = typer.Option(None, "--mm-per-px", help="Pixel size in mm; default: the source's own (DICOM tags, ImageJ TIFF), else the first frame's depth ruler."),
     rise: str | None = typer.Option(None, "--rise", metavar="right|left", help=RISE_HELP),
-    p: float = typer.Option(50.0, "--p", help="Step internal force P at the start frame, N (paper: 50)."),
+    p: float | None = typer.Option(None, "--p", help="Step internal force P at the start frame, N (paper: 50; not for thelen, driven by --excitation)."),
     fext: float = typer.Option(10.0, "--fext", help="Step external force F_ext at the start frame, N (paper: 10)."),
     excitation: float | None = typer.Option(None, "--excitation", help="thelen only: step excitation (0-1) at the start frame; default 0.05."),
     from_frame: int = typer.Option(0, "--from-frame", help="Frame the model starts from (0-based)."),
@@ -102,11 +102,16 @@ def compare(
             models = "ww-uni model" if given[0] == "--estimate-force" else "ww-uni, ww-bi, bz-uni and bz-bi models"
             raise typer.BadParameter(f"is for the {models}, not thelen (compared under a given --excitation); "
                                      "leave it out or choose one of those models", param_hint=f"'{given[0]}'")
+        if p is not None:
+            raise typer.BadParameter("is a load of the paper's models; thelen is driven by --excitation",
+                                     param_hint="'--p'")
         if excitation is not None and not 0.0 <= excitation <= 1.0:
             raise typer.BadParameter(f"must lie in [0, 1], got {excitation}", param_hint="'--excitation'")
         p = 0.05 if excitation is None else excitation  # the coupling hands it on as the drive
     elif excitation is not None:
         raise typer.BadParameter("is an input of the thelen model only; use --p", param_hint="'--excitation'")
+    elif p is None:
+        p = 50.0
     rois = list(roi or [])
     if n_parts == 2 and len(rois) != 2:
         raise typer.BadParameter(f"the {kind.value} model needs two regions, one per part: "

@@ -245,6 +245,15 @@ def simulate(
                                     (("--excitation", excitation), ("--excitation-csv", excitation_csv))):
         if a is not None and b is not None:
             raise ModelParameterError(f"give `{step}` or `{series}`, not both (a step or a series)")
+    # what a problem finds is not an input of it (problem 1 finds P, or thelen's excitation;
+    # problem 2 finds F_ext)
+    found = {1: (("--p", p), ("--p-csv", p_csv), ("--excitation", excitation), ("--excitation-csv", excitation_csv)),
+             2: (("--fext", fext), ("--fext-csv", fext_csv))}.get(problem, ())
+    given = [o for o, v in found if v is not None]
+    if given:
+        what = "the internal force P (or thelen's excitation)" if problem == 1 else "the external force F_ext"
+        raise ModelParameterError(f"`{given[0]}` is what problem {problem} finds ({what}, from --x-csv); "
+                                  f"leave it out, or choose another --problem")
     if fext is None:
         fext = 10.0
     if kind is ModelKind.THELEN and (p is not None or p_csv is not None):
