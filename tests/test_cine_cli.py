@@ -247,8 +247,9 @@ def test_a_loop_where_no_frame_is_measured_decides_no_direction(tmp_path, n_fram
     rows = _rows(out)
     assert len(rows) == n_frames and all(r["fascicle_angle_deg"] == "" for r in rows)
     assert {(r["fascicles_rise"], r["rise_source"]) for r in rows} == {("", "")}
-    given = _rows(_run([blank, "--fps", "30", "--rise", "left", "--workers", "1", "--quiet"]).stdout)
-    assert {(r["fascicles_rise"], r["rise_source"]) for r in given} == {("left", "given")}
+    given = _run([blank, "--fps", "30", "--rise", "left", "--workers", "1"])
+    assert {(r["fascicles_rise"], r["rise_source"]) for r in _rows(given.stdout)} == {("left", "given")}
+    assert "given (--rise) (no frame was measured)" in given.stderr
 
 
 def test_a_single_frame_dicom_is_not_a_loop(tmp_path, loop):
@@ -259,3 +260,16 @@ def test_a_single_frame_dicom_is_not_a_loop(tmp_path, loop):
     lines = res.stderr.strip().splitlines()
     assert lines == [f"error: {one} is a single DICOM image, not a cine loop; measure it with `pennaview angle`, "
                      "or give a video, a multi-frame DICOM, a TIFF stack or a folder of frames"]
+
+
+def test_a_single_page_tiff_is_not_a_loop(tmp_path, loop):
+    import tifffile
+
+    frames, _ = loop
+    one = tmp_path / "one.tif"
+    tifffile.imwrite(one, frames[0])
+    res = runner.invoke(app, ["cine", str(one), "--fps", "30"])
+    assert res.exit_code == 2
+    assert res.stderr.strip().splitlines() == [
+        f"error: {one} is a single TIFF image, not a cine loop; measure it with `pennaview angle`, "
+        "or give a video, a multi-frame DICOM, a TIFF stack or a folder of frames"]

@@ -182,7 +182,8 @@ def _csv(tmp_path, name, text):
     ("--p-csv", "time_s,x_m\n0,0.038\n1,0.0395\n", "expected the columns time_s,p_n, got time_s,x_m"),
     ("--x-csv", "foo,bar\n0,1\n1,2\n", "expected the columns time_s,x_m, got foo,bar"),
     ("--x-csv", "0,0.038\n1,0.0395\n", "got no header line (the first line is 0,0.038)"),
-    ("--x-csv", "time_s,x_m\n0,0.038,1\n1,0.0395\n", "line 2: expected 2 values time_s,x_m, got 3"),
+    ("--x-csv", "time_s,x_m\n0,0.038,1\n1,0.0395\n", "line 2: expected 2 values (time_s,x_m), got 3"),
+    ("--x-csv", 'time_s,x_m\n0,"0.038\n"\n1,abc\n', "line 4: 'abc' is not a number"),  # a quoted cell spans lines
     # the actual problem, with its line
     ("--x-csv", "time_s,x_m\n0,abc\n1,0.04\n", "line 2: 'abc' is not a number"),
     ("--x-csv", "time_s,x_m\n0,0.038\n1,0.04\n0.5,0.039\n", "line 4: time 0.5 s does not come after"),
@@ -215,6 +216,25 @@ def test_csv_inputs_accept_the_documented_headers_and_the_tools_own_columns(tmp_
         assert round(json.loads(res.stdout)["final"]["x0_m"], 5) == 0.038
     p = _csv(tmp_path, "p.csv", "time_s,p_n\n-0.1,50\n2,50\n")  # beyond the run at both ends
     assert runner.invoke(app, ["simulate", "ww-uni", "--p-csv", p]).exit_code == 0
+    # a two-column file may name its value generically, as the docs once wrote it
+    p = _csv(tmp_path, "v.csv", "time_s,value\n0,50\n1,50\n")
+    assert runner.invoke(app, ["simulate", "ww-uni", "--p-csv", p]).exit_code == 0
+
+
+def test_a_trajectory_that_simulate_wrote_drives_the_inverse_problems(tmp_path):
+    """`simulate --out` writes every column: its time_s and x_m (or f_ext_n, excitation) are taken
+    by name, and problem 1 finds the 50 N back from the paper case's motion."""
+    traj = tmp_path / "traj.csv"
+    assert runner.invoke(app, ["simulate", "ww-uni", "--out", str(traj)]).exit_code == 0
+    res = runner.invoke(app, ["simulate", "ww-uni", "--problem", "1", "--x-csv", str(traj), "--json"])
+    assert res.exit_code == 0, res.stderr
+    assert json.loads(res.stdout)["final"]["p_n"] == pytest.approx(50.0, abs=0.05)
+    res = runner.invoke(app, ["simulate", "ww-uni", "--fext-csv", str(traj), "--json"])
+    assert res.exit_code == 0, res.stderr
+    tt = tmp_path / "thelen.csv"
+    assert runner.invoke(app, ["simulate", "thelen", "--excitation", "0.3", "--out", str(tt)]).exit_code == 0
+    res = runner.invoke(app, ["simulate", "thelen", "--excitation-csv", str(tt), "--json"])
+    assert res.exit_code == 0, res.stderr
 
 
 @pytest.mark.parametrize("args,needle", [

@@ -8,6 +8,7 @@ import csv
 import json
 import os
 import re
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -20,6 +21,8 @@ from pennaview.cli import app
 from pennaview.phantom import make_phantom, phantom_frames
 from writers import error_line, sigterm_once_rows, to_u8, write_avi, write_dicom, write_tiff_stack
 
+# the repository's own sample, wherever the tests run from
+SAMPLE = str(Path(__file__).resolve().parents[1] / "sample_images" / "phantom_right_20deg.png")
 runner = CliRunner()
 
 
@@ -174,7 +177,7 @@ def test_angle_says_which_frame_of_a_multi_frame_file(tmp_path):
 
 
 def test_angle_human_output_has_4_significant_digits():
-    out = _ok("angle", "sample_images/phantom_right_20deg.png", "--mm-per-px", "0.1").stdout
+    out = _ok("angle", SAMPLE, "--mm-per-px", "0.1").stdout
     line = next(ln for ln in out.splitlines() if ln.startswith("thickness"))
     px, mm = re.findall(r"([\d.]+) (?:px|mm)", line)
     assert len(px.replace(".", "")) <= 4 and len(mm.replace(".", "")) <= 4
@@ -192,8 +195,8 @@ def test_version_and_short_help():
 @pytest.mark.parametrize("args, typed, leaked", [
     (["simulate", "ww-uni", "--t-end", "-1"], "`--t-end`", "t_end_s"),
     (["simulate", "ww-uni", "--n-samples", "1"], "`--n-samples`", "n_samples"),
-    (["angle", "sample_images/phantom_right_20deg.png", "--slice", "2"], "`--slice`", "slice_index"),
-    (["angle", "sample_images/phantom_right_20deg.png", "--roi", "1,2"], "`--roi`", "`roi`"),
+    (["angle", SAMPLE, "--slice", "2"], "`--slice`", "slice_index"),
+    (["angle", SAMPLE, "--roi", "1,2"], "`--roi`", "`roi`"),
 ])
 def test_messages_name_the_options_as_typed(args, typed, leaked):
     line = error_line(runner.invoke(app, args))
@@ -279,3 +282,11 @@ def test_batch_makes_its_out_dir_but_not_its_parents(tmp_path, still):
     assert not (tmp_path / "a").exists()
     _ok("batch", still, "--out-dir", tmp_path / "out", "-q")
     assert (tmp_path / "out" / "summary.csv").is_file()
+
+
+def test_outputs_without_a_folder_part_go_to_the_current_folder(tmp_path, monkeypatch):
+    """`--out x.csv`: the folder is the current one, which exists (writable()'s `Path(".")` case)."""
+    monkeypatch.chdir(tmp_path)
+    assert runner.invoke(app, ["simulate", "ww-uni", "--out", "x.csv"]).exit_code == 0
+    assert runner.invoke(app, ["angle", SAMPLE, "--overlay", "ov.png"]).exit_code == 0
+    assert (tmp_path / "x.csv").stat().st_size > 0 and (tmp_path / "ov.png").stat().st_size > 0

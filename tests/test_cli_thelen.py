@@ -13,7 +13,9 @@ from typer.testing import CliRunner
 
 from pennaview.cli import app
 from pennaview.phantom import make_phantom, phantom_frames
-from writers import to_u8, write_tiff_stack
+from writers import error_line, to_u8, write_tiff_stack
+
+runner = CliRunner()
 
 
 def _invoke(*args):
@@ -74,3 +76,13 @@ def test_thelen_from_an_image_and_compared_with_a_loop(tmp_path):
     assert c["pennation_mae_deg"] is not None and c["pennation_mae_deg"] < 20
     res = _invoke("compare", loop, "--model", "thelen", "--fit", "--out", tmp_path / "c.csv")
     assert res.exit_code == 2 and "thelen" in res.stderr
+
+
+@pytest.mark.parametrize("fext", ["0", "-5"])
+def test_a_thelen_muscle_with_no_load_to_hold_it_is_one_error_line(fext):
+    """With F_ext <= 0 the tendon goes slack and the fibre shortens off its force-length curve,
+    where no velocity follows: one error line, exit status 2, not a ZeroDivisionError."""
+    res = runner.invoke(app, ["simulate", "thelen", "--fext", fext])
+    assert res.exit_code == 2
+    line = error_line(res)
+    assert line.startswith("error: the integration produced non-finite values") and "thelen" in line

@@ -148,3 +148,15 @@ def test_thelen_tendon_strain_beyond_fmax_tendon_strain_is_warned():
     assert tendon_strain_warnings(t, np.array([0.2, 0.2 * 1.0399]), 0.2, 0.04) == ()
     (over,) = tendon_strain_warnings(t, np.array([0.2, 0.2 * 1.0401]), 0.2, 0.04)
     assert over.startswith("tendon strain reaches 0.0401 (from t = 1 s)")
+
+
+@pytest.mark.parametrize("f_ext_n", [10.0, 20.0, 30.0])
+def test_the_transient_after_a_step_is_not_a_negative_stiffness(f_ext_n):
+    """Right after a step load the fibre lengthens by microns for up to 5 ms before it shortens:
+    a dense output grid samples that transient, and the muscle still holds its load."""
+    from pennaview.models import UnipennateWW, simulate
+
+    r = simulate(UnipennateWW.table1(), f_ext_n=f_ext_n, n_samples=20001)
+    assert float(np.min(r.stiffness_n_per_m[0][1:])) < 0 or f_ext_n == 10.0  # the transient is there
+    assert r.final["stiffness_n_per_m"] > 0
+    assert not [w for w in r.warnings if w.startswith("stiffness")]

@@ -146,8 +146,9 @@ class LoopDirection:
             return UNDECIDED
         how = "given (--rise)" if self.source == "given" else (
             "decided from all frames, after a second pass" if self.revised else "decided from all frames")
-        return (f"fascicles rise to the {self.rise} in every frame, {how} "
-                f"({self.frames_agree} of {self.frames_measured} measured frames lean that way)")
+        count = (f" ({self.frames_agree} of {self.frames_measured} measured frames lean that way)"
+                 if self.frames_measured else " (no frame was measured)")
+        return f"fascicles rise to the {self.rise} in every frame, {how}{count}"
 
     @property
     def warnings(self) -> tuple[str, ...]:

@@ -12,7 +12,7 @@ import typer
 
 from pennaview.types import Roi
 
-__all__ = ["parse_roi", "parse_rise", "RISE_HELP", "positive", "figure_name", "overlay_name", "video_name", "writable", "echo_json", "fmt",
+__all__ = ["parse_roi", "parse_rise", "RISE_HELP", "positive", "figure_name", "table_name", "overlay_name", "video_name", "writable", "echo_json", "fmt",
            "sig", "clock", "scale_words"]
 
 
@@ -200,6 +200,22 @@ def figure_name(path, option: str = "--plot"):
             raise typer.BadParameter(str(exc), param_hint=f"'{option}'") from None
         writable(path, option)
     return path
+
+
+def table_name(path, option: str = "--out") -> str | None:
+    """Check a results table's name before any work, as :func:`figure_name` checks a figure's.
+
+    Returns the table's format (``"csv"``, ``"xlsx"`` or ``"json"``:
+    :func:`pennaview.io.tables.table_format`, whose ``UnsupportedFormatError`` an unknown ending
+    raises), or None without a ``path``; ``OSError`` when it cannot be written there
+    (:func:`writable`).
+    """
+    if path is None:
+        return None
+    from pennaview.io.tables import table_format
+
+    writable(path, option)
+    return table_format(path, option=option)
 
 
 def overlay_name(path, option: str = "--overlay"):

@@ -17,7 +17,7 @@ from pathlib import Path
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import RISE_HELP, figure_name, parse_rise, parse_roi, positive, video_name, writable
+from pennaview.cli._common import RISE_HELP, figure_name, parse_rise, parse_roi, positive, table_name, video_name
 from pennaview.cli._progress import ProgressLine
 
 __all__ = ["cine"]
@@ -68,7 +68,6 @@ def cine(
     from pennaview.cine.direction import UNDECIDED
     from pennaview.cine.run import write_cine_csv
     from pennaview.cine.stream import Parallel
-    from pennaview.io.tables import table_format
 
     positive(fps, "--fps")
     positive(mm_per_px, "--mm-per-px")
@@ -78,8 +77,7 @@ def cine(
         raise typer.BadParameter(f"must be processes or threads, got {parallel!r}", param_hint="'--parallel'")
     figure_name(plot)
     video_name(overlay_video)
-    writable(out, "--out")
-    fmt = table_format(out, option="--out") if out is not None else "csv"
+    fmt = table_name(out) or "csv"
     params = {"input": str(input), "roi": roi, "fps": fps, "mm_per_px": mm_per_px, "rise": given_rise,
               "track": track}
 

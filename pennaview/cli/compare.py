@@ -9,8 +9,8 @@ import numpy as np
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import (RISE_HELP, echo_json, figure_name, parse_rise, positive, scale_words, sig, video_name,
-                                   writable)
+from pennaview.cli._common import (RISE_HELP, echo_json, figure_name, parse_rise, positive, scale_words, sig, table_name,
+                                   video_name)
 from pennaview.cli._progress import ProgressLine
 
 __all__ = ["compare", "CSV_COLUMNS", "RIGHT_PART_COLUMNS"]
@@ -78,10 +78,7 @@ def compare(
     positive(fps, "--fps")
     positive(mm_per_px, "--mm-per-px")
     figure_name(plot)
-    from pennaview.io.tables import table_format
-
-    writable(out, "--out")
-    table_format(out, option="--out")  # a bad name fails now, not after measuring every frame
+    table_name(out)  # a bad name fails now, not after measuring every frame
     video_name(overlay_video)
     given_rise = parse_rise(rise)
     if fit_fext and not fit:

@@ -10,7 +10,7 @@ import numpy as np
 import typer
 
 from pennaview.cli import app
-from pennaview.cli._common import figure_name, scale_words, sig, writable
+from pennaview.cli._common import figure_name, scale_words, sig, table_name
 from pennaview.errors import ModelParameterError
 
 __all__ = ["table2", "simulate", "initial_from_image", "result_rows", "SERIES_COLUMNS"]
@@ -224,11 +224,10 @@ def simulate(
     if problem not in (1, 2, 3):
         raise ModelParameterError(f"`--problem` must be 1, 2 or 3, got {problem}")
     figure_name(plot)
-    from pennaview.io.tables import table_format, write_table
+    from pennaview.io.tables import write_table
 
     if out is not None:
-        writable(out, "--out")
-        table_format(out, option="--out")  # a bad name fails now, not after the run
+        table_name(out)  # a bad name fails now, not after the run
     law = _bz_law(bz_law)
     if from_image is None:
         given = [o for o, v in (("--roi", roi), ("--frame", frame), ("--mm-per-px", mm_per_px)) if v]
@@ -247,11 +246,13 @@ def simulate(
             raise ModelParameterError(f"give `{step}` or `{series}`, not both (a step or a series)")
     # what a problem finds is not an input of it (problem 1 finds P, or thelen's excitation;
     # problem 2 finds F_ext)
-    found = {1: (("--p", p), ("--p-csv", p_csv), ("--excitation", excitation), ("--excitation-csv", excitation_csv)),
-             2: (("--fext", fext), ("--fext-csv", fext_csv))}.get(problem, ())
+    drive = ((("--excitation", excitation), ("--excitation-csv", excitation_csv)) if kind is ModelKind.THELEN
+             else (("--p", p), ("--p-csv", p_csv)))  # the other model's drive is refused below
+    found = {1: drive, 2: (("--fext", fext), ("--fext-csv", fext_csv))}.get(problem, ())
     given = [o for o, v in found if v is not None]
     if given:
-        what = "the internal force P (or thelen's excitation)" if problem == 1 else "the external force F_ext"
+        what = {1: "thelen's excitation" if kind is ModelKind.THELEN else "the internal force P",
+                2: "the external force F_ext"}[problem]
         raise ModelParameterError(f"`{given[0]}` is what problem {problem} finds ({what}, from --x-csv); "
                                   f"leave it out, or choose another --problem")
     if fext is None:

@@ -30,13 +30,21 @@ from pennaview.io.reader import check_file, load_image, sniff_file
 from pennaview.io.sniff import Format
 from pennaview.types import Image
 
-# FFmpeg's own log lines (``[mjpeg @ 0x...] dqt: invalid len 67`` on a truncated video) would reach
-# stderr beside the reader's own warning. OpenCV reads this variable once, when its FFmpeg backend
-# opens the process's first video, so it is set here, before any capture; a value the user set
-# (to debug a codec) is kept. -8 is FFmpeg's AV_LOG_QUIET.
-os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+
+def quiet_ffmpeg() -> None:
+    """Keep FFmpeg's own log lines off stderr (call before opening a ``cv2.VideoCapture``).
+
+    ``[mjpeg @ 0x...] dqt: invalid len 67`` on a truncated video would reach stderr beside the
+    reader's own warning. OpenCV reads ``OPENCV_FFMPEG_LOGLEVEL`` once, when its FFmpeg backend
+    opens the process's first video; a value the user set (to debug a codec) is kept. -8 is
+    FFmpeg's ``AV_LOG_QUIET``. Set at the first capture, not on import, so that importing the
+    library leaves the environment alone.
+    """
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+
 
 __all__ = [
+    "quiet_ffmpeg",
     "array_frames",
     "FrameSourceKind",
     "TimingSource",
@@ -445,6 +453,7 @@ def _fps_ignored(what: str, own_hz: float | None, fps_hz: float | None) -> tuple
 
 
 def _open_capture(p: Path) -> "cv2.VideoCapture":
+    quiet_ffmpeg()
     try:
         cap = cv2.VideoCapture(str(p))
         opened = cap.isOpened()
@@ -526,6 +535,8 @@ def _open_tiff(p: Path, fps_hz: float | None) -> FrameSource:
     tif = _tiff.open_tiff(p, source=source)
     with tif:
         n = _tiff.page_count(tif, source=source)
+        if n == 1:  # a still, as a PNG or a one-frame DICOM is
+            raise _single_image(p, Format.TIFF)
         interval = _tiff.tiff_frame_interval_s(tif)
         scale = _tiff.tiff_scale(tif)
         try:
@@ -541,8 +552,6 @@ def _open_tiff(p: Path, fps_hz: float | None) -> FrameSource:
         rate, timing = 1.0 / interval, TimingSource.SOURCE
     elif fps_hz is not None:
         rate, timing = fps_hz, TimingSource.FPS
-    elif n == 1:
-        rate, timing = None, TimingSource.SOURCE
     else:
         raise _need_fps(p, "this TIFF stack")
     return FrameSource(
@@ -553,7 +562,6 @@ def _open_tiff(p: Path, fps_hz: float | None) -> FrameSource:
         mm_per_px=None if scale is None else (scale[0] + scale[1]) / 2.0,
         mm_per_px_xy=scale,
         timing=timing,
-        times_s=[0.0] if rate is None else None,
         warnings=_fps_ignored("the TIFF stack", rate, fps_hz) if timing is TimingSource.SOURCE else (),
     )
 

@@ -350,7 +350,13 @@ def read_csv_lines(path: str | os.PathLike, *, where: str, expect: str) -> list[
     """
     try:
         with open(path, newline="", encoding="utf-8-sig") as f:
-            return [(n, row) for n, row in enumerate(csv.reader(f), start=1) if "".join(row).strip()]
+            reader, out, end = csv.reader(f), [], 0
+            for row in reader:
+                # a quoted cell may span lines: a record starts on the line after the last one's end
+                start, end = end + 1, reader.line_num
+                if "".join(row).strip():
+                    out.append((start, row))
+            return out
     except OSError as exc:
         raise OSError(f"{where}: cannot read it ({exc.strerror or exc})") from None
     except (UnicodeDecodeError, csv.Error):
@@ -359,12 +365,14 @@ def read_csv_lines(path: str | os.PathLike, *, where: str, expect: str) -> list[
 
 def read_series_csv(path: str | os.PathLike, values: Sequence[str], *, option: str,
                     until_s: float | None = None):
-    """A two-column input series ``time_s,<value>`` (``simulate --x-csv`` and the like), checked.
+    """An input series: the columns ``time_s`` and ``<value>`` of a CSV file, checked.
 
     Parameters
     ----------
     path : path-like
-        A CSV text file: the header line ``time_s,<value>``, then one line ``t,v`` per sample.
+        A CSV text file: a header line naming ``time_s`` and the value's column (any order,
+        other columns ignored, as in a trajectory ``simulate --out`` wrote; a two-column file
+        may call it ``value``), then one line per sample.
     values : sequence of str
         The accepted names of the value column (``("f_n", "f_ext_n")``); the first is the
         documented one.
@@ -386,7 +394,8 @@ def read_series_csv(path: str | os.PathLike, values: Sequence[str], *, option: s
     UnsupportedFormatError
         Not a text file.
     ArgumentError
-        A header other than ``time_s,<value>``, a line without two numbers, a non-finite
+        A header without ``time_s`` or the value's column, a line of another length or without
+        numbers in those columns, a non-finite
         value, times that do not increase, fewer than two samples, or a span that misses
         part of ``[0, until_s]``; each message names the option, the file and the line.
 
@@ -411,23 +420,28 @@ def read_series_csv(path: str | os.PathLike, values: Sequence[str], *, option: s
     if not lines:
         raise ArgumentError(f"{where} is empty (expected the header line {want}, then one line per time)")
     head = [c.strip() for c in lines[0][1]]
-    if len(head) != 2 or head[0] != "time_s" or head[1] not in values:
+    # a two-column file may name its value column generically (``time_s,value``); a wider one,
+    # such as a trajectory ``simulate --out`` wrote, gives its columns by name
+    names = [*values, "value"] if len(head) == 2 else list(values)
+    found = [c for c in names if c in head]
+    if "time_s" not in head or not found:
         got = ",".join(head)
         if all(_is_number(c) for c in head):
             got = f"no header line (the first line is {got})"
         raise ArgumentError(f"{where}: expected the columns {want}, got {got}")
+    it, iv = head.index("time_s"), head.index(found[0])
     rows = []
     for n, row in lines[1:]:
-        if len(row) != 2:
-            raise ArgumentError(f"{where} line {n}: expected 2 values {head[0]},{head[1]}, got "
+        if len(row) != len(head):
+            raise ArgumentError(f"{where} line {n}: expected {len(head)} values ({','.join(head)}), got "
                                 f"{len(row)}: {','.join(row)}")
         try:
-            t, v = (float(c) for c in row)
+            t, v = float(row[it]), float(row[iv])
         except ValueError:
-            bad = next(c for c in row if not _is_number(c))
+            bad = next(c for c in (row[it], row[iv]) if not _is_number(c))
             raise ArgumentError(f"{where} line {n}: {bad.strip()!r} is not a number") from None
         if not (math.isfinite(t) and math.isfinite(v)):
-            raise ArgumentError(f"{where} line {n}: {','.join(row)} holds a NaN or infinite value")
+            raise ArgumentError(f"{where} line {n}: {row[it]},{row[iv]} holds a NaN or infinite value")
         if rows and t <= rows[-1][0]:
             raise ArgumentError(f"{where} line {n}: time {t:g} s does not come after the previous "
                                 f"line's {rows[-1][0]:g} s (times must increase)")

@@ -48,7 +48,8 @@ from pennaview.types import Roi
 __all__ = [
     "Working", "Bands", "Pair", "Direction", "Orientation", "Derived", "Confidence", "QUALITY_FEATURES",
     "working_region", "find_bands", "first_orientation", "aponeurosis_pair", "muscle_window",
-    "fascicle_direction", "fascicle_orientation", "derived_values", "confidence", "direction_evidence",
+    "fascicle_direction", "fascicle_orientation", "derived_values", "insertion_warnings", "confidence",
+    "direction_evidence",
 ]
 
 

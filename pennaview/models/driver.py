@@ -384,6 +384,7 @@ def integrate(setup: Setup, t_eval: np.ndarray, *, rtol: float = 1e-7, atol: flo
         status = setup.events[k].status
         message = f"stopped at t = {float(te):.6g} s: {setup.events[k].message}"
     if not np.all(np.isfinite(y)):
-        raise IntegratorError("the integration produced non-finite values; tighten the "
-                              "tolerances, shorten the run or lower the loads")
+        raise IntegratorError("the integration produced non-finite values (the model left the range its "
+                              "equations hold in: a load too large, or for thelen too small to keep the "
+                              "tendon taut); change the loads, shorten the run or tighten the tolerances")
     return Integration(t, y, status, message, int(sol.nfev))

@@ -213,8 +213,9 @@ def sign_warnings(t_s, p_n, x0_m, stiffness_n_per_m) -> tuple[str, ...]:
     ``P`` is the contractile element's force, which only pulls. The stiffness
     ``F_ext / (x0 cos(alpha_p))`` is negative when the muscle's shortening ``x0`` and ``F_ext``
     have opposite signs: the muscle does not hold the load (an ``F_ext`` beyond what ``P``
-    holds stretches it, a negative ``F_ext`` pushes it). Samples with ``|x0| <=``
-    :data:`REST_X0_M` (the start, at rest) are not judged.
+    holds stretches it, a negative ``F_ext`` pushes it). It is judged at the end of the run
+    (a step load lengthens the fibre by microns for a few ms before it shortens), and not at
+    all when ``|x0| <=`` :data:`REST_X0_M` there (at rest).
 
     Parameters
     ----------
@@ -249,13 +250,16 @@ def sign_warnings(t_s, p_n, x0_m, stiffness_n_per_m) -> tuple[str, ...]:
             j = int(np.flatnonzero(p < 0)[0])
             found.append(f"internal force P{which} is negative from t = {t[j]:.4g} s ({p[j]:.4g} N): P is "
                          "the contractile element's force, which only pulls (P >= 0); give a P of 0 or more")
-        neg = np.flatnonzero((k[i] < 0) & (np.abs(x0[i]) > REST_X0_M))
-        if neg.size:
-            j = int(neg[0])
-            found.append(f"stiffness F_ext / (x0 cos(alpha_p)){which} is negative from t = {t[j]:.4g} s "
-                         f"({k[i, j]:.4g} N/m; {k[i, -1]:.4g} N/m at t = {t[-1]:.4g} s): the fibre "
-                         f"shortening x0 ({x0[i, j]:.3g} m) and F_ext have opposite signs, so the muscle "
-                         "does not hold the load (F_ext beyond what P holds, or negative)")
+        # judged where the run ends: right after a step load the fibre lengthens for a few ms (x0
+        # dips below zero by microns) before it shortens, a transient that any dense output grid
+        # samples; a muscle that does not hold its load ends with the wrong sign
+        if k[i, -1] < 0 and abs(x0[i, -1]) > REST_X0_M:
+            ok = np.flatnonzero(~(k[i] < 0))
+            j = int(ok[-1]) + 1 if ok.size else 0
+            found.append(f"stiffness F_ext / (x0 cos(alpha_p)){which} is negative from t = {t[j]:.4g} s to the "
+                         f"end ({k[i, -1]:.4g} N/m at t = {t[-1]:.4g} s): the fibre shortening x0 "
+                         f"({x0[i, -1]:.3g} m) and F_ext have opposite signs, so the muscle does not hold "
+                         "the load (F_ext beyond what P holds, or negative)")
     return tuple(found)
 
 

@@ -444,7 +444,9 @@ def _make_core(m: Thelen2003):
             else:
                 f0 = thr * flen * afl
                 b, db = ecc * (afl * flen - f0), -ecc
-            dl = k * (f0 - afl) / b + (k / b - k * (f0 - afl) / (b * b) * db) * (fm - f0)
+            # the force-length curve underflows to 0 far from l_opt (a fibre shortening with no
+            # load to hold it): no velocity follows, and the integrator reports the state it left
+            dl = (k * (f0 - afl) / b + (k / b - k * (f0 - afl) / (b * b) * db) * (fm - f0)) if b > 0.0 else math.nan
         return dl, cos_a, fse, fal, fpe, fm, lt, lt / ls
 
     def dadt(a, u):

@@ -18,7 +18,7 @@ import numpy as np
 from pennaview.io import dicom as _dicom
 from pennaview.io import tiff as _tiff
 from pennaview.io.convert import to_grey
-from pennaview.io.frames import FrameSource, FrameSourceKind
+from pennaview.io.frames import FrameSource, FrameSourceKind, quiet_ffmpeg
 from pennaview.io.reader import load_image
 
 __all__ = ["FrameReader"]
@@ -113,6 +113,7 @@ class FrameReader:
 
     def _video(self, index: int) -> np.ndarray:
         if self._cap is None:
+            quiet_ffmpeg()
             self._cap = cv2.VideoCapture(str(self.path))
             self._next = 0
         if index != self._next:
