@@ -6,13 +6,51 @@ Arrays are indexed ``(row, col)`` = ``(y, x)``.
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from pennaview.errors import RoiError
+from pennaview.errors import ArgumentError, RoiError
 
-__all__ = ["Roi", "Image"]
+__all__ = ["Roi", "Image", "check_mm_per_px"]
+
+
+def check_mm_per_px(value, name: str = "mm_per_px") -> float | None:
+    """A pixel size as given, checked: None, or a positive finite number (not a bool).
+
+    Parameters
+    ----------
+    value : float or None
+    name : str
+        The argument's name in messages.
+
+    Returns
+    -------
+    float or None
+
+    Raises
+    ------
+    ArgumentError
+        Not a number (a string, a list, a bool), or not positive and finite.
+
+    Examples
+    --------
+    >>> check_mm_per_px(np.float64(0.1)), check_mm_per_px(None)
+    (0.1, None)
+    >>> check_mm_per_px("0.1")
+    Traceback (most recent call last):
+    ...
+    pennaview.errors.ArgumentError: `mm_per_px` must be a positive number (mm per pixel), got '0.1' (str)
+    """
+    if value is None:
+        return None
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ArgumentError(f"`{name}` must be a positive number (mm per pixel), got {value!r} ({type(value).__name__})")
+    if not (math.isfinite(value) and value > 0):
+        raise ArgumentError(f"`{name}` must be a positive number, got {value!r}")
+    return float(value)
 
 
 @dataclass(frozen=True)
@@ -26,18 +64,32 @@ class Roi:
     w, h : int
         Width and height in pixels.
 
+    Raises
+    ------
+    RoiError
+        A value that is not an integer (numpy integers are stored as ``int``).
+
     Examples
     --------
     >>> Roi.parse("10,20,300,200")
     Roi(x=10, y=20, w=300, h=200)
     >>> Roi(0, 0, 50, 40).slices
     (slice(0, 40, None), slice(0, 50, None))
+    >>> Roi(np.int64(5), 0, 10, 10).as_list()
+    [5, 0, 10, 10]
     """
 
     x: int
     y: int
     w: int
     h: int
+
+    def __post_init__(self) -> None:
+        for name in ("x", "y", "w", "h"):
+            v = getattr(self, name)
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral):
+                raise RoiError(f"`roi` {name} must be an integer number of pixels, got {v!r} ({type(v).__name__})")
+            object.__setattr__(self, name, int(v))
 
     @classmethod
     def parse(cls, text: str) -> "Roi":
@@ -198,10 +250,14 @@ class Roi:
 class Image:
     """A grey-level image ready for analysis.
 
+    Built from any 2-D array of real numbers, which is converted by the readers' rule
+    (:func:`pennaview.io.convert.grey_pixels`: integers by their range, floats above 1 by their
+    maximum) and then read-only.
+
     Attributes
     ----------
     pixels : ndarray, shape (rows, cols), float32
-        Intensities scaled to 0..1.
+        Intensities scaled to 0..1 (read-only).
     mm_per_px : float or None
         Physical pixel size (isotropic, or the mean of x and y) when the source knows it.
     mm_per_px_xy : tuple of float or None
@@ -211,11 +267,19 @@ class Image:
     meta : dict
         What the reader knows besides (``format``, ``n_frames``, ...).
 
+    Raises
+    ------
+    ArgumentError
+        ``pixels`` is not a 2-D array of finite real numbers, or a pixel size is not a positive
+        number.
+
     Examples
     --------
     >>> img = Image(np.zeros((48, 64), np.float32), mm_per_px=0.1)
-    >>> img.shape, img.mm_per_px
-    ((48, 64), 0.1)
+    >>> img.shape, img.mm_per_px, img.pixels.flags.writeable
+    ((48, 64), 0.1, False)
+    >>> Image(np.array([[0, 255]], np.uint8)).pixels.tolist()
+    [[0.0, 1.0]]
     """
 
     pixels: np.ndarray
@@ -223,6 +287,19 @@ class Image:
     mm_per_px_xy: tuple[float, float] | None = None
     source: str = ""
     meta: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        from pennaview.io.convert import grey_pixels  # OpenCV only once an image is made
+
+        view = grey_pixels(self.pixels).view()  # a view of its own: the caller's array stays writeable
+        view.flags.writeable = False
+        object.__setattr__(self, "pixels", view)
+        object.__setattr__(self, "mm_per_px", check_mm_per_px(self.mm_per_px))
+        if self.mm_per_px_xy is not None:
+            xy = tuple(self.mm_per_px_xy) if np.ndim(self.mm_per_px_xy) == 1 else ()
+            if len(xy) != 2:
+                raise ArgumentError(f"`mm_per_px_xy` must be two pixel sizes (x, y), got {self.mm_per_px_xy!r}")
+            object.__setattr__(self, "mm_per_px_xy", tuple(check_mm_per_px(v, "mm_per_px_xy") for v in xy))
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -34,3 +34,9 @@ def test_short_reason_is_the_first_line_or_the_type():
     assert short_reason(OSError("  first line\nsecond line  ")) == "first line"
     assert short_reason(ValueError("x" * 500)) == "x" * 200
     assert short_reason(KeyError()) == "KeyError"
+
+
+@pytest.mark.parametrize("dtype", [np.int32, np.int64, np.uint32])
+def test_wide_integers_are_scaled_by_their_maximum(dtype):
+    # an array of Python ints (int64) holding 0..255 is an image, not 1e-17 of one
+    np.testing.assert_allclose(to_grey(np.array([[0, 51, 255]], dtype=dtype)), [[0.0, 0.2, 1.0]], atol=1e-7)

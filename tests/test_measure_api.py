@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -73,9 +75,8 @@ def test_bad_pixels_and_scale_are_named(phantom):
         np.zeros((200, 300), np.float32),
         np.ones((200, 300), np.float32),
         np.random.default_rng(0).random((200, 300)).astype(np.float32),
-        np.full((64, 64), np.nan, np.float32),
     ],
-    ids=["black", "white", "noise", "nan"],
+    ids=["black", "white", "noise"],
 )
 def test_no_structure_gives_warnings_not_errors(pixels):
     m = measure(pixels, roi=Roi.full(pixels.shape))
@@ -191,3 +192,140 @@ def test_a_prior_that_leads_to_no_pair_gives_way_to_the_still_measurement(labell
     with_prior = measure(second, prior=measure(first, segments=False), segments=False)
     assert with_prior.thickness_px == pytest.approx(still.thickness_px)
     assert not any("aponeuroses not found" in w for w in with_prior.warnings)
+
+
+def test_a_float_image_in_0_255_is_scaled_as_the_cine_path_scales_it(phantom):
+    """One rule (``io.convert.grey_pixels``) for `measure`, `Image` and a cine stack."""
+    from pennaview.io.frames import array_frames
+    from pennaview.types import Image
+
+    ref = measure(phantom.pixels)
+    big = phantom.pixels.astype(np.float64) * (255.0 / float(phantom.pixels.max()))
+    framed = array_frames(big[None])[0].image.pixels
+    for m in (measure(big), measure(Image(big))):
+        assert m.roi == ref.roi
+        assert m.fascicle_angle_rad == pytest.approx(ref.fascicle_angle_rad, abs=1e-4)
+        assert m.thickness_px == pytest.approx(ref.thickness_px, abs=0.05)
+    np.testing.assert_array_equal(Image(big).pixels, framed)
+    u8 = (phantom.pixels * 255).round().astype(np.uint8)
+    np.testing.assert_array_equal(Image(u8).pixels, array_frames(u8[None])[0].image.pixels)
+    assert measure(u8).fascicle_angle_rad == pytest.approx(ref.fascicle_angle_rad, abs=math.radians(0.2))
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_nan_or_infinite_pixels_are_refused(phantom, bad):
+    from pennaview.types import Image
+
+    px = phantom.pixels.copy()
+    px[::50, ::50] = bad
+    n = int(np.count_nonzero(~np.isfinite(px)))
+    with pytest.raises(ArgumentError, match=rf"`pixels` holds {n} NaN or infinite values; replace them"):
+        measure(px)
+    with pytest.raises(ArgumentError, match="`pixels` holds"):
+        Image(px)
+
+
+@pytest.mark.parametrize(
+    "pixels, match",
+    [
+        (None, "`pixels` must be a 2-D array, an Image or a path .*got NoneType"),
+        (123, "got int"),
+        (b"/some/image.png", "got bytes; decode a path given as bytes with os.fsdecode"),
+        (np.array([["a"] * 50] * 50), "`pixels` must hold real numbers .*strings"),
+        (np.zeros((50, 50), complex), "complex numbers; take np.abs"),
+        (np.zeros((0, 50)), "`pixels` is empty"),
+    ],
+    ids=["none", "int", "bytes", "strings", "complex", "empty"],
+)
+def test_pixels_of_the_wrong_kind_say_what_to_pass(pixels, match):
+    with pytest.raises(ArgumentError, match=match):
+        measure(pixels)
+
+
+@pytest.mark.parametrize("value", ["0.1", [0.1], (0.1, 0.2), True, -1.0, float("inf")])
+def test_mm_per_px_must_be_a_positive_number(phantom, value):
+    with pytest.raises(ArgumentError, match="`mm_per_px` must be a positive number"):
+        measure(phantom.pixels, mm_per_px=value)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"prior": "x"}, "`prior` must be a Measurement .* got str"),
+        ({"params": {}}, "`params` must be a MeasureParams, got dict; build one with pennaview.MeasureParams"),
+        ({"segments": "no"}, "`segments` must be True or False, got 'no'"),
+        ({"mm_per_px": 0.1, "scale_source": "bogus"}, "`scale_source` must be one of 'given', .* got 'bogus'"),
+    ],
+)
+def test_other_arguments_of_the_wrong_kind_are_named(phantom, kwargs, match):
+    with pytest.raises(ArgumentError, match=match):
+        measure(phantom.pixels, **kwargs)
+
+
+def test_scale_source_takes_the_documented_values(phantom):
+    assert measure(phantom.pixels, mm_per_px=0.1, scale_source="ruler").to_dict()["scale_source"] == "ruler"
+
+
+@pytest.mark.parametrize(
+    "field, value, match",
+    [
+        ("work_size_px", 0, "`work_size_px` must be a positive integer, got 0"),
+        ("work_size_px", -1, "`work_size_px` must be a positive integer"),
+        ("work_size_px", 256.0, "`work_size_px` must be a positive integer"),
+        ("apo_strips", True, "`apo_strips` must be a positive integer"),
+        ("fas_max_angle_deg", float("nan"), r"`fas_max_angle_deg` must lie in \(0, 90\), got nan"),
+        ("fas_min_angle_deg", 80.0, "`fas_min_angle_deg` must be below `fas_max_angle_deg`"),
+        ("fas_r_lo", 0.4, "`fas_r_lo` must be below `fas_r_hi`"),
+        ("fas_r_hi", 0.7, r"`fas_r_hi` must lie in \(0, 0.5\]"),
+        ("apo_sigma_x_work_px", float("inf"), "`apo_sigma_x_work_px` must be a positive number"),
+        ("apo_sigma_x_work_px", "6", "`apo_sigma_x_work_px` must be a positive number"),
+        ("pair_tau", -0.1, "`pair_tau` must be a number >= 0"),
+        ("warn_quality", 1.5, r"`warn_quality` must lie in \[0, 1\]"),
+        ("fas_lobe_frac", 1.0, r"`fas_lobe_frac` must lie in \[0, 1\)"),
+        ("fas_compensate_psf", "no", "`fas_compensate_psf` must be True or False"),
+        ("quality_typical", (0.0,) * 5 + (float("nan"),), "`quality_typical` must hold finite numbers"),
+    ],
+)
+def test_measure_params_are_checked_field_by_field(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        MeasureParams(**{field: value})
+
+
+def test_measure_params_accept_their_defaults_and_edges():
+    MeasureParams()
+    MeasureParams(pair_margin_work_px=0.0, fas_lobe_frac=0.0, fas_tie_ratio=1.0, length_min_insertion_deg=-2.0)
+
+
+@pytest.mark.parametrize("field", ["x", "y", "w", "h"])
+@pytest.mark.parametrize("value", [0.5, float("nan"), "a", True, None])
+def test_roi_fields_must_be_integers(field, value):
+    kw = {"x": 0, "y": 0, "w": 10, "h": 10, field: value}
+    with pytest.raises(RoiError, match=f"`roi` {field} must be an integer number of pixels"):
+        Roi(**kw)
+
+
+def test_roi_stores_python_ints_and_the_result_dumps_to_json(labelled_dir):
+    r = Roi(np.int64(245), np.int32(48), np.uint16(743), np.int64(640))
+    assert all(type(v) is int for v in r.as_list())
+    m = measure(str(labelled_dir / "gm-telemed" / "GM_T_1.png"), roi=r)
+    d = m.to_dict()
+    assert json.loads(json.dumps(d)) == d
+
+    def native(v):
+        return v is None or type(v) in (str, int, float, bool) or (type(v) is list and all(map(native, v)))
+
+    assert all(native(v) for v in d.values()), {k: type(v) for k, v in d.items()}
+
+
+def test_results_are_frozen_all_the_way_down(phantom):
+    m = measure(phantom.pixels, mm_per_px=0.1)
+    assert m.quality_features and not m.segments_px.flags.writeable
+    with pytest.raises(TypeError):
+        m.quality_features["x"] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        m.segments_px[0, 0] = -1.0
+    # cine workers send results between processes
+    back = pickle.loads(pickle.dumps(m))
+    assert back == m and dict(back.quality_features) == dict(m.quality_features)
+    assert not back.segments_px.flags.writeable
+    np.testing.assert_array_equal(back.segments_px, m.segments_px)

@@ -277,6 +277,7 @@ class FrameSource:
             mm_per_px=self.mm_per_px,
             mm_per_px_xy=self.mm_per_px_xy,
             source=f"{self.path}[{i}]",
+            meta={"format": "DICOM" if self.kind is FrameSourceKind.DICOM else self.kind.value},
         )
 
     # -- per kind -------------------------------------------------------------------------

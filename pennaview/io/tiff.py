@@ -152,6 +152,8 @@ def read_page(tif: tifffile.TiffFile, index: int, *, source: str) -> np.ndarray:
     if arr.ndim == 3 and arr.shape[-1] > 4 and shape[0] == arr.shape[0]:
         # A volumetric page (imagedepth > 1): keep the first plane.
         arr = arr[0]
+    if arr.dtype.kind == "f":  # samples with no value (NaN, inf) are black, as in NIfTI
+        arr = np.nan_to_num(arr, nan=0.0, posinf=0.0, neginf=0.0)
     grey = to_grey(arr, channel_order="rgb", source=source)
     if photometric == tifffile.PHOTOMETRIC.MINISWHITE:
         grey = 1.0 - grey

@@ -21,11 +21,12 @@ import numpy as np
 from pennaview.detection.fascicle import fascicle_segments, oriented_ridge
 from pennaview.detection.field import find_ultrasound_field
 from pennaview.errors import ArgumentError
+from pennaview.io.convert import grey_pixels
 from pennaview.measurement import stages as st
 from pennaview.measurement.params import MeasureParams
 from pennaview.measurement.result import Measurement, Rise
-from pennaview.measurement.scale import find_scale
-from pennaview.types import Image, Roi
+from pennaview.measurement.scale import SCALE_SOURCES, find_scale
+from pennaview.types import Image, Roi, check_mm_per_px
 
 __all__ = ["measure"]
 
@@ -48,6 +49,21 @@ def _as_rise(rise) -> Rise | None:
         raise ArgumentError(f"`rise` must be 'right' or 'left' (which way the fascicles rise on screen), got {rise!r}") from None
 
 
+def _check_kinds(prior, params, segments, rise_source, scale_source) -> None:
+    if prior is not None and not isinstance(prior, Measurement):
+        raise ArgumentError(f"`prior` must be a Measurement (the previous frame's result) or None, got {type(prior).__name__}")
+    if not isinstance(params, MeasureParams):
+        hint = "; build one with pennaview.MeasureParams(**...)" if isinstance(params, dict) else ""
+        raise ArgumentError(f"`params` must be a MeasureParams, got {type(params).__name__}{hint}")
+    if not isinstance(segments, (bool, np.bool_)):
+        raise ArgumentError(f"`segments` must be True or False, got {segments!r}")
+    if rise_source not in ("given", "loop"):
+        raise ArgumentError(f"`rise_source` must be 'given' or 'loop', got {rise_source!r}")
+    if scale_source is not None and scale_source not in SCALE_SOURCES:
+        raise ArgumentError(f"`scale_source` must be one of {', '.join(map(repr, SCALE_SOURCES))} or None, "
+                            f"got {scale_source!r}")
+
+
 def measure(
     pixels: np.ndarray | Image | str | os.PathLike,
     *,
@@ -65,7 +81,9 @@ def measure(
     Parameters
     ----------
     pixels : ndarray, shape (rows, cols), Image, or path
-        Grey levels, float 0..1 (as ``pennaview.io.convert.to_grey`` gives), an
+        Grey levels, converted as the readers and the cine path do
+        (:func:`pennaview.io.convert.grey_pixels`: float 0..1 as is, integers by their type's
+        range, floats above 1 by their maximum), an
         :class:`~pennaview.types.Image` (``pennaview.load_image``), or an image file, read
         with ``pennaview.load_image`` (its first frame); an ``Image``'s scale is used when
         ``mm_per_px`` is not given: the file's own, else the screenshot's depth ruler
@@ -94,9 +112,10 @@ def measure(
         ridge filter and a line Hough per call and nothing else reads them: pass False when
         no overlay is drawn (cine loops, batches); ``segments_px`` is then empty, shape (0, 4),
         and every other field is the same.
-    scale_source : str, optional
+    scale_source : {'given', 'dicom', 'file', 'ruler'}, optional
         Where ``mm_per_px`` came from (``pennaview.measurement.scale.find_scale`` says);
-        default: ``"given"`` for a number passed here, the file's kind for an ``Image``'s own.
+        default: ``"given"`` for a number passed here, the file's kind for an ``Image``'s own
+        (``"given"`` for an Image built by hand).
 
     Returns
     -------
@@ -110,8 +129,10 @@ def measure(
     RoiError
         ``roi`` is empty, outside the image or smaller than 8x8 pixels.
     ArgumentError
-        ``pixels`` is not a 2-D array, ``mm_per_px`` is not positive or ``rise`` is neither
-        'right' nor 'left' (a ``ValueError`` too).
+        ``pixels`` is not a 2-D array of finite real numbers (nor an Image or a path),
+        ``mm_per_px`` is not a positive number, ``rise`` is neither 'right' nor 'left', or
+        ``prior``, ``params``, ``segments``, ``rise_source`` or ``scale_source`` is not of
+        its kind (a ``ValueError`` too).
 
     Examples
     --------
@@ -123,6 +144,8 @@ def measure(
     >>> measure(ph.pixels, rise="left").rise_source
     'given'
     """
+    mm_per_px = check_mm_per_px(mm_per_px)
+    _check_kinds(prior, params, segments, rise_source, scale_source)
     if mm_per_px is not None and scale_source is None:
         scale_source = "given"
     if isinstance(pixels, (str, os.PathLike)):
@@ -134,25 +157,16 @@ def measure(
             # as `pennaview angle` finds it: the file's own scale, else the screenshot's ruler
             found = find_scale(pixels)
             mm_per_px, scale_source = found.mm_per_px, found.source
-        pixels = pixels.pixels
+        arr = pixels.pixels  # checked and converted when the Image was made
+    else:
+        arr = grey_pixels(pixels, takes="a 2-D array, an Image or a path (str or os.PathLike)")
     if isinstance(roi, str):
         roi = Roi.parse(roi)
     elif roi is not None and not isinstance(roi, Roi):
         raise TypeError(f"`roi` must be a Roi or 'x,y,w,h', got {type(roi).__name__}")
-    arr = np.asarray(pixels)
-    if arr.ndim != 2:
-        hint = (": a colour image (read it with pennaview.load_image, or convert it with pennaview.io.convert.to_grey)"
-                if arr.ndim == 3 and arr.shape[2] in (3, 4) else "")
-        raise ArgumentError(f"`pixels` must be a 2-D grey image, got an array of shape {arr.shape}{hint}")
-    if mm_per_px is not None and not (math.isfinite(mm_per_px) and mm_per_px > 0):
-        raise ArgumentError(f"`mm_per_px` must be a positive number, got {mm_per_px!r}")
     given = _as_rise(rise)
-    if rise_source not in ("given", "loop"):
-        raise ArgumentError(f"`rise_source` must be 'given' or 'loop', got {rise_source!r}")
     region = roi.validate(arr.shape) if roi is not None else _default_roi(arr)
     crop = arr[region.slices]
-    if crop.dtype != np.float32:
-        crop = crop.astype(np.float32)
     m = _measure_region(crop, region, mm_per_px, prior, given, rise_source, params, segments)
     return m if mm_per_px is None else replace(m, scale_source=scale_source)
 

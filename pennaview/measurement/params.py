@@ -2,9 +2,44 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+import numbers
+from dataclasses import dataclass, fields
 
 __all__ = ["MeasureParams"]
+
+_INF = math.inf
+# Ranges (low, high, low included, high included) of the fields that are not simply positive
+# (every int field counts or sizes something; every other float field is a positive scale).
+_UNIT = (0.0, 1.0, True, True)
+_RANGES = {
+    "apo_max_angle_deg": (0.0, 90.0, False, False),
+    "apo_angle_step_deg": (0.0, 90.0, False, False),
+    "fas_min_angle_deg": (0.0, 90.0, True, False),
+    "fas_max_angle_deg": (0.0, 90.0, False, False),
+    "fallback_angle_deg": (0.0, 90.0, False, False),
+    "length_min_insertion_deg": (-90.0, 90.0, False, False),  # below 0: never warned
+    "fas_r_lo": (0.0, 0.5, False, True),  # cycles per pixel: up to Nyquist
+    "fas_r_hi": (0.0, 0.5, False, True),
+    "fas_tie_ratio": (0.0, 1.0, False, True),
+    "fas_lobe_frac": (0.0, 1.0, True, False),
+    "pair_tau": (0.0, _INF, True, False),
+    "pair_band_weight": (0.0, _INF, True, False),
+    "pair_margin_work_px": (0.0, _INF, True, False),
+    "min_texture": (0.0, _INF, True, False),
+    **{name: _UNIT for name in ("apo_min_separation_frac", "min_thickness_frac", "apo_outer_opposite_frac",
+                                "apo_edge_reach_frac", "apo_edge_level", "pair_upper_rel_score",
+                                "prior_reach_frac", "pre_margin_frac", "pre_band_frac", "layer_min_frac",
+                                "layer_min_margin", "layer_rel_score", "fas_margin_frac",
+                                "direction_override_margin", "ambiguous_direction_ratio", "warn_quality")},
+}
+_ORDERED = (("fas_min_angle_deg", "fas_max_angle_deg"), ("fas_r_lo", "fas_r_hi"))
+
+
+def _interval(lo: float, hi: float, lo_in: bool, hi_in: bool) -> str:
+    if hi == _INF:
+        return "be a number >= 0" if lo_in else "be a positive number"
+    return f"lie in {'[' if lo_in else '('}{lo:g}, {hi:g}{']' if hi_in else ')'}"
 
 
 @dataclass(frozen=True)
@@ -130,8 +165,11 @@ class MeasureParams:
     Raises
     ------
     ValueError
-        ``quality_weights`` or ``quality_typical`` of the wrong length, or ``fas_lobe_frac``
-        outside ``[0, 1)``.
+        A field out of its range, naming it: counts and sizes must be positive integers, every
+        other number finite, fractions (``*_frac``, shares, margins, ``warn_quality``) in
+        ``[0, 1]``, angles in ``(0, 90)`` deg with ``fas_min_angle_deg < fas_max_angle_deg``,
+        ``fas_r_lo < fas_r_hi <= 0.5``; or ``quality_weights``/``quality_typical`` of the wrong
+        length.
 
     Examples
     --------
@@ -139,6 +177,14 @@ class MeasureParams:
     256
     >>> MeasureParams(work_size_px=192).work_size_px
     192
+    >>> MeasureParams(work_size_px=0)
+    Traceback (most recent call last):
+    ...
+    ValueError: `work_size_px` must be a positive integer, got 0
+    >>> MeasureParams(fas_max_angle_deg=float("nan"))
+    Traceback (most recent call last):
+    ...
+    ValueError: `fas_max_angle_deg` must lie in (0, 90), got nan
     """
 
     # working resolution: the region is resized (INTER_AREA) so its longer side is this long
@@ -266,13 +312,30 @@ class MeasureParams:
     length_min_insertion_deg: float = 3.0
 
     def __post_init__(self) -> None:
+        # every field checked here, so that a bad value is named, not found later as "aponeuroses
+        # not found": bools are bools, ints positive integers, floats finite and in their range
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.type == "bool":
+                if not isinstance(v, bool):
+                    raise ValueError(f"`{f.name}` must be True or False, got {v!r}")
+            elif f.type == "int":
+                if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v <= 0:
+                    raise ValueError(f"`{f.name}` must be a positive integer, got {v!r}")
+            elif f.type == "float":
+                lo, hi, lo_in, hi_in = _RANGES.get(f.name, (0.0, _INF, False, False))
+                ok = (isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+                      and (lo <= v if lo_in else lo < v) and (v <= hi if hi_in else v < hi))
+                if not ok:
+                    raise ValueError(f"`{f.name}` must {_interval(lo, hi, lo_in, hi_in)}, got {v!r}")
+            elif not isinstance(v, (tuple, list)) or not all(isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(x) for x in v):
+                raise ValueError(f"`{f.name}` must hold finite numbers, got {v!r}")
+        for a, b in _ORDERED:
+            if getattr(self, a) >= getattr(self, b):
+                raise ValueError(f"`{a}` must be below `{b}`, got {getattr(self, a)!r} and {getattr(self, b)!r}")
         # one weight per quality feature (measurement.stages.QUALITY_FEATURES) plus the intercept
         n = 6
         if len(self.quality_weights) != n + 1 or len(self.quality_typical) != n:
             raise ValueError(f"`quality_weights` needs {n + 1} values (the intercept, then one per quality "
                              f"feature) and `quality_typical` {n}; got {len(self.quality_weights)} and "
                              f"{len(self.quality_typical)}")
-        if not 0.0 < self.fas_tie_ratio <= 1.0:
-            raise ValueError(f"`fas_tie_ratio` must lie in (0, 1], got {self.fas_tie_ratio!r}")
-        if not 0.0 <= self.fas_lobe_frac < 1.0:
-            raise ValueError(f"`fas_lobe_frac` must lie in [0, 1), got {self.fas_lobe_frac!r}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import enum
 import math
+import types
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -139,14 +140,15 @@ class Measurement:
     warnings : tuple of str
     segments_px : ndarray, shape (n, 4)
         Detected fascicle segments ``x1, y1, x2, y2`` in screen pixels, for overlays (empty
-        when measured with ``segments=False``).
+        when measured with ``segments=False``); read-only.
     fascicle_line_px : tuple of 4 float or None
         The representative fascicle's end points, for overlays.
     rise_source : str
         ``"given"`` (``rise=``, or a previous frame that was given it), ``"detected"`` in this
         image, or decided once for a whole cine ``"loop"`` (:mod:`pennaview.cine.direction`).
-    quality_features : dict
-        The evidence features ``quality`` was computed from (diagnostics, not in the JSON).
+    quality_features : mapping of str to float
+        The evidence features ``quality`` was computed from (diagnostics, not in the JSON); a
+        read-only mapping (``dict(m.quality_features)`` for a copy).
     direction_evidence : float
         How clearly the image's own texture leans the chosen way: ``log`` of the muscle band's
         one-sided spectral contrast in that direction over the contrast in the other, clipped to
@@ -181,6 +183,21 @@ class Measurement:
     quality_features: dict = field(default_factory=dict, compare=False, repr=False)
     direction_evidence: float = field(default=math.nan, compare=False)
     scale_source: str | None = None
+
+    def __post_init__(self) -> None:
+        # frozen all the way down: read-only views, nothing copied
+        segs = np.asarray(self.segments_px).view()
+        segs.flags.writeable = False
+        object.__setattr__(self, "segments_px", segs)
+        object.__setattr__(self, "quality_features", types.MappingProxyType(dict(self.quality_features)))
+
+    def __getstate__(self) -> dict:
+        # a mapping proxy does not pickle (cine workers send results between processes)
+        return {**self.__dict__, "quality_features": dict(self.quality_features)}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.__post_init__()
 
     @property
     def superficial_angle_rad(self) -> float | None:

@@ -60,24 +60,28 @@ class Scale:
 
 
 def file_scale_source(image: Image) -> str:
-    """``"dicom"`` for a DICOM file's scale, ``"file"`` for any other file's own.
+    """Where an Image's own ``mm_per_px`` came from: its file (``"dicom"``, ``"file"``) or the user.
 
     Parameters
     ----------
     image : Image
-        Loaded from a file that gave ``mm_per_px`` (its ``meta["format"]`` is read).
+        With ``mm_per_px``; a reader names the file's format in ``meta["format"]``.
 
     Returns
     -------
-    {'dicom', 'file'}
+    {'dicom', 'file', 'given'}
+        ``"given"`` for an Image built by hand (no ``meta["format"]``).
 
     Examples
     --------
     >>> px = np.zeros((8, 8), np.float32)
     >>> file_scale_source(Image(px, 0.1, meta={"format": "DICOM"})), file_scale_source(Image(px, 0.1))
-    ('dicom', 'file')
+    ('dicom', 'given')
+    >>> file_scale_source(Image(px, 0.1, meta={"format": "TIFF"}))
+    'file'
     """
-    return "dicom" if str(image.meta.get("format", "")).upper() == "DICOM" else "file"
+    fmt = str(image.meta.get("format", "")).upper()
+    return "dicom" if fmt == "DICOM" else "file" if fmt else "given"
 
 
 def find_scale(image: Image | np.ndarray, mm_per_px: float | None = None, *, ruler: bool = True) -> Scale:
