@@ -18,6 +18,7 @@ __all__ = [
     "check_positive",
     "check_non_negative",
     "check_pennation",
+    "read_only",
     "DEG",
 ]
 
@@ -212,10 +213,41 @@ class SimulationResult:
     nfev: int = 0
     warnings: tuple[str, ...] = ()
 
+    def __post_init__(self):
+        for name in ("t_s", "x_m", "x0_m", "alpha_rad", "stiffness_n_per_m", "p_n", "f_ext_n"):
+            object.__setattr__(self, name, read_only(getattr(self, name)))
+        object.__setattr__(self, "extra", {k: read_only(v) for k, v in self.extra.items()})
+
     @property
     def n_parts(self) -> int:
         """Number of parts: 1 (unipennate, fusiform) or 2 (bipennate), the rows of ``x0_m``."""
         return int(self.x0_m.shape[0])
+
+
+def read_only(a):
+    """A read-only view of array ``a`` (``a`` itself stays writeable); anything else unchanged.
+
+    A frozen result holds its arrays this way, so that its values cannot be changed in place.
+
+    Parameters
+    ----------
+    a : ndarray or anything
+
+    Returns
+    -------
+    ndarray or ``a``
+
+    Examples
+    --------
+    >>> a = np.zeros(3)
+    >>> read_only(a).flags.writeable, a.flags.writeable
+    (False, True)
+    """
+    if not isinstance(a, np.ndarray):
+        return a
+    v = a.view()
+    v.flags.writeable = False
+    return v
 
 
 def stiffness(f_ext_n, x0_m, cos_alpha):

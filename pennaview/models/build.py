@@ -20,6 +20,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from pennaview.arguments import choice
 from pennaview.errors import ModelParameterError
 from pennaview.models.base import DEG, ModelKind, check_pennation, check_positive, stiffness
 from pennaview.models.bz import TABLE1_BZ, BipennateBZ, BZLaw, UnipennateBZ
@@ -63,7 +64,7 @@ def parse_alpha0(text: str | float | tuple, *, kind: ModelKind | str) -> tuple[f
         try:
             vals = tuple(float(p) for p in text.split(","))  # an empty part ("10,") is no number
         except ValueError:
-            raise ModelParameterError(f"`alpha0` must be DEG or A,B in degrees, got {text!r}") from None
+            raise ModelParameterError(f"`alpha0_deg` must be DEG or A,B in degrees, got {text!r}") from None
     elif isinstance(text, (tuple, list)):
         vals = tuple(float(v) for v in text)
     else:
@@ -73,14 +74,14 @@ def parse_alpha0(text: str | float | tuple, *, kind: ModelKind | str) -> tuple[f
         vals = vals * 2
     if len(vals) != (2 if two else 1):
         need = "A,B (left, right)" if two else "a single angle"
-        raise ModelParameterError(f"`alpha0` for {kind.value} must be {need}, got {text!r}")
+        raise ModelParameterError(f"`alpha0_deg` for {kind.value} must be {need}, got {text!r}")
     return vals
 
 
 def _length(alpha_deg: float, l0_m, tt_m, default: float | None = None, *,
             allow_zero=False) -> float | None:
     a = alpha_deg * DEG
-    check_pennation("alpha0", a, allow_zero=allow_zero)
+    check_pennation("alpha0_deg", a, allow_zero=allow_zero)
     if tt_m is not None:
         check_positive("tt_m", tt_m)
         if a == 0:
@@ -94,7 +95,7 @@ def _length(alpha_deg: float, l0_m, tt_m, default: float | None = None, *,
                     "(the thickness is the fibre length times sin(alpha_p0))")
             if not math.isclose(derived, l0_m, rel_tol=1e-6):
                 raise ModelParameterError(
-                    f"`l0_m` = {l0_m:g} m and `tt_m` = {tt_m:g} m disagree with alpha0 = "
+                    f"`l0_m` = {l0_m:g} m and `tt_m` = {tt_m:g} m disagree with `alpha0_deg` = "
                     f"{alpha_deg:g} deg: the fixed-thickness geometry needs l0 = tt/sin(alpha0) "
                     f"= {derived:.6g} m; give one of them")
         return derived
@@ -104,7 +105,7 @@ def _length(alpha_deg: float, l0_m, tt_m, default: float | None = None, *,
     return float(l0_m)
 
 
-def build_model(kind: ModelKind | str, *, alpha0_deg=15.0, l0_m=None, tt_m=None,
+def build_model(kind: ModelKind | str, *, alpha0_deg=None, l0_m=None, tt_m=None,
                 bz_law: BZLaw | str = BZLaw.LINEAR_PLUS_CUBIC, **overrides):
     """A model of ``kind`` with Table 1 parameters and the given geometry.
 
@@ -113,12 +114,12 @@ def build_model(kind: ModelKind | str, *, alpha0_deg=15.0, l0_m=None, tt_m=None,
     kind : ``ww-uni``, ``bz-uni``, ``hill-zajac``, ``ww-bi``, ``bz-bi``, ``fusiform`` or
         ``thelen`` (its ``l0_m`` is the optimal fibre length, default Table 1's belly 0.1524 m).
     alpha0_deg : initial pennation in degrees; ``(A, B)`` or ``"A,B"`` for a bipennate model.
-        Ignored (must be 0 or absent) for ``fusiform``.
+        Default: Table 1's 15 degrees (each part), none for ``fusiform`` (which takes only 0).
     l0_m : initial length; default Table 1's. For a bipennate model one value (both parts) or
         a ``(left, right)`` pair.
     tt_m : thickness; sets ``l0 = tt / sin(alpha0)`` (must agree with ``l0_m`` if both given);
         a pair for a bipennate model.
-    bz_law : reading of the BZ nonlinearity.
+    bz_law : reading of the BZ nonlinearity (:class:`~pennaview.models.bz.BZLaw` or its value).
     **overrides : other fields of the model's dataclass (for example ``K1_n_per_m=900.0``),
         validated like the rest.
 
@@ -139,6 +140,7 @@ def build_model(kind: ModelKind | str, *, alpha0_deg=15.0, l0_m=None, tt_m=None,
     >>> len(build_model("ww-bi", alpha0_deg="15,20").parts)
     2
     """
+    bz_law = choice(BZLaw, bz_law, "bz_law", error=ModelParameterError)
     model = _build(kind, alpha0_deg=alpha0_deg, l0_m=l0_m, tt_m=tt_m, bz_law=bz_law)
     if overrides:
         fields = set(model.__dataclass_fields__)
@@ -159,11 +161,11 @@ def _build(kind, *, alpha0_deg, l0_m, tt_m, bz_law):
     if kind is ModelKind.FUSIFORM:
         (a,) = parse_alpha0(0.0 if alpha0_deg is None else alpha0_deg, kind=kind)
         if a != 0.0:
-            raise ModelParameterError("the fusiform model has zero pennation; leave `alpha0` out or 0")
+            raise ModelParameterError("the fusiform model has zero pennation; leave `alpha0_deg` out or 0")
         if tt_m is not None:
             raise ModelParameterError("the fusiform model has no thickness parameter (`tt_m`)")
         return FusiformWW.table1(l0_m=_length(0.0, l0_m, None, TABLE1_WW["l0_m"], allow_zero=True))
-    angles = parse_alpha0(alpha0_deg, kind=kind)
+    angles = parse_alpha0(15.0 if alpha0_deg is None else alpha0_deg, kind=kind)  # Table 1's
     if kind is ModelKind.WW_UNI:
         return UnipennateWW.table1(alpha_p0_deg=angles[0],
                                    l0_m=_length(angles[0], l0_m, tt_m, TABLE1_WW["l0_m"]))

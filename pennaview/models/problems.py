@@ -100,8 +100,8 @@ def simulate(
     if not (isinstance(t_end_s, (int, float)) and math.isfinite(t_end_s) and t_end_s > 0):
         raise ModelParameterError(f"`t_end_s` must be a positive number of seconds, got {t_end_s!r}")
     if t_eval_s is None:
-        if int(n_samples) < 2:
-            raise ModelParameterError(f"`n_samples` must be at least 2, got {n_samples!r}")
+        if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 2:
+            raise ModelParameterError(f"`n_samples` must be a whole number of at least 2, got {n_samples!r}")
         t_eval = _grid(float(t_end_s), int(n_samples))
     else:
         t_eval = np.asarray(t_eval_s, dtype=float).ravel()

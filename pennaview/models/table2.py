@@ -10,8 +10,11 @@ Examples
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
+from pennaview.arguments import choice
+from pennaview.errors import ModelParameterError
 from pennaview.models.bz import BipennateBZ, BZLaw, UnipennateBZ
 from pennaview.models.hill_zajac import HillZajac
 from pennaview.models.problems import simulate
@@ -139,12 +142,20 @@ def table2(*, p_n: float = 50.0, f_ext_n: float = 10.0, t_s: float = 1.0,
     list of Table2Row
         Ours beside the paper's printed values (``paper``).
 
+    Raises
+    ------
+    ModelParameterError
+        ``t_s`` not a positive number, an unknown ``bz_law``, or a load out of range.
+
     Examples
     --------
     >>> rows = table2()
     >>> len(rows), rows[0].model, round(rows[0].stiffness_n_per_m, 1), rows[0].paper["stiffness_n_per_m"]
     (12, 'ww-uni', 275.1, '275.1')
     """
+    if not (isinstance(t_s, (int, float)) and not isinstance(t_s, bool) and math.isfinite(t_s) and t_s > 0):
+        raise ModelParameterError(f"`t_s` must be a positive number of seconds, got {t_s!r}")
+    bz_law = choice(BZLaw, bz_law, "bz_law", error=ModelParameterError)
     kw = dict(p_n=p_n, f_ext_n=f_ext_n, t_end_s=t_s, n_samples=11)
     rows: list[Table2Row] = []
     rows += _rows_from("ww-uni", None, simulate(UnipennateWW.table1(), **kw), [15.0])

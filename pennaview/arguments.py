@@ -1,0 +1,172 @@
+"""Checks of the arguments several public entries share, so each says the same thing.
+
+Every layer may use these (like :mod:`pennaview.errors`); each names the argument as the user
+typed it in Python (``fps_hz``), which the command line turns into its option (``--fps``).
+
+Examples
+--------
+>>> as_roi((245, 48, 743, 640)), as_roi("1,2,30,40"), as_roi(None)
+(Roi(x=245, y=48, w=743, h=640), Roi(x=1, y=2, w=30, h=40), None)
+>>> frame_rate("30")
+Traceback (most recent call last):
+...
+pennaview.errors.ArgumentError: `fps_hz` must be a positive number of frames per second, got '30'
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import numbers
+
+from pennaview.errors import ArgumentError, TimingError
+from pennaview.types import Roi
+
+__all__ = ["as_roi", "as_regions", "frame_rate", "no_frame_times", "choice"]
+
+
+def as_roi(roi, *, name: str = "roi") -> Roi | None:
+    """A region argument as a :class:`~pennaview.types.Roi`.
+
+    Parameters
+    ----------
+    roi : Roi, "x,y,w,h", a sequence of four integers, or None
+        The region as given.
+    name : str
+        The argument's name, for the message.
+
+    Returns
+    -------
+    Roi or None
+
+    Raises
+    ------
+    RoiError
+        Text that is not four integers.
+    TypeError
+        Any other kind of value, or a sequence that is not four integers.
+    """
+    if roi is None or isinstance(roi, Roi):
+        return roi
+    if isinstance(roi, str):
+        return Roi.parse(roi)
+    if isinstance(roi, (tuple, list)) and len(roi) == 4 and all(
+            isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in roi):
+        return Roi(*(int(v) for v in roi))
+    raise TypeError(f"`{name}` must be a Roi, 'x,y,w,h' or four integers (x, y, w, h), got {roi!r}")
+
+
+def as_regions(roi, *, name: str = "roi") -> list[Roi | None]:
+    """One region or a sequence of them (a bipennate model's two) as a list of :class:`Roi`.
+
+    Parameters
+    ----------
+    roi : region, sequence of regions, or None
+        Each region as :func:`as_roi` takes it; four integers are one region.
+    name : str
+        The argument's name, for the message.
+
+    Returns
+    -------
+    list of Roi or None
+        ``[None]`` for None.
+
+    Examples
+    --------
+    >>> as_regions((0, 0, 10, 10)), as_regions(["0,0,5,5", (5, 0, 5, 5)])
+    ([Roi(x=0, y=0, w=10, h=10)], [Roi(x=0, y=0, w=5, h=5), Roi(x=5, y=0, w=5, h=5)])
+    """
+    if isinstance(roi, (list, tuple)) and roi and not isinstance(roi[0], numbers.Number):
+        return [as_roi(r, name=name) for r in roi]
+    return [as_roi(roi, name=name)]
+
+
+def frame_rate(fps_hz, *, needed_by: str | None = None) -> float | None:
+    """A frame-rate argument checked: None, or a positive number as a float.
+
+    Parameters
+    ----------
+    fps_hz : float or None
+        The frame rate as given.
+    needed_by : str, optional
+        What has no frame times of its own (``"a loop in memory"``): then None is refused.
+
+    Returns
+    -------
+    float or None
+
+    Raises
+    ------
+    ArgumentError
+        Not a positive finite number.
+    TimingError
+        None when ``needed_by`` is given.
+    """
+    if fps_hz is None:
+        if needed_by is not None:
+            raise no_frame_times(needed_by)
+        return None
+    if (isinstance(fps_hz, bool) or not isinstance(fps_hz, numbers.Real)
+            or not (math.isfinite(fps_hz) and fps_hz > 0)):
+        raise ArgumentError(f"`fps_hz` must be a positive number of frames per second, got {fps_hz!r}")
+    return float(fps_hz)
+
+
+def no_frame_times(what: str) -> TimingError:
+    """The error for an input without frame times and no ``fps_hz``.
+
+    Parameters
+    ----------
+    what : str
+        The input, as the message names it.
+
+    Returns
+    -------
+    TimingError
+
+    Examples
+    --------
+    >>> print(no_frame_times("a loop in memory"))
+    a loop in memory records no frame times; give `fps_hz` (the frame rate in Hz)
+    """
+    return TimingError(f"{what} records no frame times; give `fps_hz` (the frame rate in Hz)")
+
+
+def choice(kind: type[enum.Enum], value, name: str, *, error: type[Exception] = ArgumentError):
+    """``value`` as a member of the enum ``kind``, or an error listing the valid values.
+
+    Parameters
+    ----------
+    kind : Enum class
+    value : member or its value
+    name : str
+        The argument's name, for the message.
+    error : exception class
+        Raised for a value that is not one of them (a ValueError subclass).
+
+    Returns
+    -------
+    member of ``kind``
+
+    Raises
+    ------
+    ArgumentError
+        Not one of the values (or ``error``).
+
+    Examples
+    --------
+    >>> class Way(str, enum.Enum):
+    ...     UP = "up"
+    ...     DOWN = "down"
+    >>> choice(Way, "up", "way").name
+    'UP'
+    >>> choice(Way, "x", "way")
+    Traceback (most recent call last):
+    ...
+    pennaview.errors.ArgumentError: `way` must be one of 'up', 'down'; got 'x'
+    """
+    try:
+        return kind(value)
+    except ValueError:
+        names = ", ".join(repr(m.value) for m in kind)
+        raise error(f"`{name}` must be one of {names}; got {value!r}") from None
