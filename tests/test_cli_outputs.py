@@ -90,11 +90,11 @@ def test_cine_json_and_a_bad_name_fails_before_the_run(tmp_path, avi):
 def test_fps_that_disagrees_with_the_video_is_warned_and_the_video_wins(tmp_path, avi):
     out = tmp_path / "r.csv"
     res = _ok("cine", avi, "--fps", "100", "--out", out, "--workers", "1")
-    assert "warning: --fps 100 Hz ignored: the video records its own timing (30 Hz)" in res.stderr
+    assert "warning: `--fps` 100 Hz ignored: the video records its own timing (30 Hz)" in res.stderr
     with open(out, newline="") as f:
         rows = list(csv.DictReader(f))
     assert float(rows[1]["time_s"]) == pytest.approx(1 / 30, abs=1e-6)
-    assert "--fps 100 Hz ignored" in rows[-1]["warning"]
+    assert "`--fps` 100 Hz ignored" in rows[-1]["warning"]
     res = _ok("cine", avi, "--fps", "30", "--out", out, "--workers", "1")
     assert "ignored" not in res.stderr
 
@@ -222,10 +222,10 @@ def test_interrupted_cine_keeps_the_finished_frames_in_the_workbook(tmp_path):
 
 def test_compare_warns_of_an_fps_the_source_overrides(tmp_path, stack):
     res = _ok("compare", stack, "--model", "ww-uni", "--fps", "25", "--out", tmp_path / "c.csv")
-    assert "warning: --fps 25 Hz ignored: the TIFF stack records its own timing (10 Hz), which is used" in res.stderr
+    assert "warning: `--fps` 25 Hz ignored: the TIFF stack records its own timing (10 Hz), which is used" in res.stderr
     with open(tmp_path / "c.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert float(rows[1]["time_s"]) == pytest.approx(0.1) and "--fps 25 Hz ignored" in rows[-1]["warning"]
+    assert float(rows[1]["time_s"]) == pytest.approx(0.1) and "`--fps` 25 Hz ignored" in rows[-1]["warning"]
 
 
 # -- output paths: one check for every output option, before any work ------------------------

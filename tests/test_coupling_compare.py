@@ -80,7 +80,7 @@ def test_start_frame_without_measurement_is_refused():
     t, a, _ = _truth(fps=10.0)
     a = a.copy()
     a[0] = np.nan
-    with pytest.raises(MeasurementError, match="--from-frame"):
+    with pytest.raises(MeasurementError, match="`from_frame`"):
         compare(_series(t, a), model="ww-uni")
     # a missing later frame is only a warning and a gap
     t, a, _ = _truth(fps=10.0)

@@ -176,7 +176,7 @@ def test_overlay_video_runs_at_the_loop_s_own_rate_when_fps_disagrees(loop_avi, 
     res = runner.invoke(app, ["cine", str(avi), "--fps", "100", "--out", str(tmp_path / "r.csv"),
                               "--overlay-video", str(video), "--workers", "1", "--quiet"])
     assert res.exit_code == 0, res.stderr
-    assert "--fps 100 Hz ignored" in res.stderr
+    assert "`--fps` 100 Hz ignored" in res.stderr
     cap = cv2.VideoCapture(str(video))
     assert cap.get(cv2.CAP_PROP_FPS) == pytest.approx(20.0, rel=1e-3)
     assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == len(frames)

@@ -299,7 +299,7 @@ def test_the_loops_own_warnings_are_shown(page, loop):
     # a run-level warning (here: --fps given for a video that records its own rate), as `cine` prints it
     res = runner.invoke(app, ["cine", str(loop), "--fps", "10", "--workers", "1", "-q"])
     assert res.exit_code == 0
-    want = [line.removeprefix("warning: ") for line in res.stderr.splitlines() if "--fps 10 Hz ignored" in line]
+    want = [line.removeprefix("warning: ") for line in res.stderr.splitlines() if "`--fps` 10 Hz ignored" in line]
     assert want
     view = ViewProcess(loop, "--fps", "10")
     try:

@@ -25,6 +25,8 @@ from pennaview.cine.direction import LoopDirection, can_read_again, run_directio
 from pennaview.cine.series import CineSeries, TrackedSeries, too_sparse, track_series
 from pennaview.cine.stream import FrameResult, Parallel, analyse_cine
 from pennaview.cine.table import CineCsvWriter
+from pennaview.errors import UnsupportedFormatError
+from pennaview.io.tables import table_format
 from pennaview.types import Roi
 
 __all__ = ["CineCsv", "CineProgress", "write_cine_csv"]
@@ -145,6 +147,7 @@ def write_cine_csv(
     progress: CineProgress | None = None,
     on_stop: Callable[[Path | None, int, BaseException], None] | None = None,
     flow: FlowParams | None = FlowParams(),
+    wording: Callable[[str], str] | None = None,
 ) -> CineCsv:
     """Measure every frame of a loop into the ``pennaview cine`` CSV at ``out``.
 
@@ -155,8 +158,10 @@ def write_cine_csv(
         stack or frame folder, or an open frame source (an iterable of frames with ``index``,
         ``time_s``, ``image``, ``error``; left open).
     out : str or Path
-        The CSV (columns in :mod:`pennaview.cine.table`). Rows are streamed to ``out.part``;
-        ``out`` is replaced in one step when the table is complete.
+        The CSV, named ``*.csv`` (columns in :mod:`pennaview.cine.table`). Rows are streamed
+        to ``out.part``; ``out`` is replaced in one step when the table is complete; missing
+        folders on the way to it are made. For ``.xlsx`` or ``.json``, convert the finished CSV
+        (:func:`pennaview.io.tables.convert_csv`).
     roi, fps_hz, mm_per_px, workers, parallel, params, measure_fn, rise, flow
         Passed to :func:`~pennaview.cine.stream.analyse_cine` (``roi`` in pixels, ``fps_hz``
         in frames per second, ``mm_per_px`` in millimetres per pixel).
@@ -166,6 +171,9 @@ def write_cine_csv(
         (:func:`pennaview.cine.series.too_sparse`, with a run warning).
     progress : CineProgress, optional
         Told when the run starts, after each frame and when the frames end.
+    wording : callable, optional
+        Applied to each run warning before it is written and returned (the command line
+        names its options there: ``pennaview.cli.option_words``).
     on_stop : callable, optional
         ``on_stop(kept, rows, exc)`` when the run stops early, once the ``rows`` frames done
         are kept at ``kept`` (``out``; ``None`` when no frame was done and nothing was left);
@@ -177,6 +185,8 @@ def write_cine_csv(
 
     Raises
     ------
+    UnsupportedFormatError
+        ``out`` not named ``.csv`` (raised before any work).
     TimingError, ImageReadError, UnsupportedFormatError
         The input cannot be opened (``out`` is left as it was).
     RoiError
@@ -195,6 +205,10 @@ def write_cine_csv(
     >>> done.rows, done.frames_without_fascicle_angle, len(out.read_text().splitlines())
     (3, 0, 4)
     """
+    if table_format(out, option="out") != "csv":
+        raise UnsupportedFormatError(
+            f"`out` {Path(out).name}: write_cine_csv streams a CSV; name it .csv (convert the finished "
+            "table with pennaview.io.tables.convert_csv for .xlsx or .json)")
     kw = dict(roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers, parallel=parallel,
               params=params, measure_fn=measure_fn, flow=flow)
     first = _one_pass(source_or_path, out, kw, rise, "given", progress)
@@ -212,7 +226,7 @@ def write_cine_csv(
                 on_stop(kept, first.writer.rows, second.error)
             raise second.error
         first = second
-    return _finished(first, track, on_stop)
+    return _finished(first, track, on_stop, wording)
 
 
 @dataclass
@@ -256,7 +270,7 @@ def _stopped(done: _Pass, on_stop):
     raise done.error
 
 
-def _finished(done: _Pass, track: bool, on_stop) -> CineCsv:
+def _finished(done: _Pass, track: bool, on_stop, wording=None) -> CineCsv:
     warnings = list(done.warnings)
     d = done.direction
     if d is not None:
@@ -267,6 +281,8 @@ def _finished(done: _Pass, track: bool, on_stop) -> CineCsv:
     sparse = too_sparse(done.series) if track else None
     if sparse is not None:
         warnings.append(sparse)
+    if wording is not None:
+        warnings = [wording(w) for w in warnings]
     try:
         tracked = track_series(done.series) if track and len(done.series) and sparse is None else None
         path = done.writer.finish(tracked, run_warnings=tuple(warnings), rise_undecided=d is None or not d.decided)

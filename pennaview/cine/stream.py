@@ -67,6 +67,7 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
+from pennaview.arguments import as_roi, choice, frame_rate
 from pennaview.cine.flow import FlowParams, FrameMotion, WorkingImage, frame_motion, working_image
 from pennaview.errors import ArgumentError, PennaviewError, RoiError
 from pennaview.measurement.result import Measurement
@@ -211,7 +212,7 @@ class CineRun:
         self.rise: str | None = None
         self.rise_source: str = "loop"
         self.scale_source: str | None = None
-        self.warnings: list[str] = list(getattr(source, "warnings", ()))  # e.g. an --fps overridden
+        self.warnings: list[str] = list(getattr(source, "warnings", ()))  # e.g. an fps_hz overridden
         self._slots: _Slots | None = None
         self._broken = False
         self._n_slots = n_slots
@@ -273,10 +274,10 @@ def analyse_cine(
         of frames with ``index``, ``time_s``, ``image``, ``error``; left open), or a loop in
         memory: an array ``(frames, rows, cols)`` or a list of 2-D arrays or Images
         (:func:`pennaview.io.frames.array_frames`; times from ``fps_hz``).
-    roi : Roi or "X,Y,W,H", optional
+    roi : Roi, "X,Y,W,H" or four integers, optional
         Region analysed in every frame; default: the ultrasound field of the first frame.
     fps_hz : float, optional
-        Frame rate used when the source has no timestamps.
+        Frame rate used when the source has no timestamps (required for a loop in memory).
     mm_per_px : float, optional
         Scale; overrides the source's.
     workers : int
@@ -314,7 +315,11 @@ def analyse_cine(
     Raises
     ------
     TimingError
-        The source has no timestamps and ``fps_hz`` was not given.
+        The source has no timestamps (a loop in memory has none) and ``fps_hz`` was not given.
+    ArgumentError
+        ``fps_hz``, ``mm_per_px``, ``rise`` or ``parallel`` out of range.
+    TypeError
+        ``roi`` or ``source_or_path`` of the wrong kind.
     ImageReadError, UnsupportedFormatError
         The input cannot be opened.
 
@@ -332,17 +337,21 @@ def analyse_cine(
         max_in_flight = 2 * workers
     if not isinstance(max_in_flight, int) or max_in_flight < 1:
         raise ValueError(f"`max_in_flight` must be a positive integer, got {max_in_flight!r}")
-    if fps_hz is not None and not (np.isfinite(fps_hz) and fps_hz > 0):
-        raise ArgumentError(f"`fps_hz` must be a positive number of frames per second, got {fps_hz!r}")
-    if mm_per_px is not None and not (np.isfinite(mm_per_px) and mm_per_px > 0):
+    in_memory = isinstance(source_or_path, np.ndarray) or (
+        isinstance(source_or_path, (list, tuple)) and source_or_path
+        and isinstance(source_or_path[0], (np.ndarray, Image)))
+    fps_hz = frame_rate(fps_hz, needed_by="a loop in memory" if in_memory else None)
+    if mm_per_px is not None and (isinstance(mm_per_px, (bool, str)) or not (np.isfinite(mm_per_px) and mm_per_px > 0)):
         raise ArgumentError(f"`mm_per_px` must be a positive number, got {mm_per_px!r}")
-    if isinstance(roi, str):
-        roi = Roi.parse(roi)
+    roi = as_roi(roi)
     if rise is not None and str(rise) not in ("right", "left"):
         raise ArgumentError(f"`rise` must be 'right' or 'left', got {rise!r}")
     if rise_source not in ("given", "loop"):
         raise ValueError(f"`rise_source` must be 'given' or 'loop', got {rise_source!r}")
-    parallel = Parallel(parallel)
+    parallel = choice(Parallel, parallel, "parallel")
+    if not in_memory and not isinstance(source_or_path, (str, os.PathLike)) and not hasattr(source_or_path, "__iter__"):
+        raise TypeError(f"`source_or_path` must be a path, a (frames, rows, cols) array or a frame source, "
+                        f"got {type(source_or_path).__name__}")
     if params is None:
         from pennaview.measurement.params import MeasureParams
 
@@ -351,9 +360,7 @@ def analyse_cine(
     # Start the pool before opening the source: forked workers then copy a process that holds
     # no decoder threads or open video handles.
     executor = _make_executor(parallel, workers) if workers > 1 else None
-    if isinstance(source_or_path, np.ndarray) or (
-            isinstance(source_or_path, (list, tuple)) and source_or_path
-            and isinstance(source_or_path[0], (np.ndarray, Image))):
+    if in_memory:
         from pennaview.io.frames import array_frames  # a loop in memory (a notebook's stack)
 
         source_or_path = array_frames(source_or_path, fps_hz=fps_hz, mm_per_px=mm_per_px)

@@ -53,7 +53,8 @@ OPTION_WORDS = {
     "from_frame": "--from-frame", "tt_m": "--tt", "l0_m": "--l0", "alpha_deg": "--alpha0",
     "alpha0_deg": "--alpha0", "p_n": "--p", "f_ext_n": "--fext", "x_m": "--x-csv",
     "workers": "--workers", "bz_law": "--bz-law", "regions": "--regions",
-    "alpha0": "--alpha0", "model": "--model", "plot": "--plot",
+    "alpha0": "--alpha0", "model": "--model", "plot": "--plot", "out": "--out",
+    "parallel": "--parallel",
 }
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import typer
 
-from pennaview.cli import app
+from pennaview.cli import app, option_words
 from pennaview.cli._common import RISE_HELP, figure_name, parse_rise, parse_roi, positive, video_name, writable
 from pennaview.cli._progress import ProgressLine
 
@@ -109,7 +109,7 @@ def cine(
             done = write_cine_csv(
                 input, target, roi=region, fps_hz=fps, mm_per_px=mm_per_px, workers=workers,
                 parallel=parallel, track=track, rise=given_rise, progress=progress,
-                on_stop=stopped,
+                on_stop=stopped, wording=option_words,
             )
         direction = done.direction.describe() if done.direction is not None else UNDECIDED
         if not quiet:

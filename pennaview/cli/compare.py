@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from pennaview.cli import app
+from pennaview.cli import app, option_words
 from pennaview.cli._common import (RISE_HELP, echo_json, figure_name, parse_rise, positive, scale_words, sig, video_name,
                                    writable)
 from pennaview.cli._progress import ProgressLine
@@ -147,7 +147,7 @@ def compare(
         if series[0].direction is not None:
             typer.echo(series[0].direction.describe(), err=True)
         for w in series[0].run_warnings:
-            typer.echo(f"warning: {w}", err=True)
+            typer.echo(f"warning: {option_words(w)}", err=True)
     pos = np.flatnonzero(series[0].frame == from_frame)
     if pos.size == 0:
         raise typer.BadParameter(f"frame {from_frame} is not in the input ({series[0].n_frames} frames)",
@@ -225,7 +225,7 @@ def _write_table(path: Path, c, force, *, params: dict, summary: dict) -> None:
             ]
         if force is not None:
             row.append(_cell(force.p_n[i], nd=3))
-        row.append("; ".join(c.warnings[i]))
+        row.append(option_words("; ".join(c.warnings[i])))  # the library's `fps_hz` -> `--fps`
         rows.append(row)
     write_table(path, head, rows, params=params, summary=summary)
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from pennaview.cli import app
+from pennaview.cli import app, option_words
 from pennaview.cli._common import RISE_HELP, parse_rise, parse_roi, positive
 
 __all__ = ["view"]
@@ -68,7 +68,8 @@ def view(
     try:
         with _sigterm_as_interrupt():
             session = ViewSession(input, ViewOptions(roi=region, rise=given_rise, mm_per_px=mm_per_px,
-                                                     fps_hz=fps, workers=workers, compare=compare_csv))
+                                                     fps_hz=fps, workers=workers, compare=compare_csv,
+                                                     wording=option_words))
             if compare_csv is not None and session.kind != "loop":
                 raise typer.BadParameter("goes with a loop, the one the comparison measured", param_hint="'--compare'")
             serve(session, port=port, open_browser=not no_browser, on_ready=ready)  # closes the session

@@ -25,6 +25,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from pennaview.arguments import as_regions
 from pennaview.coupling.comparison import Comparison
 from pennaview.coupling.comparison import compare as _compare
 from pennaview.coupling.series import MeasuredSeries, measure_series
@@ -73,7 +74,8 @@ def simulate(
         over 1 s by default: the paper's case).
     **model_options
         Without ``image``, passed to :func:`pennaview.models.build_model` (``alpha0_deg``,
-        ``l0_m``, ``tt_m``, ...); with it, Table 1 overrides (``model_params``).
+        ``l0_m``, ``tt_m``, ...); with it, Table 1 overrides (``model_params``), not the
+        geometry the image sets (``alpha0_deg``, ``tt_m``, ``l0_m`` are refused).
 
     Returns
     -------
@@ -84,10 +86,13 @@ def simulate(
     ScaleRequiredError
         ``image`` without a scale.
     ModelParameterError
-        An unknown kind or a parameter out of range.
+        An unknown kind, a parameter out of range, or with ``image`` one the image sets.
 
     Examples
     --------
+    >>> r = simulate("fusiform")                      # no pennation: Table 1's length
+    >>> r.status.value
+    'ok'
     >>> r = simulate("ww-bi", alpha0_deg="15,20")
     >>> [round(a, 2) for a in r.final["alpha_deg"]]
     [17.41, 23.16]
@@ -159,7 +164,7 @@ def compare(
             isinstance(source, (list, tuple)) and source and isinstance(source[0], MeasuredSeries)):
         series = source
     else:
-        rois = list(roi) if isinstance(roi, (list, tuple)) else [roi]
+        rois = as_regions(roi)
         measured = [measure_series(source, roi=r, fps_hz=fps_hz, mm_per_px=mm_per_px, tracked=tracked)
                     for r in rois]
         series = measured[0] if len(measured) == 1 else tuple(measured)

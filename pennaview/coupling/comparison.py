@@ -224,6 +224,8 @@ def as_parts(series: MeasuredSeries | Sequence[MeasuredSeries], kind: ModelKind)
 
     Raises
     ------
+    TypeError
+        Not a MeasuredSeries or a sequence of them (an array, for example).
     ModelParameterError
         Another number of series than the model has parts.
     MeasurementError
@@ -231,7 +233,14 @@ def as_parts(series: MeasuredSeries | Sequence[MeasuredSeries], kind: ModelKind)
     ValueError
         Two series of different frames or times.
     """
-    parts = (series,) if isinstance(series, MeasuredSeries) else tuple(series)
+    parts = (series,) if isinstance(series, MeasuredSeries) else (
+        tuple(series) if isinstance(series, (list, tuple)) else ())
+    if not parts or not all(isinstance(p, MeasuredSeries) for p in parts):
+        got = type(series).__name__ if not isinstance(series, (list, tuple)) else (
+            f"a {type(series).__name__} of {', '.join(sorted({type(p).__name__ for p in series})) or 'nothing'}")
+        raise TypeError(f"`series` must be a MeasuredSeries (one per region: two for a bipennate model), "
+                        f"got {got}; measure the loop first with pennaview.measure_series(source, "
+                        "fps_hz=..., mm_per_px=...)")
     n = n_parts_of(kind)
     if len(parts) != n:
         what = "two measured regions (one per part: left, right)" if n == 2 else "one measured region"
@@ -307,7 +316,7 @@ def start_conditions(parts: Sequence[MeasuredSeries], from_frame: int) -> tuple[
             why = "; ".join(s.warnings[k]) or "no value"
             raise MeasurementError(
                 f"frame {int(s.frame[k])}{where} has no pennation or thickness to start the model "
-                f"from ({why}); choose another start with --from-frame")
+                f"from ({why}); choose another start with `from_frame`")
         fl = s.fascicle_length_m[k]
         out.append(initial_conditions_from_values(
             pennation_rad=float(pen), thickness_m=float(th),

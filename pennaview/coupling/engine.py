@@ -113,7 +113,7 @@ def build_from_initial(kind: ModelKind | str, initial: Sequence[InitialCondition
     ------
     ModelParameterError
         As :func:`parse_kind`; the wrong number of initial conditions; a parameter the
-        model refuses.
+        model refuses, or one the image sets (``alpha0_deg``, ``tt_m``, ``l0_m``).
     """
     k = parse_kind(kind)
     initial = tuple(initial)
@@ -121,6 +121,11 @@ def build_from_initial(kind: ModelKind | str, initial: Sequence[InitialCondition
     if len(initial) != n:
         what = "two regions, one per part (left, right)" if n == 2 else "one region"
         raise ModelParameterError(f"the {k.value} model needs {what}; got {len(initial)}")
+    taken = [name for name in ("alpha0_deg", "tt_m", "l0_m") if name in params]
+    if taken:
+        raise ModelParameterError(
+            f"`{taken[0]}` comes from the measured image (pennation and thickness; "
+            "l0 = tt / sin(alpha_p0)) when the model starts from an image; leave it out")
     alpha = [ic.alpha_p0_deg for ic in initial]
     tt = [ic.tt_m for ic in initial]
     # Only tt is passed: the models derive l0 = tt / sin(alpha_p0) themselves, the same mapping.

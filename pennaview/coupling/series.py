@@ -18,6 +18,7 @@ import numpy as np
 
 from pennaview.coupling.initial import resolve_scale
 from pennaview.errors import MeasurementError
+from pennaview.models.base import read_only
 from pennaview.types import Roi
 
 __all__ = ["MeasuredSeries", "measure_series"]
@@ -46,7 +47,7 @@ class MeasuredSeries:
     tracked : bool
         Whether the values are the temporally smoothed (tracked) ones.
     run_warnings : tuple of str
-        The run's own warnings (an ``--fps`` the source's timing overrides, a truncated
+        The run's own warnings (an ``fps_hz`` the source's timing overrides, a truncated
         source), also appended to the last frame's.
     direction : :class:`pennaview.cine.direction.LoopDirection` or None
         The one fascicle direction the frames were measured with, and how it was decided.
@@ -74,6 +75,10 @@ class MeasuredSeries:
     run_warnings: tuple[str, ...] = ()
     direction: object = None
     scale_source: str | None = None
+
+    def __post_init__(self):
+        for name in ("frame", "time_s", "pennation_rad", "thickness_m", "fascicle_length_m"):
+            object.__setattr__(self, name, read_only(getattr(self, name)))
 
     @property
     def n_frames(self) -> int:
@@ -108,7 +113,8 @@ class MeasuredSeries:
         Raises
         ------
         ValueError
-            A per-frame argument of another length than ``time_s``, or times not increasing.
+            A per-frame argument of another length than ``time_s``, or times not finite and
+            increasing.
         """
         t = _arr(time_s)
         n = t.size
@@ -121,8 +127,8 @@ class MeasuredSeries:
                         ("frame", fr), ("warnings", w)):
             if len(a) != n:
                 raise ValueError(f"`{name}` has {len(a)} values for {n} frame times")
-        if n and np.any(np.diff(t) <= 0):
-            raise ValueError("`time_s` must be strictly increasing")
+        if not np.all(np.isfinite(t)) or n and np.any(np.diff(t) <= 0):
+            raise ValueError("`time_s` must be finite and strictly increasing")
         return cls(fr, t, pen, th, fl, w, float(mm_per_px), roi, tracked)
 
 
@@ -162,7 +168,7 @@ def measure_series(
         Processes measuring frames (1: in this process; more processes are forked, which can
         hang if this process has already run OpenCV, so 1 is the safe default).
     rise : {'right', 'left'}, optional
-        The fascicles' direction when known (``--rise``); default: one direction for the loop,
+        The fascicles' direction when known; default: one direction for the loop,
         decided as ``pennaview cine`` decides it.
     progress : :class:`pennaview.cine.CineProgress`, optional
         Told when the frames start (with their number), after each frame and when they end.
@@ -192,10 +198,8 @@ def measure_series(
     from pennaview.cine.series import CineSeries, too_sparse, track_series
     from pennaview.cine.stream import analyse_cine
 
-    if isinstance(roi, str):
-        roi = Roi.parse(roi)
     if mm_per_px is not None:
-        resolve_scale(mm_per_px)  # validates it
+        resolve_scale(mm_per_px)  # validates it (the rest, `roi` and `fps_hz`, analyse_cine checks)
     def one_pass(rise=rise, rise_source="given", revised=False):
         series, frames, warns = CineSeries(), [], []
         scale = source = None

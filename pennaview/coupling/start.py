@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pennaview.arguments import as_regions
 from pennaview.coupling.engine import build_from_initial, n_parts_of, parse_kind
 from pennaview.coupling.initial import InitialConditions, initial_conditions, resolve_scale
 from pennaview.errors import ModelParameterError
@@ -78,12 +79,6 @@ class ImageStart:
         d = [ic.to_dict() for ic in self.initial]
         scale_source = self.measurements[0].scale_source if self.measurements else None
         return {"source": self.source, "initial": d[0] if len(d) == 1 else d, "scale_source": scale_source}
-
-
-def _rois(roi) -> list[Roi | None]:
-    if roi is None or isinstance(roi, (Roi, str)):
-        roi = [roi]
-    return [Roi.parse(r) if isinstance(r, str) else r for r in roi]
 
 
 def from_image(
@@ -142,11 +137,11 @@ def from_image(
     from pennaview.measurement.scale import find_scale
 
     kind = parse_kind(model)
-    rois = _rois(roi)
+    rois = as_regions(roi)
     n = n_parts_of(kind)
     if n == 2 and len(rois) != 2:
         raise ModelParameterError(f"the {kind.value} model takes two regions, one per part "
-                                  "(give --roi twice: left part, then right part)")
+                                  "(give two `roi` values: the left part's, then the right part's)")
     if n == 1 and len(rois) != 1:
         raise ModelParameterError(f"the {kind.value} model takes one region, got {len(rois)}")
     if isinstance(path, Image):

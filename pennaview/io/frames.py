@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import enum
 import math
+import numbers
 import os
 import re
 from collections.abc import Iterator
@@ -21,7 +22,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pennaview.errors import ImageReadError, TimingError, UnsupportedFormatError
+from pennaview.arguments import frame_rate, no_frame_times
+from pennaview.errors import ArgumentError, ImageReadError, TimingError, UnsupportedFormatError
 from pennaview.io import dicom as _dicom
 from pennaview.io import tiff as _tiff
 from pennaview.io.convert import to_grey
@@ -376,8 +378,10 @@ def open_frames(path: str | os.PathLike, *, fps_hz: float | None = None) -> Fram
         Unreadable input or not a cine source (a single image, a one-frame DICOM among them).
     TimingError
         Neither the source nor ``fps_hz`` gives the frame times.
-    ValueError
-        ``fps_hz`` not positive.
+    ArgumentError
+        ``fps_hz`` not a positive number.
+    TypeError
+        ``path`` not a path (an array: see :func:`array_frames`).
 
     Examples
     --------
@@ -389,16 +393,13 @@ def open_frames(path: str | os.PathLike, *, fps_hz: float | None = None) -> Fram
     ...     [(f.index, f.time_s, pathlib.Path(f.image.source).name) for f in src]
     [(0, 0.0, 'frame_1.png'), (1, 0.02, 'frame_2.png'), (2, 0.04, 'frame_10.png')]
     """
-    if fps_hz is not None:
-        try:
-            fps_ok = float(fps_hz) > 0 and math.isfinite(float(fps_hz))
-        except (TypeError, ValueError):
-            fps_ok = False
-        if not fps_ok:
-            raise ValueError(
-                f"`fps_hz` must be a positive number of frames per second, got {fps_hz!r}"
-            )
-        fps_hz = float(fps_hz)
+    fps_hz = frame_rate(fps_hz)
+    if isinstance(path, np.ndarray) or (isinstance(path, (list, tuple)) and path
+                                        and isinstance(path[0], (np.ndarray, Image))):
+        raise TypeError("`path` must be a file or folder path; for a loop in memory use "
+                        "pennaview.array_frames(stack, fps_hz=...), or pass the array to analyse_cine")
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"`path` must be a file or folder path (str or Path), got {type(path).__name__}")
     p = Path(path)
     if p.is_dir():
         return _open_folder(p, fps_hz)
@@ -426,7 +427,7 @@ def _single_image(p: Path, fmt: Format) -> UnsupportedFormatError:
 
 
 def _need_fps(p: Path, what: str) -> TimingError:
-    return TimingError(f"{p}: {what} records no frame times; give `fps_hz` (the frame rate in Hz)")
+    return no_frame_times(f"{p}: {what}")
 
 
 def _fps_ignored(what: str, own_hz: float | None, fps_hz: float | None) -> tuple[str, ...]:
@@ -435,13 +436,13 @@ def _fps_ignored(what: str, own_hz: float | None, fps_hz: float | None) -> tuple
     Examples
     --------
     >>> _fps_ignored("the video", 30.0, 100.0)
-    ('--fps 100 Hz ignored: the video records its own timing (30 Hz), which is used',)
+    ('`fps_hz` 100 Hz ignored: the video records its own timing (30 Hz), which is used',)
     >>> _fps_ignored("the video", 30.0, 30.1), _fps_ignored("the video", None, 30.0)
     ((), ())
     """
     if fps_hz is None or not own_hz or abs(fps_hz - own_hz) <= 0.01 * own_hz:
         return ()
-    return (f"--fps {fps_hz:.4g} Hz ignored: {what} records its own timing ({own_hz:.4g} Hz), which is used",)
+    return (f"`fps_hz` {fps_hz:.4g} Hz ignored: {what} records its own timing ({own_hz:.4g} Hz), which is used",)
 
 
 def _open_capture(p: Path) -> "cv2.VideoCapture":
@@ -616,8 +617,10 @@ def array_frames(stack, *, fps_hz: float | None = None, mm_per_px: float | None 
 
     Raises
     ------
+    ArgumentError
+        ``fps_hz`` or ``mm_per_px`` not a positive number.
     ValueError
-        ``fps_hz`` not positive, or an array that is not 3-D.
+        An array that is not 3-D.
 
     Examples
     --------
@@ -625,8 +628,10 @@ def array_frames(stack, *, fps_hz: float | None = None, mm_per_px: float | None 
     >>> [(f.index, f.time_s, f.image.shape) for f in fr]
     [(0, 0.0, (8, 8)), (1, 0.1, (8, 8)), (2, 0.2, (8, 8))]
     """
-    if fps_hz is not None and not (math.isfinite(float(fps_hz)) and float(fps_hz) > 0):
-        raise ValueError(f"`fps_hz` must be a positive number of frames per second, got {fps_hz!r}")
+    fps_hz = frame_rate(fps_hz)
+    if mm_per_px is not None and (isinstance(mm_per_px, bool) or not isinstance(mm_per_px, numbers.Real)
+                                  or not (math.isfinite(mm_per_px) and mm_per_px > 0)):
+        raise ArgumentError(f"`mm_per_px` must be a positive number of millimetres per pixel, got {mm_per_px!r}")
     if isinstance(stack, np.ndarray) and stack.ndim != 3:
         raise ValueError(f"a cine stack must be (frames, rows, cols), got an array of shape {stack.shape}")
     out = []

@@ -130,6 +130,8 @@ def load_image(
         A readable file of another kind (text, video, GIF, ...).
     ValueError
         ``frame`` / ``slice_index`` / ``slice_axis`` out of range.
+    TypeError
+        ``path`` not a path.
 
     Examples
     --------
@@ -140,6 +142,10 @@ def load_image(
     >>> img.shape, float(img.pixels.max()), img.mm_per_px
     ((4, 6), 1.0, None)
     """
+    if not isinstance(path, (str, os.PathLike)):
+        hint = "; an array in memory is measured as it is (pennaview.measure(array))" if isinstance(
+            path, np.ndarray) else ""
+        raise TypeError(f"`path` must be an image file's path (str or Path), got {type(path).__name__}{hint}")
     p = check_file(path)
     _check_index("frame", frame)
     _check_index("slice_index", slice_index)

@@ -54,7 +54,7 @@ TEXT_COLUMNS = frozenset({"warning", "warnings", "error", "input", "status", "re
                           "fascicles_rise", "rise_source", "scale_source", "model"})
 
 
-def table_format(path: str | os.PathLike, *, option: str = "--out") -> str:
+def table_format(path: str | os.PathLike, *, option: str = "path") -> str:
     """The format of a table named ``path``: ``"csv"``, ``"xlsx"`` or ``"json"``.
 
     Parameters
@@ -62,7 +62,8 @@ def table_format(path: str | os.PathLike, *, option: str = "--out") -> str:
     path : path-like
         The output's name; its ending (any case) chooses the format.
     option : str
-        The option as the user typed it, for the error message.
+        The argument (or, on the command line, the option) as the user typed it, for the
+        error message.
 
     Returns
     -------
@@ -156,7 +157,7 @@ def write_table(
     *,
     params: Mapping | None = None,
     summary: Mapping | None = None,
-    option: str = "--out",
+    option: str = "path",
 ) -> Path:
     """Write a table in the format its name asks for, atomically.
 
@@ -174,17 +175,21 @@ def write_table(
         The run's parameters and summary, JSON-ready (``.xlsx`` sheet ``run``, ``.json`` keys;
         not in a ``.csv``).
     option : str
-        The option named in an error.
+        The argument (or option) named in an error.
 
     Returns
     -------
     Path
-        ``path``.
+        ``path``; missing folders on the way to it are made.
 
     Raises
     ------
     UnsupportedFormatError, IsADirectoryError
         As :func:`table_format`.
+    TypeError
+        ``columns`` a single string, or ``rows`` not an iterable.
+    ValueError
+        A row with another number of values than ``columns`` (nothing is written).
 
     Examples
     --------
@@ -196,7 +201,11 @@ def write_table(
     """
     fmt = table_format(path, option=option)
     path = Path(path)
+    if isinstance(columns, (str, bytes)):
+        raise TypeError(f"`columns` must be a sequence of column names, got the string {columns!r}; "
+                        f"give [{columns!r}] for one column")
     columns = list(columns)
+    rows = _same_length(rows, len(columns))
     if fmt == "csv":
         with atomic_write(path, newline="", encoding="utf-8") as f:
             w = csv.writer(f, lineterminator="\n")
@@ -216,13 +225,28 @@ def write_table(
     return path
 
 
+def _same_length(rows, n: int):
+    """``rows`` one by one, each checked (as it comes) to hold ``n`` values."""
+    if isinstance(rows, (str, bytes)) or not hasattr(rows, "__iter__"):
+        raise TypeError(f"`rows` must be an iterable of rows ({n} values each), got {type(rows).__name__}")
+
+    def checked():
+        for i, row in enumerate(rows):
+            if isinstance(row, (str, bytes)) or not hasattr(row, "__len__"):
+                raise TypeError(f"`rows`: row {i} must be a sequence of {n} values, got {type(row).__name__}")
+            if len(row) != n:
+                raise ValueError(f"`rows`: row {i} has {len(row)} values for {n} columns")
+            yield row
+    return checked()
+
+
 def convert_csv(
     csv_path: str | os.PathLike,
     path: str | os.PathLike,
     *,
     params: Mapping | None = None,
     summary: Mapping | None = None,
-    option: str = "--out",
+    option: str = "path",
 ) -> Path:
     """Rewrite a finished CSV table as ``path`` (any format of :func:`table_format`).
 
@@ -481,8 +505,12 @@ def _workbook_bytes(columns: list, rows: Iterable[list], params: Mapping, summar
     wb = Workbook(write_only=True)  # streams rows: memory stays small for long loops
     sheet = wb.create_sheet("rows")
     sheet.append(columns)
-    for r in rows:
-        sheet.append(r)
+    try:
+        for r in rows:
+            sheet.append(r)
+    except BaseException:
+        sheet.close()  # a row refused: end the sheet's stream now, not when it is collected
+        raise
     run = wb.create_sheet("run")
     run.append(["key", "value"])
     items: list = []

@@ -20,6 +20,7 @@ import json
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -101,6 +102,8 @@ class LoopAnalysis:
         Processes measuring frames.
     generation : int
         This run's number (the page discards records of an older one).
+    wording : callable, optional
+        Applied to the run warnings (the command line's ``option_words``).
 
     Attributes
     ----------
@@ -127,8 +130,10 @@ class LoopAnalysis:
     """
 
     def __init__(self, path: Path, *, roi: Roi | None, rise: str | None, fps_hz: float | None,
-                 mm_per_px: float | None, workers: int = 2, generation: int = 0) -> None:
+                 mm_per_px: float | None, workers: int = 2, generation: int = 0,
+                 wording: Callable[[str], str] | None = None) -> None:
         self.path = Path(path)
+        self._wording = wording  # the run warnings in the command line's words
         self.roi, self.rise, self.fps_hz, self.mm_per_px = roi, rise, fps_hz, mm_per_px
         self.workers = workers
         self.generation = generation
@@ -200,7 +205,8 @@ class LoopAnalysis:
                 d = run_direction(run, self._series, revised=revised)
             if d is not None and d.flip and can_read_again(self.path):
                 return d.other
-            self.warnings = list(run.warnings) + (list(d.warnings) if d is not None else [])
+            self.warnings = [w if self._wording is None else self._wording(w)
+                             for w in list(run.warnings) + (list(d.warnings) if d is not None else [])]
             return None
 
     def _add(self, fr: FrameResult) -> None:

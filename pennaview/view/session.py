@@ -17,6 +17,7 @@ import json
 import math
 import shlex
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -61,6 +62,9 @@ class ViewOptions:
         Processes measuring a loop's frames.
     compare : Path or None
         A ``pennaview compare`` table (.csv, .xlsx or .json) of the same loop, plotted against the measured frames.
+    wording : callable or None
+        Applied to the loop's run warnings, which name the library's arguments (``fps_hz``):
+        the command line passes ``pennaview.cli.option_words`` to name its options instead.
     """
 
     roi: Roi | None = None
@@ -69,6 +73,7 @@ class ViewOptions:
     fps_hz: float | None = None
     workers: int = 2
     compare: Path | None = None
+    wording: Callable[[str], str] | None = None
 
 
 def _check_compare_fits(compare: dict, path, kind: str, n_frames: int | None, frame_rate_hz: float | None) -> None:
@@ -453,7 +458,7 @@ class ViewSession:
         self._generation += 1
         o = self.options
         self.loop = LoopAnalysis(self.path, roi=self.roi, rise=self.rise, fps_hz=o.fps_hz, mm_per_px=o.mm_per_px,
-                                 workers=o.workers, generation=self._generation).start()
+                                 workers=o.workers, generation=self._generation, wording=o.wording).start()
 
     # -- what the page reads ----------------------------------------------------------------
     def info(self) -> dict:
