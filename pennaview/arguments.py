@@ -10,17 +10,16 @@ Examples
 >>> frame_rate("30")
 Traceback (most recent call last):
 ...
-pennaview.errors.ArgumentError: `fps_hz` must be a positive number of frames per second, got '30'
+pennaview.errors.ArgumentError: `fps_hz` must be a positive number (frames per second), got '30' (str)
 """
 
 from __future__ import annotations
 
 import enum
-import math
 import numbers
 
 from pennaview.errors import ArgumentError, TimingError
-from pennaview.types import Roi
+from pennaview.types import Roi, positive_number
 
 __all__ = ["as_roi", "as_regions", "frame_rate", "no_frame_times", "choice"]
 
@@ -82,34 +81,14 @@ def as_regions(roi, *, name: str = "roi") -> list[Roi | None]:
 
 
 def frame_rate(fps_hz, *, needed_by: str | None = None) -> float | None:
-    """A frame-rate argument checked: None, or a positive number as a float.
+    """A frame rate ``fps_hz`` as :func:`pennaview.types.positive_number` checks it.
 
-    Parameters
-    ----------
-    fps_hz : float or None
-        The frame rate as given.
-    needed_by : str, optional
-        What has no frame times of its own (``"a loop in memory"``): then None is refused.
-
-    Returns
-    -------
-    float or None
-
-    Raises
-    ------
-    ArgumentError
-        Not a positive finite number.
-    TimingError
-        None when ``needed_by`` is given.
+    ``needed_by`` names what has no frame times of its own (``"a loop in memory"``): then
+    None is refused too, with :func:`no_frame_times`' ``TimingError``.
     """
-    if fps_hz is None:
-        if needed_by is not None:
-            raise no_frame_times(needed_by)
-        return None
-    if (isinstance(fps_hz, bool) or not isinstance(fps_hz, numbers.Real)
-            or not (math.isfinite(fps_hz) and fps_hz > 0)):
-        raise ArgumentError(f"`fps_hz` must be a positive number of frames per second, got {fps_hz!r}")
-    return float(fps_hz)
+    if fps_hz is None and needed_by is not None:
+        raise no_frame_times(needed_by)
+    return positive_number(fps_hz, "fps_hz", "frames per second")
 
 
 def no_frame_times(what: str) -> TimingError:

@@ -14,17 +14,19 @@ import numpy as np
 
 from pennaview.errors import ArgumentError, RoiError
 
-__all__ = ["Roi", "Image", "check_mm_per_px"]
+__all__ = ["Roi", "Image", "positive_number", "check_mm_per_px"]
 
 
-def check_mm_per_px(value, name: str = "mm_per_px") -> float | None:
-    """A pixel size as given, checked: None, or a positive finite number (not a bool).
+def positive_number(value, name: str, unit: str) -> float | None:
+    """A number argument as given, checked: None, or a positive finite real (not a bool).
 
     Parameters
     ----------
     value : float or None
     name : str
         The argument's name in messages.
+    unit : str
+        What it counts, for the message (``"mm per pixel"``, ``"frames per second"``).
 
     Returns
     -------
@@ -33,13 +35,13 @@ def check_mm_per_px(value, name: str = "mm_per_px") -> float | None:
     Raises
     ------
     ArgumentError
-        Not a number (a string, a list, a bool), or not positive and finite.
+        Not a real number (a string, a list, a bool), or not positive and finite.
 
     Examples
     --------
-    >>> check_mm_per_px(np.float64(0.1)), check_mm_per_px(None)
+    >>> positive_number(np.float64(0.1), "mm_per_px", "mm per pixel"), positive_number(None, "fps_hz", "Hz")
     (0.1, None)
-    >>> check_mm_per_px("0.1")
+    >>> positive_number("0.1", "mm_per_px", "mm per pixel")
     Traceback (most recent call last):
     ...
     pennaview.errors.ArgumentError: `mm_per_px` must be a positive number (mm per pixel), got '0.1' (str)
@@ -47,10 +49,15 @@ def check_mm_per_px(value, name: str = "mm_per_px") -> float | None:
     if value is None:
         return None
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise ArgumentError(f"`{name}` must be a positive number (mm per pixel), got {value!r} ({type(value).__name__})")
+        raise ArgumentError(f"`{name}` must be a positive number ({unit}), got {value!r} ({type(value).__name__})")
     if not (math.isfinite(value) and value > 0):
-        raise ArgumentError(f"`{name}` must be a positive number, got {value!r}")
+        raise ArgumentError(f"`{name}` must be a positive number ({unit}), got {value!r}")
     return float(value)
+
+
+def check_mm_per_px(value, name: str = "mm_per_px") -> float | None:
+    """A pixel size as given, checked: :func:`positive_number` in mm per pixel."""
+    return positive_number(value, name, "mm per pixel")
 
 
 @dataclass(frozen=True)

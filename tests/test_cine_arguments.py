@@ -24,7 +24,7 @@ def test_a_loop_in_memory_needs_fps_hz(stack):
 
 @pytest.mark.parametrize("fps", ["30", [30], True, -1, float("nan")])
 def test_fps_hz_of_the_wrong_kind_is_named(stack, fps):
-    with pytest.raises(ArgumentError, match="^`fps_hz` must be a positive number of frames per second"):
+    with pytest.raises(ArgumentError, match=r"^`fps_hz` must be a positive number \(frames per second\)"):
         pv.analyse_cine(stack, fps_hz=fps, workers=1)
 
 

@@ -71,7 +71,7 @@ from pennaview.arguments import as_roi, choice, frame_rate
 from pennaview.cine.flow import FlowParams, FrameMotion, WorkingImage, frame_motion, working_image
 from pennaview.errors import ArgumentError, PennaviewError, RoiError
 from pennaview.measurement.result import Measurement
-from pennaview.types import Image, Roi
+from pennaview.types import Image, Roi, check_mm_per_px
 
 __all__ = ["Parallel", "FrameResult", "CineRun", "analyse_cine", "usable_reference"]
 
@@ -341,8 +341,7 @@ def analyse_cine(
         isinstance(source_or_path, (list, tuple)) and source_or_path
         and isinstance(source_or_path[0], (np.ndarray, Image)))
     fps_hz = frame_rate(fps_hz, needed_by="a loop in memory" if in_memory else None)
-    if mm_per_px is not None and (isinstance(mm_per_px, (bool, str)) or not (np.isfinite(mm_per_px) and mm_per_px > 0)):
-        raise ArgumentError(f"`mm_per_px` must be a positive number, got {mm_per_px!r}")
+    mm_per_px = check_mm_per_px(mm_per_px)
     roi = as_roi(roi)
     if rise is not None and str(rise) not in ("right", "left"):
         raise ArgumentError(f"`rise` must be 'right' or 'left', got {rise!r}")
