@@ -81,10 +81,26 @@ def as_regions(roi, *, name: str = "roi") -> list[Roi | None]:
 
 
 def frame_rate(fps_hz, *, needed_by: str | None = None) -> float | None:
-    """A frame rate ``fps_hz`` as :func:`pennaview.types.positive_number` checks it.
+    """A frame-rate argument, checked (:func:`pennaview.types.positive_number`).
 
-    ``needed_by`` names what has no frame times of its own (``"a loop in memory"``): then
-    None is refused too, with :func:`no_frame_times`' ``TimingError``.
+    Parameters
+    ----------
+    fps_hz : float or None
+        Frames per second, as the caller gave it.
+    needed_by : str, optional
+        What has no frame times of its own (``"a loop in memory"``); with it, None is refused.
+
+    Returns
+    -------
+    float or None
+        ``fps_hz`` as a float.
+
+    Raises
+    ------
+    ArgumentError
+        Not a positive finite real number.
+    TimingError
+        None while ``needed_by`` is given (:func:`no_frame_times`).
     """
     if fps_hz is None and needed_by is not None:
         raise no_frame_times(needed_by)

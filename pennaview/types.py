@@ -56,7 +56,20 @@ def positive_number(value, name: str, unit: str) -> float | None:
 
 
 def check_mm_per_px(value, name: str = "mm_per_px") -> float | None:
-    """A pixel size as given, checked: :func:`positive_number` in mm per pixel."""
+    """A pixel size, checked: :func:`positive_number` in mm per pixel.
+
+    Parameters
+    ----------
+    value : float or None
+        Millimetres per pixel, as given.
+    name : str
+        How messages name it.
+
+    Returns
+    -------
+    float or None
+        The size as a float; None stays None.
+    """
     return positive_number(value, name, "mm per pixel")
 
 

@@ -205,10 +205,19 @@ def figure_name(path, option: str = "--plot"):
 def table_name(path, option: str = "--out") -> str | None:
     """Check a results table's name before any work, as :func:`figure_name` checks a figure's.
 
-    Returns the table's format (``"csv"``, ``"xlsx"`` or ``"json"``:
-    :func:`pennaview.io.tables.table_format`, whose ``UnsupportedFormatError`` an unknown ending
-    raises), or None without a ``path``; ``OSError`` when it cannot be written there
-    (:func:`writable`).
+    Parameters
+    ----------
+    path : str, Path or None
+        The table's file name (``--out``).
+    option : str
+        How the user typed the option.
+
+    Returns
+    -------
+    str or None
+        Its format, ``"csv"``, ``"xlsx"`` or ``"json"`` (:func:`pennaview.io.tables.table_format`,
+        whose ``UnsupportedFormatError`` an unknown ending raises); None without a ``path``.
+        ``OSError`` when it cannot be written there (:func:`writable`).
     """
     if path is None:
         return None
