@@ -145,8 +145,12 @@ def test_image_and_text_region_are_accepted(phantom):
     assert measure(Image(phantom.pixels, mm_per_px=0.1), mm_per_px=0.2).mm_per_px == 0.2
     with pytest.raises(RoiError, match="X,Y,W,H"):
         measure(phantom.pixels, roi="1,2,3")
-    with pytest.raises(TypeError, match="`roi` must be a Roi or 'x,y,w,h'"):
-        measure(phantom.pixels, roi=(0, 0, 10, 10))
+    # four integers are a region, as in analyse_cine (pennaview.arguments.as_roi)
+    box = phantom.truth.roi
+    tup = measure(phantom.pixels, roi=(box.x, box.y, box.w, box.h))
+    assert tup.fascicle_angle_rad == arr.fascicle_angle_rad and tup.roi == box
+    with pytest.raises(TypeError, match="`roi` must be a Roi, 'x,y,w,h' or four integers"):
+        measure(phantom.pixels, roi=(0, 0, 10))
 
 
 def test_public_api_from_the_package():

@@ -18,6 +18,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from pennaview.arguments import as_roi
 from pennaview.detection.fascicle import fascicle_segments, oriented_ridge
 from pennaview.detection.field import find_ultrasound_field
 from pennaview.errors import ArgumentError
@@ -88,8 +89,8 @@ def measure(
         with ``pennaview.load_image`` (its first frame); an ``Image``'s scale is used when
         ``mm_per_px`` is not given: the file's own, else the screenshot's depth ruler
         (:func:`pennaview.measurement.scale.find_scale`; ``scale_source`` says which).
-    roi : Roi or str, optional
-        Region to analyse, a :class:`~pennaview.types.Roi` or ``"x,y,w,h"``; default: the
+    roi : Roi, str or sequence of 4 int, optional
+        Region to analyse, a :class:`~pennaview.types.Roi`, ``"x,y,w,h"`` or ``(x, y, w, h)``; default: the
         ultrasound field found automatically (``detection.field.find_ultrasound_field``: the
         whole image when no field stands out).
     mm_per_px : float, optional
@@ -160,10 +161,7 @@ def measure(
         arr = pixels.pixels  # checked and converted when the Image was made
     else:
         arr = grey_pixels(pixels, takes="a 2-D array, an Image or a path (str or os.PathLike)")
-    if isinstance(roi, str):
-        roi = Roi.parse(roi)
-    elif roi is not None and not isinstance(roi, Roi):
-        raise TypeError(f"`roi` must be a Roi or 'x,y,w,h', got {type(roi).__name__}")
+    roi = as_roi(roi)
     given = _as_rise(rise)
     region = roi.validate(arr.shape) if roi is not None else _default_roi(arr)
     crop = arr[region.slices]
