@@ -287,7 +287,7 @@ def test_scale_source_takes_the_documented_values(phantom):
         ("warn_quality", 1.5, r"`warn_quality` must lie in \[0, 1\]"),
         ("fas_lobe_frac", 1.0, r"`fas_lobe_frac` must lie in \[0, 1\)"),
         ("fas_compensate_psf", "no", "`fas_compensate_psf` must be True or False"),
-        ("quality_typical", (0.0,) * 5 + (float("nan"),), "`quality_typical` must hold finite numbers"),
+        ("quality_typical", (0.0,) * 5 + (float("nan"),), "`quality_typical` must be a sequence of finite numbers"),
     ],
 )
 def test_measure_params_are_checked_field_by_field(field, value, match):
@@ -333,3 +333,13 @@ def test_results_are_frozen_all_the_way_down(phantom):
     assert back == m and dict(back.quality_features) == dict(m.quality_features)
     assert not back.segments_px.flags.writeable
     np.testing.assert_array_equal(back.segments_px, m.segments_px)
+
+
+def test_measure_params_take_a_numpy_array_of_weights():
+    import numpy as np
+
+    p = MeasureParams()
+    q = MeasureParams(quality_weights=np.array(p.quality_weights))
+    assert q == p and isinstance(q.quality_weights, tuple)
+    with pytest.raises(ValueError, match="`quality_weights` must be a sequence of finite numbers"):
+        MeasureParams(quality_weights=[1.0, float("nan")] + [0.0] * 5)

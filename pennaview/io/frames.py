@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import enum
 import math
-import numbers
 import os
 import re
 from collections.abc import Iterator
@@ -23,14 +22,14 @@ import cv2
 import numpy as np
 
 from pennaview.arguments import frame_rate, no_frame_times
-from pennaview.errors import ArgumentError, ImageReadError, TimingError, UnsupportedFormatError
+from pennaview.errors import ImageReadError, TimingError, UnsupportedFormatError
 from pennaview.io import dicom as _dicom
 from pennaview.io import tiff as _tiff
 from pennaview.io.convert import to_grey
 from pennaview.io.raster import check_size
 from pennaview.io.reader import check_file, load_image, sniff_file
 from pennaview.io.sniff import Format
-from pennaview.types import Image
+from pennaview.types import Image, check_mm_per_px
 
 
 def quiet_ffmpeg() -> None:
@@ -638,9 +637,7 @@ def array_frames(stack, *, fps_hz: float | None = None, mm_per_px: float | None 
     [(0, 0.0, (8, 8)), (1, 0.1, (8, 8)), (2, 0.2, (8, 8))]
     """
     fps_hz = frame_rate(fps_hz)
-    if mm_per_px is not None and (isinstance(mm_per_px, bool) or not isinstance(mm_per_px, numbers.Real)
-                                  or not (math.isfinite(mm_per_px) and mm_per_px > 0)):
-        raise ArgumentError(f"`mm_per_px` must be a positive number of millimetres per pixel, got {mm_per_px!r}")
+    mm_per_px = check_mm_per_px(mm_per_px)
     if isinstance(stack, np.ndarray) and stack.ndim != 3:
         raise ValueError(f"a cine stack must be (frames, rows, cols), got an array of shape {stack.shape}")
     out = []

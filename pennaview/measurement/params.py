@@ -328,8 +328,16 @@ class MeasureParams:
                       and (lo <= v if lo_in else lo < v) and (v <= hi if hi_in else v < hi))
                 if not ok:
                     raise ValueError(f"`{f.name}` must {_interval(lo, hi, lo_in, hi_in)}, got {v!r}")
-            elif not isinstance(v, (tuple, list)) or not all(isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(x) for x in v):
-                raise ValueError(f"`{f.name}` must hold finite numbers, got {v!r}")
+            else:
+                # a sequence of numbers (a tuple, a list, a 1-D array), kept as a tuple of floats
+                try:
+                    seq = tuple(float(x) for x in v if not isinstance(x, bool))
+                    ok = len(seq) == len(v) and all(math.isfinite(x) for x in seq)
+                except (TypeError, ValueError):
+                    ok = False
+                if isinstance(v, (str, bytes)) or not ok:
+                    raise ValueError(f"`{f.name}` must be a sequence of finite numbers, got {v!r}")
+                object.__setattr__(self, f.name, seq)
         for a, b in _ORDERED:
             if getattr(self, a) >= getattr(self, b):
                 raise ValueError(f"`{a}` must be below `{b}`, got {getattr(self, a)!r} and {getattr(self, b)!r}")
