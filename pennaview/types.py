@@ -14,7 +14,7 @@ import numpy as np
 
 from pennaview.errors import ArgumentError, RoiError
 
-__all__ = ["Roi", "Image", "positive_number", "check_mm_per_px"]
+__all__ = ["Roi", "Image", "positive_number", "check_mm_per_px", "read_only"]
 
 
 def positive_number(value, name: str, unit: str) -> float | None:
@@ -71,6 +71,32 @@ def check_mm_per_px(value, name: str = "mm_per_px") -> float | None:
         The size as a float; None stays None.
     """
     return positive_number(value, name, "mm per pixel")
+
+
+def read_only(a):
+    """A read-only view of array ``a`` (``a`` itself stays writeable); anything else unchanged.
+
+    A frozen result holds its arrays this way, so that its values cannot be changed in place.
+
+    Parameters
+    ----------
+    a : ndarray or anything
+
+    Returns
+    -------
+    ndarray or ``a``
+
+    Examples
+    --------
+    >>> a = np.zeros(3)
+    >>> read_only(a).flags.writeable, a.flags.writeable
+    (False, True)
+    """
+    if not isinstance(a, np.ndarray):
+        return a
+    v = a.view()
+    v.flags.writeable = False
+    return v
 
 
 @dataclass(frozen=True)
@@ -311,9 +337,7 @@ class Image:
     def __post_init__(self) -> None:
         from pennaview.io.convert import grey_pixels  # OpenCV only once an image is made
 
-        view = grey_pixels(self.pixels).view()  # a view of its own: the caller's array stays writeable
-        view.flags.writeable = False
-        object.__setattr__(self, "pixels", view)
+        object.__setattr__(self, "pixels", read_only(grey_pixels(self.pixels)))
         object.__setattr__(self, "mm_per_px", check_mm_per_px(self.mm_per_px))
         if self.mm_per_px_xy is not None:
             xy = tuple(self.mm_per_px_xy) if np.ndim(self.mm_per_px_xy) == 1 else ()

@@ -18,8 +18,7 @@ import numpy as np
 
 from pennaview.coupling.initial import resolve_scale
 from pennaview.errors import MeasurementError
-from pennaview.models.base import read_only
-from pennaview.types import Roi
+from pennaview.types import Roi, read_only
 
 __all__ = ["MeasuredSeries", "measure_series"]
 

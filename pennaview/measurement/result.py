@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pennaview.types import Roi
+from pennaview.types import Roi, read_only
 
 __all__ = ["Rise", "LineFit", "Measurement", "CONTRACT_KEYS"]
 
@@ -186,9 +186,7 @@ class Measurement:
 
     def __post_init__(self) -> None:
         # frozen all the way down: read-only views, nothing copied
-        segs = np.asarray(self.segments_px).view()
-        segs.flags.writeable = False
-        object.__setattr__(self, "segments_px", segs)
+        object.__setattr__(self, "segments_px", read_only(np.asarray(self.segments_px)))
         object.__setattr__(self, "quality_features", types.MappingProxyType(dict(self.quality_features)))
 
     def __getstate__(self) -> dict:

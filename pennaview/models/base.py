@@ -10,6 +10,7 @@ import numpy as np
 
 from pennaview.errors import ModelParameterError
 from pennaview.models.driver import RunStatus
+from pennaview.types import read_only
 
 __all__ = [
     "ModelKind",
@@ -18,7 +19,6 @@ __all__ = [
     "check_positive",
     "check_non_negative",
     "check_pennation",
-    "read_only",
     "DEG",
 ]
 
@@ -224,30 +224,6 @@ class SimulationResult:
         return int(self.x0_m.shape[0])
 
 
-def read_only(a):
-    """A read-only view of array ``a`` (``a`` itself stays writeable); anything else unchanged.
-
-    A frozen result holds its arrays this way, so that its values cannot be changed in place.
-
-    Parameters
-    ----------
-    a : ndarray or anything
-
-    Returns
-    -------
-    ndarray or ``a``
-
-    Examples
-    --------
-    >>> a = np.zeros(3)
-    >>> read_only(a).flags.writeable, a.flags.writeable
-    (False, True)
-    """
-    if not isinstance(a, np.ndarray):
-        return a
-    v = a.view()
-    v.flags.writeable = False
-    return v
 
 
 def stiffness(f_ext_n, x0_m, cos_alpha):
