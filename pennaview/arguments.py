@@ -18,10 +18,12 @@ from __future__ import annotations
 import enum
 import numbers
 
-from pennaview.errors import ArgumentError, TimingError
-from pennaview.types import Roi, positive_number
+import numpy as np
 
-__all__ = ["as_roi", "as_regions", "frame_rate", "no_frame_times", "choice"]
+from pennaview.errors import ArgumentError, TimingError
+from pennaview.types import Image, Roi, positive_number
+
+__all__ = ["as_roi", "as_regions", "in_memory_loop", "frame_rate", "no_frame_times", "choice"]
 
 
 def as_roi(roi, *, name: str = "roi") -> Roi | None:
@@ -78,6 +80,29 @@ def as_regions(roi, *, name: str = "roi") -> list[Roi | None]:
     if isinstance(roi, (list, tuple)) and roi and not isinstance(roi[0], numbers.Number):
         return [as_roi(r, name=name) for r in roi]
     return [as_roi(roi, name=name)]
+
+
+def in_memory_loop(source) -> bool:
+    """Whether ``source`` is a loop held in memory: an array, or a sequence of arrays or Images.
+
+    Parameters
+    ----------
+    source : anything
+        A cine source as given.
+
+    Returns
+    -------
+    bool
+        True for a ``(frames, rows, cols)`` array or a list of frames; False for a path or a
+        frame source.
+
+    Examples
+    --------
+    >>> in_memory_loop(np.zeros((2, 8, 8))), in_memory_loop("loop.avi")
+    (True, False)
+    """
+    return isinstance(source, np.ndarray) or (
+        isinstance(source, (list, tuple)) and len(source) > 0 and isinstance(source[0], (np.ndarray, Image)))
 
 
 def frame_rate(fps_hz, *, needed_by: str | None = None) -> float | None:

@@ -67,11 +67,11 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
-from pennaview.arguments import as_roi, choice, frame_rate
+from pennaview.arguments import as_roi, choice, frame_rate, in_memory_loop
 from pennaview.cine.flow import FlowParams, FrameMotion, WorkingImage, frame_motion, working_image
 from pennaview.errors import ArgumentError, PennaviewError, RoiError
 from pennaview.measurement.result import Measurement
-from pennaview.types import Image, Roi, check_mm_per_px
+from pennaview.types import Roi, check_mm_per_px
 
 __all__ = ["Parallel", "FrameResult", "CineRun", "analyse_cine", "usable_reference"]
 
@@ -337,9 +337,7 @@ def analyse_cine(
         max_in_flight = 2 * workers
     if not isinstance(max_in_flight, int) or max_in_flight < 1:
         raise ValueError(f"`max_in_flight` must be a positive integer, got {max_in_flight!r}")
-    in_memory = isinstance(source_or_path, np.ndarray) or (
-        isinstance(source_or_path, (list, tuple)) and source_or_path
-        and isinstance(source_or_path[0], (np.ndarray, Image)))
+    in_memory = in_memory_loop(source_or_path)
     fps_hz = frame_rate(fps_hz, needed_by="a loop in memory" if in_memory else None)
     mm_per_px = check_mm_per_px(mm_per_px)
     roi = as_roi(roi)

@@ -21,7 +21,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pennaview.arguments import frame_rate, no_frame_times
+from pennaview.arguments import frame_rate, in_memory_loop, no_frame_times
 from pennaview.errors import ImageReadError, TimingError, UnsupportedFormatError
 from pennaview.io import dicom as _dicom
 from pennaview.io import tiff as _tiff
@@ -402,8 +402,7 @@ def open_frames(path: str | os.PathLike, *, fps_hz: float | None = None) -> Fram
     [(0, 0.0, 'frame_1.png'), (1, 0.02, 'frame_2.png'), (2, 0.04, 'frame_10.png')]
     """
     fps_hz = frame_rate(fps_hz)
-    if isinstance(path, np.ndarray) or (isinstance(path, (list, tuple)) and path
-                                        and isinstance(path[0], (np.ndarray, Image))):
+    if in_memory_loop(path):
         raise TypeError("`path` must be a file or folder path; for a loop in memory use "
                         "pennaview.array_frames(stack, fps_hz=...), or pass the array to analyse_cine")
     if not isinstance(path, (str, os.PathLike)):
