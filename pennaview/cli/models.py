@@ -136,6 +136,32 @@ SERIES_COLUMNS = {"--x-csv": ("x_m",), "--fext-csv": ("f_n", "f_ext_n"), "--p-cs
                   "--excitation-csv": ("u", "excitation")}
 
 
+def _check_loads(kind, problem: int, given: dict) -> None:
+    """Refuse load options that would be ignored or conflict; ``given`` maps each option to its value."""
+    thelen = kind.value == "thelen"  # ModelKind.THELEN, without importing the models here
+    for step in ("--p", "--fext", "--excitation"):
+        if given[step] is not None and given[step + "-csv"] is not None:
+            raise ModelParameterError(f"give `{step}` or `{step}-csv`, not both (a step or a series)")
+    # what a problem finds is not an input of it (problem 1 finds P, or thelen's excitation;
+    # problem 2 finds F_ext); the other model's drive is refused below
+    found = {1: ("--excitation", "--excitation-csv") if thelen else ("--p", "--p-csv"),
+             2: ("--fext", "--fext-csv")}.get(problem, ())
+    named = [o for o in found if given[o] is not None]
+    if named:
+        what = {1: "thelen's excitation" if thelen else "the internal force P", 2: "the external force F_ext"}[problem]
+        raise ModelParameterError(f"`{named[0]}` is what problem {problem} finds ({what}, from --x-csv); "
+                                  f"leave it out, or choose another --problem")
+    if thelen and (given["--p"] is not None or given["--p-csv"] is not None):
+        raise ModelParameterError("`--p` and `--p-csv` are loads of the paper's models; thelen is driven by "
+                                  "--excitation or --excitation-csv")
+    if not thelen and (given["--excitation"] is not None or given["--excitation-csv"] is not None):
+        raise ModelParameterError("`--excitation` and `--excitation-csv` are inputs of the thelen model only")
+    if given["--excitation"] is not None and not 0.0 <= given["--excitation"] <= 1.0:
+        raise ModelParameterError(f"`--excitation` must lie in [0, 1], got {given['--excitation']}")
+    if problem == 3 and given["--x-csv"] is not None:
+        raise ModelParameterError("`--x-csv` is an input of problems 1 and 2 only; add --problem 1 or 2")
+
+
 def _read_series(path: Path, option: str, t_end: float):
     """A ``time_s,<value>`` CSV input covering ``[0, t_end]`` -> ``Sampled``."""
     from pennaview.io.tables import read_series_csv
@@ -240,26 +266,10 @@ def simulate(
         if given:
             raise ModelParameterError(f"`{given[0]}` is measured from the image with --from-image; leave it out, "
                                       "or leave out --from-image to give it yourself")
-    for (step, a), (series, b) in ((("--p", p), ("--p-csv", p_csv)), (("--fext", fext), ("--fext-csv", fext_csv)),
-                                    (("--excitation", excitation), ("--excitation-csv", excitation_csv))):
-        if a is not None and b is not None:
-            raise ModelParameterError(f"give `{step}` or `{series}`, not both (a step or a series)")
-    # what a problem finds is not an input of it (problem 1 finds P, or thelen's excitation;
-    # problem 2 finds F_ext)
-    drive = ((("--excitation", excitation), ("--excitation-csv", excitation_csv)) if kind is ModelKind.THELEN
-             else (("--p", p), ("--p-csv", p_csv)))  # the other model's drive is refused below
-    found = {1: drive, 2: (("--fext", fext), ("--fext-csv", fext_csv))}.get(problem, ())
-    given = [o for o, v in found if v is not None]
-    if given:
-        what = {1: "thelen's excitation" if kind is ModelKind.THELEN else "the internal force P",
-                2: "the external force F_ext"}[problem]
-        raise ModelParameterError(f"`{given[0]}` is what problem {problem} finds ({what}, from --x-csv); "
-                                  f"leave it out, or choose another --problem")
+    _check_loads(kind, problem, {"--p": p, "--p-csv": p_csv, "--fext": fext, "--fext-csv": fext_csv,
+                                 "--excitation": excitation, "--excitation-csv": excitation_csv, "--x-csv": x_csv})
     if fext is None:
         fext = 10.0
-    if kind is ModelKind.THELEN and (p is not None or p_csv is not None):
-        raise ModelParameterError("`--p` and `--p-csv` are loads of the paper's models; thelen is driven by "
-                                  "--excitation or --excitation-csv")
     if p is None:
         p = 50.0
     # the default pennation is Table 1's for pennate models, none for the fusiform one
@@ -269,18 +279,12 @@ def simulate(
                                   frame=frame, model=kind.value)  # image coupling (issue 6)
         alpha0_arg, tt = init["alpha0_deg"], init.get("tt_m", tt)
     m = build_model(kind, alpha0_deg=alpha0_arg, l0_m=l0, tt_m=tt, bz_law=law)
-    if problem == 3 and x_csv is not None:
-        raise ModelParameterError("`--x-csv` is an input of problems 1 and 2 only; add --problem 1 or 2")
     x_sig = _read_series(x_csv, "--x-csv", t_end) if x_csv else None
     if problem in (1, 2) and x_sig is None:
         raise ModelParameterError(f"problem {problem} needs the displacement: give --x-csv FILE")
     f_sig = _read_series(fext_csv, "--fext-csv", t_end) if fext_csv else fext
     p_sig = _read_series(p_csv, "--p-csv", t_end) if p_csv else p
     thelen = kind is ModelKind.THELEN
-    if (excitation is not None or excitation_csv is not None) and not thelen:
-        raise ModelParameterError("`--excitation` and `--excitation-csv` are inputs of the thelen model only")
-    if excitation is not None and not 0.0 <= excitation <= 1.0:
-        raise ModelParameterError(f"`--excitation` must lie in [0, 1], got {excitation}")
     u_sig = (_read_series(excitation_csv, "--excitation-csv", t_end) if excitation_csv
              else excitation)
     res = run_simulation(m, problem=Problem(problem), t_end_s=t_end, p_n=p_sig, f_ext_n=f_sig,
