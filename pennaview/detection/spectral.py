@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+import scipy.fft
 
 from pennaview.detection.ridge import box_gaussian
 
@@ -367,7 +368,9 @@ def spectral_orientation(
         return next((v for v in _SIZES if v >= k), cv2.getOptimalDFTSize(k))
 
     n_r, n_c = (size(max(rows, cols)),) * 2 if square else (size(rows), size(cols))
-    spec = np.fft.rfft2(v, s=(n_r, n_c))
+    # scipy's FFT: numpy's takes 8x longer on the square power-of-two sizes (256: 1.4 ms
+    # against 0.16 ms), the same transform to float32 rounding
+    spec = scipy.fft.rfft2(v, s=(n_r, n_c))
     idx, mirror, a_deg, b, counts, centres, rw, fx2, shell = _grid(n_r, n_c, r_lo, r_hi, bin_deg)
     flat = spec.ravel()
     z, zm = flat[idx], flat[mirror]
