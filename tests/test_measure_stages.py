@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
+from pennaview.detection.muscle import BandPair
 from pennaview.detection.spectral import spectral_orientation
 from pennaview.measurement import MeasureParams, measure
 from pennaview.measurement import stages as st
@@ -66,7 +67,8 @@ def test_mirror_image_gives_the_mirror_angle_exactly():
     a = spectral_orientation(img, win, **KW)
     b = spectral_orientation(np.ascontiguousarray(img[:, ::-1]), win, **KW)
     assert b.angle_rad == pytest.approx(-a.angle_rad, abs=1e-9)
-    assert b.direction_margin == pytest.approx(a.direction_margin, abs=1e-9)
+    # the margin to the float32 transform's rounding (the mirrored spectrum is summed in another order)
+    assert b.direction_margin == pytest.approx(a.direction_margin, abs=1e-7)
 
 
 def test_pure_symmetric_speckle_has_no_direction():
@@ -146,6 +148,38 @@ def test_pair_is_the_muscle(staged, phantom):
     assert float(w.to_full_y(pair.superficial.y_at(w.centre_x))) == pytest.approx(t.superficial_y_px, abs=3)
     thick = float(pair.deep.y_at(w.centre_x) - pair.superficial.y_at(w.centre_x)) / w.scale_y
     assert thick == pytest.approx(t.thickness_px, rel=0.02)
+
+
+def _septum_muscle(lower: str) -> tuple[st.Working, st.Bands]:
+    """A muscle (fascicles rising right at 15 deg) from y 80 to 380 with a bright septum at 230;
+    below the septum ``lower`` is the same muscle, a muscle leaning the other way, or speckle."""
+    kw = dict(shape=(480, 560), thickness_px=300.0, superficial_y_px=80.0, fascicle_angle_deg=15.0, seed=3)
+    px = make_phantom(**kw).pixels.astype(np.float32)
+    if lower == "other muscle":
+        px[233:378] = make_phantom(**kw, rise=Rise.LEFT).pixels[233:378]
+    elif lower == "speckle":
+        rng = np.random.default_rng(3)
+        speckle = cv2.GaussianBlur(rng.rayleigh(1.0, (145, 560)).astype(np.float32), (0, 0), 1.0)
+        px[233:378] = 0.3 * speckle / speckle.mean()
+    px[227:233] = 0.9
+    w = st.working_region(px, Roi.full(px.shape), P)
+    return w, st.find_bands(w, P)
+
+
+@pytest.mark.parametrize(("lower", "deep_y"), [("same muscle", 380.0), ("other muscle", 227.0), ("speckle", 227.0)])
+def test_the_deep_line_moves_past_a_septum_with_the_muscle_beneath(lower, deep_y):
+    """A deep line chosen at a septum goes down to the aponeurosis when the same fascicles go on
+    beneath it, and stays where another muscle, or tissue without fascicles, lies beneath."""
+    w, bands = _septum_muscle(lower)
+    full_y = [float(w.to_full_y(b.y_centre)) for b in bands.steps]
+    sup = min(bands.bright, key=lambda b: abs(float(w.to_full_y(b.y_centre)) - 80.0))
+    septum = bands.steps[int(np.argmin(np.abs(np.array(full_y) - 227.0)))]
+    assert abs(float(w.to_full_y(septum.y_centre)) - 227.0) < 6 and any(abs(y - 380.0) < 6 for y in full_y)
+    chosen = BandPair(sup, septum, 1, 0.0, -1.0)
+    steps = [b for b in bands.steps if b.prominence >= P.apo_min_prominence]
+    got = st._continued_deep(chosen, steps, w, P)
+    assert float(w.to_full_y(got.deep.y_centre)) == pytest.approx(deep_y, abs=6)
+    assert got.superficial is sup
 
 
 def test_window_lies_between_the_aponeuroses(staged):

@@ -25,12 +25,12 @@ pytestmark = pytest.mark.realdata
 
 GROUPS = ("512x512", "660x556", "800x652")
 # group: (fascicle-angle MAE deg, median absolute error deg, wrong directions, thickness MAE px)
-# reached: 1.57 / 1.23 / 0 / 5.2; 1.78 / 0.77 / 1 / 8.3; 2.05 / 1.64 / 1 / 28.6 (1.76 deg over the
+# reached: 1.57 / 1.23 / 0 / 4.6; 1.75 / 0.74 / 1 / 7.0; 1.97 / 1.47 / 1 / 24.2 (1.72 deg over the
 # set). The issue's targets are MAE 1.5 and median 1.0 deg over the set, thickness MAE 5 px: not met.
 BOUNDS = {
-    "512x512": (1.7, 1.4, 1, 5.7),
-    "660x556": (2.0, 1.0, 2, 9.2),
-    "800x652": (2.3, 1.85, 2, 31.5),
+    "512x512": (1.7, 1.4, 1, 5.1),
+    "660x556": (2.0, 1.0, 2, 7.7),
+    "800x652": (2.3, 1.85, 2, 26.6),
 }
 
 
@@ -83,8 +83,8 @@ def test_masks_thickness(masks, group):
 
 def test_gross_errors_mostly_carry_a_warning_and_good_results_rarely(masks):
     """A confident wrong number is the worst output: the calibrated quality warns on most gross
-    errors (angle > 5 deg off, wrong direction, thickness > 15 % off). Reached on us-masks: 37 of
-    50 gross errors warned (74 %), 66 of 365 good results (18 %); the issue's target over both
+    errors (angle > 5 deg off, wrong direction, thickness > 15 % off). Reached on us-masks: 28 of
+    37 gross errors warned (76 %), 71 of 378 good results (19 %); the issue's target over both
     real sets, 90 % and 10 %, is not met."""
     gross = good = gross_warned = good_warned = 0
     for lab, m in masks:

@@ -519,8 +519,9 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
     through the region qualify. Of those, the pair enclosing the most sign-consistent fascicle
     evidence at ``+-theta0`` wins (rows without it cost a share;
     :func:`detection.muscle.choose_pair`); with ``sign`` only that direction is weighed. A far
-    more prominent band just beyond a chosen line replaces it (:func:`_outer_aponeuroses`). A
-    band on the region's top edge (the skin, when the region starts at the probe) is a superficial
+    more prominent band just beyond a chosen line replaces it (:func:`_outer_aponeuroses`), and the
+    deep line moves down past bands with the muscle's own fascicles beneath them
+    (:func:`_continued_deep`). A band on the region's top edge (the skin, when the region starts at the probe) is a superficial
     candidate only when no pair is found without it.
     The two lines are then refined (sub-pixel per-strip peaks, a robust line fit) and
     moved to the bands' muscle-side edges, where observers draw them.
@@ -561,7 +562,8 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
             tau=p.pair_tau, band_weight=p.pair_band_weight, upper_rel_score=p.pair_upper_rel_score,
             sign=sign,
         )
-        return None if found is None else _outer_aponeuroses(found, upper, steps, evidence, p)
+        return None if found is None else _continued_deep(_outer_aponeuroses(found, upper, steps, evidence, p),
+                                                          steps, w, p)
 
     # a band centred within the ridge filter's reach of the region's top is cut by the border:
     # nothing shows it has tissue above it, and a region drawn from the top of the field puts the
@@ -616,6 +618,52 @@ def _outer_aponeuroses(chosen: BandPair, bright: list[Band], steps: list[Band], 
         return chosen
     return replace(chosen, superficial=max(up, key=lambda b: b.prominence) if up else sup,
                    deep=max(down, key=lambda b: b.prominence) if down else deep)
+
+
+def _layer_orientation(w: Working, upper: Band, lower: Band, p: MeasureParams) -> SpectralOrientation | None:
+    """The spectral orientation of the layer between two lines (less ``pre_band_halfwidth_work_px``
+    at each), either sign; None for a layer under ``layer_min_frac`` of the region."""
+    rows, cols = w.shape
+    yy = np.arange(rows, dtype=np.float32)[:, None]
+    xx = np.arange(cols, dtype=np.float32)[None, :]
+    hw = p.pre_band_halfwidth_work_px
+    mask = ((yy >= np.asarray(upper.y_at(xx), dtype=np.float32) + hw)
+            & (yy <= np.asarray(lower.y_at(xx), dtype=np.float32) - hw))
+    if mask.mean() < p.layer_min_frac:
+        return None
+    est = spectral_orientation(w.contrast, apodised_window(mask, sigma_px=p.window_sigma_work_px), sign=None,
+                               square=False, **_spec_kw(p))
+    return est if math.isfinite(est.angle_rad) else None
+
+
+def _continued_deep(chosen: BandPair, steps: list[Band], w: Working, p: MeasureParams) -> BandPair:
+    """Move the deep line down past septa: while the layer between it and the next deeper step
+    candidate holds the muscle's own fascicles, that candidate is the deep line.
+
+    Fascicles insert on the deep aponeurosis, so none continue below it; below a septum inside
+    the muscle (or a vessel, or a fascicle's bright edge) the same fascicle field goes on. The
+    layer continues the muscle when its one-sided spectral peak has the pair's sign, a direction
+    margin of at least ``deep_continue_margin`` and ``layer_min_sharpness``, and an angle within
+    ``deep_continue_angle_deg`` of the muscle's (between the chosen lines); a second muscle
+    beneath differs in sign or angle, and tissue without fascicles has no such peak.
+    """
+    deeper = sorted((b for b in steps if b.y_centre > chosen.deep.y_centre), key=lambda b: b.y_centre)
+    if not deeper:
+        return chosen
+    muscle = _layer_orientation(w, chosen.superficial, chosen.deep, p)
+    if muscle is None:
+        return chosen
+    deep = chosen.deep
+    for cand in deeper:
+        layer = _layer_orientation(w, chosen.deep, cand, p)
+        if layer is None:  # too thin to tell yet: the layer down to the next candidate may
+            continue
+        if ((1 if layer.angle_rad > 0 else -1) != chosen.sign
+                or layer.direction_margin < p.deep_continue_margin or layer.sharpness < p.layer_min_sharpness
+                or abs(abs(layer.angle_rad) - abs(muscle.angle_rad)) > math.radians(p.deep_continue_angle_deg)):
+            break
+        deep = cand
+    return chosen if deep is chosen.deep else replace(chosen, deep=deep)
 
 
 # -- 5. the muscle band's window
