@@ -128,6 +128,19 @@ def test_cli_reports_an_unreachable_scheduler(tmp_path):
     assert "Dask scheduler at tcp://127.0.0.1:9" in error_line(res)
 
 
+def test_without_dask_a_scheduler_is_refused_in_the_callers_words(tmp_path, monkeypatch):
+    from pennaview.batch import run_batch
+    from pennaview.batch.dask_engine import DaskUnavailableError
+
+    x = write_png(tmp_path / "x.png", seed=1)
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed now fails
+    with pytest.raises(DaskUnavailableError, match="^`scheduler` needs Dask distributed"):
+        run_batch([x], tmp_path / "py", scheduler="tcp://127.0.0.1:9")
+    line = error_line(runner.invoke(app, ["batch", str(x), "-o", str(tmp_path / "cli"),
+                                          "--scheduler", "tcp://127.0.0.1:9"]))
+    assert line.startswith("error: `--scheduler` needs Dask distributed") and "pennaview[dask]" in line
+
+
 def test_progress_lines_when_stderr_is_not_a_terminal(tmp_path):
     """CliRunner's stderr is no terminal: a plain line at every tenth of the inputs."""
     ins = [write_png(tmp_path / f"in/s{k}.png", seed=k) for k in range(5)]
@@ -213,11 +226,36 @@ def test_frame_folders_are_cine_inputs_and_need_a_rate(tmp_path):
     assert (row["status"], row["result"], row["frames"]) == ("ok", "loop_7.csv", "3")
     with open(out / "loop_7.csv", newline="", encoding="utf-8") as f:
         assert [float(r["time_s"]) for r in csv.DictReader(f)] == [0.0, 0.05, 0.1]
-    # the same folder without a frame rate: an error row naming the missing option
+    # the same folder without a frame rate: an error row naming the missing option as typed
     res = runner.invoke(app, ["batch", str(frames), "--frame-folders", "-o", str(tmp_path / "o2")])
     assert res.exit_code == 1
     (row,) = summary(tmp_path / "o2")
-    assert row["status"] == "error" and "fps" in row["error"].lower()
+    assert row["status"] == "error" and "give `--fps`" in row["error"] and "fps_hz" not in row["error"]
+    assert f"error: {row['error']}" in res.stderr
+
+
+def test_the_library_batch_names_its_arguments_and_the_cli_its_options(tmp_path):
+    """The same inputs through `run_batch` and `pennaview batch`: the summary's error and the
+    results' warnings say `fps_hz` and `rise` in Python, `--fps` and `--rise` on the command line."""
+    from pennaview.batch import run_batch
+
+    frames = tmp_path / "loop"
+    for k in range(3):
+        write_png(frames / f"f{k}.png", seed=k)
+    still = write_png(tmp_path / "s.png", seed=1)
+    regions = tmp_path / "r.csv"  # the phantom rises right: given left, the result says to check it
+    regions.write_text(f'path,roi,rise\n{still},,left\n{frames},,\n')
+    from pennaview.batch import read_regions
+
+    run_batch([], tmp_path / "py", regions=read_regions(regions), frame_folders=True, workers=1)
+    res = runner.invoke(app, ["batch", "--regions", str(regions), "--frame-folders", "-o", str(tmp_path / "cli"),
+                              "-w", "1", "-q"])
+    assert res.exit_code == 1, res.stderr
+    for out, rise, fps in (("py", "`rise`", "`fps_hz`"), ("cli", "`--rise`", "`--fps`")):
+        rows = {Path(r["input"]).name: r for r in summary(tmp_path / out)}
+        assert rows["loop"]["status"] == "error" and f"give {fps}" in rows["loop"]["error"], rows["loop"]
+        assert f"check {rise}" in rows["s.png"]["warnings"], rows["s.png"]
+        assert any(f"check {rise}" in w for w in json.loads((tmp_path / out / "s.json").read_text())["warnings"])
 
 
 def test_roi_and_scale_reach_every_input_and_are_recorded(tmp_path):

@@ -64,7 +64,9 @@ def test_regions_file_errors_stop_before_any_work(tmp_path):
         runner.invoke(app, ["batch", "--regions", str(bad), "-o", str(tmp_path / "o")]))
     bad.write_text('path,roi\na.png,"1,2,3"\n')
     line = error_line(runner.invoke(app, ["batch", "--regions", str(bad), "-o", str(tmp_path / "o")]))
-    assert "line 2" in line and "X,Y,W,H" in line
+    assert "line 2" in line and "X,Y,W,H" in line and "`--regions` bad.csv line 2" in line
+    with pytest.raises(ValueError, match="^`regions` bad.csv line 2"):  # in Python, the argument of run_batch
+        read_regions(bad)
     bad.write_text('path,roi,rise\na.png,,up\n')
     assert "rise must be right or left" in error_line(
         runner.invoke(app, ["batch", "--regions", str(bad), "-o", str(tmp_path / "o")]))

@@ -137,7 +137,7 @@ def test_expand_rejects_missing_inputs(tmp_path, bad):
 
 def test_expand_rejects_an_empty_folder(tmp_path):
     (tmp_path / "empty").mkdir()
-    with pytest.raises(ValueError, match="holds no image"):
+    with pytest.raises(ValueError, match=r"holds no image.*\(give `frame_folders` to read a folder of frames"):
         expand_inputs([tmp_path / "empty"])
 
 

@@ -212,7 +212,7 @@ def test_rise_is_given_to_every_frame(tmp_path, loop, rise):
     rows = _rows(out)
     assert {r["rise_source"] for r in rows} == {"given" if rise else "loop"}
     assert {r["fascicles_rise"] for r in rows} == {rise or "right"}
-    assert all(("check --rise" in r["warning"]) == (rise == "left") for r in rows)
+    assert all(("check `--rise`" in r["warning"]) == (rise == "left") for r in rows)
 
 
 def test_a_truncated_video_leaks_no_decoder_log(tmp_path, loop):
@@ -249,7 +249,7 @@ def test_a_loop_where_no_frame_is_measured_decides_no_direction(tmp_path, n_fram
     assert {(r["fascicles_rise"], r["rise_source"]) for r in rows} == {("", "")}
     given = _run([blank, "--fps", "30", "--rise", "left", "--workers", "1"])
     assert {(r["fascicles_rise"], r["rise_source"]) for r in _rows(given.stdout)} == {("left", "given")}
-    assert "given (--rise) (no frame was measured)" in given.stderr
+    assert "given (`--rise`) (no frame was measured)" in given.stderr
 
 
 def test_a_single_frame_dicom_is_not_a_loop(tmp_path, loop):

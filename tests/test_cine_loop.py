@@ -85,6 +85,28 @@ def test_a_misleading_first_frame_does_not_set_the_loop(first, tmp_path):
     assert np.nanmax(np.abs(_col(rows, "fascicle_angle_raw_deg")[1:] - (20.0 + 0.2 * np.arange(15)))) < 1.0
 
 
+def test_direction_messages_name_the_argument_as_python_spells_it():
+    given = loop_direction([-1.0] * 12, rise="right", source="given")
+    assert "given (`rise`)" in given.describe() and given.warnings[0].endswith("(check `rise`)")
+    found = loop_direction([1.0] * 30 + [-0.8] * 12 + [1.0] * 20, rise="right", source="loop")
+    assert found.warnings[0].endswith("or give `rise`)")
+    assert not any("--" in w for w in (given.describe(), *given.warnings, *found.warnings))
+
+
+def test_a_loop_read_once_against_its_first_frame_says_which_rise_to_give(tmp_path):
+    """Frames that cannot be read again are not measured the other way: the warning says which
+    direction to give, in the library's words, or in the caller's (``wording``)."""
+    from pennaview.cli import option_words
+
+    head = next(phantom_frames([20.0], shape=(240, 280), thickness_px=120, seed=5, rise=Rise.RIGHT)).pixels
+    rest = [p.pixels for p in phantom_frames([20.0 + 0.2 * k for k in range(15)], shape=(240, 280),
+                                             thickness_px=120, seed=6, rise=Rise.LEFT)]
+    for wording, said in ((None, "give `rise` left if they do"), (option_words, "give `--rise` left if they do")):
+        done = write_cine_csv(iter(_loop([head, *rest], 30.0)), tmp_path / "r.csv", workers=1, wording=wording)
+        assert done.direction.flip and any(w.endswith(said) for w in done.warnings), done.warnings
+        assert _csv(done.path)[-1]["warning"].endswith(said)
+
+
 def test_two_recordings_joined_keep_one_direction_and_name_the_frames(tmp_path):
     angles = [18.0 + 0.1 * k for k in range(24)]
     right = [p.pixels for p in phantom_frames(angles, shape=(240, 280), thickness_px=120, seed=7)]
@@ -103,7 +125,7 @@ def test_a_given_direction_holds_for_every_frame_and_is_checked(tmp_path):
     rows = _csv(done.path)
     assert {r["fascicles_rise"] for r in rows} == {"right"} and {r["rise_source"] for r in rows} == {"given"}
     assert done.direction.source == "given" and done.direction.frames_against == 8
-    assert any("frames 0-7" in w and "check --rise" in w for w in done.warnings)
+    assert any("frames 0-7" in w and "check `rise`" in w for w in done.warnings)
 
 
 # -- continuity

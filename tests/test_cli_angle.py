@@ -50,8 +50,14 @@ def test_rise_is_given_and_reported(phantom_png, rise):
     assert res.exit_code == 0, res.stderr
     obj = json.loads(res.stdout)
     assert obj["fascicles_rise"] == rise.lower() and obj["rise_source"] == "given"
-    # the phantom rises left: giving right is contradicted, and says so
-    assert any("check --rise" in w for w in obj["warnings"]) == (rise == "right")
+    # the phantom rises left: giving right is contradicted, and says so, naming the option;
+    # the library names its argument (`rise`) in the same warning
+    assert any("check `--rise`" in w for w in obj["warnings"]) == (rise == "right")
+    from pennaview.io import load_image
+    from pennaview.measurement import measure
+
+    m = measure(load_image(path).pixels, rise=rise.lower())
+    assert [w.replace("`rise`", "`--rise`") for w in m.warnings] == obj["warnings"]
 
 
 @pytest.mark.parametrize("bad", ["up", "", " "])

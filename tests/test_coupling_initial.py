@@ -146,6 +146,11 @@ def test_bipennate_with_one_region_is_refused(tmp_path):
         from_image(p, roi=["0,0,400,300", "0,300,400,300"], mm_per_px=0.1, model="ww-uni")
 
 
+def test_a_pennation_no_model_starts_from_names_the_region_argument():
+    with pytest.raises(MeasurementError, match=r"check the region \(`roi`\) or the frame"):
+        initial_conditions_from_values(pennation_rad=0.0, thickness_m=0.02)
+
+
 def test_models_that_cannot_start_from_an_image_are_refused():
     ic = initial_conditions_from_values(pennation_rad=0.3, thickness_m=0.02)
     with pytest.raises(ModelParameterError, match="fusiform"):

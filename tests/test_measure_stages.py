@@ -259,6 +259,7 @@ def test_septa_leaning_the_other_way_make_the_direction_uncertain(angle):
     right_and_sure = m.fascicles_rise is Rise.LEFT and math.degrees(m.fascicle_angle_rad) == pytest.approx(angle, abs=1.5)
     warned = any(w.startswith("direction uncertain") for w in m.warnings) and m.quality < P.warn_quality
     assert right_and_sure or warned
+    assert all(w.endswith("(give `rise` if you know it)") for w in m.warnings if w.startswith("direction uncertain"))
     given = measure(px, roi=Roi.full(px.shape), rise="left")
     assert math.degrees(given.fascicle_angle_rad) == pytest.approx(angle, abs=1.5)
 

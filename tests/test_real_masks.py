@@ -197,5 +197,5 @@ def test_a_wrong_rise_on_a_real_image_says_so(labelled_dir):
     roi = Roi(236, 40, 762, 648)
     m = measure(px, roi=roi, rise="right")
     assert m.rise_source == "given" and m.fascicles_rise.value == "right"
-    assert any("check --rise" in w for w in m.warnings)
-    assert not any("check --rise" in w for w in measure(px, roi=roi, rise="left").warnings)
+    assert any("check `rise`" in w for w in m.warnings)
+    assert not any("check `rise`" in w for w in measure(px, roi=roi, rise="left").warnings)

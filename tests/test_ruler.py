@@ -213,12 +213,13 @@ def test_an_unreadable_ruler_gives_null_and_a_warning_in_every_output(field, tmp
     cv2.imwrite(str(path), to_u8(img))
     s = find_scale(load_image(path))
     assert s.mm_per_px is None and s.source is None and len(s.warnings) == 1 and "disagree" in s.warnings[0]
+    assert "give `mm_per_px`" in s.warnings[0]  # the library names its argument, the CLI its option
     res = runner.invoke(app, ["angle", str(path), "--json"])
     assert res.exit_code == 0, res.stderr
     obj = json.loads(res.stdout)
     assert obj["scale_source"] is None and obj["thickness_mm"] is None and obj["thickness_px"] is not None
     (w,) = [w for w in obj["warnings"] if w.startswith("no mm scale")]
-    assert "disagree" in w and "--mm-per-px" in w
+    assert "disagree" in w and "give `--mm-per-px`" in w
     text = runner.invoke(app, ["angle", str(path)]).stdout
     assert "none (lengths in px only)" in text and "warning: no mm scale" in text
     line = error_line(runner.invoke(app, ["simulate", "ww-uni", "--from-image", str(path)]))

@@ -317,6 +317,33 @@ def _angle_warnings(path, *args) -> list[str]:
     return json.loads(res.stdout)["warnings"]
 
 
+def test_the_command_lines_wording_reaches_every_warning_shown(tmp_path, frames, still):
+    """`view` passes `option_words`: the still's and the loop frames' warnings name `--rise`,
+    as `angle` and `cine` write them (the library's own say `rise`)."""
+    from pennaview.cli import option_words
+
+    s = ViewSession(still, ViewOptions(rise="left", wording=option_words))
+    try:
+        want = _angle_warnings(still, "--rise", "left")
+        assert any("check `--rise`" in w for w in want)
+        assert s.info()["first"]["warnings"] == want
+        assert json.loads(s.export_json())["measurement"]["warnings"] == want
+    finally:
+        s.close()
+    avi = write_avi(tmp_path / "loop.avi", frames, fps=25.0)
+    s = ViewSession(avi, ViewOptions(rise="left", workers=1, wording=option_words))
+    try:
+        assert s.loop.wait(60)
+        out = tmp_path / "cine.csv"
+        res = runner.invoke(app, ["cine", str(avi), "--rise", "left", "--workers", "1", "--out", str(out), "-q"])
+        assert res.exit_code == 0
+        assert s.export_csv().decode() == out.read_text() and "check `--rise`" in out.read_text()
+        assert any("check `--rise`" in w for r in json.loads(s.series(0))["frames"] for w in r["warnings"])
+        assert "`rise`" not in s.export_json().decode()
+    finally:
+        s.close()
+
+
 def test_a_comparison_is_read_in_any_format_compare_writes(tmp_path, frames):
     # `compare --out` writes .csv, .xlsx or .json; `view --compare` reads each the same
     avi = write_avi(tmp_path / "loop.avi", frames, fps=25.0)

@@ -73,7 +73,7 @@ def classify(path: Path) -> tuple[InputKind, Image | None]:
 
 
 def analyse_still(path: Path, params: Params, *, image: Image | None = None, overlay: Path | None = None,
-                  overlay_writer=None) -> tuple[dict, FrameSummary]:
+                  overlay_writer=None, wording=None) -> tuple[dict, FrameSummary]:
     """Measure one still: the ``pennaview angle --json`` object and its one-frame summary.
 
     Parameters
@@ -88,6 +88,9 @@ def analyse_still(path: Path, params: Params, *, image: Image | None = None, ove
     overlay_writer : callable, optional
         ``overlay_writer(overlay, pixels, measurement)``; with ``overlay``, draws the overlay
         picture too (the only case that needs the fascicle segments).
+    wording : callable, optional
+        Applied to each warning, the overlay's too (:meth:`Measurement.worded
+        <pennaview.measurement.result.Measurement.worded>`).
 
     Returns
     -------
@@ -110,14 +113,16 @@ def analyse_still(path: Path, params: Params, *, image: Image | None = None, ove
     draw = overlay is not None and overlay_writer is not None
     m = measure(img.pixels, roi=params.roi, mm_per_px=scale.mm_per_px, rise=params.rise, segments=draw,
                 scale_source=scale.source)
+    m = m.worded(wording)
     if draw:
         overlay_writer(overlay, img.pixels, m)
     obj = m.to_dict()
-    obj["warnings"] += list(scale.warnings)
+    obj["warnings"] += [w if wording is None else wording(w) for w in scale.warnings]
     return obj, summarise_frames([obj])
 
 
-def analyse_cine_to_csv(path: Path, params: Params, target: Path, *, workers: int = 1) -> FrameSummary:
+def analyse_cine_to_csv(path: Path, params: Params, target: Path, *, workers: int = 1,
+                        wording=None) -> FrameSummary:
     """Analyse a loop into the ``pennaview cine`` CSV at ``target``, atomically; summarise it.
 
     The CSV is built under a hidden temporary name beside ``target`` and moved onto it only
@@ -132,6 +137,8 @@ def analyse_cine_to_csv(path: Path, params: Params, target: Path, *, workers: in
         ``DIR/<name>.csv``.
     workers : int
         Processes the cine analysis may use.
+    wording : callable, optional
+        Applied to every warning of the table (:func:`~pennaview.cine.run.write_cine_csv`).
 
     Returns
     -------
@@ -151,7 +158,7 @@ def analyse_cine_to_csv(path: Path, params: Params, target: Path, *, workers: in
     work = target.with_name(f".{target.name}.work.csv")
     try:
         done = write_cine_csv(path, work, roi=params.roi, fps_hz=params.fps_hz, mm_per_px=params.mm_per_px,
-                              rise=params.rise, workers=workers)
+                              rise=params.rise, workers=workers, wording=wording)
         if done.rows == 0:
             raise ValueError(f"{path}: no frame could be read")
         with open(work, newline="", encoding="utf-8") as f:

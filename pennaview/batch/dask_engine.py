@@ -58,7 +58,7 @@ def run_dask(jobs: Sequence[Job], scheduler: str, emit: Callable[[int, JobResult
         from distributed import Client, as_completed
     except ImportError:
         raise DaskUnavailableError(
-            "`--scheduler` needs Dask distributed, which is not installed; "
+            "`scheduler` needs Dask distributed, which is not installed; "
             "install it with: pip install 'pennaview[dask]'"
         ) from None
     token = uuid.uuid4().hex[:8]

@@ -137,13 +137,14 @@ def plan_jobs(
     cine_workers: int = 1,
     regions: Sequence[Region] = (),
     overlay_writer: Callable | None = None,
+    wording: Callable[[str], str] | None = None,
 ) -> list[Job]:
     """Expand INPUTS (:func:`~pennaview.batch.inputs.expand_inputs`) into named jobs.
 
     An input that does not exist (or a pattern matching nothing) becomes a job too, whose
     result is its error row. ``regions`` (:func:`~pennaview.batch.regions.read_regions`) give
-    per-input parameters; with no INPUTS, their paths are the inputs. ``overlay_writer`` is
-    passed to every job (:class:`~pennaview.batch.jobs.Job`).
+    per-input parameters; with no INPUTS, their paths are the inputs. ``overlay_writer`` and
+    ``wording`` are passed to every job (:class:`~pennaview.batch.jobs.Job`).
 
     Parameters
     ----------
@@ -156,7 +157,7 @@ def plan_jobs(
     force, frame_folders, cine_workers
         As for :func:`run_batch` and :class:`~pennaview.batch.jobs.Job`.
     regions : sequence of Region
-    overlay_writer : callable, optional
+    overlay_writer, wording : callable, optional
 
     Returns
     -------
@@ -190,6 +191,7 @@ def plan_jobs(
             force=force,
             cine_workers=cine_workers,
             overlay_writer=overlay_writer,
+            wording=wording,
         )
         for p, n, pp in zip(paths, names, per_input)
     ]
@@ -270,6 +272,7 @@ def run_batch(
     on_progress: Callable[[Progress], None] | None = None,
     regions: Sequence[Region] = (),
     overlay_writer: Callable | None = None,
+    wording: Callable[[str], str] | None = None,
 ) -> BatchReport:
     """Analyse many inputs; one result file each in ``out_dir`` plus ``summary.csv``.
 
@@ -298,6 +301,12 @@ def run_batch(
     overlay_writer : callable, optional
         Draws each still's overlay to ``DIR/<name>.overlay.png``
         (:func:`pennaview.plot.overlay.write_overlay`).
+    wording : callable, optional
+        Applied to every message the batch writes: the results' warnings and each error of
+        the summary and of the returned results (the command line passes
+        ``pennaview.cli.option_words``, which names its options: `fps_hz` -> `--fps`). A
+        module-level function, so it travels to worker processes. Default: the library's
+        words.
 
     Returns
     -------
@@ -322,7 +331,7 @@ def run_batch(
     engine = Engine.DASK if scheduler else Engine.LOCAL
     n_workers = _check_workers(workers) if engine is Engine.LOCAL else 0
     jobs = plan_jobs(inputs, out, params=params, force=force, frame_folders=frame_folders, regions=regions,
-                     overlay_writer=overlay_writer)
+                     overlay_writer=overlay_writer, wording=wording)
     if engine is Engine.LOCAL:
         # `workers` is the budget of processes: one input each while there are enough inputs;
         # with fewer, a cine analysis spreads its frames over the spare ones.

@@ -94,7 +94,7 @@ def expand_inputs(
             if not found and p.is_dir():
                 raise ValueError(
                     f"`INPUTS`: folder {text!r} holds no image, DICOM, TIFF or video file "
-                    "(use --frame-folders to read a folder of frames as one cine input)"
+                    "(give `frame_folders` to read a folder of frames as one cine input)"
                 )
             for q in found:
                 add(q)

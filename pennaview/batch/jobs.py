@@ -119,6 +119,11 @@ class Job:
         ``overlay_writer(path, pixels, measurement)`` draws a still's overlay to
         ``DIR/<name>.overlay.png`` (the CLI passes :func:`pennaview.plot.overlay.write_overlay`;
         a module-level function, so it travels to worker processes). None: no overlay.
+    wording : callable or None
+        Applied to every message the job writes: the result's warnings and the error (the CLI
+        passes ``pennaview.cli.option_words``, to name its options; a module-level function
+        too). None: the library's words (`fps_hz`). It does not change results, so it is not
+        recorded.
 
     Examples
     --------
@@ -136,6 +141,7 @@ class Job:
     cine_workers: int = 1
     path: str = ""
     overlay_writer: object = None
+    wording: object = None
 
     def __post_init__(self) -> None:
         # Absolute now, in the process that knows the working folder the names refer to.
@@ -190,14 +196,15 @@ class JobResult:
         ----------
         job : Job
         message : str
-            Why; put on one line.
+            Why; put on one line, in ``job.wording``'s words.
 
         Returns
         -------
         JobResult
             Status ``error``.
         """
-        return cls(input=job.input, name=job.name, status=Status.ERROR, error=" ".join(message.split()))
+        error = _worded(job, " ".join(message.split()))
+        return cls(input=job.input, name=job.name, status=Status.ERROR, error=error)
 
     @property
     def frames(self) -> int:
@@ -272,7 +279,7 @@ def run_job(job: Job) -> JobResult:
             name=job.name,
             status=Status.ERROR,
             seconds=time.perf_counter() - t0,
-            error=one_line(exc),
+            error=_worded(job, one_line(exc)),
         )
     return replace(result, cpu_seconds=time.process_time() - c0)
 
@@ -299,6 +306,10 @@ def one_line(exc: BaseException) -> str:
     if isinstance(exc, (PennaviewError, OSError)) and text:
         return text
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _worded(job: Job, message: str) -> str:
+    return message if job.wording is None else job.wording(message)
 
 
 def _run(job: Job, t0: float) -> JobResult:
@@ -338,7 +349,7 @@ def _run(job: Job, t0: float) -> JobResult:
     out_dir.mkdir(parents=True, exist_ok=True)
     if kind is InputKind.STILL:
         obj, summary = _analysis.analyse_still(path, job.params, image=still, overlay=overlay,
-                                               overlay_writer=job.overlay_writer)
+                                               overlay_writer=job.overlay_writer, wording=job.wording)
         seconds = time.perf_counter() - t0
         target = still_result_path(out_dir, job.name)
         record.update(_tail(kind, target, seconds, summary))
@@ -348,7 +359,8 @@ def _run(job: Job, t0: float) -> JobResult:
             f.write("\n")
     else:
         target = cine_result_path(out_dir, job.name)
-        summary = _analysis.analyse_cine_to_csv(path, job.params, target, workers=job.cine_workers)
+        summary = _analysis.analyse_cine_to_csv(path, job.params, target, workers=job.cine_workers,
+                                                wording=job.wording)
         seconds = time.perf_counter() - t0
         record.update(_tail(kind, target, seconds, summary))
         record["result_sha256"] = sha256_file(target)

@@ -86,7 +86,7 @@ def read_regions(csv_path: str | os.PathLike) -> list[Region]:
     ('sub/a.png', 0.08)
     """
     p = Path(csv_path)
-    lines = read_csv_lines(p, where=f"`--regions` {p}", expect="a header line path,roi then one line per input")
+    lines = read_csv_lines(p, where=f"`regions` {p}", expect="a header line path,roi then one line per input")
     names = [c.strip() for c in lines[0][1]] if lines else []
     header = [name for name in names if name]
     rows = []
@@ -96,14 +96,14 @@ def read_regions(csv_path: str | os.PathLike) -> list[Region]:
             row[None] = cells[len(names):]  # as csv.DictReader keeps the cells beyond the header
         rows.append((line, row))
     if not rows:
-        raise ValueError(f"`--regions`: {p} holds no rows (a header line path,roi then one line per input)")
+        raise ValueError(f"`regions`: {p} holds no rows (a header line path,roi then one line per input)")
     missing = [c for c in ("path", "roi") if c not in header]
     if missing:
-        raise ValueError(f"`--regions`: {p} lacks the column{'s' * (len(missing) > 1)} {', '.join(missing)} "
+        raise ValueError(f"`regions`: {p} lacks the column{'s' * (len(missing) > 1)} {', '.join(missing)} "
                          f"(it has {', '.join(header)})")
     out = []
     for line, row in rows:
-        where = f"`--regions` {p.name} line {line}"
+        where = f"`regions` {p.name} line {line}"
         text = (row.get("path") or "").strip()
         if not text:
             raise ValueError(f"{where}: empty path")

@@ -84,7 +84,7 @@ class LoopDirection:
     rise : str
         ``"right"`` or ``"left"``.
     source : str
-        ``"given"`` (``--rise``) or ``"loop"`` (decided from the frames).
+        ``"given"`` (the ``rise`` argument) or ``"loop"`` (decided from the frames).
     frames_measured, frames_agree, frames_against : int
         Frames with evidence, and those leaning the loop's way and the other way.
     evidence_sum : float
@@ -144,7 +144,7 @@ class LoopDirection:
         """
         if not self.decided:
             return UNDECIDED
-        how = "given (--rise)" if self.source == "given" else (
+        how = "given (`rise`)" if self.source == "given" else (
             "decided from all frames, after a second pass" if self.revised else "decided from all frames")
         count = (f" ({self.frames_agree} of {self.frames_measured} measured frames lean that way)"
                  if self.frames_measured else " (no frame was measured)")
@@ -156,8 +156,8 @@ class LoopDirection:
         if not self.runs_against:
             return ()
         spans = ", ".join(f"{a}-{b}" if b > a else f"{a}" for a, b in self.runs_against)
-        fix = ("check --rise" if self.source == "given" else
-               "if the probe was turned, analyse the parts separately, or give --rise")
+        fix = ("check `rise`" if self.source == "given" else
+               "if the probe was turned, analyse the parts separately, or give `rise`")
         return (f"frames {spans} look as if their fascicles rise to the {self.other}, against the "
                 f"{self.rise} used for the loop ({fix})",)
 

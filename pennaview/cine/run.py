@@ -172,8 +172,9 @@ def write_cine_csv(
     progress : CineProgress, optional
         Told when the run starts, after each frame and when the frames end.
     wording : callable, optional
-        Applied to each run warning before it is written and returned (the command line
-        names its options there: ``pennaview.cli.option_words``).
+        Applied to every warning, the frames' and the run's, before it is written, given to
+        ``progress`` or returned (the command line names its options there:
+        ``pennaview.cli.option_words``).
     on_stop : callable, optional
         ``on_stop(kept, rows, exc)`` when the run stops early, once the ``rows`` frames done
         are kept at ``kept`` (``out``; ``None`` when no frame was done and nothing was left);
@@ -211,7 +212,7 @@ def write_cine_csv(
             "table with pennaview.io.tables.convert_csv for .xlsx or .json)")
     kw = dict(roi=roi, fps_hz=fps_hz, mm_per_px=mm_per_px, workers=workers, parallel=parallel,
               params=params, measure_fn=measure_fn, flow=flow)
-    first = _one_pass(source_or_path, out, kw, rise, "given", progress)
+    first = _one_pass(source_or_path, out, kw, rise, "given", progress, wording)
     verdict = first.direction
     if first.error is not None:
         return _stopped(first, on_stop)
@@ -219,7 +220,7 @@ def write_cine_csv(
         # most frames lean against the reference frame's direction: measure the loop again the
         # other way; until that pass is complete, `out` holds the first pass's rows
         kept = first.writer.abandon()
-        second = _one_pass(source_or_path, out, kw, verdict.other, "loop", progress, revised=True)
+        second = _one_pass(source_or_path, out, kw, verdict.other, "loop", progress, wording, revised=True)
         if second.error is not None:
             second.writer.discard()
             if on_stop is not None:
@@ -240,7 +241,8 @@ class _Pass:
     error: BaseException | None = None
 
 
-def _one_pass(source, out, kw: dict, rise: str | None, rise_source: str, progress, *, revised: bool = False) -> _Pass:
+def _one_pass(source, out, kw: dict, rise: str | None, rise_source: str, progress, wording,
+              *, revised: bool = False) -> _Pass:
     with analyse_cine(source, rise=rise, rise_source=rise_source, **kw) as run:
         writer = CineCsvWriter(out)
         series = CineSeries()
@@ -249,6 +251,7 @@ def _one_pass(source, out, kw: dict, rise: str | None, rise_source: str, progres
             if counting:
                 progress.start(run.n_frames)
             for fr in run:
+                fr = fr.worded(wording)
                 writer.write(fr)
                 series.append(fr)
                 if counting:
@@ -277,7 +280,7 @@ def _finished(done: _Pass, track: bool, on_stop, wording=None) -> CineCsv:
         warnings += d.warnings
         if d.flip:  # frames that cannot be read again: say so, do not flip silently
             warnings.append(f"most frames ({d.frames_against} of {d.frames_measured}) look as if their fascicles "
-                            f"rise to the {d.other}, against the first frame: give --rise {d.other} if they do")
+                            f"rise to the {d.other}, against the first frame: give `rise` {d.other} if they do")
     sparse = too_sparse(done.series) if track else None
     if sparse is not None:
         warnings.append(sparse)

@@ -140,6 +140,25 @@ class FrameResult:
         own = self.measurement.warnings if self.measurement is not None else ()
         return tuple(own) + tuple(self.warnings)
 
+    def worded(self, wording: Callable[[str], str] | None) -> "FrameResult":
+        """The frame with each warning, its measurement's too, passed through ``wording``.
+
+        Parameters
+        ----------
+        wording : callable or None
+            As for :meth:`Measurement.worded <pennaview.measurement.result.Measurement.worded>`;
+            None keeps the frame as it is.
+
+        Returns
+        -------
+        FrameResult
+            A copy; ``self`` for None.
+        """
+        if wording is None:
+            return self
+        m = self.measurement.worded(wording) if self.measurement is not None else None
+        return dataclasses.replace(self, measurement=m, warnings=tuple(wording(w) for w in self.warnings))
+
 
 @dataclass(frozen=True)
 class _Context:

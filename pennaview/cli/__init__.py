@@ -54,7 +54,7 @@ OPTION_WORDS = {
     "alpha0_deg": "--alpha0", "p_n": "--p", "f_ext_n": "--fext", "x_m": "--x-csv",
     "workers": "--workers", "bz_law": "--bz-law", "regions": "--regions",
     "alpha0": "--alpha0", "model": "--model", "plot": "--plot", "out": "--out",
-    "parallel": "--parallel",
+    "parallel": "--parallel", "frame_folders": "--frame-folders", "scheduler": "--scheduler",
 }
 
 

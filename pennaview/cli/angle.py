@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from pennaview.cli import app
+from pennaview.cli import app, option_words
 from pennaview.cli._common import (RISE_HELP, echo_json, fmt, overlay_name, parse_rise, parse_roi, positive,
                                    scale_words, sig)
 
@@ -59,6 +59,7 @@ def angle(
                   + (" (the first; choose one with --frame, or measure them all with `pennaview cine`)" if frame is None else ""),)
     if notes:
         result = dataclasses.replace(result, warnings=result.warnings + notes)
+    result = result.worded(option_words)  # the library's `rise` -> `--rise`, in every output
 
     if overlay is not None:
         from pennaview.plot.overlay import write_overlay

@@ -113,6 +113,7 @@ def batch(
             on_progress=on_progress,
             regions=rows,
             overlay_writer=writer,
+            wording=option_words,  # the summary's errors and the results' warnings: `fps_hz` -> `--fps`
         )
     except KeyboardInterrupt:
         line.done()
@@ -127,7 +128,7 @@ def batch(
         for r in report.results:
             if r.status is Status.ERROR:
                 text = r.error if r.input in r.error else f"{r.input}: {r.error}"
-                typer.echo(f"error: {option_words(text)}", err=True)  # `fps_hz` -> `--fps`
+                typer.echo(f"error: {text}", err=True)  # in the command line's words (`wording`)
     if not quiet or errors:
         fps_done = report.frames / report.elapsed_s if report.elapsed_s > 0 else 0.0
         typer.echo(

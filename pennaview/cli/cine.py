@@ -109,7 +109,7 @@ def cine(
                 parallel=parallel, track=track, rise=given_rise, progress=progress,
                 on_stop=stopped, wording=option_words,
             )
-        direction = done.direction.describe() if done.direction is not None else UNDECIDED
+        direction = option_words(done.direction.describe()) if done.direction is not None else UNDECIDED
         if not quiet:
             typer.echo(direction, err=True)
         for w in done.warnings:  # warnings always reach stderr; --quiet silences progress only

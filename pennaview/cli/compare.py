@@ -131,7 +131,8 @@ def compare(
     if overlay_video is not None:
         from pennaview.plot.video import FrameLines
 
-        lines = FrameLines()  # each frame's lines, for the video drawn once the model has run
+        # each frame's lines, for the video drawn once the model has run
+        lines = FrameLines(wording=option_words)
     series = []
     for i, r in enumerate(regions):
         label = f"region {i + 1}/{len(regions)}: " if len(regions) > 1 else ""
@@ -142,7 +143,7 @@ def compare(
                                      workers=workers, progress=progress, rise=given_rise))
     if not quiet:
         if series[0].direction is not None:
-            typer.echo(series[0].direction.describe(), err=True)
+            typer.echo(option_words(series[0].direction.describe()), err=True)
         for w in series[0].run_warnings:
             typer.echo(f"warning: {option_words(w)}", err=True)
     pos = np.flatnonzero(series[0].frame == from_frame)

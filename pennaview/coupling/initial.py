@@ -184,7 +184,7 @@ def initial_conditions_from_values(
         shown = None if pennation_rad is None else round(math.degrees(pennation_rad), 3)
         raise MeasurementError(
             f"the measured pennation ({shown} deg) must lie in (0, 90) degrees to start a "
-            "pennate model; check the region (--roi) or the frame"
+            "pennate model; check the region (`roi`) or the frame"
         )
     if thickness_m is None or not (math.isfinite(thickness_m) and thickness_m > 0):
         raise MeasurementError(f"the measured thickness ({thickness_m} m) must be positive to start a model")

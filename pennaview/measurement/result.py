@@ -10,7 +10,8 @@ from __future__ import annotations
 import enum
 import math
 import types
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -254,3 +255,28 @@ class Measurement:
             "quality": _num(self.quality, 3),
             "warnings": list(self.warnings),
         }
+
+    def worded(self, wording: Callable[[str], str] | None) -> "Measurement":
+        """The measurement with each warning passed through ``wording``.
+
+        Parameters
+        ----------
+        wording : callable or None
+            ``wording(message)``, a message in other words (the command line's
+            ``pennaview.cli.option_words`` names its options: `rise` -> `--rise`); None keeps
+            the warnings as they are.
+
+        Returns
+        -------
+        Measurement
+            A copy; ``self`` when there is nothing to reword.
+
+        Examples
+        --------
+        >>> m = Measurement(Roi(0, 0, 9, 9), Rise.LEFT, None, None, None, None, None, 0.0, warnings=("check `rise`",))
+        >>> m.worded(lambda w: w.replace("`rise`", "`--rise`")).warnings
+        ('check `--rise`',)
+        """
+        if wording is None or not self.warnings:
+            return self
+        return replace(self, warnings=tuple(wording(w) for w in self.warnings))

@@ -34,7 +34,7 @@ __all__ = ["Scale", "find_scale", "loop_scale", "file_scale_source", "SCALE_SOUR
 SCALE_SOURCES = ("given", "dicom", "file", "ruler")
 
 HOW_TO_SCALE = (
-    "give --mm-per-px F, the mm between two ticks of the scanner's depth ruler divided by "
+    "give `mm_per_px`, the mm between two ticks of the scanner's depth ruler divided by "
     "their distance in px (10 mm over 126.1 px: 0.0793)"
 )
 

@@ -1046,7 +1046,7 @@ def confidence(orientation: Orientation, pair: Pair, bands: Bands, mask: np.ndar
                             f"direction decided for the loop")
         else:
             warnings.append(f"the fascicles look as if they rise to the {other}, against the given direction: "
-                            f"check --rise")
+                            "check `rise`")
     if not orientation.measured:
         return Confidence(0.0, {}, tuple(warnings))
     c = max(est.direction_margin, 1e-3)
@@ -1068,7 +1068,7 @@ def confidence(orientation: Orientation, pair: Pair, bands: Bands, mask: np.ndar
         # decidable from the spectrum (tilted septa against steep fascicles, two muscles)
         q = min(q, p.warn_quality * (1 - 1e-6))
         warnings.append(f"direction uncertain: lines leaning the other way are "
-                        f"{_strength_words(f['opposite_ratio'])} (give --rise if you know it)")
+                        f"{_strength_words(f['opposite_ratio'])} (give `rise` if you know it)")
     if q < p.warn_quality:
         cost = {k: bi * (f[k] - typical[k]) for bi, k in zip(b, QUALITY_FEATURES, strict=True)}
         if est.runner_up_contrast == est.opposite_contrast or warnings:

@@ -95,6 +95,9 @@ class FrameLines:
     inner : CineProgress, optional
         Another progress reporter, told everything too, so this can sit between a run and its
         progress line.
+    wording : callable, optional
+        Applied to each frame's warnings before they are kept (the command line's
+        ``pennaview.cli.option_words``).
 
     Attributes
     ----------
@@ -105,8 +108,9 @@ class FrameLines:
         Frame index -> its time, seconds (None: unknown).
     """
 
-    def __init__(self, inner=None) -> None:
+    def __init__(self, inner=None, *, wording: Callable[[str], str] | None = None) -> None:
         self.inner = inner
+        self.wording = wording
         self.by_index: dict[int, Measurement | None] = {}
         self.times_s: dict[int, float | None] = {}
 
@@ -128,6 +132,7 @@ class FrameLines:
         ----------
         result : FrameResult
         """
+        result = result.worded(self.wording)
         m = result.measurement
         if m is not None:
             # only the geometry and the frame's warnings; the evidence features stay behind

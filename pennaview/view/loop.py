@@ -103,7 +103,7 @@ class LoopAnalysis:
     generation : int
         This run's number (the page discards records of an older one).
     wording : callable, optional
-        Applied to the run warnings (the command line's ``option_words``).
+        Applied to every warning, the frames' and the run's (the command line's ``option_words``).
 
     Attributes
     ----------
@@ -133,7 +133,7 @@ class LoopAnalysis:
                  mm_per_px: float | None, workers: int = 2, generation: int = 0,
                  wording: Callable[[str], str] | None = None) -> None:
         self.path = Path(path)
-        self._wording = wording  # the run warnings in the command line's words
+        self._wording = wording  # the warnings in the command line's words
         self.roi, self.rise, self.fps_hz, self.mm_per_px = roi, rise, fps_hz, mm_per_px
         self.workers = workers
         self.generation = generation
@@ -210,6 +210,7 @@ class LoopAnalysis:
             return None
 
     def _add(self, fr: FrameResult) -> None:
+        fr = fr.worded(self._wording)
         record = json.dumps(frame_record(fr), allow_nan=False, separators=(",", ":")).encode()
         with self._lock:
             self._records.append(record)
@@ -313,7 +314,7 @@ class LoopAnalysis:
                     scale_source=how.scale_source, **extra)
         if index == how.reference and how.first_rise is None:
             m = replace(m, rise_source="loop")  # the reference frame's direction became the loop's
-        return m
+        return m.worded(self._wording)
 
     def tracked(self) -> TrackedSeries | None:
         """The tracked series of the frames done so far.

@@ -63,8 +63,9 @@ class ViewOptions:
     compare : Path or None
         A ``pennaview compare`` table (.csv, .xlsx or .json) of the same loop, plotted against the measured frames.
     wording : callable or None
-        Applied to the loop's run warnings, which name the library's arguments (``fps_hz``):
-        the command line passes ``pennaview.cli.option_words`` to name its options instead.
+        Applied to every warning the session shows, the measurements', the frames' and the
+        loop run's, which name the library's arguments (``fps_hz``): the command line passes
+        ``pennaview.cli.option_words`` to name its options instead.
     """
 
     roi: Roi | None = None
@@ -343,7 +344,8 @@ class ViewSession:
             roi = self.loop_roi
         m = measure(self.pixels(frame), roi=roi, mm_per_px=self.mm_per_px, rise=rise,
                     scale_source=self.scale_source)
-        return replace(m, warnings=m.warnings + self._scale_warnings) if self._scale_warnings else m
+        m = replace(m, warnings=m.warnings + self._scale_warnings) if self._scale_warnings else m
+        return m.worded(self.options.wording)
 
     def measure(self, *, frame: int = 0, roi: Roi | str | list | None = None, rise: str | None = None,
                 apply: bool = False) -> dict:
