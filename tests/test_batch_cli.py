@@ -236,7 +236,8 @@ def test_frame_folders_are_cine_inputs_and_need_a_rate(tmp_path):
 
 def test_the_library_batch_names_its_arguments_and_the_cli_its_options(tmp_path):
     """The same inputs through `run_batch` and `pennaview batch`: the summary's error and the
-    results' warnings say `fps_hz` and `rise` in Python, `--fps` and `--rise` on the command line."""
+    results' warnings say `fps_hz` and `rise` in Python, `--fps` and `rise` in `--regions` (batch has no
+    `--rise`) on the command line."""
     from pennaview.batch import run_batch
 
     frames = tmp_path / "loop"
@@ -251,7 +252,7 @@ def test_the_library_batch_names_its_arguments_and_the_cli_its_options(tmp_path)
     res = runner.invoke(app, ["batch", "--regions", str(regions), "--frame-folders", "-o", str(tmp_path / "cli"),
                               "-w", "1", "-q"])
     assert res.exit_code == 1, res.stderr
-    for out, rise, fps in (("py", "`rise`", "`fps_hz`"), ("cli", "`--rise`", "`--fps`")):
+    for out, rise, fps in (("py", "`rise`", "`fps_hz`"), ("cli", "`rise` in `--regions`", "`--fps`")):
         rows = {Path(r["input"]).name: r for r in summary(tmp_path / out)}
         assert rows["loop"]["status"] == "error" and f"give {fps}" in rows["loop"]["error"], rows["loop"]
         assert f"check {rise}" in rows["s.png"]["warnings"], rows["s.png"]

@@ -44,3 +44,24 @@ def test_bright_oblique_lines_do_not_pass_for_lateral_blur():
         cv2.line(img, (0, 128 + c), (255, 128 + c - 93), 4.0, 1, lineType=cv2.LINE_AA)  # about 20 deg
     slope = lateral_blur_slope(*_spectrum_samples(img), exclude_deg=20.0)
     assert abs(slope) < 15.0  # reached 10.6; the blur gives ~80
+
+
+def test_a_tie_goes_to_the_lobe_with_more_power_not_the_taller_peak():
+    """Two peaks of nearly the same contrast: a narrow spike and a lobe five bins wide whose peak
+    is lower but whose total one-sided power is four times the spike's. The lobe's total is what
+    its fibres hold (its width changes with the view, its total does not), so the wide lobe wins;
+    without a tie (ratio 1) the best contrast does."""
+    from pennaview.detection.spectral import _tie_winner
+
+    centres = np.arange(-20.0, 21.0, 1.0)
+    power = np.zeros_like(centres)
+    contrast = np.zeros_like(centres)
+    spike, wide = int(np.flatnonzero(centres == 8.0)[0]), int(np.flatnonzero(centres == 15.0)[0])
+    power[spike], contrast[spike] = 5.0, 0.36
+    power[wide - 2:wide + 3], contrast[wide] = [3.5, 3.8, 4.0, 3.8, 3.5], 0.33
+    side = contrast > 0
+    in_range = np.abs(centres) >= 3.0
+    assert _tie_winner(spike, contrast, power, centres, side, 0.85, in_range, 0.6) == wide
+    assert _tie_winner(spike, contrast, power, centres, side, 1.0, in_range, 0.6) == spike
+    # the peak bin's power alone (no lobe) keeps the taller spike
+    assert _tie_winner(spike, contrast, power, centres, side, 0.85, in_range, 0.0) == spike

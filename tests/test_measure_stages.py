@@ -152,9 +152,13 @@ def test_pair_is_the_muscle(staged, phantom):
 
 def _septum_muscle(lower: str) -> tuple[st.Working, st.Bands]:
     """A muscle (fascicles rising right at 15 deg) from y 80 to 380 with a bright septum at 230;
-    below the septum ``lower`` is the same muscle, a muscle leaning the other way, or speckle."""
+    below the septum ``lower`` is the same muscle, a muscle leaning the other way, or speckle;
+    or the same muscle, and beneath its deep aponeurosis a muscle leaning the other way."""
     kw = dict(shape=(480, 560), thickness_px=300.0, superficial_y_px=80.0, fascicle_angle_deg=15.0, seed=3)
     px = make_phantom(**kw).pixels.astype(np.float32)
+    if lower == "other muscle beneath":
+        px[390:480] = make_phantom(**kw, rise=Rise.LEFT).pixels[150:240]
+        px[440:443] = 0.8  # a septum of the muscle beneath: a deeper candidate
     if lower == "other muscle":
         px[233:378] = make_phantom(**kw, rise=Rise.LEFT).pixels[233:378]
     elif lower == "speckle":
@@ -166,7 +170,8 @@ def _septum_muscle(lower: str) -> tuple[st.Working, st.Bands]:
     return w, st.find_bands(w, P)
 
 
-@pytest.mark.parametrize(("lower", "deep_y"), [("same muscle", 380.0), ("other muscle", 227.0), ("speckle", 227.0)])
+@pytest.mark.parametrize(("lower", "deep_y"), [("same muscle", 380.0), ("other muscle", 227.0), ("speckle", 227.0),
+                                               ("other muscle beneath", 380.0)])
 def test_the_deep_line_moves_past_a_septum_with_the_muscle_beneath(lower, deep_y):
     """A deep line chosen at a septum goes down to the aponeurosis when the same fascicles go on
     beneath it, and stays where another muscle, or tissue without fascicles, lies beneath."""
@@ -176,7 +181,9 @@ def test_the_deep_line_moves_past_a_septum_with_the_muscle_beneath(lower, deep_y
     septum = bands.steps[int(np.argmin(np.abs(np.array(full_y) - 227.0)))]
     assert abs(float(w.to_full_y(septum.y_centre)) - 227.0) < 6 and any(abs(y - 380.0) < 6 for y in full_y)
     chosen = BandPair(sup, septum, 1, 0.0, -1.0)
-    steps = [b for b in bands.steps if b.prominence >= P.apo_min_prominence]
+    # the candidates at the septum, the aponeurosis and (the last case) the septum of the muscle
+    # beneath; the phantom's own faint ones left out, so that the layers between are the cases'
+    steps = [b for b in bands.steps if min(abs(float(w.to_full_y(b.y_centre)) - y) for y in (227, 380, 440)) < 8]
     got = st._continued_deep(chosen, steps, w, P)
     assert float(w.to_full_y(got.deep.y_centre)) == pytest.approx(deep_y, abs=6)
     assert got.superficial is sup

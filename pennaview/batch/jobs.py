@@ -122,8 +122,8 @@ class Job:
     wording : callable or None
         Applied to every message the job writes: the result's warnings and the error (the CLI
         passes ``pennaview.cli.option_words``, to name its options; a module-level function
-        too). None: the library's words (`fps_hz`). It does not change results, so it is not
-        recorded.
+        too). None: the library's words (`fps_hz`). It is not recorded: an up-to-date result kept
+        from an earlier run keeps the words it was written in.
 
     Examples
     --------

@@ -58,7 +58,7 @@ OPTION_WORDS = {
 }
 
 
-def option_words(message: str) -> str:
+def option_words(message: str, names: dict[str, str] | None = None) -> str:
     """A library message in the command line's words: `fps_hz` -> `--fps`.
 
     Parameters
@@ -66,6 +66,9 @@ def option_words(message: str) -> str:
     message : str
         Names in backquotes are replaced by their option (:data:`OPTION_WORDS`); other
         names stay.
+    names : dict of str to str, optional
+        Replacements, backquotes included, that take precedence over :data:`OPTION_WORDS` (a
+        command that takes a name from elsewhere: ``batch`` reads ``rise`` from ``--regions``).
 
     Returns
     -------
@@ -75,8 +78,16 @@ def option_words(message: str) -> str:
     --------
     >>> option_words("`fps_hz` must be a positive number, got -1; `roi` too")
     '`--fps` must be a positive number, got -1; `--roi` too'
+    >>> option_words("check `rise`", {"rise": "`rise` in `--regions`"})
+    'check `rise` in `--regions`'
     """
-    return re.sub(r"`([a-z][a-z0-9_]*)`", lambda m: f"`{OPTION_WORDS.get(m.group(1), m.group(1))}`", message)
+    extra = names or {}
+
+    def word(m: re.Match) -> str:
+        name = m.group(1)
+        return extra[name] if name in extra else f"`{OPTION_WORDS.get(name, name)}`"
+
+    return re.sub(r"`([a-z][a-z0-9_]*)`", word, message)
 
 
 def _fail(message: str) -> None:

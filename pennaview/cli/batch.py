@@ -13,6 +13,13 @@ from pennaview.cli._progress import ProgressLine
 __all__ = ["batch"]
 
 
+
+def _words(message: str) -> str:
+    """A library message in ``batch``'s words: its options, and a direction it takes from the
+    ``rise`` column of ``--regions`` (it has no ``--rise``)."""
+    return option_words(message, {"rise": "`rise` in `--regions`"})
+
+
 @app.command()
 def batch(
     inputs: list[str] | None = typer.Argument(
@@ -113,7 +120,7 @@ def batch(
             on_progress=on_progress,
             regions=rows,
             overlay_writer=writer,
-            wording=option_words,  # the summary's errors and the results' warnings: `fps_hz` -> `--fps`
+            wording=_words,  # the summary's errors and the results' warnings: `fps_hz` -> `--fps`
         )
     except KeyboardInterrupt:
         line.done()

@@ -230,30 +230,58 @@ def _profile(values: np.ndarray, b: np.ndarray, counts: np.ndarray, sigma_bins: 
                             sigma_bins)
 
 
+def _lobe(values: np.ndarray, centres: np.ndarray, in_range: np.ndarray, j: int, frac: float) -> tuple[int, int]:
+    """First and last bin of the lobe about bin ``j``: the contiguous bins of its sign, in range,
+    whose ``values`` stay at or above ``frac`` of ``values[j]``."""
+    sgn, thr = np.sign(centres[j]), frac * values[j]
+
+    def inside(k: int) -> bool:
+        return 0 <= k < centres.size and in_range[k] and np.sign(centres[k]) == sgn and values[k] >= thr
+
+    a0 = a1 = j
+    while inside(a0 - 1):
+        a0 -= 1
+    while inside(a1 + 1):
+        a1 += 1
+    return a0, a1
+
+
 def _tie_winner(best: int, contrast: np.ndarray, power: np.ndarray, centres: np.ndarray, side: np.ndarray,
-                tie_ratio: float) -> int:
+                tie_ratio: float, in_range: np.ndarray, lobe_frac: float) -> int:
     """The chosen peak's bin: ``best`` (the best ``contrast`` among ``side``), unless a peak of
-    its sign within ``tie_ratio`` of that contrast has clearly more one-sided ``power`` (its
+    its sign within ``tie_ratio`` of that contrast has clearly more one-sided power (its
     power times ``tie_ratio`` is still the larger): then the most powerful of those.
 
     Contrasts that close are not ordered by the image: the same peak's contrast moves by a few
     per cent when the region moves by a few pixels, while a lobe that a whole fascicle
     population fills can carry several times the power of a sparse texture that happens to be
-    as lopsided.
+    as lopsided. A peak's power is its lobe's (:func:`_lobe`, the angles whose power stays above
+    ``lobe_frac`` of the peak's, as for the angle; the peak bin's alone when ``lobe_frac`` is 0),
+    so a shoulder joined to a higher peak counts with it: the power per degree of a lobe changes
+    with its width, which a vertical stretch of the image (a steeper view of the same fibres)
+    changes differently at every angle, while the lobe's total, the power of its fibres, does not.
 
     Examples
     --------
     >>> c = np.array([0.0, 0.36, 0.0, 0.33, 0.0]); pw = np.array([0.0, 1.0, 0.0, 5.0, 0.0])
-    >>> a = np.array([-20.0, 31.0, 0.0, 11.0, 20.0]); side = c > 0
-    >>> _tie_winner(1, c, pw, a, side, 1.0), _tie_winner(1, c, pw, a, side, 0.9)
+    >>> a = np.array([-20.0, 31.0, 0.0, 11.0, 20.0]); side = c > 0; rng = np.ones(5, bool)
+    >>> _tie_winner(1, c, pw, a, side, 1.0, rng, 0.6), _tie_winner(1, c, pw, a, side, 0.9, rng, 0.6)
     (1, 3)
     """
     if tie_ratio >= 1.0:
         return best
     tied = np.flatnonzero(side & (np.sign(centres) == np.sign(centres[best]))
                           & (contrast >= tie_ratio * contrast[best]))
-    j = int(tied[np.argmax(power[tied])])
-    return j if power[j] * tie_ratio > power[best] else best
+
+    def lobe_power(k: int) -> float:
+        if lobe_frac <= 0:
+            return float(power[k])
+        a0, a1 = _lobe(power, centres, in_range, k, lobe_frac)
+        return float(power[a0:a1 + 1].sum())
+
+    powers = {int(k): lobe_power(int(k)) for k in tied}
+    j = max(powers, key=powers.get)
+    return j if powers[j] * tie_ratio > powers.get(best, lobe_power(best)) else best
 
 
 def spectral_orientation(
@@ -394,7 +422,7 @@ def spectral_orientation(
         opp = float(contrast[other].max()) if other.any() else 0.0
         return SpectralOrientation(float("nan"), 0.0, 0.0, np.radians(centres), prof, opposite_contrast=opp)
     best = int(np.flatnonzero(side)[np.argmax(contrast[side])])
-    i = _tie_winner(best, contrast, prof_anti, centres, side, tie_ratio)
+    i = _tie_winner(best, contrast, prof_anti, centres, side, tie_ratio, in_range, lobe_frac)
     theta = float(centres[i])
     sgn = 1 if theta > 0 else -1
     others = peaks & (np.abs(centres - theta) > 2 * refine_half_deg)
@@ -413,15 +441,8 @@ def spectral_orientation(
     # the peak's (two fascicle populations a few degrees apart merge into one mean)
     span_lo, span_hi = theta, theta
     if lobe_frac > 0:
-        j = int(np.argmin(np.abs(centres - theta)))
-        lobe = prof_anti if not compensate_psf else comp
-        thr = lobe_frac * lobe[j]
-        a0 = j
-        while a0 - 1 >= 0 and in_range[a0 - 1] and np.sign(centres[a0 - 1]) == sgn and lobe[a0 - 1] >= thr:
-            a0 -= 1
-        a1 = j
-        while a1 + 1 < centres.size and in_range[a1 + 1] and np.sign(centres[a1 + 1]) == sgn and lobe[a1 + 1] >= thr:
-            a1 += 1
+        a0, a1 = _lobe(prof_anti if not compensate_psf else comp, centres, in_range,
+                       int(np.argmin(np.abs(centres - theta))), lobe_frac)
         span_lo, span_hi = float(centres[a0]), float(centres[a1])
     # sub-bin refinement: the mean angle of the one-sided power about the peak (no floor to
     # subtract: the antisymmetric spectrum has none)

@@ -19,6 +19,7 @@ _RANGES = {
     "fas_max_angle_deg": (0.0, 90.0, False, False),
     "fallback_angle_deg": (0.0, 90.0, False, False),
     "length_min_insertion_deg": (-90.0, 90.0, False, False),  # below 0: never warned
+    "deep_continue_angle_deg": (0.0, 90.0, False, True),
     "fas_r_lo": (0.0, 0.5, False, True),  # cycles per pixel: up to Nyquist
     "fas_r_hi": (0.0, 0.5, False, True),
     "fas_tie_ratio": (0.0, 1.0, False, True),
@@ -144,7 +145,8 @@ class MeasureParams:
     fas_tie_ratio : float
         In ``(0, 1]``: spectral peaks of the winning sign with at least this share of the best
         contrast are a tie, won by one with more than ``1 / fas_tie_ratio`` times the best's
-        one-sided power (1: the best contrast alone).
+        one-sided power over its lobe (at ``fas_lobe_frac`` of its peak; 1: the best contrast
+        alone).
     contrast_sigma_work_px : float
         Neighbourhood of the local contrast normalisation before the spectra and the evidence.
     min_texture : float
@@ -218,7 +220,8 @@ class MeasureParams:
     # it. Below a septum the same fascicle field goes on: the same sign, a clear one-sided peak
     # (margin, sharpness) and an angle within a few degrees (a muscle's fascicles vary by that
     # much across its depth; another muscle beneath differs in sign or angle). On us-masks,
-    # thickness MAE 10.1 -> 8.5 px; margins 0.3-0.5 and angles 5-90 deg give 8.2-8.9 px
+    # thickness MAE 9.9 -> 8.9 px (800x652: 28.9 -> 24.4); margins 0.3-0.5 and angles 5-90 deg give
+    # 8.7-9.1 px
     deep_continue_margin: float = 0.4
     deep_continue_angle_deg: float = 5.0
     # per-strip peak search about a candidate line when refining it
@@ -289,11 +292,12 @@ class MeasureParams:
     fas_lobe_frac: float = 0.6
     fas_compensate_psf: bool = True
     # spectral peaks of one sign whose contrast is within this share of the best are a tie, won
-    # by one with clearly more one-sided power (beyond the same ratio). On the real images, moving
-    # the region's sides by up to 12 px moves the ratio of the two best peaks' contrasts by 7 %
-    # (median) and 15 % (75th percentile): closer contrasts are not ordered by the image, and
-    # taking the higher one made the angle jump between a muscle's fascicle lobe and a sparse,
-    # steeper texture (9.6 and 31.2 deg for the region moved by 3 px)
+    # by one with clearly more one-sided power over its lobe (beyond the same ratio: the lobe's
+    # total stays when the view widens or narrows it, its peak's power per degree does not). On
+    # the real images, moving the region's sides by up to 12 px moves the ratio of the two best
+    # peaks' contrasts by 7 % (median) and 15 % (75th percentile): closer contrasts are not
+    # ordered by the image, and taking the higher one made the angle jump between a muscle's
+    # fascicle lobe and a sparse, steeper texture (9.6 and 31.2 deg for the region moved by 3 px)
     fas_tie_ratio: float = 0.85
     # local contrast normalisation before the spectra and the evidence: equalises depth
     # attenuation and keeps a few bright septa from outweighing a muscle's texture

@@ -562,8 +562,11 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
             tau=p.pair_tau, band_weight=p.pair_band_weight, upper_rel_score=p.pair_upper_rel_score,
             sign=sign,
         )
-        return None if found is None else _continued_deep(_outer_aponeuroses(found, upper, steps, evidence, p),
-                                                          steps, w, p)
+        if found is None:
+            return None
+        # past septa with the muscle's fascicles beneath, then to a far more prominent band
+        # just beyond (the aponeurosis beneath a last layer too thin to judge)
+        return _outer_aponeuroses(_continued_deep(found, steps, w, p), upper, steps, evidence, p)
 
     # a band centred within the ridge filter's reach of the region's top is cut by the border:
     # nothing shows it has tissue above it, and a region drawn from the top of the field puts the
@@ -620,9 +623,11 @@ def _outer_aponeuroses(chosen: BandPair, bright: list[Band], steps: list[Band], 
                    deep=max(down, key=lambda b: b.prominence) if down else deep)
 
 
-def _layer_orientation(w: Working, upper: Band, lower: Band, p: MeasureParams) -> SpectralOrientation | None:
+def _layer_orientation(w: Working, upper: Band, lower: Band, p: MeasureParams,
+                       sign: int | None = None) -> SpectralOrientation | None:
     """The spectral orientation of the layer between two lines (less ``pre_band_halfwidth_work_px``
-    at each), either sign; None for a layer under ``layer_min_frac`` of the region."""
+    at each); None for a layer under ``layer_min_frac`` of the region (too thin to tell), an
+    estimate with a NaN angle for one without a one-sided peak."""
     rows, cols = w.shape
     yy = np.arange(rows, dtype=np.float32)[:, None]
     xx = np.arange(cols, dtype=np.float32)[None, :]
@@ -631,9 +636,8 @@ def _layer_orientation(w: Working, upper: Band, lower: Band, p: MeasureParams) -
             & (yy <= np.asarray(lower.y_at(xx), dtype=np.float32) - hw))
     if mask.mean() < p.layer_min_frac:
         return None
-    est = spectral_orientation(w.contrast, apodised_window(mask, sigma_px=p.window_sigma_work_px), sign=None,
-                               square=False, **_spec_kw(p))
-    return est if math.isfinite(est.angle_rad) else None
+    return spectral_orientation(w.contrast, apodised_window(mask, sigma_px=p.window_sigma_work_px), sign=sign,
+                                square=False, **_spec_kw(p))
 
 
 def _continued_deep(chosen: BandPair, steps: list[Band], w: Working, p: MeasureParams) -> BandPair:
@@ -644,23 +648,27 @@ def _continued_deep(chosen: BandPair, steps: list[Band], w: Working, p: MeasureP
     the muscle (or a vessel, or a fascicle's bright edge) the same fascicle field goes on. The
     layer continues the muscle when its one-sided spectral peak has the pair's sign, a direction
     margin of at least ``deep_continue_margin`` and ``layer_min_sharpness``, and an angle within
-    ``deep_continue_angle_deg`` of the muscle's (between the chosen lines); a second muscle
-    beneath differs in sign or angle, and tissue without fascicles has no such peak.
+    ``deep_continue_angle_deg`` of the muscle's (between the chosen lines, of the pair's sign); a
+    second muscle beneath differs in sign or angle, and tissue without fascicles has no such
+    peak. Each layer is judged from the line as it has moved so far, so that a second muscle
+    beneath the aponeurosis stops it; one too thin for a spectrum (``layer_min_frac`` of the
+    region) is judged together with the layer beneath it, and the line stops above it when none
+    is.
     """
     deeper = sorted((b for b in steps if b.y_centre > chosen.deep.y_centre), key=lambda b: b.y_centre)
     if not deeper:
         return chosen
-    muscle = _layer_orientation(w, chosen.superficial, chosen.deep, p)
-    if muscle is None:
+    muscle = _layer_orientation(w, chosen.superficial, chosen.deep, p, sign=chosen.sign)
+    if muscle is None or not math.isfinite(muscle.angle_rad):
         return chosen
     deep = chosen.deep
     for cand in deeper:
-        layer = _layer_orientation(w, chosen.deep, cand, p)
-        if layer is None:  # too thin to tell yet: the layer down to the next candidate may
+        layer = _layer_orientation(w, deep, cand, p)
+        if layer is None:  # too thin to tell: judged with the layer beneath it
             continue
-        if ((1 if layer.angle_rad > 0 else -1) != chosen.sign
+        if (not math.isfinite(layer.angle_rad) or (1 if layer.angle_rad > 0 else -1) != chosen.sign
                 or layer.direction_margin < p.deep_continue_margin or layer.sharpness < p.layer_min_sharpness
-                or abs(abs(layer.angle_rad) - abs(muscle.angle_rad)) > math.radians(p.deep_continue_angle_deg)):
+                or abs(layer.angle_rad - muscle.angle_rad) > math.radians(p.deep_continue_angle_deg)):
             break
         deep = cand
     return chosen if deep is chosen.deep else replace(chosen, deep=deep)
