@@ -94,6 +94,15 @@ def moved(roi: Roi, shape: tuple[int, int], d: np.ndarray) -> Roi:
     return Roi(x0, y0, x1 - x0, y1 - y0)
 
 
+def grown(roi: Roi, field: Roi, *, up: bool = False, down_frac: float = 0.0) -> Roi:
+    """The region grown vertically inside ``field`` (the image's ultrasound field), its columns
+    kept: ``up`` to the field's top (the skin and fat above the muscle), and down by ``down_frac``
+    of its height (the aponeurosis beneath and some of the tissue below)."""
+    top = min(field.y, roi.y) if up else roi.y
+    bottom = max(roi.y + roi.h, min(field.y + field.h, roi.y + roi.h + int(down_frac * roi.h)))
+    return Roi(roi.x, top, roi.w, bottom - top)
+
+
 def mirrored(pixels: np.ndarray, roi: Roi) -> tuple[np.ndarray, Roi]:
     """The image flipped left-right, the region with it (``x' = W - x - w``): fascicles rising to
     the right now rise to the left, at the same angle."""
