@@ -367,3 +367,17 @@ def test_a_fascicle_flatter_than_an_aponeurosis_cannot_insert_into_it():
     (msg,) = st.insertion_warnings(math.radians(5.0), sup, deep, P)
     assert "flatter than the superficial aponeurosis (-1.0 deg)" in msg
     assert st.insertion_warnings(math.radians(5.0), sup, deep, MeasureParams(length_min_insertion_deg=-2.0)) == []
+
+
+def test_a_fascicle_spanning_many_region_widths_warns_of_its_extrapolated_length():
+    """Shallow fascicles between lines far apart in a narrow region: the straight line between
+    the aponeuroses spans several region widths, most of it never seen, and says so."""
+    ph = make_phantom(shape=(480, 560), fascicle_angle_deg=12.0, thickness_px=320.0, seed=2)
+    t = ph.truth
+    narrow = Roi(230, t.roi.y, 100, t.roi.h)  # 100 px wide: the fascicle spans about 15 widths
+    m = measure(ph.pixels, roi=narrow, segments=False)
+    assert m.fascicle_length_px is not None and m.fascicle_length_px * math.cos(m.fascicle_angle_rad) > 3 * 100
+    assert any(w.startswith("fascicle length extrapolated") for w in m.warnings), m.warnings
+    wide = measure(ph.pixels, roi=t.roi, segments=False)
+    assert not any(w.startswith("fascicle length extrapolated") for w in wide.warnings)
+    assert st.extrapolation_warnings(1000.0, 0.0, 100.0, MeasureParams(length_max_span=20.0)) == []

@@ -168,6 +168,9 @@ class MeasureParams:
     length_min_insertion_deg : float
         A fascicle meeting an aponeurosis at less than this angle gets a warning that its
         length is ill-conditioned.
+    length_max_span : float
+        A fascicle whose horizontal span between the aponeuroses exceeds this many region widths
+        gets a warning that its length is extrapolated far beyond the region.
 
     Raises
     ------
@@ -327,6 +330,11 @@ class MeasureParams:
     # 1 deg / tan(theta): more than a third below 3 deg, where the length is ill-conditioned (on
     # the real sets 21 of 600 results, 16 of them already warned for other reasons)
     length_min_insertion_deg: float = 3.0
+    # a fascicle spanning more than three region widths between the aponeuroses lies mostly
+    # outside the image: its length extends the visible third as a straight line, where real
+    # fascicles curve and the aponeuroses need not stay straight (on the real sets 24 of 600
+    # results, 14 of them already warned; the fascicles of 472 span more than one width)
+    length_max_span: float = 3.0
 
     def __post_init__(self) -> None:
         # every field checked here, so that a bad value is named, not found later as "aponeuroses

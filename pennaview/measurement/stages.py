@@ -48,7 +48,8 @@ from pennaview.types import Roi
 __all__ = [
     "Working", "Bands", "Pair", "Direction", "Orientation", "Derived", "Confidence", "QUALITY_FEATURES",
     "working_region", "find_bands", "first_orientation", "aponeurosis_pair", "muscle_window",
-    "fascicle_direction", "fascicle_orientation", "derived_values", "insertion_warnings", "confidence",
+    "fascicle_direction", "fascicle_orientation", "derived_values", "insertion_warnings", "extrapolation_warnings",
+    "confidence",
     "direction_evidence",
 ]
 
@@ -966,6 +967,45 @@ def insertion_warnings(fascicle_angle_rad: float, superficial: LineFit, deep: Li
     return out
 
 
+def extrapolation_warnings(length_px: float, fascicle_angle_rad: float, region_width_px: float,
+                           p: MeasureParams) -> list[str]:
+    """A warning for a fascicle length extrapolated far beyond the region.
+
+    The representative fascicle runs from one aponeurosis line to the other as a straight
+    line; when its horizontal span exceeds ``MeasureParams.length_max_span`` region widths, most
+    of it lies outside the image, where neither the fascicle's curvature nor the aponeuroses'
+    course was seen.
+
+    Parameters
+    ----------
+    length_px : float
+        The fascicle length, full-image pixels.
+    fascicle_angle_rad : float
+        Analysis frame, positive.
+    region_width_px : float
+        The region's width, full-image pixels.
+    p : MeasureParams
+
+    Returns
+    -------
+    list of str
+        Empty when the span is within the limit.
+
+    Examples
+    --------
+    >>> extrapolation_warnings(4552.0, math.radians(17.4), 956.0, MeasureParams())[0][:58]
+    'fascicle length extrapolated: the fascicle spans 4.5 times'
+    >>> extrapolation_warnings(1200.0, math.radians(17.4), 956.0, MeasureParams())
+    []
+    """
+    span = length_px * math.cos(fascicle_angle_rad) / max(region_width_px, 1.0)
+    if span <= p.length_max_span:
+        return []
+    return [f"fascicle length extrapolated: the fascicle spans {span:.1f} times the region's width between "
+            f"the aponeuroses, so most of its length lies outside the region (check the aponeurosis lines "
+            f"on the overlay)"]
+
+
 def derived_values(w: Working, pair: Pair, direction: Direction, orientation: Orientation,
                    p: MeasureParams) -> Derived:
     """Fascicle angle, aponeurosis lines, thickness and fascicle length as ``docs/design.md`` defines them.
@@ -979,7 +1019,8 @@ def derived_values(w: Working, pair: Pair, direction: Direction, orientation: Or
         Its ``rise`` sets the analysis frame.
     orientation : Orientation
     p : MeasureParams
-        ``length_min_insertion_deg``: :func:`insertion_warnings`.
+        ``length_min_insertion_deg``: :func:`insertion_warnings`; ``length_max_span``:
+        :func:`extrapolation_warnings`.
 
     Returns
     -------
@@ -1004,6 +1045,7 @@ def derived_values(w: Working, pair: Pair, direction: Direction, orientation: Or
         else:
             length, fline = rep
             warnings += insertion_warnings(angle, sup, deep, p)
+            warnings += extrapolation_warnings(length, angle, w.region.w, p)
     return Derived(angle, sup, deep, thick, length, fline, tuple(warnings))
 
 
