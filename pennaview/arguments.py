@@ -23,7 +23,7 @@ import numpy as np
 from pennaview.errors import ArgumentError, TimingError
 from pennaview.types import Image, Roi, positive_number
 
-__all__ = ["as_roi", "as_regions", "in_memory_loop", "frame_rate", "no_frame_times", "choice"]
+__all__ = ["as_roi", "as_regions", "in_memory_loop", "check_stack", "frame_rate", "no_frame_times", "choice"]
 
 
 def as_roi(roi, *, name: str = "roi") -> Roi | None:
@@ -103,6 +103,35 @@ def in_memory_loop(source) -> bool:
     """
     return isinstance(source, np.ndarray) or (
         isinstance(source, (list, tuple)) and len(source) > 0 and isinstance(source[0], (np.ndarray, Image)))
+
+
+def check_stack(source, name: str) -> None:
+    """Refuse an array that cannot be a loop in memory (not ``(frames, rows, cols)``).
+
+    Parameters
+    ----------
+    source : anything
+        A cine source as given; only an ndarray is judged.
+    name : str
+        The argument's name, for the message.
+
+    Raises
+    ------
+    ArgumentError
+        An ndarray that is not 3-D.
+
+    Examples
+    --------
+    >>> check_stack(np.zeros((2, 8, 8)), "stack"), check_stack("loop.avi", "stack")
+    (None, None)
+    >>> check_stack(np.zeros((8, 8)), "stack")
+    Traceback (most recent call last):
+    ...
+    pennaview.errors.ArgumentError: `stack` must be a (frames, rows, cols) array, got one of shape (8, 8) (one image: measure it with pennaview.measure)
+    """
+    if isinstance(source, np.ndarray) and source.ndim != 3:
+        hint = " (one image: measure it with pennaview.measure)" if source.ndim == 2 else ""
+        raise ArgumentError(f"`{name}` must be a (frames, rows, cols) array, got one of shape {source.shape}{hint}")
 
 
 def frame_rate(fps_hz, *, needed_by: str | None = None) -> float | None:

@@ -64,7 +64,8 @@ def test_regions_file_errors_stop_before_any_work(tmp_path):
         runner.invoke(app, ["batch", "--regions", str(bad), "-o", str(tmp_path / "o")]))
     bad.write_text('path,roi\na.png,"1,2,3"\n')
     line = error_line(runner.invoke(app, ["batch", "--regions", str(bad), "-o", str(tmp_path / "o")]))
-    assert "line 2" in line and "X,Y,W,H" in line and "`--regions` bad.csv line 2" in line
+    # the cell, not the batch's --roi
+    assert line == "error: `--regions` bad.csv line 2: the roi cell must be X,Y,W,H (four integers), got '1,2,3'"
     with pytest.raises(ValueError, match="^`regions` bad.csv line 2"):  # in Python, the argument of run_batch
         read_regions(bad)
     bad.write_text('path,roi,rise\na.png,,up\n')
@@ -77,6 +78,19 @@ def test_regions_file_errors_stop_before_any_work(tmp_path):
     assert "not a CSV text file" in error_line(
         runner.invoke(app, ["batch", "--regions", str(tmp_path / "a.png"), "-o", str(tmp_path / "o")]))
     assert not (tmp_path / "o").exists()
+
+
+def test_a_region_of_the_regions_file_outside_its_image_names_the_cell(tmp_path):
+    _png(tmp_path / "a.png")  # 200x160
+    (tmp_path / "r.csv").write_text('path,roi\na.png,"150,0,100,100"\n')
+    res = runner.invoke(app, ["batch", "--regions", str(tmp_path / "r.csv"), "-o", str(tmp_path / "o"), "-q"])
+    assert res.exit_code == 1
+    want = "the roi cell of `--regions` (150,0,100,100) lies outside the 200x160 image"
+    assert want in res.stderr and "--roi" not in res.stderr
+    assert _summary(tmp_path / "o")["a.png"]["error"].startswith(want)
+    # the batch's own --roi keeps its name
+    res = runner.invoke(app, ["batch", str(tmp_path / "a.png"), "--roi", "150,0,100,100", "-o", str(tmp_path / "o2"), "-q"])
+    assert "`--roi` 150,0,100,100 lies outside the 200x160 image" in res.stderr
 
 
 def test_params_for_keeps_the_batch_options_where_a_row_is_empty():

@@ -42,6 +42,25 @@ def test_a_region_as_a_tuple_or_list_is_taken(stack):
         pv.analyse_cine(stack, fps_hz=30, roi=(0, 0, 280))
 
 
+def test_a_loop_in_memory_has_the_frame_rate_it_was_given(stack):
+    with pv.analyse_cine(stack, fps_hz=30, workers=1) as run:
+        assert (run.frame_rate_hz, run.n_frames) == (30.0, 3)
+        list(run)
+    assert run.frame_rate_hz == 30.0
+
+
+@pytest.mark.parametrize("call, name", [
+    (lambda a: pv.analyse_cine(a, fps_hz=30, workers=1), "source_or_path"),
+    (lambda a: pv.array_frames(a, fps_hz=30), "stack"),
+    (lambda a: pv.measure_series(a, fps_hz=30, mm_per_px=0.1), "path"),
+    (lambda a: pv.compare(a, fps_hz=30, mm_per_px=0.1), "source"),
+])
+def test_a_single_image_as_the_loop_names_the_argument(stack, call, name):
+    with pytest.raises(ArgumentError, match=rf"^`{name}` must be a \(frames, rows, cols\) array, got one of shape "
+                                            r"\(240, 280\) \(one image: measure it with pennaview.measure\)"):
+        call(stack[0])
+
+
 def test_no_source_is_a_clear_type_error():
     with pytest.raises(TypeError, match="`source_or_path` must be a path"):
         pv.analyse_cine(None)

@@ -123,6 +123,19 @@ def test_folder_with_a_broken_frame(tmp_path, loop):
     assert np.mean(np.abs(got - want)) < 1.0
 
 
+def test_a_frame_of_another_size_is_skipped_with_a_warning(tmp_path, loop):
+    """One region is measured in every frame: a frame of another size is not measured in it."""
+    frames, _ = loop
+    d = tmp_path / "frames"
+    d.mkdir()
+    for k in range(3):
+        cv2.imwrite(str(d / f"f{k}.png"), frames[k] if k != 1 else cv2.resize(frames[k], (340, 260)))
+    rows = _rows(_run([d, "--fps", "20", "--quiet", "--workers", "1"]).stdout)
+    assert [bool(r["fascicle_angle_raw_deg"]) for r in rows] == [True, False, True]
+    assert rows[1]["warning"] == (f"frame 1: {d / 'f1.png'} is 340x260 px, unlike the frames before it (280x240 px): "
+                                  "the frames of a loop share one size; skipped")
+
+
 def test_truncated_video_ends_with_a_warning(tmp_path, loop):
     frames, _ = loop
     avi = write_avi(tmp_path / "full.avi", frames * 2)

@@ -272,6 +272,17 @@ def test_impossible_results_carry_a_warning(args, needle):
     assert f"warning: {needle}" in res.stderr
 
 
+def test_a_negative_p_is_warned_naming_the_option_it_came_from(tmp_path):
+    res = runner.invoke(app, ["simulate", "ww-uni", "--p", "-50", "--json"])
+    (w,) = [w for w in json.loads(res.stdout)["warnings"] if w.startswith("internal force P")]
+    assert w.endswith("give a `--p` of 0 or more") and w in res.stderr  # the library's `p_n`
+    pcsv = tmp_path / "p.csv"
+    pcsv.write_text("time_s,p_n\n0,-50\n1,-50\n")
+    res = runner.invoke(app, ["simulate", "ww-uni", "--p-csv", str(pcsv)])
+    assert res.exit_code == 0, res.stderr
+    assert "give a `--p-csv` of 0 or more" in res.stderr
+
+
 @pytest.mark.parametrize("problem, extra, option", [
     ("1", ["--p", "30"], "--p"),
     ("1", ["--excitation", "0.2"], "--excitation"),

@@ -8,7 +8,7 @@ import pytest
 
 import pennaview as pv
 from pennaview.coupling import MeasuredSeries
-from pennaview.errors import MeasurementError, ModelParameterError, TimingError
+from pennaview.errors import ArgumentError, MeasurementError, ModelParameterError, TimingError
 from pennaview.phantom import make_phantom, phantom_frames
 
 
@@ -22,6 +22,12 @@ def test_a_stack_without_fps_hz_stops_before_measuring(stack):
                  lambda: pv.compare(stack, mm_per_px=0.08, roi="0,0,280,240")):
         with pytest.raises(TimingError, match="give `fps_hz`"):
             call()
+
+
+@pytest.mark.parametrize("scale", [-1, 0, float("nan"), "0.1"])
+def test_a_bad_scale_with_an_image_is_named(scale):
+    with pytest.raises(ArgumentError, match=r"^`mm_per_px` must be a positive number \(mm per pixel\)"):
+        pv.simulate("ww-uni", image=make_phantom(seed=1).pixels, roi="0,0,560,480", mm_per_px=scale)
 
 
 def test_series_times_must_be_finite():

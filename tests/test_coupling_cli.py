@@ -18,7 +18,7 @@ from pennaview.cli import app
 from pennaview.cli.compare import CSV_COLUMNS, RIGHT_PART_COLUMNS
 from pennaview.measurement.result import Rise
 from pennaview.phantom import phantom_frames
-from writers import to_u8, write_tiff_stack
+from writers import to_u8, write_avi, write_tiff_stack
 
 CONTRACT = ("frame,time_s,pennation_measured_deg,pennation_predicted_deg,pennation_diff_deg,"
             "fascicle_length_measured_mm,fascicle_length_predicted_mm,thickness_measured_mm,"
@@ -135,7 +135,18 @@ def test_bad_options_exit_2_with_one_line(stack, tmp_path, args, needle):
 def test_a_negative_internal_force_is_warned_in_the_summary(stack, tmp_path):
     res = _invoke("compare", stack, "--model", "ww-uni", "--p", "-10", "--out", tmp_path / "n.csv", "--json", "--quiet")
     assert res.exit_code == 0, res.output
-    assert any(w.startswith("internal force P is negative") for w in json.loads(res.stdout)["warnings"])
+    (w,) = [w for w in json.loads(res.stdout)["warnings"] if w.startswith("internal force P is negative")]
+    assert w.endswith("give a `--p` of 0 or more")  # the option, not the library's `p_n`
+
+
+def test_quiet_keeps_the_warnings(stack, tmp_path):
+    """--quiet silences the progress only: an --fps the video overrides is still warned (as by cine)."""
+    avi = write_avi(tmp_path / "loop.avi", list(tifffile.imread(stack)), fps=30.0)
+    res = _invoke("compare", avi, "--model", "ww-uni", "--mm-per-px", "0.1", "--fps", "50",
+                  "--out", tmp_path / "c.json", "--quiet")
+    assert res.exit_code == 0, res.output
+    assert res.stderr.splitlines() == ["warning: `--fps` 50 Hz ignored: the video records its own timing (30 Hz), "
+                                       "which is used"]
 
 
 def test_a_start_frame_past_the_end_fails_before_any_frame_is_measured(stack, tmp_path, monkeypatch):

@@ -117,7 +117,7 @@ def test_a_negative_internal_force_is_warned_for_each_part_it_is_given_to():
     r = simulate(BipennateWW.table1(alpha_p01_deg=15, alpha_p02_deg=20), p_n=(50.0, -20.0))
     p_warn = [w for w in r.warnings if w.startswith("internal force P")]
     assert p_warn == ["internal force P of part 2 is negative from t = 0 s (-20 N): P is the contractile "
-                      "element's force, which only pulls (P >= 0); give a P of 0 or more"]
+                      "element's force, which only pulls (P >= 0); give a `p_n` of 0 or more"]
     # found by problem 1 rather than given, P is the inverse's output and is not judged here
     fwd = simulate(UnipennateWW.table1(), p_n=-5.0, n_samples=2001)
     inv = simulate(UnipennateWW.table1(), problem=1, x_m=(fwd.t_s, fwd.x_m), f_ext_n=10.0)

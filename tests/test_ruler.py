@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 from pennaview.cli import app
 from pennaview.detection.ruler import read_ruler
 from pennaview.io import load_image
+from pennaview.measurement import measure
 from pennaview.measurement.scale import find_scale
 from pennaview.phantom import make_phantom, phantom_frames
 from pennaview.screenshot import LAYOUTS, make_screenshot
@@ -214,6 +215,8 @@ def test_an_unreadable_ruler_gives_null_and_a_warning_in_every_output(field, tmp
     s = find_scale(load_image(path))
     assert s.mm_per_px is None and s.source is None and len(s.warnings) == 1 and "disagree" in s.warnings[0]
     assert "give `mm_per_px`" in s.warnings[0]  # the library names its argument, the CLI its option
+    for given in (path, load_image(path)):  # measure finds the scale of a path or an Image: it says so too
+        assert [w for w in measure(given).warnings if w.startswith("no mm scale")] == list(s.warnings)
     res = runner.invoke(app, ["angle", str(path), "--json"])
     assert res.exit_code == 0, res.stderr
     obj = json.loads(res.stdout)

@@ -50,6 +50,9 @@ class Params:
         Scale overriding whatever the files record.
     rise : {'right', 'left'} or None
         The fascicles' direction when known (``--regions`` column ``rise``); None detects it.
+    roi_in_regions : bool
+        ``roi`` is a ``--regions`` row's (its ``roi`` cell), which a message about the region
+        then names. Not recorded: it changes no result.
 
     Examples
     --------
@@ -63,6 +66,7 @@ class Params:
     fps_hz: float | None = None
     mm_per_px: float | None = None
     rise: str | None = None
+    roi_in_regions: bool = False
 
     def __post_init__(self) -> None:
         for name in ("fps_hz", "mm_per_px"):
@@ -279,7 +283,7 @@ def run_job(job: Job) -> JobResult:
             name=job.name,
             status=Status.ERROR,
             seconds=time.perf_counter() - t0,
-            error=_worded(job, one_line(exc)),
+            error=_worded(job, _region_named(job.params, one_line(exc))),
         )
     return replace(result, cpu_seconds=time.process_time() - c0)
 
@@ -306,6 +310,22 @@ def one_line(exc: BaseException) -> str:
     if isinstance(exc, (PennaviewError, OSError)) and text:
         return text
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _region_named(params: Params, message: str) -> str:
+    """A message about a ``--regions`` row's region naming its ``roi`` cell, not the ``roi``
+    every input shares (the batch's ``--roi``).
+
+    Examples
+    --------
+    >>> p = Params(roi=Roi(90, 0, 20, 20), roi_in_regions=True)
+    >>> _region_named(p, "a.png: `roi` 90,0,20,20 lies outside the 100x80 image")
+    'a.png: the roi cell of `regions` (90,0,20,20) lies outside the 100x80 image'
+    """
+    if not params.roi_in_regions or params.roi is None:
+        return message
+    text = params.roi.as_text()
+    return message.replace(f"`roi` {text}", f"the roi cell of `regions` ({text})")
 
 
 def _worded(job: Job, message: str) -> str:

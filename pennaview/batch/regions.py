@@ -112,10 +112,12 @@ def read_regions(csv_path: str | os.PathLike) -> list[Region]:
         if (row.get("roi") or "").strip():
             try:
                 roi = Roi.parse(row["roi"])
-            except ValueError as exc:
+            except ValueError:
                 # an unquoted region spreads its numbers over the next columns
                 hint = ' (quote the region: "x,y,w,h")' if "," not in row["roi"] and row.get(None) else ""
-                raise ValueError(f"{where}: {exc}{hint}") from None
+                # the cell, not the batch's `roi`
+                raise ValueError(f"{where}: the roi cell must be X,Y,W,H (four integers), "
+                                 f"got {row['roi']!r}{hint}") from None
         scale = None
         if (row.get("mm_per_px") or "").strip():
             try:
@@ -142,7 +144,7 @@ def params_for(paths: Iterable[Path], regions: Iterable[Region], base: Params) -
         The rows; an input is matched to a row by its resolved path.
     base : Params
         The batch's own options; a row's empty cells keep its values (``--roi``,
-        ``--mm-per-px``).
+        ``--mm-per-px``); a row's region is marked ``roi_in_regions``.
 
     Returns
     -------
@@ -162,7 +164,7 @@ def params_for(paths: Iterable[Path], regions: Iterable[Region], base: Params) -
         if r is None:
             out.append(base)
             continue
-        out.append(replace(base, roi=r.roi if r.roi is not None else base.roi,
+        out.append(replace(base, roi=r.roi if r.roi is not None else base.roi, roi_in_regions=r.roi is not None,
                            mm_per_px=r.mm_per_px if r.mm_per_px is not None else base.mm_per_px,
                            rise=r.rise if r.rise is not None else base.rise))
     return out

@@ -67,7 +67,7 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
-from pennaview.arguments import as_roi, choice, frame_rate, in_memory_loop
+from pennaview.arguments import as_roi, check_stack, choice, frame_rate, in_memory_loop
 from pennaview.cine.flow import FlowParams, FrameMotion, WorkingImage, frame_motion, working_image
 from pennaview.errors import ArgumentError, PennaviewError, RoiError
 from pennaview.measurement.result import Measurement
@@ -186,6 +186,7 @@ class CineRun:
     n_frames : int or None
         Frames the source announces (``None`` when unknown).
     frame_rate_hz : float or None
+        The source's nominal rate (its own, else ``fps_hz``; a loop in memory: ``fps_hz``).
     kind : str
         The source's kind (video, dicom, tiff, folder), from the frame reader.
     roi : Roi or None
@@ -336,7 +337,8 @@ def analyse_cine(
     TimingError
         The source has no timestamps (a loop in memory has none) and ``fps_hz`` was not given.
     ArgumentError
-        ``fps_hz``, ``mm_per_px``, ``rise`` or ``parallel`` out of range.
+        ``fps_hz``, ``mm_per_px``, ``rise`` or ``parallel`` out of range, or
+        ``source_or_path`` an array that is not ``(frames, rows, cols)``.
     TypeError
         ``roi`` or ``source_or_path`` of the wrong kind.
     ImageReadError, UnsupportedFormatError
@@ -356,6 +358,7 @@ def analyse_cine(
         max_in_flight = 2 * workers
     if not isinstance(max_in_flight, int) or max_in_flight < 1:
         raise ValueError(f"`max_in_flight` must be a positive integer, got {max_in_flight!r}")
+    check_stack(source_or_path, "source_or_path")
     in_memory = in_memory_loop(source_or_path)
     fps_hz = frame_rate(fps_hz, needed_by="a loop in memory" if in_memory else None)
     mm_per_px = check_mm_per_px(mm_per_px)
@@ -401,7 +404,10 @@ def analyse_cine(
 
     # Frames in flight at most: the queued chunks plus the one being filled.
     n_slots = (max_in_flight + 1) * chunk_frames if executor is not None else 0
-    return CineRun(factory, source, owns_source=owns, executor=executor, n_slots=n_slots)
+    run = CineRun(factory, source, owns_source=owns, executor=executor, n_slots=n_slots)
+    if in_memory:  # a list of frames announces nothing: its length, and the rate of its times
+        run.n_frames, run.frame_rate_hz = len(source), fps_hz
+    return run
 
 
 # --------------------------------------------------------------------------------------------

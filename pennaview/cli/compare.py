@@ -50,7 +50,7 @@ def compare(
     plot: Path | None = typer.Option(None, "--plot", help="Figure (PNG, PDF, SVG): measured vs predicted pennation, fascicle length, thickness against time."),
     json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON summary object."),
     overlay_video: Path | None = typer.Option(None, "--overlay-video", help="Also write every frame with the measured lines and the model's predicted fascicle (dashed) drawn: a video (.mp4, .avi) or a folder of PNG frames. A bipennate model: the first region's part."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress on stderr."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress or direction line on stderr (warnings still are)."),
 ) -> None:
     """Measure every frame, start MODEL from the first (or --from-frame K), predict the rest.
 
@@ -141,11 +141,10 @@ def compare(
             lines.inner, progress = progress, lines
         series.append(measure_series(input, roi=r, fps_hz=fps, mm_per_px=mm_per_px, tracked=not raw,
                                      workers=workers, progress=progress, rise=given_rise))
-    if not quiet:
-        if series[0].direction is not None:
-            typer.echo(option_words(series[0].direction.describe()), err=True)
-        for w in series[0].run_warnings:
-            typer.echo(f"warning: {option_words(w)}", err=True)
+    if not quiet and series[0].direction is not None:
+        typer.echo(option_words(series[0].direction.describe()), err=True)
+    for w in series[0].run_warnings:  # warnings always reach stderr; --quiet silences progress only
+        typer.echo(f"warning: {option_words(w)}", err=True)
     pos = np.flatnonzero(series[0].frame == from_frame)
     if pos.size == 0:
         raise typer.BadParameter(f"frame {from_frame} is not in the input ({series[0].n_frames} frames)",
@@ -168,6 +167,10 @@ def compare(
         write_overlay_video(input, overlay_video, lines, values=values, predicted=predicted, fps_hz=fps)
 
     summary = shown.summary()
+    if summary.get("message"):  # the model's words (`p_n`) -> the options (`--p`)
+        summary["message"] = option_words(summary["message"])
+    if "warnings" in summary:
+        summary["warnings"] = [option_words(w) for w in summary["warnings"]]
     summary["predicted_with"] = "fitted" if fitted is not None else "given"
     summary["tracked"] = all(s.tracked for s in series)  # frames too far apart are not tracked
     summary["mm_per_px"] = series[0].mm_per_px

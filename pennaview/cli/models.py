@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from pennaview.cli import app
+from pennaview.cli import app, option_words
 from pennaview.cli._common import figure_name, scale_words, sig, table_name
 from pennaview.errors import ModelParameterError
 
@@ -289,9 +289,13 @@ def simulate(
              else excitation)
     res = run_simulation(m, problem=Problem(problem), t_end_s=t_end, p_n=p_sig, f_ext_n=f_sig,
                          x_m=x_sig, excitation=u_sig, n_samples=n_samples)
-    if res.message:
-        typer.echo(f"warning: {res.message}", err=True)
-    for w in res.warnings:
+    # the library names its arguments (`p_n`); the user typed options (P from --p-csv, if so)
+    names = {"p_n": "`--p-csv`"} if p_csv else None
+    message = option_words(res.message, names)
+    warnings = [option_words(w, names) for w in res.warnings]
+    if message:
+        typer.echo(f"warning: {message}", err=True)
+    for w in warnings:
         typer.echo(f"warning: {w}", err=True)
     if plot is not None:
         from pennaview.plot.models import plot_simulation
@@ -313,10 +317,10 @@ def simulate(
     if out is not None:
         header, data = result_rows(res)
         write_table(out, header, ([float(f"{v:.10g}") if math.isfinite(v) else None for v in row] for row in data),
-                    params=params, summary={"status": res.status.value, "message": res.message, "final": final})
+                    params=params, summary={"status": res.status.value, "message": message, "final": final})
     if json_out:
         typer.echo(json.dumps({"params": params, "final": final, "status": res.status.value,
-                               "message": res.message, "warnings": list(res.warnings),
+                               "message": message, "warnings": warnings,
                                "nfev": res.nfev}))
         return
     if from_image is not None:

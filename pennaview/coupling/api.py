@@ -25,7 +25,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from pennaview.arguments import as_regions
+from pennaview.arguments import as_regions, check_stack
 from pennaview.coupling.comparison import Comparison
 from pennaview.coupling.comparison import compare as _compare
 from pennaview.coupling.series import MeasuredSeries, measure_series
@@ -85,6 +85,8 @@ def simulate(
     ------
     ScaleRequiredError
         ``image`` without a scale.
+    ArgumentError
+        ``mm_per_px`` is not a positive number.
     ModelParameterError
         An unknown kind, a parameter out of range, or with ``image`` one the image sets.
 
@@ -164,6 +166,7 @@ def compare(
             isinstance(source, (list, tuple)) and source and isinstance(source[0], MeasuredSeries)):
         series = source
     else:
+        check_stack(source, "source")
         rois = as_regions(roi)
         measured = [measure_series(source, roi=r, fps_hz=fps_hz, mm_per_px=mm_per_px, tracked=tracked)
                     for r in rois]

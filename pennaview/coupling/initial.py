@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 from pennaview.errors import MeasurementError, ScaleRequiredError
 from pennaview.measurement.result import Measurement
+from pennaview.types import check_mm_per_px
 
 __all__ = [
     "InitialConditions",
@@ -130,7 +131,7 @@ def resolve_scale(mm_per_px: float | None, found_mm_per_px: float | None = None,
     ------
     ScaleRequiredError
         When neither is known, saying how to give one.
-    ValueError
+    ArgumentError
         When the given scale is not a positive finite number.
     """
     scale = mm_per_px if mm_per_px is not None else found_mm_per_px
@@ -139,10 +140,7 @@ def resolve_scale(mm_per_px: float | None, found_mm_per_px: float | None = None,
             "a model needs lengths in metres but the image has no scale"
             + (f" ({why})" if why else "") + ": " + SCALE_HINT
         )
-    scale = float(scale)
-    if not (math.isfinite(scale) and scale > 0):
-        raise ValueError(f"`mm_per_px` must be a positive number, got {scale!r}")
-    return scale
+    return check_mm_per_px(scale)
 
 
 def initial_conditions_from_values(

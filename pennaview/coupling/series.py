@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pennaview.arguments import check_stack
 from pennaview.coupling.initial import resolve_scale
 from pennaview.errors import MeasurementError
 from pennaview.types import Roi, read_only
@@ -183,6 +184,9 @@ def measure_series(
         Neither ``mm_per_px`` nor the source (nor the first frame's depth ruler) gives a scale.
     TimingError, ImageReadError, UnsupportedFormatError
         From the frame reader.
+    ArgumentError
+        ``path`` an array that is not ``(frames, rows, cols)``, or ``mm_per_px`` not a positive
+        number.
 
     Examples
     --------
@@ -197,6 +201,7 @@ def measure_series(
     from pennaview.cine.series import CineSeries, too_sparse, track_series
     from pennaview.cine.stream import analyse_cine
 
+    check_stack(path, "path")
     if mm_per_px is not None:
         resolve_scale(mm_per_px)  # validates it (the rest, `roi` and `fps_hz`, analyse_cine checks)
     def one_pass(rise=rise, rise_source="given", revised=False):

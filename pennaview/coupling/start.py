@@ -113,6 +113,8 @@ def from_image(
     ------
     ScaleRequiredError
         No scale given or found (raised before measuring; says how to give one).
+    ArgumentError
+        ``mm_per_px`` is not a positive number.
     MeasurementError
         The pennation or thickness could not be measured.
     RoiError, ImageReadError

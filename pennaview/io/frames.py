@@ -21,7 +21,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pennaview.arguments import frame_rate, in_memory_loop, no_frame_times
+from pennaview.arguments import check_stack, frame_rate, in_memory_loop, no_frame_times
 from pennaview.errors import ImageReadError, TimingError, UnsupportedFormatError
 from pennaview.io import dicom as _dicom
 from pennaview.io import tiff as _tiff
@@ -172,7 +172,9 @@ def natural_key(name: str) -> tuple:
 class FrameSource:
     """An open cine input; iterate it for :class:`Frame` objects, one at a time.
 
-    Use as a context manager; each iteration starts again from the first frame.
+    Use as a context manager; each iteration starts again from the first frame. A frame that
+    cannot be read, or (a folder's file, a TIFF's page) whose size differs from the first
+    frame's, comes with ``image`` None and the reason in ``error``.
 
     Attributes
     ----------
@@ -269,8 +271,8 @@ class FrameSource:
         if self.kind is FrameSourceKind.DICOM:
             return self._iter_dicom()
         if self.kind is FrameSourceKind.TIFF_STACK:
-            return self._iter_tiff()
-        return self._iter_folder()
+            return _one_size(self._iter_tiff())
+        return _one_size(self._iter_folder())
 
     # -- time ---------------------------------------------------------------------------
     def _time(self, i: int) -> float | None:
@@ -363,6 +365,38 @@ class FrameSource:
                 yield Frame(i, t, None, str(exc))
                 continue
             yield Frame(i, t, img)
+
+
+def _one_size(frames: Iterator[Frame]) -> Iterator[Frame]:
+    """The frames, any whose size differs from the first readable frame's made an unreadable one.
+
+    The frames of a loop share one size (one region is measured in all of them); a folder's
+    files, or a TIFF's pages, need not. Such a frame is skipped, with why, as an unreadable one
+    is: it is known only when it is read.
+
+    Examples
+    --------
+    >>> fr = [Frame(k, k / 10, Image(np.zeros(shape, np.float32), source=f"f{k}.png"))
+    ...       for k, shape in enumerate([(8, 8), (8, 9), (8, 8)])]
+    >>> [(f.index, f.image is not None) for f in _one_size(f for f in fr)]
+    [(0, True), (1, False), (2, True)]
+    >>> print(next(f.error for f in _one_size(f for f in fr) if f.error))
+    f1.png is 9x8 px, unlike the frames before it (8x8 px): the frames of a loop share one size; skipped
+    """
+    shape = None
+    try:
+        for f in frames:
+            if f.image is not None:
+                if shape is None:
+                    shape = f.image.shape
+                elif f.image.shape != shape:
+                    (rows, cols), (rows0, cols0) = f.image.shape, shape
+                    f = Frame(f.index, f.time_s, None,
+                              f"{f.image.source} is {cols}x{rows} px, unlike the frames before it "
+                              f"({cols0}x{rows0} px): the frames of a loop share one size; skipped")
+            yield f
+    finally:
+        frames.close()
 
 
 def open_frames(path: str | os.PathLike, *, fps_hz: float | None = None) -> FrameSource:
@@ -625,9 +659,7 @@ def array_frames(stack, *, fps_hz: float | None = None, mm_per_px: float | None 
     Raises
     ------
     ArgumentError
-        ``fps_hz`` or ``mm_per_px`` not a positive number.
-    ValueError
-        An array that is not 3-D.
+        ``fps_hz`` or ``mm_per_px`` not a positive number, or ``stack`` an array that is not 3-D.
 
     Examples
     --------
@@ -637,8 +669,7 @@ def array_frames(stack, *, fps_hz: float | None = None, mm_per_px: float | None 
     """
     fps_hz = frame_rate(fps_hz)
     mm_per_px = check_mm_per_px(mm_per_px)
-    if isinstance(stack, np.ndarray) and stack.ndim != 3:
-        raise ValueError(f"a cine stack must be (frames, rows, cols), got an array of shape {stack.shape}")
+    check_stack(stack, "stack")
     out = []
     for k, item in enumerate(stack):
         if isinstance(item, Image):

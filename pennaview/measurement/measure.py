@@ -88,7 +88,8 @@ def measure(
         :class:`~pennaview.types.Image` (``pennaview.load_image``), or an image file, read
         with ``pennaview.load_image`` (its first frame); an ``Image``'s scale is used when
         ``mm_per_px`` is not given: the file's own, else the screenshot's depth ruler
-        (:func:`pennaview.measurement.scale.find_scale`; ``scale_source`` says which).
+        (:func:`pennaview.measurement.scale.find_scale`; ``scale_source`` says which; a ruler
+        that is there but cannot be read is among the warnings).
     roi : Roi, str or sequence of 4 int, optional
         Region to analyse, a :class:`~pennaview.types.Roi`, ``"x,y,w,h"`` or ``(x, y, w, h)``; default: the
         ultrasound field found automatically (``detection.field.find_ultrasound_field``: the
@@ -153,11 +154,12 @@ def measure(
         from pennaview.io import load_image
 
         pixels = load_image(pixels)
+    scale_warnings: tuple[str, ...] = ()
     if isinstance(pixels, Image):
         if mm_per_px is None:
             # as `pennaview angle` finds it: the file's own scale, else the screenshot's ruler
             found = find_scale(pixels)
-            mm_per_px, scale_source = found.mm_per_px, found.source
+            mm_per_px, scale_source, scale_warnings = found.mm_per_px, found.source, found.warnings
         arr = pixels.pixels  # checked and converted when the Image was made
     else:
         arr = grey_pixels(pixels, takes="a 2-D array, an Image or a path (str or os.PathLike)")
@@ -166,6 +168,8 @@ def measure(
     region = roi.validate(arr.shape) if roi is not None else _default_roi(arr)
     crop = arr[region.slices]
     m = _measure_region(crop, region, mm_per_px, prior, given, rise_source, params, segments)
+    if scale_warnings:  # a depth ruler that is there but cannot be read: say how to give a scale
+        m = replace(m, warnings=m.warnings + scale_warnings)
     return m if mm_per_px is None else replace(m, scale_source=scale_source)
 
 

@@ -10,7 +10,7 @@ all (a crop) is not (its lengths in px are what was asked for).
 Examples
 --------
 >>> import numpy as np
->>> from pennaview.types import Image
+>>> from pennaview.types import Image, check_mm_per_px
 >>> img = Image(np.full((300, 400), 0.2, dtype=np.float32))
 >>> find_scale(img, 0.1).source, find_scale(Image(img.pixels, mm_per_px=0.2, meta={"format": "DICOM"})).source
 ('given', 'dicom')
@@ -21,13 +21,12 @@ Examples
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from pennaview.detection.ruler import RulerScale, read_ruler
-from pennaview.types import Image
+from pennaview.types import Image, check_mm_per_px
 
 __all__ = ["Scale", "find_scale", "loop_scale", "file_scale_source", "SCALE_SOURCES", "HOW_TO_SCALE"]
 
@@ -105,13 +104,12 @@ def find_scale(image: Image | np.ndarray, mm_per_px: float | None = None, *, rul
 
     Raises
     ------
-    ValueError
+    ArgumentError
         ``mm_per_px`` is not a positive number.
     """
+    mm_per_px = check_mm_per_px(mm_per_px)
     if mm_per_px is not None:
-        if not (math.isfinite(mm_per_px) and mm_per_px > 0):
-            raise ValueError(f"`mm_per_px` must be a positive number, got {mm_per_px!r}")
-        return Scale(float(mm_per_px), "given")
+        return Scale(mm_per_px, "given")
     if isinstance(image, Image):
         if image.mm_per_px is not None:
             return Scale(float(image.mm_per_px), file_scale_source(image))
@@ -153,7 +151,7 @@ def loop_scale(first_frame: np.ndarray, mm_per_px: float | None = None, *, own_m
 
     Raises
     ------
-    ValueError
+    ArgumentError
         ``mm_per_px`` is not a positive number.
 
     Examples

@@ -249,7 +249,7 @@ def sign_warnings(t_s, p_n, x0_m, stiffness_n_per_m) -> tuple[str, ...]:
         if p_n is not None and (p := np.atleast_2d(np.asarray(p_n, dtype=float))[i]).min() < 0:
             j = int(np.flatnonzero(p < 0)[0])
             found.append(f"internal force P{which} is negative from t = {t[j]:.4g} s ({p[j]:.4g} N): P is "
-                         "the contractile element's force, which only pulls (P >= 0); give a P of 0 or more")
+                         "the contractile element's force, which only pulls (P >= 0); give a `p_n` of 0 or more")
         # judged where the run ends: right after a step load the fibre lengthens for a few ms (x0
         # dips below zero by microns) before it shortens, a transient that any dense output grid
         # samples; a muscle that does not hold its load ends with the wrong sign
