@@ -304,3 +304,16 @@ def test_an_atomic_write_that_cannot_start_names_the_file_asked_for():
         with atomic_write("/proc/o.png", "wb") as f:
             f.write(b"x")
     assert info.value.filename == "/proc/o.png" and ".part" not in str(info.value)
+
+
+def test_unknown_binary_data_is_named_once(tmp_path: Path):
+    """A file of no known kind is said to be unrecognised, as a still and as a loop, in words that
+    read ("holds unrecognised binary data data" did not)."""
+    from pennaview.io import open_frames
+
+    p = tmp_path / "loop.npy"
+    p.write_bytes(b"\x93NUMPY\x01\x00" + bytes(120))
+    for call in (lambda: load_image(p), lambda: open_frames(p)):
+        with pytest.raises(Exception) as info:
+            call()
+        assert "unrecognised" in str(info.value) and "data data" not in str(info.value)

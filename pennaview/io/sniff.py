@@ -37,7 +37,7 @@ class Format(enum.Enum):
     >>> sniff_bytes(b"%PDF-1.7" + bytes(24)), sniff_bytes(b"hello world")
     (<Format.PDF: 'PDF'>, <Format.TEXT: 'text'>)
     >>> Format("DICOM") is Format.DICOM, Format.UNKNOWN.value
-    (True, 'unrecognised binary data')
+    (True, 'unrecognised binary')
     """
 
     PNG = "PNG"
@@ -56,7 +56,7 @@ class Format(enum.Enum):
     ZIP = "ZIP archive"
     GZIP = "gzip archive"
     TEXT = "text"
-    UNKNOWN = "unrecognised binary data"
+    UNKNOWN = "unrecognised binary"  # messages add "data"
 
 
 #: The formats :func:`pennaview.io.load_image` reads, for messages.
