@@ -237,3 +237,18 @@ def test_params_reject_bad_values():
         Params(mm_per_px=-1.0)
     with pytest.raises(ValueError, match="fps_hz"):
         Params(fps_hz=math.inf)
+
+
+def test_a_loops_own_warnings_lead_its_summary_in_full():
+    """The cine CSV appends the loop's warnings to its last row; the summary lists them first, in
+    full (one holds "; " of its own), not behind "and N other warnings" nor counted as a frame's."""
+    from pennaview.batch.stats import summarise_frames
+
+    run = ["`--fps` 50 Hz ignored: the video records its own timing (30 Hz)",
+           "most frames look otherwise; give `--rise` left if they do"]
+    rows = [{"fascicle_angle_deg": "20", "warning": f"frame warning {k}"} for k in range(5)]
+    rows[-1]["warning"] += "; " + "; ".join(run)
+    s = summarise_frames(rows, warning_key="warning", run_warnings=run)
+    assert s.warnings.startswith("; ".join(run) + "; frame warning")
+    assert s.warnings.endswith("and 2 other warnings")
+    assert summarise_frames(rows[:1], warning_key="warning").warnings == "frame warning 0"

@@ -162,7 +162,7 @@ def analyse_cine_to_csv(path: Path, params: Params, target: Path, *, workers: in
         if done.rows == 0:
             raise ValueError(f"{path}: no frame could be read")
         with open(work, newline="", encoding="utf-8") as f:
-            summary = summarise_frames(csv.DictReader(f), warning_key="warning")
+            summary = summarise_frames(csv.DictReader(f), warning_key="warning", run_warnings=done.warnings)
         os.replace(work, target)
         return summary
     finally:

@@ -106,7 +106,8 @@ class FrameSummary:
                    str(d.get("fascicles_rise", "")))
 
 
-def summarise_frames(frames: Iterable[Mapping], *, warning_key: str = "warnings") -> FrameSummary:
+def summarise_frames(frames: Iterable[Mapping], *, warning_key: str = "warnings",
+                     run_warnings: Iterable[str] = ()) -> FrameSummary:
     """Summarise per-frame `angle` fields.
 
     Parameters
@@ -117,6 +118,9 @@ def summarise_frames(frames: Iterable[Mapping], *, warning_key: str = "warnings"
         (the cine CSV's ``warning`` column, several joined by ``"; "``).
     warning_key : str
         Name of the warning entry.
+    run_warnings : iterable of str
+        The whole loop's warnings (``CineCsv.warnings``; the cine CSV appends them to its last
+        row): listed first, each in full, and not counted as a frame's.
 
     Returns
     -------
@@ -148,11 +152,15 @@ def summarise_frames(frames: Iterable[Mapping], *, warning_key: str = "warnings"
             warnings[w] += 1
         if row.get("fascicles_rise") in ("right", "left") and got["fascicle_angle_deg"] is not None:
             rises[row["fascicles_rise"]] += 1
+    run = [" ".join(w.split()) for w in run_warnings]
+    for w in run:
+        for piece in _warning_list(w):  # as the CSV's column splits it
+            warnings[piece] -= 1
     stats: dict[str, float | None] = {}
     for q in QUANTITIES:
         mean, sd = _mean_sd(values[q])
         stats[f"{q}_mean"], stats[f"{q}_sd"] = mean, sd
-    return FrameSummary(n, unmeasured, stats, _format_warnings(warnings), rise_text(rises))
+    return FrameSummary(n, unmeasured, stats, _format_warnings(+warnings, run), rise_text(rises))
 
 
 def rise_text(counts: Mapping[str, int]) -> str:
@@ -207,9 +215,10 @@ def _mean_sd(xs: list[float]) -> tuple[float | None, float | None]:
     return round(mean, _DIGITS), round(math.sqrt(var), _DIGITS)
 
 
-def _format_warnings(counts: Counter[str]) -> str:
-    parts = [w if c == 1 else f"{w} ({c} frames)" for w, c in counts.most_common(_MAX_WARNINGS)]
-    rest = len(counts) - len(parts)
+def _format_warnings(counts: Counter[str], run: list[str] | None = None) -> str:
+    frames = [w if c == 1 else f"{w} ({c} frames)" for w, c in counts.most_common(_MAX_WARNINGS)]
+    rest = len(counts) - len(frames)
+    parts = [*(run or ()), *frames]
     if rest > 0:
         parts.append(f"and {rest} other warning{'s' if rest > 1 else ''}")
     return "; ".join(parts)
