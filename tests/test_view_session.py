@@ -17,6 +17,7 @@ import pytest
 from typer.testing import CliRunner
 
 from pennaview.cli import app
+from pennaview.errors import ImageReadError
 from pennaview.io.frames import open_frames
 from pennaview.measurement import measure
 from pennaview.phantom import make_phantom, phantom_frames
@@ -364,3 +365,20 @@ def test_a_comparison_is_read_in_any_format_compare_writes(tmp_path, frames):
     bad.write_text('{"columns": ["frame", "x"], "rows": [{"frame": 0, "x": 1}]}')
     with pytest.raises(ValueError, match="not a `pennaview compare` table"):
         read_compare_csv(bad)
+
+
+def test_a_frame_of_another_size_is_skipped_as_cine_skips_it(tmp_path, frames):
+    """A folder whose second frame is larger: cine skips it with why, and so does the view,
+    rather than measuring it in the first frame's region."""
+    folder = tmp_path / "mixed"
+    folder.mkdir()
+    for k, f in enumerate(frames[:3]):
+        cv2.imwrite(str(folder / f"f{k}.png"), cv2.resize(f, (320, 260)) if k == 1 else f)
+    s = ViewSession(folder, ViewOptions(workers=1, mm_per_px=0.1, fps_hz=25.0))
+    try:
+        assert s.kind == "loop"
+        s.measure(frame=2)  # the same size as the first: measured
+        with pytest.raises(ImageReadError, match="share one size"):
+            s.measure(frame=1)
+    finally:
+        s.close()

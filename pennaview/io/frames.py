@@ -174,7 +174,7 @@ class FrameSource:
 
     Use as a context manager; each iteration starts again from the first frame. A frame that
     cannot be read, or (a folder's file, a TIFF's page) whose size differs from the first
-    frame's, comes with ``image`` None and the reason in ``error``.
+    readable frame's, comes with ``image`` None and the reason in ``error``.
 
     Attributes
     ----------

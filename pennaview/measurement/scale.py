@@ -10,7 +10,7 @@ all (a crop) is not (its lengths in px are what was asked for).
 Examples
 --------
 >>> import numpy as np
->>> from pennaview.types import Image, check_mm_per_px
+>>> from pennaview.types import Image
 >>> img = Image(np.full((300, 400), 0.2, dtype=np.float32))
 >>> find_scale(img, 0.1).source, find_scale(Image(img.pixels, mm_per_px=0.2, meta={"format": "DICOM"})).source
 ('given', 'dicom')

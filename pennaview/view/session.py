@@ -24,7 +24,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pennaview.errors import RoiError, UnsupportedFormatError
+from pennaview.errors import ImageReadError, RoiError, UnsupportedFormatError
 from pennaview.io.reader import load_image, sniff_file
 from pennaview.io.tables import read_table
 from pennaview.io.sniff import Format
@@ -337,7 +337,12 @@ class ViewSession:
             if frame != 0:
                 raise IndexError(f"a still has one frame, 0; got {frame}")
             return self._still
-        return self.reader.pixels(frame)
+        px = self.reader.pixels(frame)
+        if px.shape != self.shape:  # as `cine` skips it: one region serves every frame of a loop
+            (rows, cols), (rows0, cols0) = px.shape, self.shape
+            raise ImageReadError(f"frame {frame} is {cols}x{rows} px, unlike the loop's first frame "
+                                 f"({cols0}x{rows0} px): the frames of a loop share one size; skipped")
+        return px
 
     def _measure(self, frame: int, roi: Roi | None, rise: str | None) -> Measurement:
         if roi is None and self.kind == "loop" and frame != 0:
