@@ -13,7 +13,6 @@ from pennaview.cli._progress import ProgressLine
 __all__ = ["batch"]
 
 
-
 def _words(message: str) -> str:
     """A library message in ``batch``'s words: its options, and a direction it takes from the
     ``rise`` column of ``--regions`` (it has no ``--rise``)."""

@@ -281,7 +281,7 @@ def _tie_winner(best: int, contrast: np.ndarray, power: np.ndarray, centres: np.
 
     powers = {int(k): lobe_power(int(k)) for k in tied}
     j = max(powers, key=powers.get)
-    return j if powers[j] * tie_ratio > powers.get(best, lobe_power(best)) else best
+    return j if powers[j] * tie_ratio > powers[best] else best  # `best` is among the tied
 
 
 def spectral_orientation(

@@ -46,6 +46,7 @@ def quiet_ffmpeg() -> None:
 
 __all__ = [
     "quiet_ffmpeg",
+    "other_size",
     "array_frames",
     "FrameSourceKind",
     "TimingSource",
@@ -390,13 +391,34 @@ def _one_size(frames: Iterator[Frame]) -> Iterator[Frame]:
                 if shape is None:
                     shape = f.image.shape
                 elif f.image.shape != shape:
-                    (rows, cols), (rows0, cols0) = f.image.shape, shape
-                    f = Frame(f.index, f.time_s, None,
-                              f"{f.image.source} is {cols}x{rows} px, unlike the frames before it "
-                              f"({cols0}x{rows0} px): the frames of a loop share one size; skipped")
+                    f = Frame(f.index, f.time_s, None, other_size(f.image.source, f.image.shape, shape))
             yield f
     finally:
         frames.close()
+
+
+def other_size(what: str, shape: tuple[int, int], first: tuple[int, int]) -> str:
+    """Why a loop's frame of another size than its first readable one is skipped.
+
+    Parameters
+    ----------
+    what : str
+        The frame, as the message names it.
+    shape, first : (rows, cols)
+        The frame's size and the loop's.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> other_size("f1.png", (8, 9), (8, 8))
+    'f1.png is 9x8 px, unlike the frames before it (8x8 px): the frames of a loop share one size; skipped'
+    """
+    (rows, cols), (rows0, cols0) = shape, first
+    return (f"{what} is {cols}x{rows} px, unlike the frames before it ({cols0}x{rows0} px): the frames of a "
+            f"loop share one size; skipped")
 
 
 def open_frames(path: str | os.PathLike, *, fps_hz: float | None = None) -> FrameSource:

@@ -629,12 +629,7 @@ def _layer_orientation(w: Working, upper: Band, lower: Band, p: MeasureParams,
     """The spectral orientation of the layer between two lines (less ``pre_band_halfwidth_work_px``
     at each); None for a layer under ``layer_min_frac`` of the region (too thin to tell), an
     estimate with a NaN angle for one without a one-sided peak."""
-    rows, cols = w.shape
-    yy = np.arange(rows, dtype=np.float32)[:, None]
-    xx = np.arange(cols, dtype=np.float32)[None, :]
-    hw = p.pre_band_halfwidth_work_px
-    mask = ((yy >= np.asarray(upper.y_at(xx), dtype=np.float32) + hw)
-            & (yy <= np.asarray(lower.y_at(xx), dtype=np.float32) - hw))
+    mask = _between(w.shape, upper, lower, p.pre_band_halfwidth_work_px)
     if mask.mean() < p.layer_min_frac:
         return None
     return spectral_orientation(w.contrast, apodised_window(mask, sigma_px=p.window_sigma_work_px), sign=sign,
@@ -700,22 +695,25 @@ def muscle_window(w: Working, bands: Bands, pair: Pair, p: MeasureParams) -> tup
         ``mask`` apodised over ``window_sigma_work_px``
         (:func:`pennaview.detection.spectral.apodised_window`).
     """
-    rows, cols = w.shape
     if not pair.found:
         # inside a muscle the "bands" are its own texture: cut out only those that stand out
         # (cutting strips out of the window would stripe its spectrum)
         prominent = [b for b in bands.strong(p) if b.prominence >= p.apo_min_prominence]
         mask = _inner_mask(w, _away_from(prominent, w.shape, p), p)
     else:
-        yy = np.arange(rows, dtype=np.float32)[:, None]
-        xx = np.arange(cols, dtype=np.float32)[None, :]
-        top = np.asarray(pair.superficial.y_at(xx), dtype=np.float32)
-        bot = np.asarray(pair.deep.y_at(xx), dtype=np.float32)
         m = p.fas_margin_frac * max(float(pair.deep.y_at(w.centre_x) - pair.superficial.y_at(w.centre_x)), 1.0)
-        mask = (yy >= top + m) & (yy <= bot - m)
+        mask = _between(w.shape, pair.superficial, pair.deep, m)
         if mask.sum() < p.min_band_area_work_px:
-            mask = (yy >= top) & (yy <= bot)
+            mask = _between(w.shape, pair.superficial, pair.deep, 0.0)
     return mask, apodised_window(mask, sigma_px=p.window_sigma_work_px)
+
+
+def _between(shape: tuple[int, int], upper: Band, lower: Band, margin_px: float) -> np.ndarray:
+    """The pixels between two lines, ``margin_px`` in from each, shape ``shape``, bool."""
+    yy = np.arange(shape[0], dtype=np.float32)[:, None]
+    xx = np.arange(shape[1], dtype=np.float32)[None, :]
+    return ((yy >= np.asarray(upper.y_at(xx), dtype=np.float32) + margin_px)
+            & (yy <= np.asarray(lower.y_at(xx), dtype=np.float32) - margin_px))
 
 
 def _bbox(sel: np.ndarray) -> tuple[slice, slice]:

@@ -25,6 +25,7 @@ import cv2
 import numpy as np
 
 from pennaview.errors import ImageReadError, RoiError, UnsupportedFormatError
+from pennaview.io.frames import other_size
 from pennaview.io.reader import load_image, sniff_file
 from pennaview.io.tables import read_table
 from pennaview.io.sniff import Format
@@ -339,9 +340,7 @@ class ViewSession:
             return self._still
         px = self.reader.pixels(frame)
         if px.shape != self.shape:  # as `cine` skips it: one region serves every frame of a loop
-            (rows, cols), (rows0, cols0) = px.shape, self.shape
-            raise ImageReadError(f"frame {frame} is {cols}x{rows} px, unlike the loop's first frame "
-                                 f"({cols0}x{rows0} px): the frames of a loop share one size; skipped")
+            raise ImageReadError(other_size(f"frame {frame}", px.shape, self.shape))
         return px
 
     def _measure(self, frame: int, roi: Roi | None, rise: str | None) -> Measurement:
