@@ -141,6 +141,35 @@ def test_first_orientation_is_the_fascicles_magnitude(staged, phantom):
     assert math.degrees(got) == pytest.approx(math.degrees(phantom.truth.fascicle_angle_rad), abs=1.5)
 
 
+def _tilted_over_a_flat_layer(tilt_deg: float, seed: int) -> np.ndarray:
+    """A muscle 110 px thick (fascicles rising right at 25 deg) between aponeuroses tilted by
+    ``tilt_deg``; beneath its deep line a thinner layer of lines leaning left at 6 deg, closed by
+    a bright band, then nothing."""
+    shape = (480, 560)
+    px = make_phantom(shape=shape, thickness_px=110.0, superficial_y_px=90.0, fascicle_angle_deg=25.0,
+                      superficial_angle_deg=tilt_deg, deep_angle_deg=tilt_deg, seed=seed).pixels.astype(np.float32)
+    other = make_phantom(shape=shape, thickness_px=400.0, superficial_y_px=40.0, fascicle_angle_deg=6.0,
+                         rise=Rise.LEFT, seed=seed + 1).pixels.astype(np.float32)
+    yy, xx = np.mgrid[0:shape[0], 0:shape[1]]
+    below = yy - (200.0 - math.tan(math.radians(tilt_deg)) * (xx - (shape[1] - 1) / 2))  # under the deep line
+    px[below > 12] = other[below > 12]
+    px[(below > 80) & (below <= 86)] = 0.9
+    px[below > 86] = 0.05
+    return px
+
+
+@pytest.mark.parametrize("tilt", [0.0, -6.0, -12.0, 12.0])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_first_orientation_judges_a_tilted_layer_by_its_own_area(tilt, seed):
+    """The upper, larger layer gives the first orientation however its lines tilt: a layer between
+    tilted lines fills only part of its bounding rows, which must not count against it (it did:
+    at 12 deg the layer beneath gave 12 deg instead of 25)."""
+    px = _tilted_over_a_flat_layer(tilt, seed)
+    w = st.working_region(px, Roi.full(px.shape), P)
+    theta = st.first_orientation(w, st.find_bands(w, P), P)
+    assert math.degrees(abs(w.angle_to_full(theta))) == pytest.approx(25.0, abs=1.0)
+
+
 def test_pair_is_the_muscle(staged, phantom):
     pair, w = staged["pair"], staged["w"]
     assert pair.found and pair.sign == -1

@@ -436,16 +436,18 @@ def first_orientation(w: Working, bands: Bands, p: MeasureParams, sign: int | No
     for upper, lower in zip(edges[:-1], edges[1:]):
         top = 0 if upper is None else int(max(0, math.floor(min(upper.y_at(0.0), upper.y_at(cols - 1.0)) + hw)))
         bot = rows if lower is None else int(min(rows, math.ceil(max(lower.y_at(0.0), lower.y_at(cols - 1.0)) - hw)))
-        if bot - top < p.layer_min_frac * rows:
+        if bot <= top:
             continue
         sub_y = yy[top:bot]
-        mask = np.ones((bot - top, cols), bool)
+        layer = np.ones((bot - top, cols), bool)
         if upper is not None:
-            mask &= sub_y >= np.asarray(upper.y_at(xx), dtype=np.float32) + hw
+            layer &= sub_y >= np.asarray(upper.y_at(xx), dtype=np.float32) + hw
         if lower is not None:
-            mask &= sub_y <= np.asarray(lower.y_at(xx), dtype=np.float32) - hw
-        mask &= inner[top:bot]
-        if mask.mean() < 0.5:
+            layer &= sub_y <= np.asarray(lower.y_at(xx), dtype=np.float32) - hw
+        mask = layer & inner[top:bot]
+        # the layer's own area decides, not its bounding rows' (which a tilted layer only part fills)
+        n_layer = int(layer.sum())
+        if n_layer < p.layer_min_frac * rows * cols or mask.sum() < 0.5 * n_layer:
             continue
         est = spectral_orientation(img[top:bot], apodised_window(mask, sigma_px=p.window_sigma_work_px),
                                    sign=sign, square=False, **spec_kw)
