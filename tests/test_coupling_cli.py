@@ -177,6 +177,10 @@ def test_bipennate_compare_with_two_regions(tmp_path):
     head, rows = _read(out)
     assert head == CONTRACT + list(RIGHT_PART_COLUMNS) + ["warning"]
     assert len(rows) == 5
+    # each region's own direction on stderr (the second region's was not told)
+    told = [line for line in res.stderr.splitlines() if line.startswith("region ") and "rise" in line]
+    assert [t.split(":")[0] for t in told] == ["region 1/2", "region 2/2"], res.stderr
+    assert "right" in told[0] and "left" in told[1]
     res = _invoke("compare", p, "--model", "ww-bi", "--roi", "0,0,400,300", "--roi", "0,300,400,300",
                   "--estimate-force", "--out", out)
     assert res.exit_code == 2 and "unipennate" in res.stderr

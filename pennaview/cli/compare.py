@@ -141,10 +141,12 @@ def compare(
             lines.inner, progress = progress, lines
         series.append(measure_series(input, roi=r, fps_hz=fps, mm_per_px=mm_per_px, tracked=not raw,
                                      workers=workers, progress=progress, rise=given_rise))
-    if not quiet and series[0].direction is not None:
-        typer.echo(option_words(series[0].direction.describe()), err=True)
-    for w in series[0].run_warnings:  # warnings always reach stderr; --quiet silences progress only
-        typer.echo(f"warning: {option_words(w)}", err=True)
+    for i, s in enumerate(series):  # each region's own direction and warnings (a bipennate muscle has two)
+        label = f"region {i + 1}/{len(series)}: " if len(series) > 1 else ""
+        if not quiet and s.direction is not None:
+            typer.echo(label + option_words(s.direction.describe()), err=True)
+        for w in s.run_warnings:  # warnings always reach stderr; --quiet silences progress only
+            typer.echo(f"warning: {label}{option_words(w)}", err=True)
     pos = np.flatnonzero(series[0].frame == from_frame)
     if pos.size == 0:
         raise typer.BadParameter(f"frame {from_frame} is not in the input ({series[0].n_frames} frames)",
