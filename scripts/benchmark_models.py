@@ -20,7 +20,8 @@
    defaults (``rtol = 1e-7``, ``atol = 1e-10``): median wall time, right-hand-side evaluations,
    and the largest error over the 201 output times against an ``rtol = 1e-12`` run, in the
    pennation angle (deg) and in ``x`` (relative to its largest value): what speed costs in
-   accuracy.
+   accuracy. With ``--sweep`` above 0 also the same errors over the sweep's parameter sets
+   (median, 99th percentile and largest) and their evaluations in all.
 """
 
 from __future__ import annotations
@@ -53,7 +54,8 @@ def paper_case(runs: int, model=None, **kw) -> tuple[list[float], list[float]]:
     return wall, cpu
 
 
-def sweep(n: int, seed: int = 0) -> tuple[float, float, int, int]:
+def sweep_models(n: int, seed: int = 0) -> list[tuple[UnipennateWW, float, float]]:
+    """The sweep's ``n`` random parameter sets: ``(model, P, F_ext)`` each."""
     rng = np.random.default_rng(seed)
     models = []
     for _ in range(n):
@@ -65,6 +67,11 @@ def sweep(n: int, seed: int = 0) -> tuple[float, float, int, int]:
             K0_n_per_m=k[0], K1_n_per_m=k[1], K2_n_per_m=k[2],
             L0_ns_per_m=c[0], L1_ns_per_m=c[1], L2_ns_per_m=c[2]),
             rng.uniform(20.0, 60.0), rng.uniform(0.0, 15.0)))
+    return models
+
+
+def sweep(n: int, seed: int = 0) -> tuple[float, float, int, int]:
+    models = sweep_models(n, seed)
     t0, c0 = time.perf_counter(), time.process_time()
     ok = limit = 0
     for m, p, f in models:
@@ -144,7 +151,16 @@ def breakdown(runs: int) -> dict[str, tuple[float, float]]:
 
 
 #: (rtol, atol) pairs of ``--tolerances``: the defaults, then looser ones
-TOLERANCES = ((1e-7, 1e-10), (1e-6, 1e-9), (1e-5, 1e-8), (1e-4, 1e-7))
+TOLERANCES = ((1e-7, 1e-10), (1e-6, 1e-9), (3e-6, 3e-9), (1e-5, 1e-8), (1e-4, 1e-7))
+
+
+def run_errors(r, ref) -> tuple[float, float]:
+    """Largest error of run ``r`` against ``ref`` over their common output times: pennation
+    (deg) and ``x`` relative to its largest value (a terminal event's own time left out)."""
+    n = min(r.t_s.size, ref.t_s.size) - (r.status != "ok" or ref.status != "ok")
+    da = float(np.degrees(np.abs(r.alpha_rad[:, :n] - ref.alpha_rad[:, :n])).max())
+    dx = float(np.abs(r.x_m[:n] - ref.x_m[:n]).max() / np.abs(ref.x_m[:n]).max())
+    return da, dx
 
 
 def tolerances(runs: int) -> list[tuple[float, float, float, int, float, float]]:
@@ -155,9 +171,25 @@ def tolerances(runs: int) -> list[tuple[float, float, float, int, float, float]]
     for rtol, atol in TOLERANCES:
         wall, _ = paper_case(runs, rtol=rtol, atol=atol)
         r = simulate(m, rtol=rtol, atol=atol)
-        da = float(np.degrees(np.abs(r.alpha_rad - ref.alpha_rad)).max())
-        dx = float(np.abs(r.x_m - ref.x_m).max() / np.abs(ref.x_m).max())
-        out.append((rtol, atol, statistics.median(wall), r.nfev, da, dx))
+        out.append((rtol, atol, statistics.median(wall), r.nfev, *run_errors(r, ref)))
+    return out
+
+
+def sweep_tolerances(n: int) -> list[tuple[float, float, int, tuple, tuple]]:
+    """Per ``TOLERANCES`` pair over the sweep's ``n`` parameter sets: rtol, atol, evaluations in
+    all, and (median, 99th percentile, largest) of the alpha error (deg) and the x error."""
+    models = sweep_models(n)
+    refs = [simulate(m, p_n=p, f_ext_n=f, rtol=1e-12, atol=1e-15) for m, p, f in models]
+    out = []
+    for rtol, atol in TOLERANCES:
+        nfev, errs = 0, []
+        for (m, p, f), ref in zip(models, refs):
+            r = simulate(m, p_n=p, f_ext_n=f, rtol=rtol, atol=atol)
+            nfev += r.nfev
+            errs.append(run_errors(r, ref))
+        e = np.array(errs)
+        out.append((rtol, atol, nfev, *(tuple(float(v) for v in (np.median(col), np.percentile(col, 99), col.max()))
+                                       for col in e.T)))
     return out
 
 
@@ -197,6 +229,12 @@ def main() -> None:
         for rtol, atol, med, nfev, da, dx in tolerances(a.runs):
             print(f"  rtol {rtol:g}, atol {atol:g}: {med * 1e3:.2f} ms, {nfev} evaluations, "
                   f"alpha {da:.1e} deg, x {dx:.1e} (relative)")
+        if a.sweep:
+            print(f"the sweep's {a.sweep} parameter sets at the same tolerances (evaluations in all; "
+                  "error against rtol = 1e-12, median / 99th percentile / largest over the sets):")
+            for rtol, atol, nfev, da, dx in sweep_tolerances(a.sweep):
+                print(f"  rtol {rtol:g}, atol {atol:g}: {nfev} evaluations, alpha "
+                      f"{' / '.join(f'{v:.1e}' for v in da)} deg, x {' / '.join(f'{v:.1e}' for v in dx)}")
     if a.naive:
         tn, xn = naive_case()
         print(f"naive solve_ivp with a root solve inside the rhs: {tn * 1e3:.0f} ms (x(1 s) = {xn:.5f} m)")

@@ -131,6 +131,25 @@ def test_problem3_then_problem2_returns_fext(model):
     np.testing.assert_allclose(back.f_ext_n, fwd.f_ext_n, atol=0.01)
 
 
+@pytest.mark.parametrize("model", [UnipennateWW.table1(), BipennateWW.table1(alpha_p02_deg=20.0),
+                                   FusiformWW.table1()], ids=["uni", "bi-15/20", "fusiform"])
+def test_default_tolerances_hold_the_documented_accuracy(model):
+    # simulate's docstring: at the defaults Table 2's WW cases are within 1e-9 of an rtol = 1e-12
+    # run at 1 s and within 1e-7 of x's largest value and 3e-7 deg in pennation over the run
+    # (measured up to 9e-10, 7.7e-8 and 2.6e-7 deg); held within twice that. rtol = 1e-6 would
+    # fail (x 3.3e-7 to 6.7e-7, pennation 6.7e-7 to 2.3e-6 deg; docs/models.md, "Speed").
+    run, ref = simulate(model), simulate(model, rtol=1e-12, atol=1e-15)
+    assert run.status == ref.status == "ok" and np.array_equal(run.t_s, ref.t_s)
+    assert np.abs(run.x_m - ref.x_m).max() <= 2e-7 * np.abs(ref.x_m).max()
+    assert np.degrees(np.abs(run.alpha_rad - ref.alpha_rad)).max() <= 6e-7
+    finals = [("x_m", run.x_m, ref.x_m), ("x0_m", run.x0_m, ref.x0_m),
+              ("stiffness", run.stiffness_n_per_m, ref.stiffness_n_per_m)]
+    finals += [(k, run.extra[k], v) for k, v in ref.extra.items()]
+    for name, a, b in finals:
+        a, b = np.atleast_2d(a)[:, -1], np.atleast_2d(b)[:, -1]
+        np.testing.assert_allclose(a, b, rtol=2e-9, atol=0, err_msg=name)
+
+
 def test_analytic_jacobian_matches_finite_differences():
     rng = np.random.default_rng(0)
     for model in (UnipennateWW.table1(), BipennateWW.table1(alpha_p02_deg=20.0)):

@@ -67,8 +67,13 @@ def simulate(
     n_samples : number of equally spaced output times (ignored with ``t_eval_s``).
     t_eval_s : explicit output times, increasing, starting at 0.
     rtol, atol : integrator tolerances (relative; absolute in m and m/s). With the defaults the
-        1 s state of the WW models is within 3e-10 (relative) of an ``rtol = 1e-11`` run,
-        far inside Table 2's printed digits.
+        1 s state of Table 2's WW cases is within 1e-9 (relative) of an ``rtol = 1e-12`` run,
+        and their whole run within 1e-7 of ``x``'s largest value and 3e-7 deg in pennation
+        (the tests hold them within twice that), far inside Table 2's printed digits. Looser
+        tolerances trade accuracy for evaluations (``rtol = 1e-5``, ``atol = 1e-8``: half of
+        them in the paper's case, at 25 times the error), and the round trips through
+        problems 1 and 2 need the defaults' accuracy of the forward run (docs/models.md,
+        "Speed").
     method : ``solve_ivp`` method; LSODA suits these stiff systems.
 
     Returns
