@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
+from pennaview.detection.aponeurosis import Band
 from pennaview.detection.muscle import BandPair
 from pennaview.detection.spectral import spectral_orientation
 from pennaview.measurement import MeasureParams, measure
@@ -216,6 +217,44 @@ def test_the_deep_line_moves_past_a_septum_with_the_muscle_beneath(lower, deep_y
     got = st._continued_deep(chosen, steps, w, P)
     assert float(w.to_full_y(got.deep.y_centre)) == pytest.approx(deep_y, abs=6)
     assert got.superficial is sup
+
+
+def _laminated_muscle(lamination_deg: float, mirror: bool) -> tuple[st.Working, st.Pair, np.ndarray]:
+    """A muscle between aponeuroses falling 5 deg to the right (screen angle -5 deg), faint
+    fascicles rising right at 25 deg, and strong straight lines at ``lamination_deg`` (before any
+    mirroring) in its band;
+    the pair as the stages would pass it (lines at the phantom's aponeuroses, the evidence's
+    sign +1), and the band's window. ``mirror`` flips it all left-right."""
+    shape = (480, 560)
+    ph = make_phantom(shape=shape, fascicle_angle_deg=25.0, superficial_angle_deg=-5.0, deep_angle_deg=-5.0,
+                      thickness_px=260.0, superficial_y_px=110.0, fascicle_density=0.4, seed=5)
+    px = ph.pixels.astype(np.float32) + _lines(shape, lamination_deg, spacing=11, width=1, value=0.5)
+    if mirror:
+        px = np.ascontiguousarray(px[:, ::-1])
+    w = st.working_region(px, Roi.full(shape), P)
+    slope = math.tan(math.radians(5.0)) * (-1 if mirror else 1)  # dy/dx: falling right is y growing with x
+    sup = Band(y_centre=110.0 * w.scale_y, slope=slope, strength=1.0, x_centre=w.centre_x, prominence=10.0)
+    deep = Band(y_centre=370.0 * w.scale_y, slope=slope, strength=1.0, x_centre=w.centre_x, prominence=10.0)
+    pair = st.Pair(sup, deep, -1 if mirror else 1)
+    _, window = st.muscle_window(w, st.find_bands(w, P), pair, P)
+    return w, pair, window
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_lines_along_an_aponeurosis_do_not_overrule_the_pairs_direction(mirror):
+    """Strong lines parallel to the aponeuroses (their lamination, septa lying along them) lean
+    the other way than the fascicles: they are not fascicles, which cross from one aponeurosis
+    to the other, so the pair's direction stands, with the fascicles' own angle; lines at 12 deg
+    against aponeuroses at 5 deg cross the muscle and do decide."""
+    sign = -1 if mirror else 1
+    w, pair, window = _laminated_muscle(-5.0, mirror)
+    free = spectral_orientation(w.contrast, window, **st._spec_kw(P))
+    assert np.sign(free.angle_rad) == -sign  # the spectrum alone: the lamination wins
+    d = st.fascicle_direction(w, window, pair, P)
+    assert d.sign == sign
+    assert math.degrees(abs(st.fascicle_orientation(w, window, d, P).estimate.angle_rad)) == pytest.approx(25.0, abs=1.5)
+    w, pair, window = _laminated_muscle(-12.0, mirror)
+    assert st.fascicle_direction(w, window, pair, P).sign == -sign
 
 
 def test_window_lies_between_the_aponeuroses(staged):

@@ -32,7 +32,8 @@ _RANGES = {
                                 "apo_edge_reach_frac", "apo_edge_level", "pair_upper_rel_score", "deep_continue_margin",
                                 "prior_reach_frac", "pre_margin_frac", "pre_band_frac", "layer_min_frac",
                                 "layer_min_margin", "layer_rel_score", "fas_margin_frac",
-                                "direction_override_margin", "ambiguous_direction_ratio", "warn_quality")},
+                                "direction_override_margin", "ambiguous_direction_ratio", "warn_quality",
+                                "along_aponeurosis_frac")},
 }
 _ORDERED = (("fas_min_angle_deg", "fas_max_angle_deg"), ("fas_r_lo", "fas_r_hi"))
 
@@ -157,6 +158,10 @@ class MeasureParams:
     ambiguous_direction_ratio : float
         Lines leaning the other way at this share of the chosen direction's contrast make a
         detected direction uncertain (warned, quality capped below ``warn_quality``).
+    along_aponeurosis_frac : float
+        Lines whose slope differs from an aponeurosis's by less than this share of their own run
+        along it; such a peak does not overrule the pair's direction when that direction has a
+        decisive peak crossing the muscle (:func:`pennaview.measurement.stages.fascicle_direction`).
     quality_weights : tuple of float
         The quality's logistic intercept, then one weight per feature of
         :data:`pennaview.measurement.stages.QUALITY_FEATURES` (7 values).
@@ -314,6 +319,14 @@ class MeasureParams:
     # lines leaning the other way at this share of the chosen direction's spectral contrast make
     # the direction undecidable (warned; on the real sets 4 good results and 4 gross errors reach it)
     ambiguous_direction_ratio: float = 0.8
+    # fascicles cross the muscle from one aponeurosis to the other, so a spectral peak running
+    # nearly along one of them (its slope within half its own of the line's: 6 deg against an
+    # aponeurosis at 4 deg) is the aponeurosis's lamination or a septum lying on it. It does not
+    # overrule the pair's direction when that direction has a decisive peak of its own that crosses
+    # the muscle. Slopes, not angles, so that a vertical stretch keeps the test. On us-masks:
+    # fascicle angle MAE 1.59 -> 1.50 deg, wrong directions 2 -> 1; 0.35 changes almost nothing,
+    # 0.6 the same as 0.5
+    along_aponeurosis_frac: float = 0.5
     # quality: a logistic function of the evidence features (``stages.QUALITY_FEATURES``):
     # intercept, then one weight per feature; fitted to whether each result on us-labelled and
     # us-masks (599 images) was a gross error (angle > 5 deg off, wrong direction, thickness

@@ -814,7 +814,27 @@ def fascicle_direction(
         return Direction(hint if hint is not None else 1, "detected")
     if hint is not None and found != hint and est.direction_margin < p.direction_override_margin:
         return Direction(hint, "detected")
+    if hint is not None and found != hint and _along_aponeuroses(est.angle_rad, pair, p):
+        # fascicles cross from one aponeurosis to the other: lines along one of them are its own
+        # lamination or septa lying on it, and do not overrule the hint when its direction has a
+        # decisive peak of its own that crosses the muscle
+        other = spectral_orientation(w.contrast[sl], window[sl], sign=hint, **_spec_kw(p, tracked),
+                                     compensate_psf=p.fas_compensate_psf)
+        if (math.isfinite(other.angle_rad) and other.direction_margin >= p.direction_override_margin
+                and not _along_aponeuroses(other.angle_rad, pair, p)):
+            return Direction(hint, "detected", other)
     return Direction(found, "detected", est)
+
+
+def _along_aponeuroses(angle_rad: float, pair: Pair, p: MeasureParams) -> bool:
+    """Whether lines at ``angle_rad`` (working pixels) run nearly along either aponeurosis: their
+    slope differs from the line's by less than ``along_aponeurosis_frac`` of their own (slopes, so
+    that a vertical stretch, which scales every slope alike, keeps the answer)."""
+    if not pair.found:
+        return False
+    t = math.tan(angle_rad)
+    # a Band's slope is dy/dx with y down: its screen angle's tangent is -slope
+    return any(abs(t + b.slope) < p.along_aponeurosis_frac * abs(t) for b in (pair.superficial, pair.deep))
 
 
 # -- 7. the fascicle orientation
