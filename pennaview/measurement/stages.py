@@ -400,10 +400,13 @@ def _inner_mask(w: Working, away: np.ndarray, p: MeasureParams) -> np.ndarray:
 def first_orientation(w: Working, bands: Bands, p: MeasureParams, sign: int | None = None) -> float:
     """Magnitude of the fascicle angle (working pixels, radians) before the muscle is known.
 
-    The layers between consecutive strong bands are examined one by one: those whose spectrum
-    shows a clear one-sided peak qualify (a muscle, not fat septa or a band's leftovers), scored
-    by that contrast and the square root of their area; the uppermost layer scoring at least
-    ``layer_rel_score`` of the best gives the estimate (the superficial muscle is the one imaged:
+    The layers between consecutive strong bands are examined one by one, each by its own area
+    (not its bounding rows, which a layer between tilted lines only part fills): one thinner than
+    ``layer_min_frac`` of the region, or mostly cut away by the region's margins and the bands'
+    neighbourhoods, is passed over. Those whose spectrum shows a clear one-sided peak qualify (a
+    muscle, not fat septa or a band's leftovers), scored by that contrast and the square root of
+    their area; the uppermost layer scoring at least ``layer_rel_score`` of the best gives the
+    estimate (the superficial muscle is the one imaged:
     gastrocnemius over soleus, vastus lateralis over intermedius; thin fat layers are not).
     Without such a layer the whole region does, and without any oblique texture
     ``fallback_angle_deg``. Its sign is not used: a deeper muscle or a fat layer can give it.
@@ -774,7 +777,9 @@ def fascicle_direction(
 
     The antisymmetric spectrum of the band says which way its fascicles lean. A hint (the
     previous cine frame's sign, else the pair's evidence) overrides it only when the spectrum is
-    not decisive (contrast below ``direction_override_margin``). A given direction is kept, and
+    not decisive (contrast below ``direction_override_margin``), or when its peak runs along an
+    aponeurosis (``along_aponeurosis_frac``: fascicles cross from one to the other) and the
+    hint's direction has a decisive peak of its own that does not. A given direction is kept, and
     marked ``contradicted`` when the spectrum decisively leans the other way.
 
     Parameters
