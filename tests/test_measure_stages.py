@@ -214,9 +214,45 @@ def test_the_deep_line_moves_past_a_septum_with_the_muscle_beneath(lower, deep_y
     # the candidates at the septum, the aponeurosis and (the last case) the septum of the muscle
     # beneath; the phantom's own faint ones left out, so that the layers between are the cases'
     steps = [b for b in bands.steps if min(abs(float(w.to_full_y(b.y_centre)) - y) for y in (227, 380, 440)) < 8]
-    got = st._continued_deep(chosen, steps, w, P)
+    got = st._continued(chosen, steps, w, P, deep=True)
     assert float(w.to_full_y(got.deep.y_centre)) == pytest.approx(deep_y, abs=6)
     assert got.superficial is sup
+
+
+def _septum_muscle_above(upper: str) -> tuple[st.Working, st.Bands]:
+    """The muscle of :func:`_septum_muscle` (y 80 to 380, septum at 230) with ``upper``, between
+    its superficial aponeurosis and the septum: the same muscle, a muscle leaning the other way,
+    or speckle without fascicles (as fat)."""
+    kw = dict(shape=(480, 560), thickness_px=300.0, superficial_y_px=80.0, fascicle_angle_deg=15.0, seed=3)
+    px = make_phantom(**kw).pixels.astype(np.float32)
+    if upper == "other muscle":
+        px[86:227] = make_phantom(**kw, rise=Rise.LEFT).pixels[86:227]
+    elif upper == "speckle":
+        rng = np.random.default_rng(3)
+        speckle = cv2.GaussianBlur(rng.rayleigh(1.0, (141, 560)).astype(np.float32), (0, 0), 1.0)
+        px[86:227] = 0.3 * speckle / speckle.mean()
+    px[227:233] = 0.9
+    w = st.working_region(px, Roi.full(px.shape), P)
+    return w, st.find_bands(w, P)
+
+
+@pytest.mark.parametrize(("upper", "moves"), [("same muscle", True), ("other muscle", False), ("speckle", False)])
+def test_the_superficial_line_moves_up_past_a_septum_with_the_muscle_above(upper, moves):
+    """A superficial line chosen at a septum goes up to the aponeurosis when the same fascicles go
+    on above it, and stays where another muscle, or tissue without fascicles, lies above."""
+    w, bands = _septum_muscle_above(upper)
+
+    def nearest(cands, y):
+        return min(cands, key=lambda b: abs(float(w.to_full_y(b.y_centre)) - y))
+
+    # the aponeurosis band is centred above its inner edge at y 80; the septum at 230
+    apo, septum, deep = nearest(bands.bright, 72.0), nearest(bands.bright, 230.0), nearest(bands.steps, 380.0)
+    assert [round(float(w.to_full_y(b.y_centre)) / 10) for b in (apo, septum, deep)] == [7, 23, 38]
+    chosen = BandPair(septum, deep, 1, 0.0, -1.0)
+    # the candidates at the aponeurosis and the septum (the phantom's own faint ones left out)
+    got = st._continued(chosen, [apo, septum], w, P, deep=False)
+    assert got.superficial is (apo if moves else septum)
+    assert got.deep is deep
 
 
 def _laminated_muscle(lamination_deg: float, mirror: bool) -> tuple[st.Working, st.Pair, np.ndarray]:

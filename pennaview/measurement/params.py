@@ -19,7 +19,7 @@ _RANGES = {
     "fas_max_angle_deg": (0.0, 90.0, False, False),
     "fallback_angle_deg": (0.0, 90.0, False, False),
     "length_min_insertion_deg": (-90.0, 90.0, False, False),  # below 0: never warned
-    "deep_continue_angle_deg": (0.0, 90.0, False, True),
+    "septum_continue_angle_deg": (0.0, 90.0, False, True),
     "fas_r_lo": (0.0, 0.5, False, True),  # cycles per pixel: up to Nyquist
     "fas_r_hi": (0.0, 0.5, False, True),
     "fas_tie_ratio": (0.0, 1.0, False, True),
@@ -29,7 +29,7 @@ _RANGES = {
     "pair_margin_work_px": (0.0, _INF, True, False),
     "min_texture": (0.0, _INF, True, False),
     **{name: _UNIT for name in ("apo_min_separation_frac", "min_thickness_frac", "apo_outer_opposite_frac",
-                                "apo_edge_reach_frac", "apo_edge_level", "pair_upper_rel_score", "deep_continue_margin",
+                                "apo_edge_reach_frac", "apo_edge_level", "pair_upper_rel_score", "septum_continue_margin",
                                 "prior_reach_frac", "pre_margin_frac", "pre_band_frac", "layer_min_frac",
                                 "layer_min_margin", "layer_rel_score", "fas_margin_frac",
                                 "direction_override_margin", "ambiguous_direction_ratio", "warn_quality",
@@ -76,11 +76,12 @@ class MeasureParams:
         A band this many times as prominent as a chosen line, beyond it, replaces it, unless
         the layer between has mean fascicle evidence below ``-apo_outer_opposite_frac`` of a
         typical muscle row's (fascicles of the other sign: another muscle).
-    deep_continue_margin, deep_continue_angle_deg : float
-        The deep line moves down to the next deep candidate while the layer between shows the
-        muscle's own fascicles: a one-sided spectral peak of the pair's sign with at least this
-        direction margin (0..1) and ``layer_min_sharpness``, within this many degrees of the
-        muscle's angle (:func:`pennaview.measurement.stages.aponeurosis_pair`).
+    septum_continue_margin, septum_continue_angle_deg : float
+        The deep line moves down to the next deep candidate, and the superficial line up to the
+        next bright band, while the layer between shows the muscle's own fascicles: a one-sided
+        spectral peak of the pair's sign with at least this direction margin (0..1) and
+        ``layer_min_sharpness``, within this many degrees of the muscle's angle
+        (:func:`pennaview.measurement.stages.aponeurosis_pair`).
     apo_search_work_px : float
         Per-strip peak search about the superficial line when refining it.
     apo_edge_reach_frac, apo_edge_level : float
@@ -223,15 +224,17 @@ class MeasureParams:
     # negated: another muscle)
     apo_outer_rel_prominence: float = 3.0
     apo_outer_opposite_frac: float = 0.3
-    # ... and a band with the muscle's own fascicles beneath it is a septum inside the muscle, not
-    # its deep aponeurosis: the fascicles insert on the aponeurosis, so none of them continue below
-    # it. Below a septum the same fascicle field goes on: the same sign, a clear one-sided peak
+    # ... and a band with the muscle's own fascicles beyond it is a septum inside the muscle, not
+    # its aponeurosis: the fascicles insert on the aponeuroses, so none of them continue beyond
+    # them. Beyond a septum the same fascicle field goes on: the same sign, a clear one-sided peak
     # (margin, sharpness) and an angle within a few degrees (a muscle's fascicles vary by that
-    # much across its depth; another muscle beneath differs in sign or angle). On us-masks,
-    # thickness MAE 9.9 -> 8.9 px (800x652: 28.9 -> 24.4); margins 0.3-0.5 and angles 5-90 deg give
-    # 8.7-9.1 px
-    deep_continue_margin: float = 0.4
-    deep_continue_angle_deg: float = 5.0
+    # much across its depth; another muscle differs in sign or angle, fat has no clear peak). On
+    # us-masks, thickness MAE 9.9 -> 8.9 px for the deep line (800x652: 28.9 -> 24.4; margins
+    # 0.3-0.5 and angles 5-90 deg give 8.7-9.1 px), 8.8 -> 8.2 px for the superficial line too (going
+    # up, a peak along the layer's bounding lines stops it: above a muscle lie skin and fat, whose
+    # only clear one-sided texture is a tilted band's own edge)
+    septum_continue_margin: float = 0.4
+    septum_continue_angle_deg: float = 5.0
     # per-strip peak search about a candidate line when refining it
     apo_search_work_px: float = 4.0
     # the superficial line is moved to its band's muscle-side edge (where observers draw it),

@@ -525,9 +525,9 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
     through the region qualify. Of those, the pair enclosing the most sign-consistent fascicle
     evidence at ``+-theta0`` wins (rows without it cost a share;
     :func:`detection.muscle.choose_pair`); with ``sign`` only that direction is weighed. A far
-    more prominent band just beyond a chosen line replaces it (:func:`_outer_aponeuroses`), and the
-    deep line moves down past bands with the muscle's own fascicles beneath them
-    (:func:`_continued_deep`). A band on the region's top edge (the skin, when the region starts at the probe) is a superficial
+    more prominent band just beyond a chosen line replaces it (:func:`_outer_aponeuroses`), and each
+    line moves outwards past bands with the muscle's own fascicles beyond them
+    (:func:`_continued`). A band on the region's top edge (the skin, when the region starts at the probe) is a superficial
     candidate only when no pair is found without it.
     The two lines are then refined (sub-pixel per-strip peaks, a robust line fit) and
     moved to the bands' muscle-side edges, where observers draw them.
@@ -570,9 +570,10 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
         )
         if found is None:
             return None
-        # past septa with the muscle's fascicles beneath, then to a far more prominent band
-        # just beyond (the aponeurosis beneath a last layer too thin to judge)
-        return _outer_aponeuroses(_continued_deep(found, steps, w, p), upper, steps, evidence, p)
+        # past septa with the muscle's fascicles beyond, then to a far more prominent band
+        # just beyond (the aponeurosis beyond a last layer too thin to judge)
+        found = _continued(_continued(found, upper, w, p, deep=False), steps, w, p, deep=True)
+        return _outer_aponeuroses(found, upper, steps, evidence, p)
 
     # a band centred within the ridge filter's reach of the region's top is cut by the border:
     # nothing shows it has tissue above it, and a region drawn from the top of the field puts the
@@ -641,38 +642,47 @@ def _layer_orientation(w: Working, upper: Band, lower: Band, p: MeasureParams,
                                 square=False, **_spec_kw(p))
 
 
-def _continued_deep(chosen: BandPair, steps: list[Band], w: Working, p: MeasureParams) -> BandPair:
-    """Move the deep line down past septa: while the layer between it and the next deeper step
-    candidate holds the muscle's own fascicles, that candidate is the deep line.
+def _continued(chosen: BandPair, candidates: list[Band], w: Working, p: MeasureParams, *, deep: bool) -> BandPair:
+    """Move the deep line down (``deep``) or the superficial line up past septa: while the layer
+    between the line and the next candidate beyond it holds the muscle's own fascicles, that
+    candidate is the line.
 
-    Fascicles insert on the deep aponeurosis, so none continue below it; below a septum inside
+    Fascicles insert on the aponeuroses, so none continue beyond them; beyond a septum inside
     the muscle (or a vessel, or a fascicle's bright edge) the same fascicle field goes on. The
     layer continues the muscle when its one-sided spectral peak has the pair's sign, a direction
-    margin of at least ``deep_continue_margin`` and ``layer_min_sharpness``, and an angle within
-    ``deep_continue_angle_deg`` of the muscle's (between the chosen lines, of the pair's sign); a
-    second muscle beneath differs in sign or angle, and tissue without fascicles has no such
-    peak. Each layer is judged from the line as it has moved so far, so that a second muscle
-    beneath the aponeurosis stops it; one too thin for a spectrum (``layer_min_frac`` of the
-    region) is judged together with the layer beneath it, and the line stops above it when none
-    is.
+    margin of at least ``septum_continue_margin`` and ``layer_min_sharpness``, and an angle within
+    ``septum_continue_angle_deg`` of the muscle's (between the chosen lines, of the pair's sign);
+    a second muscle beneath differs in sign or angle, and tissue without fascicles (fat above,
+    whose faint texture has no such clear peak) has none. Going up, a peak running along either
+    line bounding the layer (:func:`_along`) stops the line too: above a muscle lie skin and fat,
+    whose only clear one-sided texture is a tilted band's own edge (inside a muscle the fascicles
+    of a shallow muscle can run nearly along its septa, so going down it does not). Each layer is judged from the line as
+    it has moved so far, so that a second muscle beyond the aponeurosis stops it; one too thin for
+    a spectrum (``layer_min_frac`` of the region) is judged together with the layer beyond it, and
+    the line stops short of it when none is.
     """
-    deeper = sorted((b for b in steps if b.y_centre > chosen.deep.y_centre), key=lambda b: b.y_centre)
-    if not deeper:
+    line = chosen.deep if deep else chosen.superficial
+    beyond = sorted((b for b in candidates if (b.y_centre > line.y_centre if deep else b.y_centre < line.y_centre)),
+                    key=lambda b: b.y_centre, reverse=not deep)
+    if not beyond:
         return chosen
     muscle = _layer_orientation(w, chosen.superficial, chosen.deep, p, sign=chosen.sign)
     if muscle is None or not math.isfinite(muscle.angle_rad):
         return chosen
-    deep = chosen.deep
-    for cand in deeper:
-        layer = _layer_orientation(w, deep, cand, p)
-        if layer is None:  # too thin to tell: judged with the layer beneath it
+    moved = line
+    for cand in beyond:
+        layer = _layer_orientation(w, moved, cand, p) if deep else _layer_orientation(w, cand, moved, p)
+        if layer is None:  # too thin to tell: judged with the layer beyond it
             continue
         if (not math.isfinite(layer.angle_rad) or (1 if layer.angle_rad > 0 else -1) != chosen.sign
-                or layer.direction_margin < p.deep_continue_margin or layer.sharpness < p.layer_min_sharpness
-                or abs(layer.angle_rad - muscle.angle_rad) > math.radians(p.deep_continue_angle_deg)):
+                or layer.direction_margin < p.septum_continue_margin or layer.sharpness < p.layer_min_sharpness
+                or abs(layer.angle_rad - muscle.angle_rad) > math.radians(p.septum_continue_angle_deg)
+                or (not deep and _along(layer.angle_rad, (moved, cand), p))):
             break
-        deep = cand
-    return chosen if deep is chosen.deep else replace(chosen, deep=deep)
+        moved = cand
+    if moved is line:
+        return chosen
+    return replace(chosen, deep=moved) if deep else replace(chosen, superficial=moved)
 
 
 # -- 5. the muscle band's window
@@ -831,15 +841,18 @@ def fascicle_direction(
     return Direction(found, "detected", est)
 
 
-def _along_aponeuroses(angle_rad: float, pair: Pair, p: MeasureParams) -> bool:
-    """Whether lines at ``angle_rad`` (working pixels) run nearly along either aponeurosis: their
+def _along(angle_rad: float, lines: tuple[Band, ...], p: MeasureParams) -> bool:
+    """Whether lines at ``angle_rad`` (working pixels) run nearly along any of ``lines``: their
     slope differs from the line's by less than ``along_aponeurosis_frac`` of their own (slopes, so
     that a vertical stretch, which scales every slope alike, keeps the answer)."""
-    if not pair.found:
-        return False
     t = math.tan(angle_rad)
     # a Band's slope is dy/dx with y down: its screen angle's tangent is -slope
-    return any(abs(t + b.slope) < p.along_aponeurosis_frac * abs(t) for b in (pair.superficial, pair.deep))
+    return any(abs(t + b.slope) < p.along_aponeurosis_frac * abs(t) for b in lines)
+
+
+def _along_aponeuroses(angle_rad: float, pair: Pair, p: MeasureParams) -> bool:
+    """Whether lines at ``angle_rad`` run nearly along either aponeurosis of ``pair`` (:func:`_along`)."""
+    return pair.found and _along(angle_rad, (pair.superficial, pair.deep), p)
 
 
 # -- 7. the fascicle orientation
