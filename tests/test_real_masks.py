@@ -25,13 +25,13 @@ pytestmark = pytest.mark.realdata
 
 GROUPS = ("512x512", "660x556", "800x652")
 # group: (fascicle-angle MAE deg, median absolute error deg, wrong directions, thickness MAE px)
-# reached: 1.32 / 1.14 / 0 / 4.6; 1.73 / 0.77 / 1 / 7.8; 1.79 / 1.17 / 1 / 24.4 (1.59 deg, median 0.99,
-# over the set). The targets are MAE 1.5 and median 1.0 deg over the set, thickness MAE
-# 5 px: the MAE and the thickness not met.
+# reached: 1.32 / 1.14 / 0 / 3.6; 1.53 / 0.75 / 0 / 7.2; 1.79 / 1.17 / 1 / 16.2 (1.504 deg, median
+# 0.98, thickness 6.8 px over the set). The targets are MAE 1.5 and median 1.0 deg over the
+# set, thickness MAE 5 px: the MAE (by 0.004) and the thickness not met.
 BOUNDS = {
-    "512x512": (1.45, 1.3, 1, 5.1),
-    "660x556": (1.9, 0.9, 2, 8.6),
-    "800x652": (2.0, 1.35, 2, 26.8),
+    "512x512": (1.45, 1.3, 1, 4.0),
+    "660x556": (1.7, 0.85, 1, 8.0),
+    "800x652": (2.0, 1.3, 2, 18.0),
 }
 
 

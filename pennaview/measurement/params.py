@@ -221,8 +221,13 @@ class MeasureParams:
     # ... and an aponeurosis bounding the muscle stands out far more than a septum inside it: a
     # band this many times as prominent beyond a chosen line replaces it, unless the layer between
     # holds fascicles of the other sign (mean evidence below this share of a typical muscle row's,
-    # negated: another muscle)
-    apo_outer_rel_prominence: float = 3.0
+    # negated: another muscle). With both lines moving past septa (the septum rule below), the
+    # lines it is asked about are mostly those whose last layer was too thin to judge. At 3 / 2.5 /
+    # 2.2 / 2 times, us-masks thickness MAE 8.2 / 6.8 / 5.7 / 5.2 px, but vl-ge-logiq's where the
+    # observers measured it 7.9 / 7.9 / 8.4 / 10.7 px (a band beyond its deep aponeurosis then
+    # wins): 2.5 (grown up to the skin 9.7 -> 8.9 px, grown down 30 % 9.2 -> 7.4, the whole field
+    # 19.2 -> 19.9)
+    apo_outer_rel_prominence: float = 2.5
     apo_outer_opposite_frac: float = 0.3
     # ... and a band with the muscle's own fascicles beyond it is a septum inside the muscle, not
     # its aponeurosis: the fascicles insert on the aponeuroses, so none of them continue beyond
