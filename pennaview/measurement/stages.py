@@ -664,11 +664,7 @@ def _continued(chosen: BandPair, candidates: list[Band], w: Working, p: MeasureP
     line = chosen.deep if deep else chosen.superficial
     beyond = sorted((b for b in candidates if (b.y_centre > line.y_centre if deep else b.y_centre < line.y_centre)),
                     key=lambda b: b.y_centre, reverse=not deep)
-    if not beyond:
-        return chosen
-    muscle = _layer_orientation(w, chosen.superficial, chosen.deep, p, sign=chosen.sign)
-    if muscle is None or not math.isfinite(muscle.angle_rad):
-        return chosen
+    muscle = None  # the muscle's own orientation, taken once a layer needs it (a spectrum each)
     moved = line
     for cand in beyond:
         layer = _layer_orientation(w, moved, cand, p) if deep else _layer_orientation(w, cand, moved, p)
@@ -676,8 +672,12 @@ def _continued(chosen: BandPair, candidates: list[Band], w: Working, p: MeasureP
             continue
         if (not math.isfinite(layer.angle_rad) or (1 if layer.angle_rad > 0 else -1) != chosen.sign
                 or layer.direction_margin < p.septum_continue_margin or layer.sharpness < p.layer_min_sharpness
-                or abs(layer.angle_rad - muscle.angle_rad) > math.radians(p.septum_continue_angle_deg)
                 or (not deep and _along(layer.angle_rad, (moved, cand), p))):
+            break
+        if muscle is None:
+            muscle = _layer_orientation(w, chosen.superficial, chosen.deep, p, sign=chosen.sign)
+        if (muscle is None or not math.isfinite(muscle.angle_rad)
+                or abs(layer.angle_rad - muscle.angle_rad) > math.radians(p.septum_continue_angle_deg)):
             break
         moved = cand
     if moved is line:
