@@ -255,15 +255,16 @@ def test_the_superficial_line_moves_up_past_a_septum_with_the_muscle_above(upper
     assert got.deep is deep
 
 
-def _laminated_muscle(lamination_deg: float, mirror: bool) -> tuple[st.Working, st.Pair, np.ndarray]:
+def _laminated_muscle(lamination_deg: float, mirror: bool,
+                      rise: Rise = Rise.RIGHT) -> tuple[st.Working, st.Pair, np.ndarray]:
     """A muscle between aponeuroses falling 5 deg to the right (screen angle -5 deg), faint
-    fascicles rising right at 25 deg, and strong straight lines at ``lamination_deg`` (before any
+    fascicles rising ``rise`` at 25 deg, and strong straight lines at ``lamination_deg`` (before any
     mirroring) in its band;
     the pair as the stages would pass it (lines at the phantom's aponeuroses, the evidence's
     sign +1), and the band's window. ``mirror`` flips it all left-right."""
     shape = (480, 560)
     ph = make_phantom(shape=shape, fascicle_angle_deg=25.0, superficial_angle_deg=-5.0, deep_angle_deg=-5.0,
-                      thickness_px=260.0, superficial_y_px=110.0, fascicle_density=0.4, seed=5)
+                      thickness_px=260.0, superficial_y_px=110.0, fascicle_density=0.4, rise=rise, seed=5)
     px = ph.pixels.astype(np.float32) + _lines(shape, lamination_deg, spacing=11, width=1, value=0.5)
     if mirror:
         px = np.ascontiguousarray(px[:, ::-1])
@@ -287,10 +288,25 @@ def test_lines_along_an_aponeurosis_do_not_overrule_the_pairs_direction(mirror):
     free = spectral_orientation(w.contrast, window, **st._spec_kw(P))
     assert np.sign(free.angle_rad) == -sign  # the spectrum alone: the lamination wins
     d = st.fascicle_direction(w, window, pair, P)
-    assert d.sign == sign
-    assert math.degrees(abs(st.fascicle_orientation(w, window, d, P).estimate.angle_rad)) == pytest.approx(25.0, abs=1.5)
+    assert d.sign == sign and d.set_aside
+    orientation = st.fascicle_orientation(w, window, d, P)
+    assert math.degrees(abs(orientation.estimate.angle_rad)) == pytest.approx(25.0, abs=1.5)
+    # the lamination set aside counts against the direction nowhere: a cine loop sums this evidence
+    assert st.direction_evidence(orientation, d) > 0
+    given = st.fascicle_direction(w, window, pair, P, given=st.Direction(sign, "given"))
+    assert given.estimate is not None and not given.contradicted
     w, pair, window = _laminated_muscle(-12.0, mirror)
     assert st.fascicle_direction(w, window, pair, P).sign == -sign
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_lines_along_an_aponeurosis_stand_when_the_pairs_direction_has_no_fascicles(mirror):
+    """The fascicles lean the lamination's way too: the pair's direction has no peak of its own
+    crossing the muscle, so nothing is set aside and the spectrum's direction stands."""
+    sign = -1 if mirror else 1
+    w, pair, window = _laminated_muscle(-5.0, mirror, rise=Rise.LEFT)
+    d = st.fascicle_direction(w, window, pair, P)
+    assert d.sign == -sign and not d.set_aside
 
 
 def test_window_lies_between_the_aponeuroses(staged):

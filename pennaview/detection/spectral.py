@@ -300,6 +300,8 @@ def spectral_orientation(
     square: bool = True,
     compensate_psf: bool = False,
     tie_ratio: float = 1.0,
+    along_slopes: tuple[float, ...] = (),
+    along_frac: float = 0.0,
 ) -> SpectralOrientation:
     """Dominant one-sided line orientation inside ``window`` from the antisymmetric power spectrum.
 
@@ -351,6 +353,10 @@ def spectral_orientation(
         0..1: peaks of the winning sign whose contrast is at least this share of the best are
         a tie, which one with clearly more one-sided power wins (by more than the same
         ratio); 1: the best contrast alone.
+    along_slopes, along_frac : tuple of float, float
+        Angles whose tangent differs from one of ``along_slopes`` (tangents of screen angles) by
+        less than ``along_frac`` of their own are left out of the search: lines running along
+        those (an aponeurosis's own lamination).
 
     Returns
     -------
@@ -411,6 +417,10 @@ def spectral_orientation(
     contrast = prof_anti / np.maximum(prof + prof[::-1], 1e-30)
     lo, hi = math.degrees(min_angle_rad), math.degrees(max_angle_rad)
     in_range = (np.abs(centres) >= lo) & (np.abs(centres) <= hi)
+    if along_slopes:
+        t = np.tan(np.radians(centres))
+        for slope in along_slopes:
+            in_range &= ~(np.abs(t - slope) < along_frac * np.abs(t))
     # interior local maxima only: a profile rising to the range's edge holds no peak there
     peak = np.zeros(centres.size, bool)
     peak[1:-1] = (contrast[1:-1] >= contrast[:-2]) & (contrast[1:-1] > contrast[2:])

@@ -29,7 +29,8 @@ _RANGES = {
     "pair_margin_work_px": (0.0, _INF, True, False),
     "min_texture": (0.0, _INF, True, False),
     **{name: _UNIT for name in ("apo_min_separation_frac", "min_thickness_frac", "apo_outer_opposite_frac",
-                                "apo_edge_reach_frac", "apo_edge_level", "pair_upper_rel_score", "septum_continue_margin",
+                                "apo_edge_reach_frac", "apo_edge_level", "pair_upper_rel_score",
+                                "septum_continue_margin",
                                 "prior_reach_frac", "pre_margin_frac", "pre_band_frac", "layer_min_frac",
                                 "layer_min_margin", "layer_rel_score", "fas_margin_frac",
                                 "direction_override_margin", "ambiguous_direction_ratio", "warn_quality",
@@ -114,8 +115,9 @@ class MeasureParams:
     pre_band_frac : float
         Strong bands are at least this strong relative to the strongest.
     layer_min_frac, layer_min_margin, layer_min_sharpness : float
-        A layer between strong bands gives the first orientation when it spans this share of
-        the rows and its spectral peak has this direction margin (0..1) and sharpness.
+        A layer between strong bands gives the first orientation when its area is this share
+        of the region's (its mean height this share of the rows) and its spectral peak has this
+        direction margin (0..1) and sharpness.
     layer_rel_score : float
         The uppermost such layer scoring at least this share of the best one's wins.
     pre_band_halfwidth_work_px : float
@@ -162,7 +164,8 @@ class MeasureParams:
     along_aponeurosis_frac : float
         Lines whose slope differs from an aponeurosis's by less than this share of their own run
         along it; such a peak does not overrule the pair's direction when that direction has a
-        decisive peak crossing the muscle (:func:`pennaview.measurement.stages.fascicle_direction`).
+        decisive peak crossing the muscle (:func:`pennaview.measurement.stages.fascicle_direction`),
+        and does not carry the superficial line up past a band (``septum_continue_*``).
     quality_weights : tuple of float
         The quality's logistic intercept, then one weight per feature of
         :data:`pennaview.measurement.stages.QUALITY_FEATURES` (7 values).
@@ -272,8 +275,10 @@ class MeasureParams:
     pre_margin_frac: float = 0.1
     # ... and bands at least this strong (relative to the strongest) with this half-width
     pre_band_frac: float = 0.2
-    # a layer between strong bands decides the first orientation when it is this thick (share of
-    # the rows) and its spectral peak this clear (direction margin 0..1, sharpness over floor)
+    # a layer between strong bands decides the first orientation when its own area is this share
+    # of the region's (its mean height this share of the rows: a layer between tilted lines fills
+    # only part of its bounding rows) and its spectral peak this clear (direction margin 0..1,
+    # sharpness over floor)
     layer_min_frac: float = 0.08
     layer_min_margin: float = 0.6
     layer_min_sharpness: float = 3.0

@@ -527,8 +527,8 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
     :func:`detection.muscle.choose_pair`); with ``sign`` only that direction is weighed. A far
     more prominent band just beyond a chosen line replaces it (:func:`_outer_aponeuroses`), and each
     line moves outwards past bands with the muscle's own fascicles beyond them
-    (:func:`_continued`). A band on the region's top edge (the skin, when the region starts at the probe) is a superficial
-    candidate only when no pair is found without it.
+    (:func:`_continued`). A band on the region's top edge (the skin, when the region starts at
+    the probe) is a superficial candidate only when no pair is found without it.
     The two lines are then refined (sub-pixel per-strip peaks, a robust line fit) and
     moved to the bands' muscle-side edges, where observers draw them.
 
@@ -652,12 +652,12 @@ def _continued(chosen: BandPair, candidates: list[Band], w: Working, p: MeasureP
     layer continues the muscle when its one-sided spectral peak has the pair's sign, a direction
     margin of at least ``septum_continue_margin`` and ``layer_min_sharpness``, and an angle within
     ``septum_continue_angle_deg`` of the muscle's (between the chosen lines, of the pair's sign);
-    a second muscle beneath differs in sign or angle, and tissue without fascicles (fat above,
+    a second muscle beyond differs in sign or angle, and tissue without fascicles (fat above,
     whose faint texture has no such clear peak) has none. Going up, a peak running along either
     line bounding the layer (:func:`_along`) stops the line too: above a muscle lie skin and fat,
     whose only clear one-sided texture is a tilted band's own edge (inside a muscle the fascicles
-    of a shallow muscle can run nearly along its septa, so going down it does not). Each layer is judged from the line as
-    it has moved so far, so that a second muscle beyond the aponeurosis stops it; one too thin for
+    of a shallow muscle can run nearly along its septa, so going down it does not). Each layer
+    is judged from the line as it has moved so far, so that a second muscle beyond the aponeurosis stops it; one too thin for
     a spectrum (``layer_min_frac`` of the region) is judged together with the layer beyond it, and
     the line stops short of it when none is.
     """
@@ -754,9 +754,13 @@ class Direction:
         ``"given"``: by the user, or a previous frame that was given it; ``"loop"``: decided
         once for a whole cine loop; ``"detected"``: from this image.
     estimate : SpectralOrientation or None
-        The band's free spectral estimate (working pixels) when it agrees with ``sign``.
+        The band's free spectral estimate (working pixels) when it agrees with ``sign``: lines
+        running along an aponeurosis left out when ``set_aside``.
     contradicted : bool
         True when a given direction is clearly contradicted by the band's spectrum.
+    set_aside : bool
+        True when the spectrum's strongest peak ran along an aponeurosis and leaned the other
+        way, and was set aside (:func:`fascicle_direction`).
 
     Examples
     --------
@@ -768,6 +772,7 @@ class Direction:
     source: str
     estimate: SpectralOrientation | None = None
     contradicted: bool = False
+    set_aside: bool = False
 
     @property
     def rise(self) -> Rise:
@@ -814,9 +819,8 @@ def fascicle_direction(
         With ``given``'s sign and source, else ``source`` ``"detected"``; +1 when neither the
         spectrum nor a hint tells.
     """
-    sl = _bbox(window > _WINDOW_EDGE)
-    est = spectral_orientation(w.contrast[sl], window[sl], sign=None, **_spec_kw(p, tracked),
-                               compensate_psf=p.fas_compensate_psf)
+    hint = given.sign if given is not None else prior_sign if prior_sign is not None else pair.sign
+    est, set_aside = _band_spectrum(w, window, pair, p, tracked, hint)
     found = 1 if est.angle_rad > 0 else -1
     if given is not None:
         if not math.isfinite(est.angle_rad):
@@ -824,21 +828,38 @@ def fascicle_direction(
         if found == given.sign:
             return Direction(given.sign, given.source, est)
         return Direction(given.sign, given.source, None, est.direction_margin >= p.direction_override_margin)
-    hint = prior_sign if prior_sign is not None else pair.sign
     if not math.isfinite(est.angle_rad):
         return Direction(hint if hint is not None else 1, "detected")
     if hint is not None and found != hint and est.direction_margin < p.direction_override_margin:
         return Direction(hint, "detected")
-    if hint is not None and found != hint and _along_aponeuroses(est.angle_rad, pair, p):
-        # fascicles cross from one aponeurosis to the other: lines along one of them are its own
-        # lamination or septa lying on it, and do not overrule the hint when its direction has a
-        # decisive peak of its own that crosses the muscle
-        other = spectral_orientation(w.contrast[sl], window[sl], sign=hint, **_spec_kw(p, tracked),
-                                     compensate_psf=p.fas_compensate_psf)
-        if (math.isfinite(other.angle_rad) and other.direction_margin >= p.direction_override_margin
-                and not _along_aponeuroses(other.angle_rad, pair, p)):
-            return Direction(hint, "detected", other)
-    return Direction(found, "detected", est)
+    return Direction(found, "detected", est, set_aside=set_aside)
+
+
+def _band_spectrum(w: Working, window: np.ndarray, pair: Pair, p: MeasureParams, tracked: bool,
+                   hint: int | None) -> tuple[SpectralOrientation, bool]:
+    """The muscle band's free spectral estimate, and whether a peak along an aponeurosis was set
+    aside for it.
+
+    Fascicles cross the muscle from one aponeurosis to the other: lines running along one of them
+    (:func:`_along`) are its own lamination or septa lying on it. When the strongest peak runs so,
+    leans against ``hint`` (the given direction, the previous frame's or the pair's evidence),
+    and the spectrum without such lines has a decisive peak (``direction_override_margin``) of the
+    hint's direction, that estimate is the band's.
+    """
+    sl = _bbox(window > _WINDOW_EDGE)
+    kw = dict(**_spec_kw(p, tracked), compensate_psf=p.fas_compensate_psf)
+    est = spectral_orientation(w.contrast[sl], window[sl], sign=None, **kw)
+    if (hint is None or not math.isfinite(est.angle_rad) or (1 if est.angle_rad > 0 else -1) == hint
+            or not _along_aponeuroses(est.angle_rad, pair, p)):
+        return est, False
+    # a Band's slope is dy/dx with y down: its screen angle's tangent is -slope
+    crossing = spectral_orientation(w.contrast[sl], window[sl], sign=None, **kw,
+                                    along_slopes=(-pair.superficial.slope, -pair.deep.slope),
+                                    along_frac=p.along_aponeurosis_frac)
+    if (math.isfinite(crossing.angle_rad) and (1 if crossing.angle_rad > 0 else -1) == hint
+            and crossing.direction_margin >= p.direction_override_margin):
+        return crossing, True
+    return est, False
 
 
 def _along(angle_rad: float, lines: tuple[Band, ...], p: MeasureParams) -> bool:
@@ -1199,12 +1220,17 @@ def confidence(orientation: Orientation, pair: Pair, bands: Bands, mask: np.ndar
     b0, *b = p.quality_weights
     z = b0 + sum(bi * f[k] for bi, k in zip(b, QUALITY_FEATURES, strict=True))
     q = 1.0 / (1.0 + math.exp(-z))
-    if direction.source == "detected" and f["opposite_ratio"] >= p.ambiguous_direction_ratio:
+    if direction.source == "detected" and (f["opposite_ratio"] >= p.ambiguous_direction_ratio or direction.set_aside):
         # two oblique textures leaning opposite ways about equally: which is the muscle's is not
-        # decidable from the spectrum (tilted septa against steep fascicles, two muscles)
+        # decidable from the spectrum (tilted septa against steep fascicles, two muscles); or the
+        # stronger one ran along an aponeurosis and was set aside, a judgement worth checking
         q = min(q, p.warn_quality * (1 - 1e-6))
-        warnings.append(f"direction uncertain: lines leaning the other way are "
-                        f"{_strength_words(f['opposite_ratio'])} (give `rise` if you know it)")
+        if direction.set_aside:
+            warnings.append("direction uncertain: stronger lines leaning the other way run along an aponeurosis "
+                            "and were set aside as not fascicles (give `rise` if you know it)")
+        else:
+            warnings.append(f"direction uncertain: lines leaning the other way are "
+                            f"{_strength_words(f['opposite_ratio'])} (give `rise` if you know it)")
     if q < p.warn_quality:
         cost = {k: bi * (f[k] - typical[k]) for bi, k in zip(b, QUALITY_FEATURES, strict=True)}
         if est.runner_up_contrast == est.opposite_contrast or warnings:
