@@ -180,21 +180,22 @@ def test_pair_is_the_muscle(staged, phantom):
     assert thick == pytest.approx(t.thickness_px, rel=0.02)
 
 
-def _septum_muscle(lower: str) -> tuple[st.Working, st.Bands]:
+def _septum_muscle(layer: str, rows: slice = slice(233, 378)) -> tuple[st.Working, st.Bands]:
     """A muscle (fascicles rising right at 15 deg) from y 80 to 380 with a bright septum at 230;
-    below the septum ``lower`` is the same muscle, a muscle leaning the other way, or speckle;
-    or the same muscle, and beneath its deep aponeurosis a muscle leaning the other way."""
+    in ``rows`` (below the septum by default) ``layer`` is the same muscle, a muscle leaning the
+    other way, or speckle without fascicles (as fat); or the same muscle, and beneath its deep
+    aponeurosis a muscle leaning the other way."""
     kw = dict(shape=(480, 560), thickness_px=300.0, superficial_y_px=80.0, fascicle_angle_deg=15.0, seed=3)
     px = make_phantom(**kw).pixels.astype(np.float32)
-    if lower == "other muscle beneath":
+    if layer == "other muscle beneath":
         px[390:480] = make_phantom(**kw, rise=Rise.LEFT).pixels[150:240]
         px[440:443] = 0.8  # a septum of the muscle beneath: a deeper candidate
-    if lower == "other muscle":
-        px[233:378] = make_phantom(**kw, rise=Rise.LEFT).pixels[233:378]
-    elif lower == "speckle":
+    if layer == "other muscle":
+        px[rows] = make_phantom(**kw, rise=Rise.LEFT).pixels[rows]
+    elif layer == "speckle":
         rng = np.random.default_rng(3)
-        speckle = cv2.GaussianBlur(rng.rayleigh(1.0, (145, 560)).astype(np.float32), (0, 0), 1.0)
-        px[233:378] = 0.3 * speckle / speckle.mean()
+        speckle = cv2.GaussianBlur(rng.rayleigh(1.0, (rows.stop - rows.start, 560)).astype(np.float32), (0, 0), 1.0)
+        px[rows] = 0.3 * speckle / speckle.mean()
     px[227:233] = 0.9
     w = st.working_region(px, Roi.full(px.shape), P)
     return w, st.find_bands(w, P)
@@ -219,28 +220,11 @@ def test_the_deep_line_moves_past_a_septum_with_the_muscle_beneath(lower, deep_y
     assert got.superficial is sup
 
 
-def _septum_muscle_above(upper: str) -> tuple[st.Working, st.Bands]:
-    """The muscle of :func:`_septum_muscle` (y 80 to 380, septum at 230) with ``upper``, between
-    its superficial aponeurosis and the septum: the same muscle, a muscle leaning the other way,
-    or speckle without fascicles (as fat)."""
-    kw = dict(shape=(480, 560), thickness_px=300.0, superficial_y_px=80.0, fascicle_angle_deg=15.0, seed=3)
-    px = make_phantom(**kw).pixels.astype(np.float32)
-    if upper == "other muscle":
-        px[86:227] = make_phantom(**kw, rise=Rise.LEFT).pixels[86:227]
-    elif upper == "speckle":
-        rng = np.random.default_rng(3)
-        speckle = cv2.GaussianBlur(rng.rayleigh(1.0, (141, 560)).astype(np.float32), (0, 0), 1.0)
-        px[86:227] = 0.3 * speckle / speckle.mean()
-    px[227:233] = 0.9
-    w = st.working_region(px, Roi.full(px.shape), P)
-    return w, st.find_bands(w, P)
-
-
 @pytest.mark.parametrize(("upper", "moves"), [("same muscle", True), ("other muscle", False), ("speckle", False)])
 def test_the_superficial_line_moves_up_past_a_septum_with_the_muscle_above(upper, moves):
     """A superficial line chosen at a septum goes up to the aponeurosis when the same fascicles go
     on above it, and stays where another muscle, or tissue without fascicles, lies above."""
-    w, bands = _septum_muscle_above(upper)
+    w, bands = _septum_muscle(upper, rows=slice(86, 227))  # between the aponeurosis and the septum
 
     def nearest(cands, y):
         return min(cands, key=lambda b: abs(float(w.to_full_y(b.y_centre)) - y))
