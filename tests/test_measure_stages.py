@@ -239,6 +239,26 @@ def test_the_superficial_line_moves_up_past_a_septum_with_the_muscle_above(upper
     assert got.deep is deep
 
 
+def test_the_superficial_line_does_not_climb_a_tilted_bands_own_edge():
+    """Above a superficial aponeurosis tilted 6 deg lie fat and skin; the layer between it and the
+    skin shows one clear one-sided peak, the tilted band's own edge, leaning the fascicles' way
+    (8 deg) and within the septum rule's 5 deg of them: it runs along the band, so the line
+    stays (it had climbed to the skin)."""
+    ph = make_phantom(fascicle_angle_deg=8.0, superficial_angle_deg=6.0, deep_angle_deg=-3.0, seed=2)
+    w = st.working_region(ph.pixels.astype(np.float32), Roi.full(ph.pixels.shape), P)
+    bands = st.find_bands(w, P)
+
+    def nearest(cands, y):
+        return min(cands, key=lambda b: abs(float(w.to_full_y(b.y_centre)) - y))
+
+    # the skin, a line in the fat, the aponeurosis band (centred above its inner edge at y 96)
+    skin, fat, apo = (nearest(bands.bright, y) for y in (14.0, 55.0, 86.0))
+    deep = nearest(bands.steps, 345.0)
+    assert [round(float(w.to_full_y(b.y_centre)) / 10) for b in (skin, fat, apo, deep)] == [1, 6, 9, 34]
+    got = st._continued(BandPair(apo, deep, 1, 0.0, -1.0), [skin, fat, apo], w, P, deep=False)
+    assert got.superficial is apo
+
+
 def _laminated_muscle(lamination_deg: float, mirror: bool,
                       rise: Rise = Rise.RIGHT) -> tuple[st.Working, st.Pair, np.ndarray]:
     """A muscle between aponeuroses falling 5 deg to the right (screen angle -5 deg), faint
