@@ -133,16 +133,15 @@ def compare(
 
         # each frame's lines, for the video drawn once the model has run
         lines = FrameLines(wording=option_words)
+    labels = [f"region {i + 1}/{len(regions)}: " if len(regions) > 1 else "" for i in range(len(regions))]
     series = []
-    for i, r in enumerate(regions):
-        label = f"region {i + 1}/{len(regions)}: " if len(regions) > 1 else ""
+    for i, (r, label) in enumerate(zip(regions, labels)):
         progress = ProgressLine("frames", enabled=not quiet, label=label)
         if lines is not None and i == 0:
             lines.inner, progress = progress, lines
         series.append(measure_series(input, roi=r, fps_hz=fps, mm_per_px=mm_per_px, tracked=not raw,
                                      workers=workers, progress=progress, rise=given_rise))
-    for i, s in enumerate(series):  # each region's own direction and warnings (a bipennate muscle has two)
-        label = f"region {i + 1}/{len(series)}: " if len(series) > 1 else ""
+    for s, label in zip(series, labels):  # each region's own direction and warnings (a bipennate muscle has two)
         if not quiet and s.direction is not None:
             typer.echo(label + option_words(s.direction.describe()), err=True)
         for w in s.run_warnings:  # warnings always reach stderr; --quiet silences progress only

@@ -657,9 +657,9 @@ def _continued(chosen: BandPair, candidates: list[Band], w: Working, p: MeasureP
     line bounding the layer (:func:`_along`) stops the line too: above a muscle lie skin and fat,
     whose only clear one-sided texture is a tilted band's own edge (inside a muscle the fascicles
     of a shallow muscle can run nearly along its septa, so going down it does not). Each layer
-    is judged from the line as it has moved so far, so that a second muscle beyond the aponeurosis stops it; one too thin for
-    a spectrum (``layer_min_frac`` of the region) is judged together with the layer beyond it, and
-    the line stops short of it when none is.
+    is judged from the line as it has moved so far, so that a second muscle beyond the
+    aponeurosis stops it; one too thin for a spectrum (``layer_min_frac`` of the region) is judged
+    together with the layer beyond it, and the line stops short of it when none is.
     """
     line = chosen.deep if deep else chosen.superficial
     beyond = sorted((b for b in candidates if (b.y_centre > line.y_centre if deep else b.y_centre < line.y_centre)),
@@ -852,9 +852,8 @@ def _band_spectrum(w: Working, window: np.ndarray, pair: Pair, p: MeasureParams,
     if (hint is None or not math.isfinite(est.angle_rad) or (1 if est.angle_rad > 0 else -1) == hint
             or not _along_aponeuroses(est.angle_rad, pair, p)):
         return est, False
-    # a Band's slope is dy/dx with y down: its screen angle's tangent is -slope
     crossing = spectral_orientation(w.contrast[sl], window[sl], sign=None, **kw,
-                                    along_slopes=(-pair.superficial.slope, -pair.deep.slope),
+                                    along_slopes=_screen_tangents((pair.superficial, pair.deep)),
                                     along_frac=p.along_aponeurosis_frac)
     if (math.isfinite(crossing.angle_rad) and (1 if crossing.angle_rad > 0 else -1) == hint
             and crossing.direction_margin >= p.direction_override_margin):
@@ -867,8 +866,12 @@ def _along(angle_rad: float, lines: tuple[Band, ...], p: MeasureParams) -> bool:
     slope differs from the line's by less than ``along_aponeurosis_frac`` of their own (slopes, so
     that a vertical stretch, which scales every slope alike, keeps the answer)."""
     t = math.tan(angle_rad)
+    return any(abs(t - s) < p.along_aponeurosis_frac * abs(t) for s in _screen_tangents(lines))
+
+
+def _screen_tangents(lines: tuple[Band, ...]) -> tuple[float, ...]:
     # a Band's slope is dy/dx with y down: its screen angle's tangent is -slope
-    return any(abs(t + b.slope) < p.along_aponeurosis_frac * abs(t) for b in lines)
+    return tuple(-b.slope for b in lines)
 
 
 def _along_aponeuroses(angle_rad: float, pair: Pair, p: MeasureParams) -> bool:
@@ -1220,7 +1223,8 @@ def confidence(orientation: Orientation, pair: Pair, bands: Bands, mask: np.ndar
     b0, *b = p.quality_weights
     z = b0 + sum(bi * f[k] for bi, k in zip(b, QUALITY_FEATURES, strict=True))
     q = 1.0 / (1.0 + math.exp(-z))
-    if direction.source == "detected" and (f["opposite_ratio"] >= p.ambiguous_direction_ratio or direction.set_aside):
+    ambiguous = f["opposite_ratio"] >= p.ambiguous_direction_ratio
+    if direction.source == "detected" and (ambiguous or direction.set_aside):
         # two oblique textures leaning opposite ways about equally: which is the muscle's is not
         # decidable from the spectrum (tilted septa against steep fascicles, two muscles); or the
         # stronger one ran along an aponeurosis and was set aside, a judgement worth checking
