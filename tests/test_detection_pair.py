@@ -36,3 +36,16 @@ def test_preferring_the_upper_muscle_can_be_turned_off(upper_rel_score):
     pair = choose_pair(BANDS, _two_muscles(1.0, 0.75), min_thickness_px=20, margin_px=1,
                        upper_rel_score=upper_rel_score)
     assert (pair.superficial.y_centre, pair.deep.y_centre, pair.sign) == (60.0, 150.0, -1)
+
+
+@pytest.mark.parametrize(("layer", "expected"), [((10.0, 60.0), (60.0, 150.0, -1)), ((60.0, 150.0), (10.0, 60.0, 1)),
+                                                 ((5.0, 40.0), (60.0, 150.0, -1))])
+def test_a_layer_known_not_to_be_the_muscle_is_left_out(layer, expected):
+    """Without it the upper muscle wins; a layer excluded leaves out every pair that shares more
+    than ``margin_px`` rows with it, the pair holding it among them (10-150 holds all of 10-60),
+    and a pair sharing part of it (5-40 shares 30 of the upper muscle's rows); a pair beside it
+    stands."""
+    pair = choose_pair(BANDS, _two_muscles(1.0, 0.75), min_thickness_px=20, margin_px=1, exclude_layer=layer)
+    assert (pair.superficial.y_centre, pair.deep.y_centre, pair.sign) == expected
+    assert choose_pair(BANDS, _two_muscles(1.0, 0.75), min_thickness_px=20, margin_px=1,
+                       exclude_layer=(0.0, 160.0)) is None

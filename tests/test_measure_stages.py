@@ -313,6 +313,54 @@ def test_lines_along_an_aponeurosis_stand_when_the_pairs_direction_has_no_fascic
     assert d.sign == -sign and not d.set_aside
 
 
+def _fat_wedge(mirror: bool, wedge_lines_deg: float) -> tuple[st.Working, st.Bands, st.Pair]:
+    """A muscle (fascicles rising right at 20 deg, 260 px thick) under a superficial aponeurosis
+    falling 9 deg to the right (at y 130 in the middle), a skin line at y 30, and between the two
+    a wedge of fat holding strong lines at ``wedge_lines_deg``; ``mirror`` flips it left-right.
+    With the pair the skin and the tilted band would make, its sign that of the wedge's lines."""
+    shape = (480, 560)
+    ph = make_phantom(shape=shape, fascicle_angle_deg=20.0, superficial_angle_deg=-9.0, thickness_px=260.0,
+                      superficial_y_px=130.0, seed=4)
+    px = ph.pixels.astype(np.float32)
+    yy, xx = np.mgrid[0:shape[0], 0:shape[1]]
+    wedge = (yy > 34) & (yy < 130.0 + math.tan(math.radians(9.0)) * (xx - (shape[1] - 1) / 2) - 8)
+    px[wedge] = 0.25 * px[wedge] + _lines(shape, wedge_lines_deg, spacing=9, value=0.6)[wedge]
+    px[28:32] = 0.9
+    if mirror:
+        px = np.ascontiguousarray(px[:, ::-1])
+    w = st.working_region(px, Roi.full(shape), P)
+    bands = st.find_bands(w, P)
+
+    def nearest(y):
+        return min(bands.bright, key=lambda b: abs(float(w.to_full_y(b.y_centre)) - y))
+
+    sign = (1 if wedge_lines_deg > 0 else -1) * (-1 if mirror else 1)
+    return w, bands, st.Pair(nearest(30.0), nearest(122.0), sign)  # the band is centred above its edge
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_the_muscle_lies_beside_a_layer_whose_lines_run_along_its_bounding_line(mirror):
+    """A pair of the skin and a tilted band encloses a wedge whose lines run along the band: they
+    are not fascicles (which cross from one aponeurosis to the other), so the muscle is the pair
+    beneath, with its own direction. A wedge holding the muscle's own crossing lines stands."""
+    sign = -1 if mirror else 1
+    w, bands, wedge = _fat_wedge(mirror, -9.0)
+    _, window = st.muscle_window(w, bands, wedge, P)
+    along = st.fascicle_direction(w, window, wedge, P)
+    assert along.sign == -sign  # the wedge's own lines decide its direction
+    theta0 = st.first_orientation(w, bands, P)
+    got = st.pair_beside_along_layer(w, bands, theta0, wedge, along, P)
+    assert got is not None and got.sign == sign
+    xc = w.centre_x
+    assert float(w.to_full_y(got.superficial.y_at(xc))) == pytest.approx(130.0, abs=4)
+    assert float(w.to_full_y(got.deep.y_at(xc))) == pytest.approx(390.0, abs=4)
+    w, bands, layer = _fat_wedge(mirror, 20.0)
+    _, window = st.muscle_window(w, bands, layer, P)
+    crossing = st.fascicle_direction(w, window, layer, P)
+    assert crossing.sign == sign
+    assert st.pair_beside_along_layer(w, bands, theta0, layer, crossing, P) is None
+
+
 def test_window_lies_between_the_aponeuroses(staged):
     pair, mask, w = staged["pair"], staged["mask"], staged["w"]
     rows = np.flatnonzero(mask[:, int(w.centre_x)])

@@ -25,8 +25,8 @@ pytestmark = pytest.mark.realdata
 
 GROUPS = ("512x512", "660x556", "800x652")
 # group: (fascicle-angle MAE deg, median absolute error deg, wrong directions, thickness MAE px)
-# reached: 1.32 / 1.14 / 0 / 3.6; 1.53 / 0.75 / 0 / 7.2; 1.79 / 1.17 / 1 / 16.2 (1.504 deg, median
-# 0.98, thickness 6.8 px over the set). The issue's targets are MAE 1.5 and median 1.0 deg over the
+# reached: 1.32 / 1.14 / 0 / 3.6; 1.53 / 0.75 / 0 / 6.9; 1.79 / 1.17 / 1 / 16.2 (1.504 deg, median
+# 0.98, thickness 6.7 px over the set). The issue's targets are MAE 1.5 and median 1.0 deg over the
 # set, thickness MAE 5 px: the MAE (by 0.004) and the thickness not met.
 BOUNDS = {
     "512x512": (1.45, 1.3, 1, 4.0),
@@ -191,6 +191,20 @@ def test_a_small_move_of_the_region_does_not_swap_the_fascicle_lobe(masks_dir):
               for r in ("14,0,485,232", "11,0,479,231", "24,0,481,243", "11,2,477,240")]
     assert max(angles) - min(angles) <= 1.5, angles
     assert all(5.0 <= a <= 15.0 for a in angles), angles
+
+
+@pytest.mark.parametrize(("name", "region", "thickness_px"), [
+    ("fasc_00066.png", "123,128,364,271", None), ("apo_00048.png", "113,128,352,288", 139.97),
+    ("apo_00141.png", "112,128,311,291", 160.73)])
+def test_a_region_with_fat_above_measures_the_muscle_beneath(masks_dir, name, region, thickness_px):
+    """800x652 regions grown up to the field's top: between the skin and a tilted fascia lies a
+    wedge of fat whose lines run along the fascia. Taken as the superficial muscle, it read 12-14
+    deg rising left and 62-68 px thick, unwarned in two of the three; the muscle beneath (rising
+    right; the labelled thickness where there is one) is measured instead."""
+    m = measure(_grey(masks_dir / "800x652" / name), roi=Roi.parse(region), segments=False)
+    assert m.fascicles_rise.value == "right"
+    if thickness_px is not None:
+        assert m.thickness_px == pytest.approx(thickness_px, rel=0.05)
 
 
 def test_a_wrong_rise_on_a_real_image_says_so(labelled_dir):

@@ -70,6 +70,11 @@ def _rows(line: np.ndarray, rows: int) -> np.ndarray:
     return np.clip(np.rint(line).astype(np.intp), 0, rows)
 
 
+def _shared_rows(top: float, bottom: float, other_top: float, other_bottom: float) -> float:
+    """How many rows two layers share."""
+    return max(0.0, min(bottom, other_bottom) - max(top, other_top))
+
+
 def _sat(strength: float, strongest: float) -> float:
     """Band strength relative to the strongest, saturating at half of it: a clearly strong band
     counts fully, so a brighter skin line cannot outbid the aponeurosis below it."""
@@ -87,6 +92,7 @@ def choose_pair(
     sign: int | None = None,
     deep_bands: list[Band] | None = None,
     upper_rel_score: float = 0.8,
+    exclude_layer: tuple[float, float] | None = None,
 ) -> BandPair | None:
     """The best (superficial, deep, sign) among the candidates, or None if no pair fits.
 
@@ -117,6 +123,10 @@ def choose_pair(
         line) wins when it scores at least this share of the best, repeatedly upwards: of two
         stacked muscles with similar evidence the superficial one is the one imaged (a few rows
         more or less of the lower muscle in the region must not swap them); 1 turns this off.
+    exclude_layer : (float, float), optional
+        Rows ``(top, bottom)`` of a layer known not to be the muscle: a pair whose layer (between
+        the two bands' ``y_centre``) shares more than ``margin_px`` rows with it is not
+        considered (one bounding it, or beyond it, is).
 
     Returns
     -------
@@ -141,6 +151,9 @@ def choose_pair(
     bot_idx = np.maximum(np.stack(bottoms)[None, :, :], top_idx[:, None, :])  # (n_sup, n_deep, cols)
     col_idx = np.arange(cols)
     ok = np.array([[bj.y_centre - bi.y_centre >= min_thickness_px for bj in deep] for bi in bands])
+    if exclude_layer is not None:
+        ok &= np.array([[_shared_rows(bi.y_centre, bj.y_centre, *exclude_layer) <= margin_px for bj in deep]
+                        for bi in bands])
     strength = band_weight * rows * (np.array([_sat(b.strength, smax) for b in bands])[:, None]
                                      + np.array([_sat(b.strength, dmax) for b in deep])[None, :])
     # every pair at once, both signs from one cumulative sum: the rows between the two lines

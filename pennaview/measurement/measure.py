@@ -212,6 +212,11 @@ def _measure_region(
         pair = st.aponeurosis_pair(w, bands, theta0, p, sign=direction.sign)
         mask, window = st.muscle_window(w, bands, pair, p)
         direction = st.Direction(direction.sign, direction.source)
+    if prior is None and (beside := st.pair_beside_along_layer(w, bands, theta0, pair, direction, p, given=given)):
+        # the band's lines ran along its own bounding line: the muscle is the layer beside it
+        pair = beside
+        mask, window = st.muscle_window(w, bands, pair, p)
+        direction = st.fascicle_direction(w, window, pair, p, given=given)
     orientation = st.fascicle_orientation(w, window, direction, p, tracked=tracked)
     derived = st.derived_values(w, pair, direction, orientation, p)
     conf = st.confidence(orientation, pair, bands, mask, direction, p)

@@ -48,8 +48,8 @@ from pennaview.types import Roi
 __all__ = [
     "Working", "Bands", "Pair", "Direction", "Orientation", "Derived", "Confidence", "QUALITY_FEATURES",
     "working_region", "find_bands", "first_orientation", "aponeurosis_pair", "muscle_window",
-    "fascicle_direction", "fascicle_orientation", "derived_values", "insertion_warnings", "extrapolation_warnings",
-    "confidence",
+    "fascicle_direction", "pair_beside_along_layer", "fascicle_orientation", "derived_values",
+    "insertion_warnings", "extrapolation_warnings", "confidence",
     "direction_evidence",
 ]
 
@@ -518,7 +518,8 @@ def _fascicle_evidence(w: Working, bands: Bands, theta0: float, p: MeasureParams
     return ev
 
 
-def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, sign: int | None = None) -> Pair:
+def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, sign: int | None = None,
+                     exclude_layer: tuple[float, float] | None = None) -> Pair:
     """The superficial and deep aponeurosis: the muscle whose fascicles fill the region.
 
     Only bands whose line score is at least ``apo_min_prominence`` times the median line's
@@ -543,6 +544,10 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
     p : MeasureParams
     sign : {+1, -1}, optional
         Weigh the evidence of this direction only; None weighs both.
+    exclude_layer : (float, float), optional
+        Rows ``(top, bottom)`` at the region's centre of a layer known not to be the muscle
+        (:func:`pair_beside_along_layer`): candidate pairs whose layer shares more than
+        ``pair_margin_work_px`` rows with it are not considered.
 
     Returns
     -------
@@ -566,7 +571,7 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
             min_thickness_px=p.min_thickness_frac * rows,
             margin_px=p.pair_margin_work_px,
             tau=p.pair_tau, band_weight=p.pair_band_weight, upper_rel_score=p.pair_upper_rel_score,
-            sign=sign,
+            sign=sign, exclude_layer=exclude_layer,
         )
         if found is None:
             return None
@@ -833,6 +838,53 @@ def fascicle_direction(
     if hint is not None and found != hint and est.direction_margin < p.direction_override_margin:
         return Direction(hint, "detected")
     return Direction(found, "detected", est, set_aside=set_aside)
+
+
+def pair_beside_along_layer(w: Working, bands: Bands, theta0: float, pair: Pair, direction: Direction,
+                            p: MeasureParams, *, given: Direction | None = None) -> Pair | None:
+    """The muscle beside the chosen layer when the layer's lines run along its own bounding line.
+
+    Fascicles cross a muscle from one aponeurosis to the other, so a layer whose lines run along
+    one of its bounding lines (:func:`_along`) is not a muscle's fascicle field: it is the wedge
+    of fat or fascia between a flat skin line and a tilted band, or a band's lamination. The
+    muscle is then another pair, one above or below this layer (sharing at most
+    ``pair_margin_work_px`` rows with it), no thinner than it (the muscle fills the region), and
+    whose own lines cross it decisively (a direction margin of at least ``direction_override_margin``, not along its
+    bounding lines).
+
+    Parameters
+    ----------
+    w : Working
+    bands : Bands
+    theta0 : float
+        The evidence's angle, as for :func:`aponeurosis_pair`.
+    pair : Pair
+        The chosen pair.
+    direction : Direction
+        Its direction (:func:`fascicle_direction`); only its ``estimate`` is judged.
+    p : MeasureParams
+    given : Direction, optional
+        A direction fixed beforehand: the other pair is chosen and judged for it alone.
+
+    Returns
+    -------
+    Pair or None
+        The other pair; None when the chosen layer's lines cross it, or no other pair does
+        better.
+    """
+    est = direction.estimate
+    if est is None or not _along_aponeuroses(est.angle_rad, pair, p):
+        return None
+    xc = w.centre_x
+    top, bottom = float(pair.superficial.y_at(xc)), float(pair.deep.y_at(xc))
+    other = aponeurosis_pair(w, bands, theta0, p, sign=given.sign if given else None, exclude_layer=(top, bottom))
+    if not other.found or float(other.deep.y_at(xc) - other.superficial.y_at(xc)) < bottom - top:
+        return None
+    _, window = muscle_window(w, bands, other, p)
+    e = fascicle_direction(w, window, other, p, given=given).estimate
+    if e is None or e.direction_margin < p.direction_override_margin or _along_aponeuroses(e.angle_rad, other, p):
+        return None
+    return other
 
 
 def _band_spectrum(w: Working, window: np.ndarray, pair: Pair, p: MeasureParams, tracked: bool,
