@@ -47,5 +47,8 @@ def test_a_layer_known_not_to_be_the_muscle_is_left_out(layer, expected):
     stands."""
     pair = choose_pair(BANDS, _two_muscles(1.0, 0.75), min_thickness_px=20, margin_px=1, exclude_layer=layer)
     assert (pair.superficial.y_centre, pair.deep.y_centre, pair.sign) == expected
+
+
+def test_no_pair_when_every_layer_is_excluded():
     assert choose_pair(BANDS, _two_muscles(1.0, 0.75), min_thickness_px=20, margin_px=1,
                        exclude_layer=(0.0, 160.0)) is None

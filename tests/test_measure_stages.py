@@ -349,7 +349,7 @@ def test_the_muscle_lies_beside_a_layer_whose_lines_run_along_its_bounding_line(
     along = st.fascicle_direction(w, window, wedge, P)
     assert along.sign == -sign  # the wedge's own lines decide its direction
     theta0 = st.first_orientation(w, bands, P)
-    got = st.pair_beside_along_layer(w, bands, theta0, wedge, along, P)
+    got = st.pair_beside_lamination(w, bands, theta0, wedge, along, P)
     assert got is not None and got.sign == sign
     xc = w.centre_x
     assert float(w.to_full_y(got.superficial.y_at(xc))) == pytest.approx(130.0, abs=4)
@@ -358,7 +358,7 @@ def test_the_muscle_lies_beside_a_layer_whose_lines_run_along_its_bounding_line(
     _, window = st.muscle_window(w, bands, layer, P)
     crossing = st.fascicle_direction(w, window, layer, P)
     assert crossing.sign == sign
-    assert st.pair_beside_along_layer(w, bands, theta0, layer, crossing, P) is None
+    assert st.pair_beside_lamination(w, bands, st.first_orientation(w, bands, P), layer, crossing, P) is None
 
 
 def test_window_lies_between_the_aponeuroses(staged):

@@ -198,7 +198,7 @@ def test_a_small_move_of_the_region_does_not_swap_the_fascicle_lobe(masks_dir):
     ("apo_00141.png", "112,128,311,291", 160.73)])
 def test_a_region_with_fat_above_measures_the_muscle_beneath(masks_dir, name, region, thickness_px):
     """800x652 regions grown up to the field's top: between the skin and a tilted fascia lies a
-    wedge of fat whose lines run along the fascia. Taken as the superficial muscle, it read 12-14
+    wedge of fat whose lines run along the fascia. Taken as the superficial muscle, it read 10-14
     deg rising left and 62-68 px thick, unwarned in two of the three; the muscle beneath (rising
     right; the labelled thickness where there is one) is measured instead."""
     m = measure(_grey(masks_dir / "800x652" / name), roi=Roi.parse(region), segments=False)

@@ -212,7 +212,7 @@ def _measure_region(
         pair = st.aponeurosis_pair(w, bands, theta0, p, sign=direction.sign)
         mask, window = st.muscle_window(w, bands, pair, p)
         direction = st.Direction(direction.sign, direction.source)
-    if prior is None and (beside := st.pair_beside_along_layer(w, bands, theta0, pair, direction, p, given=given)):
+    if prior is None and (beside := st.pair_beside_lamination(w, bands, theta0, pair, direction, p, given=given)):
         # the band's lines ran along its own bounding line: the muscle is the layer beside it
         pair = beside
         mask, window = st.muscle_window(w, bands, pair, p)

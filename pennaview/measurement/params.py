@@ -105,7 +105,9 @@ class MeasureParams:
     evidence_length_work_px : int
         Length of the line pieces the oblique fascicle evidence is integrated over.
     pair_margin_work_px : float
-        Rows next to each line left out of the pair's evidence.
+        Rows next to each line left out of the pair's evidence; a pair chosen beside a layer
+        that is no muscle shares at most this many rows with it
+        (:func:`pennaview.measurement.stages.pair_beside_lamination`).
     prior_reach_frac : float
         A cine frame keeps the band candidates within this share of the height of the
         previous frame's lines.
@@ -157,7 +159,8 @@ class MeasureParams:
         A region whose contrast-normalised image has a smaller standard deviation is blank.
     direction_override_margin : float
         The band's spectral contrast (0..1) from which it overrides the pair's or the previous
-        frame's direction, and contradicts a given one.
+        frame's direction, and contradicts a given one; a pair chosen beside a layer that is no
+        muscle needs it too.
     ambiguous_direction_ratio : float
         Lines leaning the other way at this share of the chosen direction's contrast make a
         detected direction uncertain (warned, quality capped below ``warn_quality``).
@@ -165,7 +168,9 @@ class MeasureParams:
         Lines whose slope differs from an aponeurosis's by less than this share of their own run
         along it; such a peak does not overrule the pair's direction when that direction has a
         decisive peak crossing the muscle (:func:`pennaview.measurement.stages.fascicle_direction`),
-        and does not carry the superficial line up past a band (``septum_continue_*``).
+        does not carry the superficial line up past a band (``septum_continue_*``), and makes a
+        layer whose own peak runs so no muscle, giving way to the pair beside it
+        (:func:`pennaview.measurement.stages.pair_beside_lamination`).
     quality_weights : tuple of float
         The quality's logistic intercept, then one weight per feature of
         :data:`pennaview.measurement.stages.QUALITY_FEATURES` (7 values).

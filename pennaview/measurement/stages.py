@@ -20,7 +20,8 @@ pixels. Directions are signs: ``+1`` when the fascicles rise to the right on scr
 5. :func:`muscle_window`: the apodised window of the muscle band between them (the whole region
    when there is no pair);
 6. :func:`fascicle_direction`: the sign, given by the user, kept from the previous cine frame,
-   or read off the band's antisymmetric spectrum;
+   or read off the band's antisymmetric spectrum; :func:`pair_beside_lamination`: the pair
+   beside a layer whose lines run along its own bounding line (which is then no muscle);
 7. :func:`fascicle_orientation`: the angle from the band's antisymmetric spectrum with that sign;
 8. :func:`derived_values`: the aponeurosis lines, thickness and fascicle length in full-image
    pixels, as ``docs/design.md`` defines them;
@@ -48,7 +49,7 @@ from pennaview.types import Roi
 __all__ = [
     "Working", "Bands", "Pair", "Direction", "Orientation", "Derived", "Confidence", "QUALITY_FEATURES",
     "working_region", "find_bands", "first_orientation", "aponeurosis_pair", "muscle_window",
-    "fascicle_direction", "pair_beside_along_layer", "fascicle_orientation", "derived_values",
+    "fascicle_direction", "pair_beside_lamination", "fascicle_orientation", "derived_values",
     "insertion_warnings", "extrapolation_warnings", "confidence",
     "direction_evidence",
 ]
@@ -546,7 +547,7 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
         Weigh the evidence of this direction only; None weighs both.
     exclude_layer : (float, float), optional
         Rows ``(top, bottom)`` at the region's centre of a layer known not to be the muscle
-        (:func:`pair_beside_along_layer`): candidate pairs whose layer shares more than
+        (:func:`pair_beside_lamination`): candidate pairs whose layer shares more than
         ``pair_margin_work_px`` rows with it are not considered.
 
     Returns
@@ -840,15 +841,17 @@ def fascicle_direction(
     return Direction(found, "detected", est, set_aside=set_aside)
 
 
-def pair_beside_along_layer(w: Working, bands: Bands, theta0: float, pair: Pair, direction: Direction,
+def pair_beside_lamination(w: Working, bands: Bands, theta0: float, pair: Pair, direction: Direction,
                             p: MeasureParams, *, given: Direction | None = None) -> Pair | None:
     """The muscle beside the chosen layer when the layer's lines run along its own bounding line.
 
     Fascicles cross a muscle from one aponeurosis to the other, so a layer whose lines run along
     one of its bounding lines (:func:`_along`) is not a muscle's fascicle field: it is the wedge
     of fat or fascia between a flat skin line and a tilted band, or a band's lamination. The
-    muscle is then another pair, one above or below this layer (sharing at most
-    ``pair_margin_work_px`` rows with it), no thinner than it (the muscle fills the region), and
+    muscle is then another pair, chosen among those above or below this layer (sharing at most
+    ``pair_margin_work_px`` rows with it) and then, as any pair, moved past septa with the
+    muscle's own fascicles beyond (which may take it back over part of the layer: the septum
+    rule found fascicles there), no thinner than the layer (the muscle fills the region), and
     whose own lines cross it decisively (a direction margin of at least ``direction_override_margin``, not along its
     bounding lines).
 
@@ -869,8 +872,9 @@ def pair_beside_along_layer(w: Working, bands: Bands, theta0: float, pair: Pair,
     Returns
     -------
     Pair or None
-        The other pair; None when the chosen layer's lines cross it, or no other pair does
-        better.
+        The other pair; None when the chosen pair's direction has no estimate of its own (a
+        given direction the spectrum disagrees with, an indecisive spectrum), its lines cross
+        the layer, or no other pair qualifies.
     """
     est = direction.estimate
     if est is None or not _along_aponeuroses(est.angle_rad, pair, p):
