@@ -852,8 +852,8 @@ def pair_beside_lamination(w: Working, bands: Bands, theta0: float, pair: Pair, 
     ``pair_margin_work_px`` rows with it) and then, as any pair, moved past septa with the
     muscle's own fascicles beyond (which may take it back over part of the layer: the septum
     rule found fascicles there), no thinner than the layer (the muscle fills the region), and
-    whose own lines cross it decisively (a direction margin of at least ``direction_override_margin``, not along its
-    bounding lines).
+    whose own lines cross it decisively (a direction margin of at least
+    ``direction_override_margin``, not along its bounding lines).
 
     Parameters
     ----------
