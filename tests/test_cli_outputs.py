@@ -290,3 +290,24 @@ def test_outputs_without_a_folder_part_go_to_the_current_folder(tmp_path, monkey
     assert runner.invoke(app, ["simulate", "ww-uni", "--out", "x.csv"]).exit_code == 0
     assert runner.invoke(app, ["angle", SAMPLE, "--overlay", "ov.png"]).exit_code == 0
     assert (tmp_path / "x.csv").stat().st_size > 0 and (tmp_path / "ov.png").stat().st_size > 0
+
+
+def test_an_output_never_writes_over_an_input(tmp_path, avi):
+    """`--overlay copy.png` of `copy.png` replaced the image with its overlay; a video written over
+    the one being read, or a table over its own input series, would lose it likewise."""
+    img = tmp_path / "copy.png"
+    img.write_bytes(Path(SAMPLE).read_bytes())
+    loop = tmp_path / "loop.avi"
+    loop.write_bytes(Path(avi).read_bytes())
+    series = tmp_path / "x.csv"
+    _ok("simulate", "ww-uni", "--out", series)
+    cases = [(["angle", img], "--overlay", img), (["cine", loop, "--quiet"], "--overlay-video", loop),
+             (["cine", loop, "--quiet"], "--out", loop),
+             (["compare", loop, "--model", "ww-uni", "--mm-per-px", "0.1", "--out", tmp_path / "c.csv", "--quiet"],
+              "--overlay-video", loop),
+             (["simulate", "ww-uni", "--problem", "1", "--x-csv", series], "--out", series)]
+    for cmd, option, target in cases:
+        before = target.read_bytes()
+        line = error_line(runner.invoke(app, [str(a) for a in cmd] + [option, str(target)]))
+        assert line == f"error: `{option}` {target} is the input {target}; give another name (it would be written over)"
+        assert target.read_bytes() == before

@@ -156,6 +156,27 @@ def test_tiff_pages_as_frames(tmp_path: Path):
         load_image(p, frame=3)
 
 
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
+def test_tiff_lzw_the_default_of_opencv_reads_without_imagecodecs(tmp_path: Path, dtype):
+    """tifffile decodes LZW only with the optional imagecodecs package; such pages (OpenCV's
+    own default compression) are read through OpenCV, stills and stack pages alike, the same
+    values as uncompressed."""
+    arr = _gradient(dtype=dtype)
+    p = tmp_path / "lzw.tif"
+    cv2.imwrite(str(p), arr)
+    with tifffile.TiffFile(p) as tif:
+        assert tif.pages[0].compression == tifffile.COMPRESSION.LZW
+    plain = tmp_path / "plain.tif"
+    tifffile.imwrite(plain, arr)
+    np.testing.assert_array_equal(load_image(p).pixels, load_image(plain).pixels)
+    stack = [np.full((8, 9), 10 * (k + 1), dtype) for k in range(3)]
+    ps = tmp_path / "lzw_stack.tif"
+    cv2.imwritemulti(str(ps), stack)
+    plain_stack = tmp_path / "plain_stack.tif"
+    tifffile.imwrite(plain_stack, np.stack(stack), photometric="minisblack")
+    np.testing.assert_array_equal(load_image(ps, frame=2).pixels, load_image(plain_stack, frame=2).pixels)
+
+
 # ---- DICOM --------------------------------------------------------------------------------
 
 

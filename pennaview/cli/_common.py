@@ -105,13 +105,14 @@ def positive(value: float | None, name: str) -> float | None:
     return value
 
 
-def writable(path, option: str, *, folder: bool = False):
+def writable(path, option: str, *, folder: bool = False, inputs=()):
     """Check, before any work, that an output named by the user can be written there.
 
     One rule for every output option: the folder the output goes into must exist (a mistyped
     path makes no new folders) and take a new file; a file's name must not be an existing
-    folder. With ``folder=True`` (``batch --out-dir DIR``, an ``--overlay-video`` folder of
-    frames) ``DIR`` itself is made if missing, but not its parents.
+    folder, nor one of the command's inputs (it would be written over). With ``folder=True``
+    (``batch --out-dir DIR``, an ``--overlay-video`` folder of frames) ``DIR`` itself is made
+    if missing, but not its parents.
 
     Parameters
     ----------
@@ -120,6 +121,8 @@ def writable(path, option: str, *, folder: bool = False):
         The option as typed, for the message.
     folder : bool
         ``path`` names a folder to write into, not a file.
+    inputs : sequence of path-like or None
+        The files the command reads (None entries ignored).
 
     Returns
     -------
@@ -130,8 +133,8 @@ def writable(path, option: str, *, folder: bool = False):
     ------
     OSError
         One line naming the option and ``path``: a folder where a file is wanted (or the other
-        way round), a missing folder, a file in the way, or a folder that takes no new file
-        (read-only, ``/proc``, no permission).
+        way round), a missing folder, a file in the way, an input, or a folder that takes no
+        new file (read-only, ``/proc``, no permission).
 
     Examples
     --------
@@ -143,11 +146,19 @@ def writable(path, option: str, *, folder: bool = False):
     Traceback (most recent call last):
     ...
     OSError: `--out` ... is a folder; give a file name
+    >>> (d / "in.png").touch()
+    >>> writable(d / "in.png", "--overlay", inputs=[d / "in.png"])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    OSError: `--overlay` ... is the input ...in.png; give another name (it would be written over)
     """
     if path is None:
         return path
     p = Path(path)
     where = f"`{option}` {path}"
+    for source in inputs:
+        if source is not None and _same_file(p, Path(source)):
+            raise OSError(f"{where} is the input {source}; give another name (it would be written over)")
     if p.is_dir() and not folder:
         raise OSError(f"{where} is a folder; give a file name")
     if p.exists() and not p.is_dir():
@@ -170,7 +181,14 @@ def writable(path, option: str, *, folder: bool = False):
     return path
 
 
-def figure_name(path, option: str = "--plot"):
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def figure_name(path, option: str = "--plot", *, inputs=()):
     """Check a ``--plot`` name's format before any work (a bad one fails now, not after a run).
 
     Parameters
@@ -178,6 +196,8 @@ def figure_name(path, option: str = "--plot"):
     path : path-like or None
     option : str
         The option as typed.
+    inputs : sequence of path-like or None
+        The command's input files, which it must not write over (:func:`writable`).
 
     Returns
     -------
@@ -198,11 +218,11 @@ def figure_name(path, option: str = "--plot"):
             figure_format(path)
         except ValueError as exc:
             raise typer.BadParameter(str(exc), param_hint=f"'{option}'") from None
-        writable(path, option)
+        writable(path, option, inputs=inputs)
     return path
 
 
-def table_name(path, option: str = "--out") -> str | None:
+def table_name(path, option: str = "--out", *, inputs=()) -> str | None:
     """Check a results table's name before any work, as :func:`figure_name` checks a figure's.
 
     Parameters
@@ -211,6 +231,8 @@ def table_name(path, option: str = "--out") -> str | None:
         The table's file name (``--out``).
     option : str
         How the user typed the option.
+    inputs : sequence of path-like or None
+        The command's input files, which it must not write over (:func:`writable`).
 
     Returns
     -------
@@ -223,11 +245,11 @@ def table_name(path, option: str = "--out") -> str | None:
         return None
     from pennaview.io.tables import table_format
 
-    writable(path, option)
+    writable(path, option, inputs=inputs)
     return table_format(path, option=option)
 
 
-def overlay_name(path, option: str = "--overlay"):
+def overlay_name(path, option: str = "--overlay", *, inputs=()):
     """Check an overlay picture's name (PNG or JPEG) before any work.
 
     Parameters
@@ -235,6 +257,8 @@ def overlay_name(path, option: str = "--overlay"):
     path : path-like or None
     option : str
         The option as typed.
+    inputs : sequence of path-like or None
+        The command's input files, which it must not write over (:func:`writable`).
 
     Returns
     -------
@@ -248,10 +272,10 @@ def overlay_name(path, option: str = "--overlay"):
     OSError
         Not writable there (:func:`writable`).
     """
-    return _checked_name(path, option, "pennaview.plot.overlay", "overlay_format")
+    return _checked_name(path, option, "pennaview.plot.overlay", "overlay_format", inputs)
 
 
-def video_name(path, option: str = "--overlay-video"):
+def video_name(path, option: str = "--overlay-video", *, inputs=()):
     """Check an overlay video's name (``.mp4``, ``.avi`` or a folder) before any work.
 
     Parameters
@@ -259,6 +283,9 @@ def video_name(path, option: str = "--overlay-video"):
     path : path-like or None
     option : str
         The option as typed.
+    inputs : sequence of path-like or None
+        The command's input files or folder of frames, which it must not write over
+        (:func:`writable`).
 
     Returns
     -------
@@ -272,10 +299,10 @@ def video_name(path, option: str = "--overlay-video"):
     OSError
         Not writable there (:func:`writable`; a folder of frames is made, not its parents).
     """
-    return _checked_name(path, option, "pennaview.plot.video", "video_target")
+    return _checked_name(path, option, "pennaview.plot.video", "video_target", inputs)
 
 
-def _checked_name(path, option: str, module: str, check: str):
+def _checked_name(path, option: str, module: str, check: str, inputs):
     if path is not None:
         from importlib import import_module  # OpenCV only when the option is used
 
@@ -283,7 +310,7 @@ def _checked_name(path, option: str, module: str, check: str):
             kind = getattr(import_module(module), check)(path)
         except ValueError as exc:
             raise typer.BadParameter(str(exc), param_hint=f"'{option}'") from None
-        writable(path, option, folder=kind == "folder")  # a video's folder of PNG frames
+        writable(path, option, folder=kind == "folder", inputs=inputs)  # a video's folder of PNG frames
     return path
 
 

@@ -44,7 +44,7 @@ def angle(
     from pennaview.measurement.scale import find_scale
 
     positive(mm_per_px, "--mm-per-px")
-    overlay_name(overlay)
+    overlay_name(overlay, inputs=[image])
     given_rise = parse_rise(rise)
     img = load_image(image, frame=frame, slice_index=slice_index, slice_axis=slice_axis)
     region = parse_roi(roi)  # `measure` checks it against the image, with the error line

@@ -75,9 +75,9 @@ def cine(
     given_rise = parse_rise(rise)
     if parallel not in {p.value for p in Parallel}:
         raise typer.BadParameter(f"must be processes or threads, got {parallel!r}", param_hint="'--parallel'")
-    figure_name(plot)
-    video_name(overlay_video)
-    fmt = table_name(out) or "csv"
+    figure_name(plot, inputs=[input])
+    video_name(overlay_video, inputs=[input])
+    fmt = table_name(out, inputs=[input]) or "csv"
     params = {"input": str(input), "roi": roi, "fps": fps, "mm_per_px": mm_per_px, "rise": given_rise,
               "track": track}
 

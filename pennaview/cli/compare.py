@@ -77,9 +77,9 @@ def compare(
 
     positive(fps, "--fps")
     positive(mm_per_px, "--mm-per-px")
-    figure_name(plot)
-    table_name(out)  # a bad name fails now, not after measuring every frame
-    video_name(overlay_video)
+    figure_name(plot, inputs=[input])
+    table_name(out, inputs=[input])  # a bad name fails now, not after measuring every frame
+    video_name(overlay_video, inputs=[input])
     given_rise = parse_rise(rise)
     if fit_fext and not fit:
         raise typer.BadParameter("needs --fit as well", param_hint="'--fit-fext'")

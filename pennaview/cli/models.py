@@ -249,11 +249,12 @@ def simulate(
         raise ModelParameterError(f"MODEL must be one of {names}; got {model!r}") from None
     if problem not in (1, 2, 3):
         raise ModelParameterError(f"`--problem` must be 1, 2 or 3, got {problem}")
-    figure_name(plot)
+    inputs = [x_csv, fext_csv, p_csv, excitation_csv, from_image]  # none of them is written over
+    figure_name(plot, inputs=inputs)
     from pennaview.io.tables import write_table
 
     if out is not None:
-        table_name(out)  # a bad name fails now, not after the run
+        table_name(out, inputs=inputs)  # a bad name fails now, not after the run
     law = _bz_law(bz_law)
     if from_image is None:
         given = [o for o, v in (("--roi", roi), ("--frame", frame), ("--mm-per-px", mm_per_px)) if v]

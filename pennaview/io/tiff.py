@@ -121,7 +121,8 @@ def read_page(tif: tifffile.TiffFile, index: int, *, source: str) -> np.ndarray:
     ------
     ImageReadError
         The page cannot be read or decoded (an ``index`` out of range too), or is too large
-        (:func:`~pennaview.io.raster.check_size`).
+        (:func:`~pennaview.io.raster.check_size`). A compression tifffile leaves to the optional
+        imagecodecs package (LZW, JPEG and others) is decoded through OpenCV instead.
     """
     try:
         page = tif.pages[index]
@@ -137,9 +138,13 @@ def read_page(tif: tifffile.TiffFile, index: int, *, source: str) -> np.ndarray:
     try:
         arr = page.asarray()
     except Exception as exc:
-        raise ImageReadError(
-            f"{source}: could not decode TIFF page {index} ({_why(exc)}) (truncated or corrupt?)"
-        ) from None
+        arr = _opencv_page(tif, index) if "imagecodecs" in str(exc) else None
+        if arr is None:
+            raise ImageReadError(
+                f"{source}: could not decode TIFF page {index} ({_why(exc)}) (truncated or corrupt?)"
+            ) from None
+        # OpenCV's libtiff has decoded it as OpenCV reads any image (palette expanded, BGR)
+        return to_grey(arr, channel_order="bgr", source=source)
     photometric = page.photometric
     if photometric == tifffile.PHOTOMETRIC.PALETTE and page.colormap is not None:
         # (3, 2**bits) 16-bit entries: scale by the format's range, not by the colours used
@@ -158,6 +163,18 @@ def read_page(tif: tifffile.TiffFile, index: int, *, source: str) -> np.ndarray:
     if photometric == tifffile.PHOTOMETRIC.MINISWHITE:
         grey = 1.0 - grey
     return grey
+
+
+def _opencv_page(tif: tifffile.TiffFile, index: int) -> np.ndarray | None:
+    """Page ``index`` through OpenCV, for a compression tifffile decodes only with the optional
+    imagecodecs package (LZW, OpenCV's own default, among them); None if OpenCV cannot either."""
+    import cv2  # the project's image library; not needed for the TIFFs tifffile decodes itself
+
+    path = getattr(tif.filehandle, "path", None)
+    if not path:
+        return None
+    ok, mats = cv2.imreadmulti(str(path), start=index, count=1, flags=cv2.IMREAD_UNCHANGED)
+    return mats[0] if ok and mats else None
 
 
 def tiff_frame_interval_s(tif: tifffile.TiffFile) -> float | None:
