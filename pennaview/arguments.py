@@ -31,7 +31,7 @@ def as_roi(roi, *, name: str = "roi") -> Roi | None:
 
     Parameters
     ----------
-    roi : Roi, "x,y,w,h", a sequence of four integers, or None
+    roi : Roi, "x,y,w,h", a sequence (or 1-D integer array) of four integers, or None
         The region as given.
     name : str
         The argument's name, for the message.
@@ -51,8 +51,8 @@ def as_roi(roi, *, name: str = "roi") -> Roi | None:
         return roi
     if isinstance(roi, str):
         return Roi.parse(roi)
-    if isinstance(roi, (tuple, list)) and len(roi) == 4 and all(
-            isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in roi):
+    if isinstance(roi, (tuple, list, np.ndarray)) and np.ndim(roi) == 1 and len(roi) == 4 and all(
+            isinstance(v, numbers.Integral) and not isinstance(v, (bool, np.bool_)) for v in roi):
         return Roi(*(int(v) for v in roi))
     raise TypeError(f"`{name}` must be a Roi, 'x,y,w,h' or four integers (x, y, w, h), got {roi!r}")
 

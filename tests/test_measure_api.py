@@ -308,6 +308,14 @@ def test_roi_fields_must_be_integers(field, value):
         Roi(**kw)
 
 
+def test_roi_as_an_integer_array(phantom):
+    roi = phantom.truth.roi
+    got = measure(phantom.pixels, roi=np.array([roi.x, roi.y, roi.w, roi.h]))
+    assert got.roi == roi
+    with pytest.raises(TypeError, match="four integers"):
+        measure(phantom.pixels, roi=np.array([roi.x, roi.y, roi.w, roi.h], float))
+
+
 def test_roi_stores_python_ints_and_the_result_dumps_to_json(labelled_dir):
     r = Roi(np.int64(245), np.int32(48), np.uint16(743), np.int64(640))
     assert all(type(v) is int for v in r.as_list())

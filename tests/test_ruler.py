@@ -141,6 +141,21 @@ def test_find_scale_order(tmp_path, field):
     assert none.mm_per_px is None and none.source is None and none.warnings == ()
 
 
+def test_an_implausible_pixel_size_is_warned(tmp_path, field):
+    """1000 mm per pixel (a unit typed by mistake) measured 209,868 mm thick without a word; any
+    pixel size outside ultrasound's and MR's range is warned, saying what to check."""
+    assert find_scale(field, 0.1).warnings == () and find_scale(field, 2.0).warnings == ()
+    for mm in (1000.0, 10.0, 0.0005):
+        (w,) = find_scale(field, mm).warnings
+        assert w.startswith(f"a pixel size of {mm:g} mm is outside") and w.endswith("check `mm_per_px`")
+    dcm = write_dicom(tmp_path / "cm.dcm", to_u8(field), PixelSpacing=[30.0, 30.0])
+    (w,) = find_scale(load_image(dcm)).warnings
+    assert "give `mm_per_px` if the file's pixel size is wrong" in w
+    res = runner.invoke(app, ["angle", str(dcm)])
+    line = [x for x in res.stdout.splitlines() if x.startswith("warning: a pixel size")]
+    assert res.exit_code == 0 and line and "give `--mm-per-px`" in line[0]
+
+
 @pytest.fixture(scope="module")
 def screenshot_png(tmp_path_factory):
     ph = make_phantom(shape=(420, 500), fascicle_angle_deg=18.0, seed=5)

@@ -28,7 +28,8 @@ import numpy as np
 from pennaview.detection.ruler import RulerScale, read_ruler
 from pennaview.types import Image, check_mm_per_px
 
-__all__ = ["Scale", "find_scale", "loop_scale", "file_scale_source", "SCALE_SOURCES", "HOW_TO_SCALE"]
+__all__ = ["Scale", "find_scale", "loop_scale", "file_scale_source", "SCALE_SOURCES", "HOW_TO_SCALE",
+           "PLAUSIBLE_MM_PER_PX"]
 
 SCALE_SOURCES = ("given", "dicom", "file", "ruler")
 
@@ -109,10 +110,10 @@ def find_scale(image: Image | np.ndarray, mm_per_px: float | None = None, *, rul
     """
     mm_per_px = check_mm_per_px(mm_per_px)
     if mm_per_px is not None:
-        return Scale(mm_per_px, "given")
+        return _plausible(Scale(mm_per_px, "given"))
     if isinstance(image, Image):
         if image.mm_per_px is not None:
-            return Scale(float(image.mm_per_px), file_scale_source(image))
+            return _plausible(Scale(float(image.mm_per_px), file_scale_source(image)))
         pixels = image.pixels
     else:
         pixels = np.asarray(image)
@@ -163,5 +164,22 @@ def loop_scale(first_frame: np.ndarray, mm_per_px: float | None = None, *, own_m
     True
     """
     if mm_per_px is None and own_mm_per_px is not None:
-        return Scale(float(own_mm_per_px), "dicom" if dicom else "file")
+        return _plausible(Scale(float(own_mm_per_px), "dicom" if dicom else "file"))
     return find_scale(first_frame, mm_per_px)
+
+
+#: Pixel sizes (mm) that ultrasound and MR images of muscle have: from high-frequency
+#: ultrasound (about 0.005 mm) to a coarse MR slice (about 2 mm), with room either way. A scale
+#: outside is a unit or an inverse typed by mistake (px per mm, cm, m).
+PLAUSIBLE_MM_PER_PX = (0.002, 5.0)
+
+
+def _plausible(scale: Scale) -> Scale:
+    """``scale`` with a warning when its pixel size lies outside :data:`PLAUSIBLE_MM_PER_PX`."""
+    lo, hi = PLAUSIBLE_MM_PER_PX
+    if scale.mm_per_px is None or lo <= scale.mm_per_px <= hi:
+        return scale
+    fix = "check `mm_per_px`" if scale.source == "given" else "give `mm_per_px` if the file's pixel size is wrong"
+    why = (f"a pixel size of {scale.mm_per_px:g} mm is outside what ultrasound and MR images have "
+           f"({lo:g}-{hi:g} mm), so the lengths in mm are likely wrong: {fix}")
+    return Scale(scale.mm_per_px, scale.source, (*scale.warnings, why), scale.ruler)
