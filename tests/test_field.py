@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import csv
+import json
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pennaview.detection.field import find_ultrasound_field, speckle_mask
+from pennaview.detection.field import find_ultrasound_field, region_outside_field, speckle_mask
 from pennaview.types import Roi
 
 
@@ -103,6 +104,30 @@ def test_speckle_mask_ignores_flat_and_saturated():
     img[:, :20] = rng.random((40, 20)) * 0.5
     m = speckle_mask(img)
     assert m[:, 3:17].all() and not m[:, 25:].any()
+
+
+@pytest.mark.realdata
+def test_a_region_over_the_scanner_screen_is_warned(labelled_dir, labelled_rows):
+    """A box over the whole Telemed screenshot put the deep line on the screen's lower edge
+    (13.1 deg pennation for 19.5, unwarned); the labelled regions of every real image lie inside
+    their field (a 10 px margin beyond it too), and are not warned."""
+    from typer.testing import CliRunner
+
+    from pennaview.cli import app
+    from pennaview.io import load_image
+
+    path = labelled_dir / "gm-telemed" / "GM_T_14.png"
+    res = CliRunner().invoke(app, ["angle", str(path), "--roi", "0,0,1234,688", "--json"])
+    assert res.exit_code == 0
+    (w,) = [w for w in json.loads(res.stdout)["warnings"] if w.startswith("the region reaches beyond")]
+    assert "42 % of it lies outside the field found at 236,40,762,648" in w and "`--roi`" in w
+    for r in labelled_rows:
+        px = load_image(labelled_dir / r["path"]).pixels
+        roi = Roi.parse(r["roi"]) if r["roi"] else Roi.full(px.shape)
+        assert region_outside_field(px, roi) is None, r["path"]
+        x, y = max(roi.x - 10, 0), max(roi.y - 10, 0)
+        grown = Roi(x, y, min(roi.x + roi.w + 10, px.shape[1]) - x, min(roi.y + roi.h + 10, px.shape[0]) - y)
+        assert region_outside_field(px, grown) is None, r["path"]
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 from pennaview.batch.kinds import InputKind
 from pennaview.batch.stats import FrameSummary, summarise_frames
-from pennaview.types import Image
+from pennaview.types import Image, Roi
 
 if TYPE_CHECKING:  # jobs imports this module
     from pennaview.batch.jobs import Params
@@ -104,6 +104,7 @@ def analyse_still(path: Path, params: Params, *, image: Image | None = None, ove
     ImageReadError, UnsupportedFormatError, RoiError
         Unreadable input or a bad region.
     """
+    from pennaview.detection.field import region_outside_field
     from pennaview.io.reader import load_image
     from pennaview.measurement import measure
     from pennaview.measurement.scale import find_scale
@@ -117,7 +118,10 @@ def analyse_still(path: Path, params: Params, *, image: Image | None = None, ove
     if draw:
         overlay_writer(overlay, img.pixels, m)
     obj = m.to_dict()
-    obj["warnings"] += [w if wording is None else wording(w) for w in scale.warnings]
+    notes = list(scale.warnings)
+    if isinstance(params.roi, Roi) and (outside := region_outside_field(img.pixels, params.roi)):
+        notes.append(outside)
+    obj["warnings"] += [w if wording is None else wording(w) for w in notes]
     return obj, summarise_frames([obj])
 
 

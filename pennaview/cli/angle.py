@@ -39,6 +39,7 @@ def angle(
     rise, json_out, overlay
         ``--rise``, ``--json``, ``--overlay``.
     """
+    from pennaview.detection.field import region_outside_field
     from pennaview.io import load_image
     from pennaview.measurement import measure
     from pennaview.measurement.scale import find_scale
@@ -52,6 +53,8 @@ def angle(
     result = measure(img.pixels, roi=region, mm_per_px=scale.mm_per_px, rise=given_rise,
                      scale_source=scale.source)
     notes = tuple(scale.warnings)
+    if region is not None and (outside := region_outside_field(img.pixels, region)):
+        notes += (outside,)
     n_frames = int(img.meta.get("n_frames", 1) or 1)
     if n_frames > 1:  # say which frame was measured, in the result's own warnings
         used = 0 if frame is None else frame

@@ -29,7 +29,7 @@ import numpy as np
 
 from pennaview.types import Roi
 
-__all__ = ["find_ultrasound_field", "speckle_mask", "field_mask"]
+__all__ = ["find_ultrasound_field", "speckle_mask", "field_mask", "region_outside_field", "OUTSIDE_FIELD_SHARE"]
 
 # Local-statistics window (pixels): large enough for speckle, small enough for sharp edges.
 _WINDOW_PX = 5
@@ -57,6 +57,55 @@ _SNAP_FRACTION = 0.08
 _MIN_SIDE = 0.1
 # ... and in pixels (the smallest region `Roi.validate` accepts by default).
 _MIN_SIDE_PX = 8
+
+
+#: A user's region with more of its area outside the ultrasound field found than this is warned.
+#: Regions drawn on the image stay inside it: on the labelled sets' 599 regions the largest share
+#: outside the field found is 9 % (the steered Philips field, whose edges slant), but for one
+#: image whose field the finder cuts short.
+OUTSIDE_FIELD_SHARE = 0.15
+
+
+def region_outside_field(pixels: np.ndarray, roi: Roi) -> str | None:
+    """A warning when ``roi`` reaches well beyond the ultrasound field into the scanner's screen.
+
+    The scanner's margins, text and screen edges hold bright lines that are not tissue: a region
+    drawn over them can take one for an aponeurosis. The field is found as without a region
+    (:func:`find_ultrasound_field`, a few milliseconds), so this is for still images, not for
+    every frame of a loop.
+
+    Parameters
+    ----------
+    pixels : ndarray, shape (rows, cols) or (rows, cols, 3|4)
+        The whole image.
+    roi : Roi
+        The region the user gave.
+
+    Returns
+    -------
+    str or None
+        The warning, naming the field and how much of the region lies outside it, when that is
+        more than :data:`OUTSIDE_FIELD_SHARE`; None otherwise.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(1)
+    >>> screen = np.full((300, 400), 0.2, np.float32)
+    >>> screen[40:260, 90:330] = rng.random((220, 240))
+    >>> region_outside_field(screen, Roi(100, 50, 200, 200)) is None
+    True
+    >>> region_outside_field(screen, Roi(0, 0, 400, 300))  # doctest: +ELLIPSIS
+    'the region reaches beyond the ultrasound image: 56 % of it lies outside the field found at 90,40,240,220 ...'
+    """
+    f = find_ultrasound_field(pixels)
+    ix = max(0, min(roi.x + roi.w, f.x + f.w) - max(roi.x, f.x))
+    iy = max(0, min(roi.y + roi.h, f.y + f.h) - max(roi.y, f.y))
+    outside = 1.0 - ix * iy / float(roi.w * roi.h)
+    if outside <= OUTSIDE_FIELD_SHARE:
+        return None
+    return (f"the region reaches beyond the ultrasound image: {100 * outside:.0f} % of it lies outside the field "
+            f"found at {f.x},{f.y},{f.w},{f.h} (scanner margins and screen edges are not tissue, and a line "
+            "there can pass for an aponeurosis); draw `roi` inside the image, or leave it out to use that field")
 
 
 def speckle_mask(pixels: np.ndarray) -> np.ndarray:
