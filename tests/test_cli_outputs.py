@@ -146,6 +146,22 @@ def test_simulate_from_image_says_what_it_started_from(tmp_path):
     assert f"figure written to {tmp_path / 'f.png'}" in res.stdout
 
 
+def test_simulate_from_image_passes_on_the_images_warnings(tmp_path):
+    """A model started from a doubtful measurement says so: the image's warnings (here a
+    region too small to trust, and a pixel size no image has) reach stderr and the JSON."""
+    p = tmp_path / "still.png"
+    cv2.imwrite(str(p), to_u8(make_phantom(fascicle_angle_deg=18.0, thickness_px=200.0, seed=3).pixels))
+    res = _ok("simulate", "ww-uni", "--from-image", p, "--roi", "100,40,90,250", "--mm-per-px", "100", "--json")
+    told = [line for line in res.stderr.splitlines() if line.startswith("warning: the image: ")]
+    got = json.loads(res.stdout)["params"]["from_image"]["warnings"]
+    assert [f"warning: the image: {w}" for w in got] == told
+    assert told[0].startswith("warning: the image: a pixel size of 100 mm is outside") and "`--mm-per-px`" in told[0]
+    assert any("likely wrong" in w for w in got)
+    plain = _ok("simulate", "ww-uni", "--from-image", p, "--mm-per-px", "0.1", "--json")
+    assert json.loads(plain.stdout)["params"]["from_image"]["warnings"] == []
+    assert "warning: the image" not in plain.stderr
+
+
 def test_compare_xlsx_json_and_progress(tmp_path, stack):
     out = tmp_path / "c.xlsx"
     res = _ok("compare", stack, "--model", "ww-uni", "--out", out)
@@ -311,3 +327,34 @@ def test_an_output_never_writes_over_an_input(tmp_path, avi):
         line = error_line(runner.invoke(app, [str(a) for a in cmd] + [option, str(target)]))
         assert line == f"error: `{option}` {target} is the input {target}; give another name (it would be written over)"
         assert target.read_bytes() == before
+
+
+def test_a_folder_of_frames_never_replaces_other_files(tmp_path, avi):
+    """`--overlay-video DIR` replaces DIR whole with its frames: a DIR holding the input video (or
+    anything but an earlier run's frames) is refused before the run, and left as it was."""
+    d = tmp_path / "d"
+    d.mkdir()
+    loop = d / "loop.avi"
+    loop.write_bytes(Path(avi).read_bytes())
+    line = error_line(runner.invoke(app, ["cine", str(loop), "--quiet", "--out", str(tmp_path / "o.csv"),
+                                          "--overlay-video", str(d)]))
+    assert line == (f"error: `--overlay-video` {d} holds other files than frames (loop.avi), and the frames "
+                    "replace the folder whole; give a new or empty folder")
+    assert loop.read_bytes() == Path(avi).read_bytes()
+    frames = tmp_path / "frames"
+    _ok("cine", avi, "--quiet", "--out", tmp_path / "a.csv", "--overlay-video", frames)
+    _ok("cine", avi, "--quiet", "--out", tmp_path / "b.csv", "--overlay-video", frames)  # its own frames again
+    assert sorted(p.name for p in frames.iterdir())[0] == "frame_000000.png"
+
+
+def test_batch_refuses_a_regions_file_in_its_out_dir(tmp_path, still):
+    """batch writes a table per input and summary.csv directly into DIR: a `--regions` file there
+    was written over by them."""
+    out = tmp_path / "out"
+    out.mkdir()
+    regions = out / "summary.csv"
+    regions.write_text(f"path,roi\n{still},0,0,50,50\n")
+    line = error_line(runner.invoke(app, ["batch", "--regions", str(regions), "--out-dir", str(out), "-q"]))
+    assert line == (f"error: `--regions` {regions} lies in `--out-dir` {out}, where batch writes a table per "
+                    "input and summary.csv; keep it elsewhere")
+    assert regions.read_text().startswith("path,roi")

@@ -177,6 +177,18 @@ def test_tiff_lzw_the_default_of_opencv_reads_without_imagecodecs(tmp_path: Path
     np.testing.assert_array_equal(load_image(ps, frame=2).pixels, load_image(plain_stack, frame=2).pixels)
 
 
+def test_tiff_lzw_through_opencv_keeps_miniswhite(tmp_path: Path):
+    """The OpenCV route still inverts a MINISWHITE page (PIL writes one with LZW)."""
+    image = pytest.importorskip("PIL.Image")
+    arr = _gradient()
+    p = tmp_path / "white_lzw.tif"
+    image.fromarray(arr).save(p, compression="tiff_lzw", tiffinfo={262: 0})
+    with tifffile.TiffFile(p) as tif:
+        assert tif.pages[0].photometric == tifffile.PHOTOMETRIC.MINISWHITE
+        assert tif.pages[0].compression == tifffile.COMPRESSION.LZW
+    np.testing.assert_allclose(load_image(p).pixels, 1.0 - arr / 255.0, atol=1e-6)
+
+
 # ---- DICOM --------------------------------------------------------------------------------
 
 

@@ -308,6 +308,13 @@ def test_roi_fields_must_be_integers(field, value):
         Roi(**kw)
 
 
+def test_an_implausible_pixel_size_given_to_measure_is_warned(phantom):
+    """As the command line warns it: 1000 mm per pixel is a unit typed by mistake."""
+    (w,) = [w for w in measure(phantom.pixels, mm_per_px=1000.0).warnings if "pixel size" in w]
+    assert w.startswith("a pixel size of 1000 mm is outside") and w.endswith("check `mm_per_px`")
+    assert not [w for w in measure(phantom.pixels, mm_per_px=0.1).warnings if "pixel size" in w]
+
+
 def test_roi_as_an_integer_array(phantom):
     roi = phantom.truth.roi
     got = measure(phantom.pixels, roi=np.array([roi.x, roi.y, roi.w, roi.h]))

@@ -120,6 +120,8 @@ def analyse_still(path: Path, params: Params, *, image: Image | None = None, ove
     obj = m.to_dict()
     notes = list(scale.warnings)
     if isinstance(params.roi, Roi) and (outside := region_outside_field(img.pixels, params.roi)):
+        if params.roi_in_regions:  # the row's own region, not the batch's --roi
+            outside = outside.replace("draw `roi` inside", "draw the roi cell of `regions` inside")
         notes.append(outside)
     obj["warnings"] += [w if wording is None else wording(w) for w in notes]
     return obj, summarise_frames([obj])

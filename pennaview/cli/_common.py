@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -311,7 +312,19 @@ def _checked_name(path, option: str, module: str, check: str, inputs):
         except ValueError as exc:
             raise typer.BadParameter(str(exc), param_hint=f"'{option}'") from None
         writable(path, option, folder=kind == "folder", inputs=inputs)  # a video's folder of PNG frames
+        if kind == "folder":
+            _only_frames(Path(path), option)
     return path
+
+
+def _only_frames(folder: Path, option: str) -> None:
+    # a folder of frames is replaced whole when the run ends: one holding anything but an
+    # earlier run's frames (an input among them) would be lost
+    if folder.is_dir():
+        other = next((q for q in sorted(folder.iterdir()) if not re.fullmatch(r"frame_\d{6}\.png", q.name)), None)
+        if other is not None:
+            raise OSError(f"`{option}` {folder} holds other files than frames ({other.name}), and the frames "
+                          "replace the folder whole; give a new or empty folder")
 
 
 def echo_json(obj) -> None:

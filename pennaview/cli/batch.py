@@ -93,6 +93,10 @@ def batch(
     positive(fps, "--fps")
     positive(mm_per_px, "--mm-per-px")
     writable(out_dir, "--out-dir", folder=True)
+    if regions is not None and Path(regions).resolve().parent == Path(out_dir).resolve():
+        # every input's table, and summary.csv, go directly into DIR: a name may fall on it
+        raise OSError(f"`--regions` {regions} lies in `--out-dir` {out_dir}, where batch writes a table per "
+                      "input and summary.csv; keep it elsewhere")
     params = Params(roi=parse_roi(roi), fps_hz=fps, mm_per_px=mm_per_px)
     rows = read_regions(regions) if regions is not None else []
     if not inputs and not rows:

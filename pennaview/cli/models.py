@@ -294,6 +294,10 @@ def simulate(
     names = {"p_n": "`--p-csv`"} if p_csv else None
     message = option_words(res.message, names)
     warnings = [option_words(w, names) for w in res.warnings]
+    if from_image is not None:  # the measurement the model starts from, when doubtful
+        init["from_image"]["warnings"] = [option_words(w) for w in init["from_image"]["warnings"]]
+        for w in init["from_image"]["warnings"]:
+            typer.echo(f"warning: the image: {w}", err=True)
     if message:
         typer.echo(f"warning: {message}", err=True)
     for w in warnings:

@@ -49,6 +49,8 @@ class ImageStart:
         The measurement of each region (without fascicle segments: ``segments_px`` is empty).
     source : str
         The image path (and ``[frame]``), ``"array"`` for an array.
+    scale_warnings : tuple of str
+        What is doubtful about the scale (an implausible pixel size).
 
     Examples
     --------
@@ -66,6 +68,15 @@ class ImageStart:
     initial: tuple[InitialConditions, ...]
     measurements: tuple[Measurement, ...] = field(repr=False)
     source: str = ""
+    scale_warnings: tuple[str, ...] = ()
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """The scale's warnings, then each region's measurement warnings (``region i/n:`` before
+        each when there are two): a model started from a likely wrong measurement says so."""
+        n = len(self.measurements)
+        return self.scale_warnings + tuple((f"region {i}/{n}: {w}" if n > 1 else w)
+                                           for i, m in enumerate(self.measurements, 1) for w in m.warnings)
 
     def to_dict(self) -> dict:
         """Initial conditions for ``simulate --json``.
@@ -74,11 +85,13 @@ class ImageStart:
         -------
         dict
             ``source``; ``initial``: :meth:`InitialConditions.to_dict`, one object or a list
-            of two (bipennate); ``scale_source`` of the first measurement.
+            of two (bipennate); ``scale_source`` of the first measurement; ``warnings``
+            (:attr:`warnings`).
         """
         d = [ic.to_dict() for ic in self.initial]
         scale_source = self.measurements[0].scale_source if self.measurements else None
-        return {"source": self.source, "initial": d[0] if len(d) == 1 else d, "scale_source": scale_source}
+        return {"source": self.source, "initial": d[0] if len(d) == 1 else d, "scale_source": scale_source,
+                "warnings": list(self.warnings)}
 
 
 def from_image(
@@ -160,7 +173,7 @@ def from_image(
                for r in rois)
     initial = tuple(initial_conditions(m, mm_per_px=scale) for m in ms)
     mdl = build_from_initial(kind, initial, **(model_params or {}))
-    return ImageStart(mdl, initial, ms, src)
+    return ImageStart(mdl, initial, ms, src, tuple(found.warnings))
 
 
 def from_image_bipennate(

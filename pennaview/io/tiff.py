@@ -135,22 +135,27 @@ def read_page(tif: tifffile.TiffFile, index: int, *, source: str) -> np.ndarray:
         ) from None
     rows, cols = int(page.imagelength), int(page.imagewidth)
     check_size(cols, rows, source=source)
+    order = "rgb"
     try:
         arr = page.asarray()
     except Exception as exc:
-        arr = _opencv_page(tif, index) if "imagecodecs" in str(exc) else None
-        if arr is None:
+        if "imagecodecs" not in str(exc):
             raise ImageReadError(
                 f"{source}: could not decode TIFF page {index} ({_why(exc)}) (truncated or corrupt?)"
             ) from None
-        # OpenCV's libtiff has decoded it as OpenCV reads any image (palette expanded, BGR)
-        return to_grey(arr, channel_order="bgr", source=source)
+        arr = _opencv_page(tif, index)
+        if arr is None:
+            raise ImageReadError(
+                f"{source}: could not decode TIFF page {index}: its compression ({page.compression.name}) needs "
+                "the optional imagecodecs package, and OpenCV could not decode it either (truncated or corrupt?)"
+            ) from None
+        order = "bgr"  # OpenCV's order, its palette expanded and its planes interleaved
     photometric = page.photometric
-    if photometric == tifffile.PHOTOMETRIC.PALETTE and page.colormap is not None:
+    if order == "rgb" and photometric == tifffile.PHOTOMETRIC.PALETTE and page.colormap is not None:
         # (3, 2**bits) 16-bit entries: scale by the format's range, not by the colours used
         cmap = np.asarray(page.colormap, dtype=np.float32) / np.float32(65535.0)
         arr = np.moveaxis(cmap[:, np.clip(arr, 0, cmap.shape[1] - 1)], 0, -1)
-    elif arr.ndim == 3 and page.planarconfig == tifffile.PLANARCONFIG.SEPARATE and (
+    elif order == "rgb" and arr.ndim == 3 and page.planarconfig == tifffile.PLANARCONFIG.SEPARATE and (
         arr.shape[0] == page.samplesperpixel
     ):
         arr = np.moveaxis(arr, 0, -1)
@@ -159,7 +164,7 @@ def read_page(tif: tifffile.TiffFile, index: int, *, source: str) -> np.ndarray:
         arr = arr[0]
     if arr.dtype.kind == "f":  # samples with no value (NaN, inf) are black, as in NIfTI
         arr = np.nan_to_num(arr, nan=0.0, posinf=0.0, neginf=0.0)
-    grey = to_grey(arr, channel_order="rgb", source=source)
+    grey = to_grey(arr, channel_order=order, source=source)
     if photometric == tifffile.PHOTOMETRIC.MINISWHITE:
         grey = 1.0 - grey
     return grey
@@ -173,7 +178,16 @@ def _opencv_page(tif: tifffile.TiffFile, index: int) -> np.ndarray | None:
     path = getattr(tif.filehandle, "path", None)
     if not path:
         return None
-    ok, mats = cv2.imreadmulti(str(path), start=index, count=1, flags=cv2.IMREAD_UNCHANGED)
+    from cv2.utils import logging as cv_log
+
+    level = cv_log.getLogLevel()
+    cv_log.setLogLevel(cv_log.LOG_LEVEL_SILENT)  # a page it cannot decode is told as one error line
+    try:
+        ok, mats = cv2.imreadmulti(str(path), start=index, count=1, flags=cv2.IMREAD_UNCHANGED)
+    except cv2.error:
+        ok, mats = False, ()
+    finally:
+        cv_log.setLogLevel(level)
     return mats[0] if ok and mats else None
 
 

@@ -26,7 +26,7 @@ from pennaview.io.convert import grey_pixels
 from pennaview.measurement import stages as st
 from pennaview.measurement.params import MeasureParams
 from pennaview.measurement.result import Measurement, Rise
-from pennaview.measurement.scale import SCALE_SOURCES, find_scale
+from pennaview.measurement.scale import SCALE_SOURCES, find_scale, implausible_scale
 from pennaview.types import Image, Roi, check_mm_per_px
 
 __all__ = ["measure"]
@@ -148,13 +148,14 @@ def measure(
     """
     mm_per_px = check_mm_per_px(mm_per_px)
     _check_kinds(prior, params, segments, rise_source, scale_source)
-    if mm_per_px is not None and scale_source is None:
+    scale_warnings: tuple[str, ...] = ()
+    if mm_per_px is not None and scale_source is None:  # given here, not found by a caller
         scale_source = "given"
+        scale_warnings = tuple(w for w in (implausible_scale(mm_per_px),) if w)
     if isinstance(pixels, (str, os.PathLike)):
         from pennaview.io import load_image
 
         pixels = load_image(pixels)
-    scale_warnings: tuple[str, ...] = ()
     if isinstance(pixels, Image):
         if mm_per_px is None:
             # as `pennaview angle` finds it: the file's own scale, else the screenshot's ruler
@@ -168,7 +169,7 @@ def measure(
     region = roi.validate(arr.shape) if roi is not None else _default_roi(arr)
     crop = arr[region.slices]
     m = _measure_region(crop, region, mm_per_px, prior, given, rise_source, params, segments)
-    if scale_warnings:  # a depth ruler that is there but cannot be read: say how to give a scale
+    if scale_warnings:  # a ruler that cannot be read, an implausible pixel size: say so
         m = replace(m, warnings=m.warnings + scale_warnings)
     return m if mm_per_px is None else replace(m, scale_source=scale_source)
 

@@ -29,7 +29,7 @@ from pennaview.detection.ruler import RulerScale, read_ruler
 from pennaview.types import Image, check_mm_per_px
 
 __all__ = ["Scale", "find_scale", "loop_scale", "file_scale_source", "SCALE_SOURCES", "HOW_TO_SCALE",
-           "PLAUSIBLE_MM_PER_PX"]
+           "PLAUSIBLE_MM_PER_PX", "implausible_scale"]
 
 SCALE_SOURCES = ("given", "dicom", "file", "ruler")
 
@@ -101,7 +101,8 @@ def find_scale(image: Image | np.ndarray, mm_per_px: float | None = None, *, rul
     Scale
         ``mm_per_px`` None when there is none, never a guess; with a warning when a ruler is
         there but cannot be read (a cropped image without one is not warned: its lengths are in
-        px, as the user asked).
+        px, as the user asked), and when the pixel size lies outside
+        :data:`PLAUSIBLE_MM_PER_PX` (:func:`implausible_scale`).
 
     Raises
     ------
@@ -174,12 +175,34 @@ def loop_scale(first_frame: np.ndarray, mm_per_px: float | None = None, *, own_m
 PLAUSIBLE_MM_PER_PX = (0.002, 5.0)
 
 
-def _plausible(scale: Scale) -> Scale:
-    """``scale`` with a warning when its pixel size lies outside :data:`PLAUSIBLE_MM_PER_PX`."""
+def implausible_scale(mm_per_px: float | None, source: str | None = "given") -> str | None:
+    """A warning when ``mm_per_px`` lies outside :data:`PLAUSIBLE_MM_PER_PX`, else None.
+
+    Parameters
+    ----------
+    mm_per_px : float or None
+    source : str or None
+        Where it came from (:attr:`Scale.source`): ``"given"`` asks to check `mm_per_px`, a
+        file's to give one.
+
+    Returns
+    -------
+    str or None
+
+    Examples
+    --------
+    >>> implausible_scale(0.08) is None, implausible_scale(1000.0)[:42]
+    (True, 'a pixel size of 1000 mm is outside what ul')
+    """
     lo, hi = PLAUSIBLE_MM_PER_PX
-    if scale.mm_per_px is None or lo <= scale.mm_per_px <= hi:
-        return scale
-    fix = "check `mm_per_px`" if scale.source == "given" else "give `mm_per_px` if the file's pixel size is wrong"
-    why = (f"a pixel size of {scale.mm_per_px:g} mm is outside what ultrasound and MR images have "
-           f"({lo:g}-{hi:g} mm), so the lengths in mm are likely wrong: {fix}")
-    return Scale(scale.mm_per_px, scale.source, (*scale.warnings, why), scale.ruler)
+    if mm_per_px is None or lo <= mm_per_px <= hi:
+        return None
+    fix = "check `mm_per_px`" if source == "given" else "give `mm_per_px` if the file's pixel size is wrong"
+    return (f"a pixel size of {mm_per_px:g} mm is outside what ultrasound and MR images have "
+            f"({lo:g}-{hi:g} mm), so the lengths in mm are likely wrong: {fix}")
+
+
+def _plausible(scale: Scale) -> Scale:
+    """``scale`` with :func:`implausible_scale`'s warning, if any."""
+    why = implausible_scale(scale.mm_per_px, scale.source)
+    return scale if why is None else Scale(scale.mm_per_px, scale.source, (*scale.warnings, why), scale.ruler)
