@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import cv2
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -145,3 +146,21 @@ def test_overlays_one_per_still(tmp_path):
     res = runner.invoke(app, ["batch", str(still), str(loop), "-o", str(out), "--overlays", "-q"])
     assert res.exit_code == 0 and (out / "s.overlay.png").is_file()
     assert [r["status"] for r in _summary(out).values()] == ["ok", "skipped"]
+
+
+def test_a_rows_scale_and_region_are_named_as_its_cells_in_warnings(tmp_path):
+    """A row's implausible mm_per_px and a row's region reaching past the field are warned in the
+    row's words, not as `--mm-per-px` and `--roi` (which the batch was not given)."""
+    screen = np.full((240, 320), 0.25, np.float32)
+    screen[30:210, 60:260] = make_phantom(shape=(180, 200), fascicle_angle_deg=18.0, thickness_px=80.0,
+                                          seed=4).pixels
+    cv2.imwrite(str(tmp_path / "shot.png"), to_u8(screen))
+    (tmp_path / "r.csv").write_text('path,roi,mm_per_px\nshot.png,"0,0,320,240",1000\n')
+    res = runner.invoke(app, ["batch", "--regions", str(tmp_path / "r.csv"), "-o", str(tmp_path / "o"), "-q"])
+    assert res.exit_code == 0, (res.stderr, res.exception)
+    warnings = json.loads((tmp_path / "o" / "shot.json").read_text())["warnings"]
+    scale = [w for w in warnings if w.startswith("a pixel size of 1000 mm")]
+    region = [w for w in warnings if w.startswith("the region reaches beyond")]
+    assert scale and scale[0].endswith("check the mm_per_px cell of `--regions`")
+    assert region and "draw the roi cell of `--regions` inside the image" in region[0]
+    assert not [w for w in warnings if "`--roi`" in w or "`--mm-per-px`" in w]

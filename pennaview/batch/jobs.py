@@ -53,6 +53,9 @@ class Params:
     roi_in_regions : bool
         ``roi`` is a ``--regions`` row's (its ``roi`` cell), which a message about the region
         then names. Not recorded: it changes no result.
+    mm_per_px_in_regions : bool
+        ``mm_per_px`` is a ``--regions`` row's, which a warning about the scale then names. Not
+        recorded either.
 
     Examples
     --------
@@ -67,6 +70,7 @@ class Params:
     mm_per_px: float | None = None
     rise: str | None = None
     roi_in_regions: bool = False
+    mm_per_px_in_regions: bool = False
 
     def __post_init__(self) -> None:
         for name in ("fps_hz", "mm_per_px"):

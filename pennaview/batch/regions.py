@@ -144,7 +144,8 @@ def params_for(paths: Iterable[Path], regions: Iterable[Region], base: Params) -
         The rows; an input is matched to a row by its resolved path.
     base : Params
         The batch's own options; a row's empty cells keep its values (``--roi``,
-        ``--mm-per-px``); a row's region is marked ``roi_in_regions``.
+        ``--mm-per-px``); a row's region is marked ``roi_in_regions``, its scale
+        ``mm_per_px_in_regions``.
 
     Returns
     -------
@@ -166,5 +167,6 @@ def params_for(paths: Iterable[Path], regions: Iterable[Region], base: Params) -
             continue
         out.append(replace(base, roi=r.roi if r.roi is not None else base.roi, roi_in_regions=r.roi is not None,
                            mm_per_px=r.mm_per_px if r.mm_per_px is not None else base.mm_per_px,
+                           mm_per_px_in_regions=r.mm_per_px is not None,
                            rise=r.rise if r.rise is not None else base.rise))
     return out
