@@ -285,11 +285,29 @@ class Roi:
         >>> Roi(0, 0, 10, 10).iou(Roi(5, 0, 10, 10))
         0.3333333333333333
         """
-        ix = max(0, min(self.x + self.w, other.x + other.w) - max(self.x, other.x))
-        iy = max(0, min(self.y + self.h, other.y + other.h) - max(self.y, other.y))
-        inter = ix * iy
+        inter = self.overlap_px(other)
         union = self.w * self.h + other.w * other.h - inter
         return inter / union if union else 0.0
+
+    def overlap_px(self, other: "Roi") -> int:
+        """The area, in pixels, that this region shares with another.
+
+        Parameters
+        ----------
+        other : Roi
+
+        Returns
+        -------
+        int
+
+        Examples
+        --------
+        >>> Roi(0, 0, 10, 10).overlap_px(Roi(5, 0, 10, 10))
+        50
+        """
+        ix = max(0, min(self.x + self.w, other.x + other.w) - max(self.x, other.x))
+        iy = max(0, min(self.y + self.h, other.y + other.h) - max(self.y, other.y))
+        return ix * iy
 
 
 @dataclass(frozen=True)

@@ -119,12 +119,9 @@ def analyse_still(path: Path, params: Params, *, image: Image | None = None, ove
         overlay_writer(overlay, img.pixels, m)
     obj = m.to_dict()
     notes = list(scale.warnings)
-    if params.mm_per_px_in_regions:  # the row's own scale, not the batch's --mm-per-px
-        notes = [w.replace("check `mm_per_px`", "check the mm_per_px cell of `regions`") for w in notes]
     if isinstance(params.roi, Roi) and (outside := region_outside_field(img.pixels, params.roi)):
-        if params.roi_in_regions:  # the row's own region, not the batch's --roi
-            outside = outside.replace("draw `roi` inside", "draw the roi cell of `regions` inside")
         notes.append(outside)
+    notes = [params.in_own_words(w) for w in notes]  # a --regions row's cells, not the batch's options
     obj["warnings"] += [w if wording is None else wording(w) for w in notes]
     return obj, summarise_frames([obj])
 

@@ -82,6 +82,35 @@ class Params:
         if self.rise not in (None, "right", "left"):
             raise ValueError(f"`rise` must be right or left, got {self.rise!r}")
 
+    def in_own_words(self, message: str) -> str:
+        """``message`` naming a ``--regions`` row's own cells where its region or scale came
+        from there, not the ``roi`` and ``mm_per_px`` every input shares (the batch's options).
+
+        Parameters
+        ----------
+        message : str
+            In the library's words.
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> p = Params(roi=Roi(90, 0, 20, 20), roi_in_regions=True)
+        >>> p.in_own_words("a.png: `roi` 90,0,20,20 lies outside the 100x80 image")
+        'a.png: the roi cell of `regions` (90,0,20,20) lies outside the 100x80 image'
+        >>> Params(mm_per_px=1000.0, mm_per_px_in_regions=True).in_own_words("check `mm_per_px`")
+        'check the mm_per_px cell of `regions`'
+        """
+        if self.roi_in_regions and self.roi is not None:
+            text = self.roi.as_text()
+            message = message.replace(f"`roi` {text}", f"the roi cell of `regions` ({text})")
+            message = message.replace("`roi`", "the roi cell of `regions`")
+        if self.mm_per_px_in_regions:
+            message = message.replace("`mm_per_px`", "the mm_per_px cell of `regions`")
+        return message
+
     def to_dict(self) -> dict:
         """JSON-ready values, as recorded in the provenance.
 
@@ -287,7 +316,7 @@ def run_job(job: Job) -> JobResult:
             name=job.name,
             status=Status.ERROR,
             seconds=time.perf_counter() - t0,
-            error=_worded(job, _region_named(job.params, one_line(exc))),
+            error=_worded(job, job.params.in_own_words(one_line(exc))),
         )
     return replace(result, cpu_seconds=time.process_time() - c0)
 
@@ -314,22 +343,6 @@ def one_line(exc: BaseException) -> str:
     if isinstance(exc, (PennaviewError, OSError)) and text:
         return text
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
-
-
-def _region_named(params: Params, message: str) -> str:
-    """A message about a ``--regions`` row's region naming its ``roi`` cell, not the ``roi``
-    every input shares (the batch's ``--roi``).
-
-    Examples
-    --------
-    >>> p = Params(roi=Roi(90, 0, 20, 20), roi_in_regions=True)
-    >>> _region_named(p, "a.png: `roi` 90,0,20,20 lies outside the 100x80 image")
-    'a.png: the roi cell of `regions` (90,0,20,20) lies outside the 100x80 image'
-    """
-    if not params.roi_in_regions or params.roi is None:
-        return message
-    text = params.roi.as_text()
-    return message.replace(f"`roi` {text}", f"the roi cell of `regions` ({text})")
 
 
 def _worded(job: Job, message: str) -> str:

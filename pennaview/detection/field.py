@@ -98,9 +98,7 @@ def region_outside_field(pixels: np.ndarray, roi: Roi) -> str | None:
     'the region reaches beyond the ultrasound image: 56 % of it lies outside the field found at 90,40,240,220 ...'
     """
     f = find_ultrasound_field(pixels)
-    ix = max(0, min(roi.x + roi.w, f.x + f.w) - max(roi.x, f.x))
-    iy = max(0, min(roi.y + roi.h, f.y + f.h) - max(roi.y, f.y))
-    outside = 1.0 - ix * iy / float(roi.w * roi.h)
+    outside = 1.0 - roi.overlap_px(f) / float(roi.w * roi.h)
     if outside <= OUTSIDE_FIELD_SHARE:
         return None
     return (f"the region reaches beyond the ultrasound image: {100 * outside:.0f} % of it lies outside the field "
