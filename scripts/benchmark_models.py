@@ -4,15 +4,18 @@
         [--tolerances]
 
 1. The paper's unipennate WW case (Table 1, P = 50 N, F_ext = 10 N steps, 1 s simulated):
-   median wall time of ``simulate`` over ``--runs`` runs (target <= 1 ms), and the ``thelen``
-   model's forward problem (Table 1 muscle, excitation step to 0.3, F_ext = 20 N, 1 s;
-   target <= 5 ms).
+   median wall time of ``simulate`` over ``--runs`` runs (target <= 1 ms) with the default
+   method (compiled Rodas4 where numba is installed, which the script names) and with
+   ``method="LSODA"``; the first run in a new process (imports and, with numba, loading the
+   compiled code from its cache), with and without numba; and the ``thelen`` model's forward
+   problem (Table 1 muscle, excitation step to 0.3, F_ext = 20 N, 1 s; target <= 5 ms).
 2. A sweep of ``--sweep`` random parameter sets (pennation 5-35 deg, length, stiffness,
    damping, loads), each 1 s simulated: total wall time (target <= 5 s).
 3. With ``--naive``: the same case with ``solve_ivp`` and a root solve of (4A)-(4B) inside the
    right-hand side, for comparison.
 4. With ``--breakdown``: where the paper case's time goes, each part timed in turn within one
-   loop (so that load affects them alike): ``simulate``; ``odeint`` alone with the same
+   loop (so that load affects them alike): ``simulate``; the compiled integration alone;
+   ``simulate(method="LSODA")``; ``odeint`` alone with the same
    right-hand side and Jacobian (all ``simulate`` adds is around it); ``odeint`` replaying the
    recorded derivatives (LSODA and scipy's C callback layer, with a trivial Python callback);
    and the recorded right-hand-side and Jacobian calls (595 and 39) made from a Python loop.
@@ -30,13 +33,15 @@ import argparse
 import math
 import os
 import statistics
+import subprocess
+import sys
 import time
 
 import numpy as np
 from scipy.integrate import odeint, solve_ivp
 from scipy.optimize import brentq
 
-from pennaview.models import Problem, Thelen2003, UnipennateWW, simulate
+from pennaview.models import Problem, Thelen2003, UnipennateWW, compiled, simulate
 from pennaview.models import geometry as g
 from pennaview.models.driver import Loads
 
@@ -52,6 +57,33 @@ def paper_case(runs: int, model=None, **kw) -> tuple[list[float], list[float]]:
         wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
     return wall, cpu
+
+
+def integrator() -> str:
+    """What the default method runs for the paper case."""
+    if not compiled.AVAILABLE:
+        return "LSODA through odeint (numba is not installed)"
+    import numba
+
+    return f"compiled Rodas4 (numba {numba.__version__})"
+
+
+#: A new process's first run of the paper case: imports, the model, ``simulate`` (seconds).
+_FIRST_RUN = ("import time; t0 = time.perf_counter(); {hide}"
+              "from pennaview.models import UnipennateWW, simulate; simulate(UnipennateWW.table1()); "
+              "print(time.perf_counter() - t0)")
+
+
+def first_run(processes: int = 5) -> tuple[float, float]:
+    """Median seconds of the first run in a new process, with numba (its compiled code loaded
+    from the cache the warm-up writes) and with numba hidden."""
+    def median_of(hide):
+        code = _FIRST_RUN.format(hide=hide)
+        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)  # warm-up
+        return statistics.median(
+            float(subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                                 text=True).stdout) for _ in range(processes))
+    return median_of(""), median_of("import sys; sys.modules['numba'] = None; ")
 
 
 def sweep_models(n: int, seed: int = 0) -> list[tuple[UnipennateWW, float, float]]:
@@ -136,7 +168,11 @@ def breakdown(runs: int) -> dict[str, tuple[float, float]]:
         for y in rec["jac"][0]:
             fast.jac(0.0, y)
 
-    parts = {"simulate": lambda: simulate(m),
+    setup = m.setup(Problem.DISPLACEMENT, Loads(50.0, 10.0, None, None, t))
+    parts = {"simulate": lambda: simulate(m)}
+    if fast.compiled is not None:
+        parts["compiled alone"] = lambda: fast.compiled(setup.y0, t, 1e-7, 1e-10)
+    parts |= {"simulate LSODA": lambda: simulate(m, method="LSODA"),
              "odeint alone": lambda: odeint(fast.rhs, np.zeros(6), t, Dfun=fast.jac, **kw),
              "odeint replayed": replay, "callbacks alone": callbacks}
     times = {k: ([], []) for k in parts}
@@ -206,9 +242,16 @@ def main() -> None:
     wall, cpu = paper_case(a.runs)
     med = statistics.median(wall)
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
-    print(f"paper unipennate WW, 1 s simulated: median {med * 1e3:.2f} ms wall over {a.runs} runs "
-          f"(min {min(wall) * 1e3:.2f}, max {max(wall) * 1e3:.2f}; median CPU "
+    print(f"paper unipennate WW, 1 s simulated, {integrator()}: median {med * 1e3:.2f} ms wall over "
+          f"{a.runs} runs (min {min(wall) * 1e3:.2f}, max {max(wall) * 1e3:.2f}; median CPU "
           f"{statistics.median(cpu) * 1e3:.2f} ms); target <= 1 ms: {'OK' if med <= 1e-3 else 'MISSED'}")
+    wall, cpu = paper_case(a.runs, method="LSODA")
+    print(f"  the same through LSODA (method='LSODA'): median {statistics.median(wall) * 1e3:.2f} ms "
+          f"(min {min(wall) * 1e3:.2f}; median CPU {statistics.median(cpu) * 1e3:.2f} ms)")
+    if compiled.AVAILABLE:
+        with_numba, without = first_run()
+        print(f"  first run in a new process, imports included: {with_numba * 1e3:.0f} ms with numba "
+              f"(compiled code from its cache), {without * 1e3:.0f} ms without")
     wall, cpu = paper_case(a.runs, Thelen2003.table1(), excitation=0.3, f_ext_n=20.0)
     med = statistics.median(wall)
     print(f"thelen forward, 1 s simulated: median {med * 1e3:.2f} ms wall over {a.runs} runs "

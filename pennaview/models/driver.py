@@ -5,7 +5,8 @@ A model declares, per problem, a :class:`Setup`: its state names, initial state,
 reuse its output buffer), terminal :class:`Event` s, and ``outputs(t, y)``, which turns the
 integrated states into the fields of a :class:`~pennaview.models.base.SimulationResult`.
 :func:`integrate` owns everything else: the integrator (LSODA through ``odeint`` on the output
-grid when the model offers a fast path, ``solve_ivp`` with the events otherwise), the finish
+grid when the model offers a fast path, or the model's compiled integration of it where numba
+is installed; ``solve_ivp`` with the events otherwise), the finish
 (the terminal event's time appended), and the failures, written once here:
 
 - an event that stops the run is a result, with its :class:`RunStatus` and a message;
@@ -102,11 +103,17 @@ class FastPath:
     inside : callable
         ``inside(y) -> bool`` on the ``(n_state, n_t)`` output: whether it stays clear of
         every event (if not, the run is redone with ``solve_ivp`` and the events).
+    compiled : callable or None
+        ``compiled(y0, t_eval, rtol, atol) -> (y, nfev)``: the same problem integrated by
+        compiled code (:mod:`~pennaview.models.compiled`, when numba is installed), ``y`` of
+        shape ``(n_state, n_t)``; it raises :class:`~pennaview.errors.IntegratorError` when
+        it fails. The default method uses it in place of ``odeint``. None: none given.
     """
 
     rhs: Callable
     jac: Callable | None
     inside: Callable[[np.ndarray], bool]
+    compiled: Callable | None = None
 
 
 @dataclass(frozen=True)
@@ -290,22 +297,29 @@ def _guarded(rhs, max_calls: int = 200_000):
     return f
 
 
-def _odeint(fast: FastPath, y0, t_eval, rtol, atol):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        y, info = odeint(fast.rhs, y0, t_eval, Dfun=fast.jac, tfirst=True, rtol=rtol, atol=atol,
-                         full_output=True, mxstep=50000)
-    if info["message"] != "Integration successful.":
-        return None
-    y = y.T
+def _on_grid(fast: FastPath, y0, t_eval, rtol, atol, *, compiled: bool):
+    # the whole run on the output grid, compiled or through odeint; None where it fails or
+    # meets an event, and the caller redoes it with solve_ivp and the events
+    if compiled and fast.compiled is not None:
+        try:
+            y, nfev = fast.compiled(y0, t_eval, rtol, atol)
+        except IntegratorError:
+            return None
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            y, info = odeint(fast.rhs, y0, t_eval, Dfun=fast.jac, tfirst=True, rtol=rtol,
+                             atol=atol, full_output=True, mxstep=50000)
+        if info["message"] != "Integration successful.":
+            return None
+        y, nfev = np.ascontiguousarray(y.T), int(info["nfe"][-1])
     if not (np.isfinite(y).all() and fast.inside(y)):
         return None
-    return Integration(np.asarray(t_eval, dtype=float), np.ascontiguousarray(y), RunStatus.OK,
-                       "", int(info["nfe"][-1]))
+    return Integration(np.asarray(t_eval, dtype=float), y, RunStatus.OK, "", nfev)
 
 
 def integrate(setup: Setup, t_eval: np.ndarray, *, rtol: float = 1e-7, atol: float = 1e-10,
-              method: str = "LSODA") -> Integration:
+              method: str | None = None) -> Integration:
     """Integrate ``setup`` from ``t_eval[0]`` to ``t_eval[-1]`` with output at ``t_eval``.
 
     Parameters
@@ -315,9 +329,10 @@ def integrate(setup: Setup, t_eval: np.ndarray, *, rtol: float = 1e-7, atol: flo
         Output times, s, increasing.
     rtol, atol : float
         Relative and absolute tolerances of the integrator.
-    method : str
+    method : str or None
         A :func:`scipy.integrate.solve_ivp` method; with ``"LSODA"`` a :class:`FastPath` is
-        tried first (``odeint``).
+        tried first (``odeint``). None (the default): the fastest the setup offers, its
+        :class:`FastPath`'s compiled integration if it has one, else as ``"LSODA"``.
 
     Returns
     -------
@@ -343,10 +358,11 @@ def integrate(setup: Setup, t_eval: np.ndarray, *, rtol: float = 1e-7, atol: flo
     y0 = np.asarray(setup.y0, dtype=float)
     if y0.size == 0:  # an algebraic problem (nothing to integrate): outputs on the grid
         return Integration(t_eval, np.zeros((0, t_eval.size)), RunStatus.OK, "", 0)
-    if setup.fast is not None and method == "LSODA" and not setup.runaway:
-        run = _odeint(setup.fast, y0, t_eval, rtol, atol)
+    if setup.fast is not None and method in (None, "LSODA") and not setup.runaway:
+        run = _on_grid(setup.fast, y0, t_eval, rtol, atol, compiled=method is None)
         if run is not None:
             return run
+    method = method or "LSODA"
     evs = []
     for ev in setup.events:
         def fn(t, y, _f=ev.fn):

@@ -46,7 +46,7 @@ def simulate(
     t_eval_s=None,
     rtol: float = 1e-7,
     atol: float = 1e-10,
-    method: str = "LSODA",
+    method: str | None = None,
 ) -> SimulationResult:
     """Simulate ``model`` from rest on ``[0, t_end_s]``.
 
@@ -69,12 +69,18 @@ def simulate(
     rtol, atol : integrator tolerances (relative; absolute in m and m/s). With the defaults the
         1 s state of Table 2's WW cases is within 1e-9 (relative) of an ``rtol = 1e-12`` run,
         and their whole run within 1e-7 of ``x``'s largest value and 3e-7 deg in pennation
-        (the tests hold them within twice that), far inside Table 2's printed digits. Looser
-        tolerances trade accuracy for evaluations (``rtol = 1e-5``, ``atol = 1e-8``: half of
-        them in the paper's case, at 25 times the error), and the round trips through
+        (the tests hold them within twice that; the compiled path of the one-part models,
+        below, 1.2e-9 and 5e-9 deg), far inside Table 2's printed digits. Looser
+        tolerances trade accuracy for evaluations (through LSODA ``rtol = 1e-5``,
+        ``atol = 1e-8``: half of them in the paper's case, at 25 times the error), and the
+        round trips through
         problems 1 and 2 need the defaults' accuracy of the forward run (docs/models.md,
         "Speed").
-    method : ``solve_ivp`` method; LSODA suits these stiff systems.
+    method : None (the default) for the fastest integrator the run allows: compiled Rodas4
+        for a one-part WW model (``ww-uni``, ``fusiform``, and the WW run inside
+        ``hill-zajac``) under step loads when numba is installed (``pennaview[fast]``), else
+        LSODA; or a ``solve_ivp`` method (``"LSODA"`` itself, through ``odeint`` where the
+        model allows; ``"BDF"``, ``"Radau"``, ...).
 
     Returns
     -------
@@ -86,7 +92,8 @@ def simulate(
     Raises
     ------
     ModelParameterError
-        Bad options or inputs, or a problem the model does not have.
+        Bad options or inputs (tolerances among them: ``rtol`` from 1e-13 to below 1, ``atol``
+        finite and not negative), or a problem the model does not have.
     IntegratorError
         The integrator failed (distinct from reaching a geometric limit, which is a result).
 
@@ -104,6 +111,11 @@ def simulate(
         raise ModelParameterError(f"`problem` must be 1, 2 or 3, got {problem!r}") from None
     if not (isinstance(t_end_s, (int, float)) and math.isfinite(t_end_s) and t_end_s > 0):
         raise ModelParameterError(f"`t_end_s` must be a positive number of seconds, got {t_end_s!r}")
+    if not (isinstance(rtol, (int, float)) and 1e-13 <= rtol < 1):
+        raise ModelParameterError(f"`rtol` must be a relative tolerance from 1e-13 to below 1 (below "
+                                  f"1e-13 rounding decides, not the integrator), got {rtol!r}")
+    if not (isinstance(atol, (int, float)) and 0 <= atol < math.inf):
+        raise ModelParameterError(f"`atol` must be a finite absolute tolerance of 0 or more, got {atol!r}")
     if t_eval_s is None:
         if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 2:
             raise ModelParameterError(f"`n_samples` must be a whole number of at least 2, got {n_samples!r}")

@@ -487,8 +487,10 @@ class _WWBase:
         if n == 1 and _is_step0(ps[0]) and _is_step0(fe):
             # odeint on the output grid, no Python per step besides rhs and jac; a run whose
             # output crosses the geometric limit is redone with the terminal event
-            f_rhs, f_jac = self._fast_uni_steps(ps[0].amplitude, fe.amplitude)
-            fast = FastPath(f_rhs, f_jac, lambda y: bool(y[0].max() < xlim))
+            P, F = ps[0].amplitude, fe.amplitude
+            f_rhs, f_jac = self._fast_uni_steps(P, F)
+            fast = FastPath(f_rhs, f_jac, lambda y: bool(y[0].max() < xlim),
+                            compiled=_compiled_uni_steps(self, P, F))
 
         def limit(t, y):
             return xlim - y[0]
@@ -647,6 +649,21 @@ def fragment_forces(part: WWPart, x0, x0d, x1, x2, x1d, x2d):
     s1 = part.L1_ns_per_m * (x1d - x2d) + part.K1_n_per_m * (x1 - x2)
     s2 = part.L2_ns_per_m * x2d + part.K2_n_per_m * x2
     return s0, s1, s2
+
+
+def _compiled_uni_steps(model, P, F):
+    """The compiled Rodas4 run of a one-part model under step loads, or None without numba
+    (imported here, on the first such run: numba costs a quarter of a second to import)."""
+    from pennaview.models import compiled
+
+    if not compiled.AVAILABLE:
+        return None
+    params = compiled.unipennate_params(model, P, F)
+
+    def run(y0, t_eval, rtol, atol):
+        return compiled.rodas4_unipennate(params, y0, t_eval, rtol, atol)
+
+    return run
 
 
 def _is_step0(sig) -> bool:
