@@ -49,14 +49,27 @@ CASES = [(UnipennateWW.table1(), 50.0, 10.0), (UnipennateWW.table1(alpha_p0_deg=
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: f"{math.degrees(c[0].alpha_p0_rad):.1f}deg")
 def test_rodas4_follows_a_tight_lsoda_run(case):
-    # every state within 5e-8 of its largest value, x within 5e-9 (measured up to 4.4e-8 and
-    # 4.3e-9 over 40 of the sweep's sets), against LSODA at rtol = 1e-13
+    # every state within 2e-7 of its largest value, x within 5e-8 (measured up to 8.6e-8 and
+    # 2.2e-8 over 40 of the sweep's sets; LSODA at the same tolerances 5.8e-8 in the paper's
+    # x), against LSODA at rtol = 1e-13
     model, p, f = case
     y, nfev = _rodas(model, p, f)
     ref = _tight(model, p, f)
     err = np.abs(y - ref).max(axis=1) / np.abs(ref).max(axis=1)
-    assert err[0] <= 5e-9 and err.max() <= 5e-8, err
+    assert err[0] <= 5e-8 and err.max() <= 2e-7, err
     assert y.shape == (6, T.size) and nfev > 100
+
+
+def test_output_times_are_filled_in_not_stepped_to():
+    # the continuous extension fills the output times between steps: a grid 100 times finer
+    # takes the same steps (the same evaluations) and gives the same values where they meet
+    m = UnipennateWW.table1()
+    coarse, fine = simulate(m), simulate(m, n_samples=20001)
+    assert coarse.nfev == fine.nfev
+    np.testing.assert_allclose(fine.x_m[::100], coarse.x_m, rtol=0, atol=1e-15)
+    # and in between it is as accurate as at the steps' ends
+    ref = simulate(m, n_samples=20001, method="LSODA", rtol=1e-12, atol=1e-15)
+    assert np.abs(fine.x_m - ref.x_m).max() <= 5e-8 * np.abs(ref.x_m).max()
 
 
 def test_rodas4_error_falls_with_the_tolerance():
@@ -70,6 +83,15 @@ def test_rodas4_error_falls_with_the_tolerance():
         errs.append(max(e))
     assert errs[0] > 20 * errs[1] > 400 * errs[2], errs
     assert errs[0] < 1e-6
+
+
+def test_method_lsoda_does_not_import_numba():
+    code = ("import sys\nfrom pennaview.models import UnipennateWW, simulate\n"
+            "simulate(UnipennateWW.table1(), method='LSODA'); print('numba' in sys.modules)")
+    repo = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=repo,
+                         env={**os.environ, "PYTHONPATH": str(repo)}, check=True).stdout.split()
+    assert out == ["False"]
 
 
 def test_the_default_method_is_the_compiled_one_and_agrees_with_lsoda():
@@ -92,32 +114,56 @@ def test_a_run_past_the_geometric_limit_stops_there_as_lsoda_does():
     assert a.t_s[-1] == b.t_s[-1] < 1.0
 
 
-def test_a_failing_compiled_run_falls_back_to_lsoda(monkeypatch):
+def test_a_failing_compiled_run_falls_back_to_odeint(monkeypatch):
     def fail(*args):
-        raise IntegratorError("Rodas4 stopped: a singular iteration matrix")
+        raise IntegratorError("Rodas4 stopped: more than 500,000 step attempts")
 
     monkeypatch.setattr(compiled, "rodas4_unipennate", fail)
     m = UnipennateWW.table1()
-    r = simulate(m)
-    assert r.status == "ok"
-    np.testing.assert_allclose(r.x_m, simulate(m, method="LSODA").x_m, rtol=2e-6, atol=1e-9)
+    r, lsoda = simulate(m), simulate(m, method="LSODA")
+    assert r.status == "ok" and r.nfev == lsoda.nfev  # odeint's run, not solve_ivp's
+    np.testing.assert_array_equal(r.x_m, lsoda.x_m)
 
 
 def test_tolerances_it_cannot_meet_are_an_integrator_error():
-    with pytest.raises(IntegratorError, match="Rodas4 stopped: more than 500,000 steps"):
-        _rodas(UnipennateWW.table1(), 50.0, 10.0, rtol=1e-16, atol=0.0)
+    with pytest.raises(IntegratorError, match="Rodas4 stopped: more than 500,000 step attempts"):
+        _rodas(UnipennateWW.table1(), 50.0, 10.0, rtol=1e-16, atol=1e-30)
+    # a state at rest with no absolute tolerance has no error scale: the first step is nan,
+    # which fails at once rather than after half a million attempts
+    with pytest.raises(IntegratorError, match="stopped being finite"):
+        _rodas(UnipennateWW.table1(), 50.0, 10.0, rtol=1e-7, atol=0.0)
 
 
-@pytest.mark.parametrize("rtol, atol", [(0.0, 1e-10), (1e-15, 1e-10), (1e-7, -1.0), (math.nan, 1e-10),
-                                        (1e-7, math.inf), (2.0, 1e-10)])
+@pytest.mark.parametrize("args", [dict(y0=np.zeros(4)), dict(params=np.zeros(13)),
+                                  dict(t_eval=np.array([0.0, 0.5, 0.5, 1.0])),
+                                  dict(t_eval=np.array([0.0])), dict(y0=np.full(6, np.nan))])
+def test_the_compiled_run_checks_its_arrays(args):
+    # the compiled code checks no bounds: a wrong shape would read and write past the arrays
+    kw = dict(params=compiled.unipennate_params(UnipennateWW.table1(), 50.0, 10.0), y0=np.zeros(6),
+              t_eval=T) | args
+    with pytest.raises(ModelParameterError, match="rodas4_unipennate needs"):
+        compiled.rodas4_unipennate(kw["params"], kw["y0"], kw["t_eval"], 1e-7, 1e-10)
+
+
+@pytest.mark.parametrize("rtol, atol", [(0.0, 1e-10), (1e-15, 1e-10), (1e-7, -1.0), (1e-7, 0.0),
+                                        (math.nan, 1e-10), (1e-7, math.inf), (2.0, 1e-10),
+                                        (True, 1e-10)])
 def test_simulate_refuses_tolerances_no_integrator_can_meet(rtol, atol):
     with pytest.raises(ModelParameterError, match="rtol|atol"):
         simulate(UnipennateWW.table1(), rtol=rtol, atol=atol)
 
 
+def test_simulate_takes_numpy_tolerances_and_refuses_times_before_the_start():
+    r = simulate(UnipennateWW.table1(), rtol=np.float32(1e-7), atol=np.float64(1e-10))
+    assert r.status == "ok"
+    # step loads begin at 0: a run from -0.5 s would apply them from its own start
+    with pytest.raises(ModelParameterError, match="t_eval_s` must start at 0 or later"):
+        simulate(UnipennateWW.table1(), t_eval_s=np.linspace(-0.5, 1.0, 31))
+
+
 def test_without_numba_the_models_use_odeint():
     # a process where numba cannot be imported: the module still imports, and simulate takes
-    # the LSODA path, whose evaluation count (595) and result are those of method="LSODA"
+    # the LSODA path, whose evaluation count and result are those of method="LSODA"
     code = ("import sys; sys.modules['numba'] = None\n"
             "from pennaview.models import UnipennateWW, compiled, simulate\n"
             "m = UnipennateWW.table1(); a, b = simulate(m), simulate(m, method='LSODA')\n"

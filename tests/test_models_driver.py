@@ -37,9 +37,10 @@ def test_fast_path_is_the_general_right_hand_side():
         np.testing.assert_allclose(np.array(fast_jac(t, y)), jac(t, y), rtol=1e-13, atol=1e-9)
 
 
-def test_fast_and_event_paths_agree():
+@pytest.mark.parametrize("method", [None, "LSODA"], ids=["default", "lsoda"])
+def test_fast_and_event_paths_agree(method):
     m = UnipennateWW.table1()
-    fast = simulate(m)
+    fast = simulate(m, method=method)
     slow = simulate(m, f_ext_n=lambda t: 10.0)  # a callable load takes solve_ivp with the event
     np.testing.assert_allclose(fast.x_m, slow.x_m, rtol=2e-6, atol=1e-9)
 

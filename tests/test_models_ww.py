@@ -131,14 +131,18 @@ def test_problem3_then_problem2_returns_fext(model):
     np.testing.assert_allclose(back.f_ext_n, fwd.f_ext_n, atol=0.01)
 
 
+@pytest.mark.parametrize("method", [None, "LSODA"], ids=["default", "lsoda"])
 @pytest.mark.parametrize("model", [UnipennateWW.table1(), BipennateWW.table1(alpha_p02_deg=20.0),
                                    FusiformWW.table1()], ids=["uni", "bi-15/20", "fusiform"])
-def test_default_tolerances_hold_the_documented_accuracy(model):
+def test_default_tolerances_hold_the_documented_accuracy(model, method):
     # simulate's docstring: at the defaults Table 2's WW cases are within 1e-9 of an rtol = 1e-12
     # run at 1 s and within 1e-7 of x's largest value and 3e-7 deg in pennation over the run
-    # (measured up to 9e-10, 7.7e-8 and 2.6e-7 deg); held within twice that. rtol = 1e-6 would
-    # fail (x 3.3e-7 to 6.7e-7, pennation 6.7e-7 to 2.3e-6 deg; docs/models.md, "Speed").
-    run, ref = simulate(model), simulate(model, rtol=1e-12, atol=1e-15)
+    # (measured up to 9e-10, 7.7e-8 and 2.6e-7 deg through LSODA; the one-part models' compiled
+    # path, the default with numba, 4.5e-11, 1.4e-8 and 4.5e-8 deg); held within twice that.
+    # rtol = 1e-6 would fail (x 3.3e-7 to 6.7e-7, pennation 6.7e-7 to 2.3e-6 deg through LSODA;
+    # docs/models.md, "Speed"). Both references through LSODA: the two paths agree to 2e-12.
+    run = simulate(model, method=method)
+    ref = simulate(model, rtol=1e-12, atol=1e-15, method="LSODA")
     assert run.status == ref.status == "ok" and np.array_equal(run.t_s, ref.t_s)
     assert np.abs(run.x_m - ref.x_m).max() <= 2e-7 * np.abs(ref.x_m).max()
     assert np.degrees(np.abs(run.alpha_rad - ref.alpha_rad)).max() <= 6e-7
@@ -169,9 +173,10 @@ def test_state_names_and_rhs_shape():
     assert len(BipennateWW.table1().state_names) == 10
 
 
-def test_lsoda_and_bdf_agree():
+@pytest.mark.parametrize("method", [None, "LSODA"], ids=["default", "lsoda"])
+def test_lsoda_and_bdf_agree(method):
     m = UnipennateWW.table1()
-    a, b = simulate(m).final, simulate(m, method="BDF").final
+    a, b = simulate(m, method=method).final, simulate(m, method="BDF").final
     assert a["x_m"] == pytest.approx(b["x_m"], rel=1e-6)
 
 

@@ -8,13 +8,14 @@ without it :data:`AVAILABLE` is False and the models use ``odeint`` as before.
 
 The integrator is Rodas4 (Hairer & Wanner 1996, *Solving Ordinary Differential Equations II*,
 sec. IV.7): six stages, order 4 with an embedded order-3 estimate, L-stable and stiffly accurate,
-so the 42 us insertion mode of Table 1's muscle is damped as it is in the real system, not
-resolved. The coefficients are RODAS's, in the form of Sandu et al. (1997, *Atmos. Environ.* 31,
-3459-3472): with ``G = I / (h gamma) - J``, stage ``i`` solves
+so the 42 us insertion mode of Table 1's muscle is damped at any step size and the steps follow
+the accuracy asked for, not the stiffness. The coefficients are RODAS's, in the form of Sandu et
+al. (1997, *Atmos. Environ.* 31, 3459-3472): with ``G = I / (h gamma) - J``, stage ``i`` solves
 ``G k_i = f(y + sum_j a_ij k_j) + sum_j c_ij k_j / h``, and the step is ``y + sum_j m_j k_j``,
-whose last stage ``k_6`` is the error estimate. The steps land on the output times (no
-interpolation), and the error is measured as ``solve_ivp`` measures it: the root mean square of
-``k_6 / (atol + rtol max(|y_n|, |y_n+1|))``.
+whose last stage ``k_6`` is the error estimate, measured as ``solve_ivp`` measures it: the root
+mean square of ``k_6 / (atol + rtol max(|y_n|, |y_n+1|))``. The output times between steps
+are filled by RODAS's continuous extension (order 3), so the cost does not grow with the
+number of output times.
 
 Examples
 --------
@@ -34,7 +35,7 @@ import math
 
 import numpy as np
 
-from pennaview.errors import IntegratorError
+from pennaview.errors import IntegratorError, ModelParameterError
 
 try:  # optional: the models fall back to odeint without it
     from numba import njit
@@ -83,16 +84,22 @@ _C = np.array([
     7.496443313967647, -10.24680431464352, -33.99990352819905, 11.70890893206160,
     8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136,
     -6.058818238834054])
+#: Rodas4's continuous extension (RODAS's ``D2j``, ``D3j``): between ``y_n`` and ``y_n+1`` at
+#: ``s = (t - t_n) / h``, ``y = (1 - s) y_n + s (y_n+1 + (1 - s) (d2 + s d3))`` with
+#: ``d2 = sum_j D[0, j] k_j`` and ``d3 = sum_j D[1, j] k_j`` over the first five stages.
+_D = np.array([
+    [10.12623508344586, -7.487995877610167, -34.80091861555747, -7.992771707568823, 1.025137723295662],
+    [-0.6762803392801253, 6.087714651680015, 16.43084320892478, 24.76722511418386, -6.594389125716872]])
 _STAGES = 6
 # step-size control as in Hairer & Wanner's codes: a safety factor on the optimal step, within
-# a fifth to six times the last one (none larger right after a rejection)
-_SAFETY, _FAC_MIN, _FAC_MAX = 0.9, 0.2, 6.0
+# a fifth to six times the last one (none larger right after a rejection); the error estimate
+# is of order 3, so the optimal step goes as err ** (-1/4)
+_SAFETY, _FAC_MIN, _FAC_MAX, _ORDER_EST = 0.9, 0.2, 6.0, 3
 _MAX_STEPS = 500_000
 
 _FAILURES = {
-    1: "more than 500,000 steps",
-    2: "the step size fell below the time's resolution",
-    3: "a singular iteration matrix",
+    1: f"more than {_MAX_STEPS:,} step attempts",
+    2: "the step size fell below the time's resolution, or stopped being finite",
 }
 
 
@@ -170,7 +177,7 @@ def _factor(Ja, g, S, piv):
 
     With positions ``q`` and velocities ``v`` (``q' = v``), ``G = I g - J`` is
     ``[[g I, -I], [-Jq, g I - Jv]]``: eliminating ``k_q = (b_q + k_v) / g`` leaves a system of
-    half the size in ``k_v`` (:func:`_stage_solve`).
+    half the size in ``k_v`` (:func:`_stage_solve`). False where it is singular.
     """
     nq = S.shape[0]
     for i in range(nq):
@@ -244,7 +251,7 @@ def _rms_scaled(v, y, y1, rtol, atol):
 
 @_inlined
 def _first_step(y, f, p, rtol, atol, span):
-    # Hairer, Norsett & Wanner (1993), sec. II.4, as solve_ivp chooses it, for order 4
+    # Hairer, Norsett & Wanner (1993), sec. II.4, as solve_ivp chooses it
     n = y.size
     y1, f1 = np.empty(n), np.empty(n)
     d0 = _rms_scaled(y, y, y, rtol, atol)
@@ -258,74 +265,95 @@ def _first_step(y, f, p, rtol, atol, span):
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
-        h1 = (0.01 / max(d1, d2)) ** 0.2
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / (_ORDER_EST + 1))
     return min(100.0 * h0, h1, span)
 
 
+@_inlined
+def _attempt(y, f0, p, Ja, hs, rtol, atol, A, C, K, ys, f, y1, S, piv, w):
+    """One Rodas4 step of ``hs`` from ``y`` (``f0 = f(y)``): the stages into ``K``, the step's
+    end into ``y1``; returns the error norm (inf where the iteration matrix is singular)."""
+    n = y.size
+    g = 1.0 / (hs * _GAMMA)
+    if not _factor(Ja, g, S, piv):
+        return np.inf
+    row = 0
+    for s in range(_STAGES):
+        for i in range(n):
+            acc = y[i]
+            for j in range(s):
+                acc += A[row + j] * K[j, i]
+            ys[i] = acc
+        if s == 0:
+            f[:] = f0
+        else:
+            _rhs(ys, p, f)
+        for i in range(n):
+            acc = f[i]
+            for j in range(s):
+                acc += C[row + j] / hs * K[j, i]
+            K[s, i] = acc
+        _stage_solve(Ja, g, S, piv, K[s], w)
+        row += s
+    for i in range(n):  # stiffly accurate: the step is the last stage's point plus k_6
+        y1[i] = ys[i] + K[_STAGES - 1, i]
+    return _rms_scaled(K[_STAGES - 1], y, y1, rtol, atol)
+
+
+@_inlined
+def _dense(y, y1, K, D, s, out, k):
+    # the continuous extension at s in [0, 1] into column k of out
+    for i in range(y.size):
+        d2 = d3 = 0.0
+        for j in range(_STAGES - 1):
+            d2 += D[0, j] * K[j, i]
+            d3 += D[1, j] * K[j, i]
+        out[i, k] = (1.0 - s) * y[i] + s * (y1[i] + (1.0 - s) * (d2 + s * d3))
+
+
 @_compiled
-def _rodas4(y0, t_eval, p, rtol, atol, A, C):
+def _rodas4(y0, t_eval, p, rtol, atol, A, C, D):
     n, m = y0.size, t_eval.size
     out = np.empty((n, m))
+    out[:, 0] = y0
     y = y0.copy()
-    out[:, 0] = y
     K = np.empty((_STAGES, n))
-    ys, f, y1 = np.empty(n), np.empty(n), np.empty(n)
+    f0, ys, f, y1 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     nq = n // 2
     Ja, S = np.empty((nq, n)), np.empty((nq, nq))
     piv, w = np.empty(nq, np.int64), np.empty(nq)
-    t = t_eval[0]
-    _rhs(y, p, f)
-    h = _first_step(y, f, p, rtol, atol, t_eval[-1] - t)
-    nfev, steps, k = 2, 0, 1
-    rejected = False
+    t, t_end = t_eval[0], t_eval[-1]
+    _rhs(y, p, f0)
+    h = _first_step(y, f0, p, rtol, atol, t_end - t)
+    nfev, attempts, k = 2, 0, 1
     while k < m:
-        tout = t_eval[k]
-        hs = tout - t if t + 1.0001 * h >= tout else h  # land on the output time
+        last = t + 1.0001 * h >= t_end  # the last step ends on the last output time
+        hs = t_end - t if last else h
         _accel_jac(y, p, Ja)
+        rejected = False
         while True:
-            steps += 1
-            if steps > _MAX_STEPS:
+            attempts += 1
+            if attempts > _MAX_STEPS:
                 return out, nfev, 1
-            if hs <= 1e-15 * max(abs(t), abs(tout)):
+            if not hs > 1e-15 * max(abs(t), abs(t_end)):  # a nan step fails here too
                 return out, nfev, 2
-            ih = 1.0 / hs
-            g = ih / _GAMMA
-            if not _factor(Ja, g, S, piv):
-                return out, nfev, 3
-            row = 0
-            for s in range(_STAGES):
-                for i in range(n):
-                    acc = y[i]
-                    for j in range(s):
-                        acc += A[row + j] * K[j, i]
-                    ys[i] = acc
-                _rhs(ys, p, f)
-                nfev += 1
-                for i in range(n):
-                    acc = f[i]
-                    for j in range(s):
-                        acc += C[row + j] * ih * K[j, i]
-                    K[s, i] = acc
-                _stage_solve(Ja, g, S, piv, K[s], w)
-                row += s
-            for i in range(n):  # stiffly accurate: the step is the last stage plus k_6
-                y1[i] = ys[i] + K[_STAGES - 1, i]
-            err = _rms_scaled(K[_STAGES - 1], y, y1, rtol, atol)
+            err = _attempt(y, f0, p, Ja, hs, rtol, atol, A, C, K, ys, f, y1, S, piv, w)
+            nfev += _STAGES - 1
             if err <= 1.0:
                 break
-            rejected = True
+            rejected, last = True, False
             # a non-finite error (a trial state past the equations' range) shrinks the most
-            hs *= max(_FAC_MIN, _SAFETY * err ** -0.25) if err == err else _FAC_MIN
-        fac = min(1.0 if rejected else _FAC_MAX, max(_FAC_MIN, _SAFETY * err ** -0.25) if err > 0 else _FAC_MAX)
-        rejected = False
-        landed = hs == tout - t
-        t = tout if landed else t + hs
-        y[:] = y1
-        # a step cut short to land on an output time does not shrink the next one
-        h = max(h, hs * fac) if landed else hs * fac
-        if landed:
-            out[:, k] = y
+            hs *= max(_FAC_MIN, _SAFETY * err ** (-1.0 / (_ORDER_EST + 1))) if err < np.inf else _FAC_MIN
+        t1 = t_end if last else t + hs
+        while k < m and t_eval[k] <= t1:  # the output times this step passed
+            _dense(y, y1, K, D, (t_eval[k] - t) / hs, out, k)
             k += 1
+        t = t1
+        y[:] = y1
+        _rhs(y, p, f0)
+        nfev += 1
+        fac = _FAC_MAX if err == 0.0 else max(_FAC_MIN, _SAFETY * err ** (-1.0 / (_ORDER_EST + 1)))
+        h = hs * min(fac, 1.0 if rejected else _FAC_MAX)
     return out, nfev, 0
 
 
@@ -353,13 +381,23 @@ def rodas4_unipennate(params: np.ndarray, y0: np.ndarray, t_eval: np.ndarray, rt
 
     Raises
     ------
+    ModelParameterError
+        ``params``, ``y0`` or ``t_eval`` of the wrong shape, not finite, or ``t_eval`` not
+        increasing (the compiled code checks no bounds).
     IntegratorError
-        Too many steps, a step size underflow or a singular iteration matrix.
+        Too many step attempts, or a step size that underflows or stops being finite.
     """
-    y, nfev, code = _rodas4(np.ascontiguousarray(y0, dtype=float),
-                            np.ascontiguousarray(t_eval, dtype=float), params, float(rtol),
-                            float(atol), _A, _C)
+    params, y0, t_eval = (np.ascontiguousarray(a, dtype=float) for a in (params, y0, t_eval))
+    if params.shape != (14,) or y0.shape != (6,) or t_eval.ndim != 1 or t_eval.size < 2:
+        raise ModelParameterError("rodas4_unipennate needs params of shape (14,), y0 of shape (6,) "
+                                  f"and at least 2 output times, got {params.shape}, {y0.shape}, "
+                                  f"{t_eval.shape}")
+    if not (np.isfinite(params).all() and np.isfinite(y0).all() and np.isfinite(t_eval).all()
+            and (np.diff(t_eval) > 0).all()):
+        raise ModelParameterError("rodas4_unipennate needs finite params and y0 and finite, "
+                                  "increasing output times")
+    y, nfev, code = _rodas4(y0, t_eval, params, float(rtol), float(atol), _A, _C, _D)
     if code:
-        raise IntegratorError(f"Rodas4 stopped: {_FAILURES[code]}; tighten the tolerances, "
+        raise IntegratorError(f"Rodas4 stopped: {_FAILURES[code]}; loosen the tolerances, "
                               "shorten the run or lower the loads")
     return y, int(nfev)

@@ -107,7 +107,8 @@ class FastPath:
         ``compiled(y0, t_eval, rtol, atol) -> (y, nfev)``: the same problem integrated by
         compiled code (:mod:`~pennaview.models.compiled`, when numba is installed), ``y`` of
         shape ``(n_state, n_t)``; it raises :class:`~pennaview.errors.IntegratorError` when
-        it fails. The default method uses it in place of ``odeint``. None: none given.
+        it fails (``odeint`` then runs instead). The default method uses it in place of
+        ``odeint``. None: none given.
     """
 
     rhs: Callable
@@ -298,24 +299,28 @@ def _guarded(rhs, max_calls: int = 200_000):
 
 
 def _on_grid(fast: FastPath, y0, t_eval, rtol, atol, *, compiled: bool):
-    # the whole run on the output grid, compiled or through odeint; None where it fails or
-    # meets an event, and the caller redoes it with solve_ivp and the events
+    # the whole run on the output grid: compiled if asked and offered, else (or where that
+    # fails) through odeint; None where both fail or the run meets an event, and the caller
+    # redoes it with solve_ivp and the events
+    t_eval = np.asarray(t_eval, dtype=float)
     if compiled and fast.compiled is not None:
         try:
             y, nfev = fast.compiled(y0, t_eval, rtol, atol)
         except IntegratorError:
-            return None
-    else:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            y, info = odeint(fast.rhs, y0, t_eval, Dfun=fast.jac, tfirst=True, rtol=rtol,
-                             atol=atol, full_output=True, mxstep=50000)
-        if info["message"] != "Integration successful.":
-            return None
-        y, nfev = np.ascontiguousarray(y.T), int(info["nfe"][-1])
+            pass
+        else:
+            if np.isfinite(y).all():
+                return Integration(t_eval, y, RunStatus.OK, "", nfev) if fast.inside(y) else None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        y, info = odeint(fast.rhs, y0, t_eval, Dfun=fast.jac, tfirst=True, rtol=rtol, atol=atol,
+                         full_output=True, mxstep=50000)
+    if info["message"] != "Integration successful.":
+        return None
+    y = np.ascontiguousarray(y.T)
     if not (np.isfinite(y).all() and fast.inside(y)):
         return None
-    return Integration(np.asarray(t_eval, dtype=float), y, RunStatus.OK, "", nfev)
+    return Integration(t_eval, y, RunStatus.OK, "", int(info["nfe"][-1]))
 
 
 def integrate(setup: Setup, t_eval: np.ndarray, *, rtol: float = 1e-7, atol: float = 1e-10,
@@ -331,8 +336,8 @@ def integrate(setup: Setup, t_eval: np.ndarray, *, rtol: float = 1e-7, atol: flo
         Relative and absolute tolerances of the integrator.
     method : str or None
         A :func:`scipy.integrate.solve_ivp` method; with ``"LSODA"`` a :class:`FastPath` is
-        tried first (``odeint``). None (the default): the fastest the setup offers, its
-        :class:`FastPath`'s compiled integration if it has one, else as ``"LSODA"``.
+        tried first (``odeint``). None (the default): the :class:`FastPath`'s compiled
+        integration if it has one (``odeint`` where it fails), else as ``"LSODA"``.
 
     Returns
     -------

@@ -12,6 +12,7 @@ Examples
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
@@ -31,6 +32,10 @@ FIBRE_RANGE = (0.5, 1.6)
 #: Fibre shortenings ``|x0|`` up to this (m) are the rounding of a muscle at rest, where the
 #: stiffness ``F_ext / (x0 cos(alpha_p))`` has no sign to judge.
 REST_X0_M = 1e-12
+
+
+def _real(v) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, bool)
 
 
 def simulate(
@@ -65,7 +70,8 @@ def simulate(
     excitation : the ``thelen`` model's neural excitation in [0, 1] (problems 2 and 3; it
         takes the place of ``p_n``), same forms; default a step to 0.05.
     n_samples : number of equally spaced output times (ignored with ``t_eval_s``).
-    t_eval_s : explicit output times, increasing, starting at 0.
+    t_eval_s : explicit output times, increasing, from 0 or later (the run starts from rest at
+        the first).
     rtol, atol : integrator tolerances (relative; absolute in m and m/s). With the defaults the
         1 s state of Table 2's WW cases is within 1e-9 (relative) of an ``rtol = 1e-12`` run,
         and their whole run within 1e-7 of ``x``'s largest value and 3e-7 deg in pennation
@@ -76,7 +82,7 @@ def simulate(
         round trips through
         problems 1 and 2 need the defaults' accuracy of the forward run (docs/models.md,
         "Speed").
-    method : None (the default) for the fastest integrator the run allows: compiled Rodas4
+    method : None (the default): compiled Rodas4, two to three times faster than LSODA,
         for a one-part WW model (``ww-uni``, ``fusiform``, and the WW run inside
         ``hill-zajac``) under step loads when numba is installed (``pennaview[fast]``), else
         LSODA; or a ``solve_ivp`` method (``"LSODA"`` itself, through ``odeint`` where the
@@ -93,7 +99,7 @@ def simulate(
     ------
     ModelParameterError
         Bad options or inputs (tolerances among them: ``rtol`` from 1e-13 to below 1, ``atol``
-        finite and not negative), or a problem the model does not have.
+        positive and finite), or a problem the model does not have.
     IntegratorError
         The integrator failed (distinct from reaching a geometric limit, which is a result).
 
@@ -111,11 +117,12 @@ def simulate(
         raise ModelParameterError(f"`problem` must be 1, 2 or 3, got {problem!r}") from None
     if not (isinstance(t_end_s, (int, float)) and math.isfinite(t_end_s) and t_end_s > 0):
         raise ModelParameterError(f"`t_end_s` must be a positive number of seconds, got {t_end_s!r}")
-    if not (isinstance(rtol, (int, float)) and 1e-13 <= rtol < 1):
+    if not (_real(rtol) and 1e-13 <= rtol < 1):
         raise ModelParameterError(f"`rtol` must be a relative tolerance from 1e-13 to below 1 (below "
                                   f"1e-13 rounding decides, not the integrator), got {rtol!r}")
-    if not (isinstance(atol, (int, float)) and 0 <= atol < math.inf):
-        raise ModelParameterError(f"`atol` must be a finite absolute tolerance of 0 or more, got {atol!r}")
+    if not (_real(atol) and 0 < atol < math.inf):
+        raise ModelParameterError(f"`atol` must be a positive, finite absolute tolerance (the models "
+                                  f"start at rest, where no relative tolerance can be met), got {atol!r}")
     if t_eval_s is None:
         if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 2:
             raise ModelParameterError(f"`n_samples` must be a whole number of at least 2, got {n_samples!r}")
@@ -124,6 +131,9 @@ def simulate(
         t_eval = np.asarray(t_eval_s, dtype=float).ravel()
         if t_eval.size < 2 or np.any(np.diff(t_eval) <= 0) or not np.all(np.isfinite(t_eval)):
             raise ModelParameterError("`t_eval_s` must be at least 2 finite, increasing times")
+        if t_eval[0] < 0:
+            raise ModelParameterError(f"`t_eval_s` must start at 0 or later (the run starts from rest "
+                                      f"at its first time, and step loads at 0), got {t_eval[0]!r}")
     # the protocol's two members, checked directly (isinstance on a Protocol costs more than
     # the 1 s run of the paper's case is allowed to)
     if not (hasattr(model, "setup") and hasattr(model, "kind")):

@@ -20,13 +20,15 @@ Examples
 
 from __future__ import annotations
 
+import functools
+import importlib.util
 import math
 import struct
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from pennaview.errors import GeometricLimitError, ModelParameterError
+from pennaview.errors import GeometricLimitError, IntegratorError, ModelParameterError
 from pennaview.models import geometry
 from pennaview.models.base import DEG, ModelKind, Problem, check_pennation, check_positive, stiffness
 from pennaview.models.driver import Event, FastPath, Loads, RunStatus, Setup
@@ -651,17 +653,28 @@ def fragment_forces(part: WWPart, x0, x0d, x1, x2, x1d, x2d):
     return s0, s1, s2
 
 
-def _compiled_uni_steps(model, P, F):
-    """The compiled Rodas4 run of a one-part model under step loads, or None without numba
-    (imported here, on the first such run: numba costs a quarter of a second to import)."""
-    from pennaview.models import compiled
+@functools.cache
+def _numba_installed() -> bool:
+    # asked once, without importing numba (a quarter of a second), which only the compiled
+    # run itself needs: method="LSODA" never imports it
+    try:
+        return importlib.util.find_spec("numba") is not None
+    except (ImportError, ValueError):  # hidden (sys.modules["numba"] = None) or broken
+        return False
 
-    if not compiled.AVAILABLE:
+
+def _compiled_uni_steps(model, P, F):
+    """The compiled Rodas4 run of a one-part model under step loads, or None without numba."""
+    if not _numba_installed():
         return None
-    params = compiled.unipennate_params(model, P, F)
 
     def run(y0, t_eval, rtol, atol):
-        return compiled.rodas4_unipennate(params, y0, t_eval, rtol, atol)
+        from pennaview.models import compiled
+
+        if not compiled.AVAILABLE:  # installed, yet it does not import
+            raise IntegratorError("numba does not import: Rodas4 is not compiled")
+        return compiled.rodas4_unipennate(compiled.unipennate_params(model, P, F), y0, t_eval,
+                                          rtol, atol)
 
     return run
 
