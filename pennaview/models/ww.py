@@ -20,12 +20,11 @@ Examples
 
 from __future__ import annotations
 
-import functools
 import importlib.util
 import math
 import struct
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache, cached_property
 
 import numpy as np
 from pennaview.errors import GeometricLimitError, IntegratorError, ModelParameterError
@@ -487,8 +486,9 @@ class _WWBase:
         xlim = self.limit_x_m()
         fast = None
         if n == 1 and _is_step0(ps[0]) and _is_step0(fe):
-            # odeint on the output grid, no Python per step besides rhs and jac; a run whose
-            # output crosses the geometric limit is redone with the terminal event
+            # compiled Rodas4 (numba) or odeint on the output grid, no Python per step besides
+            # odeint's rhs and jac; a run whose output crosses the geometric limit is redone
+            # with the terminal event
             P, F = ps[0].amplitude, fe.amplitude
             f_rhs, f_jac = self._fast_uni_steps(P, F)
             fast = FastPath(f_rhs, f_jac, lambda y: bool(y[0].max() < xlim),
@@ -653,7 +653,7 @@ def fragment_forces(part: WWPart, x0, x0d, x1, x2, x1d, x2d):
     return s0, s1, s2
 
 
-@functools.cache
+@cache
 def _numba_installed() -> bool:
     # asked once, without importing numba (a quarter of a second), which only the compiled
     # run itself needs: method="LSODA" never imports it
