@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
-	# compile the models' numba integrator once, here, rather than in the first run
+# compile the models' numba integrator once, here, rather than in the first run
 	$(BIN)/python -c "from pennaview.models import UnipennateWW, simulate; simulate(UnipennateWW.table1())"
 	touch $(STAMP)
 
