@@ -16,7 +16,8 @@ from scipy.integrate import odeint
 from pennaview.errors import IntegratorError, ModelParameterError
 from pennaview.models import FusiformWW, HillZajac, UnipennateWW, compiled, simulate
 
-pytest.importorskip("numba")  # the test extra installs it; without it the models use odeint
+# the test extra installs numba; without it the models use odeint, which the other tests check
+needs_numba = pytest.mark.skipif(not compiled.AVAILABLE, reason="numba is not installed")
 
 T = np.linspace(0.0, 1.0, 201)
 
@@ -47,6 +48,7 @@ CASES = [(UnipennateWW.table1(), 50.0, 10.0), (UnipennateWW.table1(alpha_p0_deg=
          (FusiformWW.table1(), 50.0, 10.0), *_models(8, seed=1)]
 
 
+@needs_numba
 @pytest.mark.parametrize("case", CASES, ids=lambda c: f"{math.degrees(c[0].alpha_p0_rad):.1f}deg")
 def test_rodas4_follows_a_tight_lsoda_run(case):
     # every state within 2e-7 of its largest value, x within 5e-8 (measured up to 8.6e-8 and
@@ -60,6 +62,7 @@ def test_rodas4_follows_a_tight_lsoda_run(case):
     assert y.shape == (6, T.size) and nfev > 100
 
 
+@needs_numba
 def test_output_times_are_filled_in_not_stepped_to():
     # the continuous extension fills the output times between steps: a grid 100 times finer
     # takes the same steps (the same evaluations) and gives the same values where they meet
@@ -72,6 +75,7 @@ def test_output_times_are_filled_in_not_stepped_to():
     assert np.abs(fine.x_m - ref.x_m).max() <= 5e-8 * np.abs(ref.x_m).max()
 
 
+@needs_numba
 def test_rodas4_error_falls_with_the_tolerance():
     # an order-4 method with its error controlled: 100 times the tolerance, roughly 100 times
     # the error (a wrong coefficient leaves an error that stops falling, or never converges)
@@ -94,6 +98,7 @@ def test_method_lsoda_does_not_import_numba():
     assert out == ["False"]
 
 
+@needs_numba
 def test_the_default_method_is_the_compiled_one_and_agrees_with_lsoda():
     m = UnipennateWW.table1()
     run, lsoda = simulate(m), simulate(m, method="LSODA")
@@ -125,6 +130,7 @@ def test_a_failing_compiled_run_falls_back_to_odeint(monkeypatch):
     np.testing.assert_array_equal(r.x_m, lsoda.x_m)
 
 
+@needs_numba
 def test_tolerances_it_cannot_meet_are_an_integrator_error():
     with pytest.raises(IntegratorError, match="Rodas4 stopped: more than 500,000 step attempts"):
         _rodas(UnipennateWW.table1(), 50.0, 10.0, rtol=1e-16, atol=1e-30)
