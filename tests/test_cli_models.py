@@ -142,6 +142,26 @@ def test_simulate_geometric_limit_warns():
     assert res.stderr.startswith("warning: ")
 
 
+def test_a_fusiform_fibre_shortened_to_nothing_stops_at_the_limit():
+    # the fibre's length reaches 0 at x = l0, where the fast path's cos(alpha) divided by zero
+    # (a ZeroDivisionError traceback): now the run stops there with the fusiform model's reason
+    res = runner.invoke(app, ["simulate", "fusiform", "--p", "400", "--fext", "0", "--json"])
+    assert res.exit_code == 0, res.stderr
+    obj = json.loads(res.stdout)
+    assert obj["status"] == "geometric_limit" and "fibre has shortened to no length" in obj["message"]
+    assert "Traceback" not in res.stderr and "RuntimeWarning" not in res.stderr
+
+
+@pytest.mark.parametrize("fext", ["1e200", "1e308"])
+def test_loads_far_beyond_any_muscle_end_in_one_error_line(fext):
+    # 1e200 N made solve_ivp's LSODA step on without end (finite states, ever smaller steps);
+    # 1e308 N overflows the state at once
+    res = runner.invoke(app, ["simulate", "ww-uni", "--fext", fext])
+    assert res.exit_code == 2
+    line = error_line(res)
+    assert line.startswith("error: the integrat") and ("200,000 evaluations" in line or "non-finite" in line)
+
+
 @pytest.mark.parametrize("args,needle", [
     (["simulate", "tripennate"], "MODEL"),
     (["simulate", "ww-uni", "--alpha0", "95"], "alpha0"),
@@ -304,3 +324,22 @@ def test_compare_refuses_p_for_thelen(tmp_path):
                               "--out", str(tmp_path / "c.csv")])
     assert res.exit_code == 2
     assert "--p" in error_line(res) and "thelen is driven by --excitation" in error_line(res)
+
+
+def test_a_trajectory_file_keeps_the_runs_warnings(tmp_path):
+    # --out's summary held status, message and final, but not the warnings --json prints
+    out = tmp_path / "hz.json"
+    res = runner.invoke(app, ["simulate", "hill-zajac", "--out", str(out)])
+    assert res.exit_code == 0, res.stderr
+    summary = json.loads(out.read_text())["summary"]
+    assert any(w.startswith("eq. (8)") for w in summary["warnings"])
+    assert len(summary["warnings"]) == res.stderr.count("warning: ")
+
+
+def test_a_bz_start_beyond_where_its_run_stops_is_refused():
+    # --alpha0 89.5 stopped at once, "reached 89.4 deg", while the pennation fell away from it
+    res = runner.invoke(app, ["simulate", "bz-uni", "--alpha0", "89.5"])
+    assert res.exit_code == 2
+    assert error_line(res).startswith("error: `--alpha0` must be below 89.43 deg")
+    ok = runner.invoke(app, ["simulate", "bz-uni", "--alpha0", "89.3", "--json"])
+    assert ok.exit_code == 0 and json.loads(ok.stdout)["status"] == "ok"

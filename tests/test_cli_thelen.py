@@ -86,3 +86,11 @@ def test_a_thelen_muscle_with_no_load_to_hold_it_is_one_error_line(fext):
     assert res.exit_code == 2
     line = error_line(res)
     assert line.startswith("error: the integration produced non-finite values") and "thelen" in line
+
+
+def test_a_pennation_beyond_thelens_maximum_is_named_as_the_option():
+    # it named the library's fields (`max_pennation_rad` must exceed `alpha_opt_rad`)
+    res = runner.invoke(app, ["simulate", "thelen", "--alpha0", "84.5"])
+    assert res.exit_code == 2
+    line = error_line(res)
+    assert line.startswith("error: `--alpha0` must be below") and "84.26 deg" in line and "84.50 deg" in line

@@ -160,8 +160,9 @@ def test_simulate_refuses_tolerances_no_integrator_can_meet(rtol, atol):
 
 
 def test_simulate_takes_numpy_tolerances_and_refuses_times_before_the_start():
-    r = simulate(UnipennateWW.table1(), rtol=np.float32(1e-7), atol=np.float64(1e-10))
-    assert r.status == "ok"
+    r = simulate(UnipennateWW.table1(), rtol=np.float32(1e-7), atol=np.float64(1e-10),
+                 t_end_s=np.float32(0.5))
+    assert r.status == "ok" and r.t_s[-1] == 0.5
     # step loads begin at 0: a run from -0.5 s would apply them from its own start
     with pytest.raises(ModelParameterError, match="t_eval_s` must start at 0 or later"):
         simulate(UnipennateWW.table1(), t_eval_s=np.linspace(-0.5, 1.0, 31))

@@ -55,6 +55,7 @@ OPTION_WORDS = {
     "workers": "--workers", "bz_law": "--bz-law", "regions": "--regions",
     "alpha0": "--alpha0", "model": "--model", "plot": "--plot", "out": "--out",
     "parallel": "--parallel", "frame_folders": "--frame-folders", "scheduler": "--scheduler",
+    "alpha_opt_rad": "--alpha0", "alpha_p0_rad": "--alpha0",
 }
 
 

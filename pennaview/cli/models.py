@@ -322,7 +322,8 @@ def simulate(
     if out is not None:
         header, data = result_rows(res)
         write_table(out, header, ([float(f"{v:.10g}") if math.isfinite(v) else None for v in row] for row in data),
-                    params=params, summary={"status": res.status.value, "message": message, "final": final})
+                    params=params, summary={"status": res.status.value, "message": message,
+                                            "warnings": warnings, "final": final})
     if json_out:
         typer.echo(json.dumps({"params": params, "final": final, "status": res.status.value,
                                "message": message, "warnings": warnings,

@@ -185,6 +185,11 @@ class UnipennateBZ:
 
     def __post_init__(self):
         check_pennation("alpha_p0", self.alpha_p0_rad)
+        if not math.cos(self.alpha_p0_rad) > _COS_STOP:  # the run would stop where it starts
+            raise ModelParameterError(
+                f"`alpha_p0_rad` must be below {math.degrees(math.acos(_COS_STOP)):.2f} deg for the "
+                f"unipennate BZ model, where its run stops (cos(alpha) = {_COS_STOP}), got "
+                f"{math.degrees(self.alpha_p0_rad):.2f} deg")
         for n in ("l0_m", "m_z_kg", "m_w_kg"):
             check_positive(n, getattr(self, n))
         _check_element("K_z_n_per_m", self.K_z_n_per_m, self.k_z_n_per_m3)
@@ -353,7 +358,7 @@ class UnipennateBZ:
             outputs=outputs,
             events=(Event(limit, RunStatus.GEOMETRIC_LIMIT,
                           "the pennation reached 89.4 deg (cos(alpha) = 0.01; the fibre shortening "
-                          "x_w approaches l0 - tt, the 90 deg limit)"),
+                          "x_w approaches l0 - tt, the 90 deg limit)", -1.0),
                     Event(runaway, RunStatus.DIVERGED,
                           "a displacement exceeded l0: the solution diverges"
                           + (" (eq. 5's printed tendon sign makes the rest state a saddle)"

@@ -279,19 +279,27 @@ class MuscleModel(Protocol):
 
 
 class _Runaway(Exception):
-    """Raised inside a guarded right-hand side when the state stops being finite."""
+    """Raised inside a guarded right-hand side when the state stops being finite (or the calls
+    run past their budget): the last finite ``(t, y)`` and whether the state was finite."""
 
 
-def _guarded(rhs, max_calls: int = 200_000):
-    # A failing implicit step can drive a trial state to inf and LSODA then retries forever:
-    # a non-finite state or too many calls end the run instead.
+_MAX_CALLS = 200_000
+_NON_FINITE = ("the integration produced non-finite values (the model left the range its equations "
+               "hold in: a load too large, or for thelen too small to keep the tendon taut); change "
+               "the loads, shorten the run or tighten the tolerances")
+
+
+def _guarded(rhs, max_calls: int = _MAX_CALLS):
+    # A failing implicit step can drive a trial state to inf and LSODA then retries forever
+    # (seen with loads of 1e200 N): a non-finite state or too many calls end the run instead.
     calls = [0]
     last = [0.0, None]
 
     def f(t, y):
         calls[0] += 1
-        if not (np.all(np.isfinite(y)) and calls[0] < max_calls):
-            raise _Runaway(*last)
+        finite = bool(np.all(np.isfinite(y)))
+        if not (finite and calls[0] < max_calls):
+            raise _Runaway(*last, finite)
         last[0], last[1] = t, np.array(y)
         return rhs(t, y)
 
@@ -311,10 +319,13 @@ def _on_grid(fast: FastPath, y0, t_eval, rtol, atol, *, compiled: bool):
         else:
             if np.isfinite(y).all():
                 return Integration(t_eval, y, RunStatus.OK, "", nfev) if fast.inside(y) else None
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        y, info = odeint(fast.rhs, y0, t_eval, Dfun=fast.jac, tfirst=True, rtol=rtol, atol=atol,
-                         full_output=True, mxstep=50000)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            y, info = odeint(fast.rhs, y0, t_eval, Dfun=fast.jac, tfirst=True, rtol=rtol,
+                             atol=atol, full_output=True, mxstep=50000)
+    except ArithmeticError:  # a trial state where the Python floats divide by zero or overflow
+        return None
     if info["message"] != "Integration successful.":
         return None
     y = np.ascontiguousarray(y.T)
@@ -376,14 +387,18 @@ def integrate(setup: Setup, t_eval: np.ndarray, *, rtol: float = 1e-7, atol: flo
         fn.terminal = True
         fn.direction = ev.direction
         evs.append(fn)
-    rhs = _guarded(setup.rhs) if setup.runaway else setup.rhs
+    rhs = _guarded(setup.rhs)
     kw = {"jac": setup.jac} if setup.jac is not None and method in ("LSODA", "BDF", "Radau") else {}
     try:
         with np.errstate(all="ignore"):
             sol = solve_ivp(rhs, (t_eval[0], t_eval[-1]), y0, method=method, t_eval=t_eval,
                             events=evs or None, rtol=rtol, atol=atol, **kw)
     except _Runaway as exc:
-        t, y = exc.args
+        t, y, finite = exc.args
+        if not setup.runaway:  # no physical blow-up declared: loads far beyond the model's range
+            raise IntegratorError(_NON_FINITE if not finite else (
+                f"the integrator took over {_MAX_CALLS:,} evaluations by t = {float(t):.6g} s (the "
+                "loads are far beyond the model's range); lower the loads or shorten the run")) from None
         where = "" if y is None else f", {setup.runaway(y)}"
         raise GeometricLimitError(
             f"the solution ran away near t = {float(t):.6g} s{where}: {setup.runaway_text}"
@@ -405,7 +420,5 @@ def integrate(setup: Setup, t_eval: np.ndarray, *, rtol: float = 1e-7, atol: flo
         status = setup.events[k].status
         message = f"stopped at t = {float(te):.6g} s: {setup.events[k].message}"
     if not np.all(np.isfinite(y)):
-        raise IntegratorError("the integration produced non-finite values (the model left the range its "
-                              "equations hold in: a load too large, or for thelen too small to keep the "
-                              "tendon taut); change the loads, shorten the run or tighten the tolerances")
+        raise IntegratorError(_NON_FINITE)
     return Integration(t, y, status, message, int(sol.nfev))

@@ -115,7 +115,7 @@ def simulate(
         problem = Problem(int(problem))
     except (ValueError, TypeError):
         raise ModelParameterError(f"`problem` must be 1, 2 or 3, got {problem!r}") from None
-    if not (isinstance(t_end_s, (int, float)) and math.isfinite(t_end_s) and t_end_s > 0):
+    if not (_real(t_end_s) and math.isfinite(t_end_s) and t_end_s > 0):
         raise ModelParameterError(f"`t_end_s` must be a positive number of seconds, got {t_end_s!r}")
     if not (_real(rtol) and 1e-13 <= rtol < 1):
         raise ModelParameterError(f"`rtol` must be a relative tolerance from 1e-13 to below 1 (below "

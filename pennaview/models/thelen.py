@@ -161,7 +161,10 @@ class Thelen2003:
         check_pennation("alpha_opt", self.alpha_opt_rad, allow_zero=True)
         check_pennation("max_pennation", self.max_pennation_rad)
         if not self.max_pennation_rad > self.alpha_opt_rad:
-            raise ModelParameterError("`max_pennation_rad` must exceed `alpha_opt_rad`")
+            raise ModelParameterError(
+                f"`alpha_opt_rad` must be below `max_pennation_rad`, the pennation at which the "
+                f"fibre can shorten no more ({math.degrees(self.max_pennation_rad):.2f} deg, OpenSim's "
+                f"maximum_pennation_angle), got {math.degrees(self.alpha_opt_rad):.2f} deg")
         if not (isinstance(self.Flen, (int, float)) and self.Flen > 1.0):
             raise ModelParameterError(f"`Flen` must be greater than 1, got {self.Flen!r}")
         if not (1.0 / self.Flen < self.fv_linear_extrap_threshold <= 1.0):

@@ -422,8 +422,9 @@ class _WWBase:
         d = l0c - x
         ll = np.hypot(d, tt)
         # cos(alpha_p) = dx0/dx (4C): exactly 0 at the 90 deg limit, where np.cos of the angle
-        # would leave a 6e-17 residue
-        return l0 - ll, np.arctan2(tt, d), d / ll
+        # would leave a 6e-17 residue; undefined (nan) where a fusiform fibre has no length left
+        with np.errstate(invalid="ignore"):
+            return l0 - ll, np.arctan2(tt, d), d / ll
 
     def _deformations(self, y, offset=1, stride=None):
         """``extra`` entries ``x1*_m``, ``x2*_m`` from the state rows."""
@@ -508,8 +509,11 @@ class _WWBase:
         return Setup(state_names=self.state_names, y0=self.initial_state(),
                      rhs=self.make_rhs(list(ps), fe), jac=self.make_jac(),
                      outputs=outputs, fast=fast, events=(Event(
-                         limit, RunStatus.GEOMETRIC_LIMIT, "the insertion displacement reached "
-                         "l0*cos(alpha_p0): pennation 90 deg, fibre length = thickness", -1.0),))
+                         limit, RunStatus.GEOMETRIC_LIMIT, self._limit_text, -1.0),))
+
+    #: Why a run stopped at the geometric limit (the terminal event's message).
+    _limit_text = ("the insertion displacement reached l0*cos(alpha_p0): pennation 90 deg, fibre "
+                   "length = thickness")
 
     def _check_x_input(self, xs: Signal, t_eval):
         xv = xs.sample(t_eval)
@@ -805,6 +809,8 @@ class FusiformWW(UnipennateWW):
     alpha_p0_rad: float = 0.0
     kind = ModelKind.FUSIFORM
     _allow_zero = True
+
+    _limit_text = "the insertion displacement reached l0: the fibre has shortened to no length"
 
     def __post_init__(self):
         if self.alpha_p0_rad != 0.0:
