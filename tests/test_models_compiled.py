@@ -159,6 +159,13 @@ def test_simulate_refuses_tolerances_no_integrator_can_meet(rtol, atol):
         simulate(UnipennateWW.table1(), rtol=rtol, atol=atol)
 
 
+@pytest.mark.parametrize("method", ["lsoda", "", "Euler"])
+def test_simulate_refuses_a_method_it_does_not_have(method):
+    # "" ran solve_ivp's LSODA without a word, "Euler" raised scipy's own ValueError
+    with pytest.raises(ModelParameterError, match="`method` must be None"):
+        simulate(UnipennateWW.table1(), method=method)
+
+
 def test_simulate_takes_numpy_tolerances_and_refuses_times_before_the_start():
     r = simulate(UnipennateWW.table1(), rtol=np.float32(1e-7), atol=np.float64(1e-10),
                  t_end_s=np.float32(0.5))

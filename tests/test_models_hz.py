@@ -74,3 +74,14 @@ def test_tendon_strain_inverts_the_tendon_curve():
     m = HillZajac.table1()
     assert r["tendon_elongation_thelen_m"] == pytest.approx(
         m.l_slack_m * float(c.tendon_strain(10.0 / m.F_max_n)))
+
+
+def test_the_muscle_force_at_the_geometric_limit_is_undefined():
+    # eq. (6) divides by cos(alpha_p): at 90 deg that is 0 (6e-17 in floating point), and the
+    # last sample read F_m = -1.9e17 N and Act = -1.1e15, plotted and reported as numbers
+    r = simulate(HillZajac.table1(), p_n=400.0, f_ext_n=10.0)
+    assert r.status == "geometric_limit"
+    for name in ("F_m_n", "F_CE_n"):
+        v = r.extra[name]
+        assert np.isnan(v[-1]) and np.isfinite(v[:-1]).all(), name
+    assert np.isnan(r.extra["Act"][-1])  # (also nan where f_L f_V <= f_PE, as documented)

@@ -253,6 +253,11 @@ def hill_zajac_warnings(t_s, out: dict) -> tuple[str, ...]:
     return tuple(found)
 
 
+#: cos(alpha_p) at or below which eq. (6)'s division is undefined: the 90 deg limit, whose
+#: closed-form pennation leaves a cosine of 6e-17.
+_COS_UNDEFINED = 1e-12
+
+
 def hill_zajac_outputs(model: HillZajac, *, x0_m, xdot_m_per_s, xddot_m_per_s2, alpha_rad,
                        f_ext_n) -> dict:
     """Eq. (6)-(8) on given WW series.
@@ -267,7 +272,8 @@ def hill_zajac_outputs(model: HillZajac, *, x0_m, xdot_m_per_s, xddot_m_per_s2, 
     Returns
     -------
     dict
-        ``F_m_n``, ``F_CE_n`` (N), ``Act`` (``nan`` where ``f_L f_V <= f_PE``), the tendon
+        ``F_m_n``, ``F_CE_n`` (N), ``Act`` (``nan`` where ``f_L f_V <= f_PE``; all three
+        ``nan`` at a pennation of 90 deg, where eq. 6 divides by ``cos 90 deg``), the tendon
         elongation, m (``tendon_elongation_m``, linear ``K_t`` of eq. 6, and
         ``tendon_elongation_thelen_m``, Thelen's curve), and the normalised fibre length and
         velocity ``l_norm``, ``v_norm``, each shape ``(n_t,)``.
@@ -282,7 +288,10 @@ def hill_zajac_outputs(model: HillZajac, *, x0_m, xdot_m_per_s, xddot_m_per_s2, 
     """
     c = np.cos(alpha_rad)
     x0dot = xdot_m_per_s * c
-    f_m = (model.M_kg * xddot_m_per_s2 + f_ext_n) / c
+    # at the geometric limit (pennation 90 deg, where a run stops) eq. (6) divides by
+    # cos 90 deg: undefined there, not the 1e17 N that cos's 6e-17 residue would make of it
+    f_m = np.where(c > _COS_UNDEFINED, (model.M_kg * xddot_m_per_s2 + f_ext_n) / np.maximum(c, _COS_UNDEFINED),
+                   np.nan)
     f_ce = f_m + model.K_PE_n_per_m * x0_m + model.L_ns_per_m * x0dot
     l_opt = model.ww.l0_m if model.l_opt_m is None else model.l_opt_m
     l_norm = (model.ww.l0_m - x0_m) / l_opt

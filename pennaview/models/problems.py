@@ -34,6 +34,10 @@ FIBRE_RANGE = (0.5, 1.6)
 REST_X0_M = 1e-12
 
 
+#: The integrators ``method`` may name: solve_ivp's.
+_METHODS = ("LSODA", "BDF", "Radau", "RK45", "RK23", "DOP853")
+
+
 def _real(v) -> bool:
     return isinstance(v, numbers.Real) and not isinstance(v, bool)
 
@@ -117,6 +121,9 @@ def simulate(
         raise ModelParameterError(f"`problem` must be 1, 2 or 3, got {problem!r}") from None
     if not (_real(t_end_s) and math.isfinite(t_end_s) and t_end_s > 0):
         raise ModelParameterError(f"`t_end_s` must be a positive number of seconds, got {t_end_s!r}")
+    if method is not None and method not in _METHODS:
+        raise ModelParameterError(f"`method` must be None (the default) or one of {', '.join(_METHODS)} "
+                                  f"(scipy.integrate.solve_ivp's), got {method!r}")
     if not (_real(rtol) and 1e-13 <= rtol < 1):
         raise ModelParameterError(f"`rtol` must be a relative tolerance from 1e-13 to below 1 (below "
                                   f"1e-13 rounding decides, not the integrator), got {rtol!r}")
