@@ -144,7 +144,8 @@ def breakdown(runs: int) -> dict[str, tuple[float, float]]:
     """Median wall and CPU seconds of each part of the paper case (see the module docstring)."""
     m = UnipennateWW.table1()
     t = np.linspace(0.0, 1.0, 201)
-    fast = m.setup(Problem.DISPLACEMENT, Loads(50.0, 10.0, None, None, t)).fast
+    setup = m.setup(Problem.DISPLACEMENT, Loads(50.0, 10.0, None, None, t))
+    fast = setup.fast
     kw = dict(tfirst=True, rtol=1e-7, atol=1e-10, full_output=True, mxstep=50000)
     rec = {"rhs": ([], []), "jac": ([], [])}
 
@@ -168,7 +169,6 @@ def breakdown(runs: int) -> dict[str, tuple[float, float]]:
         for y in rec["jac"][0]:
             fast.jac(0.0, y)
 
-    setup = m.setup(Problem.DISPLACEMENT, Loads(50.0, 10.0, None, None, t))
     parts = {"simulate": lambda: simulate(m)}
     if fast.compiled is not None:
         parts["compiled alone"] = lambda: fast.compiled(setup.y0, t, 1e-7, 1e-10)
