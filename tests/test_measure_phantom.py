@@ -11,9 +11,11 @@ import math
 import numpy as np
 import pytest
 
+from pennaview.detection.field import starts_at_probe
 from pennaview.measurement import MeasureParams, measure
 from pennaview.measurement.result import Rise
 from pennaview.phantom import make_phantom, phantom_frames
+from pennaview.types import Roi
 
 ANGLES = [5.0, 10.0, 15.0, 20.0, 30.0, 40.0, 45.0, 50.0, 60.0]
 NOISES = [0.2, 0.5, 0.8]
@@ -115,8 +117,6 @@ def test_other_sizes(shape, thickness, tol_deg):
 
 def test_roi_offsets_coordinates():
     ph = make_phantom(fascicle_angle_deg=20.0, seed=8)
-    from pennaview.types import Roi
-
     pad = np.zeros((600, 700), np.float32)
     pad[50:530, 90:650] = ph.pixels
     m = measure(pad, roi=Roi(90, 50, 560, 480))
@@ -172,6 +172,30 @@ def test_psf_phantom_of_long_fascicles_stays_exact():
     ph = make_phantom(fascicle_angle_deg=18.0, seed=3, noise=0.6, psf_px=(3.0, 1.0))
     m = measure(ph.pixels, roi=ph.truth.roi)
     assert abs(math.degrees(m.fascicle_angle_rad - ph.truth.fascicle_angle_rad)) < 0.4
+
+
+@pytest.mark.parametrize("angle", [12.0, 25.0])
+def test_a_region_from_the_field_top_takes_the_skin_for_skin(angle):
+    """The scanner's flat screen above the field, and a region drawn from the field's top: the
+    skin line lies a few pixels into it, below the region's top edge, with faint fat texture
+    leaning the fascicles' way beneath. The flat rows above say the region begins under the
+    probe, so the skin's echo is not the superficial aponeurosis (it was: 329 px for 250). With
+    tissue above the same region nothing says so, and the band stays a candidate."""
+    for seed in range(3):
+        ph = make_phantom(seed=seed, fascicle_angle_deg=angle, noise=0.5)
+        px, t = ph.pixels.copy(), ph.truth
+        rows, cols = px.shape
+        skin = int(round(0.03 * rows))  # the phantom's skin line
+        a0, a1 = skin + 4, int(t.superficial_y_px) - 30
+        mid = int(0.5 * (t.superficial_y_px + t.deep_y_px)) - (a1 - a0) // 2
+        texture = px[mid:mid + a1 - a0]
+        px[a0:a1] = 0.15 + 0.3 * (texture - texture.mean())
+        top = skin - 6
+        px[:top] = 0.2  # the screen
+        roi = Roi(40, top, cols - 80, int(t.deep_y_px) + 60 - top)
+        assert starts_at_probe(px, roi) and not starts_at_probe(ph.pixels, roi)
+        m = measure(px, roi=roi, segments=False)
+        assert m.thickness_px == pytest.approx(t.thickness_px, rel=0.01), (seed, m.thickness_px)
 
 
 @pytest.mark.parametrize("angle", [12.0, 25.0])

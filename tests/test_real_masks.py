@@ -207,6 +207,16 @@ def test_a_region_with_fat_above_measures_the_muscle_beneath(masks_dir, name, re
         assert m.thickness_px == pytest.approx(thickness_px, rel=0.05)
 
 
+@pytest.mark.parametrize(("name", "region", "thickness_px"), [
+    ("apo_00383.png", "108,42,445,262", 130.64), ("apo_00389.png", "109,42,444,272", 139.53)])
+def test_a_region_from_the_field_top_keeps_the_skin_out_of_the_muscle(masks_dir, name, region, thickness_px):
+    """660x556 regions grown up to the field's top: the skin's echo lies 6 px below the region's
+    top, under the probe (the screen above is flat). Taken for the superficial aponeurosis it made
+    the muscle 175-180 px thick, unwarned; the labelled thickness is measured instead."""
+    m = measure(_grey(masks_dir / "660x556" / name), roi=Roi.parse(region), segments=False)
+    assert m.thickness_px == pytest.approx(thickness_px, rel=0.05)
+
+
 def test_a_wrong_rise_on_a_real_image_says_so(labelled_dir):
     """GM_T_1 rises left; given right, the pair chosen for that direction holds some texture
     leaning right, so the check asks what the image alone says."""

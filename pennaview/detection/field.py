@@ -29,7 +29,8 @@ import numpy as np
 
 from pennaview.types import Roi
 
-__all__ = ["find_ultrasound_field", "speckle_mask", "field_mask", "region_outside_field", "OUTSIDE_FIELD_SHARE"]
+__all__ = ["find_ultrasound_field", "speckle_mask", "field_mask", "region_outside_field", "starts_at_probe",
+           "OUTSIDE_FIELD_SHARE"]
 
 # Local-statistics window (pixels): large enough for speckle, small enough for sharp edges.
 _WINDOW_PX = 5
@@ -104,6 +105,45 @@ def region_outside_field(pixels: np.ndarray, roi: Roi) -> str | None:
     return (f"the region reaches beyond the ultrasound image: {100 * outside:.0f} % of it lies outside the field "
             f"found at {f.x},{f.y},{f.w},{f.h} (scanner margins and screen edges are not tissue, and a line "
             "there can pass for an aponeurosis); draw `roi` inside the image, or leave it out to use that field")
+
+
+def starts_at_probe(pixels: np.ndarray, roi: Roi) -> bool:
+    """Whether ``roi`` begins at the top of the ultrasound field: the rows just above it are the
+    scanner's screen (flat or sparse marks, no speckle), so its first rows lie under the probe.
+
+    Above the field's top there is no tissue, so the bright band there is the skin's entry echo,
+    never an aponeurosis (skin and fat lie above every muscle). A region starting at the image's
+    top row is not known to start at the probe (an export cropped to the muscle starts in
+    tissue): False.
+
+    Parameters
+    ----------
+    pixels : ndarray, shape (rows, cols)
+        The whole image, grey levels 0..1.
+    roi : Roi
+        The region, inside the image.
+
+    Returns
+    -------
+    bool
+        True when at least half of the pixels in the ``2 * _WINDOW_PX`` rows above the region
+        (over its columns) are not speckle.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(1)
+    >>> screen = np.full((300, 400), 0.2, np.float32)
+    >>> screen[40:260, 90:330] = rng.random((220, 240))
+    >>> starts_at_probe(screen, Roi(100, 40, 200, 100)), starts_at_probe(screen, Roi(100, 60, 200, 100))
+    (True, False)
+    """
+    top = max(0, roi.y - 2 * _WINDOW_PX)
+    if top == roi.y:
+        return False
+    # the rows above alone (reflected at the strip's edges): the region's own texture must not
+    # reach into them through the window
+    strip = np.asarray(pixels[top:roi.y, roi.x:roi.x + roi.w], dtype=np.float32)
+    return float(_speckle(strip, None).mean()) < 0.5
 
 
 def speckle_mask(pixels: np.ndarray) -> np.ndarray:

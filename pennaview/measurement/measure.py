@@ -20,7 +20,7 @@ import numpy as np
 
 from pennaview.arguments import as_roi
 from pennaview.detection.fascicle import fascicle_segments, oriented_ridge
-from pennaview.detection.field import find_ultrasound_field
+from pennaview.detection.field import find_ultrasound_field, starts_at_probe
 from pennaview.errors import ArgumentError
 from pennaview.io.convert import grey_pixels
 from pennaview.measurement import stages as st
@@ -168,7 +168,8 @@ def measure(
     given = _as_rise(rise)
     region = roi.validate(arr.shape) if roi is not None else _default_roi(arr)
     crop = arr[region.slices]
-    m = _measure_region(crop, region, mm_per_px, prior, given, rise_source, params, segments)
+    m = _measure_region(crop, region, mm_per_px, prior, given, rise_source, params, segments,
+                        starts_at_probe(arr, region))
     if scale_warnings:  # a ruler that cannot be read, an implausible pixel size: say so
         m = replace(m, warnings=m.warnings + scale_warnings)
     return m if mm_per_px is None else replace(m, scale_source=scale_source)
@@ -176,7 +177,7 @@ def measure(
 
 def _measure_region(
     crop: np.ndarray, region: Roi, mm_per_px: float | None, prior: Measurement | None, rise: Rise | None,
-    rise_source: str, p: MeasureParams, segments: bool,
+    rise_source: str, p: MeasureParams, segments: bool, at_probe: bool = False,
 ) -> Measurement:
     given = None
     if rise is not None:
@@ -186,7 +187,7 @@ def _measure_region(
         given = st.Direction(1 if prior.fascicles_rise is Rise.RIGHT else -1, prior.rise_source)
     prior_sign = None if prior is None else (1 if prior.fascicles_rise is Rise.RIGHT else -1)
 
-    w = st.working_region(crop, region, p)
+    w = st.working_region(crop, region, p, at_probe=at_probe)
     if not w.textured(p):
         return Measurement(roi=region, fascicles_rise=given.rise if given else Rise.RIGHT, fascicle_angle_rad=None,
                            superficial=None, deep=None, thickness_px=None, fascicle_length_px=None, quality=0.0,

@@ -79,6 +79,9 @@ class Working:
     hessian : tuple of 3 ndarray, shape (rows, cols)
         ``(dxx, dyy, dxy)`` of ``contrast`` at the fascicles' scale (the evidence and the
         overlay's segments share it).
+    at_probe : bool
+        The region begins at the top of the ultrasound field (:func:`pennaview.detection.field.starts_at_probe`):
+        its first rows lie under the probe, where the bright band is the skin.
     """
 
     image: np.ndarray
@@ -87,6 +90,7 @@ class Working:
     scale_y: float
     region: Roi
     hessian: tuple[np.ndarray, np.ndarray, np.ndarray]
+    at_probe: bool = False
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -205,7 +209,7 @@ class Working:
         return math.atan(math.tan(angle_rad) * self.scale_y / self.scale_x)
 
 
-def working_region(crop: np.ndarray, region: Roi, p: MeasureParams) -> Working:
+def working_region(crop: np.ndarray, region: Roi, p: MeasureParams, *, at_probe: bool = False) -> Working:
     """Resize ``crop`` to the working size, normalise its contrast and take its Hessian.
 
     Parameters
@@ -216,6 +220,8 @@ def working_region(crop: np.ndarray, region: Roi, p: MeasureParams) -> Working:
         Where ``crop`` lies in the full image (``w`` and ``h`` its shape), for the conversions.
     p : MeasureParams
         ``work_size_px``, ``contrast_sigma_work_px`` and ``fas_sigma_work_px`` are used.
+    at_probe : bool
+        The region begins at the top of the ultrasound field (``Working.at_probe``).
 
     Returns
     -------
@@ -238,7 +244,7 @@ def working_region(crop: np.ndarray, region: Roi, p: MeasureParams) -> Working:
     if not np.isfinite(work).all():  # cheaper after resizing
         work = np.nan_to_num(work, nan=0.0, posinf=1.0, neginf=0.0)
     contrast = local_contrast(work, sigma_px=p.contrast_sigma_work_px)
-    return Working(work, contrast, sx, sy, region, hessian(contrast, sigma_px=p.fas_sigma_work_px))
+    return Working(work, contrast, sx, sy, region, hessian(contrast, sigma_px=p.fas_sigma_work_px), at_probe)
 
 
 # -- 2. band candidates
@@ -583,8 +589,10 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
 
     # a band centred within the ridge filter's reach of the region's top is cut by the border:
     # nothing shows it has tissue above it, and a region drawn from the top of the field puts the
-    # skin under the probe there; it bounds the muscle only when no pair is found without it
-    inside = [b for b in bright if b.y_centre >= p.apo_sigma_y_work_px]
+    # skin under the probe there; it bounds the muscle only when no pair is found without it.
+    # Under the probe the skin's echo reaches further down (``skin_reach_work_px``)
+    reach = p.skin_reach_work_px if w.at_probe else p.apo_sigma_y_work_px
+    inside = [b for b in bright if b.y_centre >= reach]
     chosen = best(inside) if inside and len(inside) < len(bright) else None
     if chosen is None:
         chosen = best(bright)
