@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pennaview.detection.field import find_ultrasound_field, region_outside_field, speckle_mask
+from pennaview.detection.field import find_ultrasound_field, region_outside_field, speckle_mask, starts_at_probe
 from pennaview.types import Roi
 
 
@@ -104,6 +104,36 @@ def test_speckle_mask_ignores_flat_and_saturated():
     img[:, :20] = rng.random((40, 20)) * 0.5
     m = speckle_mask(img)
     assert m[:, 3:17].all() and not m[:, 25:].any()
+
+
+def test_a_region_begins_at_the_probe_only_below_the_screen():
+    """The rows above the region decide: the flat screen (text and a UI line over it are sparse)
+    says the region begins under the probe, tissue says it does not, and the image's top row
+    says nothing. A colour or integer image reads as the same grey."""
+    rng = np.random.default_rng(3)
+    screen = np.full((300, 400), 0.15, np.float32)
+    screen[40:280, 60:360] = _speckle(rng, 240, 300)
+    screen[20, :] = 0.8  # a UI line
+    screen[30:32, 100:140] = 1.0  # a word of text just above the field
+    at = {y: starts_at_probe(screen, Roi(80, y, 250, 100)) for y in (36, 40, 42, 44, 52, 70)}
+    assert at == {36: True, 40: True, 42: True, 44: False, 52: False, 70: False}
+    assert not starts_at_probe(_speckle(rng, 200, 200), Roi(10, 0, 100, 100))
+    as_uint8 = np.round(screen * 255).astype(np.uint8)
+    for img in (as_uint8, np.repeat(as_uint8[..., None], 3, axis=2), np.repeat(screen[..., None], 3, axis=2)):
+        assert [starts_at_probe(img, Roi(80, y, 250, 100)) for y in (40, 70)] == [True, False]
+
+
+@pytest.mark.realdata
+def test_labelled_regions_inside_the_field_do_not_begin_at_the_probe(labelled_dir, labelled_rows):
+    """Every labelled region moved 15 px down into its field has tissue above it."""
+    from pennaview.io import load_image
+
+    for r in labelled_rows:
+        px = load_image(labelled_dir / r["path"]).pixels
+        f = find_ultrasound_field(px)
+        assert starts_at_probe(px, Roi(f.x + 10, f.y + 15, f.w - 20, f.h // 2)) is False, r["path"]
+        if f.y > 0:
+            assert starts_at_probe(px, Roi(f.x + 10, f.y, f.w - 20, f.h // 2)) is True, r["path"]
 
 
 @pytest.mark.realdata

@@ -179,8 +179,8 @@ def test_a_region_from_the_field_top_takes_the_skin_for_skin(angle):
     """The scanner's flat screen above the field, and a region drawn from the field's top: the
     skin line lies a few pixels into it, below the region's top edge, with faint fat texture
     leaning the fascicles' way beneath. The flat rows above say the region begins under the
-    probe, so the skin's echo is not the superficial aponeurosis (it was: 329 px for 250). With
-    tissue above the same region nothing says so, and the band stays a candidate."""
+    probe, so the skin's echo is not the superficial aponeurosis (it was: 329 px for 250). The
+    same region with tissue above does not begin at the probe."""
     for seed in range(3):
         ph = make_phantom(seed=seed, fascicle_angle_deg=angle, noise=0.5)
         px, t = ph.pixels.copy(), ph.truth

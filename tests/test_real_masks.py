@@ -226,3 +226,21 @@ def test_a_wrong_rise_on_a_real_image_says_so(labelled_dir):
     assert m.rise_source == "given" and m.fascicles_rise.value == "right"
     assert any("check `rise`" in w for w in m.warnings)
     assert not any("check `rise`" in w for w in measure(px, roi=roi, rise="left").warnings)
+
+
+def test_a_loop_measured_in_processes_sees_what_a_thread_sees_above_the_region(masks_dir):
+    """A worker process gets only part of each frame: the region and the rows above it, which
+    tell whether the region begins under the probe. With the region alone (zeros above), every
+    frame after the first read as beginning at the probe here, 30 px inside the field, and the
+    skin rule moved its superficial line (118 px thick for 150)."""
+    from pennaview.cine import analyse_cine
+
+    px = _grey(masks_dir / "800x652" / "fasc_00020.png")
+    roi = Roi(146, 147, 358, 196)
+    stack = np.stack([px] * 4)
+    out = {}
+    for parallel in ("threads", "processes"):
+        with analyse_cine(stack, fps_hz=30.0, roi=roi, workers=2, parallel=parallel, chunk_frames=1) as run:
+            out[parallel] = [r.measurement.thickness_px for r in run]
+    assert out["processes"] == pytest.approx(out["threads"], abs=1e-6)
+    assert out["threads"] == pytest.approx([out["threads"][0]] * 4, abs=1.0)

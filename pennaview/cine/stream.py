@@ -69,6 +69,7 @@ import numpy as np
 
 from pennaview.arguments import as_roi, check_stack, choice, frame_rate, in_memory_loop
 from pennaview.cine.flow import FlowParams, FrameMotion, WorkingImage, frame_motion, working_image
+from pennaview.detection.field import PROBE_STRIP_PX
 from pennaview.errors import ArgumentError, PennaviewError, RoiError
 from pennaview.measurement.result import Measurement
 from pennaview.types import Roi, check_mm_per_px
@@ -626,11 +627,19 @@ def _scale(given: float | None, frame, source) -> float | None:
 # the work (runs in the workers)
 
 
+def _shipped(roi: Roi) -> Roi:
+    """The part of a frame a worker measures: the region, and the rows just above it that tell
+    whether it begins under the probe (:func:`pennaview.detection.field.starts_at_probe`)."""
+    top = max(0, roi.y - PROBE_STRIP_PX)
+    return Roi(roi.x, top, roi.w, roi.y + roi.h - top)
+
+
 def _pack(run: CineRun, pixels: np.ndarray, roi: Roi, parallel: Parallel):
-    """What travels to a worker: only the region, through shared memory when it fits a slot."""
+    """What travels to a worker: only the part it measures (:func:`_shipped`), through shared
+    memory when it fits a slot."""
     if parallel is Parallel.THREADS:
         return pixels
-    crop = pixels[roi.slices]
+    crop = pixels[_shipped(roi).slices]
     if run._slots is None and crop.dtype == np.float32:
         run._slots = _Slots(crop.shape, run._n_slots)
     token = run._slots.put(crop, pixels.shape) if run._slots is not None else None
@@ -645,9 +654,9 @@ def _unpack(packed, roi: Roi) -> np.ndarray:
     else:
         _, name, slot, crop_shape, shape = packed
         crop = _attached(name, slot, crop_shape)
-    # The measurement reads only the region; the rest of the frame stays zero.
+    # The measurement reads only the region and the rows above it; the rest stays zero.
     full = np.zeros(shape, dtype=np.float32)
-    full[roi.slices] = crop
+    full[_shipped(roi).slices] = crop
     return full
 
 

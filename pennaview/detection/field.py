@@ -30,7 +30,7 @@ import numpy as np
 from pennaview.types import Roi
 
 __all__ = ["find_ultrasound_field", "speckle_mask", "field_mask", "region_outside_field", "starts_at_probe",
-           "OUTSIDE_FIELD_SHARE"]
+           "OUTSIDE_FIELD_SHARE", "PROBE_STRIP_PX"]
 
 # Local-statistics window (pixels): large enough for speckle, small enough for sharp edges.
 _WINDOW_PX = 5
@@ -107,27 +107,37 @@ def region_outside_field(pixels: np.ndarray, roi: Roi) -> str | None:
             "there can pass for an aponeurosis); draw `roi` inside the image, or leave it out to use that field")
 
 
-def starts_at_probe(pixels: np.ndarray, roi: Roi) -> bool:
-    """Whether ``roi`` begins at the top of the ultrasound field: the rows just above it are the
-    scanner's screen (flat or sparse marks, no speckle), so its first rows lie under the probe.
+#: Rows above a region that :func:`starts_at_probe` reads: two local-statistics windows, so that
+#: the field's own top edge, which a window blurs over half its width, cannot fill them.
+PROBE_STRIP_PX = 2 * _WINDOW_PX
+# ... in which more than this share of the pixels must be flat: the screen's text, ticks and
+# markers are sparse, tissue is speckle nearly everywhere
+_SCREEN_SHARE = 0.5
 
-    Above the field's top there is no tissue, so the bright band there is the skin's entry echo,
-    never an aponeurosis (skin and fat lie above every muscle). A region starting at the image's
-    top row is not known to start at the probe (an export cropped to the muscle starts in
-    tissue): False.
+
+def starts_at_probe(pixels: np.ndarray, roi: Roi) -> bool:
+    """Whether ``roi`` begins at the top of the ultrasound field, under the probe.
+
+    It does when the :data:`PROBE_STRIP_PX` rows just above it (over its columns) are the
+    scanner's screen: more than half of their pixels are not speckle (:func:`speckle_mask`). Above
+    the field's top there is no tissue, so the bright band there is the skin's echo, never an
+    aponeurosis (skin and fat lie above every muscle). A region beginning a few pixels into the
+    field still counts (2 px on a sharp edge, more under a blurred one); one beginning at the
+    image's top row is not
+    known to begin at the probe (an export cropped to the field, or to the muscle: both start
+    in tissue as far as anything shows), and neither is one whose rows above hold text or
+    ticks over half their pixels.
 
     Parameters
     ----------
-    pixels : ndarray, shape (rows, cols)
-        The whole image, grey levels 0..1.
+    pixels : ndarray, shape (rows, cols) or (rows, cols, 3|4)
+        The whole image, grey or colour, as :func:`speckle_mask` takes it.
     roi : Roi
         The region, inside the image.
 
     Returns
     -------
     bool
-        True when at least half of the pixels in the ``2 * _WINDOW_PX`` rows above the region
-        (over its columns) are not speckle.
 
     Examples
     --------
@@ -136,14 +146,16 @@ def starts_at_probe(pixels: np.ndarray, roi: Roi) -> bool:
     >>> screen[40:260, 90:330] = rng.random((220, 240))
     >>> starts_at_probe(screen, Roi(100, 40, 200, 100)), starts_at_probe(screen, Roi(100, 60, 200, 100))
     (True, False)
+    >>> starts_at_probe(screen, Roi(100, 0, 200, 100))  # nothing above
+    False
     """
-    top = max(0, roi.y - 2 * _WINDOW_PX)
+    top = max(0, roi.y - PROBE_STRIP_PX)
     if top == roi.y:
         return False
     # the rows above alone (reflected at the strip's edges): the region's own texture must not
     # reach into them through the window
-    strip = np.asarray(pixels[top:roi.y, roi.x:roi.x + roi.w], dtype=np.float32)
-    return float(_speckle(strip, None).mean()) < 0.5
+    grey, chroma = _grey_and_chroma(np.asarray(pixels)[top:roi.y, roi.x:roi.x + roi.w])
+    return float((~_speckle(grey, chroma)).mean()) > _SCREEN_SHARE
 
 
 def speckle_mask(pixels: np.ndarray) -> np.ndarray:

@@ -177,7 +177,7 @@ def measure(
 
 def _measure_region(
     crop: np.ndarray, region: Roi, mm_per_px: float | None, prior: Measurement | None, rise: Rise | None,
-    rise_source: str, p: MeasureParams, segments: bool, at_probe: bool = False,
+    rise_source: str, p: MeasureParams, segments: bool, at_probe: bool,
 ) -> Measurement:
     given = None
     if rise is not None:

@@ -36,7 +36,8 @@ _RANGES = {
                                 "direction_override_margin", "ambiguous_direction_ratio", "warn_quality",
                                 "along_aponeurosis_frac")},
 }
-_ORDERED = (("fas_min_angle_deg", "fas_max_angle_deg"), ("fas_r_lo", "fas_r_hi"))
+_ORDERED = (("fas_min_angle_deg", "fas_max_angle_deg"), ("fas_r_lo", "fas_r_hi"),
+            ("apo_sigma_y_work_px", "skin_reach_work_px"))
 
 
 def _interval(lo: float, hi: float, lo_in: bool, hi_in: bool) -> str:
@@ -76,7 +77,8 @@ class MeasureParams:
     skin_reach_work_px : float
         In a region that begins at the top of the ultrasound field, a bright band centred this
         close to its top is the skin, taken for the superficial aponeurosis only when no pair is
-        found without it (elsewhere: ``apo_sigma_y_work_px``, where the region's border cuts it).
+        found without it (elsewhere: ``apo_sigma_y_work_px``, where the region's border cuts it;
+        so more than that).
     apo_outer_rel_prominence, apo_outer_opposite_frac : float
         A band this many times as prominent as a chosen line, beyond it, replaces it, unless
         the layer between has mean fascicle evidence below ``-apo_outer_opposite_frac`` of a
@@ -196,8 +198,8 @@ class MeasureParams:
         A field out of its range, naming it: counts and sizes must be positive integers, every
         other number finite, fractions (``*_frac``, shares, margins, ``warn_quality``) in
         ``[0, 1]``, angles in ``(0, 90)`` deg with ``fas_min_angle_deg < fas_max_angle_deg``,
-        ``fas_r_lo < fas_r_hi <= 0.5``; or ``quality_weights``/``quality_typical`` of the wrong
-        length.
+        ``fas_r_lo < fas_r_hi <= 0.5``, ``apo_sigma_y_work_px < skin_reach_work_px``; or
+        ``quality_weights``/``quality_typical`` of the wrong length.
 
     Examples
     --------
