@@ -52,3 +52,18 @@ def test_a_layer_known_not_to_be_the_muscle_is_left_out(layer, expected):
 def test_no_pair_when_every_layer_is_excluded():
     assert choose_pair(BANDS, _two_muscles(1.0, 0.75), min_thickness_px=20, margin_px=1,
                        exclude_layer=(0.0, 160.0)) is None
+
+
+def test_a_band_left_out_still_sets_what_counts_as_strong():
+    """The region's brightest band (the skin under the probe) is left out of the candidates;
+    the others' strengths stay relative to it. Relative to the strongest band left, a septum
+    (rows of faint texture above it cost a little) counted nearly as fully as the aponeurosis
+    above it and won."""
+    skin, apo, septum, deep = (Band(y, 0.0, s, 50.0) for y, s in ((5.0, 1.0), (40.0, 0.6), (80.0, 0.25), (150.0, 0.6)))
+    ev = np.zeros((160, 100))
+    ev[40:80] = 0.2
+    ev[80:150] = 1.0
+    kw = dict(min_thickness_px=20, margin_px=1, sign=1)
+    assert choose_pair([skin, apo, septum, deep], ev, **kw).superficial is apo
+    assert choose_pair([apo, septum, deep], ev, **kw, strongest=1.0).superficial is apo
+    assert choose_pair([apo, septum, deep], ev, **kw).superficial is septum

@@ -217,6 +217,17 @@ def test_a_region_from_the_field_top_keeps_the_skin_out_of_the_muscle(masks_dir,
     assert m.thickness_px == pytest.approx(thickness_px, rel=0.05)
 
 
+def test_the_skin_left_out_still_sets_what_counts_as_a_strong_band(masks_dir):
+    """660x556 fasc_00259 grown up to the field's top: with the skin left out of the candidates,
+    the band strengths were taken relative to the strongest band left, and a septum inside the
+    muscle won (74 px thick); relative to the skin, the muscle of the labelled region is found."""
+    px = _grey(masks_dir / "660x556" / "fasc_00259.png")
+    labelled = measure(px, roi=Roi.parse("142,95,327,175"), segments=False)
+    grown = measure(px, roi=Roi.parse("142,42,327,228"), segments=False)
+    assert grown.thickness_px == pytest.approx(labelled.thickness_px, rel=0.05)
+    assert math.degrees(grown.fascicle_angle_rad) == pytest.approx(math.degrees(labelled.fascicle_angle_rad), abs=0.5)
+
+
 def test_a_wrong_rise_on_a_real_image_says_so(labelled_dir):
     """GM_T_1 rises left; given right, the pair chosen for that direction holds some texture
     leaning right, so the check asks what the image alone says."""

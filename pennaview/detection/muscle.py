@@ -93,6 +93,7 @@ def choose_pair(
     deep_bands: list[Band] | None = None,
     upper_rel_score: float = 0.8,
     exclude_layer: tuple[float, float] | None = None,
+    strongest: float | None = None,
 ) -> BandPair | None:
     """The best (superficial, deep, sign) among the candidates, or None if no pair fits.
 
@@ -127,6 +128,10 @@ def choose_pair(
         Rows ``(top, bottom)`` of a layer known not to be the muscle: a pair whose layer (between
         the two bands' ``y_centre``) shares more than ``margin_px`` rows with it is not
         considered (one bounding it, or beyond it, is).
+    strongest : float, optional
+        The strength the superficial candidates' are taken relative to (default: the strongest
+        of ``bands``): the strongest band in the region, when some are left out of ``bands``
+        (what counts as clearly strong does not change with which bands may bound the muscle).
 
     Returns
     -------
@@ -139,7 +144,7 @@ def choose_pair(
     rows, cols = evidence.shape
     row_mean = evidence.mean(axis=1)
     xs = np.arange(cols, dtype=float)
-    smax = max(b.strength for b in bands)
+    smax = max(b.strength for b in bands) if strongest is None else max(strongest, 1e-12)
     dmax = max(b.strength for b in deep)
     tops = [_rows(np.asarray(b.y_at(xs), dtype=float) + margin_px, rows) for b in bands]
     bottoms = [_rows(np.asarray(b.y_at(xs), dtype=float) - margin_px, rows) for b in deep]

@@ -571,6 +571,7 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
         return Pair(None, None, reason="no band in the region stands out from the muscle's texture "
                                        "(a region inside the muscle)")
     evidence = _fascicle_evidence(w, bands, theta0, p)
+    strongest = max(b.strength for b in bright)
 
     def best(upper: list[Band]) -> BandPair | None:
         found = choose_pair(
@@ -578,7 +579,7 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
             min_thickness_px=p.min_thickness_frac * rows,
             margin_px=p.pair_margin_work_px,
             tau=p.pair_tau, band_weight=p.pair_band_weight, upper_rel_score=p.pair_upper_rel_score,
-            sign=sign, exclude_layer=exclude_layer,
+            sign=sign, exclude_layer=exclude_layer, strongest=strongest,
         )
         if found is None:
             return None
