@@ -122,11 +122,10 @@ def starts_at_probe(pixels: np.ndarray, roi: Roi) -> bool:
     scanner's screen: more than half of their pixels are not speckle (:func:`speckle_mask`). Above
     the field's top there is no tissue, so the bright band there is the skin's echo, never an
     aponeurosis (skin and fat lie above every muscle). A region beginning a few pixels into the
-    field still counts (2 px on a sharp edge, more under a blurred one); one beginning at the
-    image's top row is not
-    known to begin at the probe (an export cropped to the field, or to the muscle: both start
-    in tissue as far as anything shows), and neither is one whose rows above hold text or
-    ticks over half their pixels.
+    field still counts (2 px on a sharp edge, more under a blurred one). One beginning at the
+    image's top row is not known to begin at the probe (an export cropped to the field, or to
+    the muscle: both start in tissue as far as anything shows), and neither is one whose rows
+    above hold text or ticks over half their pixels.
 
     Parameters
     ----------

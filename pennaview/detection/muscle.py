@@ -129,9 +129,10 @@ def choose_pair(
         the two bands' ``y_centre``) shares more than ``margin_px`` rows with it is not
         considered (one bounding it, or beyond it, is).
     strongest : float, optional
-        The strength the superficial candidates' are taken relative to (default: the strongest
-        of ``bands``): the strongest band in the region, when some are left out of ``bands``
-        (what counts as clearly strong does not change with which bands may bound the muscle).
+        The strength that the superficial candidates' strengths are relative to (default: the
+        strongest of ``bands``): the strongest band in the region, when some are left out of
+        ``bands`` (what counts as clearly strong does not change with which bands may bound the
+        muscle).
 
     Returns
     -------

@@ -80,8 +80,9 @@ class Working:
         ``(dxx, dyy, dxy)`` of ``contrast`` at the fascicles' scale (the evidence and the
         overlay's segments share it).
     at_probe : bool
-        The region begins at the top of the ultrasound field (:func:`pennaview.detection.field.starts_at_probe`):
-        its first rows lie under the probe, where the bright band is the skin.
+        The region begins at the top of the ultrasound field
+        (:func:`pennaview.detection.field.starts_at_probe`): its first rows lie under the probe,
+        where the bright band is the skin.
     """
 
     image: np.ndarray
