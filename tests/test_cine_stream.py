@@ -245,3 +245,17 @@ def test_shared_memory_is_released():
         results += list(run)
     assert len(results) == 30
     assert not os.path.exists(f"/dev/shm/{name}")
+
+
+def test_a_region_reaching_beyond_the_field_is_warned_once_for_the_loop():
+    """As `pennaview angle` warns of a still: a region drawn over the scanner's screen is told
+    once, from the loop's first frame; one inside the field is not."""
+    rng = np.random.default_rng(5)
+    screen = np.full((300, 400), 0.15, np.float32)
+    screen[40:280, 60:360] = np.clip(rng.rayleigh(0.25, (240, 300)), 0, 1)
+    stack = np.stack([screen] * 3)
+    for roi, warned in ((Roi(0, 0, 300, 250), True), (Roi(80, 60, 250, 200), False)):
+        with analyse_cine(stack, fps_hz=10.0, roi=roi, workers=1, parallel="threads") as run:
+            list(run)
+        told = [w for w in run.warnings if w.startswith("the region reaches beyond the ultrasound image")]
+        assert len(told) == (1 if warned else 0), run.warnings

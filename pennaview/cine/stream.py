@@ -591,10 +591,15 @@ def usable_reference(m: Measurement | None) -> bool:
 
 
 def _region(run: CineRun, frame, roi: Roi | None) -> Roi:
+    from pennaview.detection.field import find_ultrasound_field, region_outside_field
+
     pixels = frame.image.pixels
     if roi is not None:
-        return roi.validate(pixels.shape)
-    from pennaview.detection.field import find_ultrasound_field
+        region = roi.validate(pixels.shape)
+        # as `pennaview angle` warns of a still: once, on the loop's first frame
+        if outside := region_outside_field(pixels, region):
+            run.warnings.append(outside)
+        return region
 
     try:
         return find_ultrasound_field(pixels).validate(pixels.shape, automatic=True)

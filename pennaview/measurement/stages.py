@@ -1222,6 +1222,18 @@ class Confidence:
     warnings: tuple[str, ...] = ()
 
 
+def _below(q: float) -> str:
+    """``q`` to two decimals, rounded down: a quality under the warning's threshold never reads
+    as the threshold itself (0.8497 as 0.84, not 0.85).
+
+    Examples
+    --------
+    >>> _below(0.8497), _below(0.85), _below(0.29)
+    ('0.84', '0.85', '0.29')
+    """
+    return f"{math.floor(q * 100 + 1e-9) / 100:.2f}"
+
+
 def _inner_band_ratio(bands: Bands, pair: Pair, rows: int) -> float:
     """The strongest bright band well inside the pair over the superficial aponeurosis's band."""
     if not pair.found:
@@ -1309,7 +1321,7 @@ def confidence(orientation: Orientation, pair: Pair, bands: Bands, mask: np.ndar
         values = dict(contrast=est.direction_margin, opposite=_strength_words(f["opposite_ratio"]),
                       runner=_strength_words(f["runner_up_ratio"]))
         why = ", ".join(_REASONS[k].format(**values) for k in worst) or "weak evidence"
-        warnings.append(f"likely wrong (quality {q:.2f}): {why} (check the overlay)")
+        warnings.append(f"likely wrong (quality {_below(q)}): {why} (check the overlay)")
     return Confidence(q, f, tuple(warnings))
 
 
