@@ -228,6 +228,17 @@ def test_the_skin_left_out_still_sets_what_counts_as_a_strong_band(masks_dir):
     assert math.degrees(grown.fascicle_angle_rad) == pytest.approx(math.degrees(labelled.fascicle_angle_rad), abs=0.5)
 
 
+def test_the_field_found_without_a_region_keeps_the_skin_out(labelled_dir):
+    """gm-philips GM_P_12 measured in the field found automatically: the skin's band lies 10 px
+    (6.0 working px) below the field's top, at the skin's reach, which counts as the skin. Taken
+    for the superficial aponeurosis it made the muscle 242 px thick, unwarned; the labelled
+    region's 190 px is measured instead."""
+    px = _grey(labelled_dir / "gm-philips" / "GM_P_12.bmp")
+    auto = measure(px, segments=False)
+    labelled = measure(px, roi=Roi(250, 79, 350, 427), segments=False)
+    assert auto.thickness_px == pytest.approx(labelled.thickness_px, rel=0.03)
+
+
 def test_a_wrong_rise_on_a_real_image_says_so(labelled_dir):
     """GM_T_1 rises left; given right, the pair chosen for that direction holds some texture
     leaning right, so the check asks what the image alone says."""

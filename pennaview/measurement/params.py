@@ -75,8 +75,8 @@ class MeasureParams:
         A band qualifies as an aponeurosis when its line score is at least this many times the
         region's median line score.
     skin_reach_work_px : float
-        In a region that begins at the top of the ultrasound field, a bright band centred this
-        close to its top is the skin, taken for the superficial aponeurosis only when no pair is
+        In a region that begins at the top of the ultrasound field, a bright band centred at most
+        this far below its top is the skin, taken for the superficial aponeurosis only when no pair is
         found without it (elsewhere: ``apo_sigma_y_work_px``, where the region's border cuts it;
         so more than that).
     apo_outer_rel_prominence, apo_outer_opposite_frac : float
@@ -233,8 +233,8 @@ class MeasureParams:
     # score (inside a muscle the strongest bands reach 1.5-2.5 times, aponeuroses 4-30 times)
     apo_min_prominence: float = 2.5
     # a region that begins at the top of the field begins under the probe: a bright band centred
-    # within the ridge filter's whole reach (3 sigma across) of its top is the skin's echo, a
-    # superficial candidate only when no pair is found without it
+    # within the ridge filter's whole reach (3 sigma across, inclusive) of its top is the skin's
+    # echo, a superficial candidate only when no pair is found without it
     skin_reach_work_px: float = 6.0
     # ... and an aponeurosis bounding the muscle stands out far more than a septum inside it: a
     # band this many times as prominent beyond a chosen line replaces it, unless the layer between

@@ -592,9 +592,12 @@ def aponeurosis_pair(w: Working, bands: Bands, theta0: float, p: MeasureParams, 
     # a band centred within the ridge filter's reach of the region's top is cut by the border:
     # nothing shows it has tissue above it, and a region drawn from the top of the field puts the
     # skin under the probe there; it bounds the muscle only when no pair is found without it.
-    # Under the probe the skin's echo reaches further down (``skin_reach_work_px``)
-    reach = p.skin_reach_work_px if w.at_probe else p.apo_sigma_y_work_px
-    inside = [b for b in bright if b.y_centre >= reach]
+    # Under the probe the skin's echo reaches further down: a band centred at most
+    # ``skin_reach_work_px`` below the top is the skin
+    if w.at_probe:
+        inside = [b for b in bright if b.y_centre > p.skin_reach_work_px]
+    else:
+        inside = [b for b in bright if b.y_centre >= p.apo_sigma_y_work_px]
     chosen = best(inside) if inside and len(inside) < len(bright) else None
     if chosen is None:
         chosen = best(bright)
